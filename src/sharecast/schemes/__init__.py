@@ -1,0 +1,1 @@
+"""sharecast.schemes"""

@@ -1,0 +1,5 @@
+"""Volumes: the :class:`Volume` type, readers for real formats, phantoms."""
+
+from ._types import Volume
+
+__all__ = ["Volume"]
