@@ -1,0 +1,169 @@
+"""The shared ray traversal: clipping, sample positions, trilinear weights, skipping.
+
+Every renderer (plain float, share float, fixed-point mod q) is built from these
+inlined numba helpers, so all of them visit bit-identical sample positions with
+bit-identical trilinear weights D_v and opacities A_s (DESIGN §1). The kernels
+that use them live in :mod:`sharecast.render._kernels` and
+:mod:`sharecast.render._fixed`.
+
+Sample i of a ray sits at ``t_i = i·step`` (world units) for every integer i with
+``t_near ≤ t_i ≤ t_far``, the ray's interval inside the box of voxel centres
+``[0, n_x−1] × [0, n_y−1] × [0, n_z−1]`` (index space). A sample's cell is
+``x0 = min(⌊p_x⌋, n_x−2)`` (likewise y, z) and its weights are the products of
+``f_x = p_x − x0`` and ``1 − f_x`` (paper eq. 1–2).
+
+Empty-space skipping uses a grid of block-maximum opacity over cells: block
+``(bz, by, bx)`` holds the maximum A_v over the voxels of the cells whose
+``x0 >> shift == bx`` (etc.). Where that maximum is 0 every sample in the block has
+A_s = 0 exactly, hence O_i = 0 and a zero colour contribution in every scheme:
+skipping those samples leaves the image bit-identical.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+INF = math.inf
+
+
+@njit(inline="always", cache=True)
+def slab(o: float, d: float, hi: float, tn: float, tf: float) -> tuple[float, float]:
+    """Intersect the running interval [tn, tf] with the slab 0 ≤ o + t·d ≤ hi."""
+    if d == 0.0:
+        if o < 0.0 or o > hi:
+            return 1.0, 0.0
+        return tn, tf
+    t1 = (0.0 - o) / d
+    t2 = (hi - o) / d
+    if t1 > t2:
+        t1, t2 = t2, t1
+    if t1 > tn:
+        tn = t1
+    if t2 < tf:
+        tf = t2
+    return tn, tf
+
+
+@njit(inline="always", cache=True)
+def sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step):
+    """First and last sample index ``(i0, i1)`` of a ray (``i1 < i0`` when it misses)."""
+    tn, tf = 0.0, INF
+    tn, tf = slab(ox, dx, nx - 1.0, tn, tf)
+    tn, tf = slab(oy, dy, ny - 1.0, tn, tf)
+    tn, tf = slab(oz, dz, nz - 1.0, tn, tf)
+    if not (tf >= tn):
+        return 1, 0
+    return int(math.ceil(tn / step)), int(math.floor(tf / step))
+
+
+@njit(inline="always", cache=True)
+def cell(o: float, d: float, t: float, n: int) -> tuple[int, float]:
+    """Cell index x0 and fraction f of coordinate ``o + t·d`` clamped to [0, n−1]."""
+    p = o + t * d
+    if p < 0.0:
+        p = 0.0
+    elif p > n - 1.0:
+        p = n - 1.0
+    i0 = int(p)
+    if i0 > n - 2:
+        i0 = n - 2
+    return i0, p - i0
+
+
+@njit(inline="always", cache=True)
+def block_exit(o: float, d: float, b: int, bsize: int) -> float:
+    """Ray parameter where it leaves block b's slab [b·B, (b+1)·B] along one axis."""
+    if d > 0.0:
+        return ((b + 1) * bsize - o) / d
+    if d < 0.0:
+        return (b * bsize - o) / d
+    return INF
+
+
+@njit(inline="always", cache=True)
+def skip_to(ox, oy, oz, dx, dy, dz, x0, y0, z0, shift, i, step):
+    """Index of the first sample that may lie outside the current empty block.
+
+    Every sample strictly between ``i`` and the result lies inside the block's box
+    (the box is convex and ``(i_next − 1)·step ≤ t_exit − step``), so skipping them
+    is exact. Always returns at least ``i + 1``.
+    """
+    bsize = 1 << shift
+    te = block_exit(ox, dx, x0 >> shift, bsize)
+    ty = block_exit(oy, dy, y0 >> shift, bsize)
+    tz = block_exit(oz, dz, z0 >> shift, bsize)
+    if ty < te:
+        te = ty
+    if tz < te:
+        te = tz
+    nxt = int(math.floor(te / step))
+    if nxt <= i:
+        nxt = i + 1
+    return nxt
+
+
+@njit(inline="always", cache=True)
+def weights(fx: float, fy: float, fz: float, w: np.ndarray) -> None:
+    """Trilinear weights D_v of the 8 corners (paper eq. 1), corner c = 4·dz + 2·dy + dx."""
+    gx = 1.0 - fx
+    gy = 1.0 - fy
+    gz = 1.0 - fz
+    w[0] = gx * gy * gz
+    w[1] = fx * gy * gz
+    w[2] = gx * fy * gz
+    w[3] = fx * fy * gz
+    w[4] = gx * gy * fz
+    w[5] = fx * gy * fz
+    w[6] = gx * fy * fz
+    w[7] = fx * fy * fz
+
+
+@njit(inline="always", cache=True)
+def interp_alpha(alpha, x0, y0, z0, w) -> float:
+    """A_s = Σ_v D_v A_v over the 8 corners (paper eq. 2), in float64."""
+    a = 0.0
+    for c in range(8):
+        a += w[c] * alpha[z0 + (c >> 2), y0 + ((c >> 1) & 1), x0 + (c & 1)]
+    return a
+
+
+def block_max_opacity(alpha: np.ndarray, shift: int = 3) -> np.ndarray:
+    """Block-maximum opacity over cells, float32 ``(⌈(nz−1)/B⌉, ⌈(ny−1)/B⌉, ⌈(nx−1)/B⌉)``.
+
+    Block b along an axis covers cells ``b·B … b·B+B−1`` and therefore voxels
+    ``b·B … min(b·B+B, n−1)`` (one voxel of overlap with the next block).
+    """
+    bsize = 1 << shift
+    nz, ny, nx = alpha.shape
+    out = _block_max(np.ascontiguousarray(alpha, dtype=np.float32), bsize)
+    assert out.shape == tuple(-(-(n - 1) // bsize) for n in (nz, ny, nx))
+    return out
+
+
+@njit(cache=True)
+def _block_max(alpha: np.ndarray, bsize: int) -> np.ndarray:
+    nz, ny, nx = alpha.shape
+    bz, by, bx = (nz - 2) // bsize + 1, (ny - 2) // bsize + 1, (nx - 2) // bsize + 1
+    out = np.zeros((bz, by, bx), dtype=np.float32)
+    for z in range(nz):
+        zl = min(z // bsize, bz - 1)
+        zh = (z - 1) // bsize if z > 0 else 0
+        for y in range(ny):
+            yl = min(y // bsize, by - 1)
+            yh = (y - 1) // bsize if y > 0 else 0
+            for x in range(nx):
+                a = alpha[z, y, x]
+                if a <= 0.0:
+                    continue
+                xl = min(x // bsize, bx - 1)
+                xh = (x - 1) // bsize if x > 0 else 0
+                # a voxel belongs to the block of its own cell and of the cell before it
+                for kz in (zl, min(zh, bz - 1)):
+                    for ky in (yl, min(yh, by - 1)):
+                        for kx in (xl, min(xh, bx - 1)):
+                            if a > out[kz, ky, kx]:
+                                out[kz, ky, kx] = a
+    return out

@@ -1,0 +1,123 @@
+"""The plain renderer R(V) (paper §4.1) and the float share renderer, as Python calls.
+
+Python objects become plain arrays here before the compiled kernel is called.
+:class:`PreparedOpacity` holds what only depends on the (public) opacity volume —
+the contiguous alpha array and the block-maximum grid for empty-space skipping —
+so a datacenter computes it once per volume, not once per frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from ._kernels import composite_float
+from ._lock import KERNEL_LOCK
+from ._traverse import block_max_opacity
+from .camera import Camera
+from .rays import Geometry, generate_rays
+
+#: Default early-termination threshold τ: 0.5·10^−f for the default f = 6, so the
+#: plain renderer terminates exactly where SR-MPVR does (DESIGN §1).
+DEFAULT_TAU = 0.5e-6
+#: Block edge 2^shift cells of the empty-space-skipping grid.
+DEFAULT_BLOCK_SHIFT = 3
+#: Rays handed to a worker thread at a time: small, because ray costs vary a lot.
+RAY_CHUNK = 256
+
+
+@dataclass(frozen=True)
+class PreparedOpacity:
+    """Public, view-independent rendering data of one volume."""
+
+    alpha: np.ndarray
+    bmax: np.ndarray
+    shift: int
+    geometry: Geometry
+
+    @classmethod
+    def build(
+        cls, alpha: np.ndarray, geometry: Geometry, shift: int = DEFAULT_BLOCK_SHIFT
+    ) -> PreparedOpacity:
+        a = np.ascontiguousarray(alpha, dtype=np.float32)
+        if a.shape != geometry.shape:
+            raise ValueError(f"alpha shape {a.shape} does not match geometry {geometry.shape}")
+        if not (0 <= shift <= 8):
+            raise ValueError(f"block shift must be in 0..8, got {shift}")
+        return cls(a, block_max_opacity(a, shift), shift, geometry)
+
+
+@dataclass(frozen=True)
+class RenderedImage:
+    """A rendered image: ``rgb`` uint8 (H, W, 3) = ⌊C⌋ clamped to 0..255, ``alpha``
+    float64 (H, W) = Σ O_i = 1 − T, and ``color`` float64 (H, W, 3) = C unfloored."""
+
+    rgb: np.ndarray
+    alpha: np.ndarray
+    color: np.ndarray
+
+
+def resolve_step(geometry: Geometry, step: float | None) -> float:
+    """The sampling step: the smallest spacing unless given; validated."""
+    s = geometry.default_step() if step is None else float(step)
+    if not (np.isfinite(s) and s > 0):
+        raise ValueError(f"step must be a positive number of world units, got {step!r}")
+    if geometry.diagonal / s > 1e6:
+        raise ValueError(f"step {s} is too small: over a million samples per ray")
+    return s
+
+
+def composite(
+    colors: np.ndarray,
+    prepared: PreparedOpacity,
+    camera: Camera,
+    *,
+    step: float | None = None,
+    tau: float = DEFAULT_TAU,
+    skip: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Composite ``colors`` (nz, ny, nx, C) along the camera's rays.
+
+    Returns ``(C, A)``: float64 (H, W, C) composite colours Σ O_i C_{s_i} and float64
+    (H, W) pixel opacity. Works on uint8 RGB (plain) and on share channels.
+    """
+    geom = prepared.geometry
+    if colors.shape[:3] != geom.shape or colors.ndim != 4:
+        raise ValueError(f"colors must have shape {geom.shape} + (C,), got {colors.shape}")
+    if not (np.isfinite(tau) and 0.0 <= tau < 1.0):
+        raise ValueError(f"tau must be in [0, 1), got {tau!r}")
+    s = resolve_step(geom, step)
+    ro, rd = generate_rays(camera, geom)
+    n = ro.shape[0]
+    out_c = np.empty((n, colors.shape[3]), dtype=np.float64)
+    out_a = np.empty(n, dtype=np.float64)
+    cols = np.ascontiguousarray(colors)
+    with KERNEL_LOCK, numba.parallel_chunksize(RAY_CHUNK):
+        composite_float(
+            cols, prepared.alpha, prepared.bmax, prepared.shift, ro, rd, s, float(tau), bool(skip),
+            out_c, out_a,
+        )
+    h, w = camera.height, camera.width
+    return out_c.reshape(h, w, -1), out_a.reshape(h, w)
+
+
+def to_rgb8(color: np.ndarray) -> np.ndarray:
+    """Rendered colour = ⌊C⌋ clamped to 0..255 (DESIGN §1), uint8."""
+    return np.clip(np.floor(color), 0, 255).astype(np.uint8)
+
+
+def render(
+    rgba,
+    camera: Camera,
+    *,
+    step: float | None = None,
+    tau: float = DEFAULT_TAU,
+    skip: bool = True,
+    prepared: PreparedOpacity | None = None,
+) -> RenderedImage:
+    """Conventional pre-classification ray-casting R(V) of an :class:`RGBAVolume`."""
+    prep = prepared or PreparedOpacity.build(rgba.alpha, Geometry.of(rgba))
+    c, a = composite(rgba.rgb, prep, camera, step=step, tau=tau, skip=skip)
+    return RenderedImage(to_rgb8(c), a, c)
