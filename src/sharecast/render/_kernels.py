@@ -17,7 +17,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._traverse import cell, interp_alpha, sample_range, skip_to, weights
+from ._traverse import (
+    RAYS_PER_ITEM,
+    cell,
+    interp_alpha,
+    interp_channel,
+    sample_range,
+    skip_to,
+    weights,
+)
 
 
 @njit(parallel=True, cache=True)
@@ -38,37 +46,36 @@ def composite_float(
     nz, ny, nx = alpha.shape
     nch = colors.shape[3]
     nrays = ro.shape[0]
-    for r in prange(nrays):
-        w = np.empty(8)
+    nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
+    for item in prange(nitems):
         acc = np.zeros(nch)
-        ox, oy, oz = ro[r, 0], ro[r, 1], ro[r, 2]
-        dx, dy, dz = rd[r, 0], rd[r, 1], rd[r, 2]
-        i0, i1 = sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step)
-        trans = 1.0
-        i = i0
-        while i <= i1:
-            t = i * step
-            x0, fx = cell(ox, dx, t, nx)
-            y0, fy = cell(oy, dy, t, ny)
-            z0, fz = cell(oz, dz, t, nz)
-            if skip and bmax[z0 >> shift, y0 >> shift, x0 >> shift] <= 0.0:
-                i = skip_to(ox, oy, oz, dx, dy, dz, x0, y0, z0, shift, i, step)
-                continue
-            weights(fx, fy, fz, w)
-            a_s = interp_alpha(alpha, x0, y0, z0, w)
-            if a_s > 1.0:
-                a_s = 1.0
-            if a_s > 0.0:
-                o_i = a_s * trans
-                for ch in range(nch):
-                    cs = 0.0
-                    for c in range(8):
-                        cs += w[c] * colors[z0 + (c >> 2), y0 + ((c >> 1) & 1), x0 + (c & 1), ch]
-                    acc[ch] += o_i * cs
-                trans = trans * (1.0 - a_s)
-                if trans < tau:
-                    break
-            i += 1
-        for ch in range(nch):
-            out_c[r, ch] = acc[ch]
-        out_a[r] = 1.0 - trans
+        for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
+            acc[:] = 0.0
+            ox, oy, oz = ro[r, 0], ro[r, 1], ro[r, 2]
+            dx, dy, dz = rd[r, 0], rd[r, 1], rd[r, 2]
+            i0, i1 = sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step)
+            trans = 1.0
+            i = i0
+            while i <= i1:
+                t = i * step
+                x0, fx = cell(ox, dx, t, nx)
+                y0, fy = cell(oy, dy, t, ny)
+                z0, fz = cell(oz, dz, t, nz)
+                if skip and bmax[z0 >> shift, y0 >> shift, x0 >> shift] <= 0.0:
+                    i = skip_to(ox, oy, oz, dx, dy, dz, x0, y0, z0, shift, i, step)
+                    continue
+                w = weights(fx, fy, fz)
+                a_s = interp_alpha(alpha, x0, y0, z0, w)
+                if a_s > 1.0:
+                    a_s = 1.0
+                if a_s > 0.0:
+                    o_i = a_s * trans
+                    for ch in range(nch):
+                        acc[ch] += o_i * interp_channel(colors, ch, x0, y0, z0, w)
+                    trans = trans * (1.0 - a_s)
+                    if trans < tau:
+                        break
+                i += 1
+            for ch in range(nch):
+                out_c[r, ch] = acc[ch]
+            out_a[r] = 1.0 - trans

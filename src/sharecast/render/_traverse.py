@@ -106,28 +106,42 @@ def skip_to(ox, oy, oz, dx, dy, dz, x0, y0, z0, shift, i, step):
 
 
 @njit(inline="always", cache=True)
-def weights(fx: float, fy: float, fz: float, w: np.ndarray) -> None:
-    """Trilinear weights D_v of the 8 corners (paper eq. 1), corner c = 4·dz + 2·dy + dx."""
+def weights(fx: float, fy: float, fz: float):
+    """Trilinear weights D_v of the 8 corners (paper eq. 1) as a tuple, corner index
+    c = 4·dz + 2·dy + dx for the corner ``(x0 + dx, y0 + dy, z0 + dz)``."""
     gx = 1.0 - fx
     gy = 1.0 - fy
     gz = 1.0 - fz
-    w[0] = gx * gy * gz
-    w[1] = fx * gy * gz
-    w[2] = gx * fy * gz
-    w[3] = fx * fy * gz
-    w[4] = gx * gy * fz
-    w[5] = fx * gy * fz
-    w[6] = gx * fy * fz
-    w[7] = fx * fy * fz
+    return (gx * gy * gz, fx * gy * gz, gx * fy * gz, fx * fy * gz,
+            gx * gy * fz, fx * gy * fz, gx * fy * fz, fx * fy * fz)
 
 
 @njit(inline="always", cache=True)
-def interp_alpha(alpha, x0, y0, z0, w) -> float:
-    """A_s = Σ_v D_v A_v over the 8 corners (paper eq. 2), in float64."""
-    a = 0.0
-    for c in range(8):
-        a += w[c] * alpha[z0 + (c >> 2), y0 + ((c >> 1) & 1), x0 + (c & 1)]
-    return a
+def interp_alpha(a, x0, y0, z0, w) -> float:
+    """A_s = Σ_v D_v A_v over the 8 corners (paper eq. 2), float64, corners in order 0..7."""
+    return (w[0] * a[z0, y0, x0] + w[1] * a[z0, y0, x0 + 1]
+            + w[2] * a[z0, y0 + 1, x0] + w[3] * a[z0, y0 + 1, x0 + 1]
+            + w[4] * a[z0 + 1, y0, x0] + w[5] * a[z0 + 1, y0, x0 + 1]
+            + w[6] * a[z0 + 1, y0 + 1, x0] + w[7] * a[z0 + 1, y0 + 1, x0 + 1])
+
+
+@njit(inline="always", cache=True)
+def interp_channel(v, ch, x0, y0, z0, w) -> float:
+    """C_s = Σ_v D_v C_v for one channel (paper eq. 1), float64, corners in order 0..7."""
+    return (w[0] * v[z0, y0, x0, ch] + w[1] * v[z0, y0, x0 + 1, ch]
+            + w[2] * v[z0, y0 + 1, x0, ch] + w[3] * v[z0, y0 + 1, x0 + 1, ch]
+            + w[4] * v[z0 + 1, y0, x0, ch] + w[5] * v[z0 + 1, y0, x0 + 1, ch]
+            + w[6] * v[z0 + 1, y0 + 1, x0, ch] + w[7] * v[z0 + 1, y0 + 1, x0 + 1, ch])
+
+
+@njit(inline="always", cache=True)
+def corner(v, ch, x0, y0, z0, c):
+    """Value of corner c (= 4·dz + 2·dy + dx) of the cell at (x0, y0, z0), channel ch."""
+    return v[z0 + (c >> 2), y0 + ((c >> 1) & 1), x0 + (c & 1), ch]
+
+
+#: Rays per work item of the parallel loops (per-item scratch is allocated once).
+RAYS_PER_ITEM = 64
 
 
 def block_max_opacity(alpha: np.ndarray, shift: int = 3) -> np.ndarray:

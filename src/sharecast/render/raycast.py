@@ -24,8 +24,9 @@ from .rays import Geometry, generate_rays
 DEFAULT_TAU = 0.5e-6
 #: Block edge 2^shift cells of the empty-space-skipping grid.
 DEFAULT_BLOCK_SHIFT = 3
-#: Rays handed to a worker thread at a time: small, because ray costs vary a lot.
-RAY_CHUNK = 256
+#: Work items (of RAYS_PER_ITEM rays) handed to a worker thread at a time: small,
+#: because ray costs vary a lot across the image.
+ITEM_CHUNK = 4
 
 
 @dataclass(frozen=True)
@@ -94,7 +95,7 @@ def composite(
     out_c = np.empty((n, colors.shape[3]), dtype=np.float64)
     out_a = np.empty(n, dtype=np.float64)
     cols = np.ascontiguousarray(colors)
-    with KERNEL_LOCK, numba.parallel_chunksize(RAY_CHUNK):
+    with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         composite_float(
             cols, prepared.alpha, prepared.bmax, prepared.shift, ro, rd, s, float(tau), bool(skip),
             out_c, out_a,

@@ -1,0 +1,99 @@
+"""Fixed-point compositing mod q: the SR-MPVR datacenter renderer (paper §5, §6.2.3).
+
+Same traversal, weights and opacities as the float kernel (bit-identical), then
+
+    D_v^(d) = round(D_v·10^d),   O_i^(f) = round(O_i·10^f)          (eqs. 7, 10)
+    C'_{s,p} = Σ_v C_{v,p} D_v^(d)  mod q                           (eqs. 8, 17)
+    C'_p     = Σ_i C'_{s_i,p} O_i^(f)  mod q                        (eqs. 11, 18)
+
+with round(x) = ⌊x + 0.5⌋ (x ≥ 0). A sample with O_i^(f) = 0 contributes nothing, so
+termination at T < 0.5·10^−f is exact: every later O_i < 0.5·10^−f rounds to 0.
+
+Overflow: on the fast path (``wide=False``) the caller has proven
+8·(q−1)·10^d < 2^63 and (q−1)·10^f + (q−1) < 2^63 (true for the default d = 4,
+f = 6, q < 2^42), so plain int64 products and one reduction per step are exact.
+Otherwise every product goes through :func:`sharecast.field.mulmod`, which is
+exact for any q < 2^62.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..field import addmod, mulmod
+from ._traverse import RAYS_PER_ITEM, cell, corner, interp_alpha, sample_range, skip_to, weights
+
+
+@njit(parallel=True, cache=True)
+def composite_mod_q(
+    shares: np.ndarray,
+    alpha: np.ndarray,
+    bmax: np.ndarray,
+    shift: int,
+    ro: np.ndarray,
+    rd: np.ndarray,
+    step: float,
+    tau: float,
+    skip: bool,
+    q: int,
+    scale_d: float,
+    scale_f: float,
+    wide: bool,
+    out_c: np.ndarray,
+    out_a: np.ndarray,
+) -> None:
+    """Render int64 share values in [0, q) into ``out_c`` (N, C) int64 mod q and
+    ``out_a`` (N,) float64 = 1 − T (identical to the plain renderer's opacity)."""
+    nz, ny, nx = alpha.shape
+    nch = shares.shape[3]
+    nrays = ro.shape[0]
+    nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
+    for item in prange(nitems):
+        dv = np.empty(8, dtype=np.int64)
+        acc = np.zeros(nch, dtype=np.int64)
+        for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
+            acc[:] = 0
+            ox, oy, oz = ro[r, 0], ro[r, 1], ro[r, 2]
+            dx, dy, dz = rd[r, 0], rd[r, 1], rd[r, 2]
+            i0, i1 = sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step)
+            trans = 1.0
+            i = i0
+            while i <= i1:
+                t = i * step
+                x0, fx = cell(ox, dx, t, nx)
+                y0, fy = cell(oy, dy, t, ny)
+                z0, fz = cell(oz, dz, t, nz)
+                if skip and bmax[z0 >> shift, y0 >> shift, x0 >> shift] <= 0.0:
+                    i = skip_to(ox, oy, oz, dx, dy, dz, x0, y0, z0, shift, i, step)
+                    continue
+                w = weights(fx, fy, fz)
+                a_s = interp_alpha(alpha, x0, y0, z0, w)
+                if a_s > 1.0:
+                    a_s = 1.0
+                if a_s > 0.0:
+                    o_f = np.int64(math.floor(a_s * trans * scale_f + 0.5))
+                    if o_f > 0:
+                        for c in range(8):
+                            dv[c] = np.int64(math.floor(w[c] * scale_d + 0.5))
+                        for ch in range(nch):
+                            cs = np.int64(0)
+                            if wide:
+                                for c in range(8):
+                                    if dv[c] != 0:
+                                        v = corner(shares, ch, x0, y0, z0, c)
+                                        cs = addmod(cs, mulmod(v, dv[c], q), q)
+                                acc[ch] = addmod(acc[ch], mulmod(cs, o_f, q), q)
+                            else:
+                                for c in range(8):
+                                    cs += corner(shares, ch, x0, y0, z0, c) * dv[c]
+                                acc[ch] = (acc[ch] + (cs % q) * o_f) % q
+                    trans = trans * (1.0 - a_s)
+                    if trans < tau:
+                        break
+                i += 1
+            for ch in range(nch):
+                out_c[r, ch] = acc[ch]
+            out_a[r] = 1.0 - trans
