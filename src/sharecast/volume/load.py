@@ -1,0 +1,156 @@
+"""``load_volume``: one entry point that picks the reader from the file itself.
+
+Detection, first match wins:
+
+============================================  ==========
+magic bytes / path                            format
+============================================  ==========
+a directory                                   ``dicom`` (series folder)
+``\\x93NUMPY``                                 ``npy``
+``PK\\x03\\x04``                                 ``npz``
+``NRRD000``                                   ``nrrd``
+``# vtk DataFile``                            ``vtk``
+``DICM`` at byte 128                          ``dicom`` (multi-frame file, or its series)
+``n+1\\0``/``ni1\\0`` at 344, ``n+2\\0`` at 4     ``nifti``
+gzip ``1f 8b``: ``.nii.gz`` or NIfTI inside   ``nifti``, else ``raw`` (gzip'd raw)
+extension ``.nii .hdr .nrrd .nhdr .vtk``      by extension (the reader then checks
+``.npy .npz .dcm .raw .bin``                  the header and says what is wrong)
+============================================  ==========
+
+Anything else raises :class:`~sharecast.volume.errors.UnsupportedFormatError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import gzip
+import inspect
+import zlib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from ._common import PathLike, read_head, vec3
+from ._types import Volume
+from .dicom_io import read_dicom
+from .errors import UnsupportedFormatError
+from .nifti_io import read_nifti
+from .nrrd_io import read_nrrd
+from .numpy_io import read_npy, read_npz
+from .raw import read_raw
+from .vtk_io import read_vtk
+
+READERS: dict[str, Callable[..., Volume]] = {
+    "raw": read_raw,
+    "nrrd": read_nrrd,
+    "nifti": read_nifti,
+    "dicom": read_dicom,
+    "npy": read_npy,
+    "npz": read_npz,
+    "vtk": read_vtk,
+}
+
+_EXTENSIONS = {
+    ".nii": "nifti", ".nii.gz": "nifti", ".hdr": "nifti",
+    ".nrrd": "nrrd", ".nhdr": "nrrd",
+    ".vtk": "vtk",
+    ".npy": "npy", ".npz": "npz",
+    ".dcm": "dicom", ".dicom": "dicom", ".ima": "dicom",
+    ".raw": "raw", ".bin": "raw", ".raw.gz": "raw", ".bin.gz": "raw",
+}
+
+
+def _is_nifti(head: bytes) -> bool:
+    return (len(head) >= 348 and head[344:348] in (b"n+1\x00", b"ni1\x00")) or (
+        len(head) >= 8 and head[4:8] in (b"n+2\x00", b"ni2\x00"))
+
+
+def _ext(p: Path) -> str:
+    suffixes = [s.lower() for s in p.suffixes]
+    if len(suffixes) >= 2 and suffixes[-1] == ".gz":
+        return suffixes[-2] + ".gz"
+    return suffixes[-1] if suffixes else ""
+
+
+def detect_format(path: PathLike) -> str:
+    """Name of the reader for ``path`` (a key of :data:`READERS`); see the module docstring."""
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"volume not found: {p}")
+    if p.is_dir():
+        return "dicom"
+    head = read_head(p, 512)
+    if head.startswith(b"\x93NUMPY"):
+        return "npy"
+    if head.startswith(b"PK\x03\x04"):
+        return "npz"
+    if head.startswith(b"NRRD000"):
+        return "nrrd"
+    if head.startswith(b"# vtk DataFile"):
+        return "vtk"
+    if head[128:132] == b"DICM":
+        return "dicom"
+    if _is_nifti(head):
+        return "nifti"
+    ext = _ext(p)
+    if head[:2] == b"\x1f\x8b":
+        if ext == ".nii.gz":
+            return "nifti"
+        try:
+            with gzip.open(p, "rb") as g:
+                inner = g.read(512)
+        except (OSError, EOFError, zlib.error):
+            inner = b""
+        if _is_nifti(inner):
+            raise UnsupportedFormatError(p, "gzip'd NIfTI must be named *.nii.gz",
+                                         expected="name ending .nii.gz", found=p.name)
+        return "raw"
+    if ext in _EXTENSIONS:
+        return _EXTENSIONS[ext]
+    raise UnsupportedFormatError(
+        p, "unknown volume format",
+        expected="raw(.gz)/.bin, NRRD, NIfTI, DICOM folder or file, .npy/.npz, legacy .vtk",
+        found=f"extension {ext or 'none'!r}, first bytes {head[:8]!r}")
+
+
+def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Volume:
+    """Read any supported volume file (or DICOM folder) into a :class:`Volume`.
+
+    Args:
+        path: the file, or a DICOM series folder.
+        format: force a reader (``"raw"``, ``"nrrd"``, ``"nifti"``, ``"dicom"``, ``"npy"``,
+            ``"npz"``, ``"vtk"``) instead of detecting it.
+        **opts: passed to the reader (e.g. ``dims=``, ``dtype=``, ``endian=`` for raw,
+            ``series_uid=`` for DICOM). ``spacing=`` and ``origin=`` are accepted for every
+            format and override what the file states (recorded in ``meta``).
+
+    Raises:
+        FileNotFoundError: ``path`` does not exist.
+        VolumeFormatError: (a subclass of) when the file cannot be read; see
+            :mod:`sharecast.volume.errors`.
+        TypeError: an option the chosen reader does not accept.
+    """
+    fmt = format.lower() if format else detect_format(path)
+    if fmt not in READERS:
+        raise UnsupportedFormatError(path, "unknown format name", expected=sorted(READERS),
+                                     found=format)
+    reader = READERS[fmt]
+    params = inspect.signature(reader).parameters
+    override = {k: opts.pop(k) for k in ("spacing", "origin") if k in opts and k not in params}
+    bad = sorted(set(opts) - set(params))
+    if bad:
+        ok = sorted(k for k in params if k != "path") + ["spacing", "origin"]
+        raise TypeError(f"option(s) {bad} not accepted for {fmt} files; accepted: "
+                        f"{sorted(set(ok))}")
+    vol = reader(path, **opts)
+    if override:
+        changes: dict[str, Any] = {}
+        meta = dict(vol.meta)
+        for k, v in override.items():
+            if v is None:
+                continue
+            changes[k] = vec3(v, k, path, positive=(k == "spacing"))
+            meta[f"{k}_overridden"] = {"file": getattr(vol, k), "used": changes[k]}
+        if changes:
+            vol = dataclasses.replace(vol, meta=meta, **changes)
+    return vol

@@ -1,0 +1,140 @@
+"""NRRD volumes (``.nrrd``, detached ``.nhdr``) via pynrrd.
+
+Geometry: NRRD lists axes fastest first (x, y, z); pynrrd is asked for C order so the
+array is ``data[z, y, x]`` directly. For each spatial axis ``a`` with direction vector
+``v_a`` (``space directions``), ``spacing_a = |v_a|`` and the unit vector ``v_a / |v_a|``
+is recorded in ``meta["direction"]`` (columns = x, y, z axes; it is *not* applied: the
+Volume frame is the index frame). Without ``space directions`` the per-axis ``spacings``
+field is used, else 1 (recorded as assumed). ``origin`` is ``space origin`` (else 0).
+Non-spatial axes of size 1 (``kinds: list ...``) are dropped; larger ones (vector or
+colour data) are not supported.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._common import PathLike, to_native
+from ._types import Volume
+from .errors import (
+    HeaderError,
+    SizeMismatchError,
+    TruncatedFileError,
+    UnknownDtypeError,
+    UnsupportedFormatError,
+)
+
+NRRD_MAGIC = b"NRRD000"
+_SPATIAL_KINDS = {"domain", "space"}
+
+
+def _spatial_axes(header: dict[str, Any], ndim: int) -> list[bool]:
+    """Which file axes (fastest first) are spatial."""
+    dirs = header.get("space directions")
+    if dirs is not None:
+        d = np.asarray(dirs, dtype=float)
+        return [bool(np.all(np.isfinite(row))) for row in d]
+    kinds = header.get("kinds")
+    if kinds is not None:
+        return [str(k).lower() in _SPATIAL_KINDS for k in kinds]
+    return [True] * ndim
+
+
+def read_nrrd(path: PathLike) -> Volume:
+    """Read a NRRD file into a :class:`Volume` (see module docstring for the geometry)."""
+    import nrrd  # lazy: keeps ``import sharecast.volume`` light
+
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"NRRD file not found: {p}")
+    with p.open("rb") as fh:
+        magic = fh.read(8)
+    if not magic.startswith(NRRD_MAGIC):
+        raise HeaderError(p, "not a NRRD file (bad magic line)", expected="'NRRD000x'",
+                          found=repr(magic))
+    try:
+        with p.open("rb") as fh:
+            header = nrrd.read_header(fh)
+    except (nrrd.NRRDError, ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        raise HeaderError(p, f"corrupt NRRD header: {exc}") from None
+    for key in ("type", "sizes", "dimension"):
+        if key not in header:
+            raise HeaderError(p, f"NRRD header lacks required field '{key}'")
+    try:
+        with p.open("rb") as fh:
+            nrrd.read_header(fh)
+            data = nrrd.read_data(header, fh, str(p), index_order="C")
+    except nrrd.NRRDError as exc:
+        msg = str(exc)
+        if "Size of the data does not equal" in msg:
+            sizes = [int(s) for s in header["sizes"]]
+            # pynrrd reports "expected-found=difference"; a positive difference is missing data
+            too_short = not msg.rstrip().split("=")[-1].strip().startswith("-")
+            cls = TruncatedFileError if too_short else SizeMismatchError
+            raise cls(p, "NRRD payload size does not match the header",
+                      expected=f"{math.prod(sizes)} elements of {header['type']}",
+                      found=msg.split(":")[-1].strip()) from None
+        if "type" in msg.lower() and "invalid" in msg.lower():
+            raise UnknownDtypeError(p, msg) from None
+        raise HeaderError(p, f"NRRD header/data inconsistent: {msg}") from None
+    except (ValueError, EOFError, OSError) as exc:
+        raise TruncatedFileError(p, f"NRRD payload unreadable (truncated or corrupt): {exc}"
+                                 ) from None
+
+    ndim = data.ndim
+    spatial = _spatial_axes(header, ndim)
+    if len(spatial) != ndim:
+        raise HeaderError(p, "NRRD axis metadata does not match dimension",
+                          expected=f"{ndim} axes", found=f"{len(spatial)}")
+    c_spatial = spatial[::-1]  # C order: slowest (z) first
+    drop = [ax for ax, s in enumerate(c_spatial) if not s]
+    for ax in drop:
+        if data.shape[ax] != 1:
+            raise UnsupportedFormatError(
+                p, "multi-component NRRD (vector/colour axis) is not supported",
+                expected="a scalar volume", found=f"non-spatial axis of size {data.shape[ax]}")
+    data = np.squeeze(data, axis=tuple(drop)) if drop else data
+    if data.ndim != 3:
+        raise UnsupportedFormatError(p, "NRRD is not a 3-D volume", expected="3 spatial axes",
+                                     found=f"shape {data.shape}")
+    spatial_idx = [a for a, s in enumerate(spatial) if s]  # file axes x, y, z
+
+    meta: dict[str, Any] = {"format": "nrrd", "stored_dtype": data.dtype.str,
+                            "encoding": header.get("encoding")}
+    if "space" in header:
+        meta["space"] = header["space"]
+    dirs = header.get("space directions")
+    if dirs is not None:
+        vecs = np.asarray(dirs, dtype=float)[spatial_idx]
+        norms = np.linalg.norm(vecs, axis=1)
+        if not np.all(norms > 0):
+            raise HeaderError(p, "zero-length space direction", expected="non-zero vectors",
+                              found=vecs.tolist())
+        spacing = tuple(float(n) for n in norms)
+        meta["direction"] = (vecs / norms[:, None]).T.tolist()
+        meta["spacing_from"] = "space directions"
+    elif "spacings" in header:
+        sp = [float(s) for s in np.asarray(header["spacings"], dtype=float)[spatial_idx]]
+        if all(math.isfinite(s) and s > 0 for s in sp):
+            spacing, meta["spacing_from"] = tuple(sp), "spacings"
+        else:
+            spacing, meta["spacing_from"] = (1.0, 1.0, 1.0), "default, ASSUMED 1 1 1"
+    else:
+        spacing, meta["spacing_from"] = (1.0, 1.0, 1.0), "default, ASSUMED 1 1 1"
+    if "space origin" in header:
+        org = np.asarray(header["space origin"], dtype=float)
+        if org.shape != (3,) or not np.all(np.isfinite(org)):
+            raise HeaderError(p, "invalid space origin", expected="3 finite numbers",
+                              found=org.tolist())
+        origin = tuple(float(o) for o in org)
+    else:
+        origin = (0.0, 0.0, 0.0)
+    try:
+        return Volume(data=to_native(data), spacing=spacing, origin=origin,  # type: ignore[arg-type]
+                      source=f"NRRD {p.name}", meta=meta)
+    except ValueError as exc:
+        raise HeaderError(p, f"invalid NRRD geometry: {exc}") from None

@@ -1,0 +1,179 @@
+"""A procedural 3-D Shepp–Logan head phantom in Hounsfield-like units, with a lesion.
+
+Geometry: the ten ellipsoids of the 3-D Shepp–Logan phantom of Kak & Slaney,
+*Principles of Computerized Tomographic Imaging* (1988), Table 3.2 / p. 102, with the
+published erratum (ellipsoid *i*: first axis 0.056, not 0.56), on the normalised cube
+[-1, 1]^3; plus an outer "scalp" ellipsoid 0.04 beyond the skull, and a lesion.
+
+A point ``u`` lies in ellipsoid ``(centre c, semi-axes (A, B, C), angle beta about z)``
+when, with ``d = u - c``::
+
+    x' =  d_x cos(beta) + d_y sin(beta)
+    y' = -d_x sin(beta) + d_y cos(beta)
+    (x'/A)^2 + (y'/B)^2 + (d_z/C)^2 <= 1
+
+Values: Kak & Slaney *add* densities; here every ellipsoid *paints* its tissue value in
+the order listed (later wins), so each voxel holds exactly one tissue value -- the volume
+is piecewise constant with no intermediate values (no partial-volume blur):
+
+========================  =======  ================================================
+tissue                    HU       ellipsoid (Kak & Slaney letter)
+========================  =======  ================================================
+air                       -1000    background
+scalp / skin               +40     skull axes + 0.04
+skull (bone)             +1100     a
+brain (white matter)       +30     b
+lateral ventricles (CSF)    +8     c, d
+grey matter                +42     e
+nodules                +45 / +38 / +44   f / g, h / i
+cyst (CSF)                 +12     j
+lesion rim / core     +145 / +155  added: an enhancing lesion, inside the brain
+========================  =======  ================================================
+
+No tissue other than the lesion has a value in ``LESION_RANGE = (140, 160)`` HU, so a
+transfer function can paint exactly that range.
+
+World frame: every axis spans ``field_of_view`` mm (default 210 mm, so the head is about
+200 mm long, 153 mm wide and 197 mm high); voxels tile the cube, voxel ``i`` of ``n``
+has its centre at ``u_i = -1 + (2 i + 1) / n``, spacing ``field_of_view / n`` and the
+phantom is centred on the world origin. The lesion centre is snapped to a voxel centre
+and its semi-axes are at least 2 voxels, so it is visible at any size >= 16.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ._types import Volume
+
+AIR_HU = -1000.0
+LESION_RANGE = (140.0, 160.0)
+LESION_RIM_HU = 145.0
+LESION_CORE_HU = 155.0
+LESION_CENTER = (0.35, -0.35, 0.25)   # normalised (x, y, z): inside the brain, clear of the rest
+LESION_AXES = (0.09, 0.08, 0.075)     # normalised semi-axes, before the 2-voxel minimum
+LESION_CORE_FRACTION = 0.55           # core: normalised ellipsoid radius <= 0.55
+SCALP_MARGIN = 0.04
+
+# (tissue, HU, centre (x, y, z), semi-axes (A, B, C), beta in degrees about z)
+KAK_SLANEY_HU: tuple[tuple[str, float, tuple[float, float, float],
+                           tuple[float, float, float], float], ...] = (
+    ("skull", 1100.0, (0.0, 0.0, 0.0), (0.69, 0.92, 0.90), 0.0),
+    ("brain", 30.0, (0.0, 0.0, 0.0), (0.6624, 0.874, 0.88), 0.0),
+    ("ventricle_c", 8.0, (-0.22, 0.0, -0.25), (0.41, 0.16, 0.21), 108.0),
+    ("ventricle_d", 8.0, (0.22, 0.0, -0.25), (0.31, 0.11, 0.22), 72.0),
+    ("grey_matter_e", 42.0, (0.0, 0.35, -0.25), (0.21, 0.25, 0.5), 0.0),
+    ("nodule_f", 45.0, (0.0, 0.1, -0.25), (0.046, 0.046, 0.046), 0.0),
+    ("nodule_g", 38.0, (-0.08, -0.65, -0.25), (0.046, 0.023, 0.02), 0.0),
+    ("nodule_h", 38.0, (0.06, -0.65, -0.25), (0.046, 0.023, 0.02), 90.0),
+    ("nodule_i", 44.0, (0.06, -0.105, 0.625), (0.056, 0.04, 0.1), 90.0),
+    ("cyst_j", 12.0, (0.0, 0.1, 0.625), (0.056, 0.056, 0.1), 0.0),
+)
+SCALP_HU = 40.0
+
+
+def _ellipsoid_q(u: tuple[np.ndarray, np.ndarray, np.ndarray], centre: tuple[float, ...],
+                 axes: tuple[float, ...], beta_deg: float
+                 ) -> tuple[tuple[slice, slice, slice], np.ndarray]:
+    """Quadratic form ``q`` (<= 1 inside) on the bounding box of one ellipsoid.
+
+    Returns the ``(z, y, x)`` slices of the box and ``q`` on it (shape of the box).
+    """
+    ux, uy, uz = u
+    a, b, c = axes
+    cb, sb = math.cos(math.radians(beta_deg)), math.sin(math.radians(beta_deg))
+    half = (math.hypot(a * cb, b * sb), math.hypot(a * sb, b * cb), c)
+    sl = []
+    for coords, c0, h in zip((uz, uy, ux), centre[::-1], half[::-1], strict=True):
+        lo = int(np.searchsorted(coords, c0 - h, side="left"))
+        hi = int(np.searchsorted(coords, c0 + h, side="right"))
+        sl.append(slice(lo, hi))
+    dx = ux[sl[2]] - centre[0]
+    dy = uy[sl[1]] - centre[1]
+    dz = uz[sl[0]] - centre[2]
+    xr = dx[None, :] * cb + dy[:, None] * sb
+    yr = -dx[None, :] * sb + dy[:, None] * cb
+    q_xy = (xr / a) ** 2 + (yr / b) ** 2
+    q = q_xy[None, :, :] + ((dz / c) ** 2)[:, None, None]
+    return (sl[0], sl[1], sl[2]), q
+
+
+def _paint(out: np.ndarray, u: tuple[np.ndarray, ...], centre: tuple[float, ...],
+           axes: tuple[float, ...], beta: float, value: float
+           ) -> tuple[tuple[slice, slice, slice], np.ndarray]:
+    """Set ``out`` to ``value`` inside one ellipsoid; returns its box and inside-mask."""
+    box, q = _ellipsoid_q(u, centre, axes, beta)  # type: ignore[arg-type]
+    inside = q <= 1.0
+    out[box][inside] = value
+    return box, inside
+
+
+def shepp_logan_phantom(size: int | tuple[int, int, int] = 128, *, lesion: bool = True,
+                        field_of_view: float = 210.0) -> Volume:
+    """The 3-D Shepp–Logan head phantom in HU (see the module docstring).
+
+    Args:
+        size: ``n`` for ``n^3`` voxels, or ``(nx, ny, nz)``; each at least 16.
+        lesion: add the enhancing lesion (values in ``LESION_RANGE`` only there).
+        field_of_view: world size in mm of every axis (spacing = fov / n).
+
+    Returns:
+        float32 :class:`Volume`, ``data[z, y, x]``, ``meta`` with ``modality="CT"``,
+        ``units="HU"``, ``lesion_range``, ``lesion_center_xyz`` (mm), ``lesion_center_ijk``,
+        ``lesion_semi_axes_mm``, ``lesion_voxels`` and ``tissues`` (name -> HU).
+    """
+    dims = (size, size, size) if isinstance(size, int | np.integer) else tuple(size)
+    if len(dims) != 3 or not all(isinstance(n, int | np.integer) and n >= 16 for n in dims):
+        raise ValueError(f"size must be an int >= 16 or three such ints (nx, ny, nz), got {size!r}")
+    if not (math.isfinite(field_of_view) and field_of_view > 0):
+        raise ValueError(f"field_of_view must be a positive number of mm, got {field_of_view!r}")
+    nx, ny, nz = (int(n) for n in dims)
+    u = tuple(-1.0 + (2.0 * np.arange(n) + 1.0) / n for n in (nx, ny, nz))
+    out = np.full((nz, ny, nx), AIR_HU, dtype=np.float32)
+
+    skull_axes = KAK_SLANEY_HU[0][3]
+    _paint(out, u, (0.0, 0.0, 0.0), tuple(a + SCALP_MARGIN for a in skull_axes), 0.0, SCALP_HU)
+    brain_mask = np.zeros(out.shape, dtype=bool)
+    for name, hu, centre, axes, beta in KAK_SLANEY_HU:
+        box, inside = _paint(out, u, centre, axes, beta, hu)
+        if name == "brain":
+            brain_mask[box] = inside
+
+    half_mm = field_of_view / 2.0
+    spacing = tuple(field_of_view / n for n in (nx, ny, nz))
+    origin = tuple(-half_mm + s / 2.0 for s in spacing)
+    tissues = {"air": AIR_HU, "scalp": SCALP_HU}
+    tissues.update({name: hu for name, hu, *_ in KAK_SLANEY_HU})
+    meta: dict[str, Any] = {
+        "modality": "CT", "units": "HU", "phantom": "3-D Shepp-Logan (Kak & Slaney 1988), HU",
+        "tissues": tissues, "lesion_range": LESION_RANGE, "lesion": lesion,
+        "field_of_view_mm": float(field_of_view),
+    }
+    if lesion:
+        idx = [int(min(n - 1, max(0, math.floor((c + 1.0) * n / 2.0))))
+               for c, n in zip(LESION_CENTER, (nx, ny, nz), strict=True)]
+        centre = tuple(float(ui[i]) for ui, i in zip(u, idx, strict=True))
+        axes = tuple(max(a, 2.0 * 2.0 / n) for a, n in zip(LESION_AXES, (nx, ny, nz),
+                                                          strict=True))
+        box, q = _ellipsoid_q(u, centre, axes, 0.0)  # type: ignore[arg-type]
+        in_brain = brain_mask[box]
+        sub = out[box]
+        sub[(q <= 1.0) & in_brain] = LESION_RIM_HU
+        sub[(q <= LESION_CORE_FRACTION ** 2) & in_brain] = LESION_CORE_HU
+        meta.update({
+            "lesion_center_xyz": tuple(float(c * half_mm) for c in centre),
+            "lesion_center_ijk": tuple(idx),
+            "lesion_semi_axes_mm": tuple(float(a * half_mm) for a in axes),
+            "lesion_values": (LESION_RIM_HU, LESION_CORE_HU),
+            "lesion_voxels": int(np.count_nonzero((q <= 1.0) & in_brain)),
+        })
+        tissues.update({"lesion_rim": LESION_RIM_HU, "lesion_core": LESION_CORE_HU})
+    else:
+        meta.update({"lesion_center_xyz": None, "lesion_center_ijk": None,
+                     "lesion_semi_axes_mm": None, "lesion_voxels": 0})
+    return Volume(data=out, spacing=spacing, origin=origin,  # type: ignore[arg-type]
+                  source=f"procedural Shepp-Logan head phantom {nx}x{ny}x{nz}"
+                         f"{' with lesion' if lesion else ''}", meta=meta)
