@@ -1,0 +1,370 @@
+"""Encoding and decoding of share volumes and share images (layout: package docstring)."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._bits import pack_values, unpack_values
+from ._errors import BadParameter, ChecksumMismatch, Truncated
+from ._header import (
+    DIGEST_SIZE,
+    RSS_SHARE_MAX,
+    Kind,
+    Opacity,
+    Scheme,
+    ValueEncoding,
+    WireHeader,
+    as_enum,
+    build_header,
+    parse_header,
+)
+from ._params import need, normalise
+
+
+@dataclass(frozen=True)
+class ShareVolumeFile:
+    """A decoded share volume (owner → datacenter ``header.x``).
+
+    Attributes:
+        header: the validated header (scheme, x, k, n, params, spacing, origin, volume id).
+        shares: colour shares, ``(nz, ny, nx, 3)`` int64 for SR-MPVR / SR-MSSS, ``(nz, ny, nx)``
+            uint16 for SR-RSS at <= 16 bits (int64 above).
+        alpha: opacity, float32 ``(nz, ny, nx)``, bit-identical to what was encoded.
+
+    Arrays may be read-only views into the decoded buffer (``copy=True`` gives own arrays).
+    """
+
+    header: WireHeader
+    shares: np.ndarray
+    alpha: np.ndarray
+
+    scheme = property(lambda self: self.header.scheme)
+    x = property(lambda self: self.header.x)
+    k = property(lambda self: self.header.k)
+    n = property(lambda self: self.header.n)
+    shape = property(lambda self: self.header.shape)
+    params = property(lambda self: self.header.params)
+    volume_id = property(lambda self: self.header.volume_id)
+    spacing = property(lambda self: self.header.spacing)
+    origin = property(lambda self: self.header.origin)
+
+
+@dataclass(frozen=True)
+class ShareImageFile:
+    """A decoded share image (datacenter ``header.x`` → client).
+
+    Attributes:
+        header: the validated header (scheme, x, k, n, params, volume id, view id, nonce).
+        shares: ``(H, W, 3)`` int64 (SR-MPVR), float32/float64 (SR-MSSS), or ``(H, W)`` int64
+            (SR-RSS, the values round(C_p · 10^g)).
+        opacity: ``(H, W)`` uint8 = round(A · 255), or ``None`` when it was not sent.
+    """
+
+    header: WireHeader
+    shares: np.ndarray
+    opacity: np.ndarray | None
+
+    scheme = property(lambda self: self.header.scheme)
+    x = property(lambda self: self.header.x)
+    k = property(lambda self: self.header.k)
+    n = property(lambda self: self.header.n)
+    shape = property(lambda self: self.header.shape)
+    params = property(lambda self: self.header.params)
+    volume_id = property(lambda self: self.header.volume_id)
+    view_id = property(lambda self: self.header.view_id)
+    nonce = property(lambda self: self.header.nonce)
+
+    @property
+    def alpha(self) -> np.ndarray | None:
+        """Pixel opacity as float32 ``opacity / 255``, or ``None``."""
+        return None if self.opacity is None else self.opacity.astype(np.float32) / np.float32(255)
+
+
+def default_bit_width(kind: Kind, scheme: Scheme, params: Mapping[str, object]) -> int | None:
+    """The scheme's bit width when it follows from the parameters alone (DESIGN §1).
+
+    SR-MPVR ``ceil(log2 q)``; SR-RSS volume ``bitlen(share_max)`` (16), image
+    ``ceil(log2(share_max·10^g + 1))`` (23 at g = 2); ``None`` for SR-MSSS (data dependent).
+    """
+    ctx = f"{scheme.value} share {kind.value}"
+    if scheme is Scheme.MPVR:
+        q = need(params, "q", int, ctx)
+        if q < 2:
+            raise BadParameter(f"{ctx}: q must be >= 2, found {q}")
+        return (q - 1).bit_length()
+    if scheme is Scheme.RSS:
+        smax = params.get("share_max", RSS_SHARE_MAX)
+        if isinstance(smax, bool) or not isinstance(smax, int) or smax < 1:
+            raise BadParameter(f"{ctx}: share_max must be a positive integer, found {smax!r}")
+        if kind is Kind.VOLUME:
+            return smax.bit_length()
+        g = need(params, "g", int, ctx)
+        if not 0 <= g <= 14:
+            raise BadParameter(f"{ctx}: g must be in 0..14, found {g}")
+        return (smax * 10**g).bit_length()
+    return None
+
+
+def index(value: object, what: str) -> int:
+    """An exact integer argument (int or numpy integer, not bool/float), else BadParameter."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise BadParameter(f"{what} must be an integer, found {value!r}")
+    return int(value)
+
+
+def _channels(scheme: Scheme) -> int:
+    return 1 if scheme is Scheme.RSS else 3
+
+
+def _grid_values(shares: np.ndarray, grid: tuple[int, ...], channels: int, what: str) -> None:
+    ok = shares.shape == (*grid, channels) or (channels == 1 and shares.shape == grid)
+    if not ok:
+        want = f"{(*grid, channels)}" + (f" or {grid}" if channels == 1 else "")
+        raise BadParameter(f"{what} shares must have shape {want}, found {shares.shape}")
+
+
+def _int_values(shares: np.ndarray, what: str) -> None:
+    if shares.dtype.kind not in "iu":
+        raise BadParameter(f"{what} shares must be integers, found dtype {shares.dtype}")
+
+
+def _in_unit(a: np.ndarray, what: str) -> None:
+    bad = ~((a >= 0) & (a <= 1))
+    if bad.any():
+        i = int(np.argmax(bad.reshape(-1)))
+        raise BadParameter(f"{what} must be finite and in [0, 1], found {a.reshape(-1)[i]} "
+                           f"at flat index {i}")
+
+
+def _alpha_u8(alpha: np.ndarray) -> np.ndarray:
+    """uint8 opacity for a volume, only if it decodes back bit-identically (u8 / 255 in f32)."""
+    u8 = np.rint(alpha.astype(np.float64) * 255.0).astype(np.uint8)
+    back = u8.astype(np.float32) / np.float32(255)
+    bad = back.view(np.uint32) != alpha.view(np.uint32)
+    if bad.any():
+        i = int(np.argmax(bad.reshape(-1)))
+        raise BadParameter(f"opacity='uint8' needs every alpha to be a float32 k/255; alpha at "
+                           f"flat index {i} is {alpha.reshape(-1)[i]!r}; use opacity='float32'")
+    return u8
+
+
+def _parts(header: WireHeader, values: np.ndarray, opacity: np.ndarray | None) -> list:
+    """Header bytes, packed values, padding and opacity bytes, and the BLAKE2b trailer."""
+    norm, head = build_header(header)
+    if norm.value_encoding is ValueEncoding.FLOAT:
+        vals = memoryview(np.ascontiguousarray(values, dtype=f"<f{norm.bit_width // 8}")).cast("B")
+    else:
+        bound, what = norm.value_bound()
+        vals = pack_values(values, norm.bit_width, max_value=bound, what=what)
+    parts = [head, vals]
+    if opacity is not None:
+        parts.append(bytes(norm.opacity_offset - norm.values_size))
+        dt = "<f4" if norm.opacity is Opacity.FLOAT32 else "u1"
+        parts.append(memoryview(np.ascontiguousarray(opacity, dtype=dt)).cast("B"))
+    h = hashlib.blake2b(digest_size=DIGEST_SIZE)
+    for part in parts:
+        h.update(part)
+    parts.append(h.digest())
+    if sum(len(p) for p in parts) != norm.total_size:  # pragma: no cover - internal invariant
+        raise RuntimeError("wire encoder produced a size different from its header")
+    return parts
+
+
+def volume_parts(shares, alpha, *, scheme, x, k, n, volume_id, params=None,
+                 spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), bit_width=None,
+                 opacity="float32") -> list:
+    """The pieces of :func:`encode_share_volume`'s output, for streaming writes."""
+    sch = as_enum(Scheme, scheme, "scheme")
+    op = as_enum(Opacity, opacity, "volume opacity")
+    shares, alpha = np.asarray(shares), np.asarray(alpha)
+    if alpha.ndim != 3 or alpha.dtype != np.float32:
+        raise BadParameter(f"alpha must be float32 (nz, ny, nx), found {alpha.dtype} "
+                           f"{alpha.shape}")
+    ch = _channels(sch)
+    _grid_values(shares, alpha.shape, ch, "volume")
+    _int_values(shares, "volume")
+    _in_unit(alpha, "alpha")
+    params = normalise(params)
+    width = bit_width if bit_width is not None else default_bit_width(Kind.VOLUME, sch, params)
+    if width is None:  # SR-MSSS: the bit length of the largest share
+        width = max(1, int(shares.max(initial=0)).bit_length())
+    op_arr = _alpha_u8(alpha) if op is Opacity.UINT8 else alpha
+    header = WireHeader(kind=Kind.VOLUME, scheme=sch, x=index(x, "x"), k=index(k, "k"),
+                        n=index(n, "n"), shape=tuple(int(d) for d in alpha.shape), channels=ch,
+                        bit_width=index(width, "bit_width"),
+                        value_encoding=ValueEncoding.UINT, opacity=op, volume_id=volume_id,
+                        params=params, spacing=tuple(spacing), origin=tuple(origin))
+    return _parts(header, shares, op_arr)
+
+
+def encode_share_volume(shares, alpha, **kw) -> bytes:
+    """Encode share volume ``x`` of a (k, n) scheme for datacenter ``x``.
+
+    Args:
+        shares: colour shares; SR-MPVR int64 in [0, q) and SR-MSSS non-negative integers,
+            shape ``(nz, ny, nx, 3)``; SR-RSS uint16, shape ``(nz, ny, nx)``.
+        alpha: float32 ``(nz, ny, nx)`` opacity in [0, 1], stored exactly.
+        scheme: ``"mpvr"``, ``"msss"`` or ``"rss"``.  x, k, n: share index and threshold.
+        volume_id: 1..64 chars of ``[A-Za-z0-9._-]``, starting alphanumeric.
+        params: public parameters (``q`` required for SR-MPVR; ``d``, ``f``, ``g``,
+            ``coef_min``/``coef_max``, ``share_max`` and own keys optional).
+        spacing, origin: the grid geometry in x, y, z order.
+        bit_width: default ceil(log2 q) (MPVR), bitlen(max share) (MSSS), 16 (RSS).
+        opacity: ``"float32"`` (default) or ``"uint8"`` when every alpha is k/255 exactly
+            (refused otherwise).
+
+    Raises:
+        BadParameter: a value does not fit the width or bound (e.g. ``>= q``), bad id/shape.
+    """
+    return b"".join(volume_parts(shares, alpha, **kw))
+
+
+def image_parts(shares, *, scheme, x, k, n, volume_id, params=None, opacity=None,
+                view_id=None, nonce=None, bit_width=None) -> list:
+    """The pieces of :func:`encode_share_image`'s output, for streaming writes."""
+    sch = as_enum(Scheme, scheme, "scheme")
+    shares = np.asarray(shares)
+    ch = _channels(sch)
+    if shares.ndim < 2:
+        raise BadParameter(f"image shares must be (H, W[, C]), found shape {shares.shape}")
+    grid = tuple(int(d) for d in shares.shape[:2])
+    _grid_values(shares, grid, ch, "image")
+    params = normalise(params)
+    enc = ValueEncoding.UINT
+    if sch is Scheme.MSSS:
+        enc = ValueEncoding.FLOAT
+        if shares.dtype.kind != "f":
+            raise BadParameter(f"SR-MSSS image shares must be floats, found {shares.dtype}")
+        width = bit_width if bit_width is not None else shares.dtype.itemsize * 8
+        if width not in (32, 64):
+            raise BadParameter(f"SR-MSSS float precision must be 32 or 64 bits, found {width}")
+        shares = shares.astype(f"<f{width // 8}", copy=False)
+        if not np.isfinite(shares).all():
+            raise BadParameter("SR-MSSS image shares must be finite (at the chosen precision)")
+    else:
+        _int_values(shares, "image")
+        width = bit_width if bit_width is not None else default_bit_width(Kind.IMAGE, sch, params)
+    op, op_arr = Opacity.NONE, None
+    if opacity is not None:
+        op_arr = np.asarray(opacity)
+        if op_arr.shape != grid:
+            raise BadParameter(f"image opacity must have shape {grid}, found {op_arr.shape}")
+        if op_arr.dtype != np.uint8:
+            if op_arr.dtype.kind != "f":
+                raise BadParameter(f"image opacity must be uint8 or float in [0, 1], found "
+                                   f"{op_arr.dtype}")
+            _in_unit(op_arr, "image opacity")
+            op_arr = np.rint(op_arr.astype(np.float64) * 255.0).astype(np.uint8)
+        op = Opacity.UINT8
+    header = WireHeader(kind=Kind.IMAGE, scheme=sch, x=index(x, "x"), k=index(k, "k"),
+                        n=index(n, "n"), shape=grid, channels=ch,
+                        bit_width=index(width, "bit_width"), value_encoding=enc, opacity=op,
+                        volume_id=volume_id, params=params, view_id=view_id,
+                        nonce=None if nonce is None else bytes(nonce))
+    return _parts(header, shares, op_arr)
+
+
+def encode_share_image(shares, **kw) -> bytes:
+    """Encode the share image rendered by datacenter ``x``.
+
+    Args:
+        shares: SR-MPVR ``(H, W, 3)`` ints in [0, q); SR-MSSS ``(H, W, 3)`` float32/float64;
+            SR-RSS ``(H, W)`` ints round(C_p · 10^g) in [0, share_max · 10^g].
+        scheme, x, k, n, volume_id, params: as :func:`encode_share_volume`; SR-MPVR images
+            need ``q``, ``d``, ``f``; SR-RSS images need ``g``.
+        opacity: ``None`` (not sent: the client needs it from one datacenter only), a uint8
+            ``(H, W)`` array, or floats A in [0, 1] sent as round(A · 255) (half to even).
+        view_id, nonce: optional request identification (id charset as volume ids,
+            nonce <= 64 bytes).
+        bit_width: SR-MSSS precision 32/64 (default: the array's); others follow q / g.
+    """
+    return b"".join(image_parts(shares, **kw))
+
+
+def _view(mv: memoryview, offset: int, dtype: str, count: int, copy: bool) -> np.ndarray:
+    arr = np.frombuffer(mv, dtype=dtype, count=count, offset=offset)
+    if copy or not arr.flags.aligned or not arr.dtype.isnative:
+        arr = arr.astype(arr.dtype.newbyteorder("="), copy=True)
+    return arr
+
+
+def _decode(buf, want: Kind | None, verify: bool, copy: bool, max_total_size: int | None):
+    mv = memoryview(buf).cast("B")
+    h = parse_header(mv, max_total_size=max_total_size)
+    if want is not None and h.kind is not want:
+        raise BadParameter(f"expected a share {want.value}, found a share {h.kind.value}")
+    if len(mv) < h.total_size:
+        raise Truncated(f"share {h.kind.value} needs {h.total_size} bytes, found {len(mv)}",
+                        needed=h.total_size, found=len(mv))
+    if len(mv) > h.total_size:
+        raise BadParameter(f"{len(mv) - h.total_size} trailing bytes after the "
+                           f"{h.total_size}-byte share {h.kind.value}")
+    if verify:
+        digest = hashlib.blake2b(mv[: -DIGEST_SIZE], digest_size=DIGEST_SIZE).digest()
+        if digest != bytes(mv[-DIGEST_SIZE:]):
+            raise ChecksumMismatch(f"BLAKE2b-128 mismatch: trailer {mv[-DIGEST_SIZE:].hex()}, "
+                                   f"content gives {digest.hex()}")
+    start, nval = h.header_size, h.count * h.channels
+    grid = h.shape + ((h.channels,) if h.channels > 1 else ())
+    if h.value_encoding is ValueEncoding.FLOAT:
+        vals = _view(mv, start, f"<f{h.bit_width // 8}", nval, copy)
+        if not np.isfinite(vals).all():
+            raise BadParameter("SR-MSSS share values must be finite, found NaN or infinity")
+    else:
+        bound, what = h.value_bound()
+        if h.kind is Kind.VOLUME and h.scheme is Scheme.RSS and h.bit_width == 16:
+            vals = _view(mv, start, "<u2", nval, copy)
+            if nval and int(vals.max()) > bound:
+                raise BadParameter(f"share value {int(vals.max())} exceeds {what} = {bound}")
+        else:
+            raw = unpack_values(mv[start : start + h.values_size], h.bit_width, nval,
+                                max_value=bound, what=what)
+            small = h.kind is Kind.VOLUME and h.scheme is Scheme.RSS and h.bit_width < 16
+            vals = raw.astype(np.uint16) if small else raw.view(np.int64)
+    op_at, op = start + h.opacity_offset, None
+    if h.opacity_offset > h.values_size and any(mv[start + h.values_size : op_at]):
+        raise BadParameter("alignment padding before the opacity must be zero")
+    if h.opacity is Opacity.FLOAT32:
+        op = _view(mv, op_at, "<f4", h.count, copy)
+        _in_unit(op, "alpha")
+    elif h.opacity is Opacity.UINT8:
+        op = _view(mv, op_at, "u1", h.count, copy)
+        if h.kind is Kind.VOLUME:
+            op = op.astype(np.float32) / np.float32(255)
+    return h, vals.reshape(grid), None if op is None else op.reshape(h.shape)
+
+
+def decode_share_volume(buf, *, verify: bool = True, copy: bool = False,
+                        max_total_size: int | None = None) -> ShareVolumeFile:
+    """Decode a share volume from bytes, bytearray, memoryview or mmap.
+
+    Args:
+        verify: check the BLAKE2b-128 trailer (on by default; transport integrity only).
+        copy: return own, writable arrays (default: zero-copy views where the layout allows).
+        max_total_size: refuse (TooLarge) an encoding whose header declares more bytes.
+
+    Raises:
+        WireFormatError: any subclass, with what was expected and what was found.
+    """
+    h, vals, op = _decode(buf, Kind.VOLUME, verify, copy, max_total_size)
+    return ShareVolumeFile(header=h, shares=vals, alpha=op)
+
+
+def decode_share_image(buf, *, verify: bool = True, copy: bool = False,
+                       max_total_size: int | None = None) -> ShareImageFile:
+    """Decode a share image; arguments as :func:`decode_share_volume`."""
+    h, vals, op = _decode(buf, Kind.IMAGE, verify, copy, max_total_size)
+    return ShareImageFile(header=h, shares=vals, opacity=op)
+
+
+def decode_share(buf, *, verify: bool = True, copy: bool = False,
+                 max_total_size: int | None = None) -> ShareVolumeFile | ShareImageFile:
+    """Decode either kind, as the header says."""
+    h, vals, op = _decode(buf, None, verify, copy, max_total_size)
+    if h.kind is Kind.VOLUME:
+        return ShareVolumeFile(header=h, shares=vals, alpha=op)
+    return ShareImageFile(header=h, shares=vals, opacity=op)

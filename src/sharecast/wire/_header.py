@@ -1,0 +1,357 @@
+"""The fixed header, its validation, and the size arithmetic shared by encoder and decoder.
+
+Fixed part (48 bytes, little-endian, ``struct`` format ``<6sHBBHHHBBBBH3IHQI``)::
+
+    off size field
+      0   6  magic          b"SHCAST"
+      6   2  version        1
+      8   1  kind           1 share volume, 2 share image
+      9   1  scheme         1 SR-MPVR, 2 SR-MSSS, 3 SR-RSS
+     10   2  x              share index (evaluation point), 1..n
+     12   2  k              reconstruction threshold, 1..n
+     14   2  n              number of shares
+     16   1  channels       3 (MPVR, MSSS) or 1 (RSS)
+     17   1  bit_width      bits per value, 1..64
+     18   1  value_enc      1 packed unsigned integer, 2 IEEE-754 float (raw bits, 32 or 64)
+     19   1  opacity_enc    0 none, 1 uint8, 2 float32
+     20   2  flags          0 (reserved)
+     22  12  dims           volume (nz, ny, nx); image (H, W, 1); each >= 1
+     34   2  param_len      length of the parameter block, <= 4096
+     36   8  payload_len    bytes of payload (must equal the size computed from the fields)
+     44   4  header_crc     CRC32 of bytes 0..43, the parameter block and its padding
+
+then the parameter block (see ``_params``) and zero padding to a multiple of 8 bytes.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import zlib
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+from ._errors import (
+    BadMagic,
+    BadParameter,
+    ChecksumMismatch,
+    TooLarge,
+    Truncated,
+    UnsupportedVersion,
+)
+from ._params import ParamValue, check_id, decode_params, encode_params, need
+
+MAGIC = b"SHCAST"
+VERSION = 1
+FIXED = struct.Struct("<6sHBBHHHBBBBH3IHQI")
+FIXED_SIZE = FIXED.size  # 48
+MAX_PARAM_LEN = 4096
+MAX_HEADER_SIZE = FIXED_SIZE + MAX_PARAM_LEN + 8
+DIGEST_SIZE = 16  # BLAKE2b-128 trailer
+RESERVED = ("volume_id", "view_id", "nonce", "spacing", "origin")
+RSS_SHARE_MAX = 65535  # 26010 + 255 (5 + 25 + 125), DESIGN §1 / paper 6.4.1
+
+
+class Kind(StrEnum):
+    VOLUME = "volume"
+    IMAGE = "image"
+
+
+class Scheme(StrEnum):
+    MPVR = "mpvr"
+    MSSS = "msss"
+    RSS = "rss"
+
+
+class ValueEncoding(StrEnum):
+    UINT = "uint"
+    FLOAT = "float"
+
+
+class Opacity(StrEnum):
+    NONE = "none"
+    UINT8 = "uint8"
+    FLOAT32 = "float32"
+
+
+_CODES: dict[type, list] = {
+    Kind: [None, Kind.VOLUME, Kind.IMAGE],
+    Scheme: [None, Scheme.MPVR, Scheme.MSSS, Scheme.RSS],
+    ValueEncoding: [None, ValueEncoding.UINT, ValueEncoding.FLOAT],
+    Opacity: [Opacity.NONE, Opacity.UINT8, Opacity.FLOAT32],
+}
+_OPACITY_BYTES = {Opacity.NONE: 0, Opacity.UINT8: 1, Opacity.FLOAT32: 4}
+
+
+def _from_code(enum: type, code: int, what: str):
+    table = _CODES[enum]
+    if not 0 <= code < len(table) or table[code] is None:
+        valid = ", ".join(f"{i}={v.value}" for i, v in enumerate(table) if v is not None)
+        raise BadParameter(f"unknown {what} code {code} (expected {valid})")
+    return table[code]
+
+
+def as_enum(enum: type, value: object, what: str):
+    """Coerce a user-supplied string or enum member to ``enum``, with a clear error."""
+    try:
+        return enum(value)
+    except ValueError:
+        raise BadParameter(
+            f"{what} must be one of {[m.value for m in enum]}, found {value!r}"
+        ) from None
+
+
+@dataclass(frozen=True)
+class WireHeader:
+    """Everything the header says, validated, plus the sizes it implies.
+
+    ``shape`` is ``(nz, ny, nx)`` for a volume and ``(H, W)`` for an image; ``params`` holds the
+    public scheme parameters (``q``, ``d``, ``f``, ``g``, ``coef_min``, ...), without the
+    reserved keys, which have their own attributes.
+    """
+
+    kind: Kind
+    scheme: Scheme
+    x: int
+    k: int
+    n: int
+    shape: tuple[int, ...]
+    channels: int
+    bit_width: int
+    value_encoding: ValueEncoding
+    opacity: Opacity
+    volume_id: str
+    params: dict[str, ParamValue] = field(default_factory=dict)
+    view_id: str | None = None
+    nonce: bytes | None = None
+    spacing: tuple[float, float, float] | None = None
+    origin: tuple[float, float, float] | None = None
+    version: int = VERSION
+    header_size: int = 0
+
+    @property
+    def count(self) -> int:
+        """Grid points (voxels or pixels)."""
+        return math.prod(self.shape)
+
+    @property
+    def values_size(self) -> int:
+        """Bytes of packed share values: ``ceil(count * channels * bit_width / 8)``."""
+        return (self.count * self.channels * self.bit_width + 7) // 8
+
+    @property
+    def opacity_offset(self) -> int:
+        """Offset of the opacity bytes inside the payload (float32 is 4-byte aligned)."""
+        pad = (-self.values_size) % 4 if self.opacity is Opacity.FLOAT32 else 0
+        return self.values_size + pad
+
+    @property
+    def payload_size(self) -> int:
+        """Payload bytes: values, alignment padding, opacity."""
+        return self.opacity_offset + self.count * _OPACITY_BYTES[self.opacity]
+
+    @property
+    def total_size(self) -> int:
+        """Whole encoding: header, payload and the 16-byte BLAKE2b trailer."""
+        return self.header_size + self.payload_size + DIGEST_SIZE
+
+    def value_bound(self) -> tuple[int, str]:
+        """Largest valid packed value and its name, e.g. ``(q - 1, "q - 1")``."""
+        full = (1 << self.bit_width) - 1
+        if self.scheme is Scheme.MPVR:
+            return min(full, int(self.params["q"]) - 1), "q - 1"
+        if self.scheme is Scheme.RSS:
+            smax = int(self.params.get("share_max", RSS_SHARE_MAX))
+            if self.kind is Kind.IMAGE:
+                return min(full, smax * 10 ** int(self.params["g"])), "share_max * 10^g"
+            return min(full, smax), "share_max"
+        return full, f"2^{self.bit_width} - 1"
+
+
+def _triple(params: dict, key: str, positive: bool) -> tuple[float, float, float]:
+    val = need(params, key, tuple, "a share volume")
+    if len(val) != 3 or (positive and not all(v > 0 for v in val)):
+        rule = "three positive numbers" if positive else "three numbers"
+        raise BadParameter(f"{key} must be {rule} (x, y, z), found {val}")
+    return val  # type: ignore[return-value]
+
+
+def _check_scheme(h: WireHeader) -> None:
+    """Scheme rules (DESIGN §1): channels, value encoding, width and public parameters."""
+    p, kind, s, b = h.params, h.kind, h.scheme, h.bit_width
+    ctx = f"{s.value} share {kind.value}"
+    want_ch = 1 if s is Scheme.RSS else 3
+    if h.channels != want_ch:
+        raise BadParameter(f"{ctx}: expected {want_ch} channels, found {h.channels}")
+    want_enc = ValueEncoding.FLOAT if (s, kind) == (Scheme.MSSS, Kind.IMAGE) else ValueEncoding.UINT
+    if h.value_encoding is not want_enc:
+        raise BadParameter(f"{ctx}: expected value encoding {want_enc.value}, found "
+                           f"{h.value_encoding.value}")
+    if want_enc is ValueEncoding.FLOAT and b not in (32, 64):
+        raise BadParameter(f"{ctx}: float precision must be 32 or 64 bits, found {b}")
+    if want_enc is ValueEncoding.UINT and not 1 <= b <= 63:
+        raise BadParameter(f"{ctx}: integer shares need 1..63 bits (int64), found {b}")
+    for key in ("d", "f", "g", "share_max", "q"):
+        if key in p and need(p, key, int, ctx) < 0:
+            raise BadParameter(f"{ctx}: parameter {key!r} must be >= 0, found {p[key]}")
+    for key in ("d", "f"):
+        if key in p and p[key] > 18:
+            raise BadParameter(f"{ctx}: {key} must be <= 18, found {p[key]}")
+    if "coef_min" in p or "coef_max" in p:
+        lo, hi = need(p, "coef_min", int, ctx), need(p, "coef_max", int, ctx)
+        if lo > hi:
+            raise BadParameter(f"{ctx}: coef_min {lo} > coef_max {hi}")
+    if s is Scheme.MPVR:
+        q = need(p, "q", int, ctx)
+        if not 2 <= q < 2**63:
+            raise BadParameter(f"{ctx}: q must be in 2..2^63-1 (int64 arithmetic), found {q}")
+        if b != (q - 1).bit_length():
+            raise BadParameter(f"{ctx}: bit width must be ceil(log2 q) = {(q - 1).bit_length()} "
+                               f"for q = {q}, found {b}")
+        if h.n >= q:
+            raise BadParameter(f"{ctx}: n = {h.n} share indices need q > n, found q = {q}")
+        if kind is Kind.IMAGE:
+            need(p, "d", int, ctx)
+            need(p, "f", int, ctx)
+        if "d" in p and "f" in p and q <= 255 * 10 ** (p["d"] + p["f"]):
+            raise BadParameter(f"{ctx}: q = {q} must exceed 255 * 10^(d+f) = "
+                               f"{255 * 10 ** (p['d'] + p['f'])}")
+    if s is Scheme.RSS:
+        smax = p.get("share_max", RSS_SHARE_MAX)
+        if not 1 <= smax < 2**48:
+            raise BadParameter(f"{ctx}: share_max must be in 1..2^48-1, found {smax}")
+        if kind is Kind.IMAGE and need(p, "g", int, ctx) > 14:
+            raise BadParameter(f"{ctx}: g must be <= 14, found {p['g']}")
+
+
+def validate(h: WireHeader) -> WireHeader:
+    """Check every field of ``h`` (used by encoder and decoder alike); return it."""
+    if not 1 <= h.n <= 65535 or not 1 <= h.k <= h.n or not 1 <= h.x <= h.n:
+        raise BadParameter(
+            f"share indices need 1 <= k <= n <= 65535 and 1 <= x <= n, found x={h.x} k={h.k} "
+            f"n={h.n}"
+        )
+    ndim = 3 if h.kind is Kind.VOLUME else 2
+    if len(h.shape) != ndim or not all(1 <= d < 2**32 for d in h.shape):
+        raise BadParameter(f"share {h.kind.value} shape must be {ndim} dimensions in "
+                           f"1..2^32-1, found {h.shape}")
+    want_op = (
+        (Opacity.UINT8, Opacity.FLOAT32) if h.kind is Kind.VOLUME else (Opacity.NONE, Opacity.UINT8)
+    )
+    if h.opacity not in want_op:
+        raise BadParameter(f"share {h.kind.value} opacity must be one of "
+                           f"{[o.value for o in want_op]}, found {h.opacity.value}")
+    check_id(h.volume_id, "volume id")
+    if h.view_id is not None:
+        check_id(h.view_id, "view id")
+    if h.nonce is not None and len(h.nonce) > 64:
+        raise BadParameter(f"nonce must be at most 64 bytes, found {len(h.nonce)}")
+    if (h.kind is Kind.VOLUME) != (h.spacing is not None and h.origin is not None):
+        raise BadParameter("spacing and origin are required for a share volume and "
+                           f"not allowed for a share image, found {h.spacing}, {h.origin}")
+    _check_scheme(h)
+    return h
+
+
+def _split_params(raw: dict[str, ParamValue], kind: Kind) -> dict:
+    """Pull the reserved keys out of a decoded parameter block."""
+    params = {k: v for k, v in raw.items() if k not in RESERVED}
+    out: dict = {"params": params, "volume_id": need(raw, "volume_id", str, "header")}
+    if "view_id" in raw:
+        out["view_id"] = need(raw, "view_id", str, "header")
+    if "nonce" in raw:
+        out["nonce"] = need(raw, "nonce", bytes, "header")
+    if kind is Kind.VOLUME:
+        out["spacing"] = _triple(raw, "spacing", positive=True)
+        out["origin"] = _triple(raw, "origin", positive=False)
+    elif "spacing" in raw or "origin" in raw:
+        raise BadParameter("a share image carries no spacing/origin parameters")
+    return out
+
+
+def build_header(h: WireHeader) -> tuple[WireHeader, bytes]:
+    """Encode ``h`` (after validating it); return the normalised header and its bytes."""
+    check_id(h.volume_id, "volume id")
+    if h.view_id is not None:
+        check_id(h.view_id, "view id")
+    user = dict(h.params)
+    clash = sorted(set(user) & set(RESERVED))
+    if clash:
+        raise BadParameter(f"parameter names {clash} are reserved; pass them as arguments")
+    raw: dict[str, object] = {**user, "volume_id": h.volume_id}
+    for key in ("view_id", "nonce", "spacing", "origin"):
+        if getattr(h, key) is not None:
+            raw[key] = getattr(h, key)
+    block = encode_params(raw)
+    if len(block) > MAX_PARAM_LEN:
+        raise BadParameter(f"parameter block is {len(block)} bytes, at most {MAX_PARAM_LEN}")
+    pad = (-(FIXED_SIZE + len(block))) % 8
+    fields = {f: getattr(h, f) for f in ("kind", "scheme", "x", "k", "n", "shape", "channels",
+                                         "bit_width", "value_encoding", "opacity")}
+    norm = validate(WireHeader(**fields, **_split_params(decode_params(block), h.kind),
+                               header_size=FIXED_SIZE + len(block) + pad))
+    dims = norm.shape if norm.kind is Kind.VOLUME else (*norm.shape, 1)
+    codes = [_CODES[type(e)].index(e) for e in (norm.kind, norm.scheme, norm.value_encoding,
+                                                 norm.opacity)]
+    fixed = FIXED.pack(MAGIC, VERSION, codes[0], codes[1], norm.x, norm.k, norm.n, norm.channels,
+                       norm.bit_width, codes[2], codes[3], 0, *dims, len(block),
+                       norm.payload_size, 0)
+    rest = block + bytes(pad)
+    crc = zlib.crc32(rest, zlib.crc32(fixed[:-4]))
+    return norm, fixed[:-4] + struct.pack("<I", crc) + rest
+
+
+def parse_header(buf, *, max_total_size: int | None = None) -> WireHeader:
+    """Parse and validate the header at the start of ``buf`` (bytes-like; may hold only it).
+
+    Reads at most :data:`MAX_HEADER_SIZE` bytes.  Raises BadMagic, UnsupportedVersion,
+    Truncated (``needed`` = header size), ChecksumMismatch (header CRC32), BadParameter or
+    TooLarge (``total_size`` above ``max_total_size``).
+    """
+    mv = memoryview(buf).cast("B")
+    head = bytes(mv[:8])
+    if head[:6] != MAGIC[: len(head[:6])]:
+        raise BadMagic(f"expected magic {MAGIC!r}, found {head[:6]!r}")
+    if len(head) < 8:
+        raise Truncated(f"header needs {FIXED_SIZE} bytes, found {len(mv)}",
+                        needed=FIXED_SIZE, found=len(mv))
+    version = struct.unpack_from("<H", head, 6)[0]
+    if version != VERSION:
+        raise UnsupportedVersion(f"this code reads wire format version {VERSION}, "
+                                 f"found version {version}")
+    if len(mv) < FIXED_SIZE:
+        raise Truncated(f"header needs {FIXED_SIZE} bytes, found {len(mv)}",
+                        needed=FIXED_SIZE, found=len(mv))
+    (_, _, kind, scheme, x, k, n, channels, width, venc, oenc, flags, d0, d1, d2, plen,
+     payload_len, crc) = FIXED.unpack_from(mv)
+    if plen > MAX_PARAM_LEN:
+        raise BadParameter(f"parameter block length must be <= {MAX_PARAM_LEN}, found {plen}")
+    hsize = FIXED_SIZE + plen + (-(FIXED_SIZE + plen)) % 8
+    if len(mv) < hsize:
+        raise Truncated(f"header needs {hsize} bytes, found {len(mv)}", needed=hsize,
+                        found=len(mv))
+    body = bytes(mv[:hsize])
+    found_crc = zlib.crc32(body[: FIXED_SIZE - 4] + body[FIXED_SIZE:])
+    if found_crc != crc:
+        raise ChecksumMismatch(f"header CRC32 mismatch: header says {crc:#010x}, "
+                               f"bytes give {found_crc:#010x}")
+    if flags != 0:
+        raise BadParameter(f"header flags must be 0 in version {VERSION}, found {flags:#x}")
+    if any(body[FIXED_SIZE + plen:]):
+        raise BadParameter("header padding after the parameter block must be zero")
+    kind_e = _from_code(Kind, kind, "kind")
+    if kind_e is Kind.IMAGE and d2 != 1:
+        raise BadParameter(f"share image dims must be (H, W, 1), found ({d0}, {d1}, {d2})")
+    h = validate(WireHeader(
+        kind=kind_e, scheme=_from_code(Scheme, scheme, "scheme"), x=x, k=k, n=n,
+        shape=(d0, d1, d2) if kind_e is Kind.VOLUME else (d0, d1), channels=channels,
+        bit_width=width, value_encoding=_from_code(ValueEncoding, venc, "value encoding"),
+        opacity=_from_code(Opacity, oenc, "opacity encoding"), version=version,
+        header_size=hsize, **_split_params(decode_params(body[FIXED_SIZE:FIXED_SIZE + plen]),
+                                           kind_e)))
+    if payload_len != h.payload_size:
+        raise BadParameter(f"payload length field says {payload_len} bytes, the header's "
+                           f"shape/width/opacity give {h.payload_size}")
+    if max_total_size is not None and h.total_size > max_total_size:
+        raise TooLarge(f"encoding is {h.total_size} bytes, the limit is {max_total_size}")
+    return h
