@@ -24,7 +24,15 @@ import numpy as np
 from numba import njit, prange
 
 from ..field import addmod, mulmod
-from ._traverse import RAYS_PER_ITEM, cell, corner, interp_alpha, sample_range, skip_to, weights
+from ._traverse import (
+    RAYS_PER_ITEM,
+    corner_index,
+    empty_skip,
+    interp_alpha,
+    locate,
+    sample_range,
+    weights,
+)
 
 
 @njit(parallel=True, cache=True)
@@ -49,6 +57,10 @@ def composite_mod_q(
     ``out_a`` (N,) float64 = 1 − T (identical to the plain renderer's opacity)."""
     nz, ny, nx = alpha.shape
     nch = shares.shape[3]
+    af = alpha.reshape(-1)
+    vf = shares.reshape(-1, nch)
+    sy, sz = np.uint64(nx), np.uint64(nx * ny)
+    inv_step = 1.0 / step
     nrays = ro.shape[0]
     nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
     for item in prange(nitems):
@@ -56,21 +68,20 @@ def composite_mod_q(
         acc = np.zeros(nch, dtype=np.int64)
         for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
             acc[:] = 0
-            ox, oy, oz = ro[r, 0], ro[r, 1], ro[r, 2]
-            dx, dy, dz = rd[r, 0], rd[r, 1], rd[r, 2]
-            i0, i1 = sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step)
+            i0, i1 = sample_range(ro[r, 0], ro[r, 1], ro[r, 2], rd[r, 0], rd[r, 1], rd[r, 2],
+                                  nx, ny, nz, step)
             trans = 1.0
             i = i0
             while i <= i1:
-                t = i * step
-                x0, fx = cell(ox, dx, t, nx)
-                y0, fy = cell(oy, dy, t, ny)
-                z0, fz = cell(oz, dz, t, nz)
-                if skip and bmax[z0 >> shift, y0 >> shift, x0 >> shift] <= 0.0:
-                    i = skip_to(ox, oy, oz, dx, dy, dz, x0, y0, z0, shift, i, step)
-                    continue
+                x0, y0, z0, fx, fy, fz = locate(ro, rd, r, i * step, nx, ny, nz)
+                if skip:
+                    nxt = empty_skip(bmax, shift, ro, rd, r, x0, y0, z0, i, inv_step)
+                    if nxt >= 0:
+                        i = nxt
+                        continue
                 w = weights(fx, fy, fz)
-                a_s = interp_alpha(alpha, x0, y0, z0, w)
+                b = z0 * sz + y0 * sy + x0
+                a_s = interp_alpha(af, b, sy, sz, w)
                 if a_s > 1.0:
                     a_s = 1.0
                 if a_s > 0.0:
@@ -83,12 +94,12 @@ def composite_mod_q(
                             if wide:
                                 for c in range(8):
                                     if dv[c] != 0:
-                                        v = corner(shares, ch, x0, y0, z0, c)
+                                        v = vf[corner_index(b, sy, sz, c), ch]
                                         cs = addmod(cs, mulmod(v, dv[c], q), q)
                                 acc[ch] = addmod(acc[ch], mulmod(cs, o_f, q), q)
                             else:
                                 for c in range(8):
-                                    cs += corner(shares, ch, x0, y0, z0, c) * dv[c]
+                                    cs += vf[corner_index(b, sy, sz, c), ch] * dv[c]
                                 acc[ch] = (acc[ch] + (cs % q) * o_f) % q
                     trans = trans * (1.0 - a_s)
                     if trans < tau:

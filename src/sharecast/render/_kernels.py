@@ -19,11 +19,11 @@ from numba import njit, prange
 
 from ._traverse import (
     RAYS_PER_ITEM,
-    cell,
+    empty_skip,
     interp_alpha,
     interp_channel,
+    locate,
     sample_range,
-    skip_to,
     weights,
 )
 
@@ -45,33 +45,36 @@ def composite_float(
     """Render every ray into ``out_c`` (N, C) float64 and ``out_a`` (N,) float64 = 1 − T."""
     nz, ny, nx = alpha.shape
     nch = colors.shape[3]
+    af = alpha.reshape(-1)
+    cf = colors.reshape(-1, nch)
+    sy, sz = np.uint64(nx), np.uint64(nx * ny)
+    inv_step = 1.0 / step
     nrays = ro.shape[0]
     nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
     for item in prange(nitems):
         acc = np.zeros(nch)
         for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
             acc[:] = 0.0
-            ox, oy, oz = ro[r, 0], ro[r, 1], ro[r, 2]
-            dx, dy, dz = rd[r, 0], rd[r, 1], rd[r, 2]
-            i0, i1 = sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step)
+            i0, i1 = sample_range(ro[r, 0], ro[r, 1], ro[r, 2], rd[r, 0], rd[r, 1], rd[r, 2],
+                                  nx, ny, nz, step)
             trans = 1.0
             i = i0
             while i <= i1:
-                t = i * step
-                x0, fx = cell(ox, dx, t, nx)
-                y0, fy = cell(oy, dy, t, ny)
-                z0, fz = cell(oz, dz, t, nz)
-                if skip and bmax[z0 >> shift, y0 >> shift, x0 >> shift] <= 0.0:
-                    i = skip_to(ox, oy, oz, dx, dy, dz, x0, y0, z0, shift, i, step)
-                    continue
+                x0, y0, z0, fx, fy, fz = locate(ro, rd, r, i * step, nx, ny, nz)
+                if skip:
+                    nxt = empty_skip(bmax, shift, ro, rd, r, x0, y0, z0, i, inv_step)
+                    if nxt >= 0:
+                        i = nxt
+                        continue
                 w = weights(fx, fy, fz)
-                a_s = interp_alpha(alpha, x0, y0, z0, w)
+                b = z0 * sz + y0 * sy + x0
+                a_s = interp_alpha(af, b, sy, sz, w)
                 if a_s > 1.0:
                     a_s = 1.0
                 if a_s > 0.0:
                     o_i = a_s * trans
                     for ch in range(nch):
-                        acc[ch] += o_i * interp_channel(colors, ch, x0, y0, z0, w)
+                        acc[ch] += o_i * interp_channel(cf, ch, b, sy, sz, w)
                     trans = trans * (1.0 - a_s)
                     if trans < tau:
                         break

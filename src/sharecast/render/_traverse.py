@@ -60,46 +60,55 @@ def sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step):
 
 
 @njit(inline="always", cache=True)
-def cell(o: float, d: float, t: float, n: int) -> tuple[int, float]:
-    """Cell index x0 and fraction f of coordinate ``o + t·d`` clamped to [0, n−1]."""
+def cell(o: float, d: float, t: float, n: int):
+    """Cell index x0 (uint64) and fraction f of coordinate ``o + t·d`` clamped to [0, n−1].
+
+    Unsigned indices spare numba's negative-index wraparound checks in the hot loop.
+    """
     p = o + t * d
     if p < 0.0:
         p = 0.0
     elif p > n - 1.0:
         p = n - 1.0
-    i0 = int(p)
-    if i0 > n - 2:
-        i0 = n - 2
-    return i0, p - i0
+    i0 = np.uint64(p)
+    if i0 > np.uint64(n - 2):
+        i0 = np.uint64(n - 2)
+    return i0, p - np.float64(i0)
 
 
 @njit(inline="always", cache=True)
-def block_exit(o: float, d: float, b: int, bsize: int) -> float:
-    """Ray parameter where it leaves block b's slab [b·B, (b+1)·B] along one axis."""
-    if d > 0.0:
-        return ((b + 1) * bsize - o) / d
-    if d < 0.0:
-        return (b * bsize - o) / d
+def inverse(d: float) -> float:
+    """1/d, or 0 for an axis the ray does not move along."""
+    return 1.0 / d if d != 0.0 else 0.0
+
+
+@njit(inline="always", cache=True)
+def block_exit(o: float, inv: float, b: int, bsize: int) -> float:
+    """Ray parameter where it leaves block b's slab [b·B, (b+1)·B] along one axis
+    (``inv`` = 1/d, 0 when the ray does not move along the axis)."""
+    if inv > 0.0:
+        return ((b + 1) * bsize - o) * inv
+    if inv < 0.0:
+        return (b * bsize - o) * inv
     return INF
 
 
 @njit(inline="always", cache=True)
-def skip_to(ox, oy, oz, dx, dy, dz, x0, y0, z0, shift, i, step):
-    """Index of the first sample that may lie outside the current empty block.
+def skip_to(ox, oy, oz, ix, iy, iz, bx, by, bz, bsize, i, inv_step):
+    """Index of the first sample that may lie outside the current empty block (bx, by, bz).
 
     Every sample strictly between ``i`` and the result lies inside the block's box
     (the box is convex and ``(i_next − 1)·step ≤ t_exit − step``), so skipping them
     is exact. Always returns at least ``i + 1``.
     """
-    bsize = 1 << shift
-    te = block_exit(ox, dx, x0 >> shift, bsize)
-    ty = block_exit(oy, dy, y0 >> shift, bsize)
-    tz = block_exit(oz, dz, z0 >> shift, bsize)
+    te = block_exit(ox, ix, np.int64(bx), bsize)
+    ty = block_exit(oy, iy, np.int64(by), bsize)
+    tz = block_exit(oz, iz, np.int64(bz), bsize)
     if ty < te:
         te = ty
     if tz < te:
         te = tz
-    nxt = int(math.floor(te / step))
+    nxt = int(math.floor(te * inv_step))
     if nxt <= i:
         nxt = i + 1
     return nxt
@@ -117,34 +126,67 @@ def weights(fx: float, fy: float, fz: float):
 
 
 @njit(inline="always", cache=True)
-def interp_alpha(a, x0, y0, z0, w) -> float:
-    """A_s = Σ_v D_v A_v over the 8 corners (paper eq. 2), float64, corners in order 0..7."""
-    return (w[0] * a[z0, y0, x0] + w[1] * a[z0, y0, x0 + 1]
-            + w[2] * a[z0, y0 + 1, x0] + w[3] * a[z0, y0 + 1, x0 + 1]
-            + w[4] * a[z0 + 1, y0, x0] + w[5] * a[z0 + 1, y0, x0 + 1]
-            + w[6] * a[z0 + 1, y0 + 1, x0] + w[7] * a[z0 + 1, y0 + 1, x0 + 1])
+def interp_alpha(a, b, sy, sz, w) -> float:
+    """A_s = Σ_v D_v A_v over the 8 corners (paper eq. 2), float64, corners in order 0..7.
+
+    ``a`` is the flattened opacity, ``b`` the linear index of corner 0, ``sy``/``sz``
+    the strides of y and z (all uint64).
+    """
+    one = np.uint64(1)
+    return (w[0] * a[b] + w[1] * a[b + one]
+            + w[2] * a[b + sy] + w[3] * a[b + sy + one]
+            + w[4] * a[b + sz] + w[5] * a[b + sz + one]
+            + w[6] * a[b + sz + sy] + w[7] * a[b + sz + sy + one])
 
 
 @njit(inline="always", cache=True)
-def interp_channel(v, ch, x0, y0, z0, w) -> float:
-    """C_s = Σ_v D_v C_v for one channel (paper eq. 1), float64, corners in order 0..7."""
-    return (w[0] * v[z0, y0, x0, ch] + w[1] * v[z0, y0, x0 + 1, ch]
-            + w[2] * v[z0, y0 + 1, x0, ch] + w[3] * v[z0, y0 + 1, x0 + 1, ch]
-            + w[4] * v[z0 + 1, y0, x0, ch] + w[5] * v[z0 + 1, y0, x0 + 1, ch]
-            + w[6] * v[z0 + 1, y0 + 1, x0, ch] + w[7] * v[z0 + 1, y0 + 1, x0 + 1, ch])
+def interp_channel(v, ch, b, sy, sz, w) -> float:
+    """C_s = Σ_v D_v C_v for one channel (paper eq. 1) of ``v`` flattened to (voxels, C)."""
+    one = np.uint64(1)
+    return (w[0] * v[b, ch] + w[1] * v[b + one, ch]
+            + w[2] * v[b + sy, ch] + w[3] * v[b + sy + one, ch]
+            + w[4] * v[b + sz, ch] + w[5] * v[b + sz + one, ch]
+            + w[6] * v[b + sz + sy, ch] + w[7] * v[b + sz + sy + one, ch])
 
 
 @njit(inline="always", cache=True)
-def corner(v, ch, x0, y0, z0, c):
-    """Value of corner c (= 4·dz + 2·dy + dx) of the cell at (x0, y0, z0), channel ch."""
-    return v[z0 + (c >> 2), y0 + ((c >> 1) & 1), x0 + (c & 1), ch]
+def corner_index(b, sy, sz, c: int):
+    """Linear index of corner c (= 4·dz + 2·dy + dx) of the cell whose corner 0 is b."""
+    k = b
+    if c & 1:
+        k += np.uint64(1)
+    if c & 2:
+        k += sy
+    if c & 4:
+        k += sz
+    return k
+
+
+@njit(inline="always", cache=True)
+def locate(ro, rd, r, t, nx, ny, nz):
+    """Sample position of ray r at parameter t: cell corner (x0, y0, z0) and fractions."""
+    x0, fx = cell(ro[r, 0], rd[r, 0], t, nx)
+    y0, fy = cell(ro[r, 1], rd[r, 1], t, ny)
+    z0, fz = cell(ro[r, 2], rd[r, 2], t, nz)
+    return x0, y0, z0, fx, fy, fz
+
+
+@njit(inline="always", cache=True)
+def empty_skip(bmax, shift, ro, rd, r, x0, y0, z0, i, inv_step) -> int:
+    """−1 if the sample's block may hold opacity, else the next sample index to visit."""
+    ush = np.uint64(shift)
+    bx, by, bz = x0 >> ush, y0 >> ush, z0 >> ush
+    if bmax[bz, by, bx] > 0.0:
+        return -1
+    return skip_to(ro[r, 0], ro[r, 1], ro[r, 2], inverse(rd[r, 0]), inverse(rd[r, 1]),
+                   inverse(rd[r, 2]), bx, by, bz, 1 << shift, i, inv_step)
 
 
 #: Rays per work item of the parallel loops (per-item scratch is allocated once).
 RAYS_PER_ITEM = 64
 
 
-def block_max_opacity(alpha: np.ndarray, shift: int = 3) -> np.ndarray:
+def block_max_opacity(alpha: np.ndarray, shift: int = 4) -> np.ndarray:
     """Block-maximum opacity over cells, float32 ``(⌈(nz−1)/B⌉, ⌈(ny−1)/B⌉, ⌈(nx−1)/B⌉)``.
 
     Block b along an axis covers cells ``b·B … b·B+B−1`` and therefore voxels

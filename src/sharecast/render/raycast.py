@@ -23,7 +23,7 @@ from .rays import Geometry, generate_rays
 #: plain renderer terminates exactly where SR-MPVR does (DESIGN §1).
 DEFAULT_TAU = 0.5e-6
 #: Block edge 2^shift cells of the empty-space-skipping grid.
-DEFAULT_BLOCK_SHIFT = 3
+DEFAULT_BLOCK_SHIFT = 4
 #: Work items (of RAYS_PER_ITEM rays) handed to a worker thread at a time: small,
 #: because ray costs vary a lot across the image.
 ITEM_CHUNK = 4
