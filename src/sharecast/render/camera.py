@@ -121,6 +121,20 @@ def look_at(
     return Camera(eye, target, up, width, height, projection, fov_y, parallel_scale)
 
 
+_AXES = {"+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0),
+         "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)}
+
+
+def orbit_frame(up: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Right-handed frame ``(a, b, u)`` of an orbit: ``u`` the up axis, ``b`` the axis
+    azimuth 0 looks along (+y, or +z when up is ±y), ``a = b × u``."""
+    if up not in _AXES:
+        raise ValueError(f"up must be one of {', '.join(_AXES)}, got {up!r}")
+    u = np.array(_AXES[up])
+    b = np.array((0.0, 0.0, 1.0)) if up in ("+y", "-y") else np.array((0.0, 1.0, 0.0))
+    return np.cross(b, u), b, u
+
+
 def orbit(
     shape_zyx: tuple[int, int, int],
     spacing: tuple[float, float, float] = (1.0, 1.0, 1.0),
@@ -133,28 +147,32 @@ def orbit(
     height: int = 512,
     projection: Projection = "perspective",
     fov_y: float = 30.0,
+    up: str = "+z",
 ) -> Camera:
     """A camera orbiting the volume centre; the whole volume fits the view at ``zoom = 1``.
 
-    Direction from the centre to the eye, with azimuth φ about +z and elevation θ
-    (degrees): ``(cos θ sin φ, −cos θ cos φ, sin θ)`` — azimuth 0 looks along +y,
-    elevation 90 looks down −z. Up is +z (the slice axis: head-up for axial CT
-    stacks), falling back to +y when looking along z. The bounding sphere of the
-    volume box (radius ρ) fits the vertical view: distance ρ / sin(fov/2) / zoom;
-    for parallel projection the half height is ρ / zoom.
+    With the frame ``(a, b, u)`` of :func:`orbit_frame` (for the default ``up = "+z"``:
+    a = +x, b = +y, u = +z), the direction from the centre to the eye for azimuth φ
+    and elevation θ (degrees) is ``cos θ (sin φ·a − cos φ·b) + sin θ·u``: azimuth 0
+    looks along +b, elevation 90 looks down −u. ``up`` is the volume axis shown
+    upwards (``"-z"`` for stacks whose slices run from the top of the head down),
+    falling back to ``b`` when looking along it. The bounding sphere of the volume box
+    (radius ρ) fits the vertical view: distance ρ / sin(fov/2) / zoom; for parallel
+    projection the half height is ρ / zoom.
     """
     if not (math.isfinite(zoom) and zoom > 0):
         raise ValueError(f"zoom must be positive, got {zoom!r}")
     for name, v in (("azimuth", azimuth), ("elevation", elevation)):
         if not math.isfinite(v):
             raise ValueError(f"{name} must be finite, got {v!r}")
+    fa, fb, fu = orbit_frame(up)
     nz, ny, nx = shape_zyx
     ext = np.array([(nx - 1) * spacing[0], (ny - 1) * spacing[1], (nz - 1) * spacing[2]])
     centre = np.asarray(origin, dtype=np.float64) + ext / 2.0
     radius = max(float(np.linalg.norm(ext)) / 2.0, 1e-6)
     az, el = math.radians(azimuth), math.radians(elevation)
-    dvec = np.array([math.cos(el) * math.sin(az), -math.cos(el) * math.cos(az), math.sin(el)])
-    up = (0.0, 0.0, 1.0) if abs(math.cos(el)) > 1e-6 else (0.0, 1.0, 0.0)
+    dvec = math.cos(el) * (math.sin(az) * fa - math.cos(az) * fb) + math.sin(el) * fu
+    upv = fu if abs(math.cos(el)) > 1e-6 else fb
     if projection == "perspective":
         dist = radius / math.sin(math.radians(fov_y) / 2.0) / zoom
         scale = 1.0
@@ -162,4 +180,4 @@ def orbit(
         dist = 2.0 * radius + 1.0
         scale = radius / zoom
     eye = centre + dist * dvec
-    return Camera(tuple(eye), tuple(centre), up, width, height, projection, fov_y, scale)
+    return Camera(tuple(eye), tuple(centre), tuple(upv), width, height, projection, fov_y, scale)
