@@ -219,3 +219,17 @@ def test_a_hu_transfer_function_object_is_mapped_like_its_preset_name():
     np.testing.assert_array_equal(by_name.alpha, by_object.alpha)
     forced = classify(u8, "ct-muscle", mapping="identity")  # uint8 as HU: all soft tissue
     assert not np.array_equal(forced.alpha, by_name.alpha)
+
+
+def test_bool_and_big_endian_data():
+    mask = np.zeros((4, 4, 4), bool)
+    mask[1:3, 1:3, 1:3] = True
+    out = classify(Volume(mask), "ct-bone")  # True → top of the HU window (3000 HU)
+    assert out.alpha[2, 2, 2] == pytest.approx(get_preset("ct-bone").scalar_opacity(3000))
+    big = (np.arange(64, dtype=">u2") * 50).reshape(4, 4, 4)
+    a = classify(Volume(big), "ct-bone")
+    b = classify(Volume(big.astype("<u2")), "ct-bone")
+    np.testing.assert_array_equal(a.rgb, b.rgb)
+    np.testing.assert_array_equal(a.alpha, b.alpha)
+    with pytest.raises(TypeError, match="numeric"):
+        classify(Volume(np.zeros((2, 2, 2), complex)), "ct-bone")

@@ -18,6 +18,7 @@ piecewise-linear functions give at those integers); other dtypes through ``numpy
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -89,11 +90,11 @@ def classify(
     lvec = unit_light(light)
     if slab_voxels < 1:
         raise ValueError(f"slab_voxels must be >= 1, got {slab_voxels}")
+    if volume.data.dtype.kind not in "biuf":
+        raise TypeError(f"volume data must be numeric (bool, int, float), got {volume.data.dtype}")
+    if volume.data.dtype.kind == "b":
+        volume = replace(volume, data=volume.data.view(np.uint8))
     data = volume.data
-    if data.dtype.kind not in "biuf":
-        raise TypeError(f"volume data must be numeric (bool, int, float), got {data.dtype}")
-    if data.dtype.kind == "b":
-        data = data.view(np.uint8)
     f = _resolve(volume, tf, mapping, lesion_range)
     nz, ny, nx = data.shape
     rgb = np.empty((nz, ny, nx, 3), dtype=np.uint8)

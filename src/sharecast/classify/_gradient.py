@@ -131,8 +131,7 @@ def normals(grad: np.ndarray, *, eps: float | None = None) -> np.ndarray:
 
     Args:
         grad: gradient field ``(..., 3)`` (components x, y, z), e.g. from :func:`gradient`.
-        eps: threshold on ``|∇f|``; default ``1e-6 · max |∇f|`` (only exact zeros when the
-            field is zero everywhere).
+        eps: threshold on ``|∇f|``; default ``1e-6 · max |∇f|`` (0 for an all-zero field).
 
     Returns:
         float32 array of ``grad``'s shape.
