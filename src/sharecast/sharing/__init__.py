@@ -1,1 +1,66 @@
-"""sharecast.sharing"""
+"""sharecast.sharing: secret sharing as pure functions over numpy arrays (no I/O).
+
+* ``_shamir``: Shamir (k, n) over GF(q) at x = 1..n (SR-MPVR): split, reconstruct.
+* ``_integer``: Shamir without the modulus (SR-MSSS).
+* ``_ramp``: ramp sharing, t random + l secret coefficients; SR-RSS (3, 4, 5) 16-bit shares.
+* ``_lagrange``: exact Lagrange / Vandermonde coefficients, cached per x-set.
+* ``_robust``: Reed–Solomon style decoding of GF(q) shares: correct and name wrong shares.
+* ``_residual``: residual-based consistency checks for real-valued shares.
+
+Share p (1-based share number, x = p) is row p - 1 of every split's output.
+"""
+
+from ._integer import DEFAULT_COEFF_RANGE, integer_reconstruct, integer_share_bound, integer_split
+from ._lagrange import (
+    apply_rational_rows,
+    exact_lagrange_coefficients,
+    exact_vandermonde_inverse,
+    lagrange_coefficients_at,
+    lagrange_coefficients_at_zero,
+    real_lagrange_coefficients_at,
+    real_lagrange_coefficients_at_zero,
+)
+from ._ramp import (
+    UINT16_MAX,
+    ramp_default_coeff_range,
+    ramp_reconstruct,
+    ramp_share_bound,
+    ramp_split,
+    real_interpolating_coefficients,
+    rss_a0_max,
+    rss_reconstruct,
+    rss_split,
+)
+from ._residual import ResidualCheckResult, real_consistency_check
+from ._robust import RobustDecodeResult, shamir_robust_decode
+from ._shamir import shamir_evaluate, shamir_reconstruct, shamir_split
+
+__all__ = [
+    "DEFAULT_COEFF_RANGE",
+    "UINT16_MAX",
+    "ResidualCheckResult",
+    "RobustDecodeResult",
+    "apply_rational_rows",
+    "exact_lagrange_coefficients",
+    "exact_vandermonde_inverse",
+    "integer_reconstruct",
+    "integer_share_bound",
+    "integer_split",
+    "lagrange_coefficients_at",
+    "lagrange_coefficients_at_zero",
+    "ramp_default_coeff_range",
+    "ramp_reconstruct",
+    "ramp_share_bound",
+    "ramp_split",
+    "real_consistency_check",
+    "real_interpolating_coefficients",
+    "real_lagrange_coefficients_at",
+    "real_lagrange_coefficients_at_zero",
+    "rss_a0_max",
+    "rss_reconstruct",
+    "rss_split",
+    "shamir_evaluate",
+    "shamir_reconstruct",
+    "shamir_robust_decode",
+    "shamir_split",
+]

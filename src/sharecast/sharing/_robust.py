@@ -1,0 +1,257 @@
+"""Error-correcting reconstruction of GF(q) Shamir shares (beyond the paper, DESIGN §1).
+
+m shares of a degree-(k-1) polynomial at distinct x form a Reed–Solomon codeword of length m
+and dimension k (minimum distance m - k + 1).  Per secret value:
+
+* e = floor((m - k) / 2) wrong shares can be corrected: a polynomial of degree < k that agrees
+  with at least m - e shares is unique (two of them would agree on >= m - 2e >= k points).
+* up to m - k wrong shares are always *detected*: the m - (m-k) >= k honest shares fix the
+  true polynomial, so the m shares cannot all be consistent.
+
+Decoder (subset voting, one numba pass over all values): for each value, interpolate from a
+k-subset of the shares (Lagrange coefficients cached, Shoup products), predict the other
+m - k shares and count disagreements; the first subset with <= e disagreements is accepted
+and its disagreeing shares are marked wrong.  Values are handled in blocks; the subset that
+explained most of the previous block is tried first, so a share image that is wrong
+everywhere costs extra subsets in the first block only.  No accepted subset: the value is
+``uncorrectable`` (more than e errors, detected).
+
+What the result guarantees, with E the true number of wrong shares at a value:
+E <= e: the value is correct and exactly the wrong shares are marked.  e < E <= m - k: the
+value is never reported consistent; it is either ``uncorrectable`` or (if the wrong shares
+were chosen to fit another polynomial, which random errors almost never do) ``corrected`` to a
+wrong value.  Corrections are only as trustworthy as the assumption E <= e.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numba
+import numpy as np
+
+from ..field import mulmod_shoup, shoup_precompute
+from ._lagrange import _check_prime, as_xs, lagrange_coefficients_at
+from ._shamir import _as_int_array, lincomb_kernel
+
+__all__ = ["RobustDecodeResult", "shamir_robust_decode"]
+
+
+@dataclass(frozen=True)
+class RobustDecodeResult:
+    """Outcome of ``shamir_robust_decode``.
+
+    values: int64 (...) decoded secrets (where ``uncorrectable``: the plain reconstruction from
+        the first k shares, not to be trusted).
+    wrong_mask: bool (m, ...) share i was found wrong at that value (and corrected around).
+    uncorrectable: bool (...) more than ``max_correctable`` wrong shares detected.
+    xs: share numbers of the m rows, k: threshold.
+    verified: True iff there was redundancy to check (m > k); ``reason`` says why not.
+    """
+
+    values: np.ndarray
+    wrong_mask: np.ndarray
+    uncorrectable: np.ndarray
+    xs: tuple[int, ...]
+    k: int
+    verified: bool
+    reason: str
+
+    @property
+    def max_correctable(self) -> int:
+        """e = floor((m - k) / 2)."""
+        return (len(self.xs) - self.k) // 2
+
+    @property
+    def max_detectable(self) -> int:
+        """m - k: this many wrong shares per value are always detected."""
+        return len(self.xs) - self.k
+
+    @property
+    def wrong_counts(self) -> np.ndarray:
+        """int64 (m,): number of values at which each share was found wrong."""
+        return self.wrong_mask.reshape(len(self.xs), -1).sum(axis=1).astype(np.int64)
+
+    @property
+    def corrected(self) -> np.ndarray:
+        """bool (...): values where at least one share was wrong and was corrected."""
+        return self.wrong_mask.any(axis=0)
+
+    @property
+    def suspect_shares(self) -> tuple[int, ...]:
+        """Share numbers (x) found wrong at one value or more."""
+        return tuple(x for x, c in zip(self.xs, self.wrong_counts, strict=True) if c > 0)
+
+    @property
+    def clean(self) -> bool:
+        """Checked (m > k) and every share consistent at every value."""
+        return self.verified and not self.wrong_mask.any() and not self.uncorrectable.any()
+
+
+_BLOCK = 2048  # values per block: the block's shares (m·B int64) stay in cache
+
+
+@numba.njit(cache=True)
+def _decode_kernel(ys, subsets, others, pc, pp, zc, zp, e, q, values, wrong, uncorr):
+    """Subset-voting decoder.  ys (m, N); subsets (S, k); others (S, m-k);
+    pc/pp (S, m-k, k): Lagrange coefficients (and Shoup constants) predicting share others[s, o]
+    from the shares subsets[s]; zc/zp (S, k): coefficients at 0.  Returns #values out of range.
+
+    Blocks of values are processed share-row by share-row (inner loops stream contiguous
+    memory and vectorise); values not yet explained are compacted and passed to the next
+    subset.  The subset that explained most values of the previous block is tried first."""
+    m, n = ys.shape
+    ns, k = subsets.shape
+    no = others.shape[1]
+    bad = 0
+    last = 0
+    blk = np.empty((m, _BLOCK), dtype=np.int64)
+    idx = np.empty(_BLOCK, dtype=np.int64)
+    acc = np.empty(_BLOCK, dtype=np.int64)
+    dis = np.empty(_BLOCK, dtype=np.int64)
+    flags = np.empty((no, _BLOCK), dtype=np.bool_)
+    for b0 in range(0, n, _BLOCK):
+        npend = min(_BLOCK, n - b0)
+        for i in range(m):
+            for p in range(npend):
+                v = ys[i, b0 + p]
+                if v < 0 or v >= q:
+                    bad += 1  # the caller raises: results for such values are meaningless
+                    v = 0
+                blk[i, p] = v
+        for p in range(npend):
+            idx[p] = b0 + p
+        best_s = last
+        best_n = -1
+        for tt in range(ns):
+            if npend == 0:
+                break
+            if tt == 0:
+                s = last
+            elif tt - 1 < last:
+                s = tt - 1
+            else:
+                s = tt
+            for p in range(npend):
+                dis[p] = 0
+            for o in range(no):
+                for p in range(npend):
+                    acc[p] = 0
+                for t in range(k):
+                    row = subsets[s, t]
+                    c = pc[s, o, t]
+                    cp = pp[s, o, t]
+                    for p in range(npend):
+                        v = acc[p] + mulmod_shoup(blk[row, p], c, cp, q)
+                        if v >= q:
+                            v -= q
+                        acc[p] = v
+                tgt = others[s, o]
+                for p in range(npend):
+                    f = acc[p] != blk[tgt, p]
+                    flags[o, p] = f
+                    dis[p] += f
+            w = 0
+            for p in range(npend):
+                j = idx[p]
+                if dis[p] <= e:
+                    val = np.int64(0)
+                    for t in range(k):
+                        val += mulmod_shoup(blk[subsets[s, t], p], zc[s, t], zp[s, t], q)
+                        if val >= q:
+                            val -= q
+                    values[j] = val
+                    for o in range(no):
+                        if flags[o, p]:
+                            wrong[others[s, o], j] = True
+                else:
+                    if w != p:
+                        for i in range(m):
+                            blk[i, w] = blk[i, p]
+                        idx[w] = j
+                    w += 1
+            if npend - w > best_n:
+                best_n = npend - w
+                best_s = s
+            npend = w
+        last = best_s
+        for p in range(npend):  # no subset explains these: more than e wrong shares
+            j = idx[p]
+            uncorr[j] = True
+            val = np.int64(0)
+            for t in range(k):
+                val += mulmod_shoup(blk[subsets[0, t], p], zc[0, t], zp[0, t], q)
+                if val >= q:
+                    val -= q
+            values[j] = val
+    return bad
+
+
+@lru_cache(maxsize=64)
+def _tables(xs: tuple[int, ...], k: int, q: int):
+    """Subset tables for the decoder (cached per (xs, k, q); treat as read-only)."""
+    m = len(xs)
+    subs = list(itertools.combinations(range(m), k))
+    oth = [[i for i in range(m) if i not in s] for s in subs]
+    ns, no = len(subs), m - k
+    pc = np.zeros((ns, no, k), dtype=np.int64)
+    pp = np.zeros((ns, no, k), dtype=np.uint64)
+    zc = np.zeros((ns, k), dtype=np.int64)
+    zp = np.zeros((ns, k), dtype=np.uint64)
+    for si, (s, o) in enumerate(zip(subs, oth, strict=True)):
+        sx = tuple(xs[i] for i in s)
+        for oi, other in enumerate(o):
+            lam = lagrange_coefficients_at(sx, xs[other], q)
+            pc[si, oi] = lam
+            pp[si, oi] = [shoup_precompute(c, q) for c in lam]
+        lam0 = lagrange_coefficients_at(sx, 0, q)
+        zc[si] = lam0
+        zp[si] = [shoup_precompute(c, q) for c in lam0]
+    sub_arr = np.array(subs, dtype=np.int64).reshape(ns, k)
+    oth_arr = np.array(oth, dtype=np.int64).reshape(ns, no)
+    return sub_arr, oth_arr, pc, pp, zc, zp
+
+
+def shamir_robust_decode(shares: object, xs: object, k: int, q: int) -> RobustDecodeResult:
+    """Reconstruct GF(q) Shamir secrets from m >= k shares (m, ...) at share numbers xs,
+    correcting up to floor((m-k)/2) wrong shares per value and naming them.
+
+    m = k: nothing can be checked; the plain reconstruction is returned with verified False.
+    Share values outside [0, q) raise ValueError (a malformed share, not a tampered value).
+    """
+    q = _check_prime(int(q))
+    x = as_xs(xs)
+    m = len(x)
+    k = int(k)
+    if not 1 <= k <= m:
+        raise ValueError(f"need 1 <= k <= number of shares ({m}), got k={k}")
+    y = _as_int_array(shares, "shares")
+    if y.ndim < 1 or y.shape[0] != m:
+        raise ValueError(f"shares must have shape ({m}, ...) for xs = {x}, got {y.shape}")
+    shape = y.shape[1:]
+    y2 = y.reshape(m, -1)
+    values = np.empty(y2.shape[1], dtype=np.int64)
+    wrong = np.zeros(y2.shape, dtype=bool)
+    uncorr = np.zeros(y2.shape[1], dtype=bool)
+    if m == k:
+        lam = lagrange_coefficients_at(x, 0, q)
+        bad = lincomb_kernel(y2, np.array(lam, dtype=np.int64),
+                             np.array([shoup_precompute(c, q) for c in lam], dtype=np.uint64),
+                             np.int64(q), values)
+        reason = (f"only k = {k} shares: no redundancy, a wrong share cannot be detected "
+                  f"(need more than k shares, section 7.1.2)")
+        verified = False
+    else:
+        bad = _decode_kernel(y2, *_tables(x, k, q), np.int64((m - k) // 2), np.int64(q),
+                             values, wrong, uncorr)
+        e = (m - k) // 2
+        reason = (f"{m} shares, k = {k}: corrects {e} and detects {m - k} wrong share(s) "
+                  f"per value")
+        verified = True
+    if bad:
+        raise ValueError(f"{bad} share value(s) outside [0, q): not shares of GF({q})")
+    return RobustDecodeResult(values=values.reshape(shape), wrong_mask=wrong.reshape((m,) + shape),
+                              uncorrectable=uncorr.reshape(shape), xs=x, k=k,
+                              verified=verified, reason=reason)
