@@ -62,10 +62,10 @@ def _fg(ds: Any, frame: int, seq: str, attr: str) -> Any:
     for groups, idx in (("PerFrameFunctionalGroupsSequence", frame),
                         ("SharedFunctionalGroupsSequence", 0)):
         g = ds.get(groups)
-        if g is not None and len(g) > idx and seq in g[idx] and len(g[idx][seq]) > 0:
-            item = g[idx][seq][0]
-            if attr in item:
-                return item.get(attr)
+        if g is not None and len(g) > idx:
+            items = getattr(g[idx], seq, None)
+            if items and attr in items[0]:
+                return items[0].get(attr)
     return ds.get(attr)
 
 
@@ -180,8 +180,8 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
                                found="neither")
     dup = np.nonzero(np.diff(key) <= (1e-4 if meta["ordered_by"] != "InstanceNumber" else 0))[0]
     if dup.size:
-        raise DicomSeriesError(where, f"{dup.size + 1}+ slices share one {meta['ordered_by']} "
-                               "(several echoes, phases or acquisitions?)",
+        raise DicomSeriesError(where, f"{dup.size} pair(s) of slices share one "
+                               f"{meta['ordered_by']} (several echoes, phases or acquisitions?)",
                                expected="distinct slice positions", found=float(key[dup[0]]))
     ordered = [slices[i] for i in order]
     if meta["ordered_by"] == "ImagePositionPatient" and len(ordered) > 1:

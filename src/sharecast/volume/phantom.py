@@ -125,7 +125,13 @@ def shepp_logan_phantom(size: int | tuple[int, int, int] = 128, *, lesion: bool 
         ``units="HU"``, ``lesion_range``, ``lesion_center_xyz`` (mm), ``lesion_center_ijk``,
         ``lesion_semi_axes_mm``, ``lesion_voxels`` and ``tissues`` (name -> HU).
     """
-    dims = (size, size, size) if isinstance(size, int | np.integer) else tuple(size)
+    if isinstance(size, int | np.integer):
+        dims: tuple[Any, ...] = (size, size, size)
+    else:
+        try:
+            dims = tuple(size)
+        except TypeError:
+            dims = ()
     if len(dims) != 3 or not all(isinstance(n, int | np.integer) and n >= 16 for n in dims):
         raise ValueError(f"size must be an int >= 16 or three such ints (nx, ny, nz), got {size!r}")
     if not (math.isfinite(field_of_view) and field_of_view > 0):

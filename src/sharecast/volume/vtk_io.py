@@ -77,6 +77,8 @@ def read_vtk(path: PathLike) -> Volume:
         while True:
             line_start = f.tell()
             raw = f.readline()
+            if not raw and scalars is not None:
+                break  # nothing after SCALARS: an empty payload, reported below
             if not raw:
                 raise TruncatedFileError(p, "header ends before the scalar data",
                                          expected="SCALARS name type", found="end of file")
