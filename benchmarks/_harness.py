@@ -227,12 +227,16 @@ def print_table(cmp: Comparison, title: str = "", *, file=None, plain: bool = Fa
         except ImportError:  # pragma: no cover - rich is a project dependency
             plain = True
     if not plain:
-        tab = Table(title=title or None, caption=caption)
+        tab = Table()
         for i, h in enumerate(HEADERS):
             tab.add_column(h, justify="left" if i == 0 else "right")
         for r in rows:
             tab.add_row(*r)
-        Console(file=file, width=120).print(tab)
+        con = Console(file=file, width=120, highlight=False)
+        if title:
+            con.print(title, markup=False)
+        con.print(tab)
+        con.print(caption, markup=False)
         return
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(HEADERS)]
 

@@ -195,3 +195,14 @@ def test_peak_rss_child_result_and_error():
     assert out == 5 and mem.peak >= 0
     with pytest.raises(RuntimeError, match="ValueError"):
         H.peak_rss_child(int, "not a number")
+
+
+def test_run_all_discovers_modules_with_main(tmp_path):
+    run_all = importlib.import_module("run_all")
+    (tmp_path / "alpha.py").write_text("def main(argv=None):\n    return 0\n")
+    (tmp_path / "beta.py").write_text("def helper():\n    pass\n")  # no main(): not a benchmark
+    (tmp_path / "_private.py").write_text("def main(argv=None):\n    return 0\n")
+    (tmp_path / "run_all.py").write_text("def main(argv=None):\n    return 0\n")
+    (tmp_path / "gamma.py").write_text("class X:\n    def main(self):\n        pass\n")
+    assert run_all.discover(tmp_path) == ["alpha"]
+    assert "render_vs_vtk" in run_all.discover()

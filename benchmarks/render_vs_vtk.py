@@ -1,0 +1,451 @@
+"""sharecast's plain renderer against VTK's ``vtkFixedPointVolumeRayCastMapper``.
+
+Both renderers get **the same pre-classified volume** (RGB = sharecast's shaded colour C_v,
+opacity A_v), the same world step, the same camera and the same image size, and run
+alternately (VTK, sharecast, VTK, …; median of ``--runs`` rounds after a warm-up that also
+compiles the numba kernel). Printed: ms per frame of each, the ratio sharecast / VTK (below
+1: sharecast is faster) and the mean absolute difference of the two images (0..255 scale)
+as a check that they show the same thing. Images go to ``benchmarks/out/``.
+
+VTK side (CPU ray casting; the render window only displays the finished image):
+
+* headless through EGL (``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow``, set before vtk is
+  imported; set it to ``vtkOSOpenGLRenderWindow`` yourself to use OSMesa), off-screen;
+* input: a 4-component ``unsigned char`` ``vtkImageData`` (R, G, B = C_v, A = round(255·A_v))
+  with ``IndependentComponentsOff``: the mapper uses RGB directly and the 4th component
+  through the scalar opacity function, here the identity ramp 0..255 → 0..1; shading off
+  (the colours are already shaded), linear interpolation;
+* sample distance = sharecast's step, ``ScalarOpacityUnitDistance`` = step (so VTK's opacity
+  correction ``1 − (1 − a)^(step / unit)`` is the identity, as in sharecast), auto-adjust off,
+  image sample distance 1, no geometry intermixing, ``--threads`` threads;
+* the space-leaping volume is built single-threaded at set-up (a VTK bug with dependent
+  components and several threads skips whole regions: :meth:`VtkRenderer._build_space_leaping`);
+* camera: position = eye, focal point = target, view up, view angle = fov_y (vertical), a
+  clipping range enclosing the whole volume; black background. Only ``Render()`` is timed.
+
+sharecast side: ``sharecast.render.render(rgba, camera, step=…, prepared=…)``, the
+:class:`~sharecast.render.PreparedOpacity` (opacity and skipping grid) built once, outside
+the timing, as a datacenter does per volume; numba limited to ``--threads`` threads.
+
+The RGBA volume comes from ``sharecast.volume.load_volume`` + ``sharecast.classify.classify``
+(bonsai: a data-unit transfer function defined here, CT head: the ``ct-bone`` preset, both
+Phong-shaded). If those packages cannot be imported (they are being built), a numpy reader
+and an unshaded ramp transfer function stand in, and the output says so.
+
+``--profile`` adds sharecast variants to the same alternation (no skipping, VTK's
+termination threshold, half the samples, one thread) to show where the time goes.
+"""
+
+from __future__ import annotations
+
+import gzip
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")  # before vtk import
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _harness import OUT_DIR, common_parser, compare, dump_json, print_table  # noqa: E402
+
+#: VTK's fixed-point mapper works in 15-bit fixed point: a ray stops once its remaining
+#: transparency rounds to 0, i.e. T < 2^-15 (used by the ``--profile`` variant only).
+VTK_TAU = 2.0**-15
+
+# Bonsai (uint8): leaves green and translucent, trunk brown, pot opaque grey. Data units.
+BONSAI_COLOR = (
+    (0.0, 0.10, 0.35, 0.10), (50.0, 0.20, 0.60, 0.15), (90.0, 0.35, 0.70, 0.20),
+    (120.0, 0.55, 0.35, 0.15), (200.0, 0.80, 0.60, 0.40), (255.0, 0.90, 0.90, 0.85),
+)
+BONSAI_OPACITY = ((0.0, 0.0), (40.0, 0.0), (60.0, 0.08), (100.0, 0.3), (140.0, 0.7), (255.0, 0.9))
+# CT head fallback ramp (raw values 0..3272, bone from about 1100 upwards).
+CTHEAD_COLOR = ((0.0, 0.9, 0.6, 0.5), (1100.0, 0.95, 0.85, 0.7), (3272.0, 1.0, 1.0, 0.95))
+CTHEAD_OPACITY = ((0.0, 0.0), (1000.0, 0.0), (1400.0, 0.4), (3272.0, 0.8))
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """A shared data set and how to classify it."""
+
+    name: str
+    file: str  # relative to the data folder
+    dims: tuple[int, int, int]  # x, y, z
+    dtype: str  # numpy dtype string, byte order included
+    spacing: tuple[float, float, float]
+    fallback_tf: tuple[tuple, tuple]  # (colour points, opacity points), data units
+    azimuth: float = 30.0
+    elevation: float = 15.0
+    up_axis: str = "z"  # the data set's "up" axis in the volume frame (see view_camera)
+
+
+DATASETS: dict[str, Dataset] = {
+    "bonsai": Dataset("bonsai", "bonsai/bonsai_256x256x256_uint8.raw.gz", (256, 256, 256), "u1",
+                      (1.0, 1.0, 1.0), (BONSAI_COLOR, BONSAI_OPACITY), azimuth=60.0,
+                      elevation=15.0, up_axis="y"),
+    "cthead": Dataset("cthead", "cthead/cthead_256x256x113_uint16_be.raw.gz", (256, 256, 113),
+                      ">u2", (1.0, 1.0, 2.0), (CTHEAD_COLOR, CTHEAD_OPACITY), azimuth=300.0,
+                      elevation=10.0, up_axis="-z"),  # slice 0 is the top of the head
+}
+
+
+@dataclass(frozen=True)
+class PlainRGBA:
+    """Stand-in for ``sharecast.classify.RGBAVolume`` while that package cannot be imported."""
+
+    rgb: np.ndarray
+    alpha: np.ndarray
+    spacing: tuple[float, float, float]
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def _tf_for(ds: Dataset):
+    from sharecast.classify import TransferFunction
+
+    if ds.name == "cthead":
+        return "ct-bone"
+    return TransferFunction(color=BONSAI_COLOR, opacity=BONSAI_OPACITY, units="data",
+                            name="bonsai-bench")
+
+
+def load_rgba(ds: Dataset, path: Path):
+    """The pre-classified volume and a description of how it was made."""
+    try:
+        from sharecast.classify import classify
+        from sharecast.volume import load_volume
+    except ImportError as exc:
+        how = (f"FALLBACK numpy reader + unshaded ramp transfer function "
+               f"(sharecast.volume/classify not importable: {exc})")
+    else:
+        vol = load_volume(path, spacing=ds.spacing)
+        tf = _tf_for(ds)
+        rgba = classify(vol, tf)
+        return rgba, f"sharecast.classify.classify(load_volume(...), {getattr(tf, 'name', tf)!r})"
+    raw = gzip.open(path).read() if path.suffix == ".gz" else path.read_bytes()
+    nx, ny, nz = ds.dims
+    data = np.frombuffer(raw, dtype=ds.dtype).reshape(nz, ny, nx).astype(np.float64)
+    cpts, opts = (np.asarray(p, dtype=np.float64) for p in ds.fallback_tf)
+    rgb = np.empty((nz, ny, nx, 3), dtype=np.uint8)
+    for c in range(3):
+        rgb[..., c] = np.floor(255.0 * np.interp(data, cpts[:, 0], cpts[:, c + 1]) + 0.5)
+    alpha = np.interp(data, opts[:, 0], opts[:, 1]).astype(np.float32)
+    return PlainRGBA(rgb, alpha, ds.spacing), how
+
+
+def view_camera(ds: Dataset, rgba, size: int):
+    """The benchmark view: :func:`sharecast.render.orbit` about the axis ``ds.up_axis``.
+
+    For ``up_axis = "z"`` this is ``orbit`` itself. For another axis u (``"x"``, ``"y"``,
+    ``"-z"``, …) the same rule is applied in the right-handed frame (e1, e2, u) — (x, y, z)
+    for u = z, (y, z, x) for u = x, (z, x, y) for u = y, e1 and e2 swapped for −u: direction
+    to the eye ``cos θ (sin φ e1 − cos φ e2) + sin θ u``, distance ``ρ / sin(fov/2)`` (the
+    bounding sphere fills the view), view up = u.
+    """
+    import math
+
+    from sharecast.render import look_at, orbit
+
+    shape, sp, org = rgba.alpha.shape, rgba.spacing, rgba.origin
+    if ds.up_axis == "z":
+        return orbit(shape, sp, org, azimuth=ds.azimuth, elevation=ds.elevation, width=size,
+                     height=size)
+    axis = ds.up_axis.lstrip("+-")
+    i1, i2, iu = {"x": (1, 2, 0), "y": (2, 0, 1), "z": (0, 1, 2)}[axis]
+    e1, e2, u = (np.eye(3)[i] for i in (i1, i2, iu))
+    if ds.up_axis.startswith("-"):
+        e1, e2, u = e2, e1, -u
+    nz, ny, nx = shape
+    ext = np.array([nx - 1, ny - 1, nz - 1]) * np.asarray(sp)
+    centre = np.asarray(org) + ext / 2.0
+    fov = 30.0
+    dist = float(np.linalg.norm(ext)) / 2.0 / math.sin(math.radians(fov) / 2.0)
+    az, el = math.radians(ds.azimuth), math.radians(ds.elevation)
+    dvec = math.cos(el) * (math.sin(az) * e1 - math.cos(az) * e2) + math.sin(el) * u
+    return look_at(tuple(centre + dist * dvec), tuple(centre), tuple(u), width=size,
+                   height=size, fov_y=fov)
+
+
+# ----------------------------------------------------------------------------- renderers
+
+
+class SharecastRenderer:
+    """``render()`` of one pre-classified volume and camera; keeps the last image."""
+
+    def __init__(self, rgba, camera, step: float, *, tau: float | None = None,
+                 skip: bool = True, prepared=None) -> None:
+        from sharecast.render import DEFAULT_TAU, Geometry, PreparedOpacity
+
+        self.rgba, self.camera, self.step = rgba, camera, step
+        self.tau = DEFAULT_TAU if tau is None else tau
+        self.skip = skip
+        self.prepared = prepared or PreparedOpacity.build(rgba.alpha, Geometry.of(rgba))
+        self.last = None
+
+    def __call__(self) -> None:
+        from sharecast.render import render
+
+        self.last = render(self.rgba, self.camera, step=self.step, tau=self.tau,
+                           skip=self.skip, prepared=self.prepared)
+
+    def image(self) -> np.ndarray:
+        """Visible colour over black: ⌊C⌋, uint8 (H, W, 3), row 0 at the top."""
+        if self.last is None:
+            self()
+        return self.last.rgb
+
+
+def _clipping_range(camera, rgba) -> tuple[float, float]:
+    """Near/far distances along the view direction that enclose the whole volume box."""
+    nz, ny, nx = rgba.alpha.shape
+    lo = np.asarray(rgba.origin, dtype=np.float64)
+    ext = np.array([nx - 1, ny - 1, nz - 1]) * np.asarray(rgba.spacing)
+    corners = lo + ext * np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+    f, _, _ = camera.basis()
+    depth = (corners - np.asarray(camera.eye)) @ f
+    dmax = float(depth.max())
+    near = max(float(depth.min()) * 0.5, dmax * 1e-4)
+    return near, dmax * 1.05 + 1.0
+
+
+class VtkRenderer:
+    """The fixed-point CPU ray caster on a dependent 4-component uchar volume, off-screen."""
+
+    def __init__(self, rgba, camera, step: float, threads: int) -> None:
+        import vtk
+        from vtkmodules.util import numpy_support
+
+        self.vtk = vtk
+        nz, ny, nx = rgba.alpha.shape
+        rgba4 = np.empty((nz, ny, nx, 4), dtype=np.uint8)
+        rgba4[..., :3] = rgba.rgb
+        rgba4[..., 3] = np.clip(np.round(255.0 * rgba.alpha), 0, 255).astype(np.uint8)
+        img = vtk.vtkImageData()
+        img.SetDimensions(nx, ny, nz)  # VTK points: x fastest, as our [z, y, x] C order
+        img.SetSpacing(*rgba.spacing)
+        img.SetOrigin(*rgba.origin)
+        arr = numpy_support.numpy_to_vtk(rgba4.reshape(-1, 4), deep=True,
+                                         array_type=vtk.VTK_UNSIGNED_CHAR)
+        arr.SetName("rgba")
+        img.GetPointData().SetScalars(arr)
+        del rgba4
+
+        mapper = vtk.vtkFixedPointVolumeRayCastMapper()
+        mapper.SetInputData(img)
+        mapper.SetBlendModeToComposite()
+        mapper.AutoAdjustSampleDistancesOff()
+        mapper.LockSampleDistanceToInputSpacingOff()
+        mapper.SetSampleDistance(step)
+        mapper.SetInteractiveSampleDistance(step)
+        mapper.SetImageSampleDistance(1.0)
+        mapper.IntermixIntersectingGeometryOff()
+        mapper.SetNumberOfThreads(threads)
+
+        prop = vtk.vtkVolumeProperty()
+        prop.IndependentComponentsOff()
+        prop.ShadeOff()
+        prop.SetInterpolationTypeToLinear()
+        ramp = vtk.vtkPiecewiseFunction()
+        ramp.AddPoint(0.0, 0.0)
+        ramp.AddPoint(255.0, 1.0)
+        prop.SetScalarOpacity(ramp)
+        prop.SetScalarOpacityUnitDistance(step)
+
+        volume = vtk.vtkVolume()
+        volume.SetMapper(mapper)
+        volume.SetProperty(prop)
+
+        ren = vtk.vtkRenderer()
+        ren.SetBackground(0.0, 0.0, 0.0)
+        ren.AddVolume(volume)
+        win = vtk.vtkRenderWindow()
+        win.SetOffScreenRendering(1)
+        win.SetMultiSamples(0)
+        win.AddRenderer(ren)
+        win.SetSize(camera.width, camera.height)
+
+        cam = ren.GetActiveCamera()
+        cam.SetPosition(*camera.eye)
+        cam.SetFocalPoint(*camera.target)
+        cam.SetViewUp(*camera.up)
+        if camera.projection == "parallel":
+            cam.ParallelProjectionOn()
+            cam.SetParallelScale(camera.parallel_scale)
+        else:
+            cam.ParallelProjectionOff()
+            cam.SetViewAngle(camera.fov_y)
+        cam.SetClippingRange(*_clipping_range(camera, rgba))
+
+        self.mapper, self.renderer, self.window, self.camera_obj = mapper, ren, win, cam
+        self.keep = (img, arr, prop, ramp, volume)  # VTK objects stay alive with us
+        self.size = (camera.width, camera.height)
+        self._build_space_leaping()
+
+    def _build_space_leaping(self) -> None:
+        """First render with one thread, so VTK's space-leaping min-max volume is right.
+
+        VTK's ``vtkVolumeRayCastSpaceLeapingImageFilter`` offsets its input pointer for a
+        thread's sub-extent by ``nComponents`` (1 for dependent components) instead of the
+        4 components per voxel, so with several threads the blocks of all but the first
+        piece get the min/max opacity of the wrong voxels and whole regions are skipped
+        (seen here as a hole through the bonsai's pot). The volume is built once per input
+        and reused, so building it single-threaded costs nothing in the timed renders,
+        which use all the mapper's threads.
+        """
+        mt = self.vtk.vtkMultiThreader
+        old = mt.GetGlobalMaximumNumberOfThreads()
+        mt.SetGlobalMaximumNumberOfThreads(1)
+        try:
+            self.window.Render()
+        finally:
+            mt.SetGlobalMaximumNumberOfThreads(old)
+
+    def __call__(self) -> None:
+        self.window.Render()
+
+    def image(self) -> np.ndarray:
+        """The displayed image over black, uint8 (H, W, 3), row 0 at the top."""
+        from vtkmodules.util import numpy_support
+
+        grab = self.vtk.vtkWindowToImageFilter()
+        grab.SetInput(self.window)
+        grab.SetInputBufferTypeToRGB()
+        grab.ReadFrontBufferOff()
+        grab.ShouldRerenderOff()  # read the last rendered frame, do not render again
+        grab.Update()
+        out = grab.GetOutput()
+        w, h = out.GetDimensions()[:2]
+        a = numpy_support.vtk_to_numpy(out.GetPointData().GetScalars()).reshape(h, w, -1)
+        return np.ascontiguousarray(a[::-1, :, :3])  # VTK's row 0 is the bottom
+
+
+def window_kind() -> str:
+    import vtk
+
+    return type(vtk.vtkRenderWindow()).__name__
+
+
+# ----------------------------------------------------------------------------- images
+
+
+def image_difference(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
+    """Mean / max absolute difference (0..255) and the share of pixels off by more than 16."""
+    d = np.abs(a.astype(np.int16) - b.astype(np.int16))
+    return {"mean_abs_diff": float(d.mean()), "max_abs_diff": float(d.max()),
+            "frac_pixels_over_16": float((d.max(axis=-1) > 16).mean())}
+
+
+def save_side_by_side(path: Path, images: dict[str, np.ndarray]) -> Path:
+    """Images in a row with their names above; ``|a − b|·4`` of the first two last."""
+    from PIL import Image, ImageDraw
+
+    names = list(images)
+    tiles = [images[n] for n in names]
+    if len(tiles) >= 2:
+        diff = np.abs(tiles[0].astype(np.int16) - tiles[1].astype(np.int16)) * 4
+        tiles.append(np.clip(diff, 0, 255).astype(np.uint8))
+        names.append(f"|{names[0]} - {names[1]}| x4")
+    h, w = tiles[0].shape[:2]
+    pad = 18
+    canvas = Image.new("RGB", (w * len(tiles), h + pad), (40, 40, 40))
+    draw = ImageDraw.Draw(canvas)
+    for i, (n, t) in enumerate(zip(names, tiles, strict=True)):
+        canvas.paste(Image.fromarray(t, "RGB"), (i * w, pad))
+        draw.text((i * w + 4, 3), n, fill=(230, 230, 230))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    canvas.save(path)
+    return path
+
+
+# ----------------------------------------------------------------------------- main
+
+
+def bench_dataset(ds: Dataset, args) -> dict | None:
+    import numba
+
+    path = Path(args.data) / ds.file
+    if not path.exists():
+        print(f"[{ds.name}] SKIPPED: data file not found: {path} (use --data DIR)")
+        return None
+    rgba, how = load_rgba(ds, path)
+    size = args.size
+    camera = view_camera(ds, rgba, size)
+    step = float(args.step) if args.step else float(min(rgba.spacing))
+    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+
+    sc = SharecastRenderer(rgba, camera, step)
+    vt = VtkRenderer(rgba, camera, step, args.threads)
+    vtk_setup_image = vt.image()  # rendered single-threaded by _build_space_leaping
+    cands: dict[str, Callable[[], None]] = {"vtk": vt, "sharecast": sc}
+    if args.profile:
+        prep = sc.prepared
+        cands["sc-noskip"] = SharecastRenderer(rgba, camera, step, skip=False, prepared=prep)
+        cands["sc-tau=2^-15"] = SharecastRenderer(rgba, camera, step, tau=VTK_TAU, prepared=prep)
+        cands["sc-step*2"] = SharecastRenderer(rgba, camera, 2 * step, prepared=prep)
+
+        single = SharecastRenderer(rgba, camera, step, prepared=prep)
+
+        def one_thread() -> None:
+            numba.set_num_threads(1)
+            try:
+                single()
+            finally:
+                numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+
+        cands["sc-1thread"] = one_thread
+
+    runs = args.runs or (3 if args.quick else 7)
+    title = (f"{ds.name} {rgba.alpha.shape[::-1]} spacing {tuple(rgba.spacing)}: "
+             f"{size}x{size}, step {step:g}, {args.threads} threads")
+    print(f"[{ds.name}] volume: {how}")
+    print(f"[{ds.name}] VTK: vtkFixedPointVolumeRayCastMapper, {window_kind()}, "
+          f"dependent 4-component uchar RGBA (pre-classified), shading off")
+    cmp = compare(cands, runs=runs, warmup=max(1, args.warmup),
+                  meta={"dataset": ds.name, "step": step, "size": size})
+    print_table(cmp, title)
+    ratio = cmp["sharecast"].ratio
+    vtk_drift = image_difference(vtk_setup_image, vt.image())["max_abs_diff"]
+    if vtk_drift > 0:
+        print(f"[{ds.name}] WARNING: VTK's timed frames differ from its single-threaded set-up "
+              f"frame (max {vtk_drift:.0f}): its space-leaping volume was rebuilt")
+    diff = image_difference(sc.image(), vt.image())
+    png = save_side_by_side(OUT_DIR / f"render_vs_vtk_{ds.name}.png",
+                            {"sharecast": sc.image(), "vtk": vt.image()})
+    print(f"[{ds.name}] sharecast {cmp['sharecast'].median * 1e3:.1f} ms/frame, "
+          f"VTK {cmp['vtk'].median * 1e3:.1f} ms/frame, ratio sharecast/VTK {ratio:.3f} "
+          f"({'meets' if ratio <= 1.0 else 'misses'} the target <= 1.0)")
+    print(f"[{ds.name}] image check: mean |sharecast - VTK| = {diff['mean_abs_diff']:.2f} "
+          f"(max {diff['max_abs_diff']:.0f}, {100 * diff['frac_pixels_over_16']:.2f}% of pixels "
+          f"off by > 16); images: {png}")
+    return {"comparison": cmp, "ratio_sharecast_vtk": ratio, "image": diff, "volume": how,
+            "vtk_window": window_kind(),
+            "vtk_frame_drift": vtk_drift, "camera": camera.to_dict(), "png": str(png),
+            "threads": args.threads}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = common_parser(__doc__.splitlines()[0])
+    p.add_argument("--datasets", nargs="+", default=list(DATASETS), choices=list(DATASETS))
+    p.add_argument("--size", type=int, default=None, help="image width = height (default 512)")
+    p.add_argument("--step", type=float, default=None,
+                   help="world step (default: the smallest spacing)")
+    p.add_argument("--threads", type=int, default=2, help="threads for both renderers")
+    p.add_argument("--profile", action="store_true",
+                   help="add sharecast variants (no skipping, tau 2^-15, step x2, 1 thread)")
+    args = p.parse_args(argv)
+    if args.size is None:
+        args.size = 256 if args.quick else 512
+    results = {}
+    for name in args.datasets:
+        r = bench_dataset(DATASETS[name], args)
+        if r is not None:
+            results[name] = r
+    if args.json:
+        print(f"figures written to {dump_json(args.json, results)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
