@@ -136,7 +136,7 @@ def _in_unit(a: np.ndarray, what: str) -> None:
     bad = ~((a >= 0) & (a <= 1))
     if bad.any():
         i = int(np.argmax(bad.reshape(-1)))
-        raise BadParameter(f"{what} must be finite and in [0, 1], found {a.reshape(-1)[i]} "
+        raise BadParameter(f"{what} must be finite and in [0, 1], found {float(a.reshape(-1)[i])} "
                            f"at flat index {i}")
 
 
@@ -147,8 +147,9 @@ def _alpha_u8(alpha: np.ndarray) -> np.ndarray:
     bad = back.view(np.uint32) != alpha.view(np.uint32)
     if bad.any():
         i = int(np.argmax(bad.reshape(-1)))
+        found = float(alpha.reshape(-1)[i])
         raise BadParameter(f"opacity='uint8' needs every alpha to be a float32 k/255; alpha at "
-                           f"flat index {i} is {alpha.reshape(-1)[i]!r}; use opacity='float32'")
+                           f"flat index {i} is {found!r}; use opacity='float32'")
     return u8
 
 
@@ -174,9 +175,11 @@ def _parts(header: WireHeader, values: np.ndarray, opacity: np.ndarray | None) -
     return parts
 
 
-def volume_parts(shares, alpha, *, scheme, x, k, n, volume_id, params=None,
-                 spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), bit_width=None,
-                 opacity="float32") -> list:
+def volume_parts(shares: np.ndarray, alpha: np.ndarray, *, scheme: Scheme | str, x: int, k: int,
+                 n: int, volume_id: str, params: Mapping[str, object] | None = None,
+                 spacing: tuple[float, float, float] = (1.0, 1.0, 1.0),
+                 origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 bit_width: int | None = None, opacity: Opacity | str = "float32") -> list:
     """The pieces of :func:`encode_share_volume`'s output, for streaming writes."""
     sch = as_enum(Scheme, scheme, "scheme")
     op = as_enum(Opacity, opacity, "volume opacity")
@@ -201,7 +204,12 @@ def volume_parts(shares, alpha, *, scheme, x, k, n, volume_id, params=None,
     return _parts(header, shares, op_arr)
 
 
-def encode_share_volume(shares, alpha, **kw) -> bytes:
+def encode_share_volume(shares: np.ndarray, alpha: np.ndarray, *, scheme: Scheme | str, x: int,
+                        k: int, n: int, volume_id: str,
+                        params: Mapping[str, object] | None = None,
+                        spacing: tuple[float, float, float] = (1.0, 1.0, 1.0),
+                        origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                        bit_width: int | None = None, opacity: Opacity | str = "float32") -> bytes:
     """Encode share volume ``x`` of a (k, n) scheme for datacenter ``x``.
 
     Args:
@@ -220,11 +228,15 @@ def encode_share_volume(shares, alpha, **kw) -> bytes:
     Raises:
         BadParameter: a value does not fit the width or bound (e.g. ``>= q``), bad id/shape.
     """
-    return b"".join(volume_parts(shares, alpha, **kw))
+    return b"".join(volume_parts(shares, alpha, scheme=scheme, x=x, k=k, n=n,
+                                 volume_id=volume_id, params=params, spacing=spacing,
+                                 origin=origin, bit_width=bit_width, opacity=opacity))
 
 
-def image_parts(shares, *, scheme, x, k, n, volume_id, params=None, opacity=None,
-                view_id=None, nonce=None, bit_width=None) -> list:
+def image_parts(shares: np.ndarray, *, scheme: Scheme | str, x: int, k: int, n: int,
+                volume_id: str, params: Mapping[str, object] | None = None,
+                opacity: np.ndarray | None = None, view_id: str | None = None,
+                nonce: bytes | None = None, bit_width: int | None = None) -> list:
     """The pieces of :func:`encode_share_image`'s output, for streaming writes."""
     sch = as_enum(Scheme, scheme, "scheme")
     shares = np.asarray(shares)
@@ -242,7 +254,8 @@ def image_parts(shares, *, scheme, x, k, n, volume_id, params=None, opacity=None
         width = bit_width if bit_width is not None else shares.dtype.itemsize * 8
         if width not in (32, 64):
             raise BadParameter(f"SR-MSSS float precision must be 32 or 64 bits, found {width}")
-        shares = shares.astype(f"<f{width // 8}", copy=False)
+        with np.errstate(over="ignore"):  # float64 -> float32 overflow is refused below
+            shares = shares.astype(f"<f{width // 8}", copy=False)
         if not np.isfinite(shares).all():
             raise BadParameter("SR-MSSS image shares must be finite (at the chosen precision)")
     else:
@@ -268,7 +281,10 @@ def image_parts(shares, *, scheme, x, k, n, volume_id, params=None, opacity=None
     return _parts(header, shares, op_arr)
 
 
-def encode_share_image(shares, **kw) -> bytes:
+def encode_share_image(shares: np.ndarray, *, scheme: Scheme | str, x: int, k: int, n: int,
+                       volume_id: str, params: Mapping[str, object] | None = None,
+                       opacity: np.ndarray | None = None, view_id: str | None = None,
+                       nonce: bytes | None = None, bit_width: int | None = None) -> bytes:
     """Encode the share image rendered by datacenter ``x``.
 
     Args:
@@ -282,7 +298,9 @@ def encode_share_image(shares, **kw) -> bytes:
             nonce <= 64 bytes).
         bit_width: SR-MSSS precision 32/64 (default: the array's); others follow q / g.
     """
-    return b"".join(image_parts(shares, **kw))
+    return b"".join(image_parts(shares, scheme=scheme, x=x, k=k, n=n, volume_id=volume_id,
+                                params=params, opacity=opacity, view_id=view_id, nonce=nonce,
+                                bit_width=bit_width))
 
 
 def _view(mv: memoryview, offset: int, dtype: str, count: int, copy: bool) -> np.ndarray:
