@@ -195,3 +195,21 @@ def test_numpy_errors(tmp_path):
     np.savez(t, data=np.zeros((8, 8, 8)))
     t.write_bytes(t.read_bytes()[:200])
     _raises(TruncatedFileError, t)
+
+
+def test_unknown_nrrd_type(tmp_path):
+    p = tmp_path / "ty.nrrd"
+    p.write_bytes(b"NRRD0004\ntype: int12\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n"
+                  + b"\0" * 16)
+    e = _raises(UnknownDtypeError, p)
+    assert "'int12'" in str(e)
+
+
+def test_gzipped_nifti_with_wrong_name(tmp_path):
+    import nibabel as nib
+
+    good = tmp_path / "v.nii.gz"
+    nib.save(nib.Nifti1Image(np.zeros((4, 4, 4), np.int16), np.eye(4)), str(good))
+    bad = tmp_path / "v.raw.gz"
+    bad.write_bytes(good.read_bytes())
+    _raises(UnsupportedFormatError, bad, match="must be named")

@@ -12,6 +12,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sharecast.volume import (
     detect_format,
@@ -259,3 +261,40 @@ def test_format_forcing_options_and_overrides(tmp_path):
     q.write_bytes(_xfastest(_xyz_array("uint8")).tobytes())
     vol = load_volume(q, format="raw", dims=(NX, NY, NZ), dtype="uint8")
     _check_zyx(vol, _xyz_array("uint8"))
+
+
+def test_nrrd_detached_header_and_nifti_pair(tmp_path):
+    import nibabel as nib
+    import nrrd
+
+    a = _xyz_array("uint16")
+    h = tmp_path / "det.nhdr"
+    nrrd.write(str(h), a, {"spacings": [0.5, 0.5, 1.0]}, index_order="F", detached_header=True)
+    vol = load_volume(h)
+    _check_zyx(vol, a)
+    assert vol.spacing == (0.5, 0.5, 1.0)
+    img = nib.Nifti1Pair(a, np.diag([0.9, 0.8, 0.7, 1.0]))
+    nib.save(img, str(tmp_path / "pair.img"))
+    for name in ("pair.hdr", "pair.img"):
+        vol = load_volume(tmp_path / name)
+        _check_zyx(vol, a)
+        assert vol.spacing == pytest.approx((0.9, 0.8, 0.7))
+
+
+@settings(max_examples=40, deadline=None)
+@given(dims=st.tuples(*[st.integers(1, 5)] * 3),
+       code=st.sampled_from(["u1", "i1", "u2", "i2", "u4", "i4", "f4", "f8"]),
+       order=st.sampled_from(["<", ">"]), header=st.integers(0, 9), gz=st.booleans(),
+       seed=st.integers(0, 2**32 - 1))
+def test_raw_round_trip_property(tmp_path_factory, dims, code, order, header, gz, seed):
+    """Any dims/type/byte order/header: bytes written X-fastest read back as data[z, y, x]."""
+    nx, ny, nz = dims
+    rng = np.random.default_rng(seed)
+    zyx = (rng.standard_normal((nz, ny, nx)) * 50).astype(order + code)
+    blob = b"\xab" * header + zyx.tobytes()  # C order of [z, y, x] is X fastest
+    p = tmp_path_factory.mktemp("rt") / ("v.raw.gz" if gz else "v.raw")
+    p.write_bytes(gzip.compress(blob) if gz else blob)
+    endian = "big" if order == ">" else "little"
+    vol = load_volume(p, dims=dims, dtype=code, endian=endian, header_bytes=header)
+    assert vol.data.dtype.isnative and vol.data.dtype == np.dtype(code)
+    assert np.array_equal(vol.data, zyx.astype(code))

@@ -221,6 +221,8 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
     units = str(rtype) if rtype else ("HU" if modality == "CT" else None)
     dy, dx = ps if ps is not None else (1.0, 1.0)
     first_ipp = ordered[0].ipp
+    if first_ipp is None:  # legacy multi-frame: one top-level position, that of frame 1
+        first_ipp = _floats(ordered[0].ds.get("ImagePositionPatient"), 3)
     origin = tuple(float(v) for v in first_ipp) if first_ipp is not None else (0.0, 0.0, 0.0)
     meta.update({
         "format": "dicom", "modality": modality, "units": units, "space": "LPS",

@@ -2,20 +2,16 @@
 
 Detection, first match wins:
 
-============================================  ==========
-magic bytes / path                            format
-============================================  ==========
-a directory                                   ``dicom`` (series folder)
-``\\x93NUMPY``                                 ``npy``
-``PK\\x03\\x04``                                 ``npz``
-``NRRD000``                                   ``nrrd``
-``# vtk DataFile``                            ``vtk``
-``DICM`` at byte 128                          ``dicom`` (multi-frame file, or its series)
-``n+1\\0``/``ni1\\0`` at 344, ``n+2\\0`` at 4     ``nifti``
-gzip ``1f 8b``: ``.nii.gz`` or NIfTI inside   ``nifti``, else ``raw`` (gzip'd raw)
-extension ``.nii .hdr .nrrd .nhdr .vtk``      by extension (the reader then checks
-``.npy .npz .dcm .raw .bin``                  the header and says what is wrong)
-============================================  ==========
+* a directory -> ``dicom`` (series folder);
+* magic bytes: ``\\x93NUMPY`` -> ``npy``; ``PK\\x03\\x04`` -> ``npz``; ``NRRD000`` -> ``nrrd``;
+  ``# vtk DataFile`` -> ``vtk``; ``DICM`` at byte 128 -> ``dicom`` (a multi-frame file, or
+  one slice standing for its series); ``n+1``/``ni1`` at byte 344 or ``n+2`` at byte 4 ->
+  ``nifti``;
+* gzip (``1f 8b``): named ``*.nii.gz`` -> ``nifti``; else ``raw`` (gzip'd raw), except that a
+  gzip'd NIfTI under another name is refused with a hint to rename it;
+* extension: ``.nii .hdr .img`` -> ``nifti``, ``.nrrd .nhdr`` -> ``nrrd``, ``.vtk``, ``.npy``,
+  ``.npz``, ``.dcm .dicom .ima`` -> ``dicom``, ``.raw .bin`` (``.gz``) -> ``raw``; the reader
+  then checks the header itself and says what is wrong with it.
 
 Anything else raises :class:`~sharecast.volume.errors.UnsupportedFormatError`.
 """
@@ -51,7 +47,7 @@ READERS: dict[str, Callable[..., Volume]] = {
 }
 
 _EXTENSIONS = {
-    ".nii": "nifti", ".nii.gz": "nifti", ".hdr": "nifti",
+    ".nii": "nifti", ".nii.gz": "nifti", ".hdr": "nifti", ".img": "nifti",
     ".nrrd": "nrrd", ".nhdr": "nrrd",
     ".vtk": "vtk",
     ".npy": "npy", ".npz": "npz",

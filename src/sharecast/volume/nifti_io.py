@@ -56,7 +56,7 @@ def read_nifti(path: PathLike) -> Volume:
         if compressed and _gzip_truncated(p):
             raise TruncatedFileError(p, "gzip stream ends early (truncated .nii.gz)") from None
         raise HeaderError(p, f"not a readable NIfTI header: {exc}") from None
-    if not isinstance(img, nib.Nifti1Image | nib.Nifti2Image):
+    if not isinstance(img, nib.Nifti1Pair):  # NIfTI-1/2 single files and pairs
         raise UnsupportedFormatError(p, "not a NIfTI image", expected="NIfTI-1 or NIfTI-2",
                                      found=type(img).__name__)
     shape = img.shape

@@ -78,9 +78,11 @@ def read_nrrd(path: PathLike) -> Volume:
             raise cls(p, "NRRD payload size does not match the header",
                       expected=f"{math.prod(sizes)} elements of {header['type']}",
                       found=msg.split(":")[-1].strip()) from None
-        if "type" in msg.lower() and "invalid" in msg.lower():
-            raise UnknownDtypeError(p, msg) from None
         raise HeaderError(p, f"NRRD header/data inconsistent: {msg}") from None
+    except KeyError:
+        raise UnknownDtypeError(p, "unknown NRRD data type", expected="a NRRD type name "
+                                "(int8 ... uint64, float, double)", found=repr(header["type"])
+                                ) from None
     except (ValueError, EOFError, OSError) as exc:
         raise TruncatedFileError(p, f"NRRD payload unreadable (truncated or corrupt): {exc}"
                                  ) from None

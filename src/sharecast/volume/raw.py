@@ -138,15 +138,16 @@ def read_sidecar(path: PathLike) -> tuple[dict[str, Any], Path | None]:
     return {}, None
 
 
-def _read_payload(path: Path, offset: int, nbytes: int) -> tuple[bytes, bool]:
-    """The ``nbytes`` payload after ``offset`` header bytes; checks the exact total size."""
+def _read_payload(path: Path, offset: int, dt: np.dtype, count: int) -> tuple[np.ndarray, bool]:
+    """The ``count`` elements after ``offset`` header bytes; checks the exact total size."""
+    nbytes = count * dt.itemsize
     with path.open("rb") as f:
         magic = f.read(2)
     compressed = magic == GZIP_MAGIC
     if compressed:
         try:
             with gzip.open(path, "rb") as g:
-                blob = g.read()
+                blob = bytearray(g.read())  # writeable, so the array needs no copy
         except EOFError:
             raise TruncatedFileError(path, "gzip stream ends early (truncated .gz file)"
                                      ) from None
@@ -155,7 +156,7 @@ def _read_payload(path: Path, offset: int, nbytes: int) -> tuple[bytes, bool]:
         total = len(blob)
     else:
         total = path.stat().st_size
-        blob = b""
+        blob = bytearray()
     expected = offset + nbytes
     what = "decompressed size" if compressed else "file size"
     if total < expected:
@@ -169,10 +170,8 @@ def _read_payload(path: Path, offset: int, nbytes: int) -> tuple[bytes, bool]:
         raise SizeMismatchError(path, f"raw {what} does not match dims x itemsize{hint}",
                                 expected=f"{expected} bytes", found=f"{total} bytes")
     if compressed:
-        return blob[offset:], True
-    with path.open("rb") as f:
-        f.seek(offset)
-        return f.read(nbytes), False
+        return np.frombuffer(blob, dtype=dt, count=count, offset=offset), True
+    return np.fromfile(path, dtype=dt, count=count, offset=offset), False
 
 
 def read_raw(
@@ -256,10 +255,8 @@ def read_raw(
         org, prov["origin"] = (0.0, 0.0, 0.0), "default 0 0 0"
     origin_v = vec3(org, "origin", p)
 
-    nbytes = nx * ny * nz * dt.itemsize
-    blob, compressed = _read_payload(p, int(hb), nbytes)
-    arr = np.frombuffer(blob, dtype=dt, count=nx * ny * nz).reshape(nz, ny, nx)
-    data = to_native(arr)
+    flat, compressed = _read_payload(p, int(hb), dt, nx * ny * nz)
+    data = to_native(flat.reshape(nz, ny, nx))
     meta: dict[str, Any] = dict(side.get("meta", {}))
     meta.update({
         "format": "raw.gz" if compressed else "raw",
