@@ -1,0 +1,63 @@
+"""Datacenter-side share renderers (the post ray-projection step on a share volume).
+
+Both reuse the plain renderer's traversal (:mod:`sharecast.render._traverse`), so
+sample positions, trilinear weights and opacities are bit-identical to R(V):
+
+* :func:`render_float_shares` — float compositing of share channels (SR-MSSS: 3,
+  SR-RSS: 1); the colour of a share pixel is C_p = Σ_i O_i Σ_v D_v C_{v,p}.
+* :func:`render_mod_q` — SR-MPVR fixed point mod q (paper eqs. 8, 11, 17, 18).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..field import mpvr_fast_path_ok
+from ._fixed import composite_mod_q
+from ._lock import KERNEL_LOCK
+from .camera import Camera
+from .raycast import DEFAULT_TAU, ITEM_CHUNK, PreparedOpacity, composite, resolve_step
+from .rays import generate_rays
+
+
+def render_float_shares(
+    shares: np.ndarray, prepared: PreparedOpacity, camera: Camera, *,
+    step: float | None = None, tau: float = DEFAULT_TAU,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Float share image ``(C_p (H, W, C) float64, A (H, W) float64)``."""
+    return composite(shares, prepared, camera, step=step, tau=tau, skip=True)
+
+
+def render_mod_q(
+    shares: np.ndarray, prepared: PreparedOpacity, camera: Camera, *, q: int, d: int, f: int,
+    step: float | None = None, tau: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """SR-MPVR share image ``(C'_p (H, W, C) int64 in [0, q), A (H, W) float64)``.
+
+    ``tau`` defaults to 0.5·10^−f, where termination is exact (every later O_i^(f)
+    rounds to 0). The int64 fast path is used only when
+    :func:`sharecast.field.mpvr_fast_path_ok` proves it cannot overflow; otherwise
+    every product is reduced by the checked ``mulmod``.
+    """
+    geom = prepared.geometry
+    if shares.ndim != 4 or shares.shape[:3] != geom.shape:
+        raise ValueError(f"shares must have shape {geom.shape} + (C,), got {shares.shape}")
+    if shares.dtype != np.int64:
+        raise ValueError(f"SR-MPVR shares must be int64 values in [0, q), got {shares.dtype}")
+    if not (1 <= d <= 9 and 1 <= f <= 12):
+        raise ValueError(f"need 1 <= d <= 9 and 1 <= f <= 12, got d={d}, f={f}")
+    t = 0.5 * 10.0 ** (-f) if tau is None else float(tau)
+    s = resolve_step(geom, step)
+    ro, rd = generate_rays(camera, geom)
+    n = ro.shape[0]
+    out_c = np.empty((n, shares.shape[3]), dtype=np.int64)
+    out_a = np.empty(n, dtype=np.float64)
+    wide = not mpvr_fast_path_ok(q, d, f)
+    with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
+        composite_mod_q(
+            np.ascontiguousarray(shares), prepared.alpha, prepared.bmax, prepared.shift, ro, rd, s,
+            t, True, np.int64(q), float(10**d), float(10**f), wide, out_c, out_a,
+        )
+    h, w = camera.height, camera.width
+    return out_c.reshape(h, w, -1), out_a.reshape(h, w)

@@ -1,0 +1,111 @@
+"""What the three schemes share: input checks, opacity consensus, the ray-length rule."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..render import Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
+from ._params import ParameterError, SchemeParams
+from ._types import IncompatibleShares, InsufficientShares, ShareImage, ShareVolume
+
+
+def check_images(images: Sequence[ShareImage], params: SchemeParams | None = None
+                 ) -> tuple[SchemeParams, list[ShareImage]]:
+    """Images sorted by x, after checking they belong together and number at least k."""
+    imgs = [im for im in images if im is not None]
+    if not imgs:
+        raise InsufficientShares("no share images to recover from")
+    p = params or imgs[0].params
+    xs = [im.x for im in imgs]
+    if len(set(xs)) != len(xs):
+        raise IncompatibleShares(f"duplicate share indices among {sorted(xs)}")
+    shape = imgs[0].values.shape
+    for im in imgs:
+        if im.params != p:
+            raise IncompatibleShares(
+                f"share {im.x} has parameters {im.params.describe()}, expected {p.describe()}")
+        if im.values.shape != shape:
+            raise IncompatibleShares(
+                f"share {im.x} has shape {im.values.shape}, share {imgs[0].x} {shape}")
+        if not (1 <= im.x <= p.n):
+            raise IncompatibleShares(f"share index {im.x} outside 1..{p.n}")
+        if im.opacity is not None and im.opacity.shape != shape[:2]:
+            raise IncompatibleShares(f"share {im.x}: opacity shape {im.opacity.shape} != "
+                                     f"{shape[:2]}")
+    if len(imgs) < p.k:
+        raise InsufficientShares(
+            f"{len(imgs)} share image(s) ({sorted(xs)}) but k = {p.k} are needed to recover")
+    return p, sorted(imgs, key=lambda im: im.x)
+
+
+def opacity_consensus(images: Sequence[ShareImage]) -> tuple[np.ndarray, dict[int, int], int]:
+    """Pixel opacity from the images that carry one, compared across them.
+
+    Opacity is identical in every honest share image, so any difference is tampering.
+    With three or more opacity images the per-pixel majority wins and the outvoted
+    shares are counted as wrong; with two that differ, the pixels are unresolved.
+    Returns ``(opacity uint8 (H, W), wrong counts by x, unresolved pixels)``.
+    """
+    with_op = [im for im in images if im.opacity is not None]
+    if not with_op:
+        raise InsufficientShares("no share image carries the opacity: ask one datacenter for it")
+    stack = np.stack([im.opacity for im in with_op])
+    first = stack[0]
+    wrong: dict[int, int] = {}
+    if len(with_op) == 1 or (stack == first).all():
+        return first, wrong, 0
+    if len(with_op) == 2:
+        diff = int((stack[0] != stack[1]).sum())
+        return first, wrong, diff
+    # per-pixel majority (mode) over the opacity images
+    m = len(with_op)
+    votes = (stack[:, None] == stack[None, :]).sum(axis=1)  # (m, H, W)
+    best = votes.argmax(axis=0)
+    major = np.take_along_axis(stack, best[None], axis=0)[0]
+    top = votes.max(axis=0)
+    unresolved = int((top * 2 <= m).sum())
+    for im, row in zip(with_op, stack, strict=True):
+        c = int((row != major).sum())
+        if c:
+            wrong[im.x] = c
+    return major, wrong, unresolved
+
+
+def check_ray_length(params: SchemeParams, geom: Geometry, step: float | None) -> float:
+    """The step, after refusing a view whose rays could exceed Theorem 1's sample count."""
+    s = resolve_step(geom, step)
+    cmax = params.max_samples
+    if cmax is not None:
+        c = max_samples_per_ray(geom, s)
+        if c > cmax:
+            raise ParameterError(
+                f"rays through this volume can take up to {c} samples at step {s:g}, but "
+                f"d={params.d}, f={params.f} bound the error by 1 only for c <= {cmax} "
+                f"(paper eq. 15 / Theorem 1): use a larger step or a larger f")
+    return s
+
+
+def prepared_for(sv: ShareVolume, prepared: PreparedOpacity | None) -> PreparedOpacity:
+    """The share volume's prepared opacity (built when not given)."""
+    if prepared is not None:
+        if prepared.geometry.shape != sv.shape:
+            raise ValueError("prepared opacity belongs to another volume")
+        return prepared
+    return PreparedOpacity.build(sv.alpha, Geometry(sv.shape, sv.spacing, sv.origin))
+
+
+def opacity_u8(alpha: np.ndarray) -> np.ndarray:
+    """round(255·A) as uint8 (the wire's opacity)."""
+    return np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
+
+
+def merge_wrong(*dicts: dict[int, int]) -> dict[int, int]:
+    """Sum per-share wrong counts."""
+    out: dict[int, int] = {}
+    for d in dicts:
+        for x, c in d.items():
+            if c:
+                out[x] = out.get(x, 0) + int(c)
+    return dict(sorted(out.items()))

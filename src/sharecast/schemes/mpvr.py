@@ -1,0 +1,107 @@
+"""SR-MPVR: Shamir over GF(q) with fixed-point ray-casting (paper §5, §6.2; perfect secrecy).
+
+Owner:       C_{v,p} = (C_v + Σ_{i=1}^{k−1} a_{v,i} p^i) mod q, a_{v,i} uniform on [0, q)
+             from the CSPRNG, x_p = p (§6.2.1).
+Datacenter:  C'_p = Σ_i (Σ_v C_{v,p} D_v^(d) mod q) O_i^(f) mod q (eqs. 17, 18).
+Client:      C' = Σ_p λ_p C'_p mod q over any k shares, colour = ⌊C' / 10^(d+f)⌋ (§6.2.4).
+             A C' above (255 + ε_max)·10^(d+f) cannot be a real colour: tampering.
+             With m > k shares the Reed–Solomon structure corrects ⌊(m−k)/2⌋ wrong shares
+             per value and names them (beyond the paper).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..classify import RGBAVolume
+from ..field import mpvr_max_scaled_colour
+from ..render import Camera, Geometry, PreparedOpacity
+from ..render.shares import render_mod_q
+from ..sharing import shamir_reconstruct, shamir_robust_decode, shamir_split
+from ._common import (
+    check_images,
+    check_ray_length,
+    merge_wrong,
+    opacity_consensus,
+    opacity_u8,
+    prepared_for,
+)
+from ._params import SchemeParams
+from ._types import Recovery, ShareImage, ShareVolume
+
+#: voxels shared per block, so share creation of a 256³ volume stays within memory
+BLOCK_VOXELS = 1 << 20
+
+
+def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
+                 progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
+    """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each)."""
+    nvox = rgba.alpha.size
+    flat = rgba.rgb.reshape(nvox, 3)
+    out = [np.empty((nvox, 3), dtype=np.int64) for _ in range(params.n)]
+    for b0 in range(0, nvox, BLOCK_VOXELS):
+        b1 = min(nvox, b0 + BLOCK_VOXELS)
+        s = shamir_split(flat[b0:b1].astype(np.int64), params.k, params.n, params.q)
+        for p in range(params.n):
+            out[p][b0:b1] = s[p]
+        if progress:
+            progress(b1 / nvox)
+    shape = rgba.alpha.shape
+    return [ShareVolume(params, p + 1, out[p].reshape(shape + (3,)), rgba.alpha, rgba.spacing,
+                        rgba.origin, volume_id) for p in range(params.n)]
+
+
+def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
+                 prepared: PreparedOpacity | None = None, with_opacity: bool = True,
+                 view_id: str = "") -> ShareImage:
+    """Datacenter p's share image C'_p of one view (refuses rays beyond Theorem 1)."""
+    p = sv.params
+    prep = prepared_for(sv, prepared)
+    s = check_ray_length(p, Geometry(sv.shape, sv.spacing, sv.origin), step)
+    c, a = render_mod_q(sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau)
+    return ShareImage(p, sv.x, c, opacity_u8(a) if with_opacity else None, sv.volume_id,
+                      view_id)
+
+
+def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
+    """Recover the image from ≥ k share images; with more than k, detect, correct and name."""
+    p, imgs = check_images(images)
+    xs = tuple(im.x for im in imgs)
+    opacity, op_wrong, op_unres = opacity_consensus(imgs)
+    y = np.stack([im.values for im in imgs])  # (m, H, W, 3)
+    if (y < 0).any() or (y >= p.q).any():
+        bad = [im.x for im in imgs if (im.values < 0).any() or (im.values >= p.q).any()]
+        raise ValueError(f"share image(s) {bad} hold values outside [0, q): not SR-MPVR shares")
+    wrong: dict[int, int] = {}
+    unresolved = 0
+    if verify and len(imgs) > p.k:
+        res = shamir_robust_decode(y, xs, p.k, p.q)
+        value = res.values
+        wrong = dict(zip(xs, (int(c) for c in res.wrong_counts), strict=True))
+        unresolved = int(res.uncorrectable.sum())
+        used = xs
+        checked = True
+    else:
+        use = imgs[: p.k]
+        used = tuple(im.x for im in use)
+        value = shamir_reconstruct(np.stack([im.values for im in use]), used, p.q)
+        checked = False
+    limit = mpvr_max_scaled_colour(p.d, p.f)
+    over = value > limit
+    n_over = int(over.sum())
+    scale = 10 ** (p.d + p.f)
+    rgb = np.clip(value // scale, 0, 255).astype(np.uint8)
+    wrong = merge_wrong(wrong, op_wrong)
+    named = tuple(x for x, c in wrong.items() if c)
+    unresolved += op_unres + n_over
+    tampered = bool(named) or unresolved > 0
+    msg = []
+    if n_over:
+        msg.append(f"{n_over} value(s) above (255 + ε_max)·10^(d+f): not a real colour")
+    if not checked:
+        msg.append("only k shares used: nothing could be checked" if len(imgs) == p.k or not
+                   verify else "verification off")
+    return Recovery(rgb, opacity / 255.0, used, wrong, named, bool(named) and unresolved == 0,
+                    tampered, checked and unresolved == 0, unresolved, "; ".join(msg))

@@ -1,0 +1,103 @@
+"""SR-MSSS: Shamir without the modulus, float ray-casting (paper §6.3; lossless, weaker).
+
+Owner:       C_{v,p} = C_v + Σ_{i=1}^{k−1} a_{v,i} p^i over the integers, a_{v,i} uniform on
+             [coef_min, coef_max] from the CSPRNG (paper 7.1.1: a_i > 256).
+Datacenter:  ordinary float compositing of the three share channels:
+             C_p = Σ_i O_i Σ_v D_v C_{v,p} = C + K α_p; sent as float32 or float64.
+Client:      C = Σ_p λ_p C_p with real Lagrange coefficients at 0, colour ⌊C⌋.
+             Extra shares are checked by their residuals; with m ≥ k + 2 a single wrong
+             share is named and left out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..classify import RGBAVolume
+from ..render import Camera, PreparedOpacity
+from ..render.shares import render_float_shares
+from ..sharing import integer_reconstruct, integer_split, real_consistency_check
+from ._common import check_images, merge_wrong, opacity_consensus, opacity_u8, prepared_for
+from ._params import SchemeParams
+from ._types import Recovery, ShareImage, ShareVolume
+
+BLOCK_VOXELS = 1 << 20
+
+
+def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
+                 progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
+    """The n SR-MSSS share volumes of ``rgba``."""
+    nvox = rgba.alpha.size
+    flat = rgba.rgb.reshape(nvox, 3)
+    rng = (params.coef_min, params.coef_max)
+    dtype = np.int32 if params.volume_share_max < 2**31 else np.int64
+    out = [np.empty((nvox, 3), dtype=dtype) for _ in range(params.n)]
+    for b0 in range(0, nvox, BLOCK_VOXELS):
+        b1 = min(nvox, b0 + BLOCK_VOXELS)
+        s = integer_split(flat[b0:b1], params.k, params.n, rng)
+        for p in range(params.n):
+            out[p][b0:b1] = s[p]
+        if progress:
+            progress(b1 / nvox)
+    shape = rgba.alpha.shape
+    return [ShareVolume(params, p + 1, out[p].reshape(shape + (3,)), rgba.alpha, rgba.spacing,
+                        rgba.origin, volume_id) for p in range(params.n)]
+
+
+def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
+                 prepared: PreparedOpacity | None = None, with_opacity: bool = True,
+                 view_id: str = "") -> ShareImage:
+    """Datacenter p's float share image, at the scheme's precision (float32/float64)."""
+    p = sv.params
+    c, a = render_float_shares(sv.values, prepared_for(sv, prepared), camera, step=step,
+                               tau=p.tau)
+    vals = c.astype(np.float32) if p.precision == 32 else c
+    return ShareImage(p, sv.x, vals, opacity_u8(a) if with_opacity else None, sv.volume_id,
+                      view_id)
+
+
+def share_precision(values: np.ndarray, precision: int) -> np.ndarray:
+    """Bound δ on a share image value's absolute error.
+
+    float64 compositing of up to ~10^4 samples errs by far less than 10^−9 relative;
+    float32 storage adds half an ulp, 2^−24 relative. Both are doubled for margin.
+    """
+    rel = 2.0**-23 if precision == 32 else 1e-9
+    return np.abs(values.astype(np.float64)) * rel + 1e-9
+
+
+def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
+    """Recover from ≥ k share images; extra shares are checked (and a single wrong one
+    named and excluded when m ≥ k + 2)."""
+    p, imgs = check_images(images)
+    xs = tuple(im.x for im in imgs)
+    opacity, op_wrong, op_unres = opacity_consensus(imgs)
+    y = np.stack([im.values.astype(np.float64) for im in imgs])  # (m, H, W, 3)
+    if not np.isfinite(y).all():
+        bad = [im.x for im in imgs if not np.isfinite(im.values).all()]
+        raise ValueError(f"share image(s) {bad} contain NaN or infinity")
+    wrong: dict[int, int] = {}
+    unresolved = 0
+    if verify and len(imgs) > p.k:
+        res = real_consistency_check(y, xs, p.k, precision=share_precision(y, p.precision))
+        value = res.coefficients[0]
+        counts = res.suspect_counts
+        wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
+        unresolved = int(res.ambiguous.sum())
+        used, checked = xs, True
+    else:
+        use = imgs[: p.k]
+        used = tuple(im.x for im in use)
+        value = integer_reconstruct(np.stack([im.values.astype(np.float64) for im in use]), used)
+        checked = False
+    rgb = np.clip(np.floor(value), 0, 255).astype(np.uint8)
+    wrong = merge_wrong(wrong, op_wrong)
+    named = tuple(wrong)
+    unresolved += op_unres
+    tampered = bool(named) or unresolved > 0
+    msg = "" if checked else ("only k shares used: nothing could be checked"
+                              if verify else "verification off")
+    return Recovery(rgb, opacity / 255.0, used, wrong, named, bool(named) and unresolved == 0,
+                    tampered, checked and unresolved == 0, unresolved, msg)

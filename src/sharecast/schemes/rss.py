@@ -1,0 +1,97 @@
+"""SR-RSS: (3, k, n) ramp sharing, one share for R, G and B (paper §6.4; smallest, weakest).
+
+Owner:       F'(x) = Σ_{j<t} a_j x^j + R_v x^t + G_v x^(t+1) + B_v x^(t+2) (eq. 19 is t = 1:
+             a_0 + R x + G x² + B x³), shares F'(p) at p = 1..n; for (3, 4, 5) a_0 uniform on
+             [0, 26010] so every share fits 16 bits (errata: 26011 can reach 65536).
+Datacenter:  float compositing of the one share channel, C_p = K + R p + G p² + B p³
+             (§6.4.2), sent as C_p^(g) = round(C_p·10^g) (g = 2 by default, see the errata).
+Client:      solve the Vandermonde system from any k = t + 3 shares for the coefficients,
+             drop the t random ones, R, G, B = ⌊coefficient / 10^g⌋ (§6.4.3). An extra share
+             is checked by its residual: tampering is detected (not attributed for m = k + 1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..classify import RGBAVolume
+from ..render import Camera, PreparedOpacity
+from ..render.shares import render_float_shares
+from ..sharing import ramp_reconstruct, ramp_split, real_consistency_check
+from ._common import check_images, merge_wrong, opacity_consensus, opacity_u8, prepared_for
+from ._params import SchemeParams
+from ._types import Recovery, ShareImage, ShareVolume
+
+BLOCK_VOXELS = 1 << 20
+
+
+def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
+                 progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
+    """The n SR-RSS share volumes of ``rgba`` (one channel; uint16 when it fits)."""
+    nvox = rgba.alpha.size
+    flat = rgba.rgb.reshape(nvox, 3)
+    dtype = np.uint16 if params.volume_share_max <= 65535 else np.int64
+    out = [np.empty((nvox, 1), dtype=dtype) for _ in range(params.n)]
+    rng = (params.coef_min, params.coef_max)
+    for b0 in range(0, nvox, BLOCK_VOXELS):
+        b1 = min(nvox, b0 + BLOCK_VOXELS)
+        s = ramp_split(np.ascontiguousarray(flat[b0:b1].T), params.t, params.n,
+                       coeff_range=rng)
+        for p in range(params.n):
+            out[p][b0:b1, 0] = s[p]
+        if progress:
+            progress(b1 / nvox)
+    shape = rgba.alpha.shape
+    return [ShareVolume(params, p + 1, out[p].reshape(shape + (1,)), rgba.alpha, rgba.spacing,
+                        rgba.origin, volume_id) for p in range(params.n)]
+
+
+def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
+                 prepared: PreparedOpacity | None = None, with_opacity: bool = True,
+                 view_id: str = "") -> ShareImage:
+    """Datacenter p's share image C_p^(g) = round(C_p·10^g), int64 (H, W, 1)."""
+    p = sv.params
+    c, a = render_float_shares(sv.values, prepared_for(sv, prepared), camera, step=step,
+                               tau=p.tau)
+    vals = np.floor(c * 10.0**p.g + 0.5).astype(np.int64)
+    return ShareImage(p, sv.x, vals, opacity_u8(a) if with_opacity else None, sv.volume_id,
+                      view_id)
+
+
+def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
+    """Recover R, G, B from ≥ k share images; extra shares are checked by residuals."""
+    p, imgs = check_images(images)
+    xs = tuple(im.x for im in imgs)
+    opacity, op_wrong, op_unres = opacity_consensus(imgs)
+    scale = 10.0**p.g
+    wrong: dict[int, int] = {}
+    unresolved = 0
+    if verify and len(imgs) > p.k:
+        y = np.stack([im.values[..., 0].astype(np.float64) for im in imgs])
+        # each value carries the rounding to g decimals (≤ 0.5) plus float compositing error
+        prec = 0.5 + np.abs(y) * 1e-9
+        res = real_consistency_check(y, xs, p.k, precision=prec)
+        rgb_coef = res.coefficients[p.t:]
+        counts = res.suspect_counts
+        wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
+        unresolved = int(res.ambiguous.sum())
+        used, checked = xs, True
+    else:
+        use = imgs[: p.k]
+        used = tuple(im.x for im in use)
+        y = np.stack([im.values[..., 0].astype(np.float64) for im in use])
+        rgb_coef = ramp_reconstruct(y, used, p.t)
+        checked = False
+    rgb = np.clip(np.floor(np.moveaxis(rgb_coef, 0, -1) / scale), 0, 255).astype(np.uint8)
+    wrong = merge_wrong(wrong, op_wrong)
+    named = tuple(wrong)
+    unresolved += op_unres
+    tampered = bool(named) or unresolved > 0
+    msg = "" if checked else ("only k shares used: nothing could be checked"
+                              if verify else "verification off")
+    if checked and len(imgs) == p.k + 1:
+        msg = "one extra share: tampering is detected but cannot be attributed"
+    return Recovery(rgb, opacity / 255.0, used, wrong, named, bool(named) and unresolved == 0,
+                    tampered, checked and unresolved == 0, unresolved, msg)
