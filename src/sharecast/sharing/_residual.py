@@ -15,6 +15,8 @@ bound (about c·2^-24·max|C_p| for float32 compositing of c samples).
 
 Naming the wrong share (needs m >= r + 2): leave share i out, fit from r of the rest and test
 the remaining m - 1 - r; if exactly one i makes all residuals small, share i is the suspect.
+Attribution assumes a single wrong share: two errors that happen to fit a polynomial on r + 1
+of the points make an honest share the unique suspect (as for GF(q), see ``_robust``).
 With m = r + 1 (e.g. (3, 4, 5) SR-RSS) every leave-one-out fit is trivially consistent:
 tampering is detected but cannot be attributed.  With m = r nothing can be checked.
 """
