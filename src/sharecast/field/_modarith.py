@@ -2,7 +2,8 @@
 
 Every function here is a numba ``njit`` function (usable from other numba kernels, e.g. the
 renderer) or a thin numpy wrapper around a numba ufunc.  Elements of GF(q) are int64 in
-[0, q).
+[0, q); pass int64 (not uint64) from other kernels: numba turns mixed int64/uint64
+arithmetic into float64.
 
 Overflow rules (the galois approach: a machine type is used only where it provably holds the
 intermediate values):

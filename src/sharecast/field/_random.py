@@ -7,8 +7,9 @@ residue in [0, m) has exactly M preimages, so the result is exactly uniform on [
 w is the width (from ceil(bitlen(m-1)/8) to 8 bytes) that minimises the expected bytes per
 accepted value w / (M·m / 2^(8w)); e.g. m ~ 2.56e12 (42 bits): w = 6, acceptance 0.991.
 
-Throughput is that of ``os.urandom`` (getrandom, ChaCha20 on Linux): ~250 MB/s on the
-development machine, about 40 M values/s of 42-bit values (measured: 100 M values in ~2.5 s).
+Throughput is that of ``os.urandom`` (getrandom, ChaCha20 on Linux): 165–250 MB/s on the
+2-core development machine, i.e. 27–36 M values/s of 42-bit values (100 M values, the
+coefficients of a (3, n) sharing of a 256^3 RGB volume, in 2.8–3.7 s).
 numpy's generators are never used here: they are not cryptographic.
 """
 

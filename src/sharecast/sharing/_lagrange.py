@@ -76,7 +76,8 @@ def _lagrange_mod(xs: tuple[int, ...], x0: int, q: int) -> tuple[int, ...]:
 
 def lagrange_coefficients_at(xs: object, x0: int, q: int) -> tuple[int, ...]:
     """λ_i(x0) mod q for the points xs (prime q < 2^62), as ints in [0, q); cached."""
-    return _lagrange_mod(as_xs(xs), operator.index(x0) % _check_prime(int(q)), int(q))
+    qq = _check_prime(int(q))
+    return _lagrange_mod(as_xs(xs), operator.index(x0) % qq, qq)
 
 
 def lagrange_coefficients_at_zero(xs: object, q: int) -> tuple[int, ...]:

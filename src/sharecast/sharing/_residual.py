@@ -35,7 +35,7 @@ __all__ = ["ResidualCheckResult", "real_consistency_check"]
 _REL_SLACK = 1e-12
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class ResidualCheckResult:
     """Outcome of ``real_consistency_check``.
 

@@ -39,7 +39,7 @@ from ._shamir import _as_int_array, lincomb_kernel
 __all__ = ["RobustDecodeResult", "shamir_robust_decode"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class RobustDecodeResult:
     """Outcome of ``shamir_robust_decode``.
 
