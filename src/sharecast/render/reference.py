@@ -82,3 +82,66 @@ def reference_composite(
         alive[idx] = ~(trans[idx] < tau)
     h, w = camera.height, camera.width
     return acc.reshape(h, w, nch), (1.0 - trans).reshape(h, w)
+
+
+def reference_mod_q(
+    shares: np.ndarray,
+    alpha: np.ndarray,
+    geometry: Geometry,
+    camera: Camera,
+    *,
+    q: int,
+    d: int,
+    f: int,
+    step: float | None = None,
+    tau: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """SR-MPVR share rendering in Python integers, one ray and one sample at a time.
+
+    Per sample: D_v^(d) = ⌊D_v·10^d + ½⌋, O_i^(f) = ⌊O_i·10^f + ½⌋,
+    C'_s = Σ_v C_v D_v^(d) mod q, C' = Σ_i C'_{s_i} O_i^(f) mod q (paper eqs. 8, 11,
+    17, 18), no int64 anywhere. Returns ``(C' (H, W, C) int64, A (H, W) float64)``.
+    """
+    s = geometry.default_step() if step is None else float(step)
+    o, dr = generate_rays(camera, geometry)
+    nz, ny, nx = geometry.shape
+    tn, tf = _interval(o, dr, geometry.shape)
+    lim = np.array([nx - 1, ny - 1, nz - 1], dtype=np.float64)
+    nch = shares.shape[3]
+    out = np.zeros((o.shape[0], nch), dtype=np.int64)
+    out_a = np.zeros(o.shape[0])
+    sd, sf = 10**d, 10**f
+    for r in range(o.shape[0]):
+        if not tf[r] >= tn[r]:
+            continue
+        trans = 1.0
+        acc = [0] * nch
+        for i in range(int(np.ceil(tn[r] / s)), int(np.floor(tf[r] / s)) + 1):
+            p = np.clip(o[r] + (i * s) * dr[r], 0.0, lim)
+            c0 = np.minimum(np.floor(p).astype(np.int64), (lim - 1).astype(np.int64))
+            fr = p - c0
+            corners = []
+            a_s = 0.0
+            for dz in (0, 1):
+                for dy in (0, 1):
+                    for dx in (0, 1):
+                        w = ((fr[0] if dx else 1.0 - fr[0]) * (fr[1] if dy else 1.0 - fr[1])
+                             * (fr[2] if dz else 1.0 - fr[2]))
+                        zz, yy, xx = c0[2] + dz, c0[1] + dy, c0[0] + dx
+                        a_s += w * float(alpha[zz, yy, xx])
+                        corners.append((w, zz, yy, xx))
+            a_s = min(a_s, 1.0)
+            if a_s <= 0.0:
+                continue
+            o_f = int(np.floor(a_s * trans * sf + 0.5))
+            for ch in range(nch):
+                cs = sum(int(shares[zz, yy, xx, ch]) * int(np.floor(w * sd + 0.5))
+                         for w, zz, yy, xx in corners) % q
+                acc[ch] = (acc[ch] + cs * o_f) % q
+            trans *= 1.0 - a_s
+            if trans < tau:
+                break
+        out[r] = acc
+        out_a[r] = 1.0 - trans
+    h, w = camera.height, camera.width
+    return out.reshape(h, w, nch), out_a.reshape(h, w)

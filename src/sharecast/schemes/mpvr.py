@@ -35,6 +35,26 @@ from ._types import Recovery, ShareImage, ShareVolume
 BLOCK_VOXELS = 1 << 20
 
 
+def fixed_point(x: float, digits: int) -> int:
+    """x^(digits) = round(x·10^digits) = ⌊x·10^digits + ½⌋ for x ≥ 0 (paper eqs. 7, 10)."""
+    return int(np.floor(float(x) * 10**digits + 0.5))
+
+
+def scaled_interpolation(corner_shares, d_weights, q: int) -> int:
+    """C'_{s,p} = Σ_v C_{v,p} D_v^(d) mod q (paper eqs. 8, 17), in Python integers."""
+    return sum(int(c) * int(w) for c, w in zip(corner_shares, d_weights, strict=True)) % q
+
+
+def scaled_composite(sample_shares, o_f, q: int) -> int:
+    """C'_p = Σ_i C'_{s_i,p} O_i^(f) mod q (paper eqs. 11, 18), in Python integers."""
+    return sum(int(c) * int(o) for c, o in zip(sample_shares, o_f, strict=True)) % q
+
+
+def decode_colour(c_prime: int, d: int, f: int) -> int:
+    """Recovered colour ⌊C' / 10^(d+f)⌋ (paper §6.2.4)."""
+    return int(c_prime) // 10 ** (d + f)
+
+
 def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
                  progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
     """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each)."""
