@@ -29,16 +29,15 @@ the timing, as a datacenter does per volume; numba limited to ``--threads`` thre
 
 The RGBA volume comes from ``sharecast.volume.load_volume`` + ``sharecast.classify.classify``
 (bonsai: a data-unit transfer function defined here, CT head: the ``ct-bone`` preset, both
-Phong-shaded). If those packages cannot be imported (they are being built), a numpy reader
-and an unshaded ramp transfer function stand in, and the output says so.
+Phong-shaded with the default light).
 
 ``--profile`` adds sharecast variants to the same alternation (no skipping, VTK's
-termination threshold, half the samples, one thread) to show where the time goes.
+termination threshold 255/32768, half the samples, one thread, and ray generation alone) to show
+where the time goes.
 """
 
 from __future__ import annotations
 
-import gzip
 import os
 import sys
 from collections.abc import Callable
@@ -52,9 +51,11 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _harness import OUT_DIR, common_parser, compare, dump_json, print_table  # noqa: E402
 
-#: VTK's fixed-point mapper works in 15-bit fixed point: a ray stops once its remaining
-#: transparency rounds to 0, i.e. T < 2^-15 (used by the ``--profile`` variant only).
-VTK_TAU = 2.0**-15
+#: VTK's fixed-point mapper keeps the remaining transparency T in 15-bit fixed point and
+#: stops a ray once it drops below 0xff (``VTKKWRCHelper_CompositeColorAndCheckEarlyTermination``
+#: in vtkFixedPointVolumeRayCastHelper.h): T < 255/32768 ≈ 7.8e-3, against sharecast's
+#: τ = 5e-7 (exact for SR-MPVR). Used by the ``--profile`` variant ``sc-tau=vtk`` only.
+VTK_TAU = 255.0 / 32768.0
 
 # Bonsai (uint8): leaves green and translucent, trunk brown, pot opaque grey. Data units.
 BONSAI_COLOR = (
@@ -62,9 +63,6 @@ BONSAI_COLOR = (
     (120.0, 0.55, 0.35, 0.15), (200.0, 0.80, 0.60, 0.40), (255.0, 0.90, 0.90, 0.85),
 )
 BONSAI_OPACITY = ((0.0, 0.0), (40.0, 0.0), (60.0, 0.08), (100.0, 0.3), (140.0, 0.7), (255.0, 0.9))
-# CT head fallback ramp (raw values 0..3272, bone from about 1100 upwards).
-CTHEAD_COLOR = ((0.0, 0.9, 0.6, 0.5), (1100.0, 0.95, 0.85, 0.7), (3272.0, 1.0, 1.0, 0.95))
-CTHEAD_OPACITY = ((0.0, 0.0), (1000.0, 0.0), (1400.0, 0.4), (3272.0, 0.8))
 
 
 @dataclass(frozen=True)
@@ -76,7 +74,7 @@ class Dataset:
     dims: tuple[int, int, int]  # x, y, z
     dtype: str  # numpy dtype string, byte order included
     spacing: tuple[float, float, float]
-    fallback_tf: tuple[tuple, tuple]  # (colour points, opacity points), data units
+    preset: str | None  # a sharecast.classify preset, or None for the bonsai function above
     azimuth: float = 30.0
     elevation: float = 15.0
     up_axis: str = "z"  # the data set's "up" axis in the volume frame (see view_camera)
@@ -84,55 +82,29 @@ class Dataset:
 
 DATASETS: dict[str, Dataset] = {
     "bonsai": Dataset("bonsai", "bonsai/bonsai_256x256x256_uint8.raw.gz", (256, 256, 256), "u1",
-                      (1.0, 1.0, 1.0), (BONSAI_COLOR, BONSAI_OPACITY), azimuth=60.0,
+                      (1.0, 1.0, 1.0), None, azimuth=60.0,
                       elevation=15.0, up_axis="y"),
     "cthead": Dataset("cthead", "cthead/cthead_256x256x113_uint16_be.raw.gz", (256, 256, 113),
-                      ">u2", (1.0, 1.0, 2.0), (CTHEAD_COLOR, CTHEAD_OPACITY), azimuth=300.0,
+                      ">u2", (1.0, 1.0, 2.0), "ct-bone", azimuth=300.0,
                       elevation=10.0, up_axis="-z"),  # slice 0 is the top of the head
 }
 
 
-@dataclass(frozen=True)
-class PlainRGBA:
-    """Stand-in for ``sharecast.classify.RGBAVolume`` while that package cannot be imported."""
-
-    rgb: np.ndarray
-    alpha: np.ndarray
-    spacing: tuple[float, float, float]
-    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-
-def _tf_for(ds: Dataset):
-    from sharecast.classify import TransferFunction
-
-    if ds.name == "cthead":
-        return "ct-bone"
-    return TransferFunction(color=BONSAI_COLOR, opacity=BONSAI_OPACITY, units="data",
-                            name="bonsai-bench")
-
-
 def load_rgba(ds: Dataset, path: Path):
-    """The pre-classified volume and a description of how it was made."""
-    try:
-        from sharecast.classify import classify
-        from sharecast.volume import load_volume
-    except ImportError as exc:
-        how = (f"FALLBACK numpy reader + unshaded ramp transfer function "
-               f"(sharecast.volume/classify not importable: {exc})")
-    else:
-        vol = load_volume(path, spacing=ds.spacing)
-        tf = _tf_for(ds)
-        rgba = classify(vol, tf)
-        return rgba, f"sharecast.classify.classify(load_volume(...), {getattr(tf, 'name', tf)!r})"
-    raw = gzip.open(path).read() if path.suffix == ".gz" else path.read_bytes()
-    nx, ny, nz = ds.dims
-    data = np.frombuffer(raw, dtype=ds.dtype).reshape(nz, ny, nx).astype(np.float64)
-    cpts, opts = (np.asarray(p, dtype=np.float64) for p in ds.fallback_tf)
-    rgb = np.empty((nz, ny, nx, 3), dtype=np.uint8)
-    for c in range(3):
-        rgb[..., c] = np.floor(255.0 * np.interp(data, cpts[:, 0], cpts[:, c + 1]) + 0.5)
-    alpha = np.interp(data, opts[:, 0], opts[:, 1]).astype(np.float32)
-    return PlainRGBA(rgb, alpha, ds.spacing), how
+    """The pre-classified (Phong-shaded) volume and a description of how it was made."""
+    from sharecast.classify import TransferFunction, classify
+    from sharecast.volume import load_volume
+
+    vol = load_volume(path, spacing=ds.spacing)
+    want = np.dtype(ds.dtype)
+    if vol.dims != ds.dims or (vol.data.dtype.kind, vol.data.dtype.itemsize) != (
+            want.kind, want.itemsize):
+        raise ValueError(f"{path}: read as {vol.dims} {vol.data.dtype}, expected {ds.dims} "
+                         f"{want} (shared/data/README.md)")
+    tf = ds.preset or TransferFunction(color=BONSAI_COLOR, opacity=BONSAI_OPACITY, units="data",
+                                       name="bonsai-bench")
+    name = tf if isinstance(tf, str) else tf.name
+    return classify(vol, tf), f"sharecast.classify.classify(load_volume({path.name}), {name!r})"
 
 
 def view_camera(ds: Dataset, rgba, size: int):
@@ -281,6 +253,7 @@ class VtkRenderer:
         self.mapper, self.renderer, self.window, self.camera_obj = mapper, ren, win, cam
         self.keep = (img, arr, prop, ramp, volume)  # VTK objects stay alive with us
         self.size = (camera.width, camera.height)
+        self.threads = threads
         self._build_space_leaping()
 
     def _build_space_leaping(self) -> None:
@@ -292,7 +265,8 @@ class VtkRenderer:
         piece get the min/max opacity of the wrong voxels and whole regions are skipped
         (seen here as a hole through the bonsai's pot). The volume is built once per input
         and reused, so building it single-threaded costs nothing in the timed renders,
-        which use all the mapper's threads.
+        which use all the mapper's threads. (A render under the global maximum lowers the
+        mapper's own thread count for good, so it is set again afterwards.)
         """
         mt = self.vtk.vtkMultiThreader
         old = mt.GetGlobalMaximumNumberOfThreads()
@@ -301,6 +275,10 @@ class VtkRenderer:
             self.window.Render()
         finally:
             mt.SetGlobalMaximumNumberOfThreads(old)
+            self.mapper.SetNumberOfThreads(self.threads)
+        if self.mapper.GetNumberOfThreads() != self.threads:
+            raise RuntimeError(f"VTK runs {self.mapper.GetNumberOfThreads()} threads, "
+                               f"not the {self.threads} asked for")
 
     def __call__(self) -> None:
         self.window.Render()
@@ -382,7 +360,7 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
     if args.profile:
         prep = sc.prepared
         cands["sc-noskip"] = SharecastRenderer(rgba, camera, step, skip=False, prepared=prep)
-        cands["sc-tau=2^-15"] = SharecastRenderer(rgba, camera, step, tau=VTK_TAU, prepared=prep)
+        cands["sc-tau=vtk"] = SharecastRenderer(rgba, camera, step, tau=VTK_TAU, prepared=prep)
         cands["sc-step*2"] = SharecastRenderer(rgba, camera, 2 * step, prepared=prep)
 
         single = SharecastRenderer(rgba, camera, step, prepared=prep)
@@ -395,6 +373,10 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
                 numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
 
         cands["sc-1thread"] = one_thread
+
+        from sharecast.render import generate_rays
+
+        cands["sc-rays-only"] = lambda: generate_rays(camera, prep.geometry)
 
     runs = args.runs or (3 if args.quick else 7)
     title = (f"{ds.name} {rgba.alpha.shape[::-1]} spacing {tuple(rgba.spacing)}: "
@@ -433,10 +415,17 @@ def main(argv: list[str] | None = None) -> int:
                    help="world step (default: the smallest spacing)")
     p.add_argument("--threads", type=int, default=2, help="threads for both renderers")
     p.add_argument("--profile", action="store_true",
-                   help="add sharecast variants (no skipping, tau 2^-15, step x2, 1 thread)")
+                   help="add sharecast variants (no skipping, VTK's tau, step x2, 1 thread, "
+                        "ray generation only)")
     args = p.parse_args(argv)
     if args.size is None:
         args.size = 256 if args.quick else 512
+    try:
+        import vtk  # noqa: F401
+    except ImportError as exc:
+        print(f"render_vs_vtk needs VTK ({exc}): install the bench extra, "
+              f"pip install -e '.[bench]' (make bench does)", file=sys.stderr)
+        return 2
     results = {}
     for name in args.datasets:
         r = bench_dataset(DATASETS[name], args)
