@@ -85,7 +85,8 @@ def decode_image(buf, *, max_total_size: int | None = None) -> ShareImage:
 
 
 def write_volume(path: str | Path, sv: ShareVolume) -> Path:
-    """Write a share volume file atomically."""
+    """Write a share volume file atomically (creating its folder)."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     wire.write_file(path, encode_volume(sv))
     return Path(path)
 
@@ -96,7 +97,8 @@ def read_volume(path: str | Path) -> ShareVolume:
 
 
 def write_image(path: str | Path, im: ShareImage, *, with_opacity: bool = True) -> Path:
-    """Write a share image file atomically."""
+    """Write a share image file atomically (creating its folder)."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     wire.write_file(path, encode_image(im, with_opacity=with_opacity))
     return Path(path)
 

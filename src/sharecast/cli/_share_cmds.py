@@ -1,0 +1,136 @@
+"""``sharecast share``, ``render-share`` and ``recover``: the three schemes through files.
+
+``share`` writes ``DIR/params.json`` (public parameters only) and one folder per
+datacenter, ``DIR/share_<p>/share.bin``; ``render-share`` renders one of them into a
+share image file; ``recover`` recovers the image from any ≥ k share image files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from pathlib import Path
+
+from ..render import Geometry
+from ..schemes import NAMES, SCHEMES, default_params, recover, render_share, share_volume
+from ..schemes import files as share_files
+from ._common import (
+    Timer,
+    add_view_args,
+    add_volume_args,
+    camera_from_args,
+    load_from_args,
+    progress_bar,
+)
+from ._volume_cmds import add_classify_args, classify_from_args
+
+SHARE_FILE = "share.bin"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("share", help="owner: pre-classify a volume and split it into n shares")
+    add_volume_args(p)
+    add_classify_args(p)
+    add_scheme_args(p)
+    p.add_argument("--volume-id", default="volume", help="id of the volume (default 'volume')")
+    p.add_argument("-o", "--output", required=True, help="folder for the share folders")
+    p.set_defaults(func=cmd_share)
+
+    p = sub.add_parser("render-share", help="datacenter: render one share volume")
+    p.add_argument("share", help="a share folder (DIR/share_<p>) or its share.bin")
+    add_view_args(p)
+    p.add_argument("--no-opacity", action="store_true", help="leave the opacity out")
+    p.add_argument("--png", default=None, help="also write a picture of the share image")
+    p.add_argument("-o", "--output", required=True, help="share image file to write")
+    p.set_defaults(func=cmd_render_share)
+
+    p = sub.add_parser("recover", help="client: recover the image from >= k share images")
+    p.add_argument("images", nargs="+", help="share image files")
+    p.add_argument("--no-verify", action="store_true", help="use k shares, check nothing")
+    p.add_argument("--background", default="black", help="background colour (default black)")
+    p.add_argument("-o", "--output", required=True, help="PNG to write")
+    p.set_defaults(func=cmd_recover)
+
+
+def add_scheme_args(p: argparse.ArgumentParser) -> None:
+    """--scheme, -k, -n and the scheme's own parameters."""
+    g = p.add_argument_group("scheme")
+    g.add_argument("--scheme", choices=SCHEMES, default="mpvr",
+                   help="mpvr (perfect secrecy), msss (lossless), rss (smallest)")
+    g.add_argument("-k", type=int, default=None, help="shares needed (default 3; 4 for rss)")
+    g.add_argument("-n", type=int, default=5, help="shares made (default 5)")
+    g.add_argument("-d", type=int, default=None, help="SR-MPVR: decimals of D_v (default 4)")
+    g.add_argument("-f", type=int, default=None, help="SR-MPVR: decimals of O_i (default 6)")
+    g.add_argument("-g", type=int, default=None, help="SR-RSS: decimals of C_p (default 2)")
+    g.add_argument("--precision", type=int, choices=[32, 64], default=None,
+                   help="SR-MSSS: share-image float bits (default 64)")
+
+
+def params_from_args(args: argparse.Namespace):
+    """Validated scheme parameters from the options."""
+    kw = {key: getattr(args, key) for key in ("d", "f", "g", "precision")
+          if getattr(args, key) is not None}
+    return default_params(args.scheme, args.k, args.n, **kw)
+
+
+def cmd_share(args: argparse.Namespace) -> int:
+    params = params_from_args(args)
+    vol = load_from_args(args)
+    rgba = classify_from_args(args, vol)
+    out = Path(args.output)
+    with progress_bar(f"share ({NAMES[params.scheme]} {params.k}-of-{params.n})") as update:
+        shares = share_volume(rgba, params, volume_id=args.volume_id, progress=update)
+    out.mkdir(parents=True, exist_ok=True)
+    public = {"volume_id": args.volume_id, "params": params.to_dict(),
+              "shape_zyx": list(rgba.shape), "spacing": list(rgba.spacing),
+              "origin": list(rgba.origin), "source": vol.source,
+              "note": "public parameters only: no colours, no randomness"}
+    (out / "params.json").write_text(json.dumps(public, indent=2) + "\n")
+    with progress_bar("write share volumes") as update:
+        for i, sv in enumerate(shares):
+            share_files.write_volume(out / f"share_{sv.x}" / SHARE_FILE, sv)
+            update((i + 1) / len(shares))
+    print(f"{params.describe()}: wrote {len(shares)} share folders and params.json to {out}")
+    return 0
+
+
+def _share_path(arg: str) -> Path:
+    p = Path(arg)
+    return p / SHARE_FILE if p.is_dir() else p
+
+
+def cmd_render_share(args: argparse.Namespace) -> int:
+    sv = share_files.read_volume(_share_path(args.share))
+    cam = camera_from_args(args, Geometry(sv.shape, sv.spacing, sv.origin))
+    with Timer() as t:
+        im = render_share(sv, cam, step=args.step, with_opacity=not args.no_opacity)
+    path = share_files.write_image(args.output, im, with_opacity=not args.no_opacity)
+    if args.png:
+        from ..render import save_png
+        from ..schemes.preview import share_preview
+
+        save_png(args.png, share_preview(im))
+    print(f"share {sv.x} ({NAMES[sv.params.scheme]}): rendered {cam.width}x{cam.height} in "
+          f"{t.ms:.0f} ms -> {path} ({path.stat().st_size} bytes)")
+    return 0
+
+
+def cmd_recover(args: argparse.Namespace) -> int:
+    from ..render import save_png
+
+    images = [share_files.read_image(p) for p in args.images]
+    with Timer() as t:
+        res = recover(images, verify=not args.no_verify)
+    out = save_png(args.output, res.rgb, res.alpha, background=args.background)
+    print(f"recovered in {t.ms:.1f} ms -> {out}")
+    print(res.summary())
+    for x, c in res.wrong.items():
+        print(f"  share {x}: {c} wrong value(s)")
+    return 1 if res.tampered and not res.verified else 0
+
+
+def share_index(path: str) -> int | None:
+    """The p of a ``share_<p>`` path, if any (for messages)."""
+    m = re.search(r"share_(\d+)", path)
+    return int(m.group(1)) if m else None
