@@ -29,7 +29,9 @@ from ._traverse import (
     corner_index,
     empty_skip,
     interp_alpha,
+    inverse,
     locate,
+    ray,
     sample_range,
     weights,
 )
@@ -41,8 +43,8 @@ def composite_mod_q(
     alpha: np.ndarray,
     bmax: np.ndarray,
     shift: int,
-    ro: np.ndarray,
-    rd: np.ndarray,
+    cam: np.ndarray,
+    nrays: int,
     step: float,
     tau: float,
     skip: bool,
@@ -61,21 +63,22 @@ def composite_mod_q(
     vf = shares.reshape(-1, nch)
     sy, sz = np.uint64(nx), np.uint64(nx * ny)
     inv_step = 1.0 / step
-    nrays = ro.shape[0]
     nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
     for item in prange(nitems):
         dv = np.empty(8, dtype=np.int64)
         acc = np.zeros(nch, dtype=np.int64)
         for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
             acc[:] = 0
-            i0, i1 = sample_range(ro[r, 0], ro[r, 1], ro[r, 2], rd[r, 0], rd[r, 1], rd[r, 2],
-                                  nx, ny, nz, step)
+            ox, oy, oz, dx, dy, dz = ray(cam, r)
+            ix, iy, iz = inverse(dx), inverse(dy), inverse(dz)
+            i0, i1 = sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step)
             trans = 1.0
             i = i0
             while i <= i1:
-                x0, y0, z0, fx, fy, fz = locate(ro, rd, r, i * step, nx, ny, nz)
+                x0, y0, z0, fx, fy, fz = locate(ox, oy, oz, dx, dy, dz, i * step, nx, ny, nz)
                 if skip:
-                    nxt = empty_skip(bmax, shift, ro, rd, r, x0, y0, z0, i, inv_step)
+                    nxt = empty_skip(bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i,
+                                     inv_step)
                     if nxt >= 0:
                         i = nxt
                         continue

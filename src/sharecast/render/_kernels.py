@@ -22,7 +22,9 @@ from ._traverse import (
     empty_skip,
     interp_alpha,
     interp_channel,
+    inverse,
     locate,
+    ray,
     sample_range,
     weights,
 )
@@ -34,8 +36,8 @@ def composite_float(
     alpha: np.ndarray,
     bmax: np.ndarray,
     shift: int,
-    ro: np.ndarray,
-    rd: np.ndarray,
+    cam: np.ndarray,
+    nrays: int,
     step: float,
     tau: float,
     skip: bool,
@@ -49,20 +51,21 @@ def composite_float(
     cf = colors.reshape(-1, nch)
     sy, sz = np.uint64(nx), np.uint64(nx * ny)
     inv_step = 1.0 / step
-    nrays = ro.shape[0]
     nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
     for item in prange(nitems):
         acc = np.zeros(nch)
         for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
             acc[:] = 0.0
-            i0, i1 = sample_range(ro[r, 0], ro[r, 1], ro[r, 2], rd[r, 0], rd[r, 1], rd[r, 2],
-                                  nx, ny, nz, step)
+            ox, oy, oz, dx, dy, dz = ray(cam, r)
+            ix, iy, iz = inverse(dx), inverse(dy), inverse(dz)
+            i0, i1 = sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step)
             trans = 1.0
             i = i0
             while i <= i1:
-                x0, y0, z0, fx, fy, fz = locate(ro, rd, r, i * step, nx, ny, nz)
+                x0, y0, z0, fx, fy, fz = locate(ox, oy, oz, dx, dy, dz, i * step, nx, ny, nz)
                 if skip:
-                    nxt = empty_skip(bmax, shift, ro, rd, r, x0, y0, z0, i, inv_step)
+                    nxt = empty_skip(bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i,
+                                     inv_step)
                     if nxt >= 0:
                         i = nxt
                         continue

@@ -163,23 +163,62 @@ def corner_index(b, sy, sz, c: int):
 
 
 @njit(inline="always", cache=True)
-def locate(ro, rd, r, t, nx, ny, nz):
-    """Sample position of ray r at parameter t: cell corner (x0, y0, z0) and fractions."""
-    x0, fx = cell(ro[r, 0], rd[r, 0], t, nx)
-    y0, fy = cell(ro[r, 1], rd[r, 1], t, ny)
-    z0, fz = cell(ro[r, 2], rd[r, 2], t, nz)
+def locate(ox, oy, oz, dx, dy, dz, t, nx, ny, nz):
+    """Sample position at parameter t: cell corner (x0, y0, z0) and fractions."""
+    x0, fx = cell(ox, dx, t, nx)
+    y0, fy = cell(oy, dy, t, ny)
+    z0, fz = cell(oz, dz, t, nz)
     return x0, y0, z0, fx, fy, fz
 
 
 @njit(inline="always", cache=True)
-def empty_skip(bmax, shift, ro, rd, r, x0, y0, z0, i, inv_step) -> int:
+def empty_skip(bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i, inv_step) -> int:
     """−1 if the sample's block may hold opacity, else the next sample index to visit."""
     ush = np.uint64(shift)
     bx, by, bz = x0 >> ush, y0 >> ush, z0 >> ush
     if bmax[bz, by, bx] > 0.0:
         return -1
-    return skip_to(ro[r, 0], ro[r, 1], ro[r, 2], inverse(rd[r, 0]), inverse(rd[r, 1]),
-                   inverse(rd[r, 2]), bx, by, bz, 1 << shift, i, inv_step)
+    return skip_to(ox, oy, oz, ix, iy, iz, bx, by, bz, 1 << shift, i, inv_step)
+
+
+#: Layout of the camera vector the kernels take (built by
+#: :func:`sharecast.render.rays.camera_vector`): eye 0:3, forward 3:6, right 6:9, up 9:12,
+#: tan(fov/2) 12, aspect 13, parallel scale 14, parallel flag 15, W 16, H 17,
+#: volume origin 18:21, spacing 21:24.
+CAM_LEN = 24
+
+
+@njit(inline="always", cache=True)
+def ray(cam, r: int):
+    """Ray r (pixel row r // W, column r % W) in voxel-index space, from the camera vector.
+
+    The same formulas as :func:`sharecast.render.rays.generate_rays` (numpy), evaluated
+    per ray inside the parallel kernels: u = (2(c + ½)/W − 1)·aspect, v = 1 − 2(row + ½)/H;
+    perspective: o = eye, d = normalize(f + tan(fov/2)(u·right + v·up)); parallel:
+    o = eye + scale·(u·right + v·up), d = f; then o ← (o − origin)/spacing, d ← d/spacing.
+    """
+    w = int(cam[16])
+    h = int(cam[17])
+    row = r // w
+    col = r - row * w
+    u = ((2.0 * (col + 0.5) / w) - 1.0) * cam[13]
+    v = 1.0 - 2.0 * (row + 0.5) / h
+    if cam[15] > 0.0:  # parallel
+        s = cam[14]
+        ox = cam[0] + s * (u * cam[6] + v * cam[9])
+        oy = cam[1] + s * (u * cam[7] + v * cam[10])
+        oz = cam[2] + s * (u * cam[8] + v * cam[11])
+        dx, dy, dz = cam[3], cam[4], cam[5]
+    else:
+        th = cam[12]
+        ox, oy, oz = cam[0], cam[1], cam[2]
+        dx = cam[3] + th * (u * cam[6] + v * cam[9])
+        dy = cam[4] + th * (u * cam[7] + v * cam[10])
+        dz = cam[5] + th * (u * cam[8] + v * cam[11])
+        nrm = np.sqrt(dx * dx + dy * dy + dz * dz)
+        dx, dy, dz = dx / nrm, dy / nrm, dz / nrm
+    return ((ox - cam[18]) / cam[21], (oy - cam[19]) / cam[22], (oz - cam[20]) / cam[23],
+            dx / cam[21], dy / cam[22], dz / cam[23])
 
 
 #: Rays per work item of the parallel loops (per-item scratch is allocated once).

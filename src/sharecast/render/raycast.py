@@ -17,7 +17,7 @@ from ._kernels import composite_float
 from ._lock import KERNEL_LOCK
 from ._traverse import block_max_opacity
 from .camera import Camera
-from .rays import Geometry, generate_rays
+from .rays import Geometry, camera_vector
 
 #: Default early-termination threshold τ: 0.5·10^−f for the default f = 6, so the
 #: plain renderer terminates exactly where SR-MPVR does (DESIGN §1).
@@ -90,14 +90,14 @@ def composite(
     if not (np.isfinite(tau) and 0.0 <= tau < 1.0):
         raise ValueError(f"tau must be in [0, 1), got {tau!r}")
     s = resolve_step(geom, step)
-    ro, rd = generate_rays(camera, geom)
-    n = ro.shape[0]
+    cam = camera_vector(camera, geom)
+    n = camera.width * camera.height
     out_c = np.empty((n, colors.shape[3]), dtype=np.float64)
     out_a = np.empty(n, dtype=np.float64)
     cols = np.ascontiguousarray(colors)
     with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         composite_float(
-            cols, prepared.alpha, prepared.bmax, prepared.shift, ro, rd, s, float(tau), bool(skip),
+            cols, prepared.alpha, prepared.bmax, prepared.shift, cam, n, s, float(tau), bool(skip),
             out_c, out_a,
         )
     h, w = camera.height, camera.width

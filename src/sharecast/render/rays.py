@@ -87,6 +87,22 @@ def generate_rays(camera: Camera, geom: Geometry) -> tuple[np.ndarray, np.ndarra
     return np.ascontiguousarray((o - org) / sp), np.ascontiguousarray(d / sp)
 
 
+def camera_vector(camera: Camera, geom: Geometry) -> np.ndarray:
+    """The camera and grid geometry as the float64 vector the kernels read
+    (layout: :data:`sharecast.render._traverse.CAM_LEN`); rays are built per pixel
+    inside the parallel kernels from it, with the formulas of :func:`generate_rays`."""
+    f, r, u = camera.basis()
+    parallel = camera.projection == "parallel"
+    vec = np.concatenate([
+        np.asarray(camera.eye, dtype=np.float64), f, r, u,
+        [np.tan(np.radians(camera.fov_y) / 2.0), camera.width / camera.height,
+         camera.parallel_scale, 1.0 if parallel else 0.0, camera.width, camera.height],
+        np.asarray(geom.origin, dtype=np.float64), np.asarray(geom.spacing, dtype=np.float64),
+    ])
+    assert vec.shape == (24,)
+    return vec
+
+
 def max_samples_per_ray(geom: Geometry, step: float) -> int:
     """An upper bound on the samples any ray takes: ⌊diagonal / step⌋ + 1.
 

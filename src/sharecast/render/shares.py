@@ -18,7 +18,7 @@ from ._fixed import composite_mod_q
 from ._lock import KERNEL_LOCK
 from .camera import Camera
 from .raycast import DEFAULT_TAU, ITEM_CHUNK, PreparedOpacity, composite, resolve_step
-from .rays import generate_rays
+from .rays import camera_vector
 
 
 def render_float_shares(
@@ -49,14 +49,14 @@ def render_mod_q(
         raise ValueError(f"need 1 <= d <= 9 and 1 <= f <= 12, got d={d}, f={f}")
     t = 0.5 * 10.0 ** (-f) if tau is None else float(tau)
     s = resolve_step(geom, step)
-    ro, rd = generate_rays(camera, geom)
-    n = ro.shape[0]
+    cam = camera_vector(camera, geom)
+    n = camera.width * camera.height
     out_c = np.empty((n, shares.shape[3]), dtype=np.int64)
     out_a = np.empty(n, dtype=np.float64)
     wide = not mpvr_fast_path_ok(q, d, f)
     with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         composite_mod_q(
-            np.ascontiguousarray(shares), prepared.alpha, prepared.bmax, prepared.shift, ro, rd, s,
+            np.ascontiguousarray(shares), prepared.alpha, prepared.bmax, prepared.shift, cam, n, s,
             t, True, np.int64(q), float(10**d), float(10**f), wide, out_c, out_a,
         )
     h, w = camera.height, camera.width
