@@ -1,0 +1,460 @@
+"""The client: ask the datacenters for share images concurrently and recover the view.
+
+::
+
+    from sharecast.net import Client
+    with Client("head.manifest.json") as c:          # token: option, env, or manifest
+        cam = c.camera(azimuth=30, elevation=15, width=512, height=512)
+        res = c.view(cam, mode="verify")             # or mode="fast"
+        res.rgb, res.alpha, res.verified, res.tampering, res.summary()
+
+Modes (DESIGN §1, "Integrity and availability"):
+
+``verify`` (default)  ask all n datacenters, each with the opacity, and wait for all of them
+    within the deadline; then recover from every valid share image: detect, correct and
+    name wrong datacenters as far as the scheme allows (SR-MPVR (3, 5) corrects and names
+    one; SR-MSSS names one with m >= k + 2; SR-RSS (3, 4, 5) detects).
+``fast``  ask k datacenters (the opacity from one of them only: it is the same in every
+    share), ask another one as soon as one errors or times out (or, with ``hedge_after``,
+    is slower than that), and recover as soon as k valid share images are in. If those k
+    are inconsistent (e.g. an SR-MPVR value above the largest real colour), the remaining
+    datacenters are asked too and the frame is recovered in verify fashion (``escalated``).
+
+Every answer is checked before it is used: HTTP status, size (never more bytes are read than
+the exact expected size), wire checksum, and that its header matches the request (share
+index, scheme parameters, volume, image size, opacity, and the random nonce the request
+carried). A datacenter that fails any check is reported as ``invalid`` and not used.
+:class:`ViewResult` says which datacenters answered, timed out, errored, sent invalid
+answers or were named as tampering, and whether the image is verified; fewer than k
+valid share images raise :class:`~.errors.NotEnoughShares`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+
+from ..render import Camera, orbit, save_png
+from ..schemes import Recovery, ShareImage, recover
+from ..wire import WireFormatError
+from .auth import CLIENT_ENV, bearer, check_token
+from .errors import ConfigError, NotEnoughShares
+from .manifest import DatacenterEntry, Manifest
+from .wireio import decode_image, image_size
+
+MODES = ("verify", "fast")
+#: seconds a datacenter that failed is asked last in fast mode
+PENALTY_S = 30.0
+
+
+@dataclass(frozen=True)
+class DatacenterReport:
+    """What one datacenter did for one frame.
+
+    ``status``: ``ok``, ``timeout``, ``error`` (HTTP error or unreachable), ``invalid`` (an
+    answer that failed a check), ``cancelled`` (fast mode: not needed any more) or
+    ``not asked``. ``tampering``: named by the recovery as having sent wrong values.
+    """
+
+    x: int
+    url: str
+    status: str
+    detail: str = ""
+    elapsed_ms: float | None = None
+    nbytes: int = 0
+    render_ms: float | None = None
+    opacity: bool = False
+    tampering: bool = False
+
+
+@dataclass(frozen=True)
+class ViewResult:
+    """A recovered view and what happened on the way."""
+
+    recovery: Recovery
+    mode: str
+    reports: tuple[DatacenterReport, ...]
+    elapsed_ms: float
+    camera: Camera
+    escalated: bool = False
+
+    rgb = property(lambda self: self.recovery.rgb)
+    alpha = property(lambda self: self.recovery.alpha)
+    verified = property(lambda self: self.recovery.verified)
+    tampered = property(lambda self: self.recovery.tampered)
+
+    def _xs(self, status: str) -> tuple[int, ...]:
+        return tuple(r.x for r in self.reports if r.status == status)
+
+    @property
+    def answered(self) -> tuple[int, ...]:
+        """Share indices whose datacenters sent a valid share image."""
+        return self._xs("ok")
+
+    @property
+    def timed_out(self) -> tuple[int, ...]:
+        return self._xs("timeout")
+
+    @property
+    def errored(self) -> dict[int, str]:
+        """x -> message for datacenters that errored or sent invalid answers."""
+        return {r.x: r.detail for r in self.reports if r.status in ("error", "invalid")}
+
+    @property
+    def tampering(self) -> tuple[int, ...]:
+        """Share indices named as tampering by the recovery."""
+        return tuple(self.recovery.named)
+
+    @property
+    def bytes_received(self) -> int:
+        """Wire bytes of every share image received for this frame (bodies only)."""
+        return sum(r.nbytes for r in self.reports)
+
+    @property
+    def bits_per_pixel(self) -> float:
+        """Received wire bits per pixel (the paper's 3bk + 8 / 4b + 8 accounting, 7.2.2)."""
+        return 8.0 * self.bytes_received / (self.camera.width * self.camera.height)
+
+    def summary(self) -> str:
+        parts = [f"{self.mode} mode: {len(self.answered)} share image(s) from "
+                 f"{list(self.answered)}"]
+        if self.timed_out:
+            parts.append(f"timed out {list(self.timed_out)}")
+        if self.errored:
+            parts.append("errors " + ", ".join(f"{x}: {m}" for x, m in self.errored.items()))
+        if self.escalated:
+            parts.append("escalated to verify after an inconsistent fast recovery")
+        parts.append(self.recovery.summary())
+        parts.append(f"{self.bytes_received} bytes, {self.elapsed_ms:.1f} ms")
+        return "; ".join(parts)
+
+    def save_png(self, path: str | os.PathLike, *, background=None) -> Path:
+        return save_png(Path(path), self.rgb, self.alpha, background=background)
+
+
+@dataclass
+class _Outcome:
+    entry: DatacenterEntry
+    status: str
+    detail: str = ""
+    image: ShareImage | None = None
+    elapsed_ms: float | None = None
+    nbytes: int = 0
+    render_ms: float | None = None
+    opacity: bool = False
+
+    def report(self, named: Sequence[int] = ()) -> DatacenterReport:
+        return DatacenterReport(self.entry.x, self.entry.url, self.status, self.detail,
+                                self.elapsed_ms, self.nbytes, self.render_ms, self.opacity,
+                                self.entry.x in named)
+
+
+def _resolve_token(token: str | None, manifest: Manifest) -> str:
+    tok = token or os.environ.get(CLIENT_ENV) or manifest.client_token
+    if not tok:
+        raise ConfigError(f"no client token: pass token=, set {CLIENT_ENV}, or publish the "
+                          "manifest with the client token included")
+    return check_token(tok, "the client token")
+
+
+class AsyncClient:
+    """The asyncio client (one per event loop); see the module docstring."""
+
+    def __init__(self, manifest: Manifest | str | os.PathLike, *, token: str | None = None,
+                 timeout: float = 30.0, connect_timeout: float = 5.0,
+                 transport: httpx.AsyncBaseTransport | None = None) -> None:
+        self.manifest = manifest if isinstance(manifest, Manifest) else Manifest.load(manifest)
+        if not (timeout > 0 and connect_timeout > 0):
+            raise ConfigError("timeouts must be positive")
+        self.timeout = float(timeout)
+        self._headers = bearer(_resolve_token(token, self.manifest))
+        self._http = httpx.AsyncClient(
+            timeout=httpx.Timeout(timeout, connect=connect_timeout), transport=transport,
+            limits=httpx.Limits(max_connections=64, max_keepalive_connections=32))
+        self._failed_at: dict[int, float] = {}
+
+    async def aclose(self) -> None:
+        await self._http.aclose()
+
+    async def __aenter__(self) -> AsyncClient:
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self.aclose()
+
+    def camera(self, **kw) -> Camera:
+        """An orbit camera around the published volume (args of :func:`sharecast.render.orbit`)."""
+        m = self.manifest
+        return orbit(m.shape, m.spacing, m.origin, **kw)
+
+    # -- one datacenter -----------------------------------------------------------------
+
+    async def _fetch(self, entry: DatacenterEntry, camera: Camera, step: float | None,
+                     opacity: bool, view_id: str | None, timeout: float) -> _Outcome:
+        m = self.manifest
+        nonce = os.urandom(16)
+        body = {"camera": camera.to_dict(), "step": step, "opacity": opacity,
+                "view_id": view_id, "nonce": nonce.hex(),
+                "expect": {"x": entry.x, "params": m.params.to_dict()}}
+        expected = image_size(m.params, camera.width, camera.height, x=entry.x,
+                              volume_id=m.volume_id, with_opacity=opacity, view_id=view_id,
+                              nonce=nonce)
+        url = f"{entry.url}/v1/volumes/{m.volume_id}/render"
+        t0 = time.perf_counter()
+        out = _Outcome(entry, "error", opacity=opacity)
+        try:
+            async with asyncio.timeout(timeout):
+                async with self._http.stream("POST", url, json=body, headers=self._headers) as r:
+                    if r.status_code != 200:
+                        out.detail = f"HTTP {r.status_code}: {await _error_detail(r)}"
+                        return out
+                    buf = bytearray()
+                    async for chunk in r.aiter_bytes():
+                        buf += chunk
+                        if len(buf) > expected:
+                            out.status = "invalid"
+                            out.detail = f"answer longer than the expected {expected} bytes"
+                            return out
+                    rms = r.headers.get("x-render-ms")
+        except TimeoutError:
+            out.status, out.detail = "timeout", f"no complete answer within {timeout:g} s"
+            return out
+        except httpx.HTTPError as exc:
+            out.detail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+            return out
+        finally:
+            out.elapsed_ms = (time.perf_counter() - t0) * 1e3
+        out.nbytes = len(buf)
+        try:
+            out.render_ms = float(rms) if rms else None
+        except ValueError:
+            out.render_ms = None
+        try:
+            im, h = await asyncio.to_thread(decode_image, bytes(buf), max_total_size=expected)
+        except (WireFormatError, ValueError) as exc:
+            out.status, out.detail = "invalid", f"not a valid share image: {exc}"
+            return out
+        problem = _mismatch(im, h.nonce, entry, m, camera, opacity, nonce)
+        if problem:
+            out.status, out.detail = "invalid", problem
+            return out
+        out.status, out.image = "ok", im
+        return out
+
+    def _note(self, o: _Outcome) -> None:
+        if o.status in ("ok", "cancelled"):
+            self._failed_at.pop(o.entry.x, None)
+        else:
+            self._failed_at[o.entry.x] = time.monotonic()
+
+    def _order(self) -> list[DatacenterEntry]:
+        """Manifest order, datacenters that failed in the last PENALTY_S seconds last."""
+        now = time.monotonic()
+        fresh = {x for x, t in self._failed_at.items() if now - t < PENALTY_S}
+        dcs = list(self.manifest.datacenters)
+        return [d for d in dcs if d.x not in fresh] + [d for d in dcs if d.x in fresh]
+
+    # -- a frame ------------------------------------------------------------------------
+
+    async def view(self, camera: Camera, *, mode: str = "verify", step: float | None = None,
+                   deadline: float | None = None, view_id: str | None = None,
+                   hedge_after: float | None = None, escalate: bool = True) -> ViewResult:
+        """Recover one view; see the module docstring for the modes.
+
+        Args:
+            camera: the view (its width and height are the image size).
+            mode: ``"verify"`` or ``"fast"``.
+            step: sampling step in world units (default: the smallest spacing).
+            deadline: seconds to wait for all datacenters in verify mode (default the
+                per-datacenter timeout).
+            view_id: optional id echoed in the share image headers.
+            hedge_after: fast mode: also ask one more datacenter when fewer than k answers
+                are in after this many seconds.
+            escalate: fast mode: ask the rest and verify when the k shares are inconsistent.
+
+        Raises:
+            NotEnoughShares: fewer than k valid share images arrived.
+        """
+        if mode not in MODES:
+            raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        t0 = time.perf_counter()
+        if mode == "verify":
+            outs = await self._gather(self._order(), camera, step, view_id,
+                                      min(self.timeout, deadline or self.timeout))
+            escalated = False
+        else:
+            outs, escalated = await self._fast(camera, step, view_id, hedge_after, escalate)
+        return await self._finish(outs, mode, camera, t0, escalated)
+
+    async def _gather(self, entries: Sequence[DatacenterEntry], camera: Camera,
+                      step: float | None, view_id: str | None, timeout: float
+                      ) -> list[_Outcome]:
+        outs = await asyncio.gather(*(self._fetch(e, camera, step, True, view_id, timeout)
+                                      for e in entries))
+        for o in outs:
+            self._note(o)
+        return list(outs)
+
+    async def _fast(self, camera: Camera, step: float | None, view_id: str | None,
+                    hedge_after: float | None, escalate: bool) -> tuple[list[_Outcome], bool]:
+        k = self.manifest.params.k
+        queue = self._order()
+        inflight: dict[asyncio.Task, _Outcome] = {}
+        done_outs: list[_Outcome] = []
+
+        def launch(opacity: bool) -> None:
+            e = queue.pop(0)
+            t = asyncio.create_task(self._fetch(e, camera, step, opacity, view_id, self.timeout))
+            inflight[t] = _Outcome(e, "cancelled", "not needed: k shares were in",
+                                   opacity=opacity)
+
+        def ok() -> list[_Outcome]:
+            return [o for o in done_outs if o.status == "ok"]
+
+        def opacity_covered() -> bool:
+            return any(o.opacity for o in ok()) or any(o.opacity for o in inflight.values())
+
+        for i in range(min(k, len(queue))):
+            launch(i == 0)
+        try:
+            while len(ok()) < k or not any(o.opacity for o in ok()):
+                if len(ok()) >= k and not opacity_covered():
+                    if not queue:  # every datacenter is in: ask a good one for the opacity
+                        queue.append(ok()[0].entry)
+                        done_outs.remove(ok()[0])
+                    launch(True)
+                if not inflight:
+                    break
+                wait = hedge_after if (hedge_after and queue) else None
+                done, _ = await asyncio.wait(inflight, timeout=wait,
+                                             return_when=asyncio.FIRST_COMPLETED)
+                if not done:
+                    launch(not opacity_covered())
+                    continue
+                for t in done:
+                    inflight.pop(t)
+                    o = t.result()
+                    self._note(o)
+                    done_outs.append(o)
+                    if o.status != "ok" and queue and len(ok()) + len(inflight) < k:
+                        launch(not opacity_covered())
+                if len(ok()) + len(inflight) < k and queue:
+                    launch(not opacity_covered())
+        finally:
+            for t, placeholder in inflight.items():
+                t.cancel()
+                done_outs.append(placeholder)
+        asked = {o.entry.x for o in done_outs}
+        done_outs += [_Outcome(e, "not asked") for e in queue if e.x not in asked]
+        spare = [o.entry for o in done_outs if o.status in ("cancelled", "not asked")]
+        good = [o.image for o in ok()]
+        if escalate and len(good) >= k and spare:
+            first = await asyncio.to_thread(recover, good, verify=True)
+            if first.tampered:
+                more = await self._gather(spare, camera, step, view_id, self.timeout)
+                again = {e.x for e in spare}
+                return [o for o in done_outs if o.entry.x not in again] + more, True
+        return done_outs, False
+
+    async def _finish(self, outs: list[_Outcome], mode: str, camera: Camera, t0: float,
+                      escalated: bool) -> ViewResult:
+        order = {d.x: i for i, d in enumerate(self.manifest.datacenters)}
+        outs = sorted(outs, key=lambda o: order[o.entry.x])
+        good = [o.image for o in outs if o.status == "ok"]
+        k = self.manifest.params.k
+        if len(good) < k or not any(o.opacity for o in outs if o.status == "ok"):
+            lines = "; ".join(f"share {o.entry.x} ({o.entry.url}): {o.status}"
+                              + (f" - {o.detail}" if o.detail else "") for o in outs)
+            raise NotEnoughShares(f"{len(good)} valid share image(s), k = {k} needed (with the "
+                                  f"opacity from at least one): {lines}",
+                                  reports=[o.report() for o in outs])
+        rec = await asyncio.to_thread(recover, good, verify=True)
+        reports = tuple(o.report(rec.named) for o in outs)
+        return ViewResult(rec, mode, reports, (time.perf_counter() - t0) * 1e3, camera,
+                          escalated)
+
+
+async def _error_detail(r: httpx.Response) -> str:
+    raw = b""
+    async for chunk in r.aiter_bytes():
+        raw += chunk
+        if len(raw) > 16384:
+            break
+    try:
+        return str(json.loads(raw)["detail"])[:500]
+    except (ValueError, KeyError, TypeError):
+        return raw[:200].decode("utf-8", "replace") or r.reason_phrase
+
+
+def _mismatch(im: ShareImage, nonce: bytes | None, entry: DatacenterEntry, m: Manifest,
+              camera: Camera, opacity: bool, sent: bytes) -> str:
+    """Why a decoded answer does not belong to the request, or ``""``."""
+    if nonce != sent:
+        return "the answer does not carry this request's nonce"
+    if im.x != entry.x:
+        return f"answer is share {im.x}, expected share {entry.x}"
+    if im.params != m.params:
+        return f"answer is {im.params.describe()}, the manifest says {m.params.describe()}"
+    if im.volume_id != m.volume_id:
+        return f"answer is for volume {im.volume_id!r}"
+    if im.values.shape[:2] != (camera.height, camera.width):
+        return f"answer is {im.values.shape[1]}x{im.values.shape[0]} pixels"
+    if (im.opacity is not None) != opacity:
+        return "answer's opacity does not match the request"
+    return ""
+
+
+class Client:
+    """Synchronous client: an :class:`AsyncClient` on a private event-loop thread.
+
+    Keeps its connections open between frames; ``close()`` (or ``with``) ends the thread.
+    Arguments as :class:`AsyncClient`.
+    """
+
+    def __init__(self, manifest: Manifest | str | os.PathLike, **kw) -> None:
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_forever, daemon=True,
+                                        name="sharecast-client")
+        self._thread.start()
+        try:
+            self._client = AsyncClient(manifest, **kw)
+        except BaseException:
+            self._stop_loop()
+            raise
+        self.manifest = self._client.manifest
+
+    def _run(self, coro):
+        return asyncio.run_coroutine_threadsafe(coro, self._loop).result()
+
+    def camera(self, **kw) -> Camera:
+        return self._client.camera(**kw)
+
+    def view(self, camera: Camera, **kw) -> ViewResult:
+        """Recover one view (arguments of :meth:`AsyncClient.view`)."""
+        return self._run(self._client.view(camera, **kw))
+
+    def _stop_loop(self) -> None:
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(10.0)
+        self._loop.close()
+
+    def close(self) -> None:
+        if self._loop.is_closed():
+            return
+        self._run(self._client.aclose())
+        self._stop_loop()
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+

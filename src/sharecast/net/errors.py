@@ -1,0 +1,105 @@
+"""The one exception tree of :mod:`sharecast.net`.
+
+Everything the network layer raises on purpose is a :class:`NetError` (a ``RuntimeError``,
+so the command line prints it as one line); the ones caused by what the caller passed are
+also ``ValueError``::
+
+    NetError(RuntimeError)
+    ├── ConfigError(ValueError)        bad options: tokens, URLs, sizes, tamper mode
+    │   └── ManifestError              a manifest that cannot be read or does not validate
+    ├── StoreError                     the datacenter's on-disk share store
+    │   ├── InvalidVolumeId(ValueError) an id outside [A-Za-z0-9._-] (never touches the disk)
+    │   ├── VolumeNotFound             no committed volume of that id
+    │   ├── VolumeExists               an upload would replace a volume without ``replace``
+    │   ├── StoreLocked                another datacenter process holds the store
+    │   └── CorruptVolume              a stored chunk or its metadata fails its checksum
+    ├── DatacenterError                a datacenter answered an error (``url``, ``status``,
+    │   │                              ``detail``) or could not be reached (``status`` None)
+    │   └── AuthError                  401 / 403: missing, wrong or other-role token
+    ├── UploadError                    publishing failed at one or more datacenters
+    │                                  (``failures``: url -> message)
+    ├── NotEnoughShares(InsufficientShares)
+    │                                  fewer than k valid share images arrived
+    │                                  (``reports``: what each datacenter did)
+    └── ServiceStartError              a datacenter process exited or never became healthy
+
+The HTTP side maps its own refusals to status codes in :mod:`.app`; those never escape as
+exceptions, they become ``{"detail": "..."}`` answers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from ..schemes import InsufficientShares
+
+
+class NetError(RuntimeError):
+    """Base of every error :mod:`sharecast.net` raises on purpose."""
+
+
+class ConfigError(NetError, ValueError):
+    """An option that cannot work (the message says which and what to do)."""
+
+
+class ManifestError(ConfigError):
+    """A client manifest that cannot be read or does not validate."""
+
+
+class StoreError(NetError):
+    """The datacenter's share store."""
+
+
+class InvalidVolumeId(StoreError, ValueError):
+    """A volume id outside ``[A-Za-z0-9][A-Za-z0-9._-]{0,63}``."""
+
+
+class VolumeNotFound(StoreError):
+    """No committed share volume of that id."""
+
+
+class VolumeExists(StoreError):
+    """A volume of that id is stored and the upload did not ask to replace it."""
+
+
+class StoreLocked(StoreError):
+    """Another datacenter process holds the store's lock."""
+
+
+class CorruptVolume(StoreError):
+    """Stored data failed its checksum or its metadata is unreadable."""
+
+
+class DatacenterError(NetError):
+    """A datacenter refused a request or could not be reached."""
+
+    def __init__(self, message: str, *, url: str = "", status: int | None = None,
+                 detail: str = "") -> None:
+        super().__init__(message)
+        self.url = url
+        self.status = status
+        self.detail = detail
+
+
+class AuthError(DatacenterError):
+    """401 / 403: the token was missing, wrong, or belongs to the other role."""
+
+
+class UploadError(NetError):
+    """Publishing a volume failed at one or more datacenters."""
+
+    def __init__(self, message: str, *, failures: Mapping[str, str] | None = None) -> None:
+        super().__init__(message)
+        self.failures = dict(failures or {})
+
+
+class NotEnoughShares(NetError, InsufficientShares):
+    """Fewer than k valid share images arrived; ``reports`` says what each datacenter did."""
+
+    def __init__(self, message: str, *, reports: Sequence = ()) -> None:
+        super().__init__(message)
+        self.reports = tuple(reports)
+
+
+class ServiceStartError(NetError):
+    """A datacenter process exited early or did not become healthy in time."""

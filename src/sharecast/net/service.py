@@ -1,0 +1,299 @@
+"""The datacenter itself, without HTTP: store, loaded volumes, render and upload work.
+
+:class:`Datacenter` is what :mod:`.app` serves. The checks that need no loaded volume
+(:meth:`Datacenter.plan_render`: volume known, manifest expectations, image and ray-length
+caps) run on the event loop before a request is queued; the heavy work
+(:meth:`Datacenter.render_bytes`, :meth:`Datacenter.ingest`) runs in the bounded pools of
+:mod:`.pool`. Refusals are :class:`RequestError` with an HTTP status and a message.
+"""
+
+from __future__ import annotations
+
+import mmap
+import threading
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import wire
+from ..classify import RGBAVolume
+from ..render import Camera, Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
+from ..schemes import (
+    ParameterError,
+    SchemeParams,
+    ShareVolume,
+    default_params,
+    render_share,
+    share_volume,
+)
+from ..schemes.files import decode_volume, encode_volume, params_from_header
+from .pool import WorkerPool
+from .store import ShareStore, VolumeInfo
+from .tamper import Tamperer
+from .wireio import encode_image
+
+
+class RequestError(Exception):
+    """A refused request: HTTP ``status`` and a ``detail`` saying what was wrong."""
+
+    def __init__(self, status: int, detail: str) -> None:
+        super().__init__(detail)
+        self.status = status
+        self.detail = detail
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Caps that keep any request from crashing the process or exhausting its memory."""
+
+    max_upload_bytes: int = 4 << 30
+    max_image: int = 4096            # pixels per side (so at most 4096² per image)
+    max_samples: int = 16384         # samples per ray
+    max_json_bytes: int = 64 << 10
+    max_pending_renders: int = 8
+    max_pending_uploads: int = 2
+    queue_wait_s: float = 30.0
+    cache_bytes: int = 8 << 30       # loaded share volumes kept in memory
+
+    def __post_init__(self) -> None:
+        for name in ("max_upload_bytes", "max_image", "max_samples", "max_json_bytes",
+                     "max_pending_renders", "max_pending_uploads", "cache_bytes"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1")
+        if not self.queue_wait_s > 0:
+            raise ValueError("queue_wait_s must be > 0")
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """A share volume ready to render: values, opacity prepared once, metadata."""
+
+    sv: ShareVolume
+    prepared: PreparedOpacity
+    info: VolumeInfo
+
+
+@dataclass(frozen=True)
+class RenderPlan:
+    """A validated render request."""
+
+    volume_id: str
+    camera: Camera
+    step: float | None
+    opacity: bool
+    view_id: str | None
+    nonce: bytes | None
+
+
+class VolumeCache:
+    """Loaded share volumes, least recently used dropped first above ``max_bytes``."""
+
+    def __init__(self, store: ShareStore, max_bytes: int) -> None:
+        self.store = store
+        self.max_bytes = max_bytes
+        self._items: OrderedDict[str, Loaded] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def _fit(self, extra: int) -> None:
+        total = sum(v.info.nbytes for v in self._items.values())
+        while self._items and total + extra > self.max_bytes:
+            _, old = self._items.popitem(last=False)
+            total -= old.info.nbytes
+
+    def put(self, item: Loaded) -> None:
+        with self._lock:
+            self._items.pop(item.info.volume_id, None)
+            self._fit(item.info.nbytes)
+            self._items[item.info.volume_id] = item
+
+    def drop(self, volume_id: str) -> None:
+        with self._lock:
+            self._items.pop(volume_id, None)
+
+    def get(self, volume_id: str) -> Loaded:
+        """The loaded volume, read from the store (checksums verified) when not in memory."""
+        info = self.store.info(volume_id)
+        with self._lock:
+            item = self._items.get(volume_id)
+            if item is not None and item.info == info:
+                self._items.move_to_end(volume_id)
+                return item
+        sv = self.store.load(volume_id)
+        item = Loaded(sv, PreparedOpacity.build(sv.alpha, _geometry(info)), info)
+        self.put(item)
+        return item
+
+
+def _geometry(info: VolumeInfo) -> Geometry:
+    return Geometry(info.shape, info.spacing, info.origin)
+
+
+def _normalise(sv: ShareVolume) -> ShareVolume:
+    """Store SR-MSSS shares as int32 when they fit, like :func:`share_volume` makes them."""
+    if sv.params.scheme == "msss" and sv.params.volume_share_max < 2**31 \
+            and sv.values.dtype != np.int32:
+        return ShareVolume(sv.params, sv.x, sv.values.astype(np.int32), sv.alpha, sv.spacing,
+                           sv.origin, sv.volume_id)
+    return sv
+
+
+class Datacenter:
+    """One datacenter: a share store, its loaded volumes, a render pool and an upload pool."""
+
+    def __init__(self, store: str | Path | ShareStore, *, limits: Limits | None = None,
+                 tamper: str | None = None, fsync: bool = True) -> None:
+        self.limits = limits or Limits()
+        self.store = store if isinstance(store, ShareStore) else ShareStore(store, fsync=fsync)
+        self.cache = VolumeCache(self.store, self.limits.cache_bytes)
+        self.renders = WorkerPool("render", max_pending=self.limits.max_pending_renders,
+                                  wait_s=self.limits.queue_wait_s)
+        self.uploads = WorkerPool("upload", max_pending=self.limits.max_pending_uploads,
+                                  wait_s=self.limits.queue_wait_s)
+        self.tamper = Tamperer(tamper) if tamper else None
+        self.ready = False
+        self.started = time.time()
+
+    def close(self) -> None:
+        self.renders.shutdown()
+        self.uploads.shutdown()
+        self.store.close()
+
+    # -- start-up -----------------------------------------------------------------------
+
+    def warm_up(self) -> None:
+        """Load every kernel once (numba's on-disk cache) on a tiny volume, then be ready."""
+        rng = np.arange(4 * 4 * 4 * 3, dtype=np.uint8).reshape(4, 4, 4, 3)
+        rgba = RGBAVolume(rng, np.full((4, 4, 4), 0.25, np.float32))
+        cam = Camera((1.5, -20.0, 1.5), (1.5, 1.5, 1.5), width=4, height=4)
+        for scheme in ("mpvr", "msss", "rss"):
+            sv = share_volume(rgba, default_params(scheme))[0]
+            sv = _normalise(decode_volume(encode_volume(sv)))
+            encode_image(render_share(sv, cam))
+        self.ready = True
+
+    def preload(self) -> None:
+        for vid in self.store.ids():
+            self.cache.get(vid)
+
+    def health(self) -> dict:
+        return {"status": "ok", "ready": self.ready, "volumes": len(self.store.ids()),
+                "renders": {"pending": self.renders.pending, "completed": self.renders.completed,
+                            "refused": self.renders.refused},
+                "uptime_s": round(time.time() - self.started, 3)}
+
+    # -- rendering ----------------------------------------------------------------------
+
+    def plan_render(self, volume_id: str, req) -> RenderPlan:
+        """Check a parsed :class:`~.models.RenderRequest` against the stored volume and caps."""
+        info = self.store.info(volume_id)
+        cam = req.camera
+        lim = self.limits.max_image
+        if cam.width > lim or cam.height > lim:
+            raise RequestError(422, f"image {cam.width}x{cam.height} is over this datacenter's "
+                               f"cap of {lim}x{lim} pixels")
+        try:
+            camera = cam.to_camera()
+        except ValueError as exc:
+            raise RequestError(422, f"invalid camera: {exc}") from None
+        if req.expect is not None:
+            self._check_expect(info, req.expect)
+        geom = _geometry(info)
+        try:
+            step = resolve_step(geom, req.step)
+        except ValueError as exc:
+            raise RequestError(422, f"invalid step: {exc}") from None
+        c = max_samples_per_ray(geom, step)
+        cmax = info.params.max_samples
+        if cmax is not None and c > cmax:
+            p = info.params
+            raise RequestError(422, f"rays through this volume can take up to {c} samples at "
+                               f"step {step:g}, but d={p.d}, f={p.f} bound the error by 1 only "
+                               f"for c <= {cmax} (paper eq. 15): use a larger step")
+        if c > self.limits.max_samples:
+            raise RequestError(422, f"step {step:g} gives up to {c} samples per ray, over this "
+                               f"datacenter's cap of {self.limits.max_samples}")
+        return RenderPlan(volume_id, camera, req.step, req.opacity, req.view_id,
+                          bytes.fromhex(req.nonce) if req.nonce else None)
+
+    @staticmethod
+    def _check_expect(info: VolumeInfo, expect) -> None:
+        if expect.x is not None and expect.x != info.x:
+            raise RequestError(409, f"this datacenter holds share {info.x} of "
+                               f"{info.volume_id!r}, the request expects share {expect.x}")
+        if expect.params is not None:
+            try:
+                want = SchemeParams.from_dict(dict(expect.params))
+            except (ParameterError, TypeError) as exc:
+                raise RequestError(422, f"expect.params: {exc}") from None
+            if want != info.params:
+                raise RequestError(409, f"volume {info.volume_id!r} here is shared as "
+                                   f"{info.params.describe()}, the request expects "
+                                   f"{want.describe()} (stale manifest?)")
+
+    def render_bytes(self, plan: RenderPlan) -> tuple[bytes, float]:
+        """Render the share image and encode it (worker thread); ``(bytes, render ms)``."""
+        item = self.cache.get(plan.volume_id)
+        t0 = time.perf_counter()
+        try:
+            im = render_share(item.sv, plan.camera, step=plan.step, prepared=item.prepared,
+                              with_opacity=plan.opacity, view_id=plan.view_id or "")
+        except ParameterError as exc:
+            raise RequestError(422, str(exc)) from None
+        if self.tamper is not None:
+            im = self.tamper(im)  # TEST/DEMO ADVERSARY (--tamper)
+        data = encode_image(im, with_opacity=plan.opacity, nonce=plan.nonce)
+        return data, (time.perf_counter() - t0) * 1e3
+
+    # -- uploads ------------------------------------------------------------------------
+
+    def check_upload_header(self, h: wire.WireHeader, volume_id: str) -> SchemeParams:
+        """Refuse an upload from its header alone, before the body is read."""
+        if h.kind is not wire.Kind.VOLUME:
+            raise RequestError(422, "expected a share volume, the body is a share image")
+        if h.volume_id != volume_id:
+            raise RequestError(422, f"the URL names volume {volume_id!r}, the share volume's "
+                               f"header {h.volume_id!r}")
+        try:
+            params = params_from_header(h)
+        except ParameterError as exc:
+            raise RequestError(422, f"wrong scheme parameters: {exc}") from None
+        if h.x > params.n:
+            raise RequestError(422, f"share index {h.x} outside 1..{params.n}")
+        try:
+            Geometry(h.shape, h.spacing, h.origin)
+        except ValueError as exc:
+            raise RequestError(422, f"unusable volume geometry: {exc}") from None
+        loaded = h.count * params.channels * 8 + 4 * h.count
+        if loaded > self.limits.cache_bytes:
+            raise RequestError(413, f"the volume needs about {loaded >> 20} MiB loaded, over "
+                               f"this datacenter's memory cap of {self.limits.cache_bytes >> 20}"
+                               " MiB")
+        return params
+
+    def ingest(self, path: Path, *, volume_id: str, sha256: str, nbytes: int,
+               replace: bool) -> VolumeInfo:
+        """Decode a received upload (checksum verified), commit it, keep it loaded."""
+        with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+            try:
+                sv = decode_volume(mm, max_total_size=self.limits.max_upload_bytes)
+            except wire.WireFormatError as exc:
+                status = 422 if isinstance(exc, wire.BadParameter) else 400
+                raise RequestError(status, f"invalid share volume: {exc}") from None
+            except ParameterError as exc:
+                raise RequestError(422, f"wrong scheme parameters: {exc}") from None
+        path.unlink(missing_ok=True)
+        if sv.volume_id != volume_id:
+            raise RequestError(422, f"the URL names volume {volume_id!r}, the share volume "
+                               f"{sv.volume_id!r}")
+        sv = _normalise(sv)
+        info = self.store.commit(sv, upload_sha256=sha256, upload_bytes=nbytes, replace=replace)
+        self.cache.put(Loaded(sv, PreparedOpacity.build(sv.alpha, _geometry(info)), info))
+        return info
+
+    def delete(self, volume_id: str) -> VolumeInfo:
+        info = self.store.delete(volume_id)
+        self.cache.drop(volume_id)
+        return info
