@@ -25,7 +25,7 @@ def test_known_voxels_at_64():
       (scalp, skull axis 0.92 + 0.04): 40 HU; i = 63 -> u = 0.984 > 0.96: air, -1000 HU.
     * centre of ventricle d (0.22, 0, -0.25) lies in voxel (39, 32, 24): 8 HU.
     """
-    vol = shepp_logan_phantom(64)
+    vol = shepp_logan_phantom(64, antialias=False)
     d = vol.data
     assert d[32, 32, 32] == 30.0
     assert d[32, 32, 53] == 1100.0 and d[32, 32, 10] == 1100.0  # i = 10 -> u = -0.671875
@@ -48,7 +48,7 @@ def test_geometry_and_meta():
 
 
 def test_values_are_piecewise_constant_tissue_values():
-    vol = shepp_logan_phantom(48)
+    vol = shepp_logan_phantom(48, antialias=False)
     allowed = set(vol.meta["tissues"].values())
     assert set(np.unique(vol.data).tolist()) <= allowed
     assert vol.data.min() == -1000.0 and vol.data.max() == 1100.0
@@ -69,8 +69,8 @@ def test_no_tissue_uses_the_lesion_range():
 
 @pytest.mark.parametrize("size", [16, 32, (40, 36, 24), 64])
 def test_lesion_range_only_inside_the_lesion(size):
-    vol = shepp_logan_phantom(size)
-    plain = shepp_logan_phantom(size, lesion=False)
+    vol = shepp_logan_phantom(size, antialias=False)
+    plain = shepp_logan_phantom(size, lesion=False, antialias=False)
     mask = _lesion_mask(vol)
     assert mask.sum() == vol.meta["lesion_voxels"] >= 7
     # outside the lesion the volume is the lesion-free phantom
@@ -94,3 +94,33 @@ def test_bad_sizes():
     for bad in (8, (32, 32), (32, 32, 0), 32.5):
         with pytest.raises(ValueError, match="size"):
             shepp_logan_phantom(bad)
+
+
+@pytest.mark.parametrize("size", [16, 32, 64])
+def test_antialiased_phantom_keeps_the_lesion_range_to_the_lesion(size):
+    """Partial-volume blending creates intermediate values everywhere, but none in the
+    lesion's range outside the lesion; the lesion keeps both its values at any size."""
+    vol = shepp_logan_phantom(size)
+    hard = shepp_logan_phantom(size, antialias=False)
+    assert vol.meta["antialias"] is True
+    assert len(np.unique(vol.data)) > 10 * len(np.unique(hard.data))  # smooth, not terraced
+    assert vol.data.min() >= -1000.0 and vol.data.max() <= 1100.0
+    mask = _lesion_mask(vol)
+    assert mask.sum() == vol.meta["lesion_voxels"] > 0
+    k, j, i = np.nonzero(mask)
+    world = np.stack([i, j, k], axis=1) * np.array(vol.spacing) + np.array(vol.origin)
+    r = np.sqrt((((world - np.array(vol.meta["lesion_center_xyz"]))
+                  / np.array(vol.meta["lesion_semi_axes_mm"])) ** 2).sum(axis=1))
+    # within the ellipsoid grown by the two-voxel blending margin
+    grow = 2.0 * max(vol.spacing) / min(vol.meta["lesion_semi_axes_mm"])
+    assert r.max() <= 1.0 + grow
+    ci, cj, ck = vol.meta["lesion_center_ijk"]
+    assert vol.data[ck, cj, ci] == pytest.approx(155.0, abs=0.5)
+
+
+def test_antialiased_phantom_is_smooth_at_the_skull():
+    """Along a line through the skull the antialiased values change gradually: no jump
+    from brain to bone between two neighbouring voxels."""
+    vol = shepp_logan_phantom(64)
+    line = vol.data[32, 32, :]
+    assert np.abs(np.diff(line)).max() < 0.75 * (1100.0 - 30.0)
