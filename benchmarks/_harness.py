@@ -20,7 +20,8 @@ Peak memory, two tools with different scopes (choose per question):
 * :func:`peak_rss_child` — runs a callable in a **fresh child process** (``spawn``). On
   Linux the child first resets its resident-set high-water mark (``echo 5 >
   /proc/self/clear_refs``), reads its current RSS (``/proc/self/statm``), calls, then reads
-  ``ru_maxrss`` (``resource.getrusage(RUSAGE_SELF)``): ``peak = maxrss_after − rss_before``
+  its high-water mark ``VmHWM`` (``/proc/self/status``; ``ru_maxrss`` where that is missing,
+  which on Linux also carries the forking parent's mark): ``peak = maxrss_after − rss_before``
   is the peak resident memory the call added on top of the interpreter and its imports.
   It sees *everything* (numpy, numba's NRT allocations inside compiled kernels, C
   libraries, threads). Where the mark cannot be reset, ``rss_before`` is replaced by
@@ -335,6 +336,21 @@ def _maxrss_bytes() -> int:
     return int(kib) * (1 if sys.platform == "darwin" else 1024)  # bytes on macOS, KiB on Linux
 
 
+def _hwm_bytes() -> int | None:
+    """This process's own RSS high-water mark, ``VmHWM`` of ``/proc/self/status`` (Linux;
+    None elsewhere). Unlike ``ru_maxrss`` it is not raised by the parent's mark: Linux
+    folds the pre-exec memory's mark (the forking parent's RSS) into the child's
+    ``ru_maxrss``, so a spawned child of a parent holding 1.5 GB reports ≥ 1.5 GB."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
 def _reset_high_water_mark() -> bool:
     """Reset this process's RSS high-water mark (Linux ≥ 4.0); False where impossible."""
     try:
@@ -350,14 +366,19 @@ def _rss_now_bytes() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def _child(conn, fn, args, kwargs, send_result) -> None:
+def _child(conn, fn, args, kwargs, send_result, setup=None) -> None:
     try:
-        if _reset_high_water_mark():
+        if setup is not None:
+            setup()  # warm-up before the mark is reset: its memory goes into the baseline
+        hwm = _reset_high_water_mark() and _hwm_bytes() is not None
+        if hwm:
+            method, before = "VmHWM after reset - rss before (spawned child)", _rss_now_bytes()
+        elif _reset_high_water_mark():
             method, before = "ru_maxrss after reset - rss before (spawned child)", _rss_now_bytes()
         else:
             method, before = "ru_maxrss increase, a lower bound (spawned child)", _maxrss_bytes()
         out = fn(*args, **kwargs)
-        after = _maxrss_bytes()
+        after = _hwm_bytes() if hwm else _maxrss_bytes()
         conn.send(("ok", before, after, method, out if send_result else None))
     except BaseException as exc:  # report any failure to the parent
         conn.send(("error", 0, 0, "", f"{type(exc).__name__}: {exc}"))
@@ -367,7 +388,7 @@ def _child(conn, fn, args, kwargs, send_result) -> None:
 
 def peak_rss_child(
     fn: Callable[..., Any], *args: Any, return_result: bool = False, timeout: float = 600.0,
-    **kwargs: Any,
+    setup: Callable[[], Any] | None = None, **kwargs: Any,
 ) -> tuple[PeakMemory, Any]:
     """Run ``fn(*args, **kwargs)`` in a fresh ``spawn`` child; peak RSS it added, bytes.
 
@@ -376,10 +397,13 @@ def peak_rss_child(
     numpy, numba kernels, C libraries). The callable's module is imported in the child
     before the call, so import-time memory is in ``baseline``, not in ``peak``. Returns
     ``(PeakMemory, result)``; the result comes back (pickled) only if ``return_result``.
+    ``setup`` (picklable, no arguments) is called in the child before the mark is reset,
+    e.g. a small call that loads numba's compiled kernels, so that one-time cost is in
+    ``baseline``, not in ``peak``.
     """
     ctx = multiprocessing.get_context("spawn")
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(child, fn, args, kwargs, return_result))
+    proc = ctx.Process(target=_child, args=(child, fn, args, kwargs, return_result, setup))
     proc.start()
     child.close()
     try:
