@@ -1,42 +1,171 @@
-"""``sharecast demo``: the whole chain on the embedded phantom (or ``--volume FILE``)."""
+"""``sharecast demo``: the whole chain through real networked services.
+
+On the embedded phantom (or ``--volume FILE``): start 5 datacenter processes on free
+loopback ports, publish the volume with each of SR-MPVR, SR-MSSS and SR-RSS, render one
+view through the network, write for each scheme the plain image, one share image, the
+recovered image and a side-by-side figure to ``--out``, print a table (quality, bytes,
+overhead, time per frame), then stop one datacenter (the image is still recovered) and
+make one tamper (SR-MPVR corrects and names it; the others detect it), and shut every
+process down.
+"""
 
 from __future__ import annotations
 
 import argparse
+import statistics
+import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from ..classify import classify
-from ..render import Geometry, PreparedOpacity, orbit, render, save_png
+from ..eval.metrics import compare_images
+from ..eval.overhead import CONVENTIONAL_BITS, PAPER_OVERHEAD, formula_bits, overhead
+from ..net import Client, Tokens, publish, start_datacenters
+from ..render import Geometry, PreparedOpacity, orbit, over_background, render, save_png
+from ..schemes import NAMES, default_params
+from ..schemes.preview import share_preview
 from ..volume import load_volume, shepp_logan_phantom
 
-VIEWS = ((30.0, 15.0), (120.0, 30.0), (250.0, -20.0))
+SCHEMES = ("mpvr", "msss", "rss")
+FRAMES = 3
 
 
 def register(sub) -> None:
-    p = sub.add_parser("demo", help="run the whole chain on the embedded phantom")
+    p = sub.add_parser("demo", help="the whole chain: 5 datacenters, 3 schemes, faults")
     p.add_argument("--volume", default=None, help="a volume file instead of the phantom")
-    p.add_argument("--preset", default=None, help="transfer function (default colour-coded)")
+    p.add_argument("--phantom-size", type=int, default=128, help="phantom size (default 128)")
+    p.add_argument("--preset", default=None,
+                   help="transfer function (default colour-coded for the phantom, else ct-bone)")
     p.add_argument("--size", type=int, default=384, help="image size (default 384)")
+    p.add_argument("--azimuth", type=float, default=30.0)
+    p.add_argument("--elevation", type=float, default=15.0)
+    p.add_argument("--up", default="+z", choices=["+x", "-x", "+y", "-y", "+z", "-z"])
     p.add_argument("--out", default="demo-output", help="output folder (default demo-output)")
     p.set_defaults(func=cmd_demo)
+
+
+def _figure(path: Path, title: str, panels: list[tuple[str, np.ndarray]]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.6), dpi=110)
+    for ax, (cap, img) in zip(axes, panels, strict=True):
+        ax.imshow(img, interpolation="nearest", cmap="magma" if img.ndim == 2 else None)
+        ax.set_title(cap, fontsize=9)
+        ax.set_axis_off()
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, facecolor="white")
+    plt.close(fig)
+    return path
+
+
+def _table(rows: list[dict]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title="sharecast through 5 loopback datacenters")
+    cols = [("scheme", "scheme"), ("max err", "max"), ("exact px", "exact"), ("PSNR", "psnr"),
+            ("bits/px fast", "bpp"), ("3bk+8 / 4b+8", "formula"), ("overhead", "overhead"),
+            ("paper", "paper"), ("KB fast", "fast_kb"), ("KB verify", "verify_kb"),
+            ("ms/frame", "ms")]
+    for head, _ in cols:
+        t.add_column(head, justify="left" if head == "scheme" else "right")
+    for r in rows:
+        t.add_row(*[str(r[key]) for _, key in cols])
+    con = Console(width=max(Console().width, 120))
+    con.print(t)
+    con.print("fast: k share images, opacity from one; verify: all 5, opacity from all. "
+              f"Conventional rendering sends {CONVENTIONAL_BITS} bits/px; overhead = bits/32 − 1 "
+              "(paper 7.2.2). ms/frame: median of the verify-mode frames.")
+    for r in rows:
+        con.print(f"  {r['scheme']}: {r['integrity']}")
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    vol = load_volume(args.volume) if args.volume else shepp_logan_phantom(128)
+    vol = load_volume(args.volume) if args.volume else shepp_logan_phantom(args.phantom_size)
     preset = args.preset or ("colour-coded" if "lesion_range" in vol.meta else "ct-bone")
-    print(f"volume: {vol.source}  dims {vol.dims}  preset {preset}")
+    print(f"volume: {vol.source}, dims {vol.dims}, preset {preset}")
     rgba = classify(vol, preset)
     geom = Geometry.of(rgba)
+    cam = orbit(geom.shape, geom.spacing, geom.origin, azimuth=args.azimuth,
+                elevation=args.elevation, width=args.size, height=args.size, up=args.up)
     prep = PreparedOpacity.build(rgba.alpha, geom)
-    written = []
-    for az, el in VIEWS:
-        cam = orbit(geom.shape, geom.spacing, geom.origin, azimuth=az, elevation=el,
-                    width=args.size, height=args.size)
-        img = render(rgba, cam, prepared=prep)
-        written.append(save_png(out / f"plain_az{az:g}_el{el:g}.png", img.rgb, img.alpha,
-                                background="black"))
+    tokens = Tokens.generate()
+    rows, written = [], []
+    with tempfile.TemporaryDirectory(prefix="sharecast-demo-") as tmp, \
+            start_datacenters(5, tmp, tokens) as dcs:
+        print("datacenters: " + ", ".join(f"{p.index}={p.url}" for p in dcs))
+        manifests = {}
+        for scheme in SCHEMES:
+            params = default_params(scheme)
+            res = publish(rgba, dcs.urls, owner_token=tokens.owner, params=params,
+                          volume_id=f"demo-{scheme}", progress=True)
+            manifests[scheme] = res.manifest
+            plain = render(rgba, cam, tau=params.tau, prepared=prep)
+            with Client(res.manifest, token=tokens.client) as client:
+                fast = client.view(cam, mode="fast")
+                views = [client.view(cam, mode="verify") for _ in range(FRAMES)]
+            view = views[-1]
+            q = compare_images(view.rgb, plain.rgb, plain.alpha)
+            name = NAMES[scheme]
+            plain_png = over_background(plain.color, plain.alpha, "black")
+            rec_png = over_background(view.rgb, view.alpha, "black")
+            share_png = share_preview(view.images[0])
+            diff = np.abs(view.rgb.astype(int) - plain.rgb.astype(int)).max(axis=-1)
+            written += [
+                save_png(out / f"{scheme}_plain.png", plain_png),
+                save_png(out / f"{scheme}_share_{view.images[0].x}.png", share_png),
+                save_png(out / f"{scheme}_recovered.png", rec_png),
+                _figure(out / f"{scheme}_side_by_side.png",
+                        f"{name} {params.k}-of-{params.n}: what each party sees",
+                        [("plain render R(V) (owner only)", plain_png),
+                         (f"share image of datacenter {view.images[0].x}", share_png),
+                         (f"recovered from {len(view.answered)} shares", rec_png),
+                         (f"|recovered − plain|, max {int(diff.max())}", diff)]),
+            ]
+            bpp = fast.bits_per_pixel
+            b = params.image_value_bits
+            rows.append({
+                "scheme": name, "max": q.max_error, "exact": f"{q.exact_pixels:.2%}",
+                "psnr": "∞" if q.identical else q.psnr_text(), "bpp": f"{bpp:.1f}",
+                "formula": formula_bits(params.channels, b, params.k),
+                "overhead": f"{overhead(bpp):.2f}x", "paper": f"~{PAPER_OVERHEAD[scheme]:g}x",
+                "fast_kb": f"{fast.bytes_received / 1024:.0f}",
+                "verify_kb": f"{view.bytes_received / 1024:.0f}",
+                "ms": f"{statistics.median(v.elapsed_ms for v in views):.0f}",
+                "integrity": view.recovery.summary(),
+            })
+        _table(rows)
+
+        print("\n-- availability: datacenter 2 is stopped (killed) --")
+        dcs[1].kill()
+        for scheme in SCHEMES:
+            with Client(manifests[scheme], token=tokens.client, timeout=10.0) as client:
+                v = client.view(cam, mode="verify")
+            print(f"{NAMES[scheme]:8s} {v.summary()}")
+        dcs[1].start()
+
+        print("\n-- integrity: datacenter 4 is restarted as a TAMPERING adversary "
+              "(--tamper pixels) --")
+        dcs[3].tamper = "pixels"
+        dcs[3].restart()
+        for scheme in SCHEMES:
+            with Client(manifests[scheme], token=tokens.client) as client:
+                v = client.view(cam, mode="verify")
+            plain = render(rgba, cam, tau=default_params(scheme).tau, prepared=prep)
+            err = int(np.abs(v.rgb.astype(int) - plain.rgb.astype(int)).max())
+            print(f"{NAMES[scheme]:8s} named {list(v.tampering) or '-'}; "
+                  f"{v.recovery.summary()} (max error vs plain: {err})")
+            if scheme == "mpvr":
+                written.append(save_png(out / "mpvr_recovered_with_tampering_dc4.png",
+                                        over_background(v.rgb, v.alpha, "black")))
+        print("\nshutting the datacenters down")
     print("wrote:")
     for p in written:
         print(f"  {p}")

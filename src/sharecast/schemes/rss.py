@@ -92,6 +92,7 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     msg = "" if checked else ("only k shares used: nothing could be checked"
                               if verify else "verification off")
     if checked and len(imgs) == p.k + 1:
-        msg = "one extra share: tampering is detected but cannot be attributed"
+        msg = ("one extra share: tampering is detected but cannot be attributed" if tampered
+               else "one extra share: tampering would be detected, not attributed")
     return Recovery(rgb, opacity / 255.0, used, wrong, named, bool(named) and unresolved == 0,
                     tampered, checked and unresolved == 0, unresolved, msg)
