@@ -2,13 +2,39 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from ..render import Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
 from ._params import ParameterError, SchemeParams
 from ._types import IncompatibleShares, InsufficientShares, ShareImage, ShareVolume
+
+#: voxels shared per block, so share creation of a 256³ volume stays within memory
+BLOCK_VOXELS = 1 << 20
+
+
+def split_blocks(rgba, params: SchemeParams, split: Callable[[np.ndarray], np.ndarray], *,
+                 dtype, channels: int, volume_id: str,
+                 progress: Callable[[float], None] | None) -> list[ShareVolume]:
+    """Share ``rgba.rgb`` block by block: ``split(rgb (m, 3) uint8) -> (n, m, channels)``.
+
+    Returns the n share volumes (share p at x = p, opacity copied into each); only one
+    block of random coefficients is in memory at a time.
+    """
+    nvox = rgba.alpha.size
+    flat = rgba.rgb.reshape(nvox, 3)
+    out = [np.empty((nvox, channels), dtype=dtype) for _ in range(params.n)]
+    for b0 in range(0, nvox, BLOCK_VOXELS):
+        b1 = min(nvox, b0 + BLOCK_VOXELS)
+        s = split(flat[b0:b1])
+        for p in range(params.n):
+            out[p][b0:b1] = s[p].reshape(b1 - b0, channels)
+        if progress:
+            progress(b1 / nvox)
+    shape = rgba.alpha.shape
+    return [ShareVolume(params, p + 1, out[p].reshape(shape + (channels,)), rgba.alpha,
+                        rgba.spacing, rgba.origin, volume_id) for p in range(params.n)]
 
 
 def check_images(images: Sequence[ShareImage], params: SchemeParams | None = None

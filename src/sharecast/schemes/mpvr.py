@@ -27,12 +27,10 @@ from ._common import (
     opacity_consensus,
     opacity_u8,
     prepared_for,
+    split_blocks,
 )
 from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
-
-#: voxels shared per block, so share creation of a 256³ volume stays within memory
-BLOCK_VOXELS = 1 << 20
 
 
 def fixed_point(x: float, digits: int) -> int:
@@ -58,20 +56,10 @@ def decode_colour(c_prime: int, d: int, f: int) -> int:
 def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
                  progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
     """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each)."""
-    nvox = rgba.alpha.size
-    flat = rgba.rgb.reshape(nvox, 3)
-    out = [np.empty((nvox, 3), dtype=np.int64) for _ in range(params.n)]
-    for b0 in range(0, nvox, BLOCK_VOXELS):
-        b1 = min(nvox, b0 + BLOCK_VOXELS)
-        s = shamir_split(flat[b0:b1].astype(np.int64), params.k, params.n, params.q)
-        for p in range(params.n):
-            out[p][b0:b1] = s[p]
-        if progress:
-            progress(b1 / nvox)
-    shape = rgba.alpha.shape
-    return [ShareVolume(params, p + 1, out[p].reshape(shape + (3,)), rgba.alpha, rgba.spacing,
-                        rgba.origin, volume_id) for p in range(params.n)]
-
+    return split_blocks(
+        rgba, params, lambda rgb: shamir_split(rgb.astype(np.int64), params.k, params.n,
+                                               params.q),
+        dtype=np.int64, channels=3, volume_id=volume_id, progress=progress)
 
 def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
                  prepared: PreparedOpacity | None = None, with_opacity: bool = True,

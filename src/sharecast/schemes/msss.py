@@ -19,32 +19,25 @@ from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
 from ..render.shares import render_float_shares
 from ..sharing import integer_reconstruct, integer_split, real_consistency_check
-from ._common import check_images, merge_wrong, opacity_consensus, opacity_u8, prepared_for
+from ._common import (
+    check_images,
+    merge_wrong,
+    opacity_consensus,
+    opacity_u8,
+    prepared_for,
+    split_blocks,
+)
 from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
-
-BLOCK_VOXELS = 1 << 20
 
 
 def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
                  progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
-    """The n SR-MSSS share volumes of ``rgba``."""
-    nvox = rgba.alpha.size
-    flat = rgba.rgb.reshape(nvox, 3)
+    """The n SR-MSSS share volumes of ``rgba`` (int32 values when they fit)."""
     rng = (params.coef_min, params.coef_max)
     dtype = np.int32 if params.volume_share_max < 2**31 else np.int64
-    out = [np.empty((nvox, 3), dtype=dtype) for _ in range(params.n)]
-    for b0 in range(0, nvox, BLOCK_VOXELS):
-        b1 = min(nvox, b0 + BLOCK_VOXELS)
-        s = integer_split(flat[b0:b1], params.k, params.n, rng)
-        for p in range(params.n):
-            out[p][b0:b1] = s[p]
-        if progress:
-            progress(b1 / nvox)
-    shape = rgba.alpha.shape
-    return [ShareVolume(params, p + 1, out[p].reshape(shape + (3,)), rgba.alpha, rgba.spacing,
-                        rgba.origin, volume_id) for p in range(params.n)]
-
+    return split_blocks(rgba, params, lambda rgb: integer_split(rgb, params.k, params.n, rng),
+                        dtype=dtype, channels=3, volume_id=volume_id, progress=progress)
 
 def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
                  prepared: PreparedOpacity | None = None, with_opacity: bool = True,
