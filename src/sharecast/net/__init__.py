@@ -39,7 +39,15 @@ from .errors import (
     VolumeNotFound,
 )
 from .manifest import DatacenterEntry, Manifest
-from .owner import PublishResult, UploadResult, aupload, prepare, publish, upload_shares
+from .owner import (
+    PublishResult,
+    UploadResult,
+    aupload,
+    manifest_for,
+    prepare,
+    publish,
+    upload_shares,
+)
 from .service import Datacenter, Limits
 from .store import ShareStore, VolumeInfo
 from .tamper import MODES as TAMPER_MODES
@@ -51,5 +59,5 @@ __all__ = [
     "NetError", "NotEnoughShares", "OWNER_ENV", "PublishResult", "ServiceStartError",
     "ShareStore", "StoreError", "StoreLocked", "TAMPER_MODES", "Tokens", "UploadError",
     "UploadResult", "ViewResult", "VolumeExists", "VolumeInfo", "VolumeNotFound", "aupload",
-    "new_token", "prepare", "publish", "start_datacenters", "upload_shares",
+    "manifest_for", "new_token", "prepare", "publish", "start_datacenters", "upload_shares",
 ]

@@ -16,9 +16,9 @@ Modes (DESIGN §1, "Integrity and availability"):
     one; SR-MSSS names one with m >= k + 2; SR-RSS (3, 4, 5) detects).
 ``fast``  ask k datacenters (the opacity from one of them only: it is the same in every
     share), ask another one as soon as one errors or times out (or, with ``hedge_after``,
-    is slower than that), and recover as soon as k valid share images are in. If those k
-    are inconsistent (e.g. an SR-MPVR value above the largest real colour), the remaining
-    datacenters are asked too and the frame is recovered in verify fashion (``escalated``).
+    is slower than that), and recover as soon as k valid share images are in. With k
+    shares nothing can be cross-checked: the image is not verified (and SR-MPVR's range
+    check is no help: the default q is the first prime above the largest real colour).
 
 Every answer is checked before it is used: HTTP status, size (never more bytes are read than
 the exact expected size), wire checksum, and that its header matches the request (share
@@ -77,14 +77,17 @@ class DatacenterReport:
 
 @dataclass(frozen=True)
 class ViewResult:
-    """A recovered view and what happened on the way."""
+    """A recovered view and what happened on the way.
+
+    ``images``: the valid share images the recovery used (by share index), as received.
+    """
 
     recovery: Recovery
     mode: str
     reports: tuple[DatacenterReport, ...]
     elapsed_ms: float
     camera: Camera
-    escalated: bool = False
+    images: tuple[ShareImage, ...] = ()
 
     rgb = property(lambda self: self.recovery.rgb)
     alpha = property(lambda self: self.recovery.alpha)
@@ -130,8 +133,6 @@ class ViewResult:
             parts.append(f"timed out {list(self.timed_out)}")
         if self.errored:
             parts.append("errors " + ", ".join(f"{x}: {m}" for x, m in self.errored.items()))
-        if self.escalated:
-            parts.append("escalated to verify after an inconsistent fast recovery")
         parts.append(self.recovery.summary())
         parts.append(f"{self.bytes_received} bytes, {self.elapsed_ms:.1f} ms")
         return "; ".join(parts)
@@ -266,7 +267,7 @@ class AsyncClient:
 
     async def view(self, camera: Camera, *, mode: str = "verify", step: float | None = None,
                    deadline: float | None = None, view_id: str | None = None,
-                   hedge_after: float | None = None, escalate: bool = True) -> ViewResult:
+                   hedge_after: float | None = None) -> ViewResult:
         """Recover one view; see the module docstring for the modes.
 
         Args:
@@ -278,7 +279,6 @@ class AsyncClient:
             view_id: optional id echoed in the share image headers.
             hedge_after: fast mode: also ask one more datacenter when fewer than k answers
                 are in after this many seconds.
-            escalate: fast mode: ask the rest and verify when the k shares are inconsistent.
 
         Raises:
             NotEnoughShares: fewer than k valid share images arrived.
@@ -289,10 +289,9 @@ class AsyncClient:
         if mode == "verify":
             outs = await self._gather(self._order(), camera, step, view_id,
                                       min(self.timeout, deadline or self.timeout))
-            escalated = False
         else:
-            outs, escalated = await self._fast(camera, step, view_id, hedge_after, escalate)
-        return await self._finish(outs, mode, camera, t0, escalated)
+            outs = await self._fast(camera, step, view_id, hedge_after)
+        return await self._finish(outs, mode, camera, t0)
 
     async def _gather(self, entries: Sequence[DatacenterEntry], camera: Camera,
                       step: float | None, view_id: str | None, timeout: float
@@ -304,7 +303,7 @@ class AsyncClient:
         return list(outs)
 
     async def _fast(self, camera: Camera, step: float | None, view_id: str | None,
-                    hedge_after: float | None, escalate: bool) -> tuple[list[_Outcome], bool]:
+                    hedge_after: float | None) -> list[_Outcome]:
         k = self.manifest.params.k
         queue = self._order()
         inflight: dict[asyncio.Task, _Outcome] = {}
@@ -353,19 +352,10 @@ class AsyncClient:
                 t.cancel()
                 done_outs.append(placeholder)
         asked = {o.entry.x for o in done_outs}
-        done_outs += [_Outcome(e, "not asked") for e in queue if e.x not in asked]
-        spare = [o.entry for o in done_outs if o.status in ("cancelled", "not asked")]
-        good = [o.image for o in ok()]
-        if escalate and len(good) >= k and spare:
-            first = await asyncio.to_thread(recover, good, verify=True)
-            if first.tampered:
-                more = await self._gather(spare, camera, step, view_id, self.timeout)
-                again = {e.x for e in spare}
-                return [o for o in done_outs if o.entry.x not in again] + more, True
-        return done_outs, False
+        return done_outs + [_Outcome(e, "not asked") for e in queue if e.x not in asked]
 
-    async def _finish(self, outs: list[_Outcome], mode: str, camera: Camera, t0: float,
-                      escalated: bool) -> ViewResult:
+    async def _finish(self, outs: list[_Outcome], mode: str, camera: Camera, t0: float
+                      ) -> ViewResult:
         order = {d.x: i for i, d in enumerate(self.manifest.datacenters)}
         outs = sorted(outs, key=lambda o: order[o.entry.x])
         good = [o.image for o in outs if o.status == "ok"]
@@ -379,7 +369,7 @@ class AsyncClient:
         rec = await asyncio.to_thread(recover, good, verify=True)
         reports = tuple(o.report(rec.named) for o in outs)
         return ViewResult(rec, mode, reports, (time.perf_counter() - t0) * 1e3, camera,
-                          escalated)
+                          tuple(sorted(good, key=lambda im: im.x)))
 
 
 async def _error_detail(r: httpx.Response) -> str:

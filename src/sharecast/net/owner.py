@@ -162,6 +162,17 @@ async def aupload(shares: list[ShareVolume], urls: Sequence[str],
     return list(results)  # type: ignore[arg-type]
 
 
+def manifest_for(shares: Sequence[ShareVolume], urls: Sequence[str], *,
+                 client_token: str | None = None) -> Manifest:
+    """The manifest of ``shares`` uploaded to ``urls`` (share ``shares[p].x`` at ``urls[p]``)."""
+    if not shares or len(shares) != len(urls):
+        raise ConfigError(f"{len(shares)} share volumes for {len(urls)} datacenters")
+    sv = shares[0]
+    return Manifest(sv.volume_id, sv.params,
+                    tuple(DatacenterEntry(u, s.x) for u, s in zip(urls, shares, strict=True)),
+                    sv.shape, tuple(sv.spacing), tuple(sv.origin), client_token=client_token)
+
+
 def upload_shares(shares: list[ShareVolume], urls: Sequence[str],
                   owner_token: str | Sequence[str], **kw) -> list[UploadResult]:
     """Synchronous :func:`aupload`."""

@@ -276,14 +276,23 @@ class Datacenter:
     def ingest(self, path: Path, *, volume_id: str, sha256: str, nbytes: int,
                replace: bool) -> VolumeInfo:
         """Decode a received upload (checksum verified), commit it, keep it loaded."""
-        with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        failure: RequestError | None = None
+        with open(path, "rb") as f:
+            mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
             try:
                 sv = decode_volume(mm, max_total_size=self.limits.max_upload_bytes)
             except wire.WireFormatError as exc:
                 status = 422 if isinstance(exc, wire.BadParameter) else 400
-                raise RequestError(status, f"invalid share volume: {exc}") from None
+                failure = RequestError(status, f"invalid share volume: {exc}")
             except ParameterError as exc:
-                raise RequestError(422, f"wrong scheme parameters: {exc}") from None
+                failure = RequestError(422, f"wrong scheme parameters: {exc}")
+            finally:
+                try:  # the decoded arrays are copies; views die with the traceback
+                    mm.close()
+                except BufferError:  # pragma: no cover - an unexpected error's traceback
+                    pass
+        if failure is not None:
+            raise failure
         path.unlink(missing_ok=True)
         if sv.volume_id != volume_id:
             raise RequestError(422, f"the URL names volume {volume_id!r}, the share volume "
