@@ -1,0 +1,298 @@
+"""The paper's SR-RSS attack by an adversary holding two datacenters (§7.1.1, §6.4.1).
+
+Two shares of F'(x) = a_0 + R x + G x² + B x³ (eq. 19) at x_i < x_j give, without any
+randomness left (a_0 cancels),
+
+    E = (F'(x_j) − F'(x_i)) / (x_j − x_i) = R + s G + t B,   s = x_i + x_j,
+                                                              t = x_i² + x_i x_j + x_j²,
+
+one share of a deterministic (3, 3) sharing of (R, G, B): the paper's "(3, 4, 5) → (3, 3, 5)".
+The known range of a_0 adds a bounded constraint: with L_i = R x_i + G x_i² + B x_i³ =
+x_i E − x_i x_j (G + s B), a_0 = F'(x_i) − L_i ∈ [lo, hi] gives
+
+    u = G + s B ∈ [⌈(lo − F'(x_i) + x_i E)/(x_i x_j)⌉, ⌊(hi − F'(x_i) + x_i E)/(x_i x_j)⌋].
+
+The colours consistent with both are the lattice points of [0, 255]³ on the plane E inside
+that slab, found per voxel by :func:`rss_candidates` (B = 0..255, then an interval of G).
+Black (E = 0) and white (E = 255(1 + s + t)) are recovered with certainty (§6.4.1: the
+(3, 3) scheme "cannot hide black and white"), near-extreme colours nearly so.
+
+Spatial coherence (§6.4.1: "the share values of neighbouring voxels"): neighbouring voxels
+with the same E very likely have the same colour, but each drew its own a_0, so the
+adversary intersects their u intervals. :func:`rss_two_share_attack` does it over the
+26-connected components of equal E (an empty intersection — two colours after all — falls
+back to the voxel's own interval). When u is pinned, the candidates lie on the line
+(R, G, B) + m·(x_i x_j, −s, 1): at most ⌊255/max(x_i x_j, s)⌋ + 1 colours — two shares can
+never do better than that without a prior on colours.
+
+The adversary's guess is the candidate nearest (Euclidean) to the centroid of the candidate
+set, or, given a ``palette`` (colours it believes the volume uses, with weights), the most
+weighted consistent palette colour.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+__all__ = ["RSSAttack", "rss_candidates", "rss_two_share_attack", "equal_value_components"]
+
+
+@numba.njit(cache=True)
+def _cdiv(a, b):
+    return -((-a) // b)
+
+
+@numba.njit(cache=True)
+def _candidates_kernel(e_arr, ulo_arr, uhi_arr, s, t, count, guess, cmin, cmax):
+    """Per voxel: number of (R, G, B) ∈ [0,255]³ with R + sG + tB = E and ulo ≤ G + sB ≤ uhi,
+    the candidate nearest the centroid, and each channel's min and max over the candidates."""
+    for v in range(e_arr.size):
+        e = e_arr[v]
+        ulo = ulo_arr[v]
+        uhi = uhi_arr[v]
+        n = 0
+        sr = 0.0
+        sg = 0.0
+        sb = 0.0
+        rmin, gmin, bmin = 256, 256, 256
+        rmax, gmax, bmax = -1, -1, -1
+        for b in range(256):
+            rest = e - t * b
+            if rest < 0:
+                break
+            glo = max(0, _cdiv(rest - 255, s), ulo - s * b)
+            ghi = min(255, rest // s, uhi - s * b)
+            if ghi < glo:
+                continue
+            m = ghi - glo + 1
+            n += m
+            sg += 0.5 * (glo + ghi) * m
+            sr += (rest - s * 0.5 * (glo + ghi)) * m
+            sb += b * m
+            rmin = min(rmin, rest - s * ghi)
+            rmax = max(rmax, rest - s * glo)
+            gmin = min(gmin, glo)
+            gmax = max(gmax, ghi)
+            bmin = min(bmin, b)
+            bmax = max(bmax, b)
+        count[v] = n
+        if n == 0:
+            guess[v, 0] = guess[v, 1] = guess[v, 2] = 0
+            continue
+        cmin[v, 0], cmin[v, 1], cmin[v, 2] = rmin, gmin, bmin
+        cmax[v, 0], cmax[v, 1], cmax[v, 2] = rmax, gmax, bmax
+        rc, gc, bc = sr / n, sg / n, sb / n
+        best = 1e300
+        for b in range(bmin, bmax + 1):
+            rest = e - t * b
+            glo = max(0, _cdiv(rest - 255, s), ulo - s * b)
+            ghi = min(255, rest // s, uhi - s * b)
+            if ghi < glo:
+                continue
+            # (rest − sG − rc)² + (G − gc)² is a convex parabola in G: round its vertex
+            g = int(np.floor((gc + s * (rest - rc)) / (1.0 + s * s) + 0.5))
+            g = min(max(g, glo), ghi)
+            r = rest - s * g
+            d = (r - rc) ** 2 + (g - gc) ** 2 + (b - bc) ** 2
+            if d < best:
+                best = d
+                guess[v, 0], guess[v, 1], guess[v, 2] = r, g, b
+
+
+def rss_candidates(e, u_lo, u_hi, *, xs: tuple[int, int]) -> tuple[np.ndarray, np.ndarray,
+                                                                   np.ndarray, np.ndarray]:
+    """Candidate colours for arrays E, u_lo, u_hi (same shape) of a share pair ``xs``.
+
+    Returns (count int64, guess uint8 (..., 3) nearest the candidates' centroid, channel
+    minima and maxima int16 (..., 3); −1/256 where there is no candidate).
+    """
+    xi, xj = xs
+    s, t = xi + xj, xi * xi + xi * xj + xj * xj
+    ea = np.ascontiguousarray(e, dtype=np.int64).reshape(-1)
+    lo = np.ascontiguousarray(u_lo, dtype=np.int64).reshape(-1)
+    hi = np.ascontiguousarray(u_hi, dtype=np.int64).reshape(-1)
+    if not (ea.shape == lo.shape == hi.shape):
+        raise ValueError("e, u_lo and u_hi must have the same shape")
+    n = ea.size
+    count = np.zeros(n, dtype=np.int64)
+    guess = np.zeros((n, 3), dtype=np.int64)
+    cmin = np.full((n, 3), 256, dtype=np.int64)
+    cmax = np.full((n, 3), -1, dtype=np.int64)
+    _candidates_kernel(ea, lo, hi, s, t, count, guess, cmin, cmax)
+    shape = np.shape(e)
+    s3 = shape + (3,)
+    return (count.reshape(shape), guess.astype(np.uint8).reshape(s3),
+            cmin.astype(np.int16).reshape(s3), cmax.astype(np.int16).reshape(s3))
+
+
+@numba.njit(cache=True)
+def _find(parent, i):
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:
+        nxt = parent[i]
+        parent[i] = root
+        i = nxt
+    return root
+
+
+@numba.njit(cache=True)
+def _components_kernel(vals, parent):
+    nz, ny, nx = vals.shape
+    for z in range(nz):
+        for y in range(ny):
+            for x in range(nx):
+                i = (z * ny + y) * nx + x
+                for dz in range(0, 2):
+                    for dy in range(-1, 2):
+                        for dx in range(-1, 2):
+                            if dz == 0 and (dy < 0 or (dy == 0 and dx <= 0)):
+                                continue  # the 13 "forward" neighbours of 26
+                            zz, yy, xx = z + dz, y + dy, x + dx
+                            if yy < 0 or yy >= ny or xx < 0 or xx >= nx or zz >= nz:
+                                continue
+                            if vals[zz, yy, xx] != vals[z, y, x]:
+                                continue
+                            j = (zz * ny + yy) * nx + xx
+                            a = _find(parent, i)
+                            b = _find(parent, j)
+                            if a != b:
+                                parent[max(a, b)] = min(a, b)
+    for i in range(parent.size):
+        parent[i] = _find(parent, i)
+
+
+def equal_value_components(values: np.ndarray) -> np.ndarray:
+    """Labels (int64, same shape) of the 26-connected components of equal value of a 3-D
+    array; a label is the smallest flat index in its component."""
+    v = np.ascontiguousarray(values)
+    if v.ndim != 3:
+        raise ValueError(f"need a 3-D array, got shape {v.shape}")
+    parent = np.arange(v.size, dtype=np.int64)
+    _components_kernel(v, parent)
+    return parent.reshape(v.shape)
+
+
+@dataclass(frozen=True)
+class RSSAttack:
+    """Outcome of the two-datacenter attack on an SR-RSS (3, 4, 5) sharing.
+
+    Fractions are over the attacked voxels (``n_voxels``, e.g. those with opacity > 0).
+    exact: the guess equals the colour; within: {tolerance: fraction with every channel
+    within ±tolerance}; certain: a single candidate colour (recovered with certainty);
+    channel_certain: (R, G, B) fractions where every candidate has the true channel value;
+    truth_consistent: the true colour is among the candidates (1 without coherence; below
+    1 where equal-E neighbours had different colours); median_candidates and
+    mean_log2_candidates: what is left to guess (24 bits before, log2 of the count after);
+    guess: the adversary's guessed colours (nz, ny, nx, 3) uint8.
+    """
+
+    xs: tuple[int, int]
+    coherence: bool
+    n_voxels: int
+    exact: float
+    within: dict[int, float]
+    certain: float
+    channel_certain: tuple[float, float, float]
+    truth_consistent: float
+    median_candidates: float
+    mean_log2_candidates: float
+    guess: np.ndarray
+
+
+def _u_interval(fi: np.ndarray, e: np.ndarray, xi: int, xj: int, a0: tuple[int, int]
+                ) -> tuple[np.ndarray, np.ndarray]:
+    xij = xi * xj
+    base = xi * e - fi
+    return -((-(a0[0] + base)) // xij), (a0[1] + base) // xij
+
+
+def _palette_guess(guess, e, ulo, uhi, palette, weights, s):
+    """Replace the guess by the heaviest palette colour consistent with (E, u interval)."""
+    pal = np.asarray(palette, dtype=np.int64).reshape(-1, 3)
+    w = np.ones(pal.shape[0]) if weights is None else np.asarray(weights, dtype=np.float64)
+    if w.shape != (pal.shape[0],):
+        raise ValueError("palette_weights must have one weight per palette colour")
+    t = s[1]
+    pe = pal[:, 0] + s[0] * pal[:, 1] + t * pal[:, 2]
+    pu = pal[:, 1] + s[0] * pal[:, 2]
+    order = np.lexsort((-w, pe))
+    pe, pu, pal = pe[order], pu[order], pal[order]
+    start = np.searchsorted(pe, e, side="left")
+    end = np.searchsorted(pe, e, side="right")
+    found = np.zeros(e.shape, dtype=bool)
+    out = guess.copy()
+    for off in range(int((end - start).max(initial=0))):
+        idx = start + off
+        ok = (~found) & (idx < end)
+        idc = np.minimum(idx, pe.size - 1)
+        ok &= (pu[idc] >= ulo) & (pu[idc] <= uhi)
+        out[ok] = pal[idc[ok]]
+        found |= ok
+    return out
+
+
+def rss_two_share_attack(share_i, share_j, *, xs: tuple[int, int], rgb: np.ndarray,
+                         a0_range: tuple[int, int] = (0, 26010), coherence: bool = True,
+                         mask=None, tolerances=(1, 2, 5, 10), palette=None,
+                         palette_weights=None) -> RSSAttack:
+    """Carry out the two-datacenter attack on share volumes (nz, ny, nx) or (…, 1) of SR-RSS
+    (3, 4, 5) at share numbers ``xs`` and score it against the true colours ``rgb``.
+
+    ``a0_range``: the public range of a_0; ``coherence``: intersect the a_0 constraints
+    over components of equal E; ``mask``: voxels to score (default all); ``palette``:
+    optional (M, 3) colours the adversary believes in (see module docstring).
+    """
+    xi, xj = (int(v) for v in xs)
+    if not 1 <= xi < xj:
+        raise ValueError(f"need share numbers 1 <= x_i < x_j, got {xs}")
+    fi = np.asarray(share_i).astype(np.int64)
+    fj = np.asarray(share_j).astype(np.int64)
+    if fi.ndim == 4:
+        fi, fj = fi[..., 0], fj[..., 0]
+    truth = np.asarray(rgb)
+    if fi.shape != fj.shape or fi.ndim != 3 or truth.shape != fi.shape + (3,):
+        raise ValueError(f"share shapes {fi.shape}, {fj.shape} and rgb {truth.shape} must be "
+                         "(nz, ny, nx) and (nz, ny, nx, 3)")
+    diff = fj - fi
+    if np.any(diff % (xj - xi)):
+        raise ValueError("the two shares are not of one eq. 19 polynomial at these xs "
+                         "(F'(x_j) − F'(x_i) is not divisible by x_j − x_i)")
+    e = diff // (xj - xi)
+    ulo, uhi = _u_interval(fi, e, xi, xj, a0_range)
+    if coherence:
+        lab = equal_value_components(e).reshape(-1)
+        glo = np.full(lab.size, np.iinfo(np.int64).min)
+        ghi = np.full(lab.size, np.iinfo(np.int64).max)
+        np.maximum.at(glo, lab, ulo.reshape(-1))
+        np.minimum.at(ghi, lab, uhi.reshape(-1))
+        clo, chi = glo[lab], ghi[lab]
+        empty = clo > chi
+        ulo = np.where(empty, ulo.reshape(-1), clo).reshape(e.shape)
+        uhi = np.where(empty, uhi.reshape(-1), chi).reshape(e.shape)
+    count, guess, cmin, cmax = rss_candidates(e, ulo, uhi, xs=(xi, xj))
+    s_t = (xi + xj, xi * xi + xi * xj + xj * xj)
+    if palette is not None:
+        guess = _palette_guess(guess, e, ulo, uhi, palette, palette_weights, s_t)
+    sel = np.ones(e.shape, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+    tr = truth[sel].astype(np.int64)
+    gs = guess[sel].astype(np.int64)
+    err = np.abs(gs - tr).max(axis=1)
+    cnt = count[sel]
+    t_u = tr[:, 1] + s_t[0] * tr[:, 2]
+    consistent = (cnt > 0) & (t_u >= ulo[sel]) & (t_u <= uhi[sel])
+    chan = tuple(float(np.mean(consistent & (cmin[sel][:, c] == tr[:, c])
+                               & (cmax[sel][:, c] == tr[:, c]))) for c in range(3))
+    n = int(sel.sum())
+    return RSSAttack(
+        xs=(xi, xj), coherence=coherence, n_voxels=n, exact=float(np.mean(err == 0)),
+        within={int(k): float(np.mean(err <= k)) for k in tolerances},
+        certain=float(np.mean(consistent & (cnt == 1))), channel_certain=chan,  # type: ignore
+        truth_consistent=float(np.mean(consistent)),
+        median_candidates=float(np.median(cnt)),
+        mean_log2_candidates=float(np.mean(np.log2(np.maximum(cnt, 1)))),
+        guess=guess)
