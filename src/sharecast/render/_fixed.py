@@ -37,6 +37,22 @@ from ._traverse import (
 )
 
 
+@njit(inline="always", cache=True)
+def reduce_fast(x, q, qinv):
+    """x mod q for 0 ≤ x < 2^63 and q < 2^42, without an integer division.
+
+    The float quotient ⌊x·(1/q)⌋ is within ±2 of ⌊x/q⌋ (x/q < 2^22, float64 error
+    ≤ 2^22·2^−51), so one subtraction and at most two corrections give the exact
+    remainder.
+    """
+    r = x - np.int64(x * qinv) * q
+    while r < 0:
+        r += q
+    while r >= q:
+        r -= q
+    return r
+
+
 @njit(parallel=True, cache=True)
 def composite_mod_q(
     shares: np.ndarray,
@@ -63,6 +79,7 @@ def composite_mod_q(
     vf = shares.reshape(-1, nch)
     sy, sz = np.uint64(nx), np.uint64(nx * ny)
     inv_step = 1.0 / step
+    qinv = 1.0 / q
     nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
     for item in prange(nitems):
         dv = np.empty(8, dtype=np.int64)
@@ -103,7 +120,8 @@ def composite_mod_q(
                             else:
                                 for c in range(8):
                                     cs += vf[corner_index(b, sy, sz, c), ch] * dv[c]
-                                acc[ch] = (acc[ch] + (cs % q) * o_f) % q
+                                acc[ch] = reduce_fast(acc[ch] + reduce_fast(cs, q, qinv) * o_f,
+                                                      q, qinv)
                     trans = trans * (1.0 - a_s)
                     if trans < tau:
                         break
