@@ -39,15 +39,17 @@ from ._traverse import (
 
 @njit(inline="always", cache=True)
 def reduce_fast(x, q, qinv):
-    """x mod q for 0 ≤ x < 2^63 and q < 2^42, without an integer division.
+    """x mod q for 0 ≤ x < 2^63 and 2^11 < q < 2^53, without an integer division.
 
-    The float quotient ⌊x·(1/q)⌋ is within ±2 of ⌊x/q⌋ (x/q < 2^22, float64 error
-    ≤ 2^22·2^−51), so one subtraction and at most two corrections give the exact
-    remainder.
+    The float quotient x·(1/q) is within ±1 of x/q (x/q < 2^52 and float64's relative
+    error ≤ 3·2^−53), so ``h = ⌊x·(1/q)⌋ − 1`` (at least 0) never exceeds ⌊x/q⌋: the
+    product h·q ≤ x cannot overflow, and r = x − h·q < 3q needs at most two
+    subtractions.
     """
-    r = x - np.int64(x * qinv) * q
-    while r < 0:
-        r += q
+    h = np.int64(x * qinv) - 1
+    if h < 0:
+        h = 0
+    r = x - h * q
     while r >= q:
         r -= q
     return r

@@ -53,7 +53,9 @@ def render_mod_q(
     n = camera.width * camera.height
     out_c = np.empty((n, shares.shape[3]), dtype=np.int64)
     out_a = np.empty(n, dtype=np.float64)
-    wide = not mpvr_fast_path_ok(q, d, f)
+    # the fast path: int64 products proven not to overflow, and a q small enough for the
+    # division-free reduction (``_fixed.reduce_fast``: q < 2^53)
+    wide = not mpvr_fast_path_ok(q, d, f) or q >= 2**52
     with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         composite_mod_q(
             np.ascontiguousarray(shares), prepared.alpha, prepared.bmax, prepared.shift, cam, n, s,

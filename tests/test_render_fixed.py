@@ -1,0 +1,31 @@
+"""The SR-MPVR kernel's division-free reduction against Python integers."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from sharecast.field import choose_q, next_prime
+from sharecast.render._fixed import reduce_fast
+
+
+@njit(cache=True)
+def _reduce_all(xs, q):
+    out = np.empty_like(xs)
+    qinv = 1.0 / q
+    for i in range(xs.size):
+        out[i] = reduce_fast(xs[i], q, qinv)
+    return out
+
+
+def test_reduce_fast_matches_python_mod():
+    rng = np.random.default_rng(7)
+    for q in (choose_q(1, 1), choose_q(4, 6), next_prime(2**46), next_prime(2**52 - 2**40)):
+        edge = np.array([0, 1, q - 1, q, q + 1, 2 * q - 1, 2 * q, 2**62, 2**63 - 1,
+                         (2**63 - 1) // q * q, (2**63 - 1) // q * q - 1], dtype=np.int64)
+        rand = rng.integers(0, 2**63 - 1, size=20000, dtype=np.int64)
+        small = rng.integers(0, 8 * q, size=2000, dtype=np.int64)
+        xs = np.concatenate([edge, rand, small])
+        got = _reduce_all(xs, np.int64(q))
+        want = np.array([int(x) % q for x in xs.tolist()], dtype=np.int64)
+        assert np.array_equal(got, want), q
