@@ -7,6 +7,7 @@
     with start_datacenters(5, "/tmp/dcs", tokens, tamper={2: "pixels"}) as dcs:
         dcs.urls                     # ['http://127.0.0.1:41233', ...]
         dcs[0].kill(); dcs[0].restart()
+        dcs[2].restart(tamper="pixels")          # the same store and port, now an adversary
 
 Each datacenter i (1-based) gets its own store ``store_root/dc<i>`` and log
 ``store_root/dc<i>.log``, listens on a port it picks itself (reported through a port file,
@@ -143,8 +144,15 @@ class DatacenterProcess:
                 pass
             self.proc.wait(10.0)
 
-    def restart(self, timeout: float = 90.0) -> DatacenterProcess:
-        """Stop if running, start again on the same port and store."""
+    def restart(self, timeout: float = 90.0, *, tamper: str | None | object = ...
+                ) -> DatacenterProcess:
+        """Stop if running, start again on the same port and store.
+
+        ``tamper``: a mode makes the restarted process a TEST/DEMO ADVERSARY, ``None`` an honest
+        one again; left out, it stays as it was.
+        """
+        if tamper is not ...:
+            self.tamper = check_mode(tamper) if tamper else None  # type: ignore[arg-type]
         self.stop()
         return self.start(timeout)
 
