@@ -244,8 +244,9 @@ def rss_two_share_attack(share_i, share_j, *, xs: tuple[int, int], rgb: np.ndarr
     (3, 4, 5) at share numbers ``xs`` and score it against the true colours ``rgb``.
 
     ``a0_range``: the public range of a_0; ``coherence``: intersect the a_0 constraints
-    over components of equal E; ``mask``: voxels to score (default all); ``palette``:
-    optional (M, 3) colours the adversary believes in (see module docstring).
+    over components of equal E (over every voxel); ``mask``: the voxels to enumerate and
+    score (default all; the returned guess is 0 elsewhere); ``palette``: optional (M, 3)
+    colours the adversary believes in (see module docstring).
     """
     xi, xj = (int(v) for v in xs)
     if not 1 <= xi < xj:
@@ -274,25 +275,29 @@ def rss_two_share_attack(share_i, share_j, *, xs: tuple[int, int], rgb: np.ndarr
         empty = clo > chi
         ulo = np.where(empty, ulo.reshape(-1), clo).reshape(e.shape)
         uhi = np.where(empty, uhi.reshape(-1), chi).reshape(e.shape)
-    count, guess, cmin, cmax = rss_candidates(e, ulo, uhi, xs=(xi, xj))
+    sel = np.ones(e.shape, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+    if sel.shape != e.shape:
+        raise ValueError(f"mask shape {sel.shape} != {e.shape}")
+    e_s, ulo_s, uhi_s = e[sel], ulo[sel], uhi[sel]  # only the scored voxels are enumerated
+    cnt, gs_u8, cmin, cmax = rss_candidates(e_s, ulo_s, uhi_s, xs=(xi, xj))
     s_t = (xi + xj, xi * xi + xi * xj + xj * xj)
     if palette is not None:
-        guess = _palette_guess(guess, e, ulo, uhi, palette, palette_weights, s_t)
-    sel = np.ones(e.shape, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        gs_u8 = _palette_guess(gs_u8, e_s, ulo_s, uhi_s, palette, palette_weights, s_t)
+    guess = np.zeros(e.shape + (3,), dtype=np.uint8)
+    guess[sel] = gs_u8
     tr = truth[sel].astype(np.int64)
-    gs = guess[sel].astype(np.int64)
-    err = np.abs(gs - tr).max(axis=1)
-    cnt = count[sel]
+    gs = gs_u8.astype(np.int64)
+    err = np.abs(gs - tr).max(axis=1) if tr.size else np.zeros(0, np.int64)
     t_u = tr[:, 1] + s_t[0] * tr[:, 2]
-    consistent = (cnt > 0) & (t_u >= ulo[sel]) & (t_u <= uhi[sel])
-    chan = tuple(float(np.mean(consistent & (cmin[sel][:, c] == tr[:, c])
-                               & (cmax[sel][:, c] == tr[:, c]))) for c in range(3))
+    consistent = (cnt > 0) & (t_u >= ulo_s) & (t_u <= uhi_s)
+    chan = tuple(float(np.mean(consistent & (cmin[:, c] == tr[:, c])
+                               & (cmax[:, c] == tr[:, c]))) for c in range(3))
     n = int(sel.sum())
     return RSSAttack(
         xs=(xi, xj), coherence=coherence, n_voxels=n, exact=float(np.mean(err == 0)),
         within={int(k): float(np.mean(err <= k)) for k in tolerances},
         certain=float(np.mean(consistent & (cnt == 1))), channel_certain=chan,  # type: ignore
         truth_consistent=float(np.mean(consistent)),
-        median_candidates=float(np.median(cnt)),
+        median_candidates=float(np.median(cnt)) if cnt.size else 0.0,
         mean_log2_candidates=float(np.mean(np.log2(np.maximum(cnt, 1)))),
         guess=guess)

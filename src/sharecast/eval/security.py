@@ -145,3 +145,138 @@ def single_share_leakage(rgb: np.ndarray, shares: list[ShareVolume], *, x: int,
                                        coef_range=(p.coef_min, p.coef_max))
         out.append(ChannelLeakage(p.scheme, x, int(c), mi, mi_res, float(exact), guess))
     return out
+
+
+@dataclass(frozen=True)
+class SecurityMeasurement:
+    """Everything :func:`measure_security` found on one classified volume.
+
+    numbers: JSON-able nested dict (see :func:`measure_security`); opacity: the single
+    datacenter's view of the shape; attack_guess: the colours the two-datacenter adversary
+    guessed, (nz, ny, nx, 3) uint8 per share pair "xi,xj" (render them with the volume's
+    opacity to see what it sees).
+    """
+
+    numbers: dict
+    opacity: OpacityView
+    attack_guess: dict[str, np.ndarray]
+
+
+def _leak_row(leak: ChannelLeakage) -> dict:
+    d = {"channel": "RGB"[leak.channel], "mi_bits": leak.mi.bits,
+         "baseline_bits": leak.mi.baseline_mean, "baseline_std": leak.mi.baseline_std,
+         "z": leak.mi.z, "exact_bits": leak.exact_bits,
+         "secret_entropy_bits": leak.mi.secret_entropy_bits,
+         "guess_success": leak.guess.success, "prior_success": leak.guess.prior_success}
+    if leak.mi_residue is not None:
+        d["mi_residue_bits"] = leak.mi_residue.bits
+        d["residue_baseline_bits"] = leak.mi_residue.baseline_mean
+    return d
+
+
+def _attack_row(a: RSSAttack) -> dict:
+    return {"exact": a.exact, "within": {str(k): v for k, v in a.within.items()},
+            "certain": a.certain, "channel_certain": list(a.channel_certain),
+            "truth_consistent": a.truth_consistent, "median_candidates": a.median_candidates,
+            "mean_log2_candidates": a.mean_log2_candidates, "voxels": a.n_voxels}
+
+
+def auto_bins(n: int, secret_values: int, *, per_cell: int = 8, lo: int = 4, hi: int = 64
+              ) -> int:
+    """Share bins for n samples of a secret with ``secret_values`` distinct values: about
+    ``per_cell`` samples per joint cell, so the plug-in bias (≈ cells/(2N ln 2) before the
+    Miller–Madow correction) stays small: clip(n / (per_cell·V), lo, hi)."""
+    return int(np.clip(n // max(1, per_cell * secret_values), lo, hi))
+
+
+def measure_security(rgba, *, xs=(1, 5), bins: int | None = None, permutations: int = 20,
+                     region: str = "visible", max_voxels: int = 1 << 20,
+                     attack_pairs=((1, 2), (4, 5)), camera: Camera | None = None,
+                     t_table: bool = True) -> SecurityMeasurement:
+    """The security section of the report (paper §7.1) measured on one classified volume.
+
+    With the default parameters of each scheme ((3, 5) SR-MPVR and SR-MSSS, (3, 4, 5)
+    SR-RSS): the chi-square uniformity of SR-MPVR shares x ∈ ``xs`` (all voxels); the
+    per-channel leakage of share x (:func:`single_share_leakage`) over ``region``
+    ("visible": opacity > 0, or "all"), on at most ``max_voxels`` voxels drawn at random,
+    with ``bins`` share bins (default :func:`auto_bins` of the region and its colours);
+    the exact whole-colour leak of one SR-RSS share; the eq. 20 table (``t_table``); the
+    two-datacenter SR-RSS attack for ``attack_pairs`` — blind, with equal-E coherence, and
+    with the palette of colours in use (an adversary who knows the colour table: an upper
+    bound); and the opacity view. ``numbers["summary"]`` holds one line per scheme.
+    """
+    from ..schemes import default_params, share_volume
+    from .leakage import random_permutation
+
+    if region not in ("visible", "all"):
+        raise ValueError(f"region must be 'visible' or 'all', got {region!r}")
+    rgb = rgba.rgb
+    shape = rgba.alpha.shape
+    sel = rgba.alpha > 0 if region == "visible" else np.ones(shape, dtype=bool)
+    if int(sel.sum()) < 16:
+        raise ValueError(f"only {int(sel.sum())} voxels in region {region!r}")
+    if sel.sum() > max_voxels:
+        idx = np.flatnonzero(sel)
+        keep = idx[random_permutation(idx.size)[:max_voxels]]
+        sel = np.zeros(shape, dtype=bool)
+        sel.reshape(-1)[keep] = True
+    if bins is None:
+        nvals = max(len(np.unique(rgb[..., c][sel])) for c in range(3))
+        bins = auto_bins(int(sel.sum()), nvals)
+    shares = {s: share_volume(rgba, default_params(s)) for s in ("mpvr", "msss", "rss")}
+    q = shares["mpvr"][0].params.q
+    num: dict = {"voxels": int(rgba.alpha.size), "visible_fraction": float(np.mean(rgba.alpha > 0)),
+                 "region": region, "measured_voxels": int(sel.sum()), "bins": bins,
+                 "permutations": permutations}
+    num["uniformity"] = {str(x): dict(zip(("stat", "p"), chi_square_uniform(
+        shares["mpvr"][x - 1].values, q, bins=64), strict=True)) for x in xs}
+    num["leakage"] = {s: {str(x): [_leak_row(r) for r in single_share_leakage(
+        rgb, shares[s], x=x, bins=bins, permutations=permutations, mask=sel)] for x in xs}
+        for s in shares}
+    rp = shares["rss"][0].params
+    num["rss_whole_colour_exact_bits"] = {str(x): rss_share_mi_exact(
+        rgb[sel].reshape(-1, 3), x, channel=None, t=rp.t, coef_range=(rp.coef_min, rp.coef_max))
+        for x in xs}
+    if t_table:
+        num["t_table"] = [vars(g) | {"coef_range": list(g.coef_range)}
+                          for g in msss_guess_table()]
+    vis = rgba.alpha > 0
+    palette, weights = np.unique(rgb[vis].reshape(-1, 3), axis=0, return_counts=True)
+    num["rss_attack"], guesses = {}, {}
+    for xi, xj in attack_pairs:
+        si, sj = shares["rss"][xi - 1].values, shares["rss"][xj - 1].values
+        runs = {"blind": dict(coherence=False), "coherent": dict(coherence=True),
+                "palette": dict(coherence=True, palette=palette, palette_weights=weights)}
+        key = f"{xi},{xj}"
+        num["rss_attack"][key] = {}
+        for name, kw in runs.items():
+            a = rss_two_share_attack(si, sj, xs=(xi, xj), rgb=rgb, mask=vis, **kw)
+            num["rss_attack"][key][name] = _attack_row(a)
+            if name == "coherent":
+                guesses[key] = a.guess
+    view = opacity_view(shares["mpvr"][0], camera=camera)
+    num["opacity"] = {"nonzero_fraction": view.nonzero_fraction,
+                      "opaque_fraction": view.opaque_fraction, "mean": view.mean_opacity}
+    num["summary"] = _summary(num, xs)
+    return SecurityMeasurement(num, view, guesses)
+
+
+def _summary(num: dict, xs) -> dict[str, str]:
+    xm = str(max(xs))
+    lk = num["leakage"]
+    p_min = min(u["p"] for u in num["uniformity"].values())
+    mp = max(r["mi_bits"] - r["baseline_bits"] for r in lk["mpvr"][xm])
+    ms = max(r.get("mi_residue_bits", r["mi_bits"]) - r.get("residue_baseline_bits",
+                                                            r["baseline_bits"])
+             for r in lk["msss"][xm])
+    ms_ex = max(r["exact_bits"] for r in lk["msss"][xm])
+    rs = num["rss_whole_colour_exact_bits"][xm]
+    att = max(num["rss_attack"].values(), key=lambda a: a["palette"]["exact"])
+    return {
+        "mpvr": f"share uniform on [0, q) (χ² p ≥ {p_min:.2g}); MI {mp:+.4f} bit vs baseline",
+        "msss": f"one share: {ms:.2f} bit/channel above baseline, {ms_ex:.2f} exact "
+                f"(x = {xm}: C mod x readable)",
+        "rss": f"one share: {rs:.2f} bit of the colour (x = {xm}); two shares: "
+               f"{att['palette']['exact']:.0%} exact with the palette, "
+               f"{att['coherent']['exact']:.1%} blind",
+    }
