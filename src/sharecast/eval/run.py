@@ -1,0 +1,106 @@
+"""``evaluate(out, config)``: every measurement of the report, data set by data set, then
+the figures and REPORT.md.
+
+Order per data set (the share volumes of one data set are made once and reused, and
+dropped before the next, so peak memory stays one data set's shares): load and classify →
+share creation (timed) → share images and recovery at the main view → [head: viewpoints,
+tampering, recovery timing and bytes, security] → quality-vs-overhead sweep → [render
+timing against the plain renderer and VTK].
+"""
+
+from __future__ import annotations
+
+import gc
+from pathlib import Path
+
+import numba
+
+from ..classify import classify
+from ..render import Geometry, orbit
+from ..schemes import SCHEMES, default_params, recover, render_share, share_volume
+from ..volume import shepp_logan_phantom
+from .config import EvalConfig
+from .context import Context
+from .datasets import DATASETS, load_dataset
+from .environment import environment
+from .progress import Reporter
+from .report import draw_figures, write_report
+from .sections import confidentiality, cost, datasets, pictures, quality, tampering
+from .vtk_reference import vtk_version
+
+
+def warm_up() -> None:
+    """Compile (or load) every kernel once on a tiny volume, outside all timings."""
+    rgba = classify(shepp_logan_phantom(16), "colour-coded")
+    g = Geometry.of(rgba)
+    cam = orbit(g.shape, g.spacing, g.origin, azimuth=30, elevation=15, width=16, height=16)
+    for s in SCHEMES:
+        shares = share_volume(rgba, default_params(s))
+        imgs = [render_share(sv, cam) for sv in shares]
+        recover(imgs, verify=True)
+        recover(imgs[: imgs[0].params.k], verify=False)
+
+
+def head_of(cfg: EvalConfig) -> str:
+    return "cthead" if "cthead" in cfg.datasets else cfg.datasets[0]
+
+
+def plan(cfg: EvalConfig) -> int:
+    """Number of progress steps of a run."""
+    head = head_of(cfg)
+    vtk = cfg.vtk and vtk_version() is not None
+    n = 3  # warm-up, figures, report
+    for name in cfg.datasets:
+        n += 5  # load, creation, share bytes, pictures, sweep
+        if name == head:
+            n += 3 + confidentiality.steps()  # views, tampering, recovery timing
+        if name in cfg.render_timing_datasets:
+            n += 1 + (1 if vtk else 0)
+    return n
+
+
+def evaluate(out: str | Path, config: EvalConfig | None = None, *, progress: bool = True,
+             console=None) -> Path:
+    """Run the evaluation and write ``out/REPORT.md``, its figures and ``results.json``."""
+    cfg = config or EvalConfig.full()
+    unknown = [d for d in cfg.datasets if d not in DATASETS]
+    if unknown:
+        raise ValueError(f"unknown data set(s) {unknown}: choose from {', '.join(DATASETS)}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if cfg.threads:
+        numba.set_num_threads(cfg.threads)
+    head = head_of(cfg)
+    with Reporter(plan(cfg), enabled=progress, console=console) as rep:
+        ctx = Context(cfg, out, rep, head)
+        ctx.results["config"] = cfg.to_dict()
+        ctx.results["environment"] = environment()
+        with rep.step("warm-up: compile the kernels on a 16³ phantom"):
+            warm_up()
+        for name in cfg.datasets:
+            with rep.step(f"{name}: load and classify"):
+                ds = load_dataset(DATASETS[name], cfg.data_dir, force_phantom=cfg.force_phantom,
+                                  phantom_size=cfg.phantom_size)
+            if ds.fallback:
+                rep.log(f"{name}: using the phantom — {ds.fallback}")
+            datasets.measure(ctx, ds)
+            cost.measure_creation(ctx, ds)
+            pictures.measure(ctx, ds)
+            if name == head:
+                pictures.measure_views(ctx, ds)
+                tampering.measure(ctx, ds)
+                cost.measure_recovery(ctx, ds)
+                confidentiality.measure(ctx, ds)
+            quality.measure(ctx, ds)
+            if name in cfg.render_timing_datasets:
+                cost.measure_render(ctx, ds)
+            ctx.release()
+            ds.release()
+            del ds
+            gc.collect()
+        with rep.step("figures"):
+            draw_figures(ctx)
+        ctx.results["elapsed_s"] = rep.elapsed_s
+        with rep.step("REPORT.md"):
+            write_report(ctx, rep.elapsed_s)
+    return out / "REPORT.md"

@@ -1,0 +1,1 @@
+"""The report's sections: each module measures (``measure*``) and writes (``write``) one."""

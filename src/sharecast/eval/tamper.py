@@ -1,0 +1,123 @@
+"""Tampered share images and the two ways a client can notice (paper 7.1.2, Fig. 9).
+
+Two adversaries:
+
+* :func:`randomize` — a datacenter returns garbage in a region: its share values there are
+  replaced by uniformly random values of the share's own range ([0, q) for SR-MPVR,
+  [0, max) for SR-MSSS, [0, 65535·10^g] for SR-RSS), from ``os.urandom``;
+* :func:`consistent_shift` — **every** datacenter adds the shares of the same colour
+  offset δ (the homomorphic attack the paper describes): the share polynomial F(x) gains
+  the polynomial of δ with no random part — SR-MPVR: δ·10^(d+f) to every share (mod q);
+  SR-MSSS: δ to every share; SR-RSS: 10^g·(δ_R x^t + δ_G x^(t+1) + δ_B x^(t+2)) to share x —
+  so every k-subset recovers the same shifted colour and no subset comparison can tell.
+
+Two clients: :func:`subset_recoveries` is the paper's — recover from every k-subset and
+compare the images; ``sharecast.schemes.recover`` with all n shares is sharecast's
+(Reed–Solomon correction for SR-MPVR, residual checks for the others).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..field import uniform_below
+from ..schemes import ShareImage, recover
+
+
+def central_region(height: int, width: int, fraction: float = 1.0 / 3.0
+                   ) -> tuple[slice, slice]:
+    """The centred rectangle covering ``fraction`` of each image side."""
+    h = max(1, int(round(height * fraction)))
+    w = max(1, int(round(width * fraction)))
+    r0 = (height - h) // 2
+    c0 = (width - w) // 2
+    return slice(r0, r0 + h), slice(c0, c0 + w)
+
+
+def _uniform01(shape: tuple[int, ...]) -> np.ndarray:
+    """Floats uniform on [0, 1) from os.urandom (53-bit)."""
+    n = int(np.prod(shape))
+    u = np.frombuffer(os.urandom(8 * n), dtype=np.uint64) >> np.uint64(11)
+    return (u.astype(np.float64) * 2.0**-53).reshape(shape)
+
+
+def randomize(im: ShareImage, region: tuple[slice, slice]) -> ShareImage:
+    """``im`` with its values in ``region`` replaced by random values of the share's range."""
+    p = im.params
+    vals = im.values.copy()
+    sub = vals[region]
+    if p.scheme == "mpvr":
+        vals[region] = uniform_below(sub.shape, p.q)
+    elif p.scheme == "msss":
+        top = float(np.max(im.values)) if im.values.size else 1.0
+        vals[region] = (_uniform01(sub.shape) * max(top, 1.0)).astype(vals.dtype)
+    else:
+        vals[region] = uniform_below(sub.shape, p.volume_share_max * 10**p.g + 1)
+    return replace(im, values=vals)
+
+
+def consistent_shift(images: Sequence[ShareImage], region: tuple[slice, slice],
+                     delta_rgb: tuple[int, int, int], mask: np.ndarray | None = None
+                     ) -> list[ShareImage]:
+    """Every image plus the shares of the colour offset ``delta_rgb`` in ``region``
+    (only where ``mask`` (H, W) is true, e.g. where the ray hit something)."""
+    out = []
+    dr, dg, db = (int(v) for v in delta_rgb)
+    for im in images:
+        p = im.params
+        sel = np.zeros(im.values.shape[:2], dtype=bool)
+        sel[region] = True
+        if mask is not None:
+            sel &= mask
+        vals = im.values.copy()
+        if p.scheme == "mpvr":
+            scale = 10 ** (p.d + p.f)
+            add = np.array([dr, dg, db], dtype=object) * scale
+            for c in range(3):
+                ch = vals[..., c]
+                ch[sel] = (ch[sel] + int(add[c]) % p.q) % p.q
+        elif p.scheme == "msss":
+            vals[sel] = vals[sel] + np.array([dr, dg, db], dtype=vals.dtype)
+        else:
+            x, t = im.x, p.t
+            add = 10**p.g * (dr * x**t + dg * x ** (t + 1) + db * x ** (t + 2))
+            top = p.volume_share_max * 10**p.g
+            vals[sel] = np.clip(vals[sel] + add, 0, top)
+        out.append(replace(im, values=vals))
+    return out
+
+
+@dataclass(frozen=True)
+class SubsetComparison:
+    """The paper's check: the images recovered from every k-subset, compared."""
+
+    subsets: tuple[tuple[int, ...], ...]
+    distinct: int  # how many different images they give
+    first_rgb: np.ndarray  # the image from the first subset (1, 2, …, k)
+
+    @property
+    def detected(self) -> bool:
+        return self.distinct > 1
+
+
+def subset_recoveries(images: Sequence[ShareImage]) -> SubsetComparison:
+    """Recover from every k-subset of ``images`` (no verification) and count the distinct
+    images (paper 7.1.2: tampering shows as reconstructions that disagree)."""
+    imgs = sorted(images, key=lambda im: im.x)
+    k = imgs[0].params.k
+    seen: list[np.ndarray] = []
+    subsets = []
+    first = None
+    for sub in itertools.combinations(imgs, k):
+        rgb = recover(list(sub), verify=False).rgb
+        subsets.append(tuple(im.x for im in sub))
+        if first is None:
+            first = rgb
+        if not any(np.array_equal(rgb, s) for s in seen):
+            seen.append(rgb)
+    return SubsetComparison(tuple(subsets), len(seen), first)
