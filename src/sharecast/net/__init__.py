@@ -14,13 +14,14 @@
 Modules: :mod:`.auth` (bearer tokens), :mod:`.store` (Zarr share store, atomic commits),
 :mod:`.service` (the datacenter without HTTP), :mod:`.pool` (bounded render worker),
 :mod:`.app` (FastAPI), :mod:`.server` (uvicorn), :mod:`.cluster` (datacenter processes),
-:mod:`.owner` (publish), :mod:`.manifest`, :mod:`.client`, :mod:`.wireio` (share images with
-nonce), :mod:`.tamper` (TEST/DEMO adversary), :mod:`.errors` (the exception tree).
+:mod:`.owner` (publish), :mod:`.manifest`, :mod:`.client` and :mod:`.results` (frames),
+:mod:`.wireio` (share images with nonce), :mod:`.tamper` (TEST/DEMO adversary),
+:mod:`.models` (request bodies), :mod:`.errors` (the exception tree).
 Nothing outside the CLI imports this package; it imports the math, never the reverse.
 """
 
 from .auth import CLIENT_ENV, OWNER_ENV, Tokens, new_token
-from .client import MODES, AsyncClient, Client, DatacenterReport, ViewResult
+from .client import MODES, AsyncClient, Client
 from .cluster import DatacenterProcess, Datacenters, start_datacenters
 from .errors import (
     AuthError,
@@ -48,6 +49,7 @@ from .owner import (
     publish,
     upload_shares,
 )
+from .results import DatacenterReport, ViewResult
 from .service import Datacenter, Limits
 from .store import ShareStore, VolumeInfo
 from .tamper import MODES as TAMPER_MODES
