@@ -42,6 +42,7 @@ __all__ = [
     "GuessCount",
     "eq20_count",
     "eq20_count_bruteforce",
+    "eq20_count_literal",
     "msss_guess_count",
     "msss_guess_count_bruteforce",
     "msss_guess_table",

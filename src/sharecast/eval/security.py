@@ -12,6 +12,8 @@ Everything the report's security section needs, as pure functions (no I/O):
   (:mod:`.attacks`).
 * :func:`opacity_view` — what every datacenter sees of the shape, the same in all schemes.
 * :func:`single_share_leakage` — the per-scheme, per-channel leakage table of one share.
+* :func:`measure_security` — all of the above on one classified volume, as JSON-able numbers
+  for the report (issue 5, item 6).
 """
 
 from __future__ import annotations
@@ -43,11 +45,12 @@ from .stats import chi2_sf, chi_square_uniform, gammainc, gammaincc
 
 __all__ = [
     "ChannelLeakage", "GuessCount", "GuessSuccess", "MutualInformation", "OpacityView",
-    "RSSAttack", "best_guess_success", "chi2_sf", "chi_square_uniform", "discretize",
-    "eq20_count", "equal_value_components", "gammainc", "gammaincc", "joint_codes",
-    "msss_guess_count", "msss_guess_count_bruteforce", "msss_guess_table",
-    "msss_share_mi_exact", "mutual_information", "opacity_view", "rss_candidates",
-    "rss_share_mi_exact", "rss_two_share_attack", "single_share_leakage",
+    "RSSAttack", "SecurityMeasurement", "auto_bins", "best_guess_success", "chi2_sf",
+    "chi_square_uniform", "discretize", "eq20_count", "equal_value_components", "gammainc",
+    "gammaincc", "joint_codes", "measure_security", "msss_guess_count",
+    "msss_guess_count_bruteforce", "msss_guess_table", "msss_share_mi_exact", "mutual_information",
+    "opacity_view", "rss_candidates", "rss_share_mi_exact", "rss_two_share_attack",
+    "single_share_leakage",
 ]
 
 
