@@ -321,20 +321,34 @@ def test_interrupted_upload_leaves_nothing(server, tokens, shares, fraction):
 
 
 def test_render_queue_bounded_and_never_mixed(server, tokens, rgba):
-    """12 simultaneous 384² renders with room for 2: the rest get 503, none is corrupted."""
-    body = _render_body(rgba, 384)
+    """12 simultaneous renders while the render thread is busy and 2 may be admitted: the
+    other 10 get 503 at once; the admitted ones run after it and are not corrupted."""
+    body = _render_body(rgba, 96)
+    pool = server.dc.renders
+    gate = threading.Event()
+    blocker = pool._executor.submit(gate.wait, 30)  # occupy the one render thread
+    refused0 = pool.refused
 
     async def burst():
         async with httpx.AsyncClient(timeout=60) as c:
-            return await asyncio.gather(*(
-                c.post(f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client),
-                       json=body) for _ in range(12)))
+            tasks = [asyncio.ensure_future(c.post(
+                f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client), json=body))
+                for _ in range(12)]
+            deadline = time.monotonic() + 30
+            while pool.refused < refused0 + 10 and time.monotonic() < deadline:
+                await asyncio.sleep(0.01)
+            gate.set()
+            return await asyncio.gather(*tasks)
 
-    rs = asyncio.run(asyncio.wait_for(burst(), 120))
-    codes = sorted(r.status_code for r in rs)
-    assert set(codes) <= {200, 503} and codes.count(200) >= 2 and 503 in codes, codes
+    try:
+        rs = asyncio.run(asyncio.wait_for(burst(), 60))
+    finally:
+        gate.set()
+        blocker.result(30)
+    codes = [r.status_code for r in rs]
+    assert codes.count(200) == 2 and codes.count(503) == 10, codes
     ok = [r.content for r in rs if r.status_code == 200]
-    assert all(c == ok[0] for c in ok)
+    assert ok[0] == ok[1]
     busy = next(r for r in rs if r.status_code == 503)
     assert int(busy.headers["retry-after"]) >= 1 and "admitted" in busy.json()["detail"]
     r = httpx.post(f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client),

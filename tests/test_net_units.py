@@ -279,17 +279,27 @@ def test_pool_bounds_and_queue_wait():
     pool.shutdown()
 
 
-def test_pool_passes_exceptions():
-    pool = WorkerPool("test")
+def test_pool_passes_exceptions_and_runs_one_job_at_a_time():
+    pool = WorkerPool("test", max_pending=8)
+    lock = threading.Lock()
+    state = {"now": 0, "most": 0}
+
+    def job(i):
+        with lock:
+            state["now"] += 1
+            state["most"] = max(state["most"], state["now"])
+        time.sleep(0.01)
+        with lock:
+            state["now"] -= 1
+        return i
 
     async def go():
         with pytest.raises(ZeroDivisionError):
             await pool.run(lambda: 1 / 0)
-        t0 = time.perf_counter()
-        await asyncio.gather(*(pool.run(time.sleep, 0.02) for _ in range(3)))
-        return time.perf_counter() - t0
+        return await asyncio.gather(*(pool.run(job, i) for i in range(6)))
 
-    assert asyncio.run(go()) >= 0.06 - 1e-3  # one worker: the jobs ran one after another
+    assert asyncio.run(asyncio.wait_for(go(), 10)) == list(range(6))
+    assert state["most"] == 1  # never two renders in the kernels at once
     pool.shutdown()
 
 
