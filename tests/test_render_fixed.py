@@ -7,6 +7,7 @@ from numba import njit
 
 from sharecast.field import choose_q, next_prime
 from sharecast.render._fixed import reduce_fast
+from sharecast.schemes._fastrecover import mulmod_float
 
 
 @njit(cache=True)
@@ -28,4 +29,24 @@ def test_reduce_fast_matches_python_mod():
         xs = np.concatenate([edge, rand, small])
         got = _reduce_all(xs, np.int64(q))
         want = np.array([int(x) % q for x in xs.tolist()], dtype=np.int64)
+        assert np.array_equal(got, want), q
+
+
+@njit(cache=True)
+def _mulmod_all(a, c, q):
+    out = np.empty_like(a)
+    for i in range(a.size):
+        out[i] = mulmod_float(a[i], c[i], c[i] / q, q)
+    return out
+
+
+def test_float_mulmod_matches_python():
+    """The client's SR-MPVR recovery kernel multiplies by λ_p with a float quotient."""
+    rng = np.random.default_rng(3)
+    for q in (choose_q(4, 6), next_prime(2**49), 2579):
+        a = np.concatenate([rng.integers(0, q, 20000), [0, 1, q - 1, q - 1]]).astype(np.int64)
+        c = np.concatenate([rng.integers(0, q, 20000), [q - 1, q - 1, 1, q - 1]]).astype(np.int64)
+        got = _mulmod_all(a, c, np.int64(q))
+        want = np.array([int(x) * int(y) % q for x, y in zip(a.tolist(), c.tolist(),
+                                                                strict=True)])
         assert np.array_equal(got, want), q

@@ -16,10 +16,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ..classify import RGBAVolume
-from ..field import mpvr_max_scaled_colour
+from ..field import mpvr_max_scaled_colour, shoup_precompute
 from ..render import Camera, Geometry, PreparedOpacity
 from ..render.shares import render_mod_q
-from ..sharing import shamir_reconstruct, shamir_robust_decode, shamir_split
+from ..sharing import lagrange_coefficients_at_zero, shamir_robust_decode, shamir_split
 from ._common import (
     check_images,
     check_ray_length,
@@ -29,6 +29,7 @@ from ._common import (
     prepared_for,
     split_blocks,
 )
+from ._fastrecover import mpvr_kernel, stack_flat
 from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
 
@@ -73,34 +74,45 @@ def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
                       view_id)
 
 
+def _value_range_error(imgs: Sequence[ShareImage], q: int) -> ValueError:
+    bad = [im.x for im in imgs if int(im.values.min()) < 0 or int(im.values.max()) >= q]
+    return ValueError(f"share image(s) {bad} hold values outside [0, q): not SR-MPVR shares")
+
+
 def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     """Recover the image from ≥ k share images; with more than k, detect, correct and name."""
     p, imgs = check_images(images)
     xs = tuple(im.x for im in imgs)
     opacity, op_wrong, op_unres = opacity_consensus(imgs)
-    y = np.stack([im.values for im in imgs])  # (m, H, W, 3)
-    if (y < 0).any() or (y >= p.q).any():
-        bad = [im.x for im in imgs if (im.values < 0).any() or (im.values >= p.q).any()]
-        raise ValueError(f"share image(s) {bad} hold values outside [0, q): not SR-MPVR shares")
+    limit = mpvr_max_scaled_colour(p.d, p.f)
+    scale = 10 ** (p.d + p.f)
+    shape = imgs[0].values.shape
     wrong: dict[int, int] = {}
     unresolved = 0
     if verify and len(imgs) > p.k:
+        y = np.stack([im.values for im in imgs])  # (m, H, W, 3)
+        if int(y.min()) < 0 or int(y.max()) >= p.q:
+            raise _value_range_error(imgs, p.q)
         res = shamir_robust_decode(y, xs, p.k, p.q)
         value = res.values
         wrong = dict(zip(xs, (int(c) for c in res.wrong_counts), strict=True))
         unresolved = int(res.uncorrectable.sum())
         used = xs
         checked = True
+        n_over = int((value > limit).sum())
+        rgb = np.clip(value // scale, 0, 255).astype(np.uint8)
     else:
         use = imgs[: p.k]
         used = tuple(im.x for im in use)
-        value = shamir_reconstruct(np.stack([im.values for im in use]), used, p.q)
+        lam = np.array(lagrange_coefficients_at_zero(used, p.q), dtype=np.int64)
+        pre = np.array([shoup_precompute(int(c), p.q) for c in lam], dtype=np.uint64)
+        out = np.empty(int(np.prod(shape)), dtype=np.uint8)
+        n_over, bad = mpvr_kernel(stack_flat([im.values for im in use], np.int64), lam, pre,
+                                  np.int64(p.q), float(scale), np.int64(limit), out)
+        if bad:
+            raise _value_range_error(use, p.q)
+        rgb = out.reshape(shape)
         checked = False
-    limit = mpvr_max_scaled_colour(p.d, p.f)
-    over = value > limit
-    n_over = int(over.sum())
-    scale = 10 ** (p.d + p.f)
-    rgb = np.clip(value // scale, 0, 255).astype(np.uint8)
     wrong = merge_wrong(wrong, op_wrong)
     named = tuple(x for x, c in wrong.items() if c)
     unresolved += op_unres + n_over

@@ -11,6 +11,7 @@ Client:      C = Σ_p λ_p C_p with real Lagrange coefficients at 0, colour ⌊C
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -18,7 +19,7 @@ import numpy as np
 from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
 from ..render.shares import render_float_shares
-from ..sharing import integer_reconstruct, integer_split, real_consistency_check
+from ..sharing import exact_lagrange_coefficients, integer_split, real_consistency_check
 from ._common import (
     check_images,
     merge_wrong,
@@ -27,6 +28,7 @@ from ._common import (
     prepared_for,
     split_blocks,
 )
+from ._fastrecover import finite_count, rational_kernel, stack_flat
 from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
 
@@ -67,15 +69,15 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     p, imgs = check_images(images)
     xs = tuple(im.x for im in imgs)
     opacity, op_wrong, op_unres = opacity_consensus(imgs)
-    y = np.stack([im.values.astype(np.float64) for im in imgs])  # (m, H, W, 3)
-    if not np.isfinite(y).all():
-        bad = [im.x for im in imgs if not np.isfinite(im.values).all()]
-        raise ValueError(f"share image(s) {bad} contain NaN or infinity")
+    shape = imgs[0].values.shape
     wrong: dict[int, int] = {}
     unresolved = 0
     if verify and len(imgs) > p.k:
+        y = np.stack([im.values.astype(np.float64) for im in imgs])  # (m, H, W, 3)
+        if finite_count(y.reshape(len(imgs), -1)):
+            raise _not_finite(imgs)
         res = real_consistency_check(y, xs, p.k, precision=share_precision(y, p.precision))
-        value = res.coefficients[0]
+        rgb = np.clip(np.floor(res.coefficients[0]), 0, 255).astype(np.uint8)
         counts = res.suspect_counts
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
@@ -83,9 +85,16 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     else:
         use = imgs[: p.k]
         used = tuple(im.x for im in use)
-        value = integer_reconstruct(np.stack([im.values.astype(np.float64) for im in use]), used)
+        ys = stack_flat([im.values for im in use], np.float64)
+        if finite_count(ys):
+            raise _not_finite(use)
+        lam = exact_lagrange_coefficients(used, 0)
+        den = math.lcm(*(c.denominator for c in lam))
+        nums = np.array([float(c.numerator * (den // c.denominator)) for c in lam])
+        out = np.empty(ys.shape[1], dtype=np.uint8)
+        rational_kernel(ys, nums, float(den), 1.0, out)
+        rgb = out.reshape(shape)
         checked = False
-    rgb = np.clip(np.floor(value), 0, 255).astype(np.uint8)
     wrong = merge_wrong(wrong, op_wrong)
     named = tuple(wrong)
     unresolved += op_unres
@@ -94,3 +103,8 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
                               if verify else "verification off")
     return Recovery(rgb, opacity / 255.0, used, wrong, named, bool(named) and unresolved == 0,
                     tampered, checked and unresolved == 0, unresolved, msg)
+
+
+def _not_finite(imgs: Sequence[ShareImage]) -> ValueError:
+    bad = [im.x for im in imgs if not np.isfinite(im.values).all()]
+    return ValueError(f"share image(s) {bad} contain NaN or infinity")

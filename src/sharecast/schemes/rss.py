@@ -12,6 +12,7 @@ Client:      solve the Vandermonde system from any k = t + 3 shares for the coef
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -19,7 +20,7 @@ import numpy as np
 from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
 from ..render.shares import render_float_shares
-from ..sharing import ramp_reconstruct, ramp_split, real_consistency_check
+from ..sharing import exact_vandermonde_inverse, ramp_split, real_consistency_check
 from ._common import (
     check_images,
     merge_wrong,
@@ -28,6 +29,7 @@ from ._common import (
     prepared_for,
     split_blocks,
 )
+from ._fastrecover import rational_kernel, stack_flat
 from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
 
@@ -67,7 +69,8 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         # each value carries the rounding to g decimals (≤ 0.5) plus float compositing error
         prec = 0.5 + np.abs(y) * 1e-9
         res = real_consistency_check(y, xs, p.k, precision=prec)
-        rgb_coef = res.coefficients[p.t:]
+        rgb = np.clip(np.floor(np.moveaxis(res.coefficients[p.t:], 0, -1) / scale), 0,
+                      255).astype(np.uint8)
         counts = res.suspect_counts
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
@@ -75,10 +78,16 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     else:
         use = imgs[: p.k]
         used = tuple(im.x for im in use)
-        y = np.stack([im.values[..., 0].astype(np.float64) for im in use])
-        rgb_coef = ramp_reconstruct(y, used, p.t)
+        ys = stack_flat([im.values for im in use], np.float64)  # exact: integers < 2^53
+        rows = exact_vandermonde_inverse(used)[p.t:]
+        out = np.empty((3, ys.shape[1]), dtype=np.uint8)
+        for c, row in enumerate(rows):
+            den = math.lcm(*(f.denominator for f in row))
+            nums = np.array([float(f.numerator * (den // f.denominator)) for f in row])
+            rational_kernel(ys, nums, float(den), scale, out[c])
+        rgb = np.ascontiguousarray(np.moveaxis(out.reshape((3,) + imgs[0].values.shape[:2]),
+                                               0, -1))
         checked = False
-    rgb = np.clip(np.floor(np.moveaxis(rgb_coef, 0, -1) / scale), 0, 255).astype(np.uint8)
     wrong = merge_wrong(wrong, op_wrong)
     named = tuple(wrong)
     unresolved += op_unres
