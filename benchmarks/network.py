@@ -15,9 +15,9 @@ datacenters' own render time (``X-Render-Ms``), wire bytes per frame, and the ra
 Load: 8 concurrent clients (asyncio, one :class:`AsyncClient` each) for 30 s in verify mode:
 frames, errors (any exception, or any datacenter not answering ``ok``, or an unverified
 image), latency, and the resident memory of every datacenter and of the client process
-sampled each second ("steady" when the peak of the second half of the run is within 5 % or
-32 MiB of the peak of the first half: the working set of 8 frames in flight is reached early,
-a leak keeps growing).
+sampled each second during the run and, idle, just before and after it (after a
+``gc.collect()``): "steady" when the idle memory after the run exceeds the idle memory before it
+by less than 5 % or 32 MiB (what 8 frames in flight hold comes and goes; a leak stays).
 
 ``--quick``: a 64³ phantom at 128², 3 rounds, 2 clients for 5 s.
 """
@@ -25,6 +25,7 @@ a leak keeps growing).
 from __future__ import annotations
 
 import asyncio
+import gc
 import os
 import statistics
 import sys
@@ -108,19 +109,25 @@ async def load_test(manifest, token: str, views, *, clients: int, seconds: float
                 mem[name].append(rss_mib(pid))
             await asyncio.sleep(1.0)
 
+    gc.collect()
+    before = {name: rss_mib(pid) for name, pid in pids.items()}
     t0 = time.perf_counter()
     counts = await asyncio.gather(*(worker(i) for i in range(clients)), sampler())
     wall = time.perf_counter() - t0
+    gc.collect()
+    await asyncio.sleep(1.0)
+    after = {name: rss_mib(pid) for name, pid in pids.items()}
     frames = sum(counts[:-1])
     steady = {}
     for name, xs in mem.items():
-        xs = [x for x in xs if x == x]
-        if len(xs) >= 4:
-            half = len(xs) // 2
-            first, second = max(xs[:half]), max(xs[half:])
-            steady[name] = {"first_mib": xs[0], "last_mib": xs[-1], "max_mib": max(xs),
-                            "peak_first_half_mib": first, "peak_second_half_mib": second,
-                            "steady": second <= first + max(32.0, 0.05 * first)}
+        xs = [x for x in xs if x == x] or [float("nan")]
+        half = max(1, len(xs) // 2)
+        retained = after[name] - before[name]
+        steady[name] = {"idle_before_mib": before[name], "idle_after_mib": after[name],
+                        "retained_mib": retained, "peak_mib": max(xs),
+                        "peak_first_half_mib": max(xs[:half]),
+                        "peak_second_half_mib": max(xs[half:]),
+                        "steady": retained < max(32.0, 0.05 * before[name])}
     return {"clients": clients, "seconds": wall, "mode": mode, "frames": frames,
             "fps": frames / wall, "errors": len(errors), "error_samples": errors[:5],
             "latency_median_s": statistics.median(lat) if lat else None,
@@ -243,8 +250,8 @@ def main(argv: list[str] | None = None) -> int:
             load = asyncio.run(load_test(manifest, tokens.client, views, clients=clients,
                                          seconds=seconds, mode=args.load_mode, pids=pids))
             out["load"] = load
-            mem = ", ".join(f"{name} {m['first_mib']:.0f}->{m['last_mib']:.0f} MiB (peaks "
-                            f"{m['peak_first_half_mib']:.0f}/{m['peak_second_half_mib']:.0f})"
+            mem = ", ".join(f"{name} idle {m['idle_before_mib']:.0f} -> "
+                            f"{m['idle_after_mib']:.0f} MiB (peak {m['peak_mib']:.0f})"
                             for name, m in load["memory"].items())
             print(f"load: {load['frames']} frames in {load['seconds']:.1f} s "
                   f"({load['fps']:.2f} fps), {load['errors']} errors, latency median "
