@@ -321,3 +321,17 @@ def test_real_data_all_schemes(name, path, preset):
         diff = np.abs(r.rgb.astype(int) - plain.rgb)
         assert r.verified and diff.max() <= 1, (name, scheme)
         assert (diff == 0).mean() > (0.999 if scheme == "msss" else 0.95), (name, scheme)
+
+
+def test_mpvr_recovery_with_a_large_modulus():
+    """q ≈ 2.56·10^17 > 2^50: the client's recovery takes the Shoup path, the renderer the
+    checked mulmod path; both agree with the plain image within 1 and with each other."""
+    rgba = _random_rgba((8, 8, 8), seed=8)
+    p = default_params("mpvr", d=6, f=9)
+    cam = _cam(rgba)
+    imgs = [render_share(s, cam) for s in share_volume(rgba, p)]
+    plain = _plain(rgba, cam, p)
+    fast = recover(imgs[:3])
+    full = recover(imgs)
+    assert np.abs(fast.rgb.astype(int) - plain.rgb).max() <= 1
+    assert np.array_equal(fast.rgb, full.rgb) and full.verified

@@ -45,34 +45,67 @@ def mulmod_float(a, c, c_over_q, q):
     return r
 
 
-@njit(parallel=True, cache=True)
-def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out):
-    """ys (k, N) int64 -> out (N,) uint8; returns (values over limit, values outside [0, q)).
+@njit(inline="always", cache=True)
+def _finish(acc, q, limit, scale, inv_scale, flag, out, flags, i):
+    """Flag C' above ``limit`` and store ⌊C'/scale⌋ clamped to 255 (exact integer floor)."""
+    if acc > limit:
+        flag |= np.uint8(1)
+    c = np.int64(acc * inv_scale)
+    if c * scale > acc:
+        c -= 1
+    elif (c + 1) * scale <= acc:
+        c += 1
+    out[i] = np.uint8(255 if c > 255 else c)
+    flags[i] = flag
 
-    ``lam_pre``: Shoup constants of λ (used when q ≥ 2^50; below, the float quotient)."""
+
+@njit(parallel=True, cache=True)
+def mpvr_kernel_float(ys, lam, q, scale, limit, out, flags):
+    """q < 2^50: ys (k, N) int64 -> out (N,) uint8 colour ⌊C'/scale⌋ clamped, and flags (N,)
+    uint8: bit 0 = C' above ``limit``, bit 1 = a share value outside [0, q). Flags instead
+    of reductions keep the parallel loop free of shared counters."""
     k, n = ys.shape
-    over = 0
-    bad = 0
-    small = q < FLOAT_MULMOD_LIMIT
     lam_q = lam.astype(np.float64) / q
+    inv_scale = 1.0 / scale
     for i in prange(n):
         acc = np.int64(0)
+        flag = np.uint8(0)
         for j in range(k):
             y = ys[j, i]
             if y < 0 or y >= q:
-                bad += 1
+                flag |= np.uint8(2)
                 y = np.int64(0)
-            if small:
-                acc += mulmod_float(y, lam[j], lam_q[j], q)
-            else:
-                acc += mulmod_shoup(y, lam[j], lam_pre[j], q)
+            acc += mulmod_float(y, lam[j], lam_q[j], q)
             if acc >= q:
                 acc -= q
-        if acc > limit:
-            over += 1
-        c = np.int64(math.floor(acc / scale))
-        out[i] = np.uint8(255 if c > 255 else c)
-    return over, bad
+        _finish(acc, q, limit, scale, inv_scale, flag, out, flags, i)
+
+
+@njit(parallel=True, cache=True)
+def mpvr_kernel_shoup(ys, lam, lam_pre, q, scale, limit, out, flags):
+    """As :func:`mpvr_kernel_float` for any q < 2^62, with Shoup products (``lam_pre``)."""
+    k, n = ys.shape
+    inv_scale = 1.0 / scale
+    for i in prange(n):
+        acc = np.int64(0)
+        flag = np.uint8(0)
+        for j in range(k):
+            y = ys[j, i]
+            if y < 0 or y >= q:
+                flag |= np.uint8(2)
+                y = np.int64(0)
+            acc += mulmod_shoup(y, lam[j], lam_pre[j], q)
+            if acc >= q:
+                acc -= q
+        _finish(acc, q, limit, scale, inv_scale, flag, out, flags, i)
+
+
+def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out, flags) -> None:
+    """The SR-MPVR recovery kernel for this q (float quotients below 2^50, else Shoup)."""
+    if q < FLOAT_MULMOD_LIMIT:
+        mpvr_kernel_float(ys, lam, q, scale, limit, out, flags)
+    else:
+        mpvr_kernel_shoup(ys, lam, lam_pre, q, scale, limit, out, flags)
 
 
 @njit(parallel=True, cache=True)

@@ -107,10 +107,12 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         lam = np.array(lagrange_coefficients_at_zero(used, p.q), dtype=np.int64)
         pre = np.array([shoup_precompute(int(c), p.q) for c in lam], dtype=np.uint64)
         out = np.empty(int(np.prod(shape)), dtype=np.uint8)
-        n_over, bad = mpvr_kernel(stack_flat([im.values for im in use], np.int64), lam, pre,
-                                  np.int64(p.q), float(scale), np.int64(limit), out)
-        if bad:
+        flags = np.empty_like(out)
+        mpvr_kernel(stack_flat([im.values for im in use], np.int64), lam, pre, np.int64(p.q),
+                    np.int64(scale), np.int64(limit), out, flags)
+        if (flags & 2).any():
             raise _value_range_error(use, p.q)
+        n_over = int(np.count_nonzero(flags & 1))
         rgb = out.reshape(shape)
         checked = False
     wrong = merge_wrong(wrong, op_wrong)
