@@ -219,11 +219,14 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
     sc = SharecastRenderer(rgba, camera, step)
     vt = VtkRenderer(rgba, camera, step, args.threads)
     vtk_setup_image = vt.image()  # rendered single-threaded by _build_space_leaping
-    cands: dict[str, Callable[[], None]] = {"vtk": vt, "sharecast": sc}
+    # sharecast at its own exact termination threshold (what the secure schemes need), and
+    # at VTK's threshold: the like-for-like comparison of the two ray casters
+    cands: dict[str, Callable[[], None]] = {
+        "vtk": vt, "sharecast": sc,
+        "sc-tau=vtk": SharecastRenderer(rgba, camera, step, tau=VTK_TAU, prepared=sc.prepared)}
     if args.profile:
         prep = sc.prepared
         cands["sc-noskip"] = SharecastRenderer(rgba, camera, step, skip=False, prepared=prep)
-        cands["sc-tau=vtk"] = SharecastRenderer(rgba, camera, step, tau=VTK_TAU, prepared=prep)
         cands["sc-step*2"] = SharecastRenderer(rgba, camera, 2 * step, prepared=prep)
 
         single = SharecastRenderer(rgba, camera, step, prepared=prep)
@@ -258,13 +261,17 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
     diff = image_difference(sc.image(), vt.image())
     png = save_side_by_side(OUT_DIR / f"render_vs_vtk_{ds.name}.png",
                             {"sharecast": sc.image(), "vtk": vt.image()})
+    same = cmp["sc-tau=vtk"].ratio
     print(f"[{ds.name}] sharecast {cmp['sharecast'].median * 1e3:.1f} ms/frame, "
           f"VTK {cmp['vtk'].median * 1e3:.1f} ms/frame, ratio sharecast/VTK {ratio:.3f} "
-          f"({'meets' if ratio <= 1.0 else 'misses'} the target <= 1.0)")
+          f"({'meets' if ratio <= 1.0 else 'misses'} the target <= 1.0) at sharecast's "
+          f"termination T < {sc.tau:g}; {same:.3f} at VTK's T < {VTK_TAU:.2e} "
+          f"({'meets' if same <= 1.0 else 'misses'})")
     print(f"[{ds.name}] image check: mean |sharecast - VTK| = {diff['mean_abs_diff']:.2f} "
           f"(max {diff['max_abs_diff']:.0f}, {100 * diff['frac_pixels_over_16']:.2f}% of pixels "
           f"off by > 16); images: {png}")
-    return {"comparison": cmp, "ratio_sharecast_vtk": ratio, "image": diff, "volume": how,
+    return {"comparison": cmp, "ratio_sharecast_vtk": ratio,
+            "ratio_sharecast_vtk_same_termination": same, "image": diff, "volume": how,
             "vtk_window": window_kind(),
             "vtk_frame_drift": vtk_drift, "camera": camera.to_dict(), "png": str(png),
             "threads": args.threads}
