@@ -210,3 +210,17 @@ def test_png_output(tmp_path):
     arr = np.asarray(b)
     empty = img.alpha == 0
     assert (arr[empty] == 255).all()
+
+
+@pytest.mark.parametrize("projection", ["perspective", "parallel"])
+@pytest.mark.parametrize("az,el", [(30, 15), (200, -30)])
+def test_kernel_matches_reference_phantom(projection, az, el):
+    from sharecast.classify import classify
+    from sharecast.volume import shepp_logan_phantom
+
+    vol = classify(shepp_logan_phantom(40), "colour-coded")
+    g = Geometry.of(vol)
+    cam = orbit(g.shape, g.spacing, g.origin, azimuth=az, elevation=el, width=40, height=40,
+                projection=projection)
+    img = _compare(vol, cam, tau=0.5e-6)
+    assert (img.alpha > 0).mean() > 0.1
