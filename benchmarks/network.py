@@ -6,18 +6,21 @@ share volumes uploaded to 5 real ``sharecast datacenter`` processes on loopback,
 at 512² through the network in **fast** mode (k share images, opacity from one) and **verify**
 mode (all n, each with opacity, robust decoding), alternated round by round
 (``_harness.compare``) with the **anchor**: the in-process ``render_share`` of the same share
-volumes for the same view, k of them for fast mode and n for verify mode, summed. The
-datacenters share this machine's cores, so a frame cannot beat the sum of the renders it
-needs; the target is end-to-end ≤ 1.2 × that sum + 30 ms (network, packing, unpacking and
-recovery must cost little). Reported: fps (1 / median), latency median and p95, the
-datacenters' own render time (``X-Render-Ms``), wire bytes per frame, and the ratio.
+volumes for the same view, k of them for fast mode and n for verify mode, one after another
+in this process (each render uses every core). The datacenters share this machine's cores,
+so that sum is the anchor; the target is end-to-end ≤ 1.2 × that sum + 30 ms (network,
+packing, unpacking and recovery must cost little). Concurrent renders in separate processes
+keep the cores busier than one parallel kernel at a time, so the ratio can be below 1.
+Reported: fps (1 / median), latency median and p95, the datacenters' own render times
+(``X-Render-Ms``), wire bytes per frame, and the ratio.
 
 Load: 8 concurrent clients (asyncio, one :class:`AsyncClient` each) for 30 s in verify mode:
 frames, errors (any exception, or any datacenter not answering ``ok``, or an unverified
 image), latency, and the resident memory of every datacenter and of the client process
-sampled each second during the run and, idle, just before and after it (after a
-``gc.collect()``): "steady" when the idle memory after the run exceeds the idle memory before it
-by less than 5 % or 32 MiB (what 8 frames in flight hold comes and goes; a leak stays).
+sampled each second during the run and, idle, just before and after it (after an untimed
+warm-up burst of the same load, and after ``gc.collect()`` + glibc ``malloc_trim``):
+"steady" when the idle memory after the run exceeds the idle memory before it by less than
+5 % or 32 MiB (what 8 frames in flight hold comes and goes; a leak stays).
 
 ``--quick``: a 64³ phantom at 128², 3 rounds, 2 clients for 5 s.
 """
@@ -25,6 +28,7 @@ by less than 5 % or 32 MiB (what 8 frames in flight hold comes and goes; a leak 
 from __future__ import annotations
 
 import asyncio
+import ctypes
 import gc
 import os
 import statistics
@@ -64,6 +68,16 @@ def load_rgba(data: Path, quick: bool):
             f"Shepp-Logan phantom {n}³ ({why})", "+z")
 
 
+def trim_heap() -> None:
+    """Collect garbage and hand freed heap back to the OS (glibc ``malloc_trim``), so an idle
+    RSS sample shows what is held, not what the allocator keeps cached for reuse."""
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
+
+
 def rss_mib(pid: int) -> float:
     """Resident set size of a process, MiB (Linux /proc)."""
     try:
@@ -77,9 +91,12 @@ def rss_mib(pid: int) -> float:
 
 
 async def load_test(manifest, token: str, views, *, clients: int, seconds: float,
-                    mode: str, pids: dict[str, int]) -> dict:
+                    mode: str, pids: dict[str, int], warmup_s: float) -> dict:
     from sharecast.net import AsyncClient
 
+    if warmup_s > 0:  # the same load, untimed: connections, allocator working set
+        await load_test(manifest, token, views, clients=clients, seconds=warmup_s, mode=mode,
+                        pids={}, warmup_s=0)
     stop = time.monotonic() + seconds
     lat: list[float] = []
     errors: list[str] = []
@@ -109,13 +126,13 @@ async def load_test(manifest, token: str, views, *, clients: int, seconds: float
                 mem[name].append(rss_mib(pid))
             await asyncio.sleep(1.0)
 
-    gc.collect()
+    trim_heap()
     before = {name: rss_mib(pid) for name, pid in pids.items()}
     t0 = time.perf_counter()
     counts = await asyncio.gather(*(worker(i) for i in range(clients)), sampler())
     wall = time.perf_counter() - t0
-    gc.collect()
     await asyncio.sleep(1.0)
+    trim_heap()
     after = {name: rss_mib(pid) for name, pid in pids.items()}
     frames = sum(counts[:-1])
     steady = {}
@@ -248,7 +265,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"load: {clients} clients, {seconds:g} s, {args.load_mode} mode ...",
                   flush=True)
             load = asyncio.run(load_test(manifest, tokens.client, views, clients=clients,
-                                         seconds=seconds, mode=args.load_mode, pids=pids))
+                                         seconds=seconds, mode=args.load_mode, pids=pids,
+                                         warmup_s=2.0 if args.quick else 10.0))
             out["load"] = load
             mem = ", ".join(f"{name} idle {m['idle_before_mib']:.0f} -> "
                             f"{m['idle_after_mib']:.0f} MiB (peak {m['peak_mib']:.0f})"
