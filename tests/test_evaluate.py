@@ -90,7 +90,7 @@ def test_report_and_every_figure_written(report):
     written = {p.name for p in out.glob("*.png")}
     expected = {"fig2a_head_schemes.png", "fig2b_mpvr_datasets.png", "fig2c_head_views.png",
                 "fig3_tamper_mpvr.png", "fig3_tamper_msss.png", "fig3_tamper_rss.png",
-                "fig4_quality_overhead.png", "fig5_cost.png"}
+                "fig4_quality_overhead.png", "fig5_cost.png", "fig6_security.png"}
     assert expected <= written and linked == written
     for name in written:
         with Image.open(out / name) as im:
@@ -220,6 +220,23 @@ def test_timings_are_medians_of_the_stated_runs(report):
         plain = r["timings"]["plain"]["median_ms"]
         for tm in r["timings"].values():
             assert tm["ratio"] == pytest.approx(tm["median_ms"] / plain)
+
+
+def test_security_section(report):
+    _, res, md = report
+    sec = res["security"]
+    assert sec["checks"]["eq20_mismatches"] == [] and sec["checks"]["guess_mismatches"] == []
+    assert sec["checks"]["eq20_cases"] == 2 * 5 * 120
+    assert sec["opacity_images_identical"] and sec["opacity_equals_plain"]
+    num = sec["numbers"]
+    assert set(num["leakage"]) == {"mpvr", "msss", "rss"}
+    assert all(0.0 <= u["p"] <= 1.0 for u in num["uniformity"].values())
+    # SR-MSSS share x reveals C mod x: about log2(5) bits for x = 5 (exact value, any volume
+    # whose colours are spread over many residues)
+    assert max(c["exact_bits"] for c in num["leakage"]["msss"]["5"]) > 1.5
+    assert all(c["exact_bits"] == 0.0 for c in num["leakage"]["mpvr"]["1"])
+    for s in ("mpvr", "msss", "rss"):
+        assert sec["summary"][s] in md
 
 
 def test_single_dataset_without_vtk_says_so(tmp_path, monkeypatch):

@@ -56,6 +56,8 @@ class EvalConfig:
     render_timing_datasets: tuple[str, ...] = ("cthead", "bonsai")
     vtk: bool = True  # compare against VTK's CPU ray caster when VTK is installed
     threads: int | None = None  # numba threads (None: numba's default)
+    security_voxels: int = 1 << 18  # leakage sample (visible voxels drawn at random)
+    security_permutations: int = 20  # permutation baseline of the MI estimates
     dpi: int = 140  # figure resolution (a 512² picture panel is shown at about 400 pixels)
 
     @classmethod
@@ -67,7 +69,8 @@ class EvalConfig:
         """The test configuration: phantom 32³, 64² images, two sweep points."""
         base = cls(force_phantom=True, phantom_size=32, size=64, sweep_size=64, view_size=64,
                    runs=2, creation_runs=1, warmup=1, mpvr_sweep=((2, 3), (4, 6)),
-                   rss_sweep=(1, 2), head_views=(0.0, 180.0), dpi=72)
+                   rss_sweep=(1, 2), head_views=(0.0, 180.0), dpi=72,
+                   security_voxels=1 << 12, security_permutations=5)
         return replace(base, **kw)
 
     def with_(self, **kw) -> EvalConfig:

@@ -89,7 +89,7 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
                     zorder=4)
             for p in msss:
                 ax.annotate(p["label"], (p["overhead"], y(_psnr(p))), textcoords="offset points",
-                            xytext=(5, -3), fontsize=7, color="tab:green")
+                            xytext=(-12, -12), fontsize=7, color="tab:green", ha="right")
         ax.axhline(inf_y, color="0.4", ls=":", lw=1)
         ax.text(0.01, inf_y, " ∞ (identical)", transform=ax.get_yaxis_transform(), va="bottom",
                 fontsize=7.5, color="0.3")
@@ -130,7 +130,11 @@ def grouped_bars(ax, groups: Sequence[str], series: Mapping[str, Sequence[float]
     ax.set_ylabel(ylabel, fontsize=8.5)
     ax.set_title(title, fontsize=9.5)
     if log:
+        from matplotlib.ticker import FuncFormatter, NullFormatter
+
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1),
               ncol=min(3, len(names)), frameon=False)

@@ -9,7 +9,8 @@ Two adversaries:
   offset δ (the homomorphic attack the paper describes): the share polynomial F(x) gains
   the polynomial of δ with no random part — SR-MPVR: δ·10^(d+f) to every share (mod q);
   SR-MSSS: δ to every share; SR-RSS: 10^g·(δ_R x^t + δ_G x^(t+1) + δ_B x^(t+2)) to share x —
-  so every k-subset recovers the same shifted colour and no subset comparison can tell.
+  so every k-subset recovers the same shifted colour and no subset comparison can tell
+  (δ is scaled by the public pixel opacity and rounded to integers, so it stays exact).
 
 Two clients: :func:`subset_recoveries` is the paper's — recover from every k-subset and
 compare the images; ``sharecast.schemes.recover`` with all n shares is sharecast's
@@ -62,32 +63,37 @@ def randomize(im: ShareImage, region: tuple[slice, slice]) -> ShareImage:
 
 
 def consistent_shift(images: Sequence[ShareImage], region: tuple[slice, slice],
-                     delta_rgb: tuple[int, int, int], mask: np.ndarray | None = None
-                     ) -> list[ShareImage]:
-    """Every image plus the shares of the colour offset ``delta_rgb`` in ``region``
-    (only where ``mask`` (H, W) is true, e.g. where the ray hit something)."""
+                     delta_rgb: tuple[int, int, int]) -> list[ShareImage]:
+    """Every image plus the shares of a colour offset inside ``region``.
+
+    The offset at a pixel is δ'_c = round(δ_c·A) (A = the public pixel opacity, so the
+    tint follows the tissue as a real colour change of associated colours would), an
+    integer, added as the shares of a polynomial with no random part (module docstring):
+    exactly consistent, so every k-subset recovers the same shifted colour.
+    """
     out = []
-    dr, dg, db = (int(v) for v in delta_rgb)
+    ref = next((im.opacity for im in images if im.opacity is not None), None)
+    if ref is None:
+        raise ValueError("no share image carries the opacity")
+    sel = np.zeros(ref.shape, dtype=bool)
+    sel[region] = True
+    a = ref.astype(np.float64) / 255.0
+    dlt = [np.where(sel, np.floor(int(dc) * a + 0.5), 0.0).astype(np.int64)
+           for dc in delta_rgb]
     for im in images:
         p = im.params
-        sel = np.zeros(im.values.shape[:2], dtype=bool)
-        sel[region] = True
-        if mask is not None:
-            sel &= mask
         vals = im.values.copy()
         if p.scheme == "mpvr":
             scale = 10 ** (p.d + p.f)
-            add = np.array([dr, dg, db], dtype=object) * scale
             for c in range(3):
-                ch = vals[..., c]
-                ch[sel] = (ch[sel] + int(add[c]) % p.q) % p.q
+                vals[..., c] = (vals[..., c] + (dlt[c] * scale) % p.q) % p.q
         elif p.scheme == "msss":
-            vals[sel] = vals[sel] + np.array([dr, dg, db], dtype=vals.dtype)
+            for c in range(3):
+                vals[..., c] = vals[..., c] + dlt[c].astype(vals.dtype)
         else:
             x, t = im.x, p.t
-            add = 10**p.g * (dr * x**t + dg * x ** (t + 1) + db * x ** (t + 2))
-            top = p.volume_share_max * 10**p.g
-            vals[sel] = np.clip(vals[sel] + add, 0, top)
+            add = 10**p.g * (dlt[0] * x**t + dlt[1] * x ** (t + 1) + dlt[2] * x ** (t + 2))
+            vals[..., 0] = np.clip(vals[..., 0] + add, 0, p.volume_share_max * 10**p.g)
         out.append(replace(im, values=vals))
     return out
 

@@ -229,20 +229,27 @@ def disagreements(ctx: Context, facts: dict) -> list[str]:
             "one level, as the theorem says."
             + (f" The paper's premise 'no ray takes more than 700 samples' is checked too: the "
                f"rays here take at most {maxc} samples, within Theorem 1's 7000." if maxc else ""))
+    out += _mpvr_df(ctx)
     tam = ctx.section("tampering")
     if tam:
         mp = tam.get("mpvr", {})
         one = _get(mp, "one", "sharecast", "verdict", default="?")
         allc = {s: _get(tam, s, "all", "sharecast", "verdict", default="?") for s in SCHEMES}
+        caught = [NAMES[s] for s in SCHEMES
+                  if _get(tam, s, "all", "sharecast", "tampered", default=False)]
         out.append(
             "**Integrity goes further than the paper.** The paper detects tampering by "
             "comparing k-subsets and cannot name the datacenter; sharecast's SR-MPVR client "
             f"decodes the Reed–Solomon code: with share 1 tampered its verdict is '{one}'. "
             "The consistent shift of all shares (paper: undetectable) gives: "
-            + "; ".join(f"{NAMES[s]} '{v}'" for s, v in allc.items())
-            + " — where SR-MPVR reports tampering it is its range check (a recovered value "
-              "above (255 + ε_max)·10^(d+f) is not a colour), which catches shifted bright "
-              "pixels but not a shift that stays in range.")
+            + "; ".join(f"{NAMES[s]} '{v}'" for s, v in allc.items()) + ". "
+            + ("As the paper says, no client can notice it: every share is consistent. "
+               if not caught else
+               f"{', '.join(caught)} noticed it anyway: a recovered value above "
+               "(255 + ε_max)·10^(d+f) (SR-MPVR) is not a colour, which catches shifted "
+               "bright pixels, not a shift that stays in range. ")
+            + "For the lossy SR-RSS the paper's own test misfires: its k-subsets disagree "
+              "even without tampering (section 3).")
     out.append(
         "**Errata found in the paper** (DESIGN §1; each is a known-answer test in "
         "`tests/test_schemes_appendix_a.py` and `tests/test_sharing_*.py`): Appendix A's "
@@ -264,3 +271,46 @@ def disagreements(ctx: Context, facts: dict) -> list[str]:
             "depend on the transfer function, which the paper does not give, so only the "
             "trends are comparable, not the dB values.")
     return out
+
+
+def _mpvr_df(ctx: Context) -> list[str]:
+    """The paper's (d, f) = (4, 6) against the other splits measured in the sweep."""
+    qual = ctx.section("quality")
+    if not qual:
+        return []
+    better, n = [], 0
+    labels = None
+    for d in qual.values():
+        pts = {p["label"]: p for p in d["mpvr"]}
+        default = pts.get("d=4, f=6")
+        if default is None:
+            continue
+        n += 1
+        best = next((p for p in d["mpvr_best"]
+                     if abs(p["overhead"] - default["overhead"]) < 1e-9), default)
+        if best["label"] != default["label"]:
+            better.append((d["label"], best["label"], best["quality"]["psnr_db"],
+                           default["quality"]["psnr_db"]))
+        ok = {lab for lab, p in pts.items()
+              if p["quality"]["max_error"] <= 1 and p["theorem1"]}
+        labels = ok if labels is None else labels & ok
+    if not n:
+        return []
+    text = ("**SR-MPVR's d and f.** The paper fixes d = 4, f = 6. ")
+    if better:
+        splits = sorted({b[1] for b in better})
+        text += (f"At the same overhead (same d + f, same b) the split {' / '.join(splits)}"
+                 f" gives a higher PSNR on {len(better)} of {n} data sets ("
+                 + "; ".join(f"{b[0]}: {_psnr(b[2])} against {_psnr(b[3])}" for b in better)
+                 + "). ")
+    if labels:
+        pts0 = next(iter(qual.values()))["mpvr"]
+        by = {p["label"]: p for p in pts0}
+        cheap = min(labels, key=lambda lab: by[lab]["overhead"])
+        text += (f"The cheapest setting that keeps the max error ≤ 1 on every data set while "
+                 f"Theorem 1 covers the views is {cheap} (b = {by[cheap]['frame']['b']}, "
+                 f"overhead {times(by[cheap]['overhead'])} against "
+                 f"{times(by['d=4, f=6']['overhead'])} for d = 4, f = 6): for rays of at most a "
+                 "few hundred samples, as here, (4, 6) spends bits the error bound does not "
+                 "need. (d, f) must still be chosen for the longest ray the owner admits.")
+    return [text]

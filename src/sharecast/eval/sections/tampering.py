@@ -18,12 +18,12 @@ CASE_TEXT = {"none": "no share tampered", "one": "share 1 tampered",
 DELTA = (0, 60, 0)
 
 
-def _cases(imgs, region, mask):
+def _cases(imgs, region):
     return {
         "none": list(imgs),
         "one": [randomize(imgs[0], region)] + list(imgs[1:]),
         "two": [randomize(imgs[0], region), randomize(imgs[1], region)] + list(imgs[2:]),
-        "all": consistent_shift(imgs, region, DELTA, mask),
+        "all": consistent_shift(imgs, region, DELTA),
     }
 
 
@@ -46,12 +46,11 @@ def measure(ctx: Context, ds: Dataset) -> None:
     h, w = plain.rgb.shape[:2]
     region = central_region(h, w)
     out["region"] = [region[0].start, region[0].stop, region[1].start, region[1].stop]
-    mask = plain.alpha > 0
     with ctx.rep.step(f"{ds.name}: tampering (Fig. 9)", total=len(SCHEMES) * len(CASES)) as tick:
         for s in SCHEMES:
             imgs = ctx.share_images[s]
             per = out.setdefault(s, {})
-            for case, case_imgs in _cases(imgs, region, mask).items():
+            for case, case_imgs in _cases(imgs, region).items():
                 cmp = subset_recoveries(case_imgs)
                 r = recover(case_imgs, verify=True)
                 q_sub = compare_images(cmp.first_rgb, plain.rgb, plain.alpha)
@@ -112,9 +111,10 @@ def write(ctx: Context) -> str:
         f"On {res['dataset']}, {res['view']}. *Tampered* = the share values in the central "
         f"rectangle (rows {r0}–{r1 - 1}, columns {c0}–{c1 - 1}) replaced by uniformly random "
         "values of the share's range (`sharecast.eval.tamper.randomize`). *All shifted* = every "
-        f"datacenter adds the shares of the colour offset δ = {tuple(res['delta'])} inside the "
-        "rectangle where the ray hit the volume, with no random part (the homomorphic attack of "
-        "paper 7.1.2, `consistent_shift`). The paper's client recovers from every k-subset "
+        f"datacenter adds the shares of the colour offset round(δ·A) inside the rectangle, "
+        f"δ = {tuple(res['delta'])} and A the public pixel opacity (a tint that follows the "
+        "tissue), with no random part (the homomorphic attack of paper 7.1.2, "
+        "`consistent_shift`). The paper's client recovers from every k-subset "
         "and compares the images; sharecast's client calls `recover(all n, verify=True)` "
         "(SR-MPVR: Reed–Solomon decoding, corrects ⌊(n−k)/2⌋ = 1 wrong share per value and "
         "names it; SR-MSSS: residual checks, names a single wrong share with n ≥ k + 2; "
