@@ -142,6 +142,9 @@ class AsyncClient:
         except TimeoutError:
             out.status, out.detail = "timeout", f"no complete answer within {timeout:g} s"
             return out
+        except httpx.ConnectError as exc:
+            out.detail = f"unreachable ({exc})"
+            return out
         except httpx.HTTPError as exc:
             out.detail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
             return out

@@ -187,22 +187,31 @@ class _RichProgress:
             BarColumn,
             DownloadColumn,
             Progress,
+            TaskProgressColumn,
             TextColumn,
             TimeElapsedColumn,
             TransferSpeedColumn,
         )
+        from rich.text import Text
 
-        self.p = Progress(TextColumn("{task.description}"), BarColumn(), DownloadColumn(),
-                          TransferSpeedColumn(), TimeElapsedColumn())
+        def bytes_only(column):
+            class Col(column):
+                def render(self, task):
+                    return super().render(task) if task.fields.get("bytes") else Text("")
+            return Col()
+
+        self.p = Progress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
+                          bytes_only(DownloadColumn), bytes_only(TransferSpeedColumn),
+                          TimeElapsedColumn())
         self.tasks: dict[str, int] = {}
 
-    def __call__(self, name: str, done: float, total: float) -> None:
+    def __call__(self, name: str, done: float, total: float, *, nbytes: bool = True) -> None:
         if name not in self.tasks:
-            self.tasks[name] = self.p.add_task(name, total=total)
+            self.tasks[name] = self.p.add_task(name, total=total, bytes=nbytes)
         self.p.update(self.tasks[name], completed=done, total=total)
 
     def fraction(self, name: str) -> Callable[[float], None]:
-        return lambda f: self(name, f, 1.0)
+        return lambda f: self(name, f, 1.0, nbytes=False)
 
 
 def publish(volume: Volume | RGBAVolume | str | Path, datacenters: Sequence[str], *,

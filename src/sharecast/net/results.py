@@ -88,7 +88,7 @@ class ViewResult:
             parts.append(f"timed out {list(self.timed_out)}")
         if self.errored:
             parts.append("errors " + ", ".join(f"{x}: {m}" for x, m in self.errored.items()))
-        parts.append(self.recovery.summary())
+        parts.append(self.recovery.summary().rstrip(". ").replace(". ", ": "))
         parts.append(f"{self.bytes_received} bytes, {self.elapsed_ms:.1f} ms")
         return "; ".join(parts)
 
