@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..field import mulmod_shoup
 
@@ -45,99 +45,127 @@ def mulmod_float(a, c, c_over_q, q):
     return r
 
 
-@njit(inline="always", cache=True)
-def _finish(acc, q, limit, scale, inv_scale, flag, out, flags, i):
-    """Flag C' above ``limit`` and store ⌊C'/scale⌋ clamped to 255 (exact integer floor)."""
-    if acc > limit:
-        flag |= np.uint8(1)
-    c = np.int64(acc * inv_scale)
-    if c * scale > acc:
-        c -= 1
-    elif (c + 1) * scale <= acc:
-        c += 1
-    out[i] = np.uint8(255 if c > 255 else c)
-    flags[i] = flag
-
-
-@njit(parallel=True, cache=True)
-def mpvr_kernel_float(ys, lam, q, scale, limit, out, flags):
-    """q < 2^50: ys (k, N) int64 -> out (N,) uint8 colour ⌊C'/scale⌋ clamped, and flags (N,)
-    uint8: bit 0 = C' above ``limit``, bit 1 = a share value outside [0, q). Flags instead
-    of reductions keep the parallel loop free of shared counters."""
-    k, n = ys.shape
-    lam_q = lam.astype(np.float64) / q
-    inv_scale = 1.0 / scale
-    for i in prange(n):
-        acc = np.int64(0)
-        flag = np.uint8(0)
-        for j in range(k):
-            y = ys[j, i]
-            if y < 0 or y >= q:
-                flag |= np.uint8(2)
-                y = np.int64(0)
-            acc += mulmod_float(y, lam[j], lam_q[j], q)
-            if acc >= q:
-                acc -= q
-        _finish(acc, q, limit, scale, inv_scale, flag, out, flags, i)
-
-
-@njit(parallel=True, cache=True)
-def mpvr_kernel_shoup(ys, lam, lam_pre, q, scale, limit, out, flags):
-    """As :func:`mpvr_kernel_float` for any q < 2^62, with Shoup products (``lam_pre``)."""
-    k, n = ys.shape
-    inv_scale = 1.0 / scale
-    for i in prange(n):
-        acc = np.int64(0)
-        flag = np.uint8(0)
-        for j in range(k):
-            y = ys[j, i]
-            if y < 0 or y >= q:
-                flag |= np.uint8(2)
-                y = np.int64(0)
-            acc += mulmod_shoup(y, lam[j], lam_pre[j], q)
-            if acc >= q:
-                acc -= q
-        _finish(acc, q, limit, scale, inv_scale, flag, out, flags, i)
-
-
-def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out, flags) -> None:
-    """The SR-MPVR recovery kernel for this q (float quotients below 2^50, else Shoup)."""
-    if q < FLOAT_MULMOD_LIMIT:
-        mpvr_kernel_float(ys, lam, q, scale, limit, out, flags)
-    else:
-        mpvr_kernel_shoup(ys, lam, lam_pre, q, scale, limit, out, flags)
-
-
-@njit(parallel=True, cache=True)
-def rational_kernel(ys, nums, den, scale, out):
-    """ys (m, N) float64/int64, nums (m,) float64 numerators -> out (N,) uint8 =
-    clip(⌊(Σ_j nums_j·ys_j) / (den·scale)⌋, 0, 255)."""
-    m, n = ys.shape
-    d = den * scale
-    for i in prange(n):
-        acc = 0.0
-        for j in range(m):
-            acc += nums[j] * ys[j, i]
-        c = math.floor(acc / d)
-        out[i] = np.uint8(0 if c < 0 else (255 if c > 255 else c))
-
-
-@njit(parallel=True, cache=True)
-def finite_count(ys) -> int:
-    """Number of non-finite values in ys (m, N)."""
-    m, n = ys.shape
+@njit(cache=True)
+def _lincomb_float(ys, lam, q, acc) -> int:
+    """acc = Σ_j λ_j·ys_j mod q (q < 2^50, float quotients), one pass per share so the
+    inner loop vectorises; ``ys`` a tuple of k flat int64 arrays. Returns the number of
+    share values outside [0, q)."""
+    n = acc.size
+    acc[:] = 0
     bad = 0
-    for i in prange(n):
-        for j in range(m):
-            if not math.isfinite(ys[j, i]):
-                bad += 1
+    for j in range(len(ys)):
+        lj = lam[j]
+        fj = lj / q
+        yj = ys[j]
+        for i in range(n):
+            y = yj[i]
+            bad += (y < 0) | (y >= q)
+            a = acc[i] + mulmod_float(y, lj, fj, q)
+            if a >= q:
+                a -= q
+            acc[i] = a
     return bad
 
 
-def stack_flat(arrays, dtype) -> np.ndarray:
-    """(m, N) contiguous stack of the arrays, flattened, in ``dtype`` (one copy)."""
-    first = arrays[0]
-    out = np.empty((len(arrays), first.size), dtype=dtype)
-    for j, a in enumerate(arrays):
-        out[j] = a.reshape(-1)
-    return out
+@njit(cache=True)
+def _lincomb_shoup(ys, lam, lam_pre, q, acc) -> int:
+    """As :func:`_lincomb_float` for any q < 2^62, with Shoup products."""
+    n = acc.size
+    acc[:] = 0
+    bad = 0
+    for j in range(len(ys)):
+        yj = ys[j]
+        for i in range(n):
+            y = yj[i]
+            if y < 0 or y >= q:
+                bad += 1
+                y = np.int64(0)
+            a = acc[i] + mulmod_shoup(y, lam[j], lam_pre[j], q)
+            if a >= q:
+                a -= q
+            acc[i] = a
+    return bad
+
+
+@njit(cache=True)
+def _colours(acc, scale, limit, out) -> int:
+    """out = min(⌊acc/scale⌋, 255) (exact integer floor from a corrected float quotient);
+    returns how many acc exceed ``limit``."""
+    inv = 1.0 / scale
+    over = 0
+    for i in range(acc.size):
+        a = acc[i]
+        over += a > limit
+        c = np.int64(float(a) * inv)
+        if c * scale > a:
+            c -= 1
+        elif (c + 1) * scale <= a:
+            c += 1
+        out[i] = np.uint8(255 if c > 255 else c)
+    return over
+
+
+def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out) -> tuple[int, int]:
+    """SR-MPVR colour from k shares: ys a tuple of k flat int64 arrays → out (N,) uint8.
+
+    Returns ``(values above limit, share values outside [0, q))``. Serial and in two
+    vectorisable passes: for a few-millisecond pass over 512² pixels, waking a thread
+    pool costs more than a second core gains on this memory-bound loop.
+    """
+    acc = np.empty(out.size, dtype=np.int64)
+    if q < FLOAT_MULMOD_LIMIT:
+        bad = _lincomb_float(ys, lam, np.int64(q), acc)
+    else:
+        bad = _lincomb_shoup(ys, lam, lam_pre, np.int64(q), acc)
+    over = _colours(acc, np.int64(scale), np.int64(limit), out)
+    return int(over), int(bad)
+
+
+@njit(cache=True)
+def rational_kernel(ys, nums, den, scale, out):
+    """ys a tuple of m flat arrays (float64 or int64), nums (r, m) float64 numerators,
+    den (r,) -> out (r, N) uint8 = clip(⌊(Σ_j nums[r, j]·ys_j) / (den_r·scale)⌋, 0, 255);
+    one vectorisable pass per share and row."""
+    r_rows, m = nums.shape
+    n = out.shape[1]
+    acc = np.empty(n)
+    for r in range(r_rows):
+        acc[:] = 0.0
+        for j in range(m):
+            c = nums[r, j]
+            yj = ys[j]
+            for i in range(n):
+                acc[i] += c * yj[i]
+        d = den[r] * scale
+        for i in range(n):
+            v = math.floor(acc[i] / d)
+            out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
+
+
+def rational_rows(rows) -> tuple[np.ndarray, np.ndarray]:
+    """Exact rational rows (tuples of Fractions) as integer numerators over a common
+    denominator per row: ``(nums (r, m) float64, den (r,) float64)``."""
+    nums, dens = [], []
+    for row in rows:
+        den = math.lcm(*(f.denominator for f in row))
+        nums.append([float(f.numerator * (den // f.denominator)) for f in row])
+        dens.append(float(den))
+    return np.array(nums), np.array(dens)
+
+
+def flat_views(arrays, dtype=None) -> tuple:
+    """The arrays as a tuple of flat contiguous arrays (of ``dtype`` if given; views when
+    they already are). The kernels convert element by element, so no copy is needed for
+    int64 or float32 share images."""
+    return tuple(np.ascontiguousarray(a, dtype=dtype).reshape(-1) for a in arrays)
+
+
+@njit(cache=True)
+def finite_count(ys) -> int:
+    """Number of non-finite values in the tuple of flat arrays ys."""
+    bad = 0
+    for j in range(len(ys)):
+        yj = ys[j]
+        for i in range(yj.size):
+            bad += not math.isfinite(yj[i])
+    return bad

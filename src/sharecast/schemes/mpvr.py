@@ -29,7 +29,7 @@ from ._common import (
     prepared_for,
     split_blocks,
 )
-from ._fastrecover import mpvr_kernel, stack_flat
+from ._fastrecover import flat_views, mpvr_kernel
 from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
 
@@ -107,12 +107,10 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         lam = np.array(lagrange_coefficients_at_zero(used, p.q), dtype=np.int64)
         pre = np.array([shoup_precompute(int(c), p.q) for c in lam], dtype=np.uint64)
         out = np.empty(int(np.prod(shape)), dtype=np.uint8)
-        flags = np.empty_like(out)
-        mpvr_kernel(stack_flat([im.values for im in use], np.int64), lam, pre, np.int64(p.q),
-                    np.int64(scale), np.int64(limit), out, flags)
-        if (flags & 2).any():
+        n_over, bad = mpvr_kernel(flat_views([im.values for im in use], np.int64), lam, pre,
+                                  p.q, scale, limit, out)
+        if bad:
             raise _value_range_error(use, p.q)
-        n_over = int(np.count_nonzero(flags & 1))
         rgb = out.reshape(shape)
         checked = False
     wrong = merge_wrong(wrong, op_wrong)

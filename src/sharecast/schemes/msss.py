@@ -11,7 +11,6 @@ Client:      C = Σ_p λ_p C_p with real Lagrange coefficients at 0, colour ⌊C
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -28,7 +27,7 @@ from ._common import (
     prepared_for,
     split_blocks,
 )
-from ._fastrecover import finite_count, rational_kernel, stack_flat
+from ._fastrecover import finite_count, flat_views, rational_kernel, rational_rows
 from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
 
@@ -74,7 +73,7 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     unresolved = 0
     if verify and len(imgs) > p.k:
         y = np.stack([im.values.astype(np.float64) for im in imgs])  # (m, H, W, 3)
-        if finite_count(y.reshape(len(imgs), -1)):
+        if finite_count(tuple(y.reshape(len(imgs), -1))):
             raise _not_finite(imgs)
         res = real_consistency_check(y, xs, p.k, precision=share_precision(y, p.precision))
         rgb = np.clip(np.floor(res.coefficients[0]), 0, 255).astype(np.uint8)
@@ -85,14 +84,12 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     else:
         use = imgs[: p.k]
         used = tuple(im.x for im in use)
-        ys = stack_flat([im.values for im in use], np.float64)
+        ys = flat_views([im.values for im in use])
         if finite_count(ys):
             raise _not_finite(use)
-        lam = exact_lagrange_coefficients(used, 0)
-        den = math.lcm(*(c.denominator for c in lam))
-        nums = np.array([float(c.numerator * (den // c.denominator)) for c in lam])
-        out = np.empty(ys.shape[1], dtype=np.uint8)
-        rational_kernel(ys, nums, float(den), 1.0, out)
+        nums, dens = rational_rows([exact_lagrange_coefficients(used, 0)])
+        out = np.empty((1, ys[0].size), dtype=np.uint8)
+        rational_kernel(ys, nums, dens, 1.0, out)
         rgb = out.reshape(shape)
         checked = False
     wrong = merge_wrong(wrong, op_wrong)

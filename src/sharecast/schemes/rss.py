@@ -12,7 +12,6 @@ Client:      solve the Vandermonde system from any k = t + 3 shares for the coef
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -29,7 +28,7 @@ from ._common import (
     prepared_for,
     split_blocks,
 )
-from ._fastrecover import rational_kernel, stack_flat
+from ._fastrecover import flat_views, rational_kernel, rational_rows
 from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
 
@@ -78,13 +77,10 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     else:
         use = imgs[: p.k]
         used = tuple(im.x for im in use)
-        ys = stack_flat([im.values for im in use], np.float64)  # exact: integers < 2^53
-        rows = exact_vandermonde_inverse(used)[p.t:]
-        out = np.empty((3, ys.shape[1]), dtype=np.uint8)
-        for c, row in enumerate(rows):
-            den = math.lcm(*(f.denominator for f in row))
-            nums = np.array([float(f.numerator * (den // f.denominator)) for f in row])
-            rational_kernel(ys, nums, float(den), scale, out[c])
+        ys = flat_views([im.values for im in use])  # int64: exact below 2^53
+        nums, dens = rational_rows(exact_vandermonde_inverse(used)[p.t:])
+        out = np.empty((3, ys[0].size), dtype=np.uint8)
+        rational_kernel(ys, nums, dens, scale, out)
         rgb = np.ascontiguousarray(np.moveaxis(out.reshape((3,) + imgs[0].values.shape[:2]),
                                                0, -1))
         checked = False
