@@ -28,6 +28,14 @@ def git_commit(cwd: Path | None = None) -> str | None:
     return r.stdout.strip() or None
 
 
+def load_average() -> list[float] | None:
+    """1-, 5- and 15-minute load averages (how busy the shared machine was)."""
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except OSError:
+        return None
+
+
 def environment() -> dict:
     import numba
     import numpy
@@ -38,4 +46,4 @@ def environment() -> dict:
             "numba_threading_layer": numba.config.THREADING_LAYER,
             "python": sys.version.split()[0], "numpy": numpy.__version__,
             "numba": numba.__version__, "vtk": vtk_version(), "platform": platform.platform(),
-            "commit": git_commit()}
+            "commit": git_commit(), "load_at_start": load_average()}

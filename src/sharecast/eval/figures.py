@@ -90,6 +90,12 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
             for p in msss:
                 ax.annotate(p["label"], (p["overhead"], y(_psnr(p))), textcoords="offset points",
                             xytext=(-12, -12), fontsize=7, color="tab:green", ha="right")
+        defaults = [p for key, lab in (("mpvr", "d=4, f=6"), ("rss", "g=2"), ("msss", "float64"))
+                    for p in d.get(key, []) if p["label"] == lab]
+        if defaults:
+            ax.scatter([p["overhead"] for p in defaults], [y(_psnr(p)) for p in defaults],
+                       s=150, facecolors="none", edgecolors="black", linewidths=1.2,
+                       label="sharecast's default parameters", zorder=5)
         ax.axhline(inf_y, color="0.4", ls=":", lw=1)
         ax.text(0.01, inf_y, " ∞ (identical)", transform=ax.get_yaxis_transform(), va="bottom",
                 fontsize=7.5, color="0.3")

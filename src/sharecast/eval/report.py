@@ -25,6 +25,10 @@ def write_results(ctx: Context) -> None:
     path.write_text(json.dumps(ctx.results, indent=1, default=_json_default) + "\n")
 
 
+def _load(v) -> str:
+    return "/".join(f"{x:.1f}" for x in v) if v else "?"
+
+
 def header(ctx: Context, elapsed_s: float) -> str:
     env = ctx.results.get("environment", {})
     cfg = ctx.config
@@ -34,6 +38,9 @@ def header(ctx: Context, elapsed_s: float) -> str:
             ["total run time", f"{elapsed_s / 60:.1f} min ({elapsed_s:.0f} s)"],
             ["machine", f"{env.get('cpu', '?')}, {env.get('cores', '?')} cores "
                         f"(shared with other work: timings are medians of alternating runs)"],
+            ["machine load", f"load average {_load(env.get('load_at_start'))} at the start, "
+                             f"{_load(ctx.results.get('load_at_end'))} at the end "
+                             f"(1/5/15 min) on {env.get('cores', '?')} cores"],
             ["threads", f"{env.get('numba_threads', '?')} numba threads "
                         f"({env.get('numba_threading_layer', '?')} layer)"],
             ["software", f"Python {env.get('python')}, numpy {env.get('numpy')}, numba "

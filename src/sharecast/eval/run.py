@@ -22,7 +22,7 @@ from ..volume import shepp_logan_phantom
 from .config import EvalConfig
 from .context import Context
 from .datasets import DATASETS, load_dataset
-from .environment import environment
+from .environment import environment, load_average
 from .progress import Reporter
 from .report import draw_figures, write_report
 from .sections import confidentiality, cost, datasets, pictures, quality, tampering
@@ -101,6 +101,7 @@ def evaluate(out: str | Path, config: EvalConfig | None = None, *, progress: boo
         with rep.step("figures"):
             draw_figures(ctx)
         ctx.results["elapsed_s"] = rep.elapsed_s
+        ctx.results["load_at_end"] = load_average()
         with rep.step("REPORT.md"):
             write_report(ctx, rep.elapsed_s)
     return out / "REPORT.md"

@@ -152,6 +152,11 @@ def _render(ctx: Context) -> list[str]:
                         "16 — VTK stops rays at T < 255/32768, sharecast at 5·10⁻⁷).")
         else:
             vtk_note = f" {r.get('vtk_missing', 'VTK not installed')}: no VTK comparison."
+        spread = max(t[nm]["p90_ms"] / t[nm]["p10_ms"] for nm in t if t[nm]["p10_ms"] > 0)
+        if spread > 1.5:
+            vtk_note += (f" **Noisy:** p90/p10 reaches {spread:.1f} here — the shared machine "
+                         "was busy; the ratios of the alternated medians are the robust figures, "
+                         "the absolute times are not.")
         lines += [f"{r['label']}, {r['view']}; one share volume per scheme rendered by "
                   f"`render_share` (SR-MPVR fixed point mod q, SR-MSSS three float channels, "
                   f"SR-RSS one float channel), {r['how']}, {r['threads']} numba threads (VTK "

@@ -201,21 +201,32 @@ def disagreements(ctx: Context, facts: dict) -> list[str]:
                f"the paper's ≈ 2× is {times(g[1]['overhead'])} here at g = 1)." if 2 in g
                else "."))
     if rec:
-        order = sorted(SCHEMES, key=lambda s: rec[s]["from_k"]["median_ms"])
-        paper_order = ["msss", "rss", "mpvr"]
-        same = order == paper_order
-        measured = ", ".join(f"{NAMES[s]} {ms(rec[s]['from_k']['median_ms'])}" for s in SCHEMES)
+        t = {s: rec[s]["from_k"]["median_ms"] for s in SCHEMES}
+        order = sorted(SCHEMES, key=t.get)
+        measured = ", ".join(f"{NAMES[s]} {ms(t[s])}" for s in SCHEMES)
         size = cost["recovery"]["size"]
-        out.append(
-            "**Computation cost.** The paper ranks recovery High (SR-MPVR 132 ms) > Moderate "
-            f"(SR-RSS 34 ms) > Low (SR-MSSS 29 ms), for a 512×512 image. Measured here "
-            f"({size[0]}×{size[1]}, this machine): {measured} "
-            f"— fastest to slowest {' < '.join(NAMES[s] for s in order)}"
-            + (", the paper's order." if same else
-               ", not the paper's order: vectorised mod-q arithmetic (int64 Shoup products, "
-               "q < 2^42) removes SR-MPVR's big-integer cost, and the float64 Lagrange "
-               "combination of SR-MSSS moves 3× more data than SR-RSS's single channel.")
-            + " The absolute times are not comparable (different hardware, 2 cores here).")
+        close = abs(t["msss"] - t["rss"]) / min(t["msss"], t["rss"]) < 0.5
+        text = (f"**Computation cost.** The paper ranks recovery High (SR-MPVR 132 ms) > "
+                f"Moderate (SR-RSS 34 ms) > Low (SR-MSSS 29 ms), for a 512×512 image. Measured "
+                f"here ({size[0]}×{size[1]}, this machine, {cost['recovery']['how']}): "
+                f"{measured}; fastest to slowest {' < '.join(NAMES[s] for s in order)}. ")
+        if order[-1] == "mpvr":
+            text += "SR-MPVR is the most expensive, as in the paper"
+        else:
+            text += f"{NAMES[order[-1]]} is the most expensive here, unlike the paper"
+        if close:
+            text += (f", but SR-MSSS and SR-RSS are within "
+                     f"{100 * abs(t['msss'] - t['rss']) / min(t['msss'], t['rss']):.0f} % of "
+                     "each other: on a busy shared machine their order is not a finding")
+        elif order.index("msss") < order.index("rss"):
+            text += ", and SR-MSSS is cheaper than SR-RSS, as in the paper"
+        else:
+            text += ", but SR-RSS is cheaper than SR-MSSS (one channel to combine, not three)"
+        text += (f". SR-MPVR costs {t['mpvr'] / min(t.values()):.1f}× the cheapest, against "
+                 f"{132 / 29:.1f}× in the paper: its mod-q Lagrange combination runs on int64 "
+                 "here (q < 2^42), not on big integers. Absolute times are not comparable "
+                 "(different hardware).")
+        out.append(text)
     qh = ctx.section("pictures").get("quality", {})
     maxc = max((d.get("max_samples_per_ray") or 0 for d in ctx.section("datasets").values()),
                default=0)
@@ -251,14 +262,16 @@ def disagreements(ctx: Context, facts: dict) -> list[str]:
             + "For the lossy SR-RSS the paper's own test misfires: its k-subsets disagree "
               "even without tampering (section 3).")
     out.append(
-        "**Errata found in the paper** (DESIGN §1; each is a known-answer test in "
-        "`tests/test_schemes_appendix_a.py` and `tests/test_sharing_*.py`): Appendix A's "
-        "q = 257000000011 is not prime (31·1423·5825947) and is below its own reconstructed "
-        "values (any prime above 2.55·10¹² works, e.g. 2560000000013); A_s1 = 0.40625 is "
-        "rounded to 0.406 (O₁⁽⁶⁾ = 284200); Table 3's blue values give 70, not the printed 68; "
-        "Table 6's G(0,0,0) is 552, not 452, and coordinate 4,3,3 is listed twice (the second "
-        "is 4,3,4); 6.4.1's a₀ ≤ 26011 can reach 65536 (sharecast uses 26010 so shares fit "
-        "16 bits); 6.4.3's g = 1 (above); section 8's second 'SR-MSSS' means SR-MPVR.")
+        "**Errata found in the paper** (DESIGN §1). Known-answer tests check the numerical "
+        "ones: Appendix A's q = 257000000011 is not prime (31·1423·5825947, "
+        "`tests/test_field_primes_bounds.py`) and is below its own reconstructed values (any "
+        "prime above 2.55·10¹² works, e.g. 2560000000013); A_s1 = 0.40625 is rounded to 0.406 "
+        "(O₁⁽⁶⁾ = 284200) and Table 3's blue values give 70, not the printed 68 "
+        "(`tests/test_schemes_appendix_a.py`); 6.4.1's a₀ ≤ 26011 can reach 65536, so "
+        "sharecast uses 26010 and shares fit 16 bits, and 6.4.3's g = 1 is amplified up to "
+        "2.33× (`tests/test_sharing_integer_ramp.py`; measured above). Typos, not tested: "
+        "Table 6's G(0,0,0) is 552, not 452; Tables 3–6 list coordinate 4,3,3 twice (the "
+        "second is 4,3,4); section 8's second 'SR-MSSS' means SR-MPVR.")
     ds = ctx.section("datasets")
     if ds:
         hd = ds.get(ctx.head, {})
