@@ -224,3 +224,24 @@ def test_kernel_matches_reference_phantom(projection, az, el):
                 projection=projection)
     img = _compare(vol, cam, tau=0.5e-6)
     assert (img.alpha > 0).mean() > 0.1
+
+
+def test_termination_on_real_data_changes_at_most_one_level_rarely():
+    """At τ = 0.5·10^−6 the colour a terminated ray leaves out is below 255·τ ≈ 1.3·10^−4,
+    so ⌊C⌋ can only change where C sits that close below an integer: measured on ironprot
+    from four views, the images with and without termination are identical (the CT head
+    shows 1 differing value in 4·128²·3 at azimuth 250). The SR-MPVR share images are
+    bit-identical either way (tests/test_schemes.py)."""
+    from sharecast.classify import classify
+    from sharecast.volume import load_volume
+
+    rgba = classify(load_volume(data_file("ironprot", "ironprot_68x68x68_uint8.raw")), "ct-bone")
+    g = Geometry.of(rgba)
+    prep = PreparedOpacity.build(rgba.alpha, g)
+    for az in (0, 60, 135, 250):
+        cam = orbit(g.shape, g.spacing, g.origin, azimuth=az, elevation=20, width=64, height=64)
+        a = render(rgba, cam, prepared=prep)
+        b = render(rgba, cam, prepared=prep, tau=0.0)
+        diff = np.abs(a.rgb.astype(int) - b.rgb.astype(int))
+        assert diff.max() <= 1 and (diff > 0).mean() <= 1e-4
+        assert np.abs(a.alpha - b.alpha).max() <= 0.5e-6
