@@ -13,6 +13,7 @@ def test_demo_small(tmp_path, capsys):
         for part in ("plain", "recovered", "side_by_side"):
             assert (out / f"{scheme}_{part}.png").stat().st_size > 0
         assert list(out.glob(f"{scheme}_share_*.png"))
+    assert len(list(out.glob("plain_az*_el*.png"))) == 3  # the three conventional views
     assert "SR-MPVR" in text and "SR-RSS" in text
     assert "datacenter 2 is stopped" in text
     # the tampering datacenter is named by SR-MPVR and SR-MSSS, detected by SR-RSS

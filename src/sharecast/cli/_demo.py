@@ -1,6 +1,7 @@
 """``sharecast demo``: the whole chain through real networked services.
 
-On the embedded phantom (or ``--volume FILE``): start 5 datacenter processes on free
+On the embedded phantom (or ``--volume FILE``): render the volume conventionally from
+three viewpoints; start 5 datacenter processes on free
 loopback ports, publish the volume with each of SR-MPVR, SR-MSSS and SR-RSS, render one
 view through the network, write for each scheme the plain image, one share image, the
 recovered image and a side-by-side figure to ``--out``, print a table (quality, bytes,
@@ -29,6 +30,8 @@ from ..volume import load_volume, shepp_logan_phantom
 
 SCHEMES = ("mpvr", "msss", "rss")
 FRAMES = 3
+#: (azimuth, elevation) of the three plain views of the volume
+VIEWS = ((30.0, 15.0), (120.0, 30.0), (250.0, -20.0))
 
 
 def register(sub) -> None:
@@ -96,8 +99,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
     cam = orbit(geom.shape, geom.spacing, geom.origin, azimuth=args.azimuth,
                 elevation=args.elevation, width=args.size, height=args.size, up=args.up)
     prep = PreparedOpacity.build(rgba.alpha, geom)
-    tokens = Tokens.generate()
     rows, written = [], []
+    for az, el in VIEWS:  # the conventional renderer R(V), as the owner sees the volume
+        c = orbit(geom.shape, geom.spacing, geom.origin, azimuth=az, elevation=el,
+                  width=args.size, height=args.size, up=args.up)
+        img = render(rgba, c, prepared=prep)
+        written.append(save_png(out / f"plain_az{az:g}_el{el:g}.png",
+                                over_background(img.color, img.alpha, "black")))
+    print(f"plain renders from {len(VIEWS)} viewpoints written")
+    tokens = Tokens.generate()
     with tempfile.TemporaryDirectory(prefix="sharecast-demo-") as tmp, \
             start_datacenters(5, tmp, tokens) as dcs:
         print("datacenters: " + ", ".join(f"{p.index}={p.url}" for p in dcs))
