@@ -209,7 +209,7 @@ def test_sweep_and_defaults_are_consistent(report):
 
 def test_timings_are_medians_of_the_stated_runs(report):
     _, res, _ = report
-    runs = res["config"]["runs"]
+    runs = res["config"]["recovery_runs"]
     rec = res["cost"]["recovery"]["schemes"]
     for s in rec.values():
         for key in ("from_k", "verified_n"):

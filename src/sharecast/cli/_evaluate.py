@@ -23,7 +23,9 @@ def register(sub) -> None:
     p.add_argument("--sweep-size", type=int, default=None,
                    help="image size of the quality-vs-overhead sweep (default 256)")
     p.add_argument("--runs", type=int, default=None,
-                   help="alternating timed runs per measurement (default 7)")
+                   help="alternating timed runs of rendering (default 7)")
+    p.add_argument("--recovery-runs", type=int, default=None,
+                   help="alternating timed runs of recovery (default 21)")
     p.add_argument("--creation-runs", type=int, default=None,
                    help="alternating timed runs of share creation (default 3)")
     p.add_argument("--no-vtk", action="store_true", help="skip the VTK comparison")
@@ -44,6 +46,7 @@ def config_from_args(args: argparse.Namespace):
     if args.datasets is not None:
         kw["datasets"] = tuple(args.datasets)
     for opt, key in (("size", "size"), ("sweep_size", "sweep_size"), ("runs", "runs"),
+                     ("recovery_runs", "recovery_runs"),
                      ("creation_runs", "creation_runs"), ("threads", "threads")):
         v = getattr(args, opt)
         if v is not None:

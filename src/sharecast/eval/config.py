@@ -47,7 +47,8 @@ class EvalConfig:
     size: int = 512  # pictures, recovery timing, bytes, render timing
     sweep_size: int = 256  # quality-vs-overhead sweep
     view_size: int = 256  # the multi-view figure of the head
-    runs: int = 7  # alternating timed runs (recovery, rendering)
+    runs: int = 7  # alternating timed runs of rendering
+    recovery_runs: int = 21  # alternating timed runs of recovery (cheap, noisy)
     creation_runs: int = 3  # alternating timed runs of share creation
     warmup: int = 1
     mpvr_sweep: tuple[tuple[int, int], ...] = MPVR_SWEEP
@@ -68,7 +69,7 @@ class EvalConfig:
     def tiny(cls, **kw) -> EvalConfig:
         """The test configuration: phantom 32³, 64² images, two sweep points."""
         base = cls(force_phantom=True, phantom_size=32, size=64, sweep_size=64, view_size=64,
-                   runs=2, creation_runs=1, warmup=1, mpvr_sweep=((2, 3), (4, 6)),
+                   runs=2, recovery_runs=2, creation_runs=1, warmup=1, mpvr_sweep=((2, 3), (4, 6)),
                    rss_sweep=(1, 2), head_views=(0.0, 180.0), dpi=72,
                    security_voxels=1 << 12, security_permutations=5)
         return replace(base, **kw)

@@ -50,8 +50,9 @@ def header(ctx: Context, elapsed_s: float) -> str:
                                             if fallbacks else "")],
             ["image sizes", f"{cfg.size}² (pictures, recovery, bytes, rendering), "
                             f"{cfg.sweep_size}² (sweep), {cfg.view_size}² (viewpoints)"],
-            ["runs", f"{cfg.runs} alternating timed runs (share creation: "
-                     f"{cfg.creation_runs}), {cfg.warmup} warm-up round(s)"]]
+            ["runs", f"alternating timed runs: rendering {cfg.runs}, recovery "
+                     f"{cfg.recovery_runs}, share creation {cfg.creation_runs}; "
+                     f"{cfg.warmup} warm-up round(s)"]]
     lines = ["# sharecast evaluation — the paper's section 7, measured", "",
              "Reproduces the evaluation of Mohanty et al. (*Secret sharing approach for secure "
              "cloud-based pre-classification volume ray-casting*, section 7: Table 1, Table 2, "

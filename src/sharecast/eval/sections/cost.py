@@ -93,12 +93,13 @@ def measure_recovery(ctx: Context, ds: Dataset) -> None:
         k = imgs[0].params.k
         cands[f"{s}/k"] = lambda imgs=imgs, k=k: recover(imgs[:k], verify=False)
         cands[f"{s}/n"] = lambda imgs=imgs: recover(imgs, verify=True)
-    with ctx.rep.step(f"{ds.name}: recovery timing at {cfg.size}² ({cfg.runs} runs)"):
-        t = alternate(cands, runs=cfg.runs, warmup=cfg.warmup)
+    runs = cfg.recovery_runs
+    with ctx.rep.step(f"{ds.name}: recovery timing at {cfg.size}² ({runs} runs)"):
+        t = alternate(cands, runs=runs, warmup=cfg.warmup)
     cost = ctx.section("cost")
     w, h = ctx.share_images["mpvr"][0].size
     cost["recovery"] = {"label": ds.label, "view": ds.view_text(cfg.size), "size": [w, h],
-                        "how": how(cfg.runs, cfg.warmup),
+                        "how": how(runs, cfg.warmup),
                         "schemes": {s: {"k": ctx.share_images[s][0].params.k,
                                         "n": len(ctx.share_images[s]),
                                         "from_k": t[f"{s}/k"].to_dict(),

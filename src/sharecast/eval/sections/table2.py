@@ -210,22 +210,22 @@ def disagreements(ctx: Context, facts: dict) -> list[str]:
                 f"Moderate (SR-RSS 34 ms) > Low (SR-MSSS 29 ms), for a 512×512 image. Measured "
                 f"here ({size[0]}×{size[1]}, this machine, {cost['recovery']['how']}): "
                 f"{measured}; fastest to slowest {' < '.join(NAMES[s] for s in order)}. ")
+        rel = t["mpvr"] / t["msss"]
         if order[-1] == "mpvr":
-            text += "SR-MPVR is the most expensive, as in the paper"
+            text += "SR-MPVR is the most expensive, as in the paper, "
         else:
-            text += f"{NAMES[order[-1]]} is the most expensive here, unlike the paper"
+            text += "SR-MPVR is not the most expensive here, unlike the paper: "
+        text += (f"it costs {rel:.1f}× SR-MSSS against {132 / 29:.1f}× in the paper — its mod-q "
+                 "Lagrange combination runs on int64 here (q < 2^42), not on big integers. ")
+        gap = abs(t["msss"] - t["rss"]) / min(t["msss"], t["rss"])
         if close:
-            text += (f", but SR-MSSS and SR-RSS are within "
-                     f"{100 * abs(t['msss'] - t['rss']) / min(t['msss'], t['rss']):.0f} % of "
-                     "each other: on a busy shared machine their order is not a finding")
-        elif order.index("msss") < order.index("rss"):
-            text += ", and SR-MSSS is cheaper than SR-RSS, as in the paper"
+            text += (f"SR-MSSS and SR-RSS are within {100 * gap:.0f} % of each other: on a busy "
+                     "shared machine their order is not a finding. ")
+        elif t["msss"] < t["rss"]:
+            text += "SR-MSSS is cheaper than SR-RSS, as in the paper. "
         else:
-            text += ", but SR-RSS is cheaper than SR-MSSS (one channel to combine, not three)"
-        text += (f". SR-MPVR costs {t['mpvr'] / min(t.values()):.1f}× the cheapest, against "
-                 f"{132 / 29:.1f}× in the paper: its mod-q Lagrange combination runs on int64 "
-                 "here (q < 2^42), not on big integers. Absolute times are not comparable "
-                 "(different hardware).")
+            text += "SR-RSS is cheaper than SR-MSSS (one channel to combine, not three). "
+        text += "Absolute times are not comparable (different hardware)."
         out.append(text)
     qh = ctx.section("pictures").get("quality", {})
     maxc = max((d.get("max_samples_per_ray") or 0 for d in ctx.section("datasets").values()),
@@ -241,6 +241,7 @@ def disagreements(ctx: Context, facts: dict) -> list[str]:
             + (f" The paper's premise 'no ray takes more than 700 samples' is checked too: the "
                f"rays here take at most {maxc} samples, within Theorem 1's 7000." if maxc else ""))
     out += _mpvr_df(ctx)
+    out += _security(ctx)
     tam = ctx.section("tampering")
     if tam:
         mp = tam.get("mpvr", {})
@@ -326,4 +327,51 @@ def _mpvr_df(ctx: Context) -> list[str]:
                  f"{times(by['d=4, f=6']['overhead'])} for d = 4, f = 6): for rays of at most a "
                  "few hundred samples, as here, (4, 6) spends bits the error bound does not "
                  "need. (d, f) must still be chosen for the longest ray the owner admits.")
+    return [text]
+
+
+def _security(ctx: Context) -> list[str]:
+    """Table 2's security row against section 6's measurements."""
+    num = ctx.section("security").get("numbers")
+    if not num or "leakage" not in num:
+        return []
+    lk = num["leakage"]
+    xm = max(lk["msss"], key=int)
+    ms_ex = [c["exact_bits"] for c in lk["msss"][xm]]
+    ms_g = [c["guess_success"] for c in lk["msss"][xm]]
+    ms_p = [c["prior_success"] for c in lk["msss"][xm]]
+    rs_ex = [c["exact_bits"] for c in lk["rss"][xm]]
+    uni = min(u["p"] for u in num["uniformity"].values())
+    att = num.get("rss_attack", {})
+    blind = max((a["blind"]["exact"] for a in att.values()), default=0.0)
+    pal = max((a["palette"]["exact"] for a in att.values()), default=0.0)
+    cand = min((a["blind"]["mean_log2_candidates"] for a in att.values()), default=0.0)
+    tt = [g for g in num.get("t_table", []) if g["coef_range"][0] > 256]
+    claim = all(g["t_min"] > 256 for g in tt) if tt else None
+    zmax = max(abs(c["z"]) for rows in lk["mpvr"].values() for c in rows)
+    if uni >= 1e-3 and zmax <= 5:
+        mp = (f"SR-MPVR agrees with the paper: its shares pass the uniformity test (χ² p ≥ "
+              f"{uni:.2g}) and their MI with the colour is at the permutation baseline "
+              f"(|z| ≤ {zmax:.1f}). ")
+    else:
+        mp = (f"SR-MPVR's shares should be uniform and independent of the colour, but here "
+              f"χ² p ≥ {uni:.2g} and |z| up to {zmax:.1f}: look at section 6 (a chance result "
+              "at this sample size, or a fault). ")
+    text = ("**Security.** " + mp +
+            f"SR-MSSS: the paper's count T exceeds 256 for a_i > 256 "
+            f"({'holds' if claim else 'does not hold'} for every share in section 6.3), but "
+            "a large T is no protection: share x reveals C mod x, "
+            f"{max(ms_ex):.2f} bits per channel for x = {xm} (log2 {xm} = "
+            f"{math.log2(int(xm)):.2f}), and the best guess of a channel from it "
+            f"is right {100 * min(ms_g):.1f}–{100 * max(ms_g):.1f} % of the time against "
+            f"{100 * min(ms_p):.1f}–{100 * max(ms_p):.1f} % without it. One SR-RSS share leaks "
+            f"{min(rs_ex):.2f}–{max(rs_ex):.2f} bit per channel (x = {xm}), "
+            f"{num['rss_whole_colour_exact_bits'][xm]:.2f} bit of the whole colour: against "
+            "one datacenter SR-MSSS leaks more than SR-RSS here, the reverse of Table 2's order. ")
+    if att:
+        text += (f"Two SR-RSS datacenters (the paper: 'can easily guess some of the secret "
+                 f"color'): blind, they get at most {100 * blind:.1f} % of the colours exactly "
+                 f"({cand:.1f} bits of candidates left per voxel); knowing the palette of "
+                 f"colours in use (the transfer function), {100 * pal:.0f} % — the paper's "
+                 "warning holds for an adversary who knows the colour table.")
     return [text]
