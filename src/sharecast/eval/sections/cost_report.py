@@ -153,7 +153,7 @@ def _render(ctx: Context) -> list[str]:
         else:
             vtk_note = f" {r.get('vtk_missing', 'VTK not installed')}: no VTK comparison."
         spread = max(t[nm]["p90_ms"] / t[nm]["p10_ms"] for nm in t if t[nm]["p10_ms"] > 0)
-        if spread > 1.5:
+        if spread > 2.0:
             vtk_note += (f" **Noisy:** p90/p10 reaches {spread:.1f} here — the shared machine "
                          "was busy; the ratios of the alternated medians are the robust figures, "
                          "the absolute times are not.")
