@@ -151,8 +151,8 @@ def test_kernel_matches_reference_ironprot(projection):
 def test_skipping_is_bit_identical():
     vol = _random_rgba((24, 20, 28), seed=3, empty_fraction=0.7)
     g = Geometry.of(vol)
-    for shift in (0, 1, 2, 3, 4):
-        prep = PreparedOpacity.build(vol.alpha, g, shift=shift)
+    for shift, coarse in ((0, 0), (1, 3), (2, 2), (3, 5), (4, 4), (2, 4)):
+        prep = PreparedOpacity.build(vol.alpha, g, shift=shift, coarse_shift=coarse)
         for az in (0, 45, 170, 290):
             cam = orbit(g.shape, g.spacing, azimuth=az, elevation=az / 10 - 10, width=32,
                         height=32)

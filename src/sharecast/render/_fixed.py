@@ -59,6 +59,8 @@ def reduce_fast(x, q, qinv):
 def composite_mod_q(
     shares: np.ndarray,
     alpha: np.ndarray,
+    cmax: np.ndarray,
+    cshift: int,
     bmax: np.ndarray,
     shift: int,
     cam: np.ndarray,
@@ -96,8 +98,8 @@ def composite_mod_q(
             while i <= i1:
                 x0, y0, z0, fx, fy, fz = locate(ox, oy, oz, dx, dy, dz, i * step, nx, ny, nz)
                 if skip:
-                    nxt = empty_skip(bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i,
-                                     inv_step)
+                    nxt = empty_skip(cmax, cshift, bmax, shift, ox, oy, oz, ix, iy, iz,
+                                     x0, y0, z0, i, inv_step)
                     if nxt >= 0:
                         i = nxt
                         continue

@@ -12,11 +12,13 @@ Sample i of a ray sits at ``t_i = i·step`` (world units) for every integer i wi
 ``x0 = min(⌊p_x⌋, n_x−2)`` (likewise y, z) and its weights are the products of
 ``f_x = p_x − x0`` and ``1 − f_x`` (paper eq. 1–2).
 
-Empty-space skipping uses a grid of block-maximum opacity over cells: block
+Empty-space skipping uses grids of block-maximum opacity over cells: block
 ``(bz, by, bx)`` holds the maximum A_v over the voxels of the cells whose
 ``x0 >> shift == bx`` (etc.). Where that maximum is 0 every sample in the block has
 A_s = 0 exactly, hence O_i = 0 and a zero colour contribution in every scheme:
-skipping those samples leaves the image bit-identical.
+skipping those samples leaves the image bit-identical. Two grids are used, a coarse
+one (32-cell blocks) for long jumps through empty space and a fine one (8-cell blocks)
+inside occupied coarse blocks.
 """
 
 from __future__ import annotations
@@ -172,13 +174,22 @@ def locate(ox, oy, oz, dx, dy, dz, t, nx, ny, nz):
 
 
 @njit(inline="always", cache=True)
-def empty_skip(bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i, inv_step) -> int:
-    """−1 if the sample's block may hold opacity, else the next sample index to visit."""
-    ush = np.uint64(shift)
-    bx, by, bz = x0 >> ush, y0 >> ush, z0 >> ush
-    if bmax[bz, by, bx] > 0.0:
-        return -1
-    return skip_to(ox, oy, oz, ix, iy, iz, bx, by, bz, 1 << shift, i, inv_step)
+def empty_skip(cmax, cshift, bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i,
+               inv_step) -> int:
+    """−1 if the sample's blocks may hold opacity, else the next sample index to visit.
+
+    Two levels: the coarse grid (2^cshift cells) skips large empty regions in one jump,
+    the fine grid (2^shift cells) the empty corners of occupied coarse blocks.
+    """
+    uc = np.uint64(cshift)
+    bx, by, bz = x0 >> uc, y0 >> uc, z0 >> uc
+    if cmax[bz, by, bx] <= 0.0:
+        return skip_to(ox, oy, oz, ix, iy, iz, bx, by, bz, 1 << cshift, i, inv_step)
+    uf = np.uint64(shift)
+    bx, by, bz = x0 >> uf, y0 >> uf, z0 >> uf
+    if bmax[bz, by, bx] <= 0.0:
+        return skip_to(ox, oy, oz, ix, iy, iz, bx, by, bz, 1 << shift, i, inv_step)
+    return -1
 
 
 #: Layout of the camera vector the kernels take (built by

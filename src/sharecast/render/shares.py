@@ -58,8 +58,9 @@ def render_mod_q(
     wide = not mpvr_fast_path_ok(q, d, f) or q >= 2**52
     with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         composite_mod_q(
-            np.ascontiguousarray(shares), prepared.alpha, prepared.bmax, prepared.shift, cam, n, s,
-            t, True, np.int64(q), float(10**d), float(10**f), wide, out_c, out_a,
+            np.ascontiguousarray(shares), prepared.alpha, prepared.cmax, prepared.cshift,
+            prepared.bmax, prepared.shift, cam, n, s, t, True, np.int64(q), float(10**d),
+            float(10**f), wide, out_c, out_a,
         )
     h, w = camera.height, camera.width
     return out_c.reshape(h, w, -1), out_a.reshape(h, w)
