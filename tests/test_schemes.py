@@ -335,3 +335,18 @@ def test_mpvr_recovery_with_a_large_modulus():
     full = recover(imgs)
     assert np.abs(fast.rgb.astype(int) - plain.rgb).max() <= 1
     assert np.array_equal(fast.rgb, full.rgb) and full.verified
+
+
+@pytest.mark.parametrize("scheme", ["mpvr", "msss", "rss"])
+def test_recovery_with_more_than_five_needed_shares(scheme):
+    """k = 6: the client's kernels take their general (unfused) path."""
+    rgba = _random_rgba((7, 8, 9), seed=12)
+    p = default_params(scheme, k=6, n=7, **({"coef_min": 0, "coef_max": 40}
+                                            if scheme == "rss" else {}))
+    cam = _cam(rgba)
+    imgs = [render_share(s, cam) for s in share_volume(rgba, p)]
+    plain = _plain(rgba, cam, p)
+    fast = recover(imgs[1:7])
+    assert fast.used == (2, 3, 4, 5, 6, 7)
+    assert np.abs(fast.rgb.astype(int) - plain.rgb).max() <= (0 if scheme == "msss" else 1)
+    assert recover(imgs).verified

@@ -105,6 +105,67 @@ def _colours(acc, scale, limit, out) -> int:
     return over
 
 
+#: share counts the fused kernels take (fewer are padded with zero coefficients)
+FUSED = 5
+
+
+def _pad(ys: tuple, coeffs: np.ndarray) -> tuple[tuple, np.ndarray]:
+    """Pad to :data:`FUSED` shares: extra shares repeat the first with coefficient 0,
+    which adds exact zeros (the sums and their order are unchanged)."""
+    m = len(ys)
+    extra = FUSED - m
+    c = np.concatenate([coeffs, np.zeros(coeffs.shape[:-1] + (extra,), coeffs.dtype)], axis=-1)
+    return tuple(ys) + (ys[0],) * extra, c
+
+
+@njit(cache=True)
+def _mpvr_fused(ys, lam, q, scale, limit, out) -> tuple[int, int]:
+    """Five shares in one pass, the sum kept in a register (float-quotient mulmod)."""
+    y0, y1, y2, y3, y4 = ys
+    l0, l1, l2, l3, l4 = lam[0], lam[1], lam[2], lam[3], lam[4]
+    f0, f1, f2, f3, f4 = l0 / q, l1 / q, l2 / q, l3 / q, l4 / q
+    inv = 1.0 / scale
+    bad = 0
+    over = 0
+    for i in range(out.size):
+        a0, a1, a2, a3, a4 = y0[i], y1[i], y2[i], y3[i], y4[i]
+        bad += ((a0 < 0) | (a0 >= q) | (a1 < 0) | (a1 >= q) | (a2 < 0) | (a2 >= q)
+                | (a3 < 0) | (a3 >= q) | (a4 < 0) | (a4 >= q))
+        acc = mulmod_float(a0, l0, f0, q) + mulmod_float(a1, l1, f1, q)
+        if acc >= q:
+            acc -= q
+        acc += mulmod_float(a2, l2, f2, q)
+        if acc >= q:
+            acc -= q
+        acc += mulmod_float(a3, l3, f3, q)
+        if acc >= q:
+            acc -= q
+        acc += mulmod_float(a4, l4, f4, q)
+        if acc >= q:
+            acc -= q
+        over += acc > limit
+        c = np.int64(float(acc) * inv)
+        if c * scale > acc:
+            c -= 1
+        elif (c + 1) * scale <= acc:
+            c += 1
+        out[i] = np.uint8(255 if c > 255 else c)
+    return over, bad
+
+
+@njit(cache=True)
+def _rational_fused(ys, nums, den, scale, out) -> None:
+    """Five shares in one pass per row: out[r] = clip(⌊Σ_j nums[r, j]·y_j / (den_r·scale)⌋)."""
+    y0, y1, y2, y3, y4 = ys
+    for r in range(nums.shape[0]):
+        c0, c1, c2, c3, c4 = nums[r, 0], nums[r, 1], nums[r, 2], nums[r, 3], nums[r, 4]
+        d = den[r] * scale
+        for i in range(out.shape[1]):
+            v = math.floor((((c0 * y0[i] + c1 * y1[i]) + c2 * y2[i]) + c3 * y3[i]
+                            + c4 * y4[i]) / d)
+            out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
+
+
 def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out) -> tuple[int, int]:
     """SR-MPVR colour from k shares: ys a tuple of k flat int64 arrays → out (N,) uint8.
 
@@ -112,6 +173,10 @@ def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out) -> tuple[int, int]:
     vectorisable passes: for a few-millisecond pass over 512² pixels, waking a thread
     pool costs more than a second core gains on this memory-bound loop.
     """
+    if q < FLOAT_MULMOD_LIMIT and len(ys) <= FUSED:
+        pys, plam = _pad(ys, lam)
+        over, bad = _mpvr_fused(pys, plam, np.int64(q), np.int64(scale), np.int64(limit), out)
+        return int(over), int(bad)
     acc = np.empty(out.size, dtype=np.int64)
     if q < FLOAT_MULMOD_LIMIT:
         bad = _lincomb_float(ys, lam, np.int64(q), acc)
@@ -122,7 +187,7 @@ def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out) -> tuple[int, int]:
 
 
 @njit(cache=True)
-def rational_kernel(ys, nums, den, scale, out):
+def _rational_loop(ys, nums, den, scale, out):
     """ys a tuple of m flat arrays (float64 or int64), nums (r, m) float64 numerators,
     den (r,) -> out (r, N) uint8 = clip(⌊(Σ_j nums[r, j]·ys_j) / (den_r·scale)⌋, 0, 255);
     one vectorisable pass per share and row."""
@@ -140,6 +205,16 @@ def rational_kernel(ys, nums, den, scale, out):
         for i in range(n):
             v = math.floor(acc[i] / d)
             out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
+
+
+def rational_kernel(ys, nums, den, scale, out) -> None:
+    """out (r, N) uint8 = clip(⌊(Σ_j nums[r, j]·ys_j) / (den_r·scale)⌋, 0, 255) for a tuple
+    of m flat share arrays (one fused pass for m ≤ 5, else one pass per share)."""
+    if len(ys) <= FUSED and len({a.dtype for a in ys}) == 1:
+        pys, pnums = _pad(ys, nums)
+        _rational_fused(pys, pnums, den, float(scale), out)
+    else:
+        _rational_loop(ys, nums, den, float(scale), out)
 
 
 def rational_rows(rows) -> tuple[np.ndarray, np.ndarray]:
