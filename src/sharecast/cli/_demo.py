@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import tempfile
 from pathlib import Path
 
@@ -115,7 +116,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         for scheme in SCHEMES:
             params = default_params(scheme)
             res = publish(rgba, dcs.urls, owner_token=tokens.owner, params=params,
-                          volume_id=f"demo-{scheme}", progress=True)
+                          volume_id=f"demo-{scheme}", progress=sys.stdout.isatty())
             manifests[scheme] = res.manifest
             plain = render(rgba, cam, tau=params.tau, prepared=prep)
             with Client(res.manifest, token=tokens.client) as client:
