@@ -109,13 +109,54 @@ def _colours(acc, scale, limit, out) -> int:
 FUSED = 5
 
 
-def _pad(ys: tuple, coeffs: np.ndarray) -> tuple[tuple, np.ndarray]:
-    """Pad to :data:`FUSED` shares: extra shares repeat the first with coefficient 0,
-    which adds exact zeros (the sums and their order are unchanged)."""
+def _pad(ys: tuple, coeffs: np.ndarray, to: int = FUSED) -> tuple[tuple, np.ndarray]:
+    """Pad to ``to`` shares: extra shares repeat the first with coefficient 0, which adds
+    exact zeros (the sums and their order are unchanged)."""
     m = len(ys)
-    extra = FUSED - m
+    extra = to - m
     c = np.concatenate([coeffs, np.zeros(coeffs.shape[:-1] + (extra,), coeffs.dtype)], axis=-1)
     return tuple(ys) + (ys[0],) * extra, c
+
+
+@njit(inline="always", cache=True)
+def _out_of_field(a, q) -> int:
+    return (a < 0) | (a >= q)
+
+
+@njit(inline="always", cache=True)
+def _add_term(acc, a, lam, f, q):
+    """(acc + a·λ) mod q for acc, a in [0, q)."""
+    acc += mulmod_float(a, lam, f, q)
+    return acc - q if acc >= q else acc
+
+
+@njit(inline="always", cache=True)
+def _store_colour(acc, scale, inv, out, i) -> None:
+    """out[i] = min(⌊acc / scale⌋, 255), the exact integer floor from a float quotient."""
+    c = np.int64(float(acc) * inv)
+    if c * scale > acc:
+        c -= 1
+    elif (c + 1) * scale <= acc:
+        c += 1
+    out[i] = np.uint8(255 if c > 255 else c)
+
+
+@njit(cache=True)
+def _mpvr_fused3(ys, lam, q, scale, limit, out) -> tuple[int, int]:
+    """Three shares (the default k) in one pass, the sum kept in a register."""
+    y0, y1, y2 = ys
+    l0, l1, l2 = lam[0], lam[1], lam[2]
+    f0, f1, f2 = l0 / q, l1 / q, l2 / q
+    inv = 1.0 / scale
+    bad = 0
+    over = 0
+    for i in range(out.size):
+        a0, a1, a2 = y0[i], y1[i], y2[i]
+        bad += _out_of_field(a0, q) | _out_of_field(a1, q) | _out_of_field(a2, q)
+        acc = _add_term(_add_term(mulmod_float(a0, l0, f0, q), a1, l1, f1, q), a2, l2, f2, q)
+        over += acc > limit
+        _store_colour(acc, scale, inv, out, i)
+    return over, bad
 
 
 @njit(cache=True)
@@ -129,27 +170,12 @@ def _mpvr_fused(ys, lam, q, scale, limit, out) -> tuple[int, int]:
     over = 0
     for i in range(out.size):
         a0, a1, a2, a3, a4 = y0[i], y1[i], y2[i], y3[i], y4[i]
-        bad += ((a0 < 0) | (a0 >= q) | (a1 < 0) | (a1 >= q) | (a2 < 0) | (a2 >= q)
-                | (a3 < 0) | (a3 >= q) | (a4 < 0) | (a4 >= q))
-        acc = mulmod_float(a0, l0, f0, q) + mulmod_float(a1, l1, f1, q)
-        if acc >= q:
-            acc -= q
-        acc += mulmod_float(a2, l2, f2, q)
-        if acc >= q:
-            acc -= q
-        acc += mulmod_float(a3, l3, f3, q)
-        if acc >= q:
-            acc -= q
-        acc += mulmod_float(a4, l4, f4, q)
-        if acc >= q:
-            acc -= q
+        bad += (_out_of_field(a0, q) | _out_of_field(a1, q) | _out_of_field(a2, q)
+                | _out_of_field(a3, q) | _out_of_field(a4, q))
+        acc = _add_term(_add_term(mulmod_float(a0, l0, f0, q), a1, l1, f1, q), a2, l2, f2, q)
+        acc = _add_term(_add_term(acc, a3, l3, f3, q), a4, l4, f4, q)
         over += acc > limit
-        c = np.int64(float(acc) * inv)
-        if c * scale > acc:
-            c -= 1
-        elif (c + 1) * scale <= acc:
-            c += 1
-        out[i] = np.uint8(255 if c > 255 else c)
+        _store_colour(acc, scale, inv, out, i)
     return over, bad
 
 
@@ -174,8 +200,13 @@ def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out) -> tuple[int, int]:
     pool costs more than a second core gains on this memory-bound loop.
     """
     if q < FLOAT_MULMOD_LIMIT and len(ys) <= FUSED:
-        pys, plam = _pad(ys, lam)
-        over, bad = _mpvr_fused(pys, plam, np.int64(q), np.int64(scale), np.int64(limit), out)
+        args = (np.int64(q), np.int64(scale), np.int64(limit), out)
+        if len(ys) <= 3:
+            pys, plam = _pad(ys, lam, 3)
+            over, bad = _mpvr_fused3(pys, plam, *args)
+        else:
+            pys, plam = _pad(ys, lam)
+            over, bad = _mpvr_fused(pys, plam, *args)
         return int(over), int(bad)
     acc = np.empty(out.size, dtype=np.int64)
     if q < FLOAT_MULMOD_LIMIT:

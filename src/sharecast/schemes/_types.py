@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -74,7 +75,8 @@ class ShareImage:
 class Recovery:
     """A recovered image and what the client could say about its integrity.
 
-    rgb: uint8 (H, W, 3) recovered colour; alpha: float64 (H, W) pixel opacity (k/255).
+    rgb: uint8 (H, W, 3) recovered colour; opacity: uint8 (H, W) pixel opacity ×255;
+    ``alpha`` is the opacity as float64 in [0, 1] (computed on first use).
     used: share indices x the image was computed from.
     wrong: x → number of pixel values at which that share was found wrong (colour or opacity).
     named: shares found tampering (could be attributed).
@@ -85,7 +87,7 @@ class Recovery:
     """
 
     rgb: np.ndarray
-    alpha: np.ndarray
+    opacity: np.ndarray
     used: tuple[int, ...]
     wrong: dict[int, int] = field(default_factory=dict)
     named: tuple[int, ...] = ()
@@ -94,6 +96,11 @@ class Recovery:
     verified: bool = False
     unresolved: int = 0
     message: str = ""
+
+    @cached_property
+    def alpha(self) -> np.ndarray:
+        """Pixel opacity A = opacity / 255, float64 (H, W)."""
+        return self.opacity / 255.0
 
     def summary(self) -> str:
         """One line: shares used, integrity verdict."""

@@ -123,5 +123,5 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     if not checked:
         msg.append("only k shares used: nothing could be checked" if len(imgs) == p.k or not
                    verify else "verification off")
-    return Recovery(rgb, opacity / 255.0, used, wrong, named, bool(named) and unresolved == 0,
+    return Recovery(rgb, opacity, used, wrong, named, bool(named) and unresolved == 0,
                     tampered, checked and unresolved == 0, unresolved, "; ".join(msg))

@@ -98,7 +98,7 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     tampered = bool(named) or unresolved > 0
     msg = "" if checked else ("only k shares used: nothing could be checked"
                               if verify else "verification off")
-    return Recovery(rgb, opacity / 255.0, used, wrong, named, bool(named) and unresolved == 0,
+    return Recovery(rgb, opacity, used, wrong, named, bool(named) and unresolved == 0,
                     tampered, checked and unresolved == 0, unresolved, msg)
 
 

@@ -93,5 +93,5 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     if checked and len(imgs) == p.k + 1:
         msg = ("one extra share: tampering is detected but cannot be attributed" if tampered
                else "one extra share: tampering would be detected, not attributed")
-    return Recovery(rgb, opacity / 255.0, used, wrong, named, bool(named) and unresolved == 0,
+    return Recovery(rgb, opacity, used, wrong, named, bool(named) and unresolved == 0,
                     tampered, checked and unresolved == 0, unresolved, msg)
