@@ -59,8 +59,15 @@ def decode_volume(buf, *, max_total_size: int | None = None) -> ShareVolume:
                        tuple(h.spacing), tuple(h.origin), h.volume_id)
 
 
-def encode_image(im: ShareImage, *, with_opacity: bool = True) -> bytes:
-    """Bytes of a share image (opacity as uint8, only if present and wanted)."""
+def image_bit_width(p: SchemeParams) -> int:
+    """Bits per share-image value on the wire (float bits for SR-MSSS)."""
+    return p.precision if p.scheme == "msss" else p.image_value_bits
+
+
+def encode_image(im: ShareImage, *, with_opacity: bool = True,
+                 nonce: bytes | None = None) -> bytes:
+    """Bytes of a share image (opacity as uint8, only if present and wanted; ``nonce``:
+    the request's nonce, echoed so a client can match answer and request)."""
     p = im.params
     vals = im.values
     if p.scheme == "msss":
@@ -69,19 +76,24 @@ def encode_image(im: ShareImage, *, with_opacity: bool = True) -> bytes:
     return wire.encode_share_image(
         np.ascontiguousarray(vals), scheme=p.scheme, x=im.x, k=p.k, n=p.n,
         volume_id=im.volume_id, params=wire_params(p), opacity=op,
-        view_id=im.view_id or None,
-        bit_width=p.precision if p.scheme == "msss" else p.image_value_bits)
+        view_id=im.view_id or None, nonce=nonce, bit_width=image_bit_width(p))
 
 
-def decode_image(buf, *, max_total_size: int | None = None) -> ShareImage:
-    """A share image from its bytes (checksum verified)."""
+def decode_image_with_header(buf, *, max_total_size: int | None = None
+                             ) -> tuple[ShareImage, wire.WireHeader]:
+    """A share image and its header (checksum verified, parameters re-validated)."""
     f = wire.decode_share_image(buf, copy=True, max_total_size=max_total_size)
     h = f.header
     p = params_from_header(h)
     vals = f.shares
     if vals.ndim == 2:
         vals = vals[..., None]
-    return ShareImage(p, h.x, vals, f.opacity, h.volume_id, h.view_id or "")
+    return ShareImage(p, h.x, vals, f.opacity, h.volume_id, h.view_id or ""), h
+
+
+def decode_image(buf, *, max_total_size: int | None = None) -> ShareImage:
+    """A share image from its bytes (checksum verified)."""
+    return decode_image_with_header(buf, max_total_size=max_total_size)[0]
 
 
 def write_volume(path: str | Path, sv: ShareVolume) -> Path:
