@@ -8,7 +8,7 @@ import numpy as np
 
 from ..render import Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
 from ._params import ParameterError, SchemeParams
-from ._types import IncompatibleShares, InsufficientShares, ShareImage, ShareVolume
+from ._types import IncompatibleShares, InsufficientShares, Recovery, ShareImage, ShareVolume
 
 #: voxels shared per block, so share creation of a 256³ volume stays within memory
 BLOCK_VOXELS = 1 << 20
@@ -125,6 +125,26 @@ def prepared_for(sv: ShareVolume, prepared: PreparedOpacity | None) -> PreparedO
 def opacity_u8(alpha: np.ndarray) -> np.ndarray:
     """round(255·A) as uint8 (the wire's opacity)."""
     return np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
+
+
+def finish_recovery(rgb: np.ndarray, opacity: np.ndarray, used: tuple[int, ...],
+                    wrong: dict[int, int], op_wrong: dict[int, int], unresolved: int, *,
+                    checked: bool, verify: bool, notes: Sequence[str] = ()) -> Recovery:
+    """The :class:`Recovery` every scheme returns, from what its decoder found.
+
+    ``wrong``/``op_wrong``: per-share wrong counts from the colour and opacity checks;
+    ``unresolved``: inconsistent values that could not be corrected; ``notes``: the
+    scheme's own remarks, after the standard one for an unchecked recovery.
+    """
+    wrong = merge_wrong(wrong, op_wrong)
+    named = tuple(x for x, c in wrong.items() if c)
+    tampered = bool(named) or unresolved > 0
+    msg = list(notes)
+    if not checked:
+        msg.insert(0, "only k shares used: nothing could be checked" if verify
+                   else "verification off")
+    return Recovery(rgb, opacity, used, wrong, named, bool(named) and unresolved == 0,
+                    tampered, checked and unresolved == 0, unresolved, "; ".join(msg))
 
 
 def merge_wrong(*dicts: dict[int, int]) -> dict[int, int]:

@@ -23,7 +23,7 @@ from ..sharing import lagrange_coefficients_at_zero, shamir_robust_decode, shami
 from ._common import (
     check_images,
     check_ray_length,
-    merge_wrong,
+    finish_recovery,
     opacity_consensus,
     opacity_u8,
     prepared_for,
@@ -113,15 +113,7 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
             raise _value_range_error(use, p.q)
         rgb = out.reshape(shape)
         checked = False
-    wrong = merge_wrong(wrong, op_wrong)
-    named = tuple(x for x, c in wrong.items() if c)
-    unresolved += op_unres + n_over
-    tampered = bool(named) or unresolved > 0
-    msg = []
-    if n_over:
-        msg.append(f"{n_over} value(s) above (255 + ε_max)·10^(d+f): not a real colour")
-    if not checked:
-        msg.append("only k shares used: nothing could be checked" if len(imgs) == p.k or not
-                   verify else "verification off")
-    return Recovery(rgb, opacity, used, wrong, named, bool(named) and unresolved == 0,
-                    tampered, checked and unresolved == 0, unresolved, "; ".join(msg))
+    notes = ([f"{n_over} value(s) above (255 + ε_max)·10^(d+f): not a real colour"]
+             if n_over else [])
+    return finish_recovery(rgb, opacity, used, wrong, op_wrong, unresolved + op_unres + n_over,
+                           checked=checked, verify=verify, notes=notes)

@@ -21,7 +21,7 @@ from ..render.shares import render_float_shares
 from ..sharing import exact_lagrange_coefficients, integer_split, real_consistency_check
 from ._common import (
     check_images,
-    merge_wrong,
+    finish_recovery,
     opacity_consensus,
     opacity_u8,
     prepared_for,
@@ -92,14 +92,8 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         rational_kernel(ys, nums, dens, 1.0, out)
         rgb = out.reshape(shape)
         checked = False
-    wrong = merge_wrong(wrong, op_wrong)
-    named = tuple(wrong)
-    unresolved += op_unres
-    tampered = bool(named) or unresolved > 0
-    msg = "" if checked else ("only k shares used: nothing could be checked"
-                              if verify else "verification off")
-    return Recovery(rgb, opacity, used, wrong, named, bool(named) and unresolved == 0,
-                    tampered, checked and unresolved == 0, unresolved, msg)
+    return finish_recovery(rgb, opacity, used, wrong, op_wrong, unresolved + op_unres,
+                           checked=checked, verify=verify)
 
 
 def _not_finite(imgs: Sequence[ShareImage]) -> ValueError:

@@ -22,7 +22,7 @@ from ..render.shares import render_float_shares
 from ..sharing import exact_vandermonde_inverse, ramp_split, real_consistency_check
 from ._common import (
     check_images,
-    merge_wrong,
+    finish_recovery,
     opacity_consensus,
     opacity_u8,
     prepared_for,
@@ -84,14 +84,11 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         rgb = np.ascontiguousarray(np.moveaxis(out.reshape((3,) + imgs[0].values.shape[:2]),
                                                0, -1))
         checked = False
-    wrong = merge_wrong(wrong, op_wrong)
-    named = tuple(wrong)
     unresolved += op_unres
-    tampered = bool(named) or unresolved > 0
-    msg = "" if checked else ("only k shares used: nothing could be checked"
-                              if verify else "verification off")
+    notes = []
     if checked and len(imgs) == p.k + 1:
-        msg = ("one extra share: tampering is detected but cannot be attributed" if tampered
-               else "one extra share: tampering would be detected, not attributed")
-    return Recovery(rgb, opacity, used, wrong, named, bool(named) and unresolved == 0,
-                    tampered, checked and unresolved == 0, unresolved, msg)
+        notes.append("one extra share: tampering is detected but cannot be attributed"
+                     if wrong or op_wrong or unresolved
+                     else "one extra share: tampering would be detected, not attributed")
+    return finish_recovery(rgb, opacity, used, wrong, op_wrong, unresolved, checked=checked,
+                           verify=verify, notes=notes)
