@@ -206,14 +206,9 @@ class MutualInformation:
         return self.bits / self.secret_entropy_bits if self.secret_entropy_bits > 0 else 0.0
 
 
-def mutual_information(secret, share, *, bins: int | str | np.ndarray = 64,
-                       permutations: int = 20, mask=None) -> MutualInformation:
-    """Plug-in I(C; S) with Miller–Madow correction and a permutation baseline (see module).
 
-    ``secret``: integer values, one per voxel (a colour channel 0..255), each distinct value
-    its own cell. ``share``: the same number of share values, discretised by ``bins``
-    (:func:`discretize`). ``mask``: optional boolean selection of the voxels to use.
-    """
+def _pairs(secret, share, mask) -> tuple[np.ndarray, np.ndarray]:
+    """Flat (secret, share) pairs, validated, restricted to ``mask`` if given."""
     c = np.asarray(secret)
     s = np.asarray(share)
     if c.shape != s.shape:
@@ -225,7 +220,18 @@ def mutual_information(secret, share, *, bins: int | str | np.ndarray = 64,
         if m.shape != c.shape:
             raise ValueError(f"mask shape {m.shape} != {c.shape}")
         c, s = c[m], s[m]
-    c, s = c.reshape(-1), s.reshape(-1)
+    return c.reshape(-1), s.reshape(-1)
+
+
+def mutual_information(secret, share, *, bins: int | str | np.ndarray = 64,
+                       permutations: int = 20, mask=None) -> MutualInformation:
+    """Plug-in I(C; S) with Miller–Madow correction and a permutation baseline (see module).
+
+    ``secret``: integer values, one per voxel (a colour channel 0..255), each distinct value
+    its own cell. ``share``: the same number of share values, discretised by ``bins``
+    (:func:`discretize`). ``mask``: optional boolean selection of the voxels to use.
+    """
+    c, s = _pairs(secret, share, mask)
     if c.size < 2:
         raise ValueError("need at least two samples")
     if permutations < 0:
@@ -296,17 +302,8 @@ def best_guess_success(secret, share, *, bins: int | str | np.ndarray = 64, tole
     part. ``secret`` must hold non-negative integers (colour values); ties go to the
     smallest value.
     """
-    c = np.asarray(secret)
-    s = np.asarray(share)
-    if c.shape != s.shape:
-        raise ValueError(f"secret and share must have the same shape, got {c.shape}, {s.shape}")
-    if c.dtype.kind not in "iub":
-        raise TypeError(f"secret must be integer valued, got dtype {c.dtype}")
-    if mask is not None:
-        m = np.asarray(mask, dtype=bool)
-        c, s = c[m], s[m]
-    c = c.reshape(-1).astype(np.int64)
-    s = s.reshape(-1)
+    c, s = _pairs(secret, share, mask)
+    c = c.astype(np.int64)
     if c.size < 4:
         raise ValueError("need at least four samples")
     if int(c.min()) < 0:
