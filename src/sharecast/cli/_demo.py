@@ -112,13 +112,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="sharecast-demo-") as tmp, \
             start_datacenters(5, tmp, tokens) as dcs:
         print("datacenters: " + ", ".join(f"{p.index}={p.url}" for p in dcs))
-        manifests = {}
+        manifests, plains = {}, {}
         for scheme in SCHEMES:
             params = default_params(scheme)
             res = publish(rgba, dcs.urls, owner_token=tokens.owner, params=params,
                           volume_id=f"demo-{scheme}", progress=sys.stdout.isatty())
             manifests[scheme] = res.manifest
-            plain = render(rgba, cam, tau=params.tau, prepared=prep)
+            plain = plains[scheme] = render(rgba, cam, tau=params.tau, prepared=prep)
             with Client(res.manifest, token=tokens.client) as client:
                 fast = client.view(cam, mode="fast")
                 views = [client.view(cam, mode="verify") for _ in range(FRAMES)]
@@ -169,8 +169,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         for scheme in SCHEMES:
             with Client(manifests[scheme], token=tokens.client) as client:
                 v = client.view(cam, mode="verify")
-            plain = render(rgba, cam, tau=default_params(scheme).tau, prepared=prep)
-            err = int(np.abs(v.rgb.astype(int) - plain.rgb.astype(int)).max())
+            err = int(np.abs(v.rgb.astype(int) - plains[scheme].rgb.astype(int)).max())
             print(f"{NAMES[scheme]:8s} named {list(v.tampering) or '-'}; "
                   f"{v.recovery.summary()} (max error vs plain: {err})")
             if scheme == "mpvr":

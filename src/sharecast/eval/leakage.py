@@ -206,7 +206,6 @@ class MutualInformation:
         return self.bits / self.secret_entropy_bits if self.secret_entropy_bits > 0 else 0.0
 
 
-
 def _pairs(secret, share, mask) -> tuple[np.ndarray, np.ndarray]:
     """Flat (secret, share) pairs, validated, restricted to ``mask`` if given."""
     c = np.asarray(secret)
