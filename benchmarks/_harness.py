@@ -107,8 +107,14 @@ class Timing:
         else:
             ratio = math.inf if med > 0 else 1.0
         return cls(
-            name, tuple(float(t) for t in times), float(med), quantile(times, 0.1),
-            quantile(times, 0.9), float(min(times)), float(max(times)), float(ratio),
+            name,
+            tuple(float(t) for t in times),
+            float(med),
+            quantile(times, 0.1),
+            quantile(times, 0.9),
+            float(min(times)),
+            float(max(times)),
+            float(ratio),
         )
 
 
@@ -139,8 +145,11 @@ class Comparison:
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form: every time in seconds."""
         return {
-            "anchor": self.anchor.name, "runs": self.runs, "warmup": self.warmup,
-            "order": list(self.order), "meta": dict(self.meta),
+            "anchor": self.anchor.name,
+            "runs": self.runs,
+            "warmup": self.warmup,
+            "order": list(self.order),
+            "meta": dict(self.meta),
             "timings": [asdict(t) | {"times": list(t.times)} for t in self.timings],
         }
 
@@ -203,10 +212,17 @@ def table_rows(cmp: Comparison) -> list[list[str]]:
     rows = []
     for t in cmp.timings:
         ratio = "anchor" if t is cmp.anchor else f"{t.ratio:.3f}"
-        rows.append([
-            t.name, _fmt_ms(t.median), _fmt_ms(t.p10), _fmt_ms(t.p90), _fmt_ms(t.min),
-            _fmt_ms(t.max), ratio,
-        ])
+        rows.append(
+            [
+                t.name,
+                _fmt_ms(t.median),
+                _fmt_ms(t.p10),
+                _fmt_ms(t.p90),
+                _fmt_ms(t.min),
+                _fmt_ms(t.max),
+                ratio,
+            ]
+        )
     return rows
 
 
@@ -257,8 +273,10 @@ def print_table(cmp: Comparison, title: str = "", *, file=None, plain: bool = Fa
 def environment() -> dict[str, Any]:
     """What the figures were measured on (for the JSON dump)."""
     env: dict[str, Any] = {
-        "python": platform.python_version(), "platform": platform.platform(),
-        "cpu_count": os.cpu_count(), "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+        "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     try:
         env["load_avg"] = os.getloadavg()
@@ -305,10 +323,20 @@ def common_parser(description: str = "") -> argparse.ArgumentParser:
     p.add_argument("--runs", type=int, default=None, help="timed rounds (default per benchmark)")
     p.add_argument("--warmup", type=int, default=1, help="untimed warm-up rounds (default 1)")
     p.add_argument("--quick", action="store_true", help="a fast smoke run: fewer, smaller runs")
-    p.add_argument("--json", type=Path, default=None, metavar="PATH",
-                   help="also write the figures to this JSON file")
-    p.add_argument("--data", type=Path, default=DEFAULT_DATA, metavar="DIR",
-                   help=f"folder of the real data sets (default {DEFAULT_DATA})")
+    p.add_argument(
+        "--json",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="also write the figures to this JSON file",
+    )
+    p.add_argument(
+        "--data",
+        type=Path,
+        default=DEFAULT_DATA,
+        metavar="DIR",
+        help=f"folder of the real data sets (default {DEFAULT_DATA})",
+    )
     return p
 
 
@@ -387,8 +415,12 @@ def _child(conn, fn, args, kwargs, send_result, setup=None) -> None:
 
 
 def peak_rss_child(
-    fn: Callable[..., Any], *args: Any, return_result: bool = False, timeout: float = 600.0,
-    setup: Callable[[], Any] | None = None, **kwargs: Any,
+    fn: Callable[..., Any],
+    *args: Any,
+    return_result: bool = False,
+    timeout: float = 600.0,
+    setup: Callable[[], Any] | None = None,
+    **kwargs: Any,
 ) -> tuple[PeakMemory, Any]:
     """Run ``fn(*args, **kwargs)`` in a fresh ``spawn`` child; peak RSS it added, bytes.
 

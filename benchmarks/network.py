@@ -44,8 +44,12 @@ from _harness import OUT_DIR, common_parser, compare, dump_json, print_table, qu
 
 # bonsai transfer function of render_vs_vtk.py (data units, uint8 CT of a bonsai tree)
 BONSAI_COLOR = (
-    (0.0, 0.10, 0.35, 0.10), (50.0, 0.20, 0.60, 0.15), (90.0, 0.35, 0.70, 0.20),
-    (120.0, 0.55, 0.35, 0.15), (200.0, 0.80, 0.60, 0.40), (255.0, 0.90, 0.90, 0.85),
+    (0.0, 0.10, 0.35, 0.10),
+    (50.0, 0.20, 0.60, 0.15),
+    (90.0, 0.35, 0.70, 0.20),
+    (120.0, 0.55, 0.35, 0.15),
+    (200.0, 0.80, 0.60, 0.40),
+    (255.0, 0.90, 0.90, 0.85),
 )
 BONSAI_OPACITY = ((0.0, 0.0), (40.0, 0.0), (60.0, 0.08), (100.0, 0.3), (140.0, 0.7), (255.0, 0.9))
 MiB = 1 << 20
@@ -59,13 +63,17 @@ def load_rgba(data: Path, quick: bool):
     path = data / "bonsai" / "bonsai_256x256x256_uint8.raw.gz"
     if not quick and path.exists():
         vol = load_volume(path, spacing=(1.0, 1.0, 1.0))
-        tf = TransferFunction(color=BONSAI_COLOR, opacity=BONSAI_OPACITY, units="data",
-                              name="bonsai-bench")
+        tf = TransferFunction(
+            color=BONSAI_COLOR, opacity=BONSAI_OPACITY, units="data", name="bonsai-bench"
+        )
         return classify(vol, tf), f"bonsai 256³ ({path.name})", "+y"
     n = 64 if quick else 256
     why = "quick" if quick else f"{path} absent"
-    return (classify(shepp_logan_phantom(n), "colour-coded"),
-            f"Shepp-Logan phantom {n}³ ({why})", "+z")
+    return (
+        classify(shepp_logan_phantom(n), "colour-coded"),
+        f"Shepp-Logan phantom {n}³ ({why})",
+        "+z",
+    )
 
 
 def trim_heap() -> None:
@@ -90,13 +98,30 @@ def rss_mib(pid: int) -> float:
     return float("nan")
 
 
-async def load_test(manifest, token: str, views, *, clients: int, seconds: float,
-                    mode: str, pids: dict[str, int], warmup_s: float) -> dict:
+async def load_test(
+    manifest,
+    token: str,
+    views,
+    *,
+    clients: int,
+    seconds: float,
+    mode: str,
+    pids: dict[str, int],
+    warmup_s: float,
+) -> dict:
     from sharecast.net import AsyncClient
 
     if warmup_s > 0:  # the same load, untimed: connections, allocator working set
-        await load_test(manifest, token, views, clients=clients, seconds=warmup_s, mode=mode,
-                        pids={}, warmup_s=0)
+        await load_test(
+            manifest,
+            token,
+            views,
+            clients=clients,
+            seconds=warmup_s,
+            mode=mode,
+            pids={},
+            warmup_s=0,
+        )
     stop = time.monotonic() + seconds
     lat: list[float] = []
     errors: list[str] = []
@@ -140,15 +165,27 @@ async def load_test(manifest, token: str, views, *, clients: int, seconds: float
         xs = [x for x in xs if x == x] or [float("nan")]
         half = max(1, len(xs) // 2)
         retained = after[name] - before[name]
-        steady[name] = {"idle_before_mib": before[name], "idle_after_mib": after[name],
-                        "retained_mib": retained, "peak_mib": max(xs),
-                        "peak_first_half_mib": max(xs[:half]),
-                        "peak_second_half_mib": max(xs[half:]),
-                        "steady": retained < max(32.0, 0.05 * before[name])}
-    return {"clients": clients, "seconds": wall, "mode": mode, "frames": frames,
-            "fps": frames / wall, "errors": len(errors), "error_samples": errors[:5],
-            "latency_median_s": statistics.median(lat) if lat else None,
-            "latency_p95_s": quantile(lat, 0.95) if lat else None, "memory": steady}
+        steady[name] = {
+            "idle_before_mib": before[name],
+            "idle_after_mib": after[name],
+            "retained_mib": retained,
+            "peak_mib": max(xs),
+            "peak_first_half_mib": max(xs[:half]),
+            "peak_second_half_mib": max(xs[half:]),
+            "steady": retained < max(32.0, 0.05 * before[name]),
+        }
+    return {
+        "clients": clients,
+        "seconds": wall,
+        "mode": mode,
+        "frames": frames,
+        "fps": frames / wall,
+        "errors": len(errors),
+        "error_samples": errors[:5],
+        "latency_median_s": statistics.median(lat) if lat else None,
+        "latency_p95_s": quantile(lat, 0.95) if lat else None,
+        "memory": steady,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -171,29 +208,55 @@ def main(argv: list[str] | None = None) -> int:
     rgba, source, up = load_rgba(args.data, args.quick)
     params = default_params(args.scheme)
     k, n = params.k, params.n
-    print(f"volume: {source}; {params.describe()}; {size}² images; {os.cpu_count()} CPUs",
-          flush=True)
+    print(
+        f"volume: {source}; {params.describe()}; {size}² images; {os.cpu_count()} CPUs", flush=True
+    )
     t0 = time.perf_counter()
     shares = share_volume(rgba, params, volume_id="bench")
     share_s = time.perf_counter() - t0
     prep = PreparedOpacity.build(rgba.alpha, Geometry.of(rgba))
-    views = [orbit(rgba.alpha.shape, rgba.spacing, rgba.origin, azimuth=60.0 + 23.0 * i,
-                   elevation=15.0, width=size, height=size, up=up) for i in range(8)]
-    out: dict = {"volume": source, "scheme": params.describe(), "image": [size, size],
-                 "datacenters": n, "k": k, "share_s": share_s}
+    views = [
+        orbit(
+            rgba.alpha.shape,
+            rgba.spacing,
+            rgba.origin,
+            azimuth=60.0 + 23.0 * i,
+            elevation=15.0,
+            width=size,
+            height=size,
+            up=up,
+        )
+        for i in range(8)
+    ]
+    out: dict = {
+        "volume": source,
+        "scheme": params.describe(),
+        "image": [size, size],
+        "datacenters": n,
+        "k": k,
+        "share_s": share_s,
+    }
     with tempfile.TemporaryDirectory(prefix="sharecast-net-bench-") as tmp:
         tokens = Tokens.generate()
         t0 = time.perf_counter()
-        dcs = start_datacenters(n, tmp, tokens, timeout=300.0, extra_args=[
-            "--log-level", "warning", "--max-queue", "64", "--queue-wait", "600"])
+        dcs = start_datacenters(
+            n,
+            tmp,
+            tokens,
+            timeout=300.0,
+            extra_args=["--log-level", "warning", "--max-queue", "64", "--queue-wait", "600"],
+        )
         out["start_s"] = time.perf_counter() - t0
         try:
             t0 = time.perf_counter()
             ups = upload_shares(shares, dcs.urls, tokens.owner)
             out["upload_s"] = time.perf_counter() - t0
             out["upload_mib"] = sum(u.nbytes for u in ups) / MiB
-            print(f"started {n} datacenters in {out['start_s']:.1f} s; uploaded "
-                  f"{out['upload_mib']:.0f} MiB in {out['upload_s']:.1f} s", flush=True)
+            print(
+                f"started {n} datacenters in {out['start_s']:.1f} s; uploaded "
+                f"{out['upload_mib']:.0f} MiB in {out['upload_s']:.1f} s",
+                flush=True,
+            )
             manifest = manifest_for(shares, dcs.urls)
             state = {"i": -1}
             last: dict = {}
@@ -218,64 +281,91 @@ def main(argv: list[str] | None = None) -> int:
                         r = client.view(view(), mode=mode)
                         frames[mode].append(r)
                         last[mode] = r
+
                     return go
 
-                cmp = compare({f"in-process {k} renders": local_k, "network fast": net("fast"),
-                               f"in-process {n} renders": local_n,
-                               "network verify": net("verify")},
-                              runs=runs, warmup=args.warmup,
-                              meta={"volume": source, "image": size, "scheme": args.scheme})
+                cmp = compare(
+                    {
+                        f"in-process {k} renders": local_k,
+                        "network fast": net("fast"),
+                        f"in-process {n} renders": local_n,
+                        "network verify": net("verify"),
+                    },
+                    runs=runs,
+                    warmup=args.warmup,
+                    meta={"volume": source, "image": size, "scheme": args.scheme},
+                )
                 # correctness, outside the timing: the network image is the in-process one
                 v = client.view(views[0], mode="verify")
                 local = [render_share(sv, views[0], prepared=prep) for sv in shares]
                 same = bool(np.array_equal(v.rgb, recover(local).rgb))
             print_table(cmp, f"{source}, {size}², {params.describe()}")
             res: dict = {}
-            for mode, anchor_name, need in (("fast", f"in-process {k} renders", k),
-                                            ("verify", f"in-process {n} renders", n)):
+            for mode, anchor_name, need in (
+                ("fast", f"in-process {k} renders", k),
+                ("verify", f"in-process {n} renders", n),
+            ):
                 tnet, tloc = cmp[f"network {mode}"], cmp[anchor_name]
                 rs = frames[mode][-runs:]
-                server = [sum(d.render_ms or 0 for d in r.reports if d.status == "ok")
-                          for r in rs]
+                server = [sum(d.render_ms or 0 for d in r.reports if d.status == "ok") for r in rs]
                 target = 1.2 * tloc.median + 0.030
                 res[mode] = {
-                    "fps": 1.0 / tnet.median, "latency_median_s": tnet.median,
+                    "fps": 1.0 / tnet.median,
+                    "latency_median_s": tnet.median,
                     "latency_p95_s": quantile(tnet.times, 0.95),
-                    "anchor_sum_of_renders_s": tloc.median, "renders": need,
+                    "anchor_sum_of_renders_s": tloc.median,
+                    "renders": need,
                     "ratio_to_anchor": tnet.median / tloc.median,
-                    "target_s": target, "meets_target": tnet.median <= target,
+                    "target_s": target,
+                    "meets_target": tnet.median <= target,
                     "server_render_ms_sum_median": statistics.median(server),
                     "bytes_per_frame": rs[-1].bytes_received,
                     "bits_per_pixel": rs[-1].bits_per_pixel,
                 }
             out.update(comparison=cmp, modes=res, network_equals_in_process=same)
             for mode, r in res.items():
-                print(f"{mode:>6}: {r['fps']:.2f} fps, latency median "
-                      f"{r['latency_median_s'] * 1e3:.0f} ms, "
-                      f"p95 {r['latency_p95_s'] * 1e3:.0f} ms; anchor (sum of "
-                      f"{r['renders']} renders) {r['anchor_sum_of_renders_s'] * 1e3:.0f} ms; "
-                      f"ratio {r['ratio_to_anchor']:.3f}; target ≤ {r['target_s'] * 1e3:.0f} ms: "
-                      f"{'met' if r['meets_target'] else 'NOT met'}; datacenters' render "
-                      f"times (overlapping) sum to {r['server_render_ms_sum_median']:.0f} ms; "
-                      f"{r['bytes_per_frame'] / MiB:.2f} MiB/frame "
-                      f"({r['bits_per_pixel']:.1f} bits/pixel)", flush=True)
+                print(
+                    f"{mode:>6}: {r['fps']:.2f} fps, latency median "
+                    f"{r['latency_median_s'] * 1e3:.0f} ms, "
+                    f"p95 {r['latency_p95_s'] * 1e3:.0f} ms; anchor (sum of "
+                    f"{r['renders']} renders) {r['anchor_sum_of_renders_s'] * 1e3:.0f} ms; "
+                    f"ratio {r['ratio_to_anchor']:.3f}; target ≤ {r['target_s'] * 1e3:.0f} ms: "
+                    f"{'met' if r['meets_target'] else 'NOT met'}; datacenters' render "
+                    f"times (overlapping) sum to {r['server_render_ms_sum_median']:.0f} ms; "
+                    f"{r['bytes_per_frame'] / MiB:.2f} MiB/frame "
+                    f"({r['bits_per_pixel']:.1f} bits/pixel)",
+                    flush=True,
+                )
             print(f"network image == in-process recovery: {same}", flush=True)
             pids = {f"dc{d.index}": d.proc.pid for d in dcs}
             pids["client"] = os.getpid()
-            print(f"load: {clients} clients, {seconds:g} s, {args.load_mode} mode ...",
-                  flush=True)
-            load = asyncio.run(load_test(manifest, tokens.client, views, clients=clients,
-                                         seconds=seconds, mode=args.load_mode, pids=pids,
-                                         warmup_s=2.0 if args.quick else 10.0))
+            print(f"load: {clients} clients, {seconds:g} s, {args.load_mode} mode ...", flush=True)
+            load = asyncio.run(
+                load_test(
+                    manifest,
+                    tokens.client,
+                    views,
+                    clients=clients,
+                    seconds=seconds,
+                    mode=args.load_mode,
+                    pids=pids,
+                    warmup_s=2.0 if args.quick else 10.0,
+                )
+            )
             out["load"] = load
-            mem = ", ".join(f"{name} idle {m['idle_before_mib']:.0f} -> "
-                            f"{m['idle_after_mib']:.0f} MiB (peak {m['peak_mib']:.0f})"
-                            for name, m in load["memory"].items())
-            print(f"load: {load['frames']} frames in {load['seconds']:.1f} s "
-                  f"({load['fps']:.2f} fps), {load['errors']} errors, latency median "
-                  f"{(load['latency_median_s'] or 0) * 1e3:.0f} ms, p95 "
-                  f"{(load['latency_p95_s'] or 0) * 1e3:.0f} ms; memory {mem}; steady: "
-                  f"{all(m['steady'] for m in load['memory'].values())}", flush=True)
+            mem = ", ".join(
+                f"{name} idle {m['idle_before_mib']:.0f} -> "
+                f"{m['idle_after_mib']:.0f} MiB (peak {m['peak_mib']:.0f})"
+                for name, m in load["memory"].items()
+            )
+            print(
+                f"load: {load['frames']} frames in {load['seconds']:.1f} s "
+                f"({load['fps']:.2f} fps), {load['errors']} errors, latency median "
+                f"{(load['latency_median_s'] or 0) * 1e3:.0f} ms, p95 "
+                f"{(load['latency_p95_s'] or 0) * 1e3:.0f} ms; memory {mem}; steady: "
+                f"{all(m['steady'] for m in load['memory'].values())}",
+                flush=True,
+            )
             if load["error_samples"]:
                 print("  errors:", *load["error_samples"], sep="\n    ")
         finally:

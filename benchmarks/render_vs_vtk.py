@@ -58,8 +58,12 @@ from sharecast.eval.vtk_reference import VTK_TAU, VtkRenderer, window_kind  # no
 
 # Bonsai (uint8): leaves green and translucent, trunk brown, pot opaque grey. Data units.
 BONSAI_COLOR = (
-    (0.0, 0.10, 0.35, 0.10), (50.0, 0.20, 0.60, 0.15), (90.0, 0.35, 0.70, 0.20),
-    (120.0, 0.55, 0.35, 0.15), (200.0, 0.80, 0.60, 0.40), (255.0, 0.90, 0.90, 0.85),
+    (0.0, 0.10, 0.35, 0.10),
+    (50.0, 0.20, 0.60, 0.15),
+    (90.0, 0.35, 0.70, 0.20),
+    (120.0, 0.55, 0.35, 0.15),
+    (200.0, 0.80, 0.60, 0.40),
+    (255.0, 0.90, 0.90, 0.85),
 )
 BONSAI_OPACITY = ((0.0, 0.0), (40.0, 0.0), (60.0, 0.08), (100.0, 0.3), (140.0, 0.7), (255.0, 0.9))
 
@@ -80,12 +84,28 @@ class Dataset:
 
 
 DATASETS: dict[str, Dataset] = {
-    "bonsai": Dataset("bonsai", "bonsai/bonsai_256x256x256_uint8.raw.gz", (256, 256, 256), "u1",
-                      (1.0, 1.0, 1.0), None, azimuth=60.0,
-                      elevation=15.0, up_axis="y"),
-    "cthead": Dataset("cthead", "cthead/cthead_256x256x113_uint16_be.raw.gz", (256, 256, 113),
-                      ">u2", (1.0, 1.0, 2.0), "ct-bone", azimuth=300.0,
-                      elevation=10.0, up_axis="-z"),  # slice 0 is the top of the head
+    "bonsai": Dataset(
+        "bonsai",
+        "bonsai/bonsai_256x256x256_uint8.raw.gz",
+        (256, 256, 256),
+        "u1",
+        (1.0, 1.0, 1.0),
+        None,
+        azimuth=60.0,
+        elevation=15.0,
+        up_axis="y",
+    ),
+    "cthead": Dataset(
+        "cthead",
+        "cthead/cthead_256x256x113_uint16_be.raw.gz",
+        (256, 256, 113),
+        ">u2",
+        (1.0, 1.0, 2.0),
+        "ct-bone",
+        azimuth=300.0,
+        elevation=10.0,
+        up_axis="-z",
+    ),  # slice 0 is the top of the head
 }
 
 
@@ -97,11 +117,16 @@ def load_rgba(ds: Dataset, path: Path):
     vol = load_volume(path, spacing=ds.spacing)
     want = np.dtype(ds.dtype)
     if vol.dims != ds.dims or (vol.data.dtype.kind, vol.data.dtype.itemsize) != (
-            want.kind, want.itemsize):
-        raise ValueError(f"{path}: read as {vol.dims} {vol.data.dtype}, expected {ds.dims} "
-                         f"{want} (shared/data/README.md)")
-    tf = ds.preset or TransferFunction(color=BONSAI_COLOR, opacity=BONSAI_OPACITY, units="data",
-                                       name="bonsai-bench")
+        want.kind,
+        want.itemsize,
+    ):
+        raise ValueError(
+            f"{path}: read as {vol.dims} {vol.data.dtype}, expected {ds.dims} "
+            f"{want} (shared/data/README.md)"
+        )
+    tf = ds.preset or TransferFunction(
+        color=BONSAI_COLOR, opacity=BONSAI_OPACITY, units="data", name="bonsai-bench"
+    )
     name = tf if isinstance(tf, str) else tf.name
     return classify(vol, tf), f"sharecast.classify.classify(load_volume({path.name}), {name!r})"
 
@@ -121,8 +146,9 @@ def view_camera(ds: Dataset, rgba, size: int):
 
     shape, sp, org = rgba.alpha.shape, rgba.spacing, rgba.origin
     if ds.up_axis == "z":
-        return orbit(shape, sp, org, azimuth=ds.azimuth, elevation=ds.elevation, width=size,
-                     height=size)
+        return orbit(
+            shape, sp, org, azimuth=ds.azimuth, elevation=ds.elevation, width=size, height=size
+        )
     axis = ds.up_axis.lstrip("+-")
     i1, i2, iu = {"x": (1, 2, 0), "y": (2, 0, 1), "z": (0, 1, 2)}[axis]
     e1, e2, u = (np.eye(3)[i] for i in (i1, i2, iu))
@@ -135,8 +161,9 @@ def view_camera(ds: Dataset, rgba, size: int):
     dist = float(np.linalg.norm(ext)) / 2.0 / math.sin(math.radians(fov) / 2.0)
     az, el = math.radians(ds.azimuth), math.radians(ds.elevation)
     dvec = math.cos(el) * (math.sin(az) * e1 - math.cos(az) * e2) + math.sin(el) * u
-    return look_at(tuple(centre + dist * dvec), tuple(centre), tuple(u), width=size,
-                   height=size, fov_y=fov)
+    return look_at(
+        tuple(centre + dist * dvec), tuple(centre), tuple(u), width=size, height=size, fov_y=fov
+    )
 
 
 # ----------------------------------------------------------------------------- renderers
@@ -145,8 +172,16 @@ def view_camera(ds: Dataset, rgba, size: int):
 class SharecastRenderer:
     """``render()`` of one pre-classified volume and camera; keeps the last image."""
 
-    def __init__(self, rgba, camera, step: float, *, tau: float | None = None,
-                 skip: bool = True, prepared=None) -> None:
+    def __init__(
+        self,
+        rgba,
+        camera,
+        step: float,
+        *,
+        tau: float | None = None,
+        skip: bool = True,
+        prepared=None,
+    ) -> None:
         from sharecast.render import DEFAULT_TAU, Geometry, PreparedOpacity
 
         self.rgba, self.camera, self.step = rgba, camera, step
@@ -158,8 +193,14 @@ class SharecastRenderer:
     def __call__(self) -> None:
         from sharecast.render import render
 
-        self.last = render(self.rgba, self.camera, step=self.step, tau=self.tau,
-                           skip=self.skip, prepared=self.prepared)
+        self.last = render(
+            self.rgba,
+            self.camera,
+            step=self.step,
+            tau=self.tau,
+            skip=self.skip,
+            prepared=self.prepared,
+        )
 
     def image(self) -> np.ndarray:
         """Visible colour over black: ⌊C⌋, uint8 (H, W, 3), row 0 at the top."""
@@ -174,8 +215,11 @@ class SharecastRenderer:
 def image_difference(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
     """Mean / max absolute difference (0..255) and the share of pixels off by more than 16."""
     d = np.abs(a.astype(np.int16) - b.astype(np.int16))
-    return {"mean_abs_diff": float(d.mean()), "max_abs_diff": float(d.max()),
-            "frac_pixels_over_16": float((d.max(axis=-1) > 16).mean())}
+    return {
+        "mean_abs_diff": float(d.mean()),
+        "max_abs_diff": float(d.max()),
+        "frac_pixels_over_16": float((d.max(axis=-1) > 16).mean()),
+    }
 
 
 def save_side_by_side(path: Path, images: dict[str, np.ndarray]) -> Path:
@@ -222,8 +266,10 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
     # sharecast at its own exact termination threshold (what the secure schemes need), and
     # at VTK's threshold: the like-for-like comparison of the two ray casters
     cands: dict[str, Callable[[], None]] = {
-        "vtk": vt, "sharecast": sc,
-        "sc-tau=vtk": SharecastRenderer(rgba, camera, step, tau=VTK_TAU, prepared=sc.prepared)}
+        "vtk": vt,
+        "sharecast": sc,
+        "sc-tau=vtk": SharecastRenderer(rgba, camera, step, tau=VTK_TAU, prepared=sc.prepared),
+    }
     if args.profile:
         prep = sc.prepared
         cands["sc-noskip"] = SharecastRenderer(rgba, camera, step, skip=False, prepared=prep)
@@ -245,56 +291,85 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         cands["sc-rays-only"] = lambda: generate_rays(camera, prep.geometry)
 
     runs = args.runs or (3 if args.quick else 7)
-    title = (f"{ds.name} {rgba.alpha.shape[::-1]} spacing {tuple(rgba.spacing)}: "
-             f"{size}x{size}, step {step:g}, {args.threads} threads")
+    title = (
+        f"{ds.name} {rgba.alpha.shape[::-1]} spacing {tuple(rgba.spacing)}: "
+        f"{size}x{size}, step {step:g}, {args.threads} threads"
+    )
     print(f"[{ds.name}] volume: {how}")
-    print(f"[{ds.name}] VTK: vtkFixedPointVolumeRayCastMapper, {window_kind()}, "
-          f"dependent 4-component uchar RGBA (pre-classified), shading off")
-    cmp = compare(cands, runs=runs, warmup=max(1, args.warmup),
-                  meta={"dataset": ds.name, "step": step, "size": size})
+    print(
+        f"[{ds.name}] VTK: vtkFixedPointVolumeRayCastMapper, {window_kind()}, "
+        f"dependent 4-component uchar RGBA (pre-classified), shading off"
+    )
+    cmp = compare(
+        cands,
+        runs=runs,
+        warmup=max(1, args.warmup),
+        meta={"dataset": ds.name, "step": step, "size": size},
+    )
     print_table(cmp, title)
     ratio = cmp["sharecast"].ratio
     vtk_drift = image_difference(vtk_setup_image, vt.image())["max_abs_diff"]
     if vtk_drift > 0:
-        print(f"[{ds.name}] WARNING: VTK's timed frames differ from its single-threaded set-up "
-              f"frame (max {vtk_drift:.0f}): its space-leaping volume was rebuilt")
+        print(
+            f"[{ds.name}] WARNING: VTK's timed frames differ from its single-threaded set-up "
+            f"frame (max {vtk_drift:.0f}): its space-leaping volume was rebuilt"
+        )
     diff = image_difference(sc.image(), vt.image())
-    png = save_side_by_side(OUT_DIR / f"render_vs_vtk_{ds.name}.png",
-                            {"sharecast": sc.image(), "vtk": vt.image()})
+    png = save_side_by_side(
+        OUT_DIR / f"render_vs_vtk_{ds.name}.png", {"sharecast": sc.image(), "vtk": vt.image()}
+    )
     same = cmp["sc-tau=vtk"].ratio
-    print(f"[{ds.name}] sharecast {cmp['sharecast'].median * 1e3:.1f} ms/frame, "
-          f"VTK {cmp['vtk'].median * 1e3:.1f} ms/frame, ratio sharecast/VTK {ratio:.3f} "
-          f"({'meets' if ratio <= 1.0 else 'misses'} the target <= 1.0) at sharecast's "
-          f"termination T < {sc.tau:g}; {same:.3f} at VTK's T < {VTK_TAU:.2e} "
-          f"({'meets' if same <= 1.0 else 'misses'})")
-    print(f"[{ds.name}] image check: mean |sharecast - VTK| = {diff['mean_abs_diff']:.2f} "
-          f"(max {diff['max_abs_diff']:.0f}, {100 * diff['frac_pixels_over_16']:.2f}% of pixels "
-          f"off by > 16); images: {png}")
-    return {"comparison": cmp, "ratio_sharecast_vtk": ratio,
-            "ratio_sharecast_vtk_same_termination": same, "image": diff, "volume": how,
-            "vtk_window": window_kind(),
-            "vtk_frame_drift": vtk_drift, "camera": camera.to_dict(), "png": str(png),
-            "threads": args.threads}
+    print(
+        f"[{ds.name}] sharecast {cmp['sharecast'].median * 1e3:.1f} ms/frame, "
+        f"VTK {cmp['vtk'].median * 1e3:.1f} ms/frame, ratio sharecast/VTK {ratio:.3f} "
+        f"({'meets' if ratio <= 1.0 else 'misses'} the target <= 1.0) at sharecast's "
+        f"termination T < {sc.tau:g}; {same:.3f} at VTK's T < {VTK_TAU:.2e} "
+        f"({'meets' if same <= 1.0 else 'misses'})"
+    )
+    print(
+        f"[{ds.name}] image check: mean |sharecast - VTK| = {diff['mean_abs_diff']:.2f} "
+        f"(max {diff['max_abs_diff']:.0f}, {100 * diff['frac_pixels_over_16']:.2f}% of pixels "
+        f"off by > 16); images: {png}"
+    )
+    return {
+        "comparison": cmp,
+        "ratio_sharecast_vtk": ratio,
+        "ratio_sharecast_vtk_same_termination": same,
+        "image": diff,
+        "volume": how,
+        "vtk_window": window_kind(),
+        "vtk_frame_drift": vtk_drift,
+        "camera": camera.to_dict(),
+        "png": str(png),
+        "threads": args.threads,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     p = common_parser(__doc__.splitlines()[0])
     p.add_argument("--datasets", nargs="+", default=list(DATASETS), choices=list(DATASETS))
     p.add_argument("--size", type=int, default=None, help="image width = height (default 512)")
-    p.add_argument("--step", type=float, default=None,
-                   help="world step (default: the smallest spacing)")
+    p.add_argument(
+        "--step", type=float, default=None, help="world step (default: the smallest spacing)"
+    )
     p.add_argument("--threads", type=int, default=2, help="threads for both renderers")
-    p.add_argument("--profile", action="store_true",
-                   help="add sharecast variants (no skipping, VTK's tau, step x2, 1 thread, "
-                        "ray generation only)")
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="add sharecast variants (no skipping, VTK's tau, step x2, 1 thread, "
+        "ray generation only)",
+    )
     args = p.parse_args(argv)
     if args.size is None:
         args.size = 256 if args.quick else 512
     try:
         import vtk  # noqa: F401
     except ImportError as exc:
-        print(f"render_vs_vtk needs VTK ({exc}): install the bench extra, "
-              f"pip install -e '.[bench]' (make bench does)", file=sys.stderr)
+        print(
+            f"render_vs_vtk needs VTK ({exc}): install the bench extra, "
+            f"pip install -e '.[bench]' (make bench does)",
+            file=sys.stderr,
+        )
         return 2
     results = {}
     for name in args.datasets:

@@ -42,7 +42,8 @@ def discover(folder: Path = HERE) -> list[str]:
     """Names of the benchmark modules in ``folder``, sorted."""
     me = Path(__file__).name
     return sorted(
-        p.stem for p in folder.glob("*.py")
+        p.stem
+        for p in folder.glob("*.py")
         if not p.name.startswith("_") and p.name != me and has_main(p)
     )
 
@@ -52,8 +53,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="fast smoke run of every benchmark")
     p.add_argument("--only", nargs="+", metavar="NAME", help="run only these benchmarks")
     p.add_argument("--list", action="store_true", help="list the benchmarks and exit")
-    p.add_argument("--json", type=Path, default=None, metavar="PATH",
-                   help="write all figures to one JSON file")
+    p.add_argument(
+        "--json", type=Path, default=None, metavar="PATH", help="write all figures to one JSON file"
+    )
     p.add_argument("--data", type=Path, default=DEFAULT_DATA, metavar="DIR")
     p.add_argument("--runs", type=int, default=None, help="timed rounds for every benchmark")
     args = p.parse_args(argv)

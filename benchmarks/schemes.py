@@ -127,8 +127,10 @@ def bench_creation(rgba, runs: int, warmup: int):
     print_table(cmp, f"share creation, {rgba.alpha.shape[::-1]} voxels, n = 5")
     for s in SCHEMES:
         full, draw = cmp[f"{NAMES[s]} share_volume"].median, cmp[f"{NAMES[s]} CSPRNG draws only"]
-        print(f"  {NAMES[s]}: {full * 1e3:.0f} ms, of which CSPRNG draws "
-              f"{draw.median * 1e3:.0f} ms ({draw.median / full:.0%})")
+        print(
+            f"  {NAMES[s]}: {full * 1e3:.0f} ms, of which CSPRNG draws "
+            f"{draw.median * 1e3:.0f} ms ({draw.median / full:.0%})"
+        )
     return cmp
 
 
@@ -136,8 +138,9 @@ def bench_render(rgba, shares, cam, prep, tau, runs: int, warmup: int):
     rgb1 = np.ascontiguousarray(rgba.rgb[..., :1])
     cands = {"plain render": lambda: render(rgba, cam, tau=tau, prepared=prep)}
     for s in SCHEMES:
-        cands[f"{NAMES[s]} render_share"] = partial(render_share, shares[s]["sv"], cam,
-                                                    prepared=prep)
+        cands[f"{NAMES[s]} render_share"] = partial(
+            render_share, shares[s]["sv"], cam, prepared=prep
+        )
     cands["probe: composite 3 ch uint8"] = partial(composite, rgba.rgb, prep, cam, tau=tau)
     cands["probe: composite 1 ch uint8"] = partial(composite, rgb1, prep, cam, tau=tau)
     cmp = compare(cands, runs=runs, warmup=warmup)
@@ -146,16 +149,24 @@ def bench_render(rgba, shares, cam, prep, tau, runs: int, warmup: int):
     t3, t1 = p3.median, p1.median
     per_ch = (t3 - t1) / 2
     noise = max(p3.p90 - p3.p10, p1.p90 - p1.p10)
-    print(f"  one colour channel ≈ {per_ch * 1e3:.1f} ms, traversal + opacity ≈ "
-          f"{(t1 - per_ch) * 1e3:.1f} ms of the plain composite's {t3 * 1e3:.1f} ms"
-          + (f" (the channel cost is below the p10–p90 spread, {noise * 1e3:.0f} ms: the "
-             f"traversal dominates)" if abs(t3 - t1) < noise else ""))
+    print(
+        f"  one colour channel ≈ {per_ch * 1e3:.1f} ms, traversal + opacity ≈ "
+        f"{(t1 - per_ch) * 1e3:.1f} ms of the plain composite's {t3 * 1e3:.1f} ms"
+        + (
+            f" (the channel cost is below the p10–p90 spread, {noise * 1e3:.0f} ms: the "
+            f"traversal dominates)"
+            if abs(t3 - t1) < noise
+            else ""
+        )
+    )
     verdict = {}
     for s in SCHEMES:
         r = cmp[f"{NAMES[s]} render_share"].ratio
         verdict[s] = {"ratio": r, "target": RENDER_TARGET[s], "met": r <= RENDER_TARGET[s]}
-        print(f"  {NAMES[s]}: {r:.3f}x plain (target ≤ {RENDER_TARGET[s]}): "
-              f"{'met' if r <= RENDER_TARGET[s] else 'MISSED'}")
+        print(
+            f"  {NAMES[s]}: {r:.3f}x plain (target ≤ {RENDER_TARGET[s]}): "
+            f"{'met' if r <= RENDER_TARGET[s] else 'MISSED'}"
+        )
     return cmp, {"per_channel_s": per_ch, "traversal_s": t1 - per_ch, "targets": verdict}
 
 
@@ -171,10 +182,16 @@ def bench_recover(shares, runs: int, warmup: int):
     for s in SCHEMES:
         k = default_params(s).k
         ms = cmp[f"{NAMES[s]} k={k}"].median * 1e3
-        verdict[s] = {"ms": ms, "paper_ms": PAPER_RECOVER_MS[s], "target_ms": RECOVER_TARGET_MS,
-                      "met": ms <= RECOVER_TARGET_MS}
-        print(f"  {NAMES[s]} from k = {k}: {ms:.1f} ms (paper {PAPER_RECOVER_MS[s]:.0f} ms, "
-              f"target ≤ {RECOVER_TARGET_MS:g}): {'met' if ms <= RECOVER_TARGET_MS else 'MISSED'}")
+        verdict[s] = {
+            "ms": ms,
+            "paper_ms": PAPER_RECOVER_MS[s],
+            "target_ms": RECOVER_TARGET_MS,
+            "met": ms <= RECOVER_TARGET_MS,
+        }
+        print(
+            f"  {NAMES[s]} from k = {k}: {ms:.1f} ms (paper {PAPER_RECOVER_MS[s]:.0f} ms, "
+            f"target ≤ {RECOVER_TARGET_MS:g}): {'met' if ms <= RECOVER_TARGET_MS else 'MISSED'}"
+        )
     return cmp, verdict
 
 
@@ -184,9 +201,10 @@ def _recover_steps(s: str, ims: list) -> dict:
     use = ims[: p.k]
     xs = tuple(im.x for im in use)
     op = use[0].opacity
-    steps = {"recover(k shares), whole": partial(recover, use, verify=False),
-             "check_images + opacity_consensus": lambda: (check_images(use),
-                                                          opacity_consensus(use))}
+    steps = {
+        "recover(k shares), whole": partial(recover, use, verify=False),
+        "check_images + opacity_consensus": lambda: (check_images(use), opacity_consensus(use)),
+    }
     if s == "mpvr":
         yk = np.stack([im.values for im in use])
         value = shamir_reconstruct(yk, xs, p.q)
@@ -196,12 +214,15 @@ def _recover_steps(s: str, ims: list) -> dict:
             y = np.stack([im.values for im in use])
             return (y < 0).any() or (y >= p.q).any()
 
-        steps |= {"stack + range check [0, q)": range_check,
-                  "stack k images": lambda: np.stack([im.values for im in use]),
-                  "shamir_reconstruct": partial(shamir_reconstruct, yk, xs, p.q),
-                  "value > limit, count": lambda: int((value > limit).sum()),
-                  "clip(value // 10^(d+f)) uint8": lambda: np.clip(value // scale, 0, 255
-                                                                   ).astype(np.uint8)}
+        steps |= {
+            "stack + range check [0, q)": range_check,
+            "stack k images": lambda: np.stack([im.values for im in use]),
+            "shamir_reconstruct": partial(shamir_reconstruct, yk, xs, p.q),
+            "value > limit, count": lambda: int((value > limit).sum()),
+            "clip(value // 10^(d+f)) uint8": lambda: np.clip(value // scale, 0, 255).astype(
+                np.uint8
+            ),
+        }
     elif s == "msss":
         yk = np.stack([im.values.astype(np.float64) for im in use])
         value = integer_reconstruct(yk, xs)
@@ -209,20 +230,25 @@ def _recover_steps(s: str, ims: list) -> dict:
         def finite_check():
             return np.isfinite(np.stack([im.values.astype(np.float64) for im in use])).all()
 
-        steps |= {"astype f64 + stack + isfinite": finite_check,
-                  "astype f64 + stack k": lambda: np.stack([im.values.astype(np.float64)
-                                                           for im in use]),
-                  "integer_reconstruct": partial(integer_reconstruct, yk, xs),
-                  "clip(floor) uint8": lambda: np.clip(np.floor(value), 0, 255).astype(np.uint8)}
+        steps |= {
+            "astype f64 + stack + isfinite": finite_check,
+            "astype f64 + stack k": lambda: np.stack([im.values.astype(np.float64) for im in use]),
+            "integer_reconstruct": partial(integer_reconstruct, yk, xs),
+            "clip(floor) uint8": lambda: np.clip(np.floor(value), 0, 255).astype(np.uint8),
+        }
     else:
         yk = np.stack([im.values[..., 0].astype(np.float64) for im in use])
         coef = ramp_reconstruct(yk, xs, p.t)
         sc = 10.0**p.g
-        steps |= {"astype f64 + stack k": lambda: np.stack([im.values[..., 0].astype(np.float64)
-                                                           for im in use]),
-                  "ramp_reconstruct": partial(ramp_reconstruct, yk, xs, p.t),
-                  "clip(floor(moveaxis / 10^g)) uint8": lambda: np.clip(np.floor(
-                      np.moveaxis(coef, 0, -1) / sc), 0, 255).astype(np.uint8)}
+        steps |= {
+            "astype f64 + stack k": lambda: np.stack(
+                [im.values[..., 0].astype(np.float64) for im in use]
+            ),
+            "ramp_reconstruct": partial(ramp_reconstruct, yk, xs, p.t),
+            "clip(floor(moveaxis / 10^g)) uint8": lambda: np.clip(
+                np.floor(np.moveaxis(coef, 0, -1) / sc), 0, 255
+            ).astype(np.uint8),
+        }
     steps["opacity / 255"] = lambda: op / 255.0
     return steps
 
@@ -236,16 +262,17 @@ def _verify_steps(shares) -> dict:
         out[f"{NAMES[s]} recover(all n), whole"] = partial(recover, ims, verify=True)
         if s == "mpvr":
             y = np.stack([im.values for im in ims])
-            out[f"{NAMES[s]} shamir_robust_decode"] = partial(shamir_robust_decode, y, xs, p.k,
-                                                              p.q)
+            out[f"{NAMES[s]} shamir_robust_decode"] = partial(shamir_robust_decode, y, xs, p.k, p.q)
         elif s == "msss":
             y = np.stack([im.values.astype(np.float64) for im in ims])
             out[f"{NAMES[s]} real_consistency_check"] = lambda y=y, xs=xs, p=p: (
-                real_consistency_check(y, xs, p.k, precision=share_precision(y, p.precision)))
+                real_consistency_check(y, xs, p.k, precision=share_precision(y, p.precision))
+            )
         else:
             y = np.stack([im.values[..., 0].astype(np.float64) for im in ims])
             out[f"{NAMES[s]} real_consistency_check"] = partial(
-                real_consistency_check, y, xs, p.k, precision=0.5 + np.abs(y) * 1e-9)
+                real_consistency_check, y, xs, p.k, precision=0.5 + np.abs(y) * 1e-9
+            )
     return out
 
 
@@ -253,8 +280,11 @@ def profile_recover(shares, runs: int, warmup: int) -> dict:
     out = {}
     for s in SCHEMES:
         cmp = compare(_recover_steps(s, shares[s]["images"]), runs=runs, warmup=warmup)
-        print_table(cmp, f"where {NAMES[s]} recovery from k shares spends its time "
-                         f"(ratio = share of the whole call)")
+        print_table(
+            cmp,
+            f"where {NAMES[s]} recovery from k shares spends its time "
+            f"(ratio = share of the whole call)",
+        )
         parts = sum(t.median for t in cmp.timings[1:])
         whole = cmp.anchor.median
         print(f"  sum of the steps {parts * 1e3:.1f} ms, whole call {whole * 1e3:.1f} ms")
@@ -273,7 +303,8 @@ def wire_bits(shares, pixels: int) -> dict:
         row = {"b": p.image_value_bits, "paper_b": PAPER_B[s]}
         for label, m in (("k", p.k), ("n", p.n)):
             nbytes = len(encode_image(ims[0], with_opacity=True)) + sum(
-                len(encode_image(im, with_opacity=False)) for im in ims[1:m])
+                len(encode_image(im, with_opacity=False)) for im in ims[1:m]
+            )
             row[f"bytes_{label}"] = nbytes
             row[f"bpp_{label}"] = 8 * nbytes / pixels
             row[f"formula_{label}"] = m * per + 8
@@ -281,19 +312,24 @@ def wire_bits(shares, pixels: int) -> dict:
         row["overhead_vs_rgba8"] = row["bpp_k"] / 32 - 1
         out[s] = row
         form = "4b + 8" if s == "rss" else "3bk + 8"
-        print(f"  {NAMES[s]}: k = {p.k}: {row['bpp_k']:.2f} bits/pixel measured, {form} = "
-              f"{row['formula_k']} with b = {row['b']}, paper {row['paper_formula_k']} "
-              f"(b = {PAPER_B[s]}); {row['overhead_vs_rgba8']:.1f}x more than RGBA8; "
-              f"all n = {p.n}: {row['bpp_n']:.2f} bits/pixel")
+        print(
+            f"  {NAMES[s]}: k = {p.k}: {row['bpp_k']:.2f} bits/pixel measured, {form} = "
+            f"{row['formula_k']} with b = {row['b']}, paper {row['paper_formula_k']} "
+            f"(b = {PAPER_B[s]}); {row['overhead_vs_rgba8']:.1f}x more than RGBA8; "
+            f"all n = {p.n}: {row['bpp_n']:.2f} bits/pixel"
+        )
     return out
 
 
 def _diff(rgb: np.ndarray, plain) -> dict:
     d = np.abs(rgb.astype(np.int16) - plain.rgb.astype(np.int16)).max(axis=-1)
     covered = plain.alpha > 0
-    return {"max_abs_diff": int(d.max()), "frac_pixels_differ": float((d > 0).mean()),
-            "frac_covered_pixels_differ": float((d[covered] > 0).mean()) if covered.any() else 0.0,
-            "pixels_differ": int((d > 0).sum())}
+    return {
+        "max_abs_diff": int(d.max()),
+        "frac_pixels_differ": float((d > 0).mean()),
+        "frac_covered_pixels_differ": float((d[covered] > 0).mean()) if covered.any() else 0.0,
+        "pixels_differ": int((d > 0).sum()),
+    }
 
 
 def accuracy(shares, plain) -> dict:
@@ -301,11 +337,17 @@ def accuracy(shares, plain) -> dict:
     for s in SCHEMES:
         p, ims = default_params(s), shares[s]["images"]
         rk, rn = recover(ims[: p.k], verify=False), recover(ims, verify=True)
-        out[s] = {"k": _diff(rk.rgb, plain), "n_verified": _diff(rn.rgb, plain),
-                  "verdict_n": rn.summary(), "tampered_n": rn.tampered}
-        print(f"  {NAMES[s]}: from k max |err| {out[s]['k']['max_abs_diff']}, "
-              f"{out[s]['k']['frac_pixels_differ']:.4%} of pixels differ; from all n: "
-              f"max |err| {out[s]['n_verified']['max_abs_diff']}; {rn.summary()}")
+        out[s] = {
+            "k": _diff(rk.rgb, plain),
+            "n_verified": _diff(rn.rgb, plain),
+            "verdict_n": rn.summary(),
+            "tampered_n": rn.tampered,
+        }
+        print(
+            f"  {NAMES[s]}: from k max |err| {out[s]['k']['max_abs_diff']}, "
+            f"{out[s]['k']['frac_pixels_differ']:.4%} of pixels differ; from all n: "
+            f"max |err| {out[s]['n_verified']['max_abs_diff']}; {rn.summary()}"
+        )
     return out
 
 
@@ -319,20 +361,28 @@ def precision_study(shares, plain) -> dict:
             r = recover([ims[i] for i in sub], verify=False)
             subsets["".join(str(ims[i].x) for i in sub)] = _diff(r.rgb, plain)
         rn = recover(ims, verify=True)
-        nbytes = len(encode_image(ims[0])) + sum(len(encode_image(im, with_opacity=False))
-                                                 for im in ims[1:k])
+        nbytes = len(encode_image(ims[0])) + sum(
+            len(encode_image(im, with_opacity=False)) for im in ims[1:k]
+        )
         worst = max(subsets, key=lambda x: subsets[x]["frac_pixels_differ"])
-        out[f"float{bits}"] = {"subsets": subsets, "worst_subset": worst,
-                               "verified_n": rn.summary(), "tampered_n": rn.tampered,
-                               "unresolved_n": rn.unresolved, "wire_bytes_k": nbytes}
+        out[f"float{bits}"] = {
+            "subsets": subsets,
+            "worst_subset": worst,
+            "verified_n": rn.summary(),
+            "tampered_n": rn.tampered,
+            "unresolved_n": rn.unresolved,
+            "wire_bytes_k": nbytes,
+        }
         first = subsets["".join(str(x) for x in range(1, k + 1))]
         w = subsets[worst]
-        print(f"  float{bits}: x = 1..{k}: {first['pixels_differ']} pixels differ "
-              f"({first['frac_pixels_differ']:.4%}; {first['frac_covered_pixels_differ']:.4%} "
-              f"of covered), max |err| {first['max_abs_diff']}; worst subset x = {worst}: "
-              f"{w['pixels_differ']} ({w['frac_pixels_differ']:.4%}; "
-              f"{w['frac_covered_pixels_differ']:.4%} of covered), max |err| "
-              f"{w['max_abs_diff']}; all n: {rn.summary()} k images on the wire: {nbytes} bytes")
+        print(
+            f"  float{bits}: x = 1..{k}: {first['pixels_differ']} pixels differ "
+            f"({first['frac_pixels_differ']:.4%}; {first['frac_covered_pixels_differ']:.4%} "
+            f"of covered), max |err| {first['max_abs_diff']}; worst subset x = {worst}: "
+            f"{w['pixels_differ']} ({w['frac_pixels_differ']:.4%}; "
+            f"{w['frac_covered_pixels_differ']:.4%} of covered), max |err| "
+            f"{w['max_abs_diff']}; all n: {rn.summary()} k images on the wire: {nbytes} bytes"
+        )
     return out
 
 
@@ -369,36 +419,53 @@ def bench_memory(rgba, shares, cam) -> dict:
     tiny_rgba = _corner(rgba)
     out = {}
     for s in SCHEMES:
-        mem, made = peak_rss_child(_child_share, rgba, s, return_result=True,
-                                   setup=partial(_child_share, tiny_rgba, s))
-        out[f"create_{s}"] = {"peak": mem.peak, "baseline": mem.baseline, "output_bytes": made,
-                              "peak_over_output": mem.peak / made, "method": mem.method}
-        print(f"  {NAMES[s]} share_volume: peak +{_mib(mem.peak)} for {_mib(made)} of share "
-              f"values ({mem.peak / made:.2f}x the output; working memory "
-              f"{_mib(mem.peak - made)})")
+        mem, made = peak_rss_child(
+            _child_share, rgba, s, return_result=True, setup=partial(_child_share, tiny_rgba, s)
+        )
+        out[f"create_{s}"] = {
+            "peak": mem.peak,
+            "baseline": mem.baseline,
+            "output_bytes": made,
+            "peak_over_output": mem.peak / made,
+            "method": mem.method,
+        }
+        print(
+            f"  {NAMES[s]} share_volume: peak +{_mib(mem.peak)} for {_mib(made)} of share "
+            f"values ({mem.peak / made:.2f}x the output; working memory "
+            f"{_mib(mem.peak - made)})"
+        )
     sv = shares["mpvr"]["sv"]
     tiny = share_volume(tiny_rgba, default_params("mpvr"))[0]
     small = orbit(tiny.shape, tiny.spacing, tiny.origin, width=32, height=32)
     buf, tiny_buf = encode_volume(sv), encode_volume(tiny)
     mem, _ = peak_rss_child(_child_render, sv, cam, setup=partial(_child_render, tiny, small))
-    warm, _ = peak_rss_child(_child_decode_render, buf, cam,
-                             setup=partial(_child_decode_render, tiny_buf, small))
+    warm, _ = peak_rss_child(
+        _child_decode_render, buf, cam, setup=partial(_child_decode_render, tiny_buf, small)
+    )
     cold, _ = peak_rss_child(_child_decode_render, buf, cam)
     size = sv.nbytes
     r = out["render_mpvr"] = {
-        "share_volume_bytes": size, "wire_bytes": len(buf), "in_memory_peak": mem.peak,
+        "share_volume_bytes": size,
+        "wire_bytes": len(buf),
+        "in_memory_peak": mem.peak,
         "in_memory_total_over_size": (size + mem.peak) / size,
-        "decode_render_peak": warm.peak, "decode_render_over_size": warm.peak / size,
-        "decode_render_cold_peak": cold.peak, "decode_render_cold_over_size": cold.peak / size,
-        "target": MEMORY_TARGET, "method": mem.method}
+        "decode_render_peak": warm.peak,
+        "decode_render_over_size": warm.peak / size,
+        "decode_render_cold_peak": cold.peak,
+        "decode_render_cold_over_size": cold.peak / size,
+        "target": MEMORY_TARGET,
+        "method": mem.method,
+    }
     ok = r["decode_render_over_size"] <= MEMORY_TARGET
-    print(f"  SR-MPVR share volume {_mib(size)} in memory, {_mib(len(buf))} on the wire\n"
-          f"  render_share, volume already in memory: +{_mib(mem.peak)} → volume + rendering = "
-          f"{r['in_memory_total_over_size']:.2f}x the volume\n"
-          f"  decode_volume + render_share from the wire bytes: +{_mib(warm.peak)} = "
-          f"{r['decode_render_over_size']:.2f}x the volume (target ≤ {MEMORY_TARGET:g}x): "
-          f"{'met' if ok else 'MISSED'}; cold (kernels not yet loaded): +{_mib(cold.peak)} = "
-          f"{r['decode_render_cold_over_size']:.2f}x")
+    print(
+        f"  SR-MPVR share volume {_mib(size)} in memory, {_mib(len(buf))} on the wire\n"
+        f"  render_share, volume already in memory: +{_mib(mem.peak)} → volume + rendering = "
+        f"{r['in_memory_total_over_size']:.2f}x the volume\n"
+        f"  decode_volume + render_share from the wire bytes: +{_mib(warm.peak)} = "
+        f"{r['decode_render_over_size']:.2f}x the volume (target ≤ {MEMORY_TARGET:g}x): "
+        f"{'met' if ok else 'MISSED'}; cold (kernels not yet loaded): +{_mib(cold.peak)} = "
+        f"{r['decode_render_cold_over_size']:.2f}x"
+    )
     return out
 
 
@@ -409,17 +476,30 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-memory", action="store_true", help="skip the child-process peaks")
     args = p.parse_args(argv)
     size = 128 if args.quick else args.size
-    runs = {"create": 2, "render": 3, "recover": 3} if args.quick else {
-        "create": 5, "render": 15, "recover": 15}
+    runs = (
+        {"create": 2, "render": 3, "recover": 3}
+        if args.quick
+        else {"create": 5, "render": 15, "recover": 15}
+    )
     if args.runs is not None:
         runs = dict.fromkeys(runs, args.runs)
     load0 = os.getloadavg()
     t_start = time.perf_counter()
     rgba, how, up = load_rgba(args)
-    print(f"volume: {how}; {rgba.alpha.shape[::-1]} voxels, "
-          f"{(rgba.alpha > 0).mean():.1%} with opacity > 0; load average {load0}")
-    cam = orbit(rgba.alpha.shape, rgba.spacing, rgba.origin, azimuth=30.0, elevation=15.0,
-                width=size, height=size, up=up)
+    print(
+        f"volume: {how}; {rgba.alpha.shape[::-1]} voxels, "
+        f"{(rgba.alpha > 0).mean():.1%} with opacity > 0; load average {load0}"
+    )
+    cam = orbit(
+        rgba.alpha.shape,
+        rgba.spacing,
+        rgba.origin,
+        azimuth=30.0,
+        elevation=15.0,
+        width=size,
+        height=size,
+        up=up,
+    )
     prep = PreparedOpacity.build(rgba.alpha, Geometry.of(rgba))
     tau = default_params("mpvr").tau
     plain = render(rgba, cam, tau=tau, prepared=prep)
@@ -432,11 +512,13 @@ def main(argv: list[str] | None = None) -> int:
         if s == "msss":
             for bits in (32, 64):
                 pb = default_params("msss", precision=bits)
-                shares[s][f"images{bits}"] = [render_share(replace(sv, params=pb), cam,
-                                                           prepared=prep) for sv in svs]
+                shares[s][f"images{bits}"] = [
+                    render_share(replace(sv, params=pb), cam, prepared=prep) for sv in svs
+                ]
         del svs
-    rendering, render_notes = bench_render(rgba, shares, cam, prep, tau, runs["render"],
-                                           args.warmup)
+    rendering, render_notes = bench_render(
+        rgba, shares, cam, prep, tau, runs["render"], args.warmup
+    )
     recovery, recover_verdict = bench_recover(shares, runs["recover"], args.warmup)
     profile = profile_recover(shares, runs["recover"], args.warmup)
     print("bits per pixel the client receives (encoded share images, opacity once):")
@@ -450,20 +532,33 @@ def main(argv: list[str] | None = None) -> int:
         print("peak memory (each in a fresh child process):")
         memory = bench_memory(rgba, shares, cam)
     load1 = os.getloadavg()
-    print(f"done in {time.perf_counter() - t_start:.0f} s; load average {load0} → {load1} "
-          f"on {os.cpu_count()} CPUs (shared machine: other processes compete for the cores)")
+    print(
+        f"done in {time.perf_counter() - t_start:.0f} s; load average {load0} → {load1} "
+        f"on {os.cpu_count()} CPUs (shared machine: other processes compete for the cores)"
+    )
     if args.json:
         payload = {
-            "volume": how, "shape_zyx": list(rgba.alpha.shape), "image": [size, size],
+            "volume": how,
+            "shape_zyx": list(rgba.alpha.shape),
+            "image": [size, size],
             "params": {s: default_params(s).describe() for s in SCHEMES},
-            "load_avg_start": load0, "load_avg_end": load1,
-            "creation": creation, "rendering": rendering, "render_notes": render_notes,
-            "recovery": recovery, "recovery_targets": recover_verdict,
-            "recovery_profile": profile, "bits_per_pixel": bits, "accuracy": acc,
-            "msss_precision": prec, "memory": memory,
+            "load_avg_start": load0,
+            "load_avg_end": load1,
+            "creation": creation,
+            "rendering": rendering,
+            "render_notes": render_notes,
+            "recovery": recovery,
+            "recovery_targets": recover_verdict,
+            "recovery_profile": profile,
+            "bits_per_pixel": bits,
+            "accuracy": acc,
+            "msss_precision": prec,
+            "memory": memory,
             "pixels_covered": float((plain.alpha > 0).mean()),
-            "notes": {"recover_paper_machine": "Core 2 Quad (paper 7.2.1)",
-                      "memory_kernel_load": "peaks include loading numba kernels once"},
+            "notes": {
+                "recover_paper_machine": "Core 2 Quad (paper 7.2.1)",
+                "memory_kernel_load": "peaks include loading numba kernels once",
+            },
         }
         print(f"figures written to {dump_json(args.json, payload)}")
     return 0

@@ -65,8 +65,10 @@ def test_alternation_order_warmup_then_rounds():
 def test_warmup_calls_are_not_timed():
     clock, log = FakeClock(), []
     # the warm-up call takes 50 s (a numba compilation, say); it must not show anywhere
-    cands = {"A": fake("A", [50.0, 1.0, 1.0, 1.0], clock, log),
-             "B": fake("B", [70.0, 2.0, 2.0, 2.0], clock, log)}
+    cands = {
+        "A": fake("A", [50.0, 1.0, 1.0, 1.0], clock, log),
+        "B": fake("B", [70.0, 2.0, 2.0, 2.0], clock, log),
+    }
     cmp = H.compare(cands, runs=3, warmup=1, clock=clock)
     assert cmp["A"].times == (1.0, 1.0, 1.0)
     assert cmp["B"].times == (2.0, 2.0, 2.0)
@@ -74,10 +76,18 @@ def test_warmup_calls_are_not_timed():
 
 def test_median_spread_and_ratio_by_hand():
     clock, log = FakeClock(), []
-    a = [0.30, 0.10, 0.20, 0.50, 0.40]          # sorted 0.1 .. 0.5, median 0.3
-    b = [0.90, 0.60, 0.75, 0.30, 1.20, ]        # sorted 0.3 0.6 0.75 0.9 1.2, median 0.75
-    cands = {"anchor": fake("anchor", [9.0] + a, clock, log),
-             "cand": fake("cand", [9.0] + b, clock, log)}
+    a = [0.30, 0.10, 0.20, 0.50, 0.40]  # sorted 0.1 .. 0.5, median 0.3
+    b = [
+        0.90,
+        0.60,
+        0.75,
+        0.30,
+        1.20,
+    ]  # sorted 0.3 0.6 0.75 0.9 1.2, median 0.75
+    cands = {
+        "anchor": fake("anchor", [9.0] + a, clock, log),
+        "cand": fake("cand", [9.0] + b, clock, log),
+    }
     cmp = H.compare(cands, runs=5, warmup=1, clock=clock)
     an, ca = cmp.anchor, cmp["cand"]
     assert an.name == "anchor" and an.ratio == 1.0
@@ -108,10 +118,15 @@ def test_quantile_matches_numpy_linear():
     assert H.quantile([5.0], 0.9) == 5.0
 
 
-@pytest.mark.parametrize("kw, err", [
-    ({"runs": 0}, ValueError), ({"runs": 2.5}, ValueError), ({"runs": True}, ValueError),
-    ({"warmup": -1}, ValueError),
-])
+@pytest.mark.parametrize(
+    "kw, err",
+    [
+        ({"runs": 0}, ValueError),
+        ({"runs": 2.5}, ValueError),
+        ({"runs": True}, ValueError),
+        ({"warmup": -1}, ValueError),
+    ],
+)
 def test_bad_arguments(kw, err):
     with pytest.raises(err):
         H.compare({"A": lambda: None}, **kw)
@@ -132,8 +147,10 @@ def test_real_clock_smoke():
 
 def _two_candidate_comparison():
     clock, log = FakeClock(), []
-    cands = {"vtk": fake("vtk", [0.2, 0.2, 0.3], clock, log),
-             "sharecast": fake("sharecast", [0.1, 0.1, 0.15], clock, log)}
+    cands = {
+        "vtk": fake("vtk", [0.2, 0.2, 0.3], clock, log),
+        "sharecast": fake("sharecast", [0.1, 0.1, 0.15], clock, log),
+    }
     return H.compare(cands, runs=3, warmup=0, clock=clock, meta={"dataset": "x"})
 
 

@@ -26,8 +26,16 @@ from sharecast.volume import Volume
 
 def test_required_presets_are_listed():
     names = list_presets()
-    for n in ["ct-bone", "ct-soft-tissue", "ct-skin", "mr-default", "ct-muscle", "ct-cardiac",
-              "ct-aaa", "colour-coded"]:
+    for n in [
+        "ct-bone",
+        "ct-soft-tissue",
+        "ct-skin",
+        "mr-default",
+        "ct-muscle",
+        "ct-cardiac",
+        "ct-aaa",
+        "colour-coded",
+    ]:
         assert n in names
     assert get_preset("lesion", lesion_range=(1, 2)).name == "colour-coded"
     assert get_preset("CT-Bone") == get_preset("ct-bone") == get_preset("ct_bone")
@@ -84,6 +92,7 @@ def test_ct_skin_is_transparent_in_air_and_opaque_in_tissue():
 
 # ---- mapping onto the data ------------------------------------------------------------
 
+
 def _vol(data, **meta) -> Volume:
     return Volume(np.asarray(data), meta=meta)
 
@@ -132,8 +141,7 @@ def test_preset_adapts_to_uint8_data():
     hu_bone, mapped = get_preset("ct-bone"), get_preset("ct-bone", vol)
     assert mapped.units == "data" and "linear" in mapped.description
     hu = np.array([-3024.0, -500.0, -16.4458, 300.0, 641.385, 2000.0])
-    np.testing.assert_allclose(mapped.scalar_opacity(m(hu)), hu_bone.scalar_opacity(hu),
-                               atol=1e-12)
+    np.testing.assert_allclose(mapped.scalar_opacity(m(hu)), hu_bone.scalar_opacity(hu), atol=1e-12)
     np.testing.assert_allclose(mapped.rgb(m(hu)), hu_bone.rgb(hu), atol=1e-12)
     # e.g. the bone ramp's top (641.385 HU) lands at 0.255 + 1641.385 · 254.49 / 4000
     assert m(641.385) == pytest.approx(0.255 + (641.385 + 1000) * (254.745 - 0.255) / 4000)
@@ -143,11 +151,13 @@ def test_preset_on_unsigned_12_bit_ct_uses_the_offset():
     vol = _vol(np.array([0, 1000, 1665, 3272], np.uint16).reshape(1, 2, 2))
     bone = get_preset("ct-bone", vol)
     assert bone.scalar_opacity(641.385 + 1024) == pytest.approx(0.715686)
-    assert get_preset("ct-bone", vol, mapping="identity").scalar_opacity(641.385) == \
-        pytest.approx(0.715686)
+    assert get_preset("ct-bone", vol, mapping="identity").scalar_opacity(641.385) == pytest.approx(
+        0.715686
+    )
 
 
 # ---- colour-coded ---------------------------------------------------------------------
+
 
 def test_colour_coded_paints_the_lesion_range_from_meta():
     data = np.array([-1000, 40, 30, 10, 150, 1100], np.int16).reshape(1, 2, 3)
@@ -204,6 +214,7 @@ def test_shepp_logan_phantom_lesion():
 
 
 # ---- real data (skipped when ../shared/data is absent) --------------------------------
+
 
 def test_real_uint8_and_12_bit_data_choose_their_mapping():
     bucky = np.fromfile(data_file("bucky", "bucky_32x32x32_uint8.raw"), np.uint8)

@@ -125,8 +125,13 @@ def test_against_slow_reference_on_a_random_volume():
 
 
 def test_output_types_geometry_and_source():
-    vol = Volume(np.arange(60, dtype=np.uint8).reshape(3, 4, 5), spacing=(0.5, 0.7, 2.0),
-                 origin=(1.0, -2.0, 3.0), source="tiny", meta={"patient": "secret"})
+    vol = Volume(
+        np.arange(60, dtype=np.uint8).reshape(3, 4, 5),
+        spacing=(0.5, 0.7, 2.0),
+        origin=(1.0, -2.0, 3.0),
+        source="tiny",
+        meta={"patient": "secret"},
+    )
     out = classify(vol, "ct-bone")
     assert isinstance(out, RGBAVolume)
     assert out.rgb.dtype == np.uint8 and out.rgb.shape == (3, 4, 5, 3)
@@ -143,13 +148,16 @@ def test_integer_lookup_tables_equal_the_float_path_and_slabs_do_not_matter():
     data = rng.integers(-1000, 1500, size=(9, 7, 8)).astype(np.int16)
     meta = {"units": "HU", "lesion_range": (140, 160)}
     ints = classify(Volume(data, spacing=(1, 2, 0.5), meta=meta), "colour-coded")
-    flts = classify(Volume(data.astype(np.float64), spacing=(1, 2, 0.5), meta=meta),
-                    "colour-coded")
+    flts = classify(Volume(data.astype(np.float64), spacing=(1, 2, 0.5), meta=meta), "colour-coded")
     np.testing.assert_array_equal(ints.rgb, flts.rgb)
     np.testing.assert_array_equal(ints.alpha, flts.alpha)
     seen: list[float] = []
-    slabs = classify(Volume(data, spacing=(1, 2, 0.5), meta=meta), "colour-coded",
-                     slab_voxels=1, progress=seen.append)
+    slabs = classify(
+        Volume(data, spacing=(1, 2, 0.5), meta=meta),
+        "colour-coded",
+        slab_voxels=1,
+        progress=seen.append,
+    )
     np.testing.assert_array_equal(slabs.rgb, ints.rgb)
     np.testing.assert_array_equal(slabs.alpha, ints.alpha)
     assert seen == [(k + 1) / 9 for k in range(9)]

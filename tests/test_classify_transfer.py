@@ -43,8 +43,9 @@ def test_single_point_is_constant():
 
 def test_gradient_modulated_opacity():
     # opacity 0.8 everywhere; G(|g|) = clamp(|g| / 10, 0, 1)
-    tf = TransferFunction(color=((0, 1, 1, 1),), opacity=((0, 0.8),),
-                          gradient_opacity=((0, 0.0), (10, 1.0)))
+    tf = TransferFunction(
+        color=((0, 1, 1, 1),), opacity=((0, 0.8),), gradient_opacity=((0, 0.0), (10, 1.0))
+    )
     np.testing.assert_allclose(tf.alpha([0, 0, 0, 0], [0, 5, 10, 20]), [0.0, 0.4, 0.8, 0.8])
     with pytest.raises(TransferFunctionError, match="grad_mag"):
         tf.alpha([0])
@@ -57,9 +58,12 @@ def test_gradient_weight_blends_modulation_in_and_out_by_value():
     # w(v): 1 at v <= 0, 0 at v >= 10, so at v = 5, w = 0.5.
     # A = a·(1 − w + w·G); with a = 0.8 and |g| = 5 → G = 0.5:
     #   v = 0 → 0.8·0.5 = 0.4;  v = 5 → 0.8·(0.5 + 0.25) = 0.6;  v = 10 → 0.8.
-    tf = TransferFunction(color=((0, 1, 1, 1),), opacity=((0, 0.8),),
-                          gradient_opacity=((0, 0.0), (10, 1.0)),
-                          gradient_weight=((0, 1.0), (10, 0.0)))
+    tf = TransferFunction(
+        color=((0, 1, 1, 1),),
+        opacity=((0, 0.8),),
+        gradient_opacity=((0, 0.0), (10, 1.0)),
+        gradient_weight=((0, 1.0), (10, 0.0)),
+    )
     np.testing.assert_allclose(tf.alpha([0, 5, 10], [5, 5, 5]), [0.4, 0.6, 0.8])
 
 
@@ -99,8 +103,13 @@ def test_with_range_paints_inside_and_keeps_outside():
 
 
 def test_json_round_trip(tmp_path):
-    tf = _tf(gradient_opacity=((0, 0.0), (7.5, 1.0)), gradient_weight=((0, 1.0), (3, 0.0)),
-             name="mine", units="HU", description="test")
+    tf = _tf(
+        gradient_opacity=((0, 0.0), (7.5, 1.0)),
+        gradient_weight=((0, 1.0), (3, 0.0)),
+        name="mine",
+        units="HU",
+        description="test",
+    )
     back = TransferFunction.from_json(tf.to_json())
     assert back == tf and back.description == "test"
     path = tmp_path / "tf.json"
@@ -114,8 +123,9 @@ def test_json_round_trip(tmp_path):
 
 
 def test_json_rgb_scale_255_and_defaults():
-    text = json.dumps({"color": [[0, 255, 0, 51], [100, 0, 255, 0]], "opacity": [[0, 0.5]],
-                       "rgb_scale": 255})
+    text = json.dumps(
+        {"color": [[0, 255, 0, 51], [100, 0, 255, 0]], "opacity": [[0, 0.5]], "rgb_scale": 255}
+    )
     tf = TransferFunction.from_json(text)
     assert tf.color[0] == (0.0, 1.0, 0.0, 0.2)
     assert tf.units == "data" and tf.name == "custom" and tf.gradient_opacity is None

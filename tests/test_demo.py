@@ -17,8 +17,11 @@ def test_demo_small(tmp_path, capsys):
     assert "SR-MPVR" in text and "SR-RSS" in text
     assert "datacenter 2 is stopped" in text
     # the tampering datacenter is named by SR-MPVR and SR-MSSS, detected by SR-RSS
-    lines = [ln for ln in text.splitlines() if ln.startswith(("SR-MPVR  named", "SR-MSSS  named",
-                                                                 "SR-RSS   named"))]
+    lines = [
+        ln
+        for ln in text.splitlines()
+        if ln.startswith(("SR-MPVR  named", "SR-MSSS  named", "SR-RSS   named"))
+    ]
     assert len(lines) == 3
     assert "named [4]" in lines[0] and "named [4]" in lines[1]
     assert "TAMPERING DETECTED" in lines[2]

@@ -82,15 +82,30 @@ def test_missing_data_falls_back_to_the_phantom(tmp_path):
 
 def test_report_and_every_figure_written(report):
     out, res, md = report
-    for heading in ("## Headline", "## 1. Data sets", "## 2. Pictures", "## 3. Tampering",
-                    "## 4. Quality against overhead", "## 5. Cost", "## 6. Security",
-                    "## 7. Table 2, measured"):
+    for heading in (
+        "## Headline",
+        "## 1. Data sets",
+        "## 2. Pictures",
+        "## 3. Tampering",
+        "## 4. Quality against overhead",
+        "## 5. Cost",
+        "## 6. Security",
+        "## 7. Table 2, measured",
+    ):
         assert heading in md, heading
     linked = set(re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", md))
     written = {p.name for p in out.glob("*.png")}
-    expected = {"fig2a_head_schemes.png", "fig2b_mpvr_datasets.png", "fig2c_head_views.png",
-                "fig3_tamper_mpvr.png", "fig3_tamper_msss.png", "fig3_tamper_rss.png",
-                "fig4_quality_overhead.png", "fig5_cost.png", "fig6_security.png"}
+    expected = {
+        "fig2a_head_schemes.png",
+        "fig2b_mpvr_datasets.png",
+        "fig2c_head_views.png",
+        "fig3_tamper_mpvr.png",
+        "fig3_tamper_msss.png",
+        "fig3_tamper_rss.png",
+        "fig4_quality_overhead.png",
+        "fig5_cost.png",
+        "fig6_security.png",
+    }
     assert expected <= written and linked == written
     for name in written:
         with Image.open(out / name) as im:
@@ -170,8 +185,10 @@ def test_measured_bytes_are_the_wire_encoding():
     cam = orbit(g.shape, g.spacing, g.origin, width=24, height=20)
     imgs = [render_share(sv, cam) for sv in share_volume(rgba, default_params("mpvr"))]
     f = measure_frame(imgs[:3])
-    want = [len(encode_image(imgs[0])), *(len(encode_image(im, with_opacity=False))
-                                          for im in imgs[1:3])]
+    want = [
+        len(encode_image(imgs[0])),
+        *(len(encode_image(im, with_opacity=False)) for im in imgs[1:3]),
+    ]
     assert list(f.image_bytes) == want and f.pixels == 480
 
 
@@ -248,8 +265,7 @@ def test_single_dataset_without_vtk_says_so(tmp_path, monkeypatch):
     monkeypatch.setattr(cost_mod, "vtk_version", lambda: None)
     monkeypatch.setattr(run_mod, "vtk_version", lambda: None)
     buf = io.StringIO()
-    cfg = EvalConfig.tiny(datasets=("cthead",), data_dir=tmp_path / "absent",
-                          force_phantom=False)
+    cfg = EvalConfig.tiny(datasets=("cthead",), data_dir=tmp_path / "absent", force_phantom=False)
     path = evaluate(tmp_path / "rep", cfg, progress=True, console=Console(file=buf, width=120))
     md = path.read_text()
     assert "VTK not installed" in md and "data file not found" in md

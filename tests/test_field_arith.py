@@ -86,7 +86,8 @@ def test_wide_path_every_bit_length(bits: int) -> None:
         if q >= MAX_MODULUS:
             q = MAX_MODULUS - 1
         for a, b in [(q - 1, q - 1), (q - 1, 1), (0, q - 1)] + [
-                (rnd.randrange(q), rnd.randrange(q)) for _ in range(200)]:
+            (rnd.randrange(q), rnd.randrange(q)) for _ in range(200)
+        ]:
             assert _mulmod_wide(a, b, q) == a * b % q
 
 

@@ -32,7 +32,7 @@ def sieve(n: int) -> np.ndarray:
     is_p[:2] = False
     for p in range(2, math.isqrt(n) + 1):
         if is_p[p]:
-            is_p[p * p::p] = False
+            is_p[p * p :: p] = False
     return is_p
 
 
@@ -55,8 +55,9 @@ def test_is_prime_matches_sieve_below_100000() -> None:
     np.testing.assert_array_equal(got, ref)
 
 
-@pytest.mark.parametrize("n", [2**31 - 1, 2**61 - 1, 2**62 - 57, 2_560_000_000_013,
-                               18446744073709551557])  # last: 2^64 - 59
+@pytest.mark.parametrize(
+    "n", [2**31 - 1, 2**61 - 1, 2**62 - 57, 2_560_000_000_013, 18446744073709551557]
+)  # last: 2^64 - 59
 def test_known_primes(n: int) -> None:
     assert is_prime(n)
 
@@ -67,14 +68,17 @@ def test_is_prime_matches_trial_division_near_default_q(start: int) -> None:
         assert is_prime(n) == trial_division_is_prime(n), n
 
 
-@pytest.mark.parametrize("n,factors", [
-    (257_000_000_011, (31, 1423, 5825947)),  # the paper's Appendix A "prime" (errata)
-    (561, (3, 11, 17)),  # Carmichael
-    (3_215_031_751, (151, 751, 28351)),  # strong pseudoprime to bases 2, 3, 5, 7
-    (3_825_123_056_546_413_051, (149491, 747451, 34233211)),  # spsp to bases 2..23
-    ((2**31 - 1) ** 2, (2**31 - 1, 2**31 - 1)),
-    ((2**61 - 1) * 3, (3, 2**61 - 1)),
-])
+@pytest.mark.parametrize(
+    "n,factors",
+    [
+        (257_000_000_011, (31, 1423, 5825947)),  # the paper's Appendix A "prime" (errata)
+        (561, (3, 11, 17)),  # Carmichael
+        (3_215_031_751, (151, 751, 28351)),  # strong pseudoprime to bases 2, 3, 5, 7
+        (3_825_123_056_546_413_051, (149491, 747451, 34233211)),  # spsp to bases 2..23
+        ((2**31 - 1) ** 2, (2**31 - 1, 2**31 - 1)),
+        ((2**61 - 1) * 3, (3, 2**61 - 1)),
+    ],
+)
 def test_known_composites(n: int, factors: tuple[int, ...]) -> None:
     assert math.prod(factors) == n
     assert not is_prime(n)
@@ -117,9 +121,14 @@ def test_theorem1_holds_by_eq15() -> None:
 def test_max_samples_eq15_is_the_largest() -> None:
     for d, f in [(4, 6), (4, 5), (5, 7), (6, 3), (4, 3)]:
         c = max_samples_eq15(d, f)
+
         def exact(c: int, d: int = d, f: int = f) -> Fraction:
-            return (Fraction(510 * c, 10 ** (f + d)) + Fraction(255 * c, 2 * 10**f)
-                    + Fraction(1020, 10**d))
+            return (
+                Fraction(510 * c, 10 ** (f + d))
+                + Fraction(255 * c, 2 * 10**f)
+                + Fraction(1020, 10**d)
+            )
+
         assert exact(c) < 1 <= exact(c + 1), (d, f, c)
     assert max_samples_eq15(4, 6) == 7040
     assert max_samples_eq15(3, 6) == -1  # 1020·10^-3 > 1: no ray is admissible

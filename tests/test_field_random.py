@@ -44,6 +44,7 @@ def fake_source(prefix: bytes):
         out = prefix[:n] + bytes(max(0, n - len(prefix)))
         source.calls.append(n)
         return out
+
     source.calls = []
     return source
 
@@ -62,8 +63,9 @@ def test_rejection_on_known_bytes() -> None:
     np.testing.assert_array_equal(uniform_below(2, 1000, random_bytes=src), [999, 234])
 
 
-@pytest.mark.parametrize("m", [2, 3, 255, 256, 257, 1000, 2**31 - 1, 2**40, choose_q(),
-                               2**62 - 57, 2**63])
+@pytest.mark.parametrize(
+    "m", [2, 3, 255, 256, 257, 1000, 2**31 - 1, 2**40, choose_q(), 2**62 - 57, 2**63]
+)
 def test_sampling_plan_is_exact(m: int) -> None:
     w, limit = sampling_plan(m)
     span = 1 << (8 * w)

@@ -31,8 +31,13 @@ from sharecast.schemes import default_params, render_share, share_volume
 from sharecast.schemes.files import encode_volume
 from sharecast.volume import shepp_logan_phantom
 
-LIMITS = Limits(max_upload_bytes=2 << 20, max_image=400, max_samples=4000,
-                max_pending_renders=2, queue_wait_s=20.0)
+LIMITS = Limits(
+    max_upload_bytes=2 << 20,
+    max_image=400,
+    max_samples=4000,
+    max_pending_renders=2,
+    queue_wait_s=20.0,
+)
 
 
 class ThreadServer:
@@ -42,11 +47,13 @@ class ThreadServer:
         self.dc = Datacenter(store, limits=limits, fsync=False)
         self.sock = bind_socket("127.0.0.1", 0)
         self.url = f"http://127.0.0.1:{self.sock.getsockname()[1]}"
-        cfg = uvicorn.Config(create_app(self.dc, tokens), log_level="warning",
-                             timeout_graceful_shutdown=2)
+        cfg = uvicorn.Config(
+            create_app(self.dc, tokens), log_level="warning", timeout_graceful_shutdown=2
+        )
         self.server = uvicorn.Server(cfg)
-        self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [self.sock]},
-                                       daemon=True)
+        self.thread = threading.Thread(
+            target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True
+        )
         self.thread.start()
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
@@ -84,8 +91,12 @@ def shares(rgba):
 def server(tmp_path_factory, tokens, shares):
     s = ThreadServer(tmp_path_factory.mktemp("dc"), tokens)
     try:
-        r = httpx.put(f"{s.url}/v1/volumes/ph", content=encode_volume(shares[1]),
-                      headers={"Authorization": f"Bearer {tokens.owner}"}, timeout=30)
+        r = httpx.put(
+            f"{s.url}/v1/volumes/ph",
+            content=encode_volume(shares[1]),
+            headers={"Authorization": f"Bearer {tokens.owner}"},
+            timeout=30,
+        )
         assert r.status_code == 201, r.text
         yield s
     finally:
@@ -93,8 +104,16 @@ def server(tmp_path_factory, tokens, shares):
 
 
 def _cam(rgba, size=32, **kw):
-    return orbit(rgba.alpha.shape, rgba.spacing, rgba.origin, azimuth=30, elevation=15,
-                 width=size, height=size, **kw)
+    return orbit(
+        rgba.alpha.shape,
+        rgba.spacing,
+        rgba.origin,
+        azimuth=30,
+        elevation=15,
+        width=size,
+        height=size,
+        **kw,
+    )
 
 
 def _auth(tok):
@@ -112,8 +131,12 @@ def test_health_needs_no_token(server):
 
 def test_render_answers_the_wire_share_image(server, tokens, rgba, shares):
     nonce = "0123456789abcdef"
-    r = httpx.post(f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client),
-                   json=_render_body(rgba, view_id="v1", nonce=nonce), timeout=30)
+    r = httpx.post(
+        f"{server.url}/v1/volumes/ph/render",
+        headers=_auth(tokens.client),
+        json=_render_body(rgba, view_id="v1", nonce=nonce),
+        timeout=30,
+    )
     assert r.status_code == 200 and r.headers["content-type"] == MEDIA_TYPE
     assert float(r.headers["x-render-ms"]) >= 0
     im, h = decode_image(r.content)
@@ -121,22 +144,34 @@ def test_render_answers_the_wire_share_image(server, tokens, rgba, shares):
     ref = render_share(shares[1], _cam(rgba), view_id="v1")
     np.testing.assert_array_equal(im.values, ref.values)
     np.testing.assert_array_equal(im.opacity, ref.opacity)
-    r = httpx.post(f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client),
-                   json=_render_body(rgba, opacity=False), timeout=30)
+    r = httpx.post(
+        f"{server.url}/v1/volumes/ph/render",
+        headers=_auth(tokens.client),
+        json=_render_body(rgba, opacity=False),
+        timeout=30,
+    )
     assert decode_image(r.content)[0].opacity is None
 
 
-ENDPOINTS = [("GET", "/v1/volumes", "owner"), ("GET", "/v1/volumes/ph", "owner"),
-             ("DELETE", "/v1/volumes/ph", "owner"), ("PUT", "/v1/volumes/ph2", "owner"),
-             ("POST", "/v1/volumes/ph/render", "client")]
+ENDPOINTS = [
+    ("GET", "/v1/volumes", "owner"),
+    ("GET", "/v1/volumes/ph", "owner"),
+    ("DELETE", "/v1/volumes/ph", "owner"),
+    ("PUT", "/v1/volumes/ph2", "owner"),
+    ("POST", "/v1/volumes/ph/render", "client"),
+]
 
 
 @pytest.mark.parametrize("method, path, role", ENDPOINTS)
 @pytest.mark.parametrize("who", ["none", "wrong", "other", "malformed"])
 def test_tokens_refused(server, tokens, rgba, method, path, role, who):
     other = tokens.client if role == "owner" else tokens.owner
-    headers = {"none": {}, "wrong": _auth(Tokens.generate().owner), "other": _auth(other),
-               "malformed": {"Authorization": f"Token {tokens.owner}"}}[who]
+    headers = {
+        "none": {},
+        "wrong": _auth(Tokens.generate().owner),
+        "other": _auth(other),
+        "malformed": {"Authorization": f"Token {tokens.owner}"},
+    }[who]
     kw = {"json": _render_body(rgba)} if method == "POST" else {}
     if method == "PUT":
         kw = {"content": b"SHCAST" + bytes(100)}
@@ -145,15 +180,27 @@ def test_tokens_refused(server, tokens, rgba, method, path, role, who):
     assert isinstance(r.json()["detail"], str) and r.json()["detail"]
     if r.status_code == 401:
         assert r.headers["www-authenticate"] == "Bearer"
-    assert httpx.get(f"{server.url}/v1/volumes", headers=_auth(tokens.owner)).json()[
-        "volumes"][0]["volume_id"] == "ph"  # nothing was deleted
+    assert (
+        httpx.get(f"{server.url}/v1/volumes", headers=_auth(tokens.owner)).json()["volumes"][0][
+            "volume_id"
+        ]
+        == "ph"
+    )  # nothing was deleted
 
 
 def _bad_q_volume(sv):
     """A share volume whose header is well-formed but whose q is not prime."""
     vals = sv.values % 2560000000015
-    return wire.encode_share_volume(vals, sv.alpha, scheme="mpvr", x=1, k=3, n=5,
-                                    volume_id="badq", params={"q": 2560000000015, "d": 4, "f": 6})
+    return wire.encode_share_volume(
+        vals,
+        sv.alpha,
+        scheme="mpvr",
+        x=1,
+        k=3,
+        n=5,
+        volume_id="badq",
+        params={"q": 2560000000015, "d": 4, "f": 6},
+    )
 
 
 def _flip_last_payload_byte(data: bytes) -> bytes:
@@ -168,17 +215,21 @@ def _malformed_cases(rgba, shares, tokens):
     R, O = _auth(tokens.client), _auth(tokens.owner)
     J = {**R, "content-type": "application/json"}
     vol = encode_volume(shares[0])
-    small = share_volume(classify(shepp_logan_phantom(16), "colour-coded"),
-                         default_params("mpvr"), volume_id="small")[0]
+    small = share_volume(
+        classify(shepp_logan_phantom(16), "colour-coded"), default_params("mpvr"), volume_id="small"
+    )[0]
     small_bytes = encode_volume(small)
-    big = share_volume(classify(shepp_logan_phantom(48), "colour-coded"),
-                       default_params("mpvr"), volume_id="big")[0]  # 2.1 MiB > the 2 MiB cap
+    big = share_volume(
+        classify(shepp_logan_phantom(48), "colour-coded"), default_params("mpvr"), volume_id="big"
+    )[0]  # 2.1 MiB > the 2 MiB cap
     img = __import__("sharecast.schemes.files", fromlist=["x"]).encode_image(
-        render_share(shares[0], _cam(rgba, 8)))
+        render_share(shares[0], _cam(rgba, 8))
+    )
     digest = base64.b64encode(hashlib.sha256(b"other").digest()).decode()
 
     def body(**kw):
         import json
+
         d = {"camera": dict(cam)}
         for k, v in kw.items():
             if k.startswith("cam_"):
@@ -192,38 +243,83 @@ def _malformed_cases(rgba, shares, tokens):
         ("malformed JSON", "POST", "/v1/volumes/ph/render", J, '{"camera": ', 400),
         ("empty body", "POST", "/v1/volumes/ph/render", J, "", 400),
         ("JSON not an object", "POST", "/v1/volumes/ph/render", J, "[1, 2]", 422),
-        ("NaN eye", "POST", "/v1/volumes/ph/render", J,
-         body().replace(f"[{cam['eye'][0]}", "[NaN"), 422),
+        (
+            "NaN eye",
+            "POST",
+            "/v1/volumes/ph/render",
+            J,
+            body().replace(f"[{cam['eye'][0]}", "[NaN"),
+            422,
+        ),
         ("Infinity fov", "POST", "/v1/volumes/ph/render", J, body(cam_fov_y=1e999), 422),
-        ("eye == target", "POST", "/v1/volumes/ph/render", J,
-         body(cam_eye=cam["target"]), 422),
-        ("up parallel to view", "POST", "/v1/volumes/ph/render", J,
-         body(cam_up=[a - b for a, b in zip(cam["target"], cam["eye"], strict=True)]), 422),
+        ("eye == target", "POST", "/v1/volumes/ph/render", J, body(cam_eye=cam["target"]), 422),
+        (
+            "up parallel to view",
+            "POST",
+            "/v1/volumes/ph/render",
+            J,
+            body(cam_up=[a - b for a, b in zip(cam["target"], cam["eye"], strict=True)]),
+            422,
+        ),
         ("fov 0", "POST", "/v1/volumes/ph/render", J, body(cam_fov_y=0.0), 422),
         ("width 0", "POST", "/v1/volumes/ph/render", J, body(cam_width=0), 422),
         ("width as string", "POST", "/v1/volumes/ph/render", J, body(cam_width="32"), 422),
         ("image over cap", "POST", "/v1/volumes/ph/render", J, body(cam_width=401), 422),
-        ("huge image", "POST", "/v1/volumes/ph/render", J,
-         body(cam_width=10**9, cam_height=10**9), 422),
+        (
+            "huge image",
+            "POST",
+            "/v1/volumes/ph/render",
+            J,
+            body(cam_width=10**9, cam_height=10**9),
+            422,
+        ),
         ("eye of 2 numbers", "POST", "/v1/volumes/ph/render", J, body(cam_eye=[1, 2]), 422),
-        ("unknown projection", "POST", "/v1/volumes/ph/render", J,
-         body(cam_projection="fisheye"), 422),
+        (
+            "unknown projection",
+            "POST",
+            "/v1/volumes/ph/render",
+            J,
+            body(cam_projection="fisheye"),
+            422,
+        ),
         ("unknown field", "POST", "/v1/volumes/ph/render", J, body(colour=True), 422),
         ("negative step", "POST", "/v1/volumes/ph/render", J, body(step=-1.0), 422),
-        ("step over Theorem 1 / cap", "POST", "/v1/volumes/ph/render", J,
-         body(step=1e-4), 422),
+        ("step over Theorem 1 / cap", "POST", "/v1/volumes/ph/render", J, body(step=1e-4), 422),
         ("bad nonce", "POST", "/v1/volumes/ph/render", J, body(nonce="xyz"), 422),
         ("bad view id", "POST", "/v1/volumes/ph/render", J, body(view_id="../x"), 422),
-        ("expect other share", "POST", "/v1/volumes/ph/render", J,
-         body(expect={"x": 4}), 409),
-        ("expect other parameters", "POST", "/v1/volumes/ph/render", J,
-         body(expect={"params": shares[0].params.to_dict() | {"k": 2}}), 409),
-        ("expect invalid parameters", "POST", "/v1/volumes/ph/render", J,
-         body(expect={"params": exp_bad}), 422),
-        ("text/plain", "POST", "/v1/volumes/ph/render", {**R, "content-type": "text/plain"},
-         body(), 415),
-        ("body over 64 KiB", "POST", "/v1/volumes/ph/render", J,
-         body(view_id="a" * 10) + " " * (70 << 10), 413),
+        ("expect other share", "POST", "/v1/volumes/ph/render", J, body(expect={"x": 4}), 409),
+        (
+            "expect other parameters",
+            "POST",
+            "/v1/volumes/ph/render",
+            J,
+            body(expect={"params": shares[0].params.to_dict() | {"k": 2}}),
+            409,
+        ),
+        (
+            "expect invalid parameters",
+            "POST",
+            "/v1/volumes/ph/render",
+            J,
+            body(expect={"params": exp_bad}),
+            422,
+        ),
+        (
+            "text/plain",
+            "POST",
+            "/v1/volumes/ph/render",
+            {**R, "content-type": "text/plain"},
+            body(),
+            415,
+        ),
+        (
+            "body over 64 KiB",
+            "POST",
+            "/v1/volumes/ph/render",
+            J,
+            body(view_id="a" * 10) + " " * (70 << 10),
+            413,
+        ),
         ("unknown volume", "POST", "/v1/volumes/nope/render", J, body(), 404),
         ("invalid volume id", "POST", "/v1/volumes/a..%20b/render", J, body(), 422),
         ("traversal", "GET", "/v1/volumes/..%2F..%2Fetc", O, None, 404),
@@ -239,12 +335,30 @@ def _malformed_cases(rgba, shares, tokens):
         ("upload existing", "PUT", "/v1/volumes/ph", O, vol, 409),
         ("upload q not prime", "PUT", "/v1/volumes/badq", O, _bad_q_volume(shares[0]), 422),
         ("upload over cap", "PUT", "/v1/volumes/big", O, encode_volume(big), 413),
-        ("upload corrupted payload", "PUT", "/v1/volumes/small", O,
-         _flip_last_payload_byte(small_bytes), 400),
-        ("upload Content-Digest mismatch", "PUT", "/v1/volumes/small",
-         {**O, "content-digest": f"sha-256=:{digest}:"}, small_bytes, 400),
-        ("upload malformed Content-Digest", "PUT", "/v1/volumes/small",
-         {**O, "content-digest": "sha-256=abc"}, small_bytes, 400),
+        (
+            "upload corrupted payload",
+            "PUT",
+            "/v1/volumes/small",
+            O,
+            _flip_last_payload_byte(small_bytes),
+            400,
+        ),
+        (
+            "upload Content-Digest mismatch",
+            "PUT",
+            "/v1/volumes/small",
+            {**O, "content-digest": f"sha-256=:{digest}:"},
+            small_bytes,
+            400,
+        ),
+        (
+            "upload malformed Content-Digest",
+            "PUT",
+            "/v1/volumes/small",
+            {**O, "content-digest": "sha-256=abc"},
+            small_bytes,
+            400,
+        ),
         ("upload trailing bytes", "PUT", "/v1/volumes/small", O, small_bytes + b"x", 400),
     ]
 
@@ -266,8 +380,11 @@ def test_malformed_requests_table(server, tokens, rgba, shares):
         assert c.get(f"{server.url}/v1/health").json()["status"] == "ok"
         vols = c.get(f"{server.url}/v1/volumes", headers=_auth(tokens.owner)).json()["volumes"]
         assert [v["volume_id"] for v in vols] == ["ph"]
-        r = c.post(f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client),
-                   json=_render_body(rgba))
+        r = c.post(
+            f"{server.url}/v1/volumes/ph/render",
+            headers=_auth(tokens.client),
+            json=_render_body(rgba),
+        )
         assert r.status_code == 200
     assert not list((server.dc.store.root / "tmp").iterdir())
     assert len(seen) == len(cases)
@@ -278,19 +395,35 @@ def test_upload_replace_and_delete(server, tokens, rgba, shares):
     sv = replace(shares[2], volume_id="ph3")
     data = encode_volume(sv)
     dig = base64.b64encode(hashlib.sha256(data).digest()).decode()
-    r = httpx.put(f"{server.url}/v1/volumes/ph3", content=data, timeout=30,
-                  headers={**O, "content-digest": f"sha-256=:{dig}:"})
+    r = httpx.put(
+        f"{server.url}/v1/volumes/ph3",
+        content=data,
+        timeout=30,
+        headers={**O, "content-digest": f"sha-256=:{dig}:"},
+    )
     assert r.status_code == 201 and r.json()["x"] == 3
     assert r.json()["upload_sha256"] == hashlib.sha256(data).hexdigest()
-    r = httpx.put(f"{server.url}/v1/volumes/ph3?replace=true", timeout=30, headers=O,
-                  content=encode_volume(replace(shares[3], volume_id="ph3")))
+    r = httpx.put(
+        f"{server.url}/v1/volumes/ph3?replace=true",
+        timeout=30,
+        headers=O,
+        content=encode_volume(replace(shares[3], volume_id="ph3")),
+    )
     assert r.status_code == 201 and r.json()["x"] == 4
-    r = httpx.post(f"{server.url}/v1/volumes/ph3/render", headers=_auth(tokens.client),
-                   json=_render_body(rgba), timeout=30)
+    r = httpx.post(
+        f"{server.url}/v1/volumes/ph3/render",
+        headers=_auth(tokens.client),
+        json=_render_body(rgba),
+        timeout=30,
+    )
     assert decode_image(r.content)[0].x == 4  # the cache follows the replacement
     assert httpx.delete(f"{server.url}/v1/volumes/ph3", headers=O).status_code == 200
-    r = httpx.post(f"{server.url}/v1/volumes/ph3/render", headers=_auth(tokens.client),
-                   json=_render_body(rgba), timeout=30)
+    r = httpx.post(
+        f"{server.url}/v1/volumes/ph3/render",
+        headers=_auth(tokens.client),
+        json=_render_body(rgba),
+        timeout=30,
+    )
     assert r.status_code == 404
 
 
@@ -298,9 +431,13 @@ def _partial_upload(url: str, token: str, data: bytes, send: int) -> None:
     """Send the headers and ``send`` bytes of ``data``, then drop the connection."""
     host, port = url.removeprefix("http://").split(":")
     with socket.create_connection((host, int(port)), timeout=10) as s:
-        s.sendall((f"PUT /v1/volumes/partial HTTP/1.1\r\nHost: {host}\r\n"
-                   f"Authorization: Bearer {token}\r\nContent-Length: {len(data)}\r\n"
-                   "Content-Type: application/vnd.sharecast.share\r\n\r\n").encode())
+        s.sendall(
+            (
+                f"PUT /v1/volumes/partial HTTP/1.1\r\nHost: {host}\r\n"
+                f"Authorization: Bearer {token}\r\nContent-Length: {len(data)}\r\n"
+                "Content-Type: application/vnd.sharecast.share\r\n\r\n"
+            ).encode()
+        )
         s.sendall(data[:send])
         time.sleep(0.2)
 
@@ -331,9 +468,16 @@ def test_render_queue_bounded_and_never_mixed(server, tokens, rgba):
 
     async def burst():
         async with httpx.AsyncClient(timeout=60) as c:
-            tasks = [asyncio.ensure_future(c.post(
-                f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client), json=body))
-                for _ in range(12)]
+            tasks = [
+                asyncio.ensure_future(
+                    c.post(
+                        f"{server.url}/v1/volumes/ph/render",
+                        headers=_auth(tokens.client),
+                        json=body,
+                    )
+                )
+                for _ in range(12)
+            ]
             deadline = time.monotonic() + 30
             while pool.refused < refused0 + 10 and time.monotonic() < deadline:
                 await asyncio.sleep(0.01)
@@ -351,6 +495,7 @@ def test_render_queue_bounded_and_never_mixed(server, tokens, rgba):
     assert ok[0] == ok[1]
     busy = next(r for r in rs if r.status_code == 503)
     assert int(busy.headers["retry-after"]) >= 1 and "admitted" in busy.json()["detail"]
-    r = httpx.post(f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client),
-                   json=body, timeout=60)
+    r = httpx.post(
+        f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client), json=body, timeout=60
+    )
     assert r.status_code == 200 and r.content == ok[0]

@@ -42,8 +42,14 @@ def tokens():
 
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory, tokens):
-    dcs = start_datacenters(6, tmp_path_factory.mktemp("dcs"), tokens, tamper={6: "shift"},
-                            extra_args=["--log-level", "warning"], timeout=180)
+    dcs = start_datacenters(
+        6,
+        tmp_path_factory.mktemp("dcs"),
+        tokens,
+        tamper={6: "shift"},
+        extra_args=["--log-level", "warning"],
+        timeout=180,
+    )
     try:
         yield dcs
     finally:
@@ -61,8 +67,15 @@ def rgba():
 
 
 def _cam(rgba, size=48, az=30.0):
-    return orbit(rgba.alpha.shape, rgba.spacing, rgba.origin, azimuth=az, elevation=15,
-                 width=size, height=size)
+    return orbit(
+        rgba.alpha.shape,
+        rgba.spacing,
+        rgba.origin,
+        azimuth=az,
+        elevation=15,
+        width=size,
+        height=size,
+    )
 
 
 def _shares(rgba, scheme, vid):
@@ -96,7 +109,7 @@ def _contains_plaintext(blob: bytes, rgb_bytes: bytes) -> bool:
     """Any 64-byte window of the plaintext colours (from a busy region) inside ``blob``."""
     step = max(1, len(rgb_bytes) // 64)
     for off in range(0, len(rgb_bytes) - 64, step):
-        window = rgb_bytes[off:off + 64]
+        window = rgb_bytes[off : off + 64]
         if len(set(window)) > 8 and window in blob:
             return True
     return False
@@ -128,8 +141,7 @@ class Recording(httpx.AsyncBaseTransport):
 
 
 def _chi2_uniform(values: np.ndarray, q: int, bins: int = 64) -> float:
-    counts = np.bincount((values.astype(np.float64) / q * bins).astype(np.int64),
-                         minlength=bins)
+    counts = np.bincount((values.astype(np.float64) / q * bins).astype(np.int64), minlength=bins)
     expected = values.size / bins
     return float(((counts - expected) ** 2 / expected).sum())
 
@@ -138,8 +150,16 @@ def test_owner_sends_no_plaintext(cluster, honest, tokens, rgba, tmp_path):
     from sharecast.schemes.files import decode_volume
 
     rec = Recording()
-    res = publish(rgba, honest, owner_token=tokens.owner, scheme="mpvr", volume_id="secret",
-                  manifest_path=tmp_path / "m.json", progress=False, transport=rec)
+    res = publish(
+        rgba,
+        honest,
+        owner_token=tokens.owner,
+        scheme="mpvr",
+        volume_id="secret",
+        manifest_path=tmp_path / "m.json",
+        progress=False,
+        transport=rec,
+    )
     assert len(rec.sent) == 5 and all(m == "PUT" for m, *_ in rec.sent)
     rgb_bytes = rgba.rgb.tobytes()
     assert _contains_plaintext(rgb_bytes + b"x", rgb_bytes)  # the detector does detect
@@ -163,8 +183,15 @@ def test_owner_sends_no_plaintext(cluster, honest, tokens, rgba, tmp_path):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_publish_then_view(cluster, honest, tokens, rgba, scheme, tmp_path):
-    res = publish(rgba, honest, owner_token=tokens.owner, scheme=scheme,
-                  volume_id=f"pub-{scheme}", manifest_path=tmp_path / "m.json", progress=False)
+    res = publish(
+        rgba,
+        honest,
+        owner_token=tokens.owner,
+        scheme=scheme,
+        volume_id=f"pub-{scheme}",
+        manifest_path=tmp_path / "m.json",
+        progress=False,
+    )
     cam = _cam(rgba)
     plain = render(rgba, cam, tau=res.manifest.params.tau)
     with Client(tmp_path / "m.json", token=tokens.client) as c:
@@ -180,10 +207,10 @@ def test_publish_then_view(cluster, honest, tokens, rgba, scheme, tmp_path):
         assert diff.max() <= 1 and (diff == 0).mean() > 0.97
 
 
-@pytest.mark.parametrize("scheme, b_bits, kk", [("mpvr", 42, 3), ("msss", 64, 3),
-                                                 ("rss", 23, 4)])
-def test_wire_bytes_per_frame_match_paper_formula(cluster, honest, tokens, rgba, scheme,
-                                                   b_bits, kk):
+@pytest.mark.parametrize("scheme, b_bits, kk", [("mpvr", 42, 3), ("msss", 64, 3), ("rss", 23, 4)])
+def test_wire_bytes_per_frame_match_paper_formula(
+    cluster, honest, tokens, rgba, scheme, b_bits, kk
+):
     shares = _shares(rgba, scheme, f"size-{scheme}")
     p = shares[0].params
     assert p.image_value_bits == b_bits and p.k == kk
@@ -226,8 +253,12 @@ def test_tampering_datacenter(cluster, tokens, rgba, scheme):
 
 def _raw_render(url, tokens, rgba, vid):
     body = {"camera": _cam(rgba).to_dict(), "nonce": "00ff" * 4, "view_id": "same"}
-    r = httpx.post(f"{url}/v1/volumes/{vid}/render", json=body, timeout=60,
-                   headers={"Authorization": f"Bearer {tokens.client}"})
+    r = httpx.post(
+        f"{url}/v1/volumes/{vid}/render",
+        json=body,
+        timeout=60,
+        headers={"Authorization": f"Bearer {tokens.client}"},
+    )
     assert r.status_code == 200, r.text
     return r.content
 
@@ -235,8 +266,12 @@ def _raw_render(url, tokens, rgba, vid):
 def _start_partial_upload(url: str, token: str, data: bytes) -> socket.socket:
     host, port = url.removeprefix("http://").split(":")
     s = socket.create_connection((host, int(port)), timeout=10)
-    s.sendall((f"PUT /v1/volumes/partial HTTP/1.1\r\nHost: {host}\r\n"
-               f"Authorization: Bearer {token}\r\nContent-Length: {len(data)}\r\n\r\n").encode())
+    s.sendall(
+        (
+            f"PUT /v1/volumes/partial HTTP/1.1\r\nHost: {host}\r\n"
+            f"Authorization: Bearer {token}\r\nContent-Length: {len(data)}\r\n\r\n"
+        ).encode()
+    )
     s.sendall(data[: len(data) // 2])
     return s
 
@@ -249,8 +284,11 @@ def test_kill_mid_run_then_restart_byte_identical(cluster, honest, tokens, rgba)
     before = _raw_render(honest[2], tokens, rgba, "kr")
     ref = recover([render_share(sv, _cam(rgba)) for sv in shares]).rgb
     dc3 = cluster[2]
-    partial = share_volume(classify(shepp_logan_phantom(48), "colour-coded"),
-                           default_params("mpvr"), volume_id="partial")[2]
+    partial = share_volume(
+        classify(shepp_logan_phantom(48), "colour-coded"),
+        default_params("mpvr"),
+        volume_id="partial",
+    )[2]
     sock = None
     try:
         with Client(manifest_for(shares, honest), token=tokens.client, timeout=20) as c:
@@ -278,10 +316,12 @@ def test_kill_mid_run_then_restart_byte_identical(cluster, honest, tokens, rgba)
         dc3.restart(timeout=120)
     after = _raw_render(dc3.url, tokens, rgba, "kr")
     assert after == before  # the same stored volume renders byte-identical share images
-    vols = httpx.get(f"{dc3.url}/v1/volumes", timeout=30,
-                     headers={"Authorization": f"Bearer {tokens.owner}"}).json()["volumes"]
-    assert "partial" not in [v["volume_id"] for v in vols] and "kr" in [v["volume_id"]
-                                                                       for v in vols]
+    vols = httpx.get(
+        f"{dc3.url}/v1/volumes", timeout=30, headers={"Authorization": f"Bearer {tokens.owner}"}
+    ).json()["volumes"]
+    assert "partial" not in [v["volume_id"] for v in vols] and "kr" in [
+        v["volume_id"] for v in vols
+    ]
     assert not list((dc3.store / "tmp").iterdir())
     with Client(manifest_for(shares, honest), token=tokens.client) as c:
         assert c.view(_cam(rgba)).answered == (1, 2, 3, 4, 5)
@@ -367,21 +407,46 @@ def test_cli_publish_view_volumes(cluster, honest, tokens, tmp_path, monkeypatch
     monkeypatch.setenv("SHARECAST_OWNER_TOKEN", tokens.owner)
     monkeypatch.setenv("SHARECAST_CLIENT_TOKEN", tokens.client)
     man = tmp_path / "cli.manifest.json"
-    args = ["publish", "--phantom-size", "24", "--scheme", "msss", "--quiet",
-            "--volume-id", "cli", "--manifest", str(man)]
+    args = [
+        "publish",
+        "--phantom-size",
+        "24",
+        "--scheme",
+        "msss",
+        "--quiet",
+        "--volume-id",
+        "cli",
+        "--manifest",
+        str(man),
+    ]
     for u in honest:
         args += ["--datacenter", u]
     assert main(args) == 0
     assert "token" not in man.read_text()
     out = tmp_path / "view.png"
-    assert main(["view", "--manifest", str(man), "--size", "40", "-o", str(out),
-                 "--mode", "fast", "--azimuth", "60"]) == 0
+    assert (
+        main(
+            [
+                "view",
+                "--manifest",
+                str(man),
+                "--size",
+                "40",
+                "-o",
+                str(out),
+                "--mode",
+                "fast",
+                "--azimuth",
+                "60",
+            ]
+        )
+        == 0
+    )
     assert out.stat().st_size > 100
     assert main(["volumes", "--datacenter", honest[0]]) == 0
     text = capsys.readouterr().out
     assert "cli" in text and "share 1 of msss" in text
-    assert main(["view", "--manifest", str(tmp_path / "missing.json"), "-o",
-                 str(out)]) == 2
+    assert main(["view", "--manifest", str(tmp_path / "missing.json"), "-o", str(out)]) == 2
 
 
 def test_share_image_from_datacenter_is_the_wire_format(cluster, honest, tokens, rgba):

@@ -42,13 +42,22 @@ def rgba():
 
 @pytest.fixture(scope="module")
 def shares(rgba):
-    return {s: share_volume(rgba, default_params(s), volume_id=f"ph-{s}")
-            for s in ("mpvr", "msss", "rss")}
+    return {
+        s: share_volume(rgba, default_params(s), volume_id=f"ph-{s}")
+        for s in ("mpvr", "msss", "rss")
+    }
 
 
 def _cam(rgba, size=32):
-    return orbit(rgba.alpha.shape, rgba.spacing, rgba.origin, azimuth=30, elevation=15,
-                 width=size, height=size)
+    return orbit(
+        rgba.alpha.shape,
+        rgba.spacing,
+        rgba.origin,
+        azimuth=30,
+        elevation=15,
+        width=size,
+        height=size,
+    )
 
 
 # -- tokens ----------------------------------------------------------------------------
@@ -76,11 +85,18 @@ def test_tokens_resolve_options_win_over_env():
         Tokens.resolve(env={"SHARECAST_OWNER_TOKEN": "o" * 20})
 
 
-@pytest.mark.parametrize("header, role, status", [
-    (None, "owner", 401), ("", "client", 401), ("Basic abc", "client", 401),
-    ("Bearer", "client", 401), ("Bearer wrong-token-wrong-token", "client", 401),
-    ("Bearer OWNER", "client", 403), ("Bearer CLIENT", "owner", 403),
-])
+@pytest.mark.parametrize(
+    "header, role, status",
+    [
+        (None, "owner", 401),
+        ("", "client", 401),
+        ("Basic abc", "client", 401),
+        ("Bearer", "client", 401),
+        ("Bearer wrong-token-wrong-token", "client", 401),
+        ("Bearer OWNER", "client", 403),
+        ("Bearer CLIENT", "owner", 403),
+    ],
+)
 def test_authorize_refusals(header, role, status):
     t = Tokens("O" * 24, "C" * 24)
     if header:
@@ -130,8 +146,9 @@ def test_store_replace_delete_exists(tmp_path, shares):
         assert list((tmp_path / "trash").iterdir()) == []
 
 
-@pytest.mark.parametrize("bad", ["../etc", "..", ".hidden", "a/b", "", "x" * 65, "a b", "-x",
-                                 "é", None, 5])
+@pytest.mark.parametrize(
+    "bad", ["../etc", "..", ".hidden", "a/b", "", "x" * 65, "a b", "-x", "é", None, 5]
+)
 def test_store_refuses_bad_ids(tmp_path, bad):
     with ShareStore(tmp_path, fsync=False) as st:
         with pytest.raises(InvalidVolumeId):
@@ -162,8 +179,11 @@ def test_store_cleans_partial_writes_and_recovers_interrupted_replace(tmp_path, 
 def test_store_detects_corrupt_chunk(tmp_path, shares):
     with ShareStore(tmp_path, fsync=False) as st:
         st.commit(shares["mpvr"][0])
-    chunk = next(p for p in (tmp_path / "volumes" / "ph-mpvr" / "values").rglob("*")
-                 if p.is_file() and p.name != "zarr.json")
+    chunk = next(
+        p
+        for p in (tmp_path / "volumes" / "ph-mpvr" / "values").rglob("*")
+        if p.is_file() and p.name != "zarr.json"
+    )
     raw = bytearray(chunk.read_bytes())
     raw[100] ^= 0x40
     chunk.write_bytes(bytes(raw))
@@ -199,17 +219,20 @@ def test_manifest_roundtrip_no_token_by_default(tmp_path, shares):
     assert Manifest.load(p2).client_token == tok
 
 
-@pytest.mark.parametrize("edit, match", [
-    (lambda d: d.update(format="x"), "not a sharecast manifest"),
-    (lambda d: d.update(version=9), "version"),
-    (lambda d: d["datacenters"].__setitem__(1, {"url": "http://a:1", "x": 1}), "repeat"),
-    (lambda d: d["datacenters"].__setitem__(0, {"url": "ftp://a", "x": 1}), "http://host"),
-    (lambda d: d.update(datacenters=d["datacenters"][:2]), "k = 3"),
-    (lambda d: d["params"].update(q=2560000000015), "prime"),
-    (lambda d: d.update(volume_id="../x"), "volume id"),
-    (lambda d: d.pop("geometry"), "geometry"),
-    (lambda d: d["geometry"].update(spacing=[1, 0, 1]), "spacing"),
-])
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda d: d.update(format="x"), "not a sharecast manifest"),
+        (lambda d: d.update(version=9), "version"),
+        (lambda d: d["datacenters"].__setitem__(1, {"url": "http://a:1", "x": 1}), "repeat"),
+        (lambda d: d["datacenters"].__setitem__(0, {"url": "ftp://a", "x": 1}), "http://host"),
+        (lambda d: d.update(datacenters=d["datacenters"][:2]), "k = 3"),
+        (lambda d: d["params"].update(q=2560000000015), "prime"),
+        (lambda d: d.update(volume_id="../x"), "volume id"),
+        (lambda d: d.pop("geometry"), "geometry"),
+        (lambda d: d["geometry"].update(spacing=[1, 0, 1]), "spacing"),
+    ],
+)
 def test_manifest_refuses(tmp_path, shares, edit, match):
     urls = [f"http://127.0.0.1:{9000 + i}" for i in range(5)]
     d = manifest_for(shares["mpvr"], urls).to_dict()
@@ -313,8 +336,16 @@ def test_image_size_exact_and_nonce_echo(rgba, shares, scheme, opacity):
     im = render_share(shares[scheme][2], cam, with_opacity=opacity, view_id="f-1")
     nonce = os.urandom(16)
     data = encode_image(im, with_opacity=opacity, nonce=nonce)
-    assert len(data) == image_size(im.params, 20, 20, x=3, volume_id=im.volume_id,
-                                   with_opacity=opacity, view_id="f-1", nonce=nonce)
+    assert len(data) == image_size(
+        im.params,
+        20,
+        20,
+        x=3,
+        volume_id=im.volume_id,
+        with_opacity=opacity,
+        view_id="f-1",
+        nonce=nonce,
+    )
     back, h = decode_image(data)
     assert h.nonce == nonce and back.view_id == "f-1" and back.x == 3
     np.testing.assert_array_equal(back.values, im.values)

@@ -34,8 +34,15 @@ def _line_volume(colors, alphas) -> tuple[np.ndarray, np.ndarray]:
 
 def _axis_camera(n: int) -> Camera:
     # one pixel, a parallel ray along +x through the voxel centres (x, 1, 1)
-    return look_at((-5.0, 1.0, 1.0), (0.0, 1.0, 1.0), (0.0, 0.0, 1.0), width=1, height=1,
-                   projection="parallel", parallel_scale=1.0)
+    return look_at(
+        (-5.0, 1.0, 1.0),
+        (0.0, 1.0, 1.0),
+        (0.0, 0.0, 1.0),
+        width=1,
+        height=1,
+        projection="parallel",
+        parallel_scale=1.0,
+    )
 
 
 def test_appendix_a_compositing_known_answer():
@@ -66,8 +73,9 @@ def test_trilinear_midpoint_known_answer():
     # a ray along +z through (0.5, 0.5): step 1 from eye at z = -3 samples z = 0 and 1 only,
     # so use step 0.5: samples at z = 0, 0.5, 1; check the single sample z = 0.5 via a
     # step that lands only there (eye at z = -2.5, step 3 → t = 3 → z = 0.5)
-    cam = look_at((0.5, 0.5, -2.5), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0), width=1, height=1,
-                  projection="parallel")
+    cam = look_at(
+        (0.5, 0.5, -2.5), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0), width=1, height=1, projection="parallel"
+    )
     c, a = composite(col, prep, cam, step=3.0, tau=0.0)
     assert a[0, 0] == pytest.approx(0.45, abs=1e-7)
     assert c[0, 0, 0] == pytest.approx(0.45 * 3.5, abs=1e-6)
@@ -80,8 +88,9 @@ def test_pixel_centres_and_row_order():
     rgb = np.full((16, 16, 16, 3), 200, dtype=np.uint8)
     vol = RGBAVolume(rgb, alp)
     g = Geometry.of(vol)
-    cam = orbit(g.shape, g.spacing, azimuth=0, elevation=0, width=32, height=32,
-                projection="parallel")
+    cam = orbit(
+        g.shape, g.spacing, azimuth=0, elevation=0, width=32, height=32, projection="parallel"
+    )
     img = render(vol, cam, tau=0.0)
     rows = img.alpha.mean(axis=1)
     lit = np.nonzero(rows > 0)[0]
@@ -113,8 +122,16 @@ def _compare(vol: RGBAVolume, cam: Camera, tau: float, step=None):
 def test_kernel_matches_reference_random(projection, az, el):
     vol = _random_rgba((14, 17, 20), seed=az + 7, spacing=(1.0, 0.7, 1.6))
     g = Geometry.of(vol)
-    cam = orbit(g.shape, g.spacing, azimuth=az, elevation=el, zoom=1.3, width=40, height=30,
-                projection=projection)
+    cam = orbit(
+        g.shape,
+        g.spacing,
+        azimuth=az,
+        elevation=el,
+        zoom=1.3,
+        width=40,
+        height=30,
+        projection=projection,
+    )
     img = _compare(vol, cam, tau=0.0)
     assert (img.alpha > 0).mean() > 0.2
 
@@ -132,19 +149,22 @@ def _raw_rgba(path, dims, *, lo: float, hi: float) -> RGBAVolume:
 def test_kernel_matches_reference_bucky(projection, az, el):
     vol = _raw_rgba(data_file("bucky", "bucky_32x32x32_uint8.raw"), (32, 32, 32), lo=30, hi=200)
     g = Geometry.of(vol)
-    cam = orbit(g.shape, g.spacing, azimuth=az, elevation=el, width=48, height=48,
-                projection=projection)
+    cam = orbit(
+        g.shape, g.spacing, azimuth=az, elevation=el, width=48, height=48, projection=projection
+    )
     for tau in (0.0, 0.5e-6, 0.05):
         _compare(vol, cam, tau=tau)
 
 
 @pytest.mark.parametrize("projection", ["perspective", "parallel"])
 def test_kernel_matches_reference_ironprot(projection):
-    vol = _raw_rgba(data_file("ironprot", "ironprot_68x68x68_uint8.raw"), (68, 68, 68),
-                    lo=20, hi=180)
+    vol = _raw_rgba(
+        data_file("ironprot", "ironprot_68x68x68_uint8.raw"), (68, 68, 68), lo=20, hi=180
+    )
     g = Geometry.of(vol)
-    cam = orbit(g.shape, g.spacing, azimuth=60, elevation=30, width=40, height=40,
-                projection=projection)
+    cam = orbit(
+        g.shape, g.spacing, azimuth=60, elevation=30, width=40, height=40, projection=projection
+    )
     _compare(vol, cam, tau=0.5e-6, step=0.8)
 
 
@@ -154,8 +174,7 @@ def test_skipping_is_bit_identical():
     for shift, coarse in ((0, 0), (1, 3), (2, 2), (3, 5), (4, 4), (2, 4)):
         prep = PreparedOpacity.build(vol.alpha, g, shift=shift, coarse_shift=coarse)
         for az in (0, 45, 170, 290):
-            cam = orbit(g.shape, g.spacing, azimuth=az, elevation=az / 10 - 10, width=32,
-                        height=32)
+            cam = orbit(g.shape, g.spacing, azimuth=az, elevation=az / 10 - 10, width=32, height=32)
             c1, a1 = composite(vol.rgb, prep, cam, skip=True)
             c0, a0 = composite(vol.rgb, prep, cam, skip=False)
             assert np.array_equal(c1, c0) and np.array_equal(a1, a0)
@@ -220,8 +239,16 @@ def test_kernel_matches_reference_phantom(projection, az, el):
 
     vol = classify(shepp_logan_phantom(40), "colour-coded")
     g = Geometry.of(vol)
-    cam = orbit(g.shape, g.spacing, g.origin, azimuth=az, elevation=el, width=40, height=40,
-                projection=projection)
+    cam = orbit(
+        g.shape,
+        g.spacing,
+        g.origin,
+        azimuth=az,
+        elevation=el,
+        width=40,
+        height=40,
+        projection=projection,
+    )
     img = _compare(vol, cam, tau=0.5e-6)
     assert (img.alpha > 0).mean() > 0.1
 

@@ -22,8 +22,22 @@ def _reduce_all(xs, q):
 def test_reduce_fast_matches_python_mod():
     rng = np.random.default_rng(7)
     for q in (choose_q(1, 1), choose_q(4, 6), next_prime(2**46), next_prime(2**52 - 2**40)):
-        edge = np.array([0, 1, q - 1, q, q + 1, 2 * q - 1, 2 * q, 2**62, 2**63 - 1,
-                         (2**63 - 1) // q * q, (2**63 - 1) // q * q - 1], dtype=np.int64)
+        edge = np.array(
+            [
+                0,
+                1,
+                q - 1,
+                q,
+                q + 1,
+                2 * q - 1,
+                2 * q,
+                2**62,
+                2**63 - 1,
+                (2**63 - 1) // q * q,
+                (2**63 - 1) // q * q - 1,
+            ],
+            dtype=np.int64,
+        )
         rand = rng.integers(0, 2**63 - 1, size=20000, dtype=np.int64)
         small = rng.integers(0, 8 * q, size=2000, dtype=np.int64)
         xs = np.concatenate([edge, rand, small])
@@ -47,6 +61,5 @@ def test_float_mulmod_matches_python():
         a = np.concatenate([rng.integers(0, q, 20000), [0, 1, q - 1, q - 1]]).astype(np.int64)
         c = np.concatenate([rng.integers(0, q, 20000), [q - 1, q - 1, 1, q - 1]]).astype(np.int64)
         got = _mulmod_all(a, c, np.int64(q))
-        want = np.array([int(x) * int(y) % q for x, y in zip(a.tolist(), c.tolist(),
-                                                                strict=True)])
+        want = np.array([int(x) * int(y) % q for x, y in zip(a.tolist(), c.tolist(), strict=True)])
         assert np.array_equal(got, want), q

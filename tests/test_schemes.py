@@ -38,8 +38,16 @@ def _random_rgba(shape, seed, density=0.5):
 
 def _cam(rgba, az=30.0, el=20.0, size=(24, 20), projection="perspective"):
     g = Geometry.of(rgba)
-    return orbit(g.shape, g.spacing, g.origin, azimuth=az, elevation=el, width=size[0],
-                 height=size[1], projection=projection)
+    return orbit(
+        g.shape,
+        g.spacing,
+        g.origin,
+        azimuth=az,
+        elevation=el,
+        width=size[0],
+        height=size[1],
+        projection=projection,
+    )
 
 
 def _plain(rgba, cam, params):
@@ -72,8 +80,7 @@ def test_mod_q_wide_path_matches_reference():
     sv = share_volume(rgba, p)[0]
     g = Geometry.of(rgba)
     cam = _cam(rgba, size=(8, 8))
-    c, _ = render_mod_q(sv.values, PreparedOpacity.build(rgba.alpha, g), cam, q=p.q, d=p.d,
-                        f=p.f)
+    c, _ = render_mod_q(sv.values, PreparedOpacity.build(rgba.alpha, g), cam, q=p.q, d=p.d, f=p.f)
     cr, _ = reference_mod_q(sv.values, rgba.alpha, g, cam, q=p.q, d=p.d, f=p.f, tau=p.tau)
     assert np.array_equal(c, cr)
 
@@ -97,11 +104,13 @@ def test_mpvr_termination_is_exact():
 _volumes = st.builds(
     lambda shape, seed, density: _random_rgba(shape, seed, density),
     st.tuples(st.integers(3, 10), st.integers(3, 10), st.integers(3, 10)),
-    st.integers(0, 10_000), st.floats(0.1, 1.0))
-_views = st.tuples(st.floats(0, 360), st.floats(-80, 80), st.sampled_from(
-    ["perspective", "parallel"]))
-_SETTINGS = settings(max_examples=12, deadline=None,
-                     suppress_health_check=[HealthCheck.too_slow])
+    st.integers(0, 10_000),
+    st.floats(0.1, 1.0),
+)
+_views = st.tuples(
+    st.floats(0, 360), st.floats(-80, 80), st.sampled_from(["perspective", "parallel"])
+)
+_SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @_SETTINGS
@@ -159,8 +168,10 @@ def test_rss_g1_error_measured():
         p = default_params("rss", g=g)
         plain = _plain(rgba, cam, p)
         imgs = [render_share(s, cam) for s in share_volume(rgba, p)]
-        errs[g] = max(np.abs(recover(list(sub)).rgb.astype(int) - plain.rgb).max()
-                      for sub in combinations(imgs, 4))
+        errs[g] = max(
+            np.abs(recover(list(sub)).rgb.astype(int) - plain.rgb).max()
+            for sub in combinations(imgs, 4)
+        )
     assert errs[2] <= 1
     assert errs[1] >= errs[2]
 
@@ -171,7 +182,7 @@ def test_missing_shares_still_recover_and_too_few_fail():
     for scheme in ("mpvr", "msss", "rss"):
         p = default_params(scheme)
         imgs = [render_share(s, cam) for s in share_volume(rgba, p)]
-        r = recover(imgs[p.n - p.k:])  # n − k datacenters down
+        r = recover(imgs[p.n - p.k :])  # n − k datacenters down
         assert not r.verified and r.used == tuple(range(p.n - p.k + 1, p.n + 1))
         assert "nothing could be checked" in r.message
         with pytest.raises(InsufficientShares, match="are needed"):
@@ -300,18 +311,26 @@ def test_share_files_round_trip(scheme, tmp_path):
 # -- real data -------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name,path,preset", [
-    ("ironprot", ("ironprot", "ironprot_68x68x68_uint8.raw"), "ct-bone"),
-    ("bucky", ("bucky", "bucky_32x32x32_uint8.raw"), "ct-bone"),
-    ("cthead", ("cthead", "cthead_256x256x113_uint16_be.raw.gz"), "ct-bone"),
-])
+@pytest.mark.parametrize(
+    "name,path,preset",
+    [
+        ("ironprot", ("ironprot", "ironprot_68x68x68_uint8.raw"), "ct-bone"),
+        ("bucky", ("bucky", "bucky_32x32x32_uint8.raw"), "ct-bone"),
+        ("cthead", ("cthead", "cthead_256x256x113_uint16_be.raw.gz"), "ct-bone"),
+    ],
+)
 def test_real_data_all_schemes(name, path, preset):
     vol = load_volume(data_file(*path))
     if name == "cthead":  # keep the test small: every other voxel
         from sharecast.volume import Volume
 
-        vol = Volume(np.ascontiguousarray(vol.data[::2, ::2, ::2]),
-                     tuple(s * 2 for s in vol.spacing), vol.origin, vol.source, dict(vol.meta))
+        vol = Volume(
+            np.ascontiguousarray(vol.data[::2, ::2, ::2]),
+            tuple(s * 2 for s in vol.spacing),
+            vol.origin,
+            vol.source,
+            dict(vol.meta),
+        )
     rgba = classify(vol, preset)
     cam = _cam(rgba, size=(64, 64))
     for scheme in ("mpvr", "msss", "rss"):
@@ -341,8 +360,9 @@ def test_mpvr_recovery_with_a_large_modulus():
 def test_recovery_with_more_than_five_needed_shares(scheme):
     """k = 6: the client's kernels take their general (unfused) path."""
     rgba = _random_rgba((7, 8, 9), seed=12)
-    p = default_params(scheme, k=6, n=7, **({"coef_min": 0, "coef_max": 40}
-                                            if scheme == "rss" else {}))
+    p = default_params(
+        scheme, k=6, n=7, **({"coef_min": 0, "coef_max": 40} if scheme == "rss" else {})
+    )
     cam = _cam(rgba)
     imgs = [render_share(s, cam) for s in share_volume(rgba, p)]
     plain = _plain(rgba, cam, p)

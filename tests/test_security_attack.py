@@ -88,8 +88,7 @@ def test_black_and_white_voxels_are_recovered_exactly():
     sh = _shares(rgb)
     extreme = float(np.mean(pick < 0.3))
     for xs in [(1, 2), (3, 5)]:
-        res = rss_two_share_attack(sh[xs[0] - 1], sh[xs[1] - 1], xs=xs, rgb=rgb,
-                                   coherence=False)
+        res = rss_two_share_attack(sh[xs[0] - 1], sh[xs[1] - 1], xs=xs, rgb=rgb, coherence=False)
         assert res.truth_consistent == 1.0
         assert res.certain >= extreme and res.exact >= extreme
         assert res.exact < extreme + 0.02  # random colours are not guessed
@@ -123,8 +122,7 @@ def test_palette_prior_recovers_grey_volumes():
     rgb = np.repeat(c[..., None], 3, axis=-1)
     sh = _shares(rgb)
     greys = np.repeat(np.arange(256, dtype=np.uint8)[:, None], 3, axis=1)
-    res = rss_two_share_attack(sh[0], sh[1], xs=(1, 2), rgb=rgb, coherence=False,
-                               palette=greys)
+    res = rss_two_share_attack(sh[0], sh[1], xs=(1, 2), rgb=rgb, coherence=False, palette=greys)
     assert res.exact == 1.0
     blind = rss_two_share_attack(sh[0], sh[1], xs=(1, 2), rgb=rgb, coherence=False)
     assert blind.exact < 0.1
@@ -133,30 +131,44 @@ def test_palette_prior_recovers_grey_volumes():
 def test_attack_on_classified_volume():
     """ironprot, CT bone, the visible voxels: coherence shrinks what is left to guess, and
     a palette of the colours in use recovers most of them."""
-    rgba = classify(load_volume(data_file("ironprot", "ironprot_68x68x68_uint8.raw")),
-                    "ct-bone")
-    sub = RGBAVolume(np.ascontiguousarray(rgba.rgb[10:50, 10:50, 10:50]),
-                     np.ascontiguousarray(rgba.alpha[10:50, 10:50, 10:50]))
+    rgba = classify(load_volume(data_file("ironprot", "ironprot_68x68x68_uint8.raw")), "ct-bone")
+    sub = RGBAVolume(
+        np.ascontiguousarray(rgba.rgb[10:50, 10:50, 10:50]),
+        np.ascontiguousarray(rgba.alpha[10:50, 10:50, 10:50]),
+    )
     shares = share_volume(sub, default_params("rss"))
     vis = sub.alpha > 0
-    every = [rss_two_share_attack(shares[3].values, shares[4].values, xs=(4, 5), rgb=sub.rgb,
-                                  coherence=coh) for coh in (False, True)]
+    every = [
+        rss_two_share_attack(
+            shares[3].values, shares[4].values, xs=(4, 5), rgb=sub.rgb, coherence=coh
+        )
+        for coh in (False, True)
+    ]
     assert every[0].truth_consistent == 1.0 and every[1].truth_consistent > 0.99
     assert every[1].mean_log2_candidates < every[0].mean_log2_candidates - 1
     assert every[0].mean_log2_candidates < 12  # of 24 bits before the attack
     u, cnt = np.unique(sub.rgb[vis], axis=0, return_counts=True)
-    pal = rss_two_share_attack(shares[3].values, shares[4].values, xs=(4, 5), rgb=sub.rgb,
-                               mask=vis, palette=u, palette_weights=cnt)
+    pal = rss_two_share_attack(
+        shares[3].values,
+        shares[4].values,
+        xs=(4, 5),
+        rgb=sub.rgb,
+        mask=vis,
+        palette=u,
+        palette_weights=cnt,
+    )
     assert pal.exact > 0.5
     with pytest.raises(ValueError, match="divisible"):
-        rss_two_share_attack(shares[2].values, shares[4].values.astype(np.int64) + 1, xs=(3, 5),
-                             rgb=sub.rgb)
+        rss_two_share_attack(
+            shares[2].values, shares[4].values.astype(np.int64) + 1, xs=(3, 5), rgb=sub.rgb
+        )
 
 
 def test_opacity_view_is_the_same_for_every_scheme():
     rgba = classify(shepp_logan_phantom(24), "colour-coded")
-    cam = orbit(rgba.shape, rgba.spacing, rgba.origin, azimuth=40, elevation=10, width=32,
-                height=24)
+    cam = orbit(
+        rgba.shape, rgba.spacing, rgba.origin, azimuth=40, elevation=10, width=32, height=24
+    )
     plain = render(rgba, cam)
     views = []
     for scheme in ("mpvr", "msss", "rss"):

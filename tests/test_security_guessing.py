@@ -50,8 +50,15 @@ def test_t_grows_with_share_and_k():
         assert all(eq20_count(f, x, 3) >= eq20_count(f, x, 2) for f in range(200))
 
 
-CASES = [(2, (2, 5), 1), (2, (0, 3), 3), (2, (4, 4), 2), (3, (2, 5), 1), (3, (1, 3), 2),
-         (3, (0, 2), 4), (4, (1, 2), 2)]
+CASES = [
+    (2, (2, 5), 1),
+    (2, (0, 3), 3),
+    (2, (4, 4), 2),
+    (3, (2, 5), 1),
+    (3, (1, 3), 2),
+    (3, (0, 2), 4),
+    (4, (1, 2), 2),
+]
 
 
 @pytest.mark.parametrize("k,rng_,x", CASES)
@@ -61,8 +68,15 @@ def test_guess_count_matches_bruteforce(k, rng_, x, prior):
     pr = None if prior is None else np.arange(1, smax + 2) ** 2
     a = msss_guess_count(k, rng_, x=x, secret_max=smax, prior=pr)
     b = msss_guess_count_bruteforce(k, rng_, x=x, secret_max=smax, prior=pr)
-    for field in ("share_min", "share_max", "t_min", "t_max", "t_median", "candidates_min",
-                  "candidates_max"):
+    for field in (
+        "share_min",
+        "share_max",
+        "t_min",
+        "t_max",
+        "t_median",
+        "candidates_min",
+        "candidates_max",
+    ):
         assert getattr(a, field) == getattr(b, field), field
     for field in ("candidates_mean", "bayes_success", "prior_success"):
         assert getattr(a, field) == pytest.approx(getattr(b, field), rel=1e-12), field

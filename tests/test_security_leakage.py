@@ -41,8 +41,11 @@ def _mi_of_counter(joint: Counter) -> float:
     for (u, v), n in joint.items():
         a[u] += n
         b[v] += n
-    return (entropy_bits(list(a.values())) + entropy_bits(list(b.values()))
-            - entropy_bits(list(joint.values())))
+    return (
+        entropy_bits(list(a.values()))
+        + entropy_bits(list(b.values()))
+        - entropy_bits(list(joint.values()))
+    )
 
 
 def test_hand_computed_mi():
@@ -60,23 +63,23 @@ def test_box_convolve_against_direct_sum():
     for lo, hi, stride in [(0, 0, 1), (0, 4, 1), (2, 5, 3), (1, 7, 10)]:
         want = np.zeros(h.size + hi * stride, dtype=np.int64)
         for a in range(lo, hi + 1):
-            want[a * stride: a * stride + h.size] += h
+            want[a * stride : a * stride + h.size] += h
         assert np.array_equal(box_convolve(h, lo, hi, stride), want)
     w, off = msss_noise_counts(3, (2, 4), 2)  # a1·2 + a2·4, a in {2, 3, 4}
     direct = Counter(2 * a1 + 4 * a2 for a1 in range(2, 5) for a2 in range(2, 5))
     assert off == 12 and {off + i: int(c) for i, c in enumerate(w) if c} == dict(direct)
 
 
-@pytest.mark.parametrize("k,rng_,x,smax", [(2, (2, 5), 1, 7), (2, (0, 3), 3, 9),
-                                           (3, (2, 4), 2, 7), (3, (1, 3), 3, 5)])
+@pytest.mark.parametrize(
+    "k,rng_,x,smax", [(2, (2, 5), 1, 7), (2, (0, 3), 3, 9), (3, (2, 4), 2, 7), (3, (1, 3), 3, 5)]
+)
 def test_msss_exact_mi_vs_enumeration(k, rng_, x, smax):
     prior = np.arange(1, smax + 2)  # non-uniform weights 1..V
     joint: Counter = Counter()
     for c in range(smax + 1):
         for a in itertools.product(range(rng_[0], rng_[1] + 1), repeat=k - 1):
             joint[(c, c + sum(ai * x ** (i + 1) for i, ai in enumerate(a)))] += int(prior[c])
-    assert msss_share_mi_exact(prior, k, rng_, x) == pytest.approx(_mi_of_counter(joint),
-                                                                     abs=1e-12)
+    assert msss_share_mi_exact(prior, k, rng_, x) == pytest.approx(_mi_of_counter(joint), abs=1e-12)
 
 
 @pytest.mark.parametrize("x", [1, 2, 4])
@@ -233,8 +236,7 @@ def test_single_share_leakage_phantom():
 
 def test_single_share_leakage_real_volume():
     """ironprot, CT bone: numbers of the analysis (exact MI of this volume's colour law)."""
-    rgba = classify(load_volume(data_file("ironprot", "ironprot_68x68x68_uint8.raw")),
-                    "ct-bone")
+    rgba = classify(load_volume(data_file("ironprot", "ironprot_68x68x68_uint8.raw")), "ct-bone")
     t = _leakage_table(rgba, 5, channels=(0,))
     mp, ms, rs = t["mpvr"][0], t["msss"][0], t["rss"][0]
     assert abs(mp.mi.excess_bits) < 0.004 and abs(mp.guess.advantage) < 0.01

@@ -15,8 +15,7 @@ from sharecast.volume import shepp_logan_phantom
 
 def test_measure_security_phantom():
     rgba = classify(shepp_logan_phantom(32), "colour-coded")
-    m = measure_security(rgba, permutations=4, t_table=False, attack_pairs=((4, 5),),
-                         region="all")
+    m = measure_security(rgba, permutations=4, t_table=False, attack_pairs=((4, 5),), region="all")
     n = json.loads(json.dumps(m.numbers))  # JSON-able
     assert n["visible_fraction"] == pytest.approx(float(np.mean(rgba.alpha > 0)))
     assert min(u["p"] for u in n["uniformity"].values()) > 1e-4

@@ -54,7 +54,8 @@ def test_q_of_integer_is_poisson_sum(n, x):
 def test_q_of_half_integer_closed_form(n, x):
     """Q(n + 1/2, x) = erfc(√x) + e^−x Σ_{j=1}^{n} x^(j−1/2) / Γ(j + 1/2)."""
     want = math.erfc(math.sqrt(x)) + sum(
-        math.exp(-x + (j - 0.5) * math.log(x) - math.lgamma(j + 0.5)) for j in range(1, n + 1))
+        math.exp(-x + (j - 0.5) * math.log(x) - math.lgamma(j + 0.5)) for j in range(1, n + 1)
+    )
     assert gammaincc(n + 0.5, x) == pytest.approx(want, rel=1e-11)
 
 
@@ -73,11 +74,20 @@ def test_p_plus_q_and_tails():
         gammaincc(1.0, -1.0)
 
 
-@pytest.mark.parametrize("df,crit,p", [
-    (1, 3.841, 0.05), (1, 6.635, 0.01), (2, 5.991, 0.05), (10, 18.307, 0.05),
-    (10, 23.209, 0.01), (30, 43.773, 0.05), (63, 82.529, 0.05), (100, 124.342, 0.05),
-    (100, 135.807, 0.01),
-])
+@pytest.mark.parametrize(
+    "df,crit,p",
+    [
+        (1, 3.841, 0.05),
+        (1, 6.635, 0.01),
+        (2, 5.991, 0.05),
+        (10, 18.307, 0.05),
+        (10, 23.209, 0.01),
+        (30, 43.773, 0.05),
+        (63, 82.529, 0.05),
+        (100, 124.342, 0.05),
+        (100, 135.807, 0.01),
+    ],
+)
 def test_chi_square_table(df, crit, p):
     """Upper critical values printed to three decimals: p matches to the rounding."""
     got = chi2_sf(crit, df)
@@ -88,7 +98,12 @@ def test_chi_square_table(df, crit, p):
 def test_uniform_bin_edges_and_hand_statistic():
     assert uniform_bin_edges(10, 3).tolist() == [0, 4, 7, 10]
     assert uniform_bin_edges(2560000000013, 4).tolist() == [
-        0, 640000000004, 1280000000007, 1920000000010, 2560000000013]
+        0,
+        640000000004,
+        1280000000007,
+        1920000000010,
+        2560000000013,
+    ]
     # 7 zeros and 3 threes on [0, 4) in 2 bins: O = (7, 3), E = (5, 5), X² = 8/5,
     # p = Q(1/2, 4/5) = erfc(√0.8)
     stat, p = chi_square_uniform(np.array([0] * 7 + [3] * 3), 4, bins=2)

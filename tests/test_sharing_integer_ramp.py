@@ -143,13 +143,21 @@ def test_rss_round_trip_every_4_subset() -> None:
 def test_rss_rounding_amplification_errata() -> None:
     """Errata 6.4.3: shares rounded to 0.1 (error ≤ 0.05) move R by up to 2.33 for {2,3,4,5},
     1.13 for {1,2,3,4}, 0.60 for {1,2,4,5}; g = 2 keeps every subset below 0.25."""
+
     def worst(xs: tuple[int, ...], row: int, delta: float) -> float:
         return float(sum(abs(c) for c in exact_vandermonde_inverse(xs)[row])) * delta
+
     assert worst((2, 3, 4, 5), 1, 0.05) == pytest.approx(2.3333, abs=1e-4)
     assert worst((1, 2, 3, 4), 1, 0.05) == pytest.approx(1.1333, abs=1e-4)
     assert worst((1, 2, 4, 5), 1, 0.05) == pytest.approx(0.60, abs=1e-9)
-    assert max(worst(xs, row, 0.005) for xs in itertools.combinations(range(1, 6), 4)
-               for row in (1, 2, 3)) < 0.25
+    assert (
+        max(
+            worst(xs, row, 0.005)
+            for xs in itertools.combinations(range(1, 6), 4)
+            for row in (1, 2, 3)
+        )
+        < 0.25
+    )
     # and the reconstruction really attains it: errors ±0.05 with the signs of V^-1 row 1
     xs = (2, 3, 4, 5)
     signs = np.sign([float(c) for c in exact_vandermonde_inverse(xs)[1]])

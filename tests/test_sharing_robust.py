@@ -30,12 +30,19 @@ def slow_decode(col: list[int], xs: tuple[int, ...], k: int, q: int):
     e = (m - k) // 2
     for sub in itertools.combinations(range(m), k):
         sx = tuple(xs[i] for i in sub)
-        preds = [sum(c * col[i] for c, i in zip(lagrange_coefficients_at(sx, x, q), sub,
-                                                 strict=True)) % q for x in xs]
+        preds = [
+            sum(c * col[i] for c, i in zip(lagrange_coefficients_at(sx, x, q), sub, strict=True))
+            % q
+            for x in xs
+        ]
         wrong = [preds[i] != col[i] for i in range(m)]
         if sum(wrong) <= e:
-            val = sum(c * col[i] for c, i in zip(lagrange_coefficients_at(sx, 0, q), sub,
-                                                 strict=True)) % q
+            val = (
+                sum(
+                    c * col[i] for c, i in zip(lagrange_coefficients_at(sx, 0, q), sub, strict=True)
+                )
+                % q
+            )
             return val, wrong, False
     return None, [False] * m, True
 
@@ -123,6 +130,7 @@ def test_colluding_two_shares_beyond_e_documented_limit() -> None:
 
     def ev(c: list[int], x: int) -> int:
         return sum(ci * x**i for i, ci in enumerate(c)) % Q
+
     # make G agree with F exactly at x = 1, 2: G - F = a·(x - 1)(x - 2) = a(x^2 - 3x + 2)
     a = 100
     g = [f[0] + 2 * a, f[1] - 3 * a, f[2] + a]

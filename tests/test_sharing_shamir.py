@@ -47,9 +47,14 @@ def test_appendix_a_share_tables() -> None:
 
 def test_appendix_a_composite_colours() -> None:
     """(R'_p, G'_p, B'_p) printed in Appendix A; any two give (43, 34, 68) after /10^10."""
-    comp = np.array([[1019175750000, 930830750000, 1268224500000],
-                     [1603375750000, 1515030750000, 1852424500000],
-                     [2187575750000, 2099230750000, 2436624500000]], dtype=np.int64)
+    comp = np.array(
+        [
+            [1019175750000, 930830750000, 1268224500000],
+            [1603375750000, 1515030750000, 1852424500000],
+            [2187575750000, 2099230750000, 2436624500000],
+        ],
+        dtype=np.int64,
+    )
     for sub in itertools.combinations(range(3), 2):
         rec = shamir_reconstruct(comp[list(sub)], [s + 1 for s in sub], Q)
         np.testing.assert_array_equal(rec // 10**10, [43, 34, 68])
@@ -88,12 +93,17 @@ def test_round_trip_every_k_subset(q: int, k: int, n: int) -> None:
 
 
 @settings(max_examples=40, deadline=None)
-@given(k=st.integers(1, 5), extra=st.integers(0, 3), data=st.data(),
-       q=st.sampled_from([257, 65537, Q, 2**61 - 1]))
+@given(
+    k=st.integers(1, 5),
+    extra=st.integers(0, 3),
+    data=st.data(),
+    q=st.sampled_from([257, 65537, Q, 2**61 - 1]),
+)
 def test_round_trip_property(k: int, extra: int, data: st.DataObject, q: int) -> None:
     n = k + extra
-    secret = np.array(data.draw(st.lists(st.integers(0, q - 1), min_size=1, max_size=20)),
-                      dtype=np.int64)
+    secret = np.array(
+        data.draw(st.lists(st.integers(0, q - 1), min_size=1, max_size=20)), dtype=np.int64
+    )
     shares = shamir_split(secret, k, n, q)
     sub = data.draw(st.lists(st.integers(0, n - 1), min_size=k, max_size=k, unique=True))
     rec = shamir_reconstruct(shares[sub], [s + 1 for s in sub], q)

@@ -12,8 +12,13 @@ from sharecast.volume import Volume, describe, format_description
 
 def _ramp() -> Volume:
     data = np.arange(1000, dtype=np.uint16).reshape(10, 10, 10)
-    return Volume(data=data, spacing=(2.0, 1.0, 0.5), origin=(1.0, 2.0, 3.0), source="ramp",
-                  meta={"modality": "CT", "units": "HU"})
+    return Volume(
+        data=data,
+        spacing=(2.0, 1.0, 0.5),
+        origin=(1.0, 2.0, 3.0),
+        source="ramp",
+        meta={"modality": "CT", "units": "HU"},
+    )
 
 
 def test_known_statistics_of_a_ramp():

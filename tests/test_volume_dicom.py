@@ -53,16 +53,30 @@ def _dataset(pixels: np.ndarray, *, series: str, **tags) -> Dataset:
     return ds
 
 
-def _write_series(folder, positions, *, iop=(1, 0, 0, 0, 1, 0), slope=1.0, intercept=0.0,
-                  with_ipp=True, series=None, thickness=None, dtype=np.int16):
+def _write_series(
+    folder,
+    positions,
+    *,
+    iop=(1, 0, 0, 0, 1, 0),
+    slope=1.0,
+    intercept=0.0,
+    with_ipp=True,
+    series=None,
+    thickness=None,
+    dtype=np.int16,
+):
     """Write one slice per position, in shuffled file order, InstanceNumber reversed."""
     folder.mkdir(exist_ok=True)
     series = series or generate_uid()
     order = np.random.default_rng(7).permutation(len(positions))
     for f, k in enumerate(order):
-        tags = dict(ImageOrientationPatient=list(iop), PixelSpacing=[0.8, 0.6],
-                    RescaleSlope=slope, RescaleIntercept=intercept,
-                    InstanceNumber=len(positions) - int(k))
+        tags = dict(
+            ImageOrientationPatient=list(iop),
+            PixelSpacing=[0.8, 0.6],
+            RescaleSlope=slope,
+            RescaleIntercept=intercept,
+            InstanceNumber=len(positions) - int(k),
+        )
         if with_ipp:
             tags["ImagePositionPatient"] = [float(v) for v in positions[k]]
         if thickness is not None:

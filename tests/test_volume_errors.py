@@ -112,8 +112,9 @@ def test_missing_file(tmp_path):
 
 def test_corrupt_nrrd_header(tmp_path):
     p = tmp_path / "bad.nrrd"
-    p.write_bytes(b"NRRD0004\ntype: int16\ndimension: 3\nsizes: 2 2 x\nencoding: raw\n\n"
-                  + b"\0" * 16)
+    p.write_bytes(
+        b"NRRD0004\ntype: int16\ndimension: 3\nsizes: 2 2 x\nencoding: raw\n\n" + b"\0" * 16
+    )
     _raises(HeaderError, p, match="corrupt NRRD header")
     q = tmp_path / "nomagic.nrrd"
     q.write_bytes(b"NRRX0004\ntype: int16\n\n")
@@ -132,8 +133,12 @@ def test_truncated_nrrd_and_vector_nrrd(tmp_path):
     p.write_bytes(blob[:-6])
     _raises(TruncatedFileError, p)
     q = tmp_path / "vec.nrrd"
-    nrrd.write(str(q), np.zeros((3, 4, 4, 4), np.float32),
-               {"kinds": ["vector", "domain", "domain", "domain"]}, index_order="F")
+    nrrd.write(
+        str(q),
+        np.zeros((3, 4, 4, 4), np.float32),
+        {"kinds": ["vector", "domain", "domain", "domain"]},
+        index_order="F",
+    )
     _raises(UnsupportedFormatError, q, match="multi-component")
 
 
@@ -157,8 +162,10 @@ def test_truncated_and_bad_nifti(tmp_path):
 
 
 def test_vtk_errors(tmp_path):
-    head = (b"# vtk DataFile Version 3.0\nt\nBINARY\nDATASET STRUCTURED_POINTS\n"
-            b"DIMENSIONS 4 4 4\nSPACING 1 1 1\nORIGIN 0 0 0\nPOINT_DATA 64\n")
+    head = (
+        b"# vtk DataFile Version 3.0\nt\nBINARY\nDATASET STRUCTURED_POINTS\n"
+        b"DIMENSIONS 4 4 4\nSPACING 1 1 1\nORIGIN 0 0 0\nPOINT_DATA 64\n"
+    )
     p = tmp_path / "short.vtk"
     p.write_bytes(head + b"SCALARS s short\nLOOKUP_TABLE default\n" + b"\0" * 100)
     e = _raises(TruncatedFileError, p)
@@ -199,8 +206,9 @@ def test_numpy_errors(tmp_path):
 
 def test_unknown_nrrd_type(tmp_path):
     p = tmp_path / "ty.nrrd"
-    p.write_bytes(b"NRRD0004\ntype: int12\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n"
-                  + b"\0" * 16)
+    p.write_bytes(
+        b"NRRD0004\ntype: int12\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n" + b"\0" * 16
+    )
     e = _raises(UnknownDtypeError, p)
     assert "'int12'" in str(e)
 

@@ -49,9 +49,13 @@ def test_nrrd_space_directions(tmp_path, encoding):
     import nrrd
 
     a = _xyz_array()
-    header = {"space": "left-posterior-superior", "encoding": encoding,
-              "space directions": np.array([[-0.5, 0, 0], [0, 0.7, 0], [0, 0, 2.0]]),
-              "space origin": np.array([10.0, -20.0, 30.5]), "endian": "big"}
+    header = {
+        "space": "left-posterior-superior",
+        "encoding": encoding,
+        "space directions": np.array([[-0.5, 0, 0], [0, 0.7, 0], [0, 0, 2.0]]),
+        "space origin": np.array([10.0, -20.0, 30.5]),
+        "endian": "big",
+    }
     p = tmp_path / "v.nrrd"
     nrrd.write(str(p), a, header, index_order="F")
     assert detect_format(p) == "nrrd"
@@ -69,8 +73,12 @@ def test_nrrd_spacings_field_and_list_axis(tmp_path):
 
     a = _xyz_array("float32")[None]  # a size-1 leading 'list' axis (fastest in the file)
     p = tmp_path / "s.nrrd"
-    nrrd.write(str(p), a, {"kinds": ["list", "domain", "domain", "domain"],
-                           "spacings": [np.nan, 1.5, 2.5, 3.5]}, index_order="F")
+    nrrd.write(
+        str(p),
+        a,
+        {"kinds": ["list", "domain", "domain", "domain"], "spacings": [np.nan, 1.5, 2.5, 3.5]},
+        index_order="F",
+    )
     vol = read_nrrd(p)
     _check_zyx(vol, a[0])
     assert vol.spacing == (1.5, 2.5, 3.5)
@@ -156,9 +164,17 @@ def test_npy_and_npz(tmp_path):
 
 # ---------------------------------------------------------------- legacy VTK
 def _vtk_header(mode, tname, spacing_kw="SPACING", lookup=True):
-    lines = ["# vtk DataFile Version 3.0", "test volume", mode, "DATASET STRUCTURED_POINTS",
-             f"DIMENSIONS {NX} {NY} {NZ}", f"{spacing_kw} 0.5 0.25 2", "ORIGIN 1 2 3",
-             f"POINT_DATA {NX * NY * NZ}", f"SCALARS density {tname} 1"]
+    lines = [
+        "# vtk DataFile Version 3.0",
+        "test volume",
+        mode,
+        "DATASET STRUCTURED_POINTS",
+        f"DIMENSIONS {NX} {NY} {NZ}",
+        f"{spacing_kw} 0.5 0.25 2",
+        "ORIGIN 1 2 3",
+        f"POINT_DATA {NX * NY * NZ}",
+        f"SCALARS density {tname} 1",
+    ]
     if lookup:
         lines.append("LOOKUP_TABLE default")
     return ("\n".join(lines) + "\n").encode()
@@ -213,8 +229,15 @@ def test_raw_sidecar_big_endian_float_with_header(tmp_path):
     a = _xyz_array("float32") * 0.5
     p = tmp_path / "scan.raw"
     p.write_bytes(b"H" * 16 + _xfastest(a).astype(">f4").tobytes())
-    side = {"dims": [NX, NY, NZ], "dtype": "float32", "endian": "big", "spacing": [0.3, 0.4, 1.2],
-            "origin": [-1, -2, -3], "header_bytes": 16, "meta": {"modality": "MR"}}
+    side = {
+        "dims": [NX, NY, NZ],
+        "dtype": "float32",
+        "endian": "big",
+        "spacing": [0.3, 0.4, 1.2],
+        "origin": [-1, -2, -3],
+        "header_bytes": 16,
+        "meta": {"modality": "MR"},
+    }
     (tmp_path / "scan.raw.json").write_text(json.dumps(side))
     vol = load_volume(p)
     _check_zyx(vol, a)
@@ -282,10 +305,14 @@ def test_nrrd_detached_header_and_nifti_pair(tmp_path):
 
 
 @settings(max_examples=40, deadline=None)
-@given(dims=st.tuples(*[st.integers(1, 5)] * 3),
-       code=st.sampled_from(["u1", "i1", "u2", "i2", "u4", "i4", "f4", "f8"]),
-       order=st.sampled_from(["<", ">"]), header=st.integers(0, 9), gz=st.booleans(),
-       seed=st.integers(0, 2**32 - 1))
+@given(
+    dims=st.tuples(*[st.integers(1, 5)] * 3),
+    code=st.sampled_from(["u1", "i1", "u2", "i2", "u4", "i4", "f4", "f8"]),
+    order=st.sampled_from(["<", ">"]),
+    header=st.integers(0, 9),
+    gz=st.booleans(),
+    seed=st.integers(0, 2**32 - 1),
+)
 def test_raw_round_trip_property(tmp_path_factory, dims, code, order, header, gz, seed):
     """Any dims/type/byte order/header: bytes written X-fastest read back as data[z, y, x]."""
     nx, ny, nz = dims

@@ -59,8 +59,9 @@ def test_values_are_piecewise_constant_tissue_values():
 
 def test_no_tissue_uses_the_lesion_range():
     lo, hi = LESION_RANGE
-    for hu in [v for k, v in shepp_logan_phantom(32).meta["tissues"].items()
-               if not k.startswith("lesion")]:
+    for hu in [
+        v for k, v in shepp_logan_phantom(32).meta["tissues"].items() if not k.startswith("lesion")
+    ]:
         assert not lo <= hu <= hi
     vol = shepp_logan_phantom(32, lesion=False)
     assert not _lesion_mask(vol).any()
@@ -79,15 +80,22 @@ def test_lesion_range_only_inside_the_lesion(size):
     assert set(np.unique(plain.data[mask]).tolist()) <= {30.0}
     k, j, i = np.nonzero(mask)
     world = np.stack([i, j, k], axis=1) * np.array(vol.spacing) + np.array(vol.origin)
-    q = (((world - np.array(vol.meta["lesion_center_xyz"]))
-          / np.array(vol.meta["lesion_semi_axes_mm"])) ** 2).sum(axis=1)
+    q = (
+        (
+            (world - np.array(vol.meta["lesion_center_xyz"]))
+            / np.array(vol.meta["lesion_semi_axes_mm"])
+        )
+        ** 2
+    ).sum(axis=1)
     assert q.max() <= 1.0 + 1e-9
     ci, cj, ck = vol.meta["lesion_center_ijk"]
     assert vol.data[ck, cj, ci] == 155.0  # core
     assert 145.0 in vol.data[mask]  # rim
     # "a few voxels radius": at least 2 voxels along every axis
-    assert all(a / s >= 2.0 - 1e-9 for a, s in
-               zip(vol.meta["lesion_semi_axes_mm"], vol.spacing, strict=True))
+    assert all(
+        a / s >= 2.0 - 1e-9
+        for a, s in zip(vol.meta["lesion_semi_axes_mm"], vol.spacing, strict=True)
+    )
 
 
 def test_bad_sizes():
@@ -109,8 +117,15 @@ def test_antialiased_phantom_keeps_the_lesion_range_to_the_lesion(size):
     assert mask.sum() == vol.meta["lesion_voxels"] > 0
     k, j, i = np.nonzero(mask)
     world = np.stack([i, j, k], axis=1) * np.array(vol.spacing) + np.array(vol.origin)
-    r = np.sqrt((((world - np.array(vol.meta["lesion_center_xyz"]))
-                  / np.array(vol.meta["lesion_semi_axes_mm"])) ** 2).sum(axis=1))
+    r = np.sqrt(
+        (
+            (
+                (world - np.array(vol.meta["lesion_center_xyz"]))
+                / np.array(vol.meta["lesion_semi_axes_mm"])
+            )
+            ** 2
+        ).sum(axis=1)
+    )
     # within the ellipsoid grown by the two-voxel blending margin
     grow = 2.0 * max(vol.spacing) / min(vol.meta["lesion_semi_axes_mm"])
     assert r.max() <= 1.0 + grow

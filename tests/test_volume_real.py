@@ -15,23 +15,66 @@ from sharecast.volume import detect_format, load_volume, read_raw, read_vtk
 
 # (dir, file, dims (x, y, z), native dtype, stored dtype, spacing, sha256 from the README)
 REAL = [
-    ("bucky", "bucky_32x32x32_uint8.raw", (32, 32, 32), "uint8", "u1", (1, 1, 1),
-     "8976ab31eb1944d2c9bbbe825935357cd25f65b48d3e13ba45427bf80418232d"),
-    ("ironprot", "ironprot_68x68x68_uint8.raw", (68, 68, 68), "uint8", "u1", (1, 1, 1),
-     "e55377a16495bebf926293ad9b79205b6c47ce45f73186dfeb79c980de58899f"),
-    ("cthead", "cthead_256x256x113_uint16_be.raw.gz", (256, 256, 113), "uint16", ">u2",
-     (1, 1, 2), "163572eca68c0a6b4142ce43396922b465027e6bf97949b9fad168405e27e6c7"),
-    ("headsq", "headsq_quarter_64x64x93_int16_le.raw", (64, 64, 93), "int16", "<i2",
-     (3.2, 3.2, 1.5), "74011a3339b1a56ca85c8c6920a46c0f80bddcc660bd9f78512888e06c496ce3"),
-    ("tooth", "tooth_103x94x161_uint8.raw", (103, 94, 161), "uint8", "u1", (1, 1, 1),
-     "1ae7d4681ad9b58c3778af0742f3c585354625a6aed232a181c93c669522172e"),
-    ("headmrvolume", "headmrvolume_48x62x42_uint8.raw", (48, 62, 42), "uint8", "u1",
-     (4, 4, 4), "714ff5b2db59d3867675d0f2419c24a71ed234985b39dc1ea83ee7d72110de4b"),
+    (
+        "bucky",
+        "bucky_32x32x32_uint8.raw",
+        (32, 32, 32),
+        "uint8",
+        "u1",
+        (1, 1, 1),
+        "8976ab31eb1944d2c9bbbe825935357cd25f65b48d3e13ba45427bf80418232d",
+    ),
+    (
+        "ironprot",
+        "ironprot_68x68x68_uint8.raw",
+        (68, 68, 68),
+        "uint8",
+        "u1",
+        (1, 1, 1),
+        "e55377a16495bebf926293ad9b79205b6c47ce45f73186dfeb79c980de58899f",
+    ),
+    (
+        "cthead",
+        "cthead_256x256x113_uint16_be.raw.gz",
+        (256, 256, 113),
+        "uint16",
+        ">u2",
+        (1, 1, 2),
+        "163572eca68c0a6b4142ce43396922b465027e6bf97949b9fad168405e27e6c7",
+    ),
+    (
+        "headsq",
+        "headsq_quarter_64x64x93_int16_le.raw",
+        (64, 64, 93),
+        "int16",
+        "<i2",
+        (3.2, 3.2, 1.5),
+        "74011a3339b1a56ca85c8c6920a46c0f80bddcc660bd9f78512888e06c496ce3",
+    ),
+    (
+        "tooth",
+        "tooth_103x94x161_uint8.raw",
+        (103, 94, 161),
+        "uint8",
+        "u1",
+        (1, 1, 1),
+        "1ae7d4681ad9b58c3778af0742f3c585354625a6aed232a181c93c669522172e",
+    ),
+    (
+        "headmrvolume",
+        "headmrvolume_48x62x42_uint8.raw",
+        (48, 62, 42),
+        "uint8",
+        "u1",
+        (4, 4, 4),
+        "714ff5b2db59d3867675d0f2419c24a71ed234985b39dc1ea83ee7d72110de4b",
+    ),
 ]
 
 
-@pytest.mark.parametrize(("folder", "name", "dims", "dtype", "stored", "spacing", "sha"), REAL,
-                         ids=[r[0] for r in REAL])
+@pytest.mark.parametrize(
+    ("folder", "name", "dims", "dtype", "stored", "spacing", "sha"), REAL, ids=[r[0] for r in REAL]
+)
 def test_real_raw_from_file_name(folder, name, dims, dtype, stored, spacing, sha):
     path = data_file(folder, name)
     assert detect_format(path) == "raw"

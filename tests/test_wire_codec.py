@@ -26,16 +26,30 @@ def mpvr_volume(shape=(3, 4, 5)):
 
 
 def vol_kw(scheme="mpvr", **kw):
-    base = dict(scheme=scheme, x=2, k=3, n=5, volume_id="CT.head_01-a",
-                spacing=(0.5, 0.625, 1.25), origin=(-10.0, 0.0, 3.5))
+    base = dict(
+        scheme=scheme,
+        x=2,
+        k=3,
+        n=5,
+        volume_id="CT.head_01-a",
+        spacing=(0.5, 0.625, 1.25),
+        origin=(-10.0, 0.0, 3.5),
+    )
     if scheme == "mpvr":
         base["params"] = dict(MPVR)
     return {**base, **kw}
 
 
 def img_kw(scheme="mpvr", **kw):
-    base = dict(scheme=scheme, x=4, k=3, n=5, volume_id="CT.head_01-a", view_id="az30-el10",
-                nonce=b"\x00\x01nonce")
+    base = dict(
+        scheme=scheme,
+        x=4,
+        k=3,
+        n=5,
+        volume_id="CT.head_01-a",
+        view_id="az30-el10",
+        nonce=b"\x00\x01nonce",
+    )
     base["params"] = {"mpvr": dict(MPVR), "rss": {"g": 2}, "msss": {}}[scheme]
     return {**base, **kw}
 
@@ -54,8 +68,9 @@ def test_mpvr_volume_round_trip():
     assert out.spacing == (0.5, 0.625, 1.25) and out.origin == (-10.0, 0.0, 3.5)
     assert out.params == {**MPVR, "tag": "x1"} and out.volume_id == "CT.head_01-a"
     assert out.header.bit_width == 42 and out.shape == (3, 4, 5)
-    assert len(buf) == wire.encoded_size("volume", "mpvr", (3, 4, 5), volume_id="CT.head_01-a",
-                                         params={**MPVR, "tag": "x1"})
+    assert len(buf) == wire.encoded_size(
+        "volume", "mpvr", (3, 4, 5), volume_id="CT.head_01-a", params={**MPVR, "tag": "x1"}
+    )
     h = out.header
     assert h.header_size % 8 == 0 and (h.header_size + h.opacity_offset) % 4 == 0
     assert h.values_size == math.ceil(3 * 42 * 60 / 8) and h.payload_size == h.opacity_offset + 240
@@ -65,16 +80,18 @@ def test_msss_volume_round_trip_and_default_width():
     shares = rng.integers(0, 255 + 30 * 10**6, (2, 3, 4, 3), dtype=np.int64)
     shares.reshape(-1)[0] = 255 + 30 * 10**6
     alpha = rng.random((2, 3, 4), dtype=np.float32)
-    buf = wire.encode_share_volume(shares, alpha, **vol_kw("msss", params={
-        "coef_min": 257, "coef_max": 10**6}))
+    buf = wire.encode_share_volume(
+        shares, alpha, **vol_kw("msss", params={"coef_min": 257, "coef_max": 10**6})
+    )
     out = wire.decode_share_volume(buf)
     assert out.header.bit_width == (255 + 30 * 10**6).bit_length() == 25
     assert np.array_equal(out.shares, shares) and same_bits(out.alpha, alpha)
     assert out.params == {"coef_min": 257, "coef_max": 10**6}
     with pytest.raises(BadParameter, match="give bit_width"):
         wire.encoded_size("volume", "msss", (2, 3, 4))
-    assert len(buf) == wire.encoded_size("volume", "msss", (2, 3, 4), bit_width=25,
-                                         volume_id="CT.head_01-a", params=out.params)
+    assert len(buf) == wire.encoded_size(
+        "volume", "msss", (2, 3, 4), bit_width=25, volume_id="CT.head_01-a", params=out.params
+    )
 
 
 @pytest.mark.parametrize("as_channel", [False, True])
@@ -124,8 +141,15 @@ def test_mpvr_image_round_trip_and_payload_formula(with_opacity):
     assert out.header.payload_size == want_payload
     assert len(buf) == out.header.header_size + want_payload + 16
     assert len(buf) == wire.encoded_size(
-        "image", "mpvr", (H, W), volume_id="CT.head_01-a", params=MPVR, view_id="az30-el10",
-        nonce=b"\x00\x01nonce", opacity="uint8" if with_opacity else "none")
+        "image",
+        "mpvr",
+        (H, W),
+        volume_id="CT.head_01-a",
+        params=MPVR,
+        view_id="az30-el10",
+        nonce=b"\x00\x01nonce",
+        opacity="uint8" if with_opacity else "none",
+    )
     if with_opacity:
         assert out.opacity.dtype == np.uint8
         assert np.array_equal(out.opacity, np.rint(alpha * 255).astype(np.uint8))
@@ -146,9 +170,15 @@ def test_msss_image_raw_ieee_bits(dtype):
     assert out.header.bit_width == bits and out.shares.dtype == dtype
     assert same_bits(out.shares, shares) and np.array_equal(out.opacity, op)
     assert out.header.payload_size == 5 * 6 * 3 * bits // 8 + 30
-    assert len(buf) == wire.encoded_size("image", "msss", (5, 6), bit_width=bits,
-                                         volume_id="CT.head_01-a", view_id="az30-el10",
-                                         nonce=b"\x00\x01nonce")
+    assert len(buf) == wire.encoded_size(
+        "image",
+        "msss",
+        (5, 6),
+        bit_width=bits,
+        volume_id="CT.head_01-a",
+        view_id="az30-el10",
+        nonce=b"\x00\x01nonce",
+    )
 
 
 def test_msss_image_precision_parameter():
@@ -183,8 +213,9 @@ def test_bits_per_pixel_accounting():
     H, W = 64, 48
 
     def payload(scheme, params, opacity):
-        return wire.payload_size("image", scheme, (H, W), volume_id="v", params=params,
-                                 opacity=opacity)
+        return wire.payload_size(
+            "image", scheme, (H, W), volume_id="v", params=params, opacity=opacity
+        )
 
     mpvr_op, mpvr_no = payload("mpvr", MPVR, "uint8"), payload("mpvr", MPVR, "none")
     assert mpvr_no == math.ceil(3 * 42 * H * W / 8) and mpvr_op == mpvr_no + H * W
@@ -244,8 +275,9 @@ def test_decode_from_memoryview_and_kind_checks():
 
 def test_header_fixed_layout():
     """Offsets documented in the header table: version at 6, x/k/n at 10/12/14, dims at 22."""
-    buf = wire.encode_share_image(rng.integers(0, 100, (3, 2), dtype=np.int64),
-                                  **img_kw("rss", params={"g": 2}, k=4))
+    buf = wire.encode_share_image(
+        rng.integers(0, 100, (3, 2), dtype=np.int64), **img_kw("rss", params={"g": 2}, k=4)
+    )
     assert buf[:6] == b"SHCAST" and wire.FIXED_SIZE == 48
     assert struct.unpack_from("<HBBHHHBBBB", buf, 6) == (1, 2, 3, 4, 4, 5, 1, 23, 1, 0)
     assert struct.unpack_from("<3I", buf, 22) == (3, 2, 1)

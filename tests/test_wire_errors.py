@@ -43,8 +43,23 @@ def tlv(key: str, typ: int, raw: bytes) -> bytes:
     return bytes([len(key)]) + key.encode() + struct.pack("<BH", typ, len(raw)) + raw
 
 
-def forge(dims, *, kind=1, scheme=1, x=1, k=1, n=1, channels=3, width=42, venc=1, oenc=2,
-          flags=0, block=None, payload_len=None, version=1) -> bytes:
+def forge(
+    dims,
+    *,
+    kind=1,
+    scheme=1,
+    x=1,
+    k=1,
+    n=1,
+    channels=3,
+    width=42,
+    venc=1,
+    oenc=2,
+    flags=0,
+    block=None,
+    payload_len=None,
+    version=1,
+) -> bytes:
     """A hand-made header (no payload) with a correct CRC."""
     if block is None:
         block = tlv("origin", 6, struct.pack("<3d", 0, 0, 0)) + tlv("q", 1, struct.pack("<Q", Q))
@@ -53,8 +68,24 @@ def forge(dims, *, kind=1, scheme=1, x=1, k=1, n=1, channels=3, width=42, venc=1
     if payload_len is None:
         vals = (count * channels * width + 7) // 8
         payload_len = vals + (-vals) % 4 + 4 * count
-    fixed = struct.pack("<6sHBBHHHBBBBH3IHQ", b"SHCAST", version, kind, scheme, x, k, n,
-                        channels, width, venc, oenc, flags, *dims, len(block), payload_len)
+    fixed = struct.pack(
+        "<6sHBBHHHBBBBH3IHQ",
+        b"SHCAST",
+        version,
+        kind,
+        scheme,
+        x,
+        k,
+        n,
+        channels,
+        width,
+        venc,
+        oenc,
+        flags,
+        *dims,
+        len(block),
+        payload_len,
+    )
     rest = block + bytes(-(48 + len(block)) % 8)
     return fixed + struct.pack("<I", zlib.crc32(fixed + rest)) + rest
 
@@ -62,15 +93,30 @@ def forge(dims, *, kind=1, scheme=1, x=1, k=1, n=1, channels=3, width=42, venc=1
 def small_image(opacity=True) -> bytes:
     shares = rng.integers(0, Q, (2, 3, 3), dtype=np.int64)
     return wire.encode_share_image(
-        shares, scheme="mpvr", x=1, k=3, n=5, volume_id="vol1", params=MPVR,
-        opacity=rng.random((2, 3)) if opacity else None)
+        shares,
+        scheme="mpvr",
+        x=1,
+        k=3,
+        n=5,
+        volume_id="vol1",
+        params=MPVR,
+        opacity=rng.random((2, 3)) if opacity else None,
+    )
 
 
 def small_volume(**kw) -> bytes:
     shares = rng.integers(0, Q, (2, 2, 3, 3), dtype=np.int64)
-    return wire.encode_share_volume(shares, rng.random((2, 2, 3), dtype=np.float32),
-                                    scheme="mpvr", x=2, k=3, n=5, volume_id="vol1",
-                                    params={"q": Q}, **kw)
+    return wire.encode_share_volume(
+        shares,
+        rng.random((2, 2, 3), dtype=np.float32),
+        scheme="mpvr",
+        x=2,
+        k=3,
+        n=5,
+        volume_id="vol1",
+        params={"q": Q},
+        **kw,
+    )
 
 
 def test_forged_header_matches_encoder():
@@ -124,8 +170,9 @@ def test_bad_magic_and_future_version():
         wire.peek_header(b"SHC")
     for v in (0, 2, 65535):
         future = reseal(buf[:6] + struct.pack("<H", v) + buf[8:])
-        with pytest.raises(UnsupportedVersion, match=f"reads wire format version 1, found "
-                                                     f"version {v}"):
+        with pytest.raises(
+            UnsupportedVersion, match=f"reads wire format version 1, found version {v}"
+        ):
             wire.decode_share(future)
     with pytest.raises(UnsupportedVersion):
         wire.peek_header(forge((1, 1, 1), version=2)[:10])  # before the fixed part is complete
@@ -144,8 +191,9 @@ def test_value_over_width_or_bound_refused_on_encode():
         wire.encode_share_volume(rss, alpha, scheme="rss", x=1, k=4, n=5, volume_id="v")
     msss = np.full((1, 1, 2, 3), 1000, dtype=np.int64)
     with pytest.raises(BadParameter, match="value 1000 .* 9-bit"):
-        wire.encode_share_volume(msss, alpha, scheme="msss", x=1, k=3, n=5, volume_id="v",
-                                 bit_width=9)
+        wire.encode_share_volume(
+            msss, alpha, scheme="msss", x=1, k=3, n=5, volume_id="v", bit_width=9
+        )
     with pytest.raises(BadParameter, match="ceil\\(log2 q\\) = 42"):
         wire.encode_share_volume(shares * 0, alpha, bit_width=40, **kw)
 
@@ -163,20 +211,35 @@ def test_value_over_bound_refused_on_decode():
         wire.decode_share(reseal(buf))
 
 
-@pytest.mark.parametrize("bad_id", ["", "a/b", "..", ".hidden", "-rf", "x" * 65, "é", "a b",
-                                    "ok\n", 7])
+@pytest.mark.parametrize(
+    "bad_id", ["", "a/b", "..", ".hidden", "-rf", "x" * 65, "é", "a b", "ok\n", 7]
+)
 def test_bad_volume_and_view_ids(bad_id):
     with pytest.raises(BadParameter, match="volume id"):
         small_volume_with_id(bad_id)
     with pytest.raises(BadParameter, match="view id"):
-        wire.encode_share_image(np.zeros((1, 1, 3), dtype=np.int64), scheme="mpvr", x=1, k=1,
-                                n=1, volume_id="ok", view_id=bad_id, params=MPVR)
+        wire.encode_share_image(
+            np.zeros((1, 1, 3), dtype=np.int64),
+            scheme="mpvr",
+            x=1,
+            k=1,
+            n=1,
+            volume_id="ok",
+            view_id=bad_id,
+            params=MPVR,
+        )
 
 
 def small_volume_with_id(vid):
-    return wire.encode_share_volume(np.zeros((1, 1, 1), dtype=np.uint16),
-                                    np.zeros((1, 1, 1), dtype=np.float32), scheme="rss", x=1,
-                                    k=4, n=5, volume_id=vid)
+    return wire.encode_share_volume(
+        np.zeros((1, 1, 1), dtype=np.uint16),
+        np.zeros((1, 1, 1), dtype=np.float32),
+        scheme="rss",
+        x=1,
+        k=4,
+        n=5,
+        volume_id=vid,
+    )
 
 
 def test_forged_bad_volume_id_refused_on_decode():
@@ -206,14 +269,23 @@ def test_oversized_shape_claim_in_short_buffer_allocates_nothing():
         wire.peek_header(forge((2**32 - 1,) * 3, payload_len=1))
 
 
-@pytest.mark.parametrize("field, value, msg", [
-    ("x", 0, "1 <= x <= n"), ("k", 9, "k <= n"), ("n", 0, "k <= n"),
-    ("kind", 7, "unknown kind code 7"), ("scheme", 0, "unknown scheme code 0"),
-    ("venc", 2, "expected value encoding uint"), ("oenc", 0, "opacity must be one of"),
-    ("oenc", 9, "unknown opacity encoding code 9"), ("flags", 1, "flags must be 0"),
-    ("channels", 1, "expected 3 channels"), ("width", 41, "ceil\\(log2 q\\) = 42"),
-    ("width", 0, "1..63 bits"),
-])
+@pytest.mark.parametrize(
+    "field, value, msg",
+    [
+        ("x", 0, "1 <= x <= n"),
+        ("k", 9, "k <= n"),
+        ("n", 0, "k <= n"),
+        ("kind", 7, "unknown kind code 7"),
+        ("scheme", 0, "unknown scheme code 0"),
+        ("venc", 2, "expected value encoding uint"),
+        ("oenc", 0, "opacity must be one of"),
+        ("oenc", 9, "unknown opacity encoding code 9"),
+        ("flags", 1, "flags must be 0"),
+        ("channels", 1, "expected 3 channels"),
+        ("width", 41, "ceil\\(log2 q\\) = 42"),
+        ("width", 0, "1..63 bits"),
+    ],
+)
 def test_inconsistent_header_fields(field, value, msg):
     args = dict(x=1, k=1, n=1)
     args[field] = value
@@ -266,8 +338,11 @@ def test_bad_payload_contents_after_reseal():
     bad[h.header_size + h.values_size] = 1
     with pytest.raises(BadParameter, match="alignment padding"):
         wire.decode_share(reseal(bad))
-    msss = bytearray(wire.encode_share_image(np.ones((1, 2, 3), np.float32), scheme="msss", x=1,
-                                             k=3, n=5, volume_id="v"))
+    msss = bytearray(
+        wire.encode_share_image(
+            np.ones((1, 2, 3), np.float32), scheme="msss", x=1, k=3, n=5, volume_id="v"
+        )
+    )
     struct.pack_into("<f", msss, wire.peek_header(bytes(msss)).header_size, float("inf"))
     with pytest.raises(BadParameter, match="finite"):
         wire.decode_share(reseal(msss))
@@ -312,16 +387,29 @@ def test_random_bytes_only_raise_wire_errors(data):
             pass
 
 
-_VALID = [small_image(), small_volume(),
-          wire.encode_share_image(np.ones((2, 2, 3)), scheme="msss", x=2, k=3, n=5,
-                                  volume_id="v"),
-          wire.encode_share_image(np.ones((2, 2), np.int64), scheme="rss", x=2, k=4, n=5,
-                                  volume_id="v", params={"g": 2}, opacity=np.ones((2, 2)))]
+_VALID = [
+    small_image(),
+    small_volume(),
+    wire.encode_share_image(np.ones((2, 2, 3)), scheme="msss", x=2, k=3, n=5, volume_id="v"),
+    wire.encode_share_image(
+        np.ones((2, 2), np.int64),
+        scheme="rss",
+        x=2,
+        k=4,
+        n=5,
+        volume_id="v",
+        params={"g": 2},
+        opacity=np.ones((2, 2)),
+    ),
+]
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.sampled_from(_VALID), st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 255)),
-                                         min_size=1, max_size=6), st.booleans())
+@given(
+    st.sampled_from(_VALID),
+    st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 255)), min_size=1, max_size=6),
+    st.booleans(),
+)
 def test_resealed_mutations_only_raise_wire_errors(buf, edits, cut):
     """Edits with valid checksums reach the deep validation paths; still only WireFormatError."""
     bad = bytearray(buf)

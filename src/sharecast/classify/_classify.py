@@ -37,15 +37,18 @@ DEFAULT_LIGHT = (1.0, 1.0, 1.0)
 _LUT_MAX = 1 << 20  # integer volumes spanning at most this many values use look-up tables
 
 
-def _resolve(volume: Volume, tf: TransferFunction | str, mapping: str,
-             lesion_range: Sequence[float] | None) -> TransferFunction:
+def _resolve(
+    volume: Volume, tf: TransferFunction | str, mapping: str, lesion_range: Sequence[float] | None
+) -> TransferFunction:
     if isinstance(tf, str):
         return get_preset(tf, volume, mapping=mapping, lesion_range=lesion_range)
     if not isinstance(tf, TransferFunction):
         raise TypeError(f"tf must be a TransferFunction or a preset name, got {type(tf).__name__}")
     if lesion_range is not None:
-        raise TransferFunctionError("lesion_range applies only to the preset 'colour-coded'; "
-                                    "paint a TransferFunction with its with_range()")
+        raise TransferFunctionError(
+            "lesion_range applies only to the preset 'colour-coded'; "
+            "paint a TransferFunction with its with_range()"
+        )
     if tf.units == "data":
         return tf
     m = value_mapping(volume, tf.units, mapping)
@@ -146,11 +149,16 @@ def classify(
     shading_txt = (
         f"phong(ka={phong.ambient:g}, kd={phong.diffuse:g}, ks={phong.specular:g}, "
         f"n={phong.power:g}, {'two' if phong.two_sided else 'one'}-sided, "
-        f"light=({lvec[0]:.4g}, {lvec[1]:.4g}, {lvec[2]:.4g}))" if shading else "none"
+        f"light=({lvec[0]:.4g}, {lvec[1]:.4g}, {lvec[2]:.4g}))"
+        if shading
+        else "none"
     )
     src = volume.source or "volume"
     return RGBAVolume(
-        rgb=rgb, alpha=alpha, spacing=volume.spacing, origin=volume.origin,
+        rgb=rgb,
+        alpha=alpha,
+        spacing=volume.spacing,
+        origin=volume.origin,
         source=f"{src} | transfer function {f.name} | shading {shading_txt}",
         meta={"transfer_function": f.name, "shading": shading_txt},
     )

@@ -50,8 +50,10 @@ def _diff_along(src: np.ndarray, axis: int, h: float, out: np.ndarray) -> None:
         mid = out[s(axis, 1, n - 1)]
         np.subtract(src[s(axis, 2, None)], src[s(axis, None, n - 2)], out=mid, dtype=np.float32)
         np.divide(mid, np.float32(2.0) * h32, out=mid)
-    for dst, hi, lo in ((s(axis, 0, 1), s(axis, 1, 2), s(axis, 0, 1)),
-                        (s(axis, n - 1, n), s(axis, n - 1, n), s(axis, n - 2, n - 1))):
+    for dst, hi, lo in (
+        (s(axis, 0, 1), s(axis, 1, 2), s(axis, 0, 1)),
+        (s(axis, n - 1, n), s(axis, n - 1, n), s(axis, n - 2, n - 1)),
+    ):
         edge = out[dst]
         np.subtract(src[hi], src[lo], out=edge, dtype=np.float32)
         np.divide(edge, h32, out=edge)

@@ -78,8 +78,12 @@ def robust_range(data: np.ndarray) -> tuple[float, float]:
 def _linear(data: np.ndarray, window: tuple[float, float], why: str) -> ValueMapping:
     lo, hi = robust_range(data)
     scale = (hi - lo) / (window[1] - window[0])
-    return ValueMapping(scale, lo - scale * window[0], "linear",
-                        f"{why}: window [{window[0]:g}, {window[1]:g}] -> data [{lo:g}, {hi:g}]")
+    return ValueMapping(
+        scale,
+        lo - scale * window[0],
+        "linear",
+        f"{why}: window [{window[0]:g}, {window[1]:g}] -> data [{lo:g}, {hi:g}]",
+    )
 
 
 def value_mapping(volume: Volume, units: str, mode: str = "auto") -> ValueMapping:
@@ -116,6 +120,10 @@ def value_mapping(volume: Volume, units: str, mode: str = "auto") -> ValueMappin
     if vmin < -100:
         return ValueMapping(1.0, 0.0, "identity", f"signed data down to {vmin:g}: taken as HU")
     if np.issubdtype(data.dtype, np.integer) and vmin >= 0 and 255 < vmax <= 4095:
-        return ValueMapping(1.0, 1024.0, "offset",
-                            f"integer data in 0..{vmax:g}: taken as unsigned 12-bit CT (HU + 1024)")
+        return ValueMapping(
+            1.0,
+            1024.0,
+            "offset",
+            f"integer data in 0..{vmax:g}: taken as unsigned 12-bit CT (HU + 1024)",
+        )
     return _linear(data, window, f"{data.dtype} data in [{vmin:g}, {vmax:g}] without units")

@@ -51,63 +51,88 @@ _SLICER_PRESETS: dict[str, tuple[str, str, str, str]] = {
         "12 -3024 0 143.556 0 166.222 0.686275 214.389 0.696078 419.736 0.833333 3071 0.803922",
         "24 -3024 0 0 0 143.556 0.615686 0.356863 0.184314 166.222 0.882353 0.603922 0.290196"
         " 214.389 1 1 1 419.736 1 0.937033 0.954531 3071 0.827451 0.658824 1",
-        "4 0 1 255 1", "HU"),
+        "4 0 1 255 1",
+        "HU",
+    ),
     "CT-Bone": (
         "8 -3024 0 -16.4458 0 641.385 0.715686 3071 0.705882",
         "16 -3024 0 0 0 -16.4458 0.729412 0.254902 0.301961 641.385 0.905882 0.815686 0.552941"
         " 3071 1 1 1",
-        "4 0 1 255 1", "HU"),
+        "4 0 1 255 1",
+        "HU",
+    ),
     "CT-Bones": (
         "8 -1000 0 152.19 0 278.93 0.190476 952 0.2",
-        "20 -1000 0.3 0.3 1 -488 0.3 1 0.3 463.28 1 0 0 659.15 1 0.912535 0.0374849"
-        " 953 1 0.3 0.3",
-        "4 0 1 985.12 1", "HU"),
+        "20 -1000 0.3 0.3 1 -488 0.3 1 0.3 463.28 1 0 0 659.15 1 0.912535 0.0374849 953 1 0.3 0.3",
+        "4 0 1 985.12 1",
+        "HU",
+    ),
     "CT-Cardiac": (
         "12 -3024 0 -77.6875 0 94.9518 0.285714 179.052 0.553571 260.439 0.848214 3071 0.875",
         "24 -3024 0 0 0 -77.6875 0.54902 0.25098 0.14902 94.9518 0.882353 0.603922 0.290196"
         " 179.052 1 0.937033 0.954531 260.439 0.615686 0 0 3071 0.827451 0.658824 1",
-        "4 0 1 255 1", "HU"),
+        "4 0 1 255 1",
+        "HU",
+    ),
     "CT-Chest-Contrast-Enhanced": (
         "10 -3024 0 67.0106 0 251.105 0.446429 439.291 0.625 3071 0.616071",
         "20 -3024 0 0 0 67.0106 0.54902 0.25098 0.14902 251.105 0.882353 0.603922 0.290196"
         " 439.291 1 0.937033 0.954531 3071 0.827451 0.658824 1",
-        "4 0 1 255 1", "HU"),
+        "4 0 1 255 1",
+        "HU",
+    ),
     "CT-Lung": (
         "12 -1000 0 -600 0 -599 0.15 -400 0.15 -399 0 2952 0",
         "24 -1000 0.3 0.3 1 -600 0 0 1 -530 0.134704 0.781726 0.0724558 -460 0.929244 1"
         " 0.109473 -400 0.888889 0.254949 0.0240258 2952 1 0.3 0.3",
-        "6 0 1 985.12 1 988 1", "HU"),
+        "6 0 1 985.12 1 988 1",
+        "HU",
+    ),
     "CT-MIP": (
         "8 -3024 0 -637.62 0 700 1 3071 1",
         "16 -3024 0 0 0 -637.62 1 1 1 700 1 1 1 3071 1 1 1",
-        "4 0 1 255 1", "HU"),
+        "4 0 1 255 1",
+        "HU",
+    ),
     "CT-Muscle": (
         "10 -3024 0 -155.407 0 217.641 0.676471 419.736 0.833333 3071 0.803922",
         "20 -3024 0 0 0 -155.407 0.54902 0.25098 0.14902 217.641 0.882353 0.603922 0.290196"
         " 419.736 1 0.937033 0.954531 3071 0.827451 0.658824 1",
-        "4 0 1 255 1", "HU"),
+        "4 0 1 255 1",
+        "HU",
+    ),
     "CT-Soft-Tissue": (
         "10 -2048 0 -167.01 0 -160 1 240 1 3661 1",
         "20 -2048 0 0 0 -167.01 0 0 0 -160 0.0556356 0.0556356 0.0556356 240 1 1 1 3661 1 1 1",
-        "4 0 1 255 1", "HU"),
+        "4 0 1 255 1",
+        "HU",
+    ),
     "MR-Angio": (
         "12 -2048 0 151.354 0 158.279 0.4375 190.112 0.580357 200.873 0.732143 3661 0.741071",
         "24 -2048 0 0 0 151.354 0 0 0 158.279 0.74902 0.376471 0 190.112 1 0.866667 0.733333"
         " 200.873 0.937255 0.937255 0.937255 3661 1 1 1",
-        "4 0 1 255 1", "MR"),
+        "4 0 1 255 1",
+        "MR",
+    ),
     "MR-Default": (
         "12 0 0 20 0 40 0.15 120 0.3 220 0.375 1024 0.5",
         "24 0 0 0 0 20 0.168627 0 0 40 0.403922 0.145098 0.0784314 120 0.780392 0.607843"
         " 0.380392 220 0.847059 0.835294 0.788235 1024 1 1 1",
-        "4 0 1 255 1", "MR"),
+        "4 0 1 255 1",
+        "MR",
+    ),
     "MR-MIP": (
         "8 0 0 98.3725 0 416.637 1 2800 1",
         "16 0 1 1 1 98.3725 1 1 1 416.637 1 1 1 2800 1 1 1",
-        "4 0 1 255 1", "MR"),
+        "4 0 1 255 1",
+        "MR",
+    ),
     "MR-T2-Brain": (
         "10 0 0 36.05 0 218.302 0.171429 412.406 1 641 1",
         "16 0 0 0 0 98.7223 0.956863 0.839216 0.192157 412.406 0 0.592157 0.807843 641 1 1 1",
-        "4 0 1 160.25 1", "MR"),
+        "4 0 1 160.25 1",
+        "MR",
+    ),
 }
 
 _FLESH = (240 / 255, 184 / 255, 160 / 255)
@@ -119,16 +144,27 @@ LESION_OPACITY = 0.85
 _CT_SKIN = TransferFunction(
     color=((-3024, *_FLESH), (150, *_FLESH), (400, *_IVORY), (3071, *_IVORY)),
     opacity=((-3024, 0.0), (-600, 0.0), (-300, 0.9), (3071, 0.9)),
-    units="HU", name="ct-skin", description="sharecast's own; colours from VTK Medical4",
+    units="HU",
+    name="ct-skin",
+    description="sharecast's own; colours from VTK Medical4",
 )
 
 _HEAD = TransferFunction(
     color=((-3024, *_FLESH), (150, *_FLESH), (500, *_IVORY), (3071, *_IVORY)),
-    opacity=((-3024, 0.0), (-600, 0.0), (-500, 0.12), (60, 0.12), (100, 0.0), (300, 0.0),
-             (700, 0.08), (3071, 0.08)),
+    opacity=(
+        (-3024, 0.0),
+        (-600, 0.0),
+        (-500, 0.12),
+        (60, 0.12),
+        (100, 0.0),
+        (300, 0.0),
+        (700, 0.08),
+        (3071, 0.08),
+    ),
     gradient_opacity=((0.0, 0.0), (20.0, 0.0), (100.0, 1.0)),
     gradient_weight=((-3024, 1.0), (100, 1.0), (300, 0.0), (3071, 0.0)),
-    units="HU", name="colour-coded",
+    units="HU",
+    name="colour-coded",
     description="sharecast's colour-coded head: faint skin surface and bone, lesion painted",
 )
 
@@ -142,8 +178,9 @@ def _canonical(name: str) -> str:
 
 def _slicer(name: str) -> TransferFunction:
     so, ct, go, units = _SLICER_PRESETS[name]
-    return TransferFunction.from_slicer(so, ct, go, units=units, name=name.lower(),
-                                        description=f"{name} from {_SLICER}")
+    return TransferFunction.from_slicer(
+        so, ct, go, units=units, name=name.lower(), description=f"{name} from {_SLICER}"
+    )
 
 
 _BUILTIN: dict[str, TransferFunction] = {n.lower(): _slicer(n) for n in _SLICER_PRESETS}
@@ -179,8 +216,10 @@ def get_preset(
     else:
         key = _canonical(name)
         if key not in _BUILTIN:
-            raise KeyError(f"unknown preset {name!r}; choose one of {list_presets()} "
-                           "(or 'lesion'), or give a .json file")
+            raise KeyError(
+                f"unknown preset {name!r}; choose one of {list_presets()} "
+                "(or 'lesion'), or give a .json file"
+            )
         tf = _BUILTIN[key]
     mapped = tf
     if volume is not None and tf.units != "data":
@@ -203,6 +242,6 @@ def get_preset(
         lo, hi = (float(v) for v in lesion_range)
     except (TypeError, ValueError):
         raise TransferFunctionError(
-            f"lesion_range must be two numbers (lo, hi), got {lesion_range!r}") from None
+            f"lesion_range must be two numbers (lo, hi), got {lesion_range!r}"
+        ) from None
     return mapped.with_range(lo, hi, LESION_RGB, LESION_OPACITY)
-

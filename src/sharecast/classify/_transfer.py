@@ -115,11 +115,17 @@ class TransferFunction:
         set_(self, "color", _points("color", self.color, 4, 0.0, 1.0, None))
         set_(self, "opacity", _points("opacity", self.opacity, 2, 0.0, 1.0, None))
         if self.gradient_opacity is not None:
-            set_(self, "gradient_opacity",
-                 _points("gradient_opacity", self.gradient_opacity, 2, 0.0, 1.0, 0.0))
+            set_(
+                self,
+                "gradient_opacity",
+                _points("gradient_opacity", self.gradient_opacity, 2, 0.0, 1.0, 0.0),
+            )
         if self.gradient_weight is not None:
-            set_(self, "gradient_weight",
-                 _points("gradient_weight", self.gradient_weight, 2, 0.0, 1.0, None))
+            set_(
+                self,
+                "gradient_weight",
+                _points("gradient_weight", self.gradient_weight, 2, 0.0, 1.0, None),
+            )
         if self.units not in UNITS:
             raise TransferFunctionError(f"units must be one of {UNITS}, got {self.units!r}")
 
@@ -177,8 +183,11 @@ class TransferFunction:
 
         go = self.gradient_opacity
         return replace(
-            self, color=mv(self.color), opacity=mv(self.opacity),
-            gradient_weight=mv(self.gradient_weight), units=units,
+            self,
+            color=mv(self.color),
+            opacity=mv(self.opacity),
+            gradient_weight=mv(self.gradient_weight),
+            units=units,
             gradient_opacity=None if go is None else tuple((scale * g, f) for g, f in go),
         )
 
@@ -216,7 +225,10 @@ class TransferFunction:
             edge = [tuple(float(c) for c in col_values(xs)[i]) for i in range(2)]
             inner = [(lo, *inside)] + ([(hi, *inside)] if hi > lo else [])
             return tuple(
-                [p for p in pts if p[0] < a] + [(a, *edge[0])] + inner + [(b, *edge[1])]
+                [p for p in pts if p[0] < a]
+                + [(a, *edge[0])]
+                + inner
+                + [(b, *edge[1])]
                 + [p for p in pts if p[0] > b]
             )
 
@@ -229,20 +241,31 @@ class TransferFunction:
         if self.gradient_opacity is not None:
             base = weight if weight is not None else ((lo, 1.0),)
             weight = paint(base, (0.0,), lambda x: _interp(x, base, 1)[:, None])
-        return replace(self, color=color, opacity=opac, gradient_weight=weight,
-                       name=self.name if name is None else name)
+        return replace(
+            self,
+            color=color,
+            opacity=opac,
+            gradient_weight=weight,
+            name=self.name if name is None else name,
+        )
 
     # ---- JSON -------------------------------------------------------------------------
     def to_dict(self) -> dict:
         """Plain-data form (the JSON schema of :meth:`to_json`)."""
         return {
-            "format": _FORMAT, "version": _VERSION, "name": self.name, "units": self.units,
-            "description": self.description, "rgb_scale": 1,
+            "format": _FORMAT,
+            "version": _VERSION,
+            "name": self.name,
+            "units": self.units,
+            "description": self.description,
+            "rgb_scale": 1,
             "color": [list(p) for p in self.color],
             "opacity": [list(p) for p in self.opacity],
-            "gradient_opacity": None if self.gradient_opacity is None
+            "gradient_opacity": None
+            if self.gradient_opacity is None
             else [list(p) for p in self.gradient_opacity],
-            "gradient_weight": None if self.gradient_weight is None
+            "gradient_weight": None
+            if self.gradient_weight is None
             else [list(p) for p in self.gradient_weight],
         }
 
@@ -256,12 +279,23 @@ class TransferFunction:
                 f"unsupported transfer function format {d.get('format')!r} "
                 f"version {d.get('version')!r} (expected {_FORMAT!r} version {_VERSION})"
             )
-        known = {"format", "version", "name", "units", "description", "rgb_scale", "color",
-                 "opacity", "gradient_opacity", "gradient_weight"}
+        known = {
+            "format",
+            "version",
+            "name",
+            "units",
+            "description",
+            "rgb_scale",
+            "color",
+            "opacity",
+            "gradient_opacity",
+            "gradient_weight",
+        }
         unknown = sorted(set(d) - known)
         if unknown:
-            raise TransferFunctionError(f"unknown transfer function keys {unknown}; known: "
-                                        f"{sorted(known)}")
+            raise TransferFunctionError(
+                f"unknown transfer function keys {unknown}; known: {sorted(known)}"
+            )
         for key in ("color", "opacity"):
             if key not in d:
                 raise TransferFunctionError(f"transfer function JSON needs {key!r} points")
@@ -274,9 +308,15 @@ class TransferFunction:
                 color = [[p[0]] + [c / 255.0 for c in p[1:]] for p in color]
             except (TypeError, IndexError):
                 raise TransferFunctionError("color: each point must be [v, r, g, b]") from None
-        return cls(color=color, opacity=d["opacity"], gradient_opacity=d.get("gradient_opacity"),
-                   gradient_weight=d.get("gradient_weight"), units=d.get("units", "data"),
-                   name=str(d.get("name", "custom")), description=str(d.get("description", "")))
+        return cls(
+            color=color,
+            opacity=d["opacity"],
+            gradient_opacity=d.get("gradient_opacity"),
+            gradient_weight=d.get("gradient_weight"),
+            units=d.get("units", "data"),
+            name=str(d.get("name", "custom")),
+            description=str(d.get("description", "")),
+        )
 
     def to_json(self, *, indent: int | None = 2) -> str:
         """JSON text; :meth:`from_json` reads it back to an equal function."""
@@ -316,6 +356,7 @@ class TransferFunction:
         ``(x, r, g, b)`` for colour. A gradient opacity that is 1 everywhere (Slicer's usual
         ``"4 0 1 255 1"``) is dropped (no modulation).
         """
+
         def parse(s: str, width: int, what: str) -> list[list[float]]:
             try:
                 nums = [float(t) for t in s.split()]
@@ -332,5 +373,9 @@ class TransferFunction:
         go = None if gradient_opacity is None else parse(gradient_opacity, 2, "gradientOpacity")
         if go is not None and all(p[1] == 1.0 for p in go):
             go = None
-        return cls(color=parse(color_transfer, 4, "colorTransfer"),
-                   opacity=parse(scalar_opacity, 2, "scalarOpacity"), gradient_opacity=go, **kw)
+        return cls(
+            color=parse(color_transfer, 4, "colorTransfer"),
+            opacity=parse(scalar_opacity, 2, "scalarOpacity"),
+            gradient_opacity=go,
+            **kw,
+        )

@@ -14,7 +14,9 @@ from ..volume import Volume, load_volume, shepp_logan_phantom
 def add_volume_args(p: argparse.ArgumentParser, *, optional: bool = True) -> None:
     """VOLUME (file or DICOM folder; the embedded phantom when omitted) and raw options."""
     p.add_argument(
-        "volume", nargs="?" if optional else None, default=None,
+        "volume",
+        nargs="?" if optional else None,
+        default=None,
         help="volume file (raw[.gz], .nrrd, .nii[.gz], .npy/.npz, .vtk) or DICOM folder; "
         "omitted: the embedded Shepp-Logan head phantom",
     )
@@ -23,8 +25,9 @@ def add_volume_args(p: argparse.ArgumentParser, *, optional: bool = True) -> Non
     g.add_argument("--dtype", help="e.g. uint8, uint16, int16, float32")
     g.add_argument("--endian", choices=["little", "big"])
     g.add_argument("--spacing", type=float, nargs=3, metavar=("DX", "DY", "DZ"))
-    p.add_argument("--phantom-size", type=int, default=128,
-                   help="size of the embedded phantom (default 128)")
+    p.add_argument(
+        "--phantom-size", type=int, default=128, help="size of the embedded phantom (default 128)"
+    )
 
 
 def load_from_args(args: argparse.Namespace) -> Volume:
@@ -45,15 +48,29 @@ def add_view_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--azimuth", type=float, default=30.0, help="degrees about +z (default 30)")
     g.add_argument("--elevation", type=float, default=15.0, help="degrees (default 15)")
     g.add_argument("--zoom", type=float, default=1.0, help="1 = whole volume fits (default)")
-    g.add_argument("--size", type=int, nargs="+", default=[512], metavar="N",
-                   help="image size: N (square) or W H (default 512)")
+    g.add_argument(
+        "--size",
+        type=int,
+        nargs="+",
+        default=[512],
+        metavar="N",
+        help="image size: N (square) or W H (default 512)",
+    )
     g.add_argument("--projection", choices=["perspective", "parallel"], default="perspective")
     g.add_argument("--fov", type=float, default=30.0, help="vertical field of view, degrees")
-    g.add_argument("--up", default="+z", choices=["+x", "-x", "+y", "-y", "+z", "-z"],
-                   help="volume axis shown upwards (default +z; -z for stacks that run "
-                   "from the top of the head down, like the UNC CT head: write --up=-z)")
-    g.add_argument("--step", type=float, default=None,
-                   help="sampling step in world units (default: the smallest spacing)")
+    g.add_argument(
+        "--up",
+        default="+z",
+        choices=["+x", "-x", "+y", "-y", "+z", "-z"],
+        help="volume axis shown upwards (default +z; -z for stacks that run "
+        "from the top of the head down, like the UNC CT head: write --up=-z)",
+    )
+    g.add_argument(
+        "--step",
+        type=float,
+        default=None,
+        help="sampling step in world units (default: the smallest spacing)",
+    )
 
 
 def image_size(args: argparse.Namespace) -> tuple[int, int]:
@@ -73,9 +90,19 @@ def image_size(args: argparse.Namespace) -> tuple[int, int]:
 def camera_from_args(args: argparse.Namespace, geom: Geometry) -> Camera:
     """The orbit camera the view options describe."""
     w, h = image_size(args)
-    return orbit(geom.shape, geom.spacing, geom.origin, azimuth=args.azimuth,
-                 elevation=args.elevation, zoom=args.zoom, width=w, height=h,
-                 projection=args.projection, fov_y=args.fov, up=args.up)
+    return orbit(
+        geom.shape,
+        geom.spacing,
+        geom.origin,
+        azimuth=args.azimuth,
+        elevation=args.elevation,
+        zoom=args.zoom,
+        width=w,
+        height=h,
+        projection=args.projection,
+        fov_y=args.fov,
+        up=args.up,
+    )
 
 
 @contextmanager
@@ -83,9 +110,13 @@ def progress_bar(description: str, *, total: float = 1.0) -> Iterator:
     """A rich progress bar; yields ``update(fraction)``."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    with Progress(TextColumn("{task.description}"), BarColumn(),
-                  TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(),
-                  transient=False) as prog:
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeElapsedColumn(),
+        transient=False,
+    ) as prog:
         task = prog.add_task(description, total=total)
 
         def update(fraction: float) -> None:

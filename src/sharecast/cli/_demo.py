@@ -39,8 +39,11 @@ def register(sub) -> None:
     p = sub.add_parser("demo", help="the whole chain: 5 datacenters, 3 schemes, faults")
     p.add_argument("--volume", default=None, help="a volume file instead of the phantom")
     p.add_argument("--phantom-size", type=int, default=128, help="phantom size (default 128)")
-    p.add_argument("--preset", default=None,
-                   help="transfer function (default colour-coded for the phantom, else ct-bone)")
+    p.add_argument(
+        "--preset",
+        default=None,
+        help="transfer function (default colour-coded for the phantom, else ct-bone)",
+    )
     p.add_argument("--size", type=int, default=384, help="image size (default 384)")
     p.add_argument("--azimuth", type=float, default=30.0)
     p.add_argument("--elevation", type=float, default=15.0)
@@ -72,19 +75,30 @@ def _table(rows: list[dict]) -> None:
     from rich.table import Table
 
     t = Table(title="sharecast through 5 loopback datacenters")
-    cols = [("scheme", "scheme"), ("max err", "max"), ("exact px", "exact"), ("PSNR", "psnr"),
-            ("bits/px fast", "bpp"), ("3bk+8 / 4b+8", "formula"), ("overhead", "overhead"),
-            ("paper", "paper"), ("KB fast", "fast_kb"), ("KB verify", "verify_kb"),
-            ("ms/frame", "ms")]
+    cols = [
+        ("scheme", "scheme"),
+        ("max err", "max"),
+        ("exact px", "exact"),
+        ("PSNR", "psnr"),
+        ("bits/px fast", "bpp"),
+        ("3bk+8 / 4b+8", "formula"),
+        ("overhead", "overhead"),
+        ("paper", "paper"),
+        ("KB fast", "fast_kb"),
+        ("KB verify", "verify_kb"),
+        ("ms/frame", "ms"),
+    ]
     for head, _ in cols:
         t.add_column(head, justify="left" if head == "scheme" else "right")
     for r in rows:
         t.add_row(*[str(r[key]) for _, key in cols])
     con = Console(width=max(Console().width, 120))
     con.print(t)
-    con.print("fast: k share images, opacity from one; verify: all 5, opacity from all. "
-              f"Conventional rendering sends {CONVENTIONAL_BITS} bits/px; overhead = bits/32 − 1 "
-              "(paper 7.2.2). ms/frame: median of the verify-mode frames.")
+    con.print(
+        "fast: k share images, opacity from one; verify: all 5, opacity from all. "
+        f"Conventional rendering sends {CONVENTIONAL_BITS} bits/px; overhead = bits/32 − 1 "
+        "(paper 7.2.2). ms/frame: median of the verify-mode frames."
+    )
     for r in rows:
         con.print(f"  {r['scheme']}: {r['integrity']}")
 
@@ -97,26 +111,53 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"volume: {vol.source}, dims {vol.dims}, preset {preset}")
     rgba = classify(vol, preset)
     geom = Geometry.of(rgba)
-    cam = orbit(geom.shape, geom.spacing, geom.origin, azimuth=args.azimuth,
-                elevation=args.elevation, width=args.size, height=args.size, up=args.up)
+    cam = orbit(
+        geom.shape,
+        geom.spacing,
+        geom.origin,
+        azimuth=args.azimuth,
+        elevation=args.elevation,
+        width=args.size,
+        height=args.size,
+        up=args.up,
+    )
     prep = PreparedOpacity.build(rgba.alpha, geom)
     rows, written = [], []
     for az, el in VIEWS:  # the conventional renderer R(V), as the owner sees the volume
-        c = orbit(geom.shape, geom.spacing, geom.origin, azimuth=az, elevation=el,
-                  width=args.size, height=args.size, up=args.up)
+        c = orbit(
+            geom.shape,
+            geom.spacing,
+            geom.origin,
+            azimuth=az,
+            elevation=el,
+            width=args.size,
+            height=args.size,
+            up=args.up,
+        )
         img = render(rgba, c, prepared=prep)
-        written.append(save_png(out / f"plain_az{az:g}_el{el:g}.png",
-                                over_background(img.color, img.alpha, "black")))
+        written.append(
+            save_png(
+                out / f"plain_az{az:g}_el{el:g}.png", over_background(img.color, img.alpha, "black")
+            )
+        )
     print(f"plain renders from {len(VIEWS)} viewpoints written")
     tokens = Tokens.generate()
-    with tempfile.TemporaryDirectory(prefix="sharecast-demo-") as tmp, \
-            start_datacenters(5, tmp, tokens) as dcs:
+    with (
+        tempfile.TemporaryDirectory(prefix="sharecast-demo-") as tmp,
+        start_datacenters(5, tmp, tokens) as dcs,
+    ):
         print("datacenters: " + ", ".join(f"{p.index}={p.url}" for p in dcs))
         manifests, plains = {}, {}
         for scheme in SCHEMES:
             params = default_params(scheme)
-            res = publish(rgba, dcs.urls, owner_token=tokens.owner, params=params,
-                          volume_id=f"demo-{scheme}", progress=sys.stdout.isatty())
+            res = publish(
+                rgba,
+                dcs.urls,
+                owner_token=tokens.owner,
+                params=params,
+                volume_id=f"demo-{scheme}",
+                progress=sys.stdout.isatty(),
+            )
             manifests[scheme] = res.manifest
             plain = plains[scheme] = render(rgba, cam, tau=params.tau, prepared=prep)
             with Client(res.manifest, token=tokens.client) as client:
@@ -133,25 +174,35 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 save_png(out / f"{scheme}_plain.png", plain_png),
                 save_png(out / f"{scheme}_share_{view.images[0].x}.png", share_png),
                 save_png(out / f"{scheme}_recovered.png", rec_png),
-                _figure(out / f"{scheme}_side_by_side.png",
-                        f"{name} {params.k}-of-{params.n}: what each party sees",
-                        [("plain render R(V) (owner only)", plain_png),
-                         (f"share image of datacenter {view.images[0].x}", share_png),
-                         (f"recovered from {len(view.answered)} shares", rec_png),
-                         (f"|recovered − plain|, max {int(diff.max())}", diff)]),
+                _figure(
+                    out / f"{scheme}_side_by_side.png",
+                    f"{name} {params.k}-of-{params.n}: what each party sees",
+                    [
+                        ("plain render R(V) (owner only)", plain_png),
+                        (f"share image of datacenter {view.images[0].x}", share_png),
+                        (f"recovered from {len(view.answered)} shares", rec_png),
+                        (f"|recovered − plain|, max {int(diff.max())}", diff),
+                    ],
+                ),
             ]
             bpp = fast.bits_per_pixel
             b = params.image_value_bits
-            rows.append({
-                "scheme": name, "max": q.max_error, "exact": f"{q.exact_pixels:.2%}",
-                "psnr": "∞" if q.identical else q.psnr_text(), "bpp": f"{bpp:.1f}",
-                "formula": formula_bits(params.channels, b, params.k),
-                "overhead": f"{overhead(bpp):.2f}x", "paper": f"~{PAPER_OVERHEAD[scheme]:g}x",
-                "fast_kb": f"{fast.bytes_received / 1024:.0f}",
-                "verify_kb": f"{view.bytes_received / 1024:.0f}",
-                "ms": f"{statistics.median(v.elapsed_ms for v in views):.0f}",
-                "integrity": view.recovery.summary(),
-            })
+            rows.append(
+                {
+                    "scheme": name,
+                    "max": q.max_error,
+                    "exact": f"{q.exact_pixels:.2%}",
+                    "psnr": "∞" if q.identical else q.psnr_text(),
+                    "bpp": f"{bpp:.1f}",
+                    "formula": formula_bits(params.channels, b, params.k),
+                    "overhead": f"{overhead(bpp):.2f}x",
+                    "paper": f"~{PAPER_OVERHEAD[scheme]:g}x",
+                    "fast_kb": f"{fast.bytes_received / 1024:.0f}",
+                    "verify_kb": f"{view.bytes_received / 1024:.0f}",
+                    "ms": f"{statistics.median(v.elapsed_ms for v in views):.0f}",
+                    "integrity": view.recovery.summary(),
+                }
+            )
         _table(rows)
 
         print("\n-- availability: datacenter 2 is stopped (killed) --")
@@ -162,19 +213,27 @@ def cmd_demo(args: argparse.Namespace) -> int:
             print(f"{NAMES[scheme]:8s} {v.summary()}")
         dcs[1].start()
 
-        print("\n-- integrity: datacenter 4 is restarted as a TAMPERING adversary "
-              "(--tamper pixels) --")
+        print(
+            "\n-- integrity: datacenter 4 is restarted as a TAMPERING adversary "
+            "(--tamper pixels) --"
+        )
         dcs[3].tamper = "pixels"
         dcs[3].restart()
         for scheme in SCHEMES:
             with Client(manifests[scheme], token=tokens.client) as client:
                 v = client.view(cam, mode="verify")
             err = int(np.abs(v.rgb.astype(int) - plains[scheme].rgb.astype(int)).max())
-            print(f"{NAMES[scheme]:8s} named {list(v.tampering) or '-'}; "
-                  f"{v.recovery.summary()} (max error vs plain: {err})")
+            print(
+                f"{NAMES[scheme]:8s} named {list(v.tampering) or '-'}; "
+                f"{v.recovery.summary()} (max error vs plain: {err})"
+            )
             if scheme == "mpvr":
-                written.append(save_png(out / "mpvr_recovered_with_tampering_dc4.png",
-                                        over_background(v.rgb, v.alpha, "black")))
+                written.append(
+                    save_png(
+                        out / "mpvr_recovered_with_tampering_dc4.png",
+                        over_background(v.rgb, v.alpha, "black"),
+                    )
+                )
         print("\nshutting the datacenters down")
     print("wrote:")
     for p in written:

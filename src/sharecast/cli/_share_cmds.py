@@ -56,21 +56,33 @@ def register(sub) -> None:
 def add_scheme_args(p: argparse.ArgumentParser) -> None:
     """--scheme, -k, -n and the scheme's own parameters."""
     g = p.add_argument_group("scheme")
-    g.add_argument("--scheme", choices=SCHEMES, default="mpvr",
-                   help="mpvr (perfect secrecy), msss (lossless), rss (smallest)")
+    g.add_argument(
+        "--scheme",
+        choices=SCHEMES,
+        default="mpvr",
+        help="mpvr (perfect secrecy), msss (lossless), rss (smallest)",
+    )
     g.add_argument("-k", type=int, default=None, help="shares needed (default 3; 4 for rss)")
     g.add_argument("-n", type=int, default=5, help="shares made (default 5)")
     g.add_argument("-d", type=int, default=None, help="SR-MPVR: decimals of D_v (default 4)")
     g.add_argument("-f", type=int, default=None, help="SR-MPVR: decimals of O_i (default 6)")
     g.add_argument("-g", type=int, default=None, help="SR-RSS: decimals of C_p (default 2)")
-    g.add_argument("--precision", type=int, choices=[32, 64], default=None,
-                   help="SR-MSSS: share-image float bits (default 64)")
+    g.add_argument(
+        "--precision",
+        type=int,
+        choices=[32, 64],
+        default=None,
+        help="SR-MSSS: share-image float bits (default 64)",
+    )
 
 
 def params_from_args(args: argparse.Namespace):
     """Validated scheme parameters from the options."""
-    kw = {key: getattr(args, key) for key in ("d", "f", "g", "precision")
-          if getattr(args, key) is not None}
+    kw = {
+        key: getattr(args, key)
+        for key in ("d", "f", "g", "precision")
+        if getattr(args, key) is not None
+    }
     return default_params(args.scheme, args.k, args.n, **kw)
 
 
@@ -82,10 +94,15 @@ def cmd_share(args: argparse.Namespace) -> int:
     with progress_bar(f"share ({NAMES[params.scheme]} {params.k}-of-{params.n})") as update:
         shares = share_volume(rgba, params, volume_id=args.volume_id, progress=update)
     out.mkdir(parents=True, exist_ok=True)
-    public = {"volume_id": args.volume_id, "params": params.to_dict(),
-              "shape_zyx": list(rgba.shape), "spacing": list(rgba.spacing),
-              "origin": list(rgba.origin), "source": vol.source,
-              "note": "public parameters only: no colours, no randomness"}
+    public = {
+        "volume_id": args.volume_id,
+        "params": params.to_dict(),
+        "shape_zyx": list(rgba.shape),
+        "spacing": list(rgba.spacing),
+        "origin": list(rgba.origin),
+        "source": vol.source,
+        "note": "public parameters only: no colours, no randomness",
+    }
     (out / "params.json").write_text(json.dumps(public, indent=2) + "\n")
     with progress_bar("write share volumes") as update:
         for i, sv in enumerate(shares):
@@ -111,8 +128,10 @@ def cmd_render_share(args: argparse.Namespace) -> int:
         from ..schemes.preview import share_preview
 
         save_png(args.png, share_preview(im))
-    print(f"share {sv.x} ({NAMES[sv.params.scheme]}): rendered {cam.width}x{cam.height} in "
-          f"{t.ms:.0f} ms -> {path} ({path.stat().st_size} bytes)")
+    print(
+        f"share {sv.x} ({NAMES[sv.params.scheme]}): rendered {cam.width}x{cam.height} in "
+        f"{t.ms:.0f} ms -> {path} ({path.stat().st_size} bytes)"
+    )
     return 0
 
 

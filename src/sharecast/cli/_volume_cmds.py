@@ -27,10 +27,17 @@ def register(sub) -> None:
     add_volume_args(p)
     add_classify_args(p)
     add_view_args(p)
-    p.add_argument("--tau", type=float, default=DEFAULT_TAU,
-                   help=f"early ray termination threshold on T (default {DEFAULT_TAU:g})")
-    p.add_argument("--background", default=None,
-                   help="composite over this colour (black, white, #rrggbb) instead of RGBA")
+    p.add_argument(
+        "--tau",
+        type=float,
+        default=DEFAULT_TAU,
+        help=f"early ray termination threshold on T (default {DEFAULT_TAU:g})",
+    )
+    p.add_argument(
+        "--background",
+        default=None,
+        help="composite over this colour (black, white, #rrggbb) instead of RGBA",
+    )
     p.add_argument("-o", "--output", default="render.png", help="PNG to write")
     p.set_defaults(func=cmd_render)
 
@@ -38,9 +45,12 @@ def register(sub) -> None:
 def add_classify_args(p: argparse.ArgumentParser) -> None:
     """Transfer function and shading options."""
     g = p.add_argument_group("classification")
-    g.add_argument("--preset", default=None,
-                   help="transfer function preset or .json file (default: colour-coded for "
-                   f"the phantom, ct-bone otherwise); presets: {', '.join(list_presets())}")
+    g.add_argument(
+        "--preset",
+        default=None,
+        help="transfer function preset or .json file (default: colour-coded for "
+        f"the phantom, ct-bone otherwise); presets: {', '.join(list_presets())}",
+    )
     g.add_argument("--no-shading", action="store_true", help="no Phong shading")
 
 
@@ -68,6 +78,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     with Timer() as t:
         img = render(rgba, cam, step=args.step, tau=args.tau, prepared=prep)
     out = save_png(Path(args.output), img.rgb, img.alpha, background=args.background)
-    print(f"rendered {cam.width}x{cam.height} in {t.ms:.1f} ms "
-          f"({(img.alpha > 0).mean() * 100:.1f}% of pixels covered) -> {out}")
+    print(
+        f"rendered {cam.width}x{cam.height} in {t.ms:.1f} ms "
+        f"({(img.alpha > 0).mean() * 100:.1f}% of pixels covered) -> {out}"
+    )
     return 0

@@ -102,8 +102,9 @@ def _candidates_kernel(e_arr, ulo_arr, uhi_arr, s, t, count, guess, cmin, cmax):
                 guess[v, 0], guess[v, 1], guess[v, 2] = r, g, b
 
 
-def rss_candidates(e, u_lo, u_hi, *, xs: tuple[int, int]) -> tuple[np.ndarray, np.ndarray,
-                                                                   np.ndarray, np.ndarray]:
+def rss_candidates(
+    e, u_lo, u_hi, *, xs: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Candidate colours for arrays E, u_lo, u_hi (same shape) of a share pair ``xs``.
 
     Returns (count int64, guess uint8 (..., 3) nearest the candidates' centroid, channel
@@ -124,8 +125,12 @@ def rss_candidates(e, u_lo, u_hi, *, xs: tuple[int, int]) -> tuple[np.ndarray, n
     _candidates_kernel(ea, lo, hi, s, t, count, guess, cmin, cmax)
     shape = np.shape(e)
     s3 = shape + (3,)
-    return (count.reshape(shape), guess.astype(np.uint8).reshape(s3),
-            cmin.astype(np.int16).reshape(s3), cmax.astype(np.int16).reshape(s3))
+    return (
+        count.reshape(shape),
+        guess.astype(np.uint8).reshape(s3),
+        cmin.astype(np.int16).reshape(s3),
+        cmax.astype(np.int16).reshape(s3),
+    )
 
 
 @numba.njit(cache=True)
@@ -204,8 +209,9 @@ class RSSAttack:
     guess: np.ndarray
 
 
-def _u_interval(fi: np.ndarray, e: np.ndarray, xi: int, xj: int, a0: tuple[int, int]
-                ) -> tuple[np.ndarray, np.ndarray]:
+def _u_interval(
+    fi: np.ndarray, e: np.ndarray, xi: int, xj: int, a0: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
     xij = xi * xj
     base = xi * e - fi
     return -((-(a0[0] + base)) // xij), (a0[1] + base) // xij
@@ -236,10 +242,19 @@ def _palette_guess(guess, e, ulo, uhi, palette, weights, s):
     return out
 
 
-def rss_two_share_attack(share_i, share_j, *, xs: tuple[int, int], rgb: np.ndarray,
-                         a0_range: tuple[int, int] = (0, 26010), coherence: bool = True,
-                         mask=None, tolerances=(1, 2, 5, 10), palette=None,
-                         palette_weights=None) -> RSSAttack:
+def rss_two_share_attack(
+    share_i,
+    share_j,
+    *,
+    xs: tuple[int, int],
+    rgb: np.ndarray,
+    a0_range: tuple[int, int] = (0, 26010),
+    coherence: bool = True,
+    mask=None,
+    tolerances=(1, 2, 5, 10),
+    palette=None,
+    palette_weights=None,
+) -> RSSAttack:
     """Carry out the two-datacenter attack on share volumes (nz, ny, nx) or (…, 1) of SR-RSS
     (3, 4, 5) at share numbers ``xs`` and score it against the true colours ``rgb``.
 
@@ -257,12 +272,16 @@ def rss_two_share_attack(share_i, share_j, *, xs: tuple[int, int], rgb: np.ndarr
         fi, fj = fi[..., 0], fj[..., 0]
     truth = np.asarray(rgb)
     if fi.shape != fj.shape or fi.ndim != 3 or truth.shape != fi.shape + (3,):
-        raise ValueError(f"share shapes {fi.shape}, {fj.shape} and rgb {truth.shape} must be "
-                         "(nz, ny, nx) and (nz, ny, nx, 3)")
+        raise ValueError(
+            f"share shapes {fi.shape}, {fj.shape} and rgb {truth.shape} must be "
+            "(nz, ny, nx) and (nz, ny, nx, 3)"
+        )
     diff = fj - fi
     if np.any(diff % (xj - xi)):
-        raise ValueError("the two shares are not of one eq. 19 polynomial at these xs "
-                         "(F'(x_j) − F'(x_i) is not divisible by x_j − x_i)")
+        raise ValueError(
+            "the two shares are not of one eq. 19 polynomial at these xs "
+            "(F'(x_j) − F'(x_i) is not divisible by x_j − x_i)"
+        )
     e = diff // (xj - xi)
     ulo, uhi = _u_interval(fi, e, xi, xj, a0_range)
     if coherence:
@@ -290,14 +309,21 @@ def rss_two_share_attack(share_i, share_j, *, xs: tuple[int, int], rgb: np.ndarr
     err = np.abs(gs - tr).max(axis=1) if tr.size else np.zeros(0, np.int64)
     t_u = tr[:, 1] + s_t[0] * tr[:, 2]
     consistent = (cnt > 0) & (t_u >= ulo_s) & (t_u <= uhi_s)
-    chan = tuple(float(np.mean(consistent & (cmin[:, c] == tr[:, c])
-                               & (cmax[:, c] == tr[:, c]))) for c in range(3))
+    chan = tuple(
+        float(np.mean(consistent & (cmin[:, c] == tr[:, c]) & (cmax[:, c] == tr[:, c])))
+        for c in range(3)
+    )
     n = int(sel.sum())
     return RSSAttack(
-        xs=(xi, xj), coherence=coherence, n_voxels=n, exact=float(np.mean(err == 0)),
+        xs=(xi, xj),
+        coherence=coherence,
+        n_voxels=n,
+        exact=float(np.mean(err == 0)),
         within={int(k): float(np.mean(err <= k)) for k in tolerances},
-        certain=float(np.mean(consistent & (cnt == 1))), channel_certain=chan,  # type: ignore
+        certain=float(np.mean(consistent & (cnt == 1))),
+        channel_certain=chan,  # type: ignore
         truth_consistent=float(np.mean(consistent)),
         median_candidates=float(np.median(cnt)) if cnt.size else 0.0,
         mean_log2_candidates=float(np.mean(np.log2(np.maximum(cnt, 1)))),
-        guess=guess)
+        guess=guess,
+    )

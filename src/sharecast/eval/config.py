@@ -15,7 +15,8 @@ from pathlib import Path
 #: 1 ≤ d ≤ 6, 1 ≤ f ≤ 8 for d + f in 3..10 and 12 (the paper plots the best PSNR at each
 #: overhead, and the overhead depends on d + f only).
 MPVR_SWEEP: tuple[tuple[int, int], ...] = tuple(
-    (d, s - d) for s in (3, 4, 5, 6, 7, 8, 9, 10, 12) for d in range(1, 7) if 1 <= s - d <= 8)
+    (d, s - d) for s in (3, 4, 5, 6, 7, 8, 9, 10, 12) for d in range(1, 7) if 1 <= s - d <= 8
+)
 #: SR-RSS decimals g of the sweep (paper: g = 1; sharecast's default g = 2).
 RSS_SWEEP: tuple[int, ...] = (0, 1, 2, 3)
 #: Azimuths of the multi-view figure of the head (paper Fig. 8).
@@ -28,8 +29,10 @@ def default_data_dir() -> Path:
     env = os.environ.get("SHARECAST_DATA")
     if env:
         return Path(env)
-    candidates = [Path.cwd().parent / "shared" / "data",
-                  Path(__file__).resolve().parents[3].parent / "shared" / "data"]
+    candidates = [
+        Path.cwd().parent / "shared" / "data",
+        Path(__file__).resolve().parents[3].parent / "shared" / "data",
+    ]
     for c in candidates:
         if c.is_dir():
             return c
@@ -68,10 +71,23 @@ class EvalConfig:
     @classmethod
     def tiny(cls, **kw) -> EvalConfig:
         """The test configuration: phantom 32³, 64² images, two sweep points."""
-        base = cls(force_phantom=True, phantom_size=32, size=64, sweep_size=64, view_size=64,
-                   runs=2, recovery_runs=2, creation_runs=1, warmup=1, mpvr_sweep=((2, 3), (4, 6)),
-                   rss_sweep=(1, 2), head_views=(0.0, 180.0), dpi=72,
-                   security_voxels=1 << 12, security_permutations=5)
+        base = cls(
+            force_phantom=True,
+            phantom_size=32,
+            size=64,
+            sweep_size=64,
+            view_size=64,
+            runs=2,
+            recovery_runs=2,
+            creation_runs=1,
+            warmup=1,
+            mpvr_sweep=((2, 3), (4, 6)),
+            rss_sweep=(1, 2),
+            head_views=(0.0, 180.0),
+            dpi=72,
+            security_voxels=1 << 12,
+            security_permutations=5,
+        )
         return replace(base, **kw)
 
     def with_(self, **kw) -> EvalConfig:

@@ -26,10 +26,18 @@ from ..volume import Volume, load_volume, shepp_logan_phantom
 #: Bonsai (uint8, data units): leaves green and translucent, trunk brown, pot grey — the
 #: transfer function of ``benchmarks/render_vs_vtk.py``.
 BONSAI_TF = TransferFunction(
-    color=((0.0, 0.10, 0.35, 0.10), (50.0, 0.20, 0.60, 0.15), (90.0, 0.35, 0.70, 0.20),
-           (120.0, 0.55, 0.35, 0.15), (200.0, 0.80, 0.60, 0.40), (255.0, 0.90, 0.90, 0.85)),
+    color=(
+        (0.0, 0.10, 0.35, 0.10),
+        (50.0, 0.20, 0.60, 0.15),
+        (90.0, 0.35, 0.70, 0.20),
+        (120.0, 0.55, 0.35, 0.15),
+        (200.0, 0.80, 0.60, 0.40),
+        (255.0, 0.90, 0.90, 0.85),
+    ),
     opacity=((0.0, 0.0), (40.0, 0.0), (60.0, 0.08), (100.0, 0.3), (140.0, 0.7), (255.0, 0.9)),
-    units="data", name="bonsai")
+    units="data",
+    name="bonsai",
+)
 
 
 @dataclass(frozen=True)
@@ -56,21 +64,75 @@ class DatasetSpec:
         return self.preset if isinstance(self.preset, str) else self.preset.name
 
 
-DATASETS: dict[str, DatasetSpec] = {s.name: s for s in (
-    DatasetSpec("bucky", "Bucky", "bucky/bucky_32x32x32_uint8.raw", (32, 32, 32), "u1",
-                (1.0, 1.0, 1.0), "ct-cardiac", 30.0, 15.0, "+z", (32, 32, 32), 8, "32.2 KB",
-                "the paper's data set"),
-    DatasetSpec("ironprot", "IronProt", "ironprot/ironprot_68x68x68_uint8.raw", (68, 68, 68),
-                "u1", (1.0, 1.0, 1.0), "ct-cardiac", 30.0, 15.0, "+z", (68, 68, 68), 8,
-                "307.3 KB", "the paper's data set"),
-    DatasetSpec("cthead", "Head", "cthead/cthead_256x256x113_uint16_be.raw.gz",
-                (256, 256, 113), ">u2", (1.0, 1.0, 2.0), "ct-bone", 300.0, 10.0, "-z",
-                (256, 256, 124), 8, "7.8 MB",
-                "UNC CT head for the paper's Head; spacing unknown, 1 1 2 as usually quoted"),
-    DatasetSpec("bonsai", "Foot", "bonsai/bonsai_256x256x256_uint8.raw.gz", (256, 256, 256),
-                "u1", (1.0, 1.0, 1.0), BONSAI_TF, 60.0, 15.0, "+y", (256, 256, 256), 8,
-                "16 MB", "the Foot is not available: bonsai has its size"),
-)}
+DATASETS: dict[str, DatasetSpec] = {
+    s.name: s
+    for s in (
+        DatasetSpec(
+            "bucky",
+            "Bucky",
+            "bucky/bucky_32x32x32_uint8.raw",
+            (32, 32, 32),
+            "u1",
+            (1.0, 1.0, 1.0),
+            "ct-cardiac",
+            30.0,
+            15.0,
+            "+z",
+            (32, 32, 32),
+            8,
+            "32.2 KB",
+            "the paper's data set",
+        ),
+        DatasetSpec(
+            "ironprot",
+            "IronProt",
+            "ironprot/ironprot_68x68x68_uint8.raw",
+            (68, 68, 68),
+            "u1",
+            (1.0, 1.0, 1.0),
+            "ct-cardiac",
+            30.0,
+            15.0,
+            "+z",
+            (68, 68, 68),
+            8,
+            "307.3 KB",
+            "the paper's data set",
+        ),
+        DatasetSpec(
+            "cthead",
+            "Head",
+            "cthead/cthead_256x256x113_uint16_be.raw.gz",
+            (256, 256, 113),
+            ">u2",
+            (1.0, 1.0, 2.0),
+            "ct-bone",
+            300.0,
+            10.0,
+            "-z",
+            (256, 256, 124),
+            8,
+            "7.8 MB",
+            "UNC CT head for the paper's Head; spacing unknown, 1 1 2 as usually quoted",
+        ),
+        DatasetSpec(
+            "bonsai",
+            "Foot",
+            "bonsai/bonsai_256x256x256_uint8.raw.gz",
+            (256, 256, 256),
+            "u1",
+            (1.0, 1.0, 1.0),
+            BONSAI_TF,
+            60.0,
+            15.0,
+            "+y",
+            (256, 256, 256),
+            8,
+            "16 MB",
+            "the Foot is not available: bonsai has its size",
+        ),
+    )
+}
 
 
 @dataclass
@@ -111,15 +173,17 @@ class Dataset:
     def prepared(self) -> PreparedOpacity:
         return PreparedOpacity.build(self.rgba.alpha, self.geometry)
 
-    def camera(self, size: int, *, azimuth: float | None = None,
-               elevation: float | None = None) -> Camera:
+    def camera(
+        self, size: int, *, azimuth: float | None = None, elevation: float | None = None
+    ) -> Camera:
         """The data set's orbit view (its own azimuth, elevation and up axis)."""
         g = self.geometry
         up = "+z" if self.fallback else self.spec.up
         az = (30.0 if self.fallback else self.spec.azimuth) if azimuth is None else azimuth
         el = (15.0 if self.fallback else self.spec.elevation) if elevation is None else elevation
-        return orbit(g.shape, g.spacing, g.origin, azimuth=az, elevation=el, width=size,
-                     height=size, up=up)
+        return orbit(
+            g.shape, g.spacing, g.origin, azimuth=az, elevation=el, width=size, height=size, up=up
+        )
 
     def view_text(self, size: int, azimuth: float | None = None) -> str:
         """The view in words, for every measured number."""
@@ -127,8 +191,10 @@ class Dataset:
         az = (30.0 if self.fallback else self.spec.azimuth) if azimuth is None else azimuth
         el = 15.0 if self.fallback else self.spec.elevation
         up = "+z" if self.fallback else self.spec.up
-        return (f"orbit azimuth {az:g}°, elevation {el:g}°, up {up}, perspective "
-                f"fov {cam.fov_y:g}°, {size}×{size}, step {self.geometry.default_step():g}")
+        return (
+            f"orbit azimuth {az:g}°, elevation {el:g}°, up {up}, perspective "
+            f"fov {cam.fov_y:g}°, {size}×{size}, step {self.geometry.default_step():g}"
+        )
 
     def plain(self, camera: Camera, tau: float | None = None) -> RenderedImage:
         """The plain (conventional) render R(V) of a view; cached per camera and τ."""
@@ -144,8 +210,9 @@ class Dataset:
         self.__dict__.pop("_plain", None)
 
 
-def load_dataset(spec: DatasetSpec, data_dir: Path, *, force_phantom: bool = False,
-                 phantom_size: int = 128) -> Dataset:
+def load_dataset(
+    spec: DatasetSpec, data_dir: Path, *, force_phantom: bool = False, phantom_size: int = 128
+) -> Dataset:
     """Read and classify a data set, or the phantom (colour-coded) where it is absent."""
     path = Path(data_dir) / spec.file
     reason = None
@@ -160,8 +227,10 @@ def load_dataset(spec: DatasetSpec, data_dir: Path, *, force_phantom: bool = Fal
     want = np.dtype(spec.dtype)
     got = vol.data.dtype
     if vol.dims != spec.dims or (got.kind, got.itemsize) != (want.kind, want.itemsize):
-        raise ValueError(f"{path}: read as {vol.dims} {got}, expected {spec.dims} {want} "
-                         f"(see the data folder's README.md)")
+        raise ValueError(
+            f"{path}: read as {vol.dims} {got}, expected {spec.dims} {want} "
+            f"(see the data folder's README.md)"
+        )
     return Dataset(spec, vol, classify(vol, spec.preset), path, None)
 
 

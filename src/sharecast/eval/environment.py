@@ -21,8 +21,14 @@ def cpu_model() -> str:
 
 def git_commit(cwd: Path | None = None) -> str | None:
     try:
-        r = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=cwd or Path.cwd(),
-                           capture_output=True, text=True, timeout=5, check=False)
+        r = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=cwd or Path.cwd(),
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return r.stdout.strip() or None
@@ -42,8 +48,16 @@ def environment() -> dict:
 
     from .vtk_reference import vtk_version
 
-    return {"cpu": cpu_model(), "cores": os.cpu_count(), "numba_threads": numba.get_num_threads(),
-            "numba_threading_layer": numba.config.THREADING_LAYER,
-            "python": sys.version.split()[0], "numpy": numpy.__version__,
-            "numba": numba.__version__, "vtk": vtk_version(), "platform": platform.platform(),
-            "commit": git_commit(), "load_at_start": load_average()}
+    return {
+        "cpu": cpu_model(),
+        "cores": os.cpu_count(),
+        "numba_threads": numba.get_num_threads(),
+        "numba_threading_layer": numba.config.THREADING_LAYER,
+        "python": sys.version.split()[0],
+        "numpy": numpy.__version__,
+        "numba": numba.__version__,
+        "vtk": vtk_version(),
+        "platform": platform.platform(),
+        "commit": git_commit(),
+        "load_at_start": load_average(),
+    }

@@ -55,11 +55,11 @@ def box_convolve(counts: np.ndarray, lo: int, hi: int, stride: int = 1) -> np.nd
     n_out = c.size + hi * stride
     rows = -(-(n_out + stride) // stride)
     buf = np.zeros(rows * stride, dtype=c.dtype)
-    buf[stride: stride + c.size] = c  # shifted by one period so index −1 row is zeros
+    buf[stride : stride + c.size] = c  # shifted by one period so index −1 row is zeros
     cum = np.cumsum(buf.reshape(rows, stride), axis=0).reshape(-1)
     s = np.arange(n_out)
-    upper = s - lo * stride + stride          # C[s − lo·stride] in shifted coordinates
-    lower = s - (hi + 1) * stride + stride    # C[s − (hi+1)·stride]
+    upper = s - lo * stride + stride  # C[s − lo·stride] in shifted coordinates
+    lower = s - (hi + 1) * stride + stride  # C[s − (hi+1)·stride]
     out = cum[np.clip(upper, 0, None)] * (upper >= 0)
     out = out - cum[np.clip(lower, 0, None)] * (lower >= 0)
     return out
@@ -91,11 +91,11 @@ def rss_noise_counts(t: int, coef_range: tuple[int, int], x: int) -> tuple[np.nd
     if t < 1 or x < 1 or not 0 <= lo <= hi:
         raise ValueError(f"need t >= 1, x >= 1, 0 <= lo <= hi; got t={t}, x={x}, {coef_range}")
     return _add_rss_noise(np.ones(1, dtype=np.int64), t, (lo, hi), x), lo * sum(
-        x**j for j in range(t))
+        x**j for j in range(t)
+    )
 
 
-def _add_rss_noise(counts: np.ndarray, t: int, coef_range: tuple[int, int], x: int
-                   ) -> np.ndarray:
+def _add_rss_noise(counts: np.ndarray, t: int, coef_range: tuple[int, int], x: int) -> np.ndarray:
     """counts ⊛ (counts of Σ_{j<t} (a_j − lo) x^j): one strided box per random coefficient."""
     lo, hi = coef_range
     out = counts
@@ -117,8 +117,9 @@ def _binned(counts: np.ndarray, offset: int, edges: np.ndarray | None) -> np.nda
     return np.diff(cum[idx])
 
 
-def _mi_from_conditionals(weights: np.ndarray, conds: list[tuple[np.ndarray, int]],
-                          edges: np.ndarray | None) -> float:
+def _mi_from_conditionals(
+    weights: np.ndarray, conds: list[tuple[np.ndarray, int]], edges: np.ndarray | None
+) -> float:
     """I = H(S) − Σ_c w_c H(S | c) for conditional share counts (counts, offset) per c."""
     w = np.asarray(weights, dtype=np.float64)
     w = w / w.sum()
@@ -136,7 +137,7 @@ def _mi_from_conditionals(weights: np.ndarray, conds: list[tuple[np.ndarray, int
             h_cond += wc * cache[id(cnt)]
         else:
             h_cond += wc * entropy_bits(_binned(cnt, off, edges))
-        total[off - lo: off - lo + cnt.size] += wc * cnt / cnt.sum()
+        total[off - lo : off - lo + cnt.size] += wc * cnt / cnt.sum()
     h_s = entropy_bits(_binned(total, lo, edges))
     return max(0.0, h_s - h_cond)
 
@@ -148,8 +149,9 @@ def _prior(secret_counts) -> np.ndarray:
     return p
 
 
-def msss_share_mi_exact(secret_counts, k: int, coef_range: tuple[int, int], x: int, *,
-                        edges: np.ndarray | None = None) -> float:
+def msss_share_mi_exact(
+    secret_counts, k: int, coef_range: tuple[int, int], x: int, *, edges: np.ndarray | None = None
+) -> float:
     """Exact I(C; S_x) in bits for SR-MSSS share x of one channel whose values 0..V−1 occur
     with weights ``secret_counts`` (e.g. np.bincount of a channel, or np.ones(256))."""
     p = _prior(secret_counts)
@@ -158,9 +160,15 @@ def msss_share_mi_exact(secret_counts, k: int, coef_range: tuple[int, int], x: i
     return _mi_from_conditionals(p, conds, edges)
 
 
-def rss_share_mi_exact(colours, x: int, *, channel: int | None, t: int = 1,
-                       coef_range: tuple[int, int] = (0, 26010),
-                       edges: np.ndarray | None = None) -> float:
+def rss_share_mi_exact(
+    colours,
+    x: int,
+    *,
+    channel: int | None,
+    t: int = 1,
+    coef_range: tuple[int, int] = (0, 26010),
+    edges: np.ndarray | None = None,
+) -> float:
     """Exact I(channel; S_x) in bits for SR-RSS share x = F'(x) (eq. 19, t random terms).
 
     ``colours``: (N, 3) integer colours whose empirical distribution is the colour law (one
@@ -223,4 +231,3 @@ def rss_share_mi_exact(colours, x: int, *, channel: int | None, t: int = 1,
         conds.append((_add_rss_noise(hist, t, (lo, hi), x), off + lmin))
         weights.append(lv.size)
     return _mi_from_conditionals(np.asarray(weights, dtype=np.float64), conds, edges)
-

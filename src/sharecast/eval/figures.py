@@ -44,68 +44,154 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
     n = len(panels)
     ncols = 2 if n > 1 else 1
     nrows = math.ceil(n / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(6.4 * ncols, 4.6 * nrows), squeeze=False,
-                             layout="constrained")
-    finite = [v for d in panels.values() for key in ("mpvr", "rss", "msss")
-              for p in d.get(key, []) for v in (_psnr(p), _worst(p)) if math.isfinite(v)]
+    fig, axes = plt.subplots(
+        nrows, ncols, figsize=(6.4 * ncols, 4.6 * nrows), squeeze=False, layout="constrained"
+    )
+    finite = [
+        v
+        for d in panels.values()
+        for key in ("mpvr", "rss", "msss")
+        for p in d.get(key, [])
+        for v in (_psnr(p), _worst(p))
+        if math.isfinite(v)
+    ]
     top = (max(finite) if finite else 60.0) + 12.0
     bottom = max(0.0, (min(finite) if finite else 0.0) - 5.0)
     inf_y = top - 4.0
     for ax, (label, d) in zip(axes.flat, panels.items(), strict=False):
+
         def y(v: float) -> float:
             return inf_y if math.isinf(v) else v
 
         allp = d.get("mpvr", [])
         if allp:
-            ax.scatter([p["overhead"] for p in allp], [y(_psnr(p)) for p in allp], s=12,
-                       color="0.7", label="SR-MPVR, every (d, f)", zorder=2)
+            ax.scatter(
+                [p["overhead"] for p in allp],
+                [y(_psnr(p)) for p in allp],
+                s=12,
+                color="0.7",
+                label="SR-MPVR, every (d, f)",
+                zorder=2,
+            )
         best = d.get("mpvr_best", [])
         if best:
             xs = [p["overhead"] for p in best]
-            ax.plot(xs, [y(_psnr(p)) for p in best], "o-", color="tab:blue", ms=5,
-                    label="SR-MPVR, best (d, f) at each overhead", zorder=3)
+            ax.plot(
+                xs,
+                [y(_psnr(p)) for p in best],
+                "o-",
+                color="tab:blue",
+                ms=5,
+                label="SR-MPVR, best (d, f) at each overhead",
+                zorder=3,
+            )
             for p in best:
-                ax.annotate(f"{p['setting']['d']},{p['setting']['f']}",
-                            (p["overhead"], y(_psnr(p))), textcoords="offset points",
-                            xytext=(3, -11), fontsize=7, color="tab:blue")
+                ax.annotate(
+                    f"{p['setting']['d']},{p['setting']['f']}",
+                    (p["overhead"], y(_psnr(p))),
+                    textcoords="offset points",
+                    xytext=(3, -11),
+                    fontsize=7,
+                    color="tab:blue",
+                )
         rss = d.get("rss", [])
         if rss:
             xs = [p["overhead"] for p in rss]
-            ax.plot(xs, [y(_psnr(p)) for p in rss], "s-", color="tab:red", ms=5,
-                    label="SR-RSS over g, shares {1,2,3,4}", zorder=3)
-            ax.plot(xs, [y(_worst(p)) for p in rss], "s--", color="tab:red", ms=3, alpha=0.6,
-                    label="SR-RSS over g, worst 4-subset", zorder=3)
+            ax.plot(
+                xs,
+                [y(_psnr(p)) for p in rss],
+                "s-",
+                color="tab:red",
+                ms=5,
+                label="SR-RSS over g, shares {1,2,3,4}",
+                zorder=3,
+            )
+            ax.plot(
+                xs,
+                [y(_worst(p)) for p in rss],
+                "s--",
+                color="tab:red",
+                ms=3,
+                alpha=0.6,
+                label="SR-RSS over g, worst 4-subset",
+                zorder=3,
+            )
             for p in rss:
-                ax.annotate(f"g={p['setting']['g']}", (p["overhead"], y(_psnr(p))),
-                            textcoords="offset points", xytext=(4, 4), fontsize=7,
-                            color="tab:red")
+                ax.annotate(
+                    f"g={p['setting']['g']}",
+                    (p["overhead"], y(_psnr(p))),
+                    textcoords="offset points",
+                    xytext=(4, 4),
+                    fontsize=7,
+                    color="tab:red",
+                )
         msss = d.get("msss", [])
         if msss:
-            ax.plot([p["overhead"] for p in msss], [y(_psnr(p)) for p in msss], "^",
-                    color="tab:green", ms=7, label="SR-MSSS float32 / float64, shares {1,2,3}",
-                    zorder=4)
-            ax.plot([p["overhead"] for p in msss], [y(_worst(p)) for p in msss], "v",
-                    color="tab:green", ms=5, alpha=0.6, label="SR-MSSS, worst 3-subset",
-                    zorder=4)
+            ax.plot(
+                [p["overhead"] for p in msss],
+                [y(_psnr(p)) for p in msss],
+                "^",
+                color="tab:green",
+                ms=7,
+                label="SR-MSSS float32 / float64, shares {1,2,3}",
+                zorder=4,
+            )
+            ax.plot(
+                [p["overhead"] for p in msss],
+                [y(_worst(p)) for p in msss],
+                "v",
+                color="tab:green",
+                ms=5,
+                alpha=0.6,
+                label="SR-MSSS, worst 3-subset",
+                zorder=4,
+            )
             for p in msss:
-                ax.annotate(p["label"], (p["overhead"], y(_psnr(p))), textcoords="offset points",
-                            xytext=(-12, -12), fontsize=7, color="tab:green", ha="right")
-        defaults = [p for key, lab in (("mpvr", "d=4, f=6"), ("rss", "g=2"), ("msss", "float64"))
-                    for p in d.get(key, []) if p["label"] == lab]
+                ax.annotate(
+                    p["label"],
+                    (p["overhead"], y(_psnr(p))),
+                    textcoords="offset points",
+                    xytext=(-12, -12),
+                    fontsize=7,
+                    color="tab:green",
+                    ha="right",
+                )
+        defaults = [
+            p
+            for key, lab in (("mpvr", "d=4, f=6"), ("rss", "g=2"), ("msss", "float64"))
+            for p in d.get(key, [])
+            if p["label"] == lab
+        ]
         if defaults:
-            ax.scatter([p["overhead"] for p in defaults], [y(_psnr(p)) for p in defaults],
-                       s=150, facecolors="none", edgecolors="black", linewidths=1.2,
-                       label="sharecast's default parameters", zorder=5)
+            ax.scatter(
+                [p["overhead"] for p in defaults],
+                [y(_psnr(p)) for p in defaults],
+                s=150,
+                facecolors="none",
+                edgecolors="black",
+                linewidths=1.2,
+                label="sharecast's default parameters",
+                zorder=5,
+            )
         ax.axhline(inf_y, color="0.4", ls=":", lw=1)
-        ax.text(0.01, inf_y, " ∞ (identical)", transform=ax.get_yaxis_transform(), va="bottom",
-                fontsize=7.5, color="0.3")
+        ax.text(
+            0.01,
+            inf_y,
+            " ∞ (identical)",
+            transform=ax.get_yaxis_transform(),
+            va="bottom",
+            fontsize=7.5,
+            color="0.3",
+        )
         xs_all = [p["overhead"] for key in ("mpvr", "rss", "msss") for p in d.get(key, [])]
         if xs_all:
             span = max(xs_all) - min(xs_all) or 1.0
             ax.set_xlim(min(xs_all) - 0.05 * span, max(xs_all) + 0.12 * span)
         ax.set_ylim(bottom, top)
-        ax.set_xlabel("data overhead: (bits per pixel − 32) / 32, measured bytes of k share "
-                      "images", fontsize=8)
+        ax.set_xlabel(
+            "data overhead: (bits per pixel − 32) / 32, measured bytes of k share images",
+            fontsize=8,
+        )
         ax.set_ylabel("PSNR against the plain image (dB)", fontsize=8.5)
         ax.set_title(label, fontsize=10)
         ax.grid(True, alpha=0.3)
@@ -119,8 +205,16 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
     return path
 
 
-def grouped_bars(ax, groups: Sequence[str], series: Mapping[str, Sequence[float]], *,
-                 ylabel: str, title: str, log: bool = False, fmt: str = "{:.0f}") -> None:
+def grouped_bars(
+    ax,
+    groups: Sequence[str],
+    series: Mapping[str, Sequence[float]],
+    *,
+    ylabel: str,
+    title: str,
+    log: bool = False,
+    fmt: str = "{:.0f}",
+) -> None:
     """Bars of several series side by side per group, values written on the bars."""
     names = list(series)
     width = 0.8 / max(len(names), 1)
@@ -130,8 +224,14 @@ def grouped_bars(ax, groups: Sequence[str], series: Mapping[str, Sequence[float]
         bars = ax.bar(x + (i - (len(names) - 1) / 2) * width, vals, width, label=name)
         for b, v in zip(bars, vals, strict=True):
             if math.isfinite(v):
-                ax.annotate(fmt.format(v), (b.get_x() + b.get_width() / 2, v),
-                            textcoords="offset points", xytext=(0, 2), ha="center", fontsize=6.5)
+                ax.annotate(
+                    fmt.format(v),
+                    (b.get_x() + b.get_width() / 2, v),
+                    textcoords="offset points",
+                    xytext=(0, 2),
+                    ha="center",
+                    fontsize=6.5,
+                )
     ax.set_xticks(x, groups, fontsize=8)
     ax.set_ylabel(ylabel, fontsize=8.5)
     ax.set_title(title, fontsize=9.5)
@@ -142,15 +242,21 @@ def grouped_bars(ax, groups: Sequence[str], series: Mapping[str, Sequence[float]
         ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.yaxis.set_minor_formatter(NullFormatter())
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1),
-              ncol=min(3, len(names)), frameon=False)
+    ax.legend(
+        fontsize=7,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.1),
+        ncol=min(3, len(names)),
+        frameon=False,
+    )
 
 
 def cost_figure(path: Path, panels: Sequence[dict], *, dpi: int = DPI) -> Path:
     """Several bar charts in a row; each dict holds the :func:`grouped_bars` arguments."""
     plt = _plt()
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.4 * len(panels), 4.8), squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(
+        1, len(panels), figsize=(5.4 * len(panels), 4.8), squeeze=False, layout="constrained"
+    )
     for ax, kw in zip(axes.flat, panels, strict=True):
         grouped_bars(ax, **kw)
     fig.suptitle("Cost (paper 7.2.1): medians of alternating runs on this machine", fontsize=11)

@@ -86,8 +86,11 @@ def eq20_count_bruteforce(share: int, x: int, k: int) -> int:
     """T by enumerating every (a_1, …, a_{k−1}) with Σ a_i x^i ≤ share (C is then fixed)."""
     f, x, k = operator.index(share), operator.index(x), operator.index(k)
     ranges = [range(f // x**i + 1) for i in range(1, k)]
-    return sum(1 for a in itertools.product(*ranges)
-               if sum(ai * x ** (i + 1) for i, ai in enumerate(a)) <= f)
+    return sum(
+        1
+        for a in itertools.product(*ranges)
+        if sum(ai * x ** (i + 1) for i, ai in enumerate(a)) <= f
+    )
 
 
 @dataclass(frozen=True)
@@ -124,13 +127,16 @@ class GuessCount:
         return self.t_min > 256
 
 
-def _check(k: int, coef_range: tuple[int, int], x: int, secret_max: int, prior
-           ) -> tuple[int, int, int, int, int, np.ndarray]:
+def _check(
+    k: int, coef_range: tuple[int, int], x: int, secret_max: int, prior
+) -> tuple[int, int, int, int, int, np.ndarray]:
     k, x, secret_max = operator.index(k), operator.index(x), operator.index(secret_max)
     lo, hi = (operator.index(v) for v in coef_range)
     if k < 2 or x < 1 or secret_max < 0 or not 0 <= lo <= hi:
-        raise ValueError(f"need k >= 2, x >= 1, secret_max >= 0, 0 <= lo <= hi; got k={k}, "
-                         f"x={x}, secret_max={secret_max}, range={coef_range}")
+        raise ValueError(
+            f"need k >= 2, x >= 1, secret_max >= 0, 0 <= lo <= hi; got k={k}, "
+            f"x={x}, secret_max={secret_max}, range={coef_range}"
+        )
     p = np.ones(secret_max + 1) if prior is None else np.asarray(prior, dtype=np.float64)
     if p.shape != (secret_max + 1,) or np.any(p < 0) or p.sum() <= 0:
         raise ValueError(f"prior must be {secret_max + 1} non-negative weights")
@@ -143,8 +149,9 @@ def _median_share(counts: np.ndarray, offset: int) -> int:
     return offset + int(np.searchsorted(2 * cdf, cdf[-1]))
 
 
-def msss_guess_count(k: int, coef_range: tuple[int, int], *, x: int, secret_max: int = 255,
-                     prior=None) -> GuessCount:
+def msss_guess_count(
+    k: int, coef_range: tuple[int, int], *, x: int, secret_max: int = 255, prior=None
+) -> GuessCount:
     """T of eq. 20 over the shares of one channel, and the exact figures it stands for.
 
     ``prior``: weights of the secret values 0..secret_max (default uniform), e.g. the
@@ -169,21 +176,34 @@ def msss_guess_count(k: int, coef_range: tuple[int, int], *, x: int, secret_max:
     s_min = off
     s_max = off + n_f - 1
     return GuessCount(
-        k=k, coef_range=(lo, hi), x=x, secret_max=smax, share_min=s_min, share_max=s_max,
-        t_min=eq20_count(s_min, x, k), t_max=eq20_count(s_max, x, k),
+        k=k,
+        coef_range=(lo, hi),
+        x=x,
+        secret_max=smax,
+        share_min=s_min,
+        share_max=s_max,
+        t_min=eq20_count(s_min, x, k),
+        t_max=eq20_count(s_max, x, k),
         t_median=eq20_count(_median_share(uniform, off), x, k),
-        candidates_min=int(ncand[reach].min()), candidates_max=int(ncand[reach].max()),
-        candidates_mean=float(np.dot(dist, ncand)), bayes_success=float(best.sum()),
-        prior_success=float(p.max()))
+        candidates_min=int(ncand[reach].min()),
+        candidates_max=int(ncand[reach].max()),
+        candidates_mean=float(np.dot(dist, ncand)),
+        bayes_success=float(best.sum()),
+        prior_success=float(p.max()),
+    )
 
 
-def msss_guess_count_bruteforce(k: int, coef_range: tuple[int, int], *, x: int,
-                                secret_max: int = 255, prior=None) -> GuessCount:
+def msss_guess_count_bruteforce(
+    k: int, coef_range: tuple[int, int], *, x: int, secret_max: int = 255, prior=None
+) -> GuessCount:
     """:func:`msss_guess_count` by enumerating every (C, a_1, …, a_{k−1}) in range (and T by
     :func:`eq20_count_bruteforce`); exact rational arithmetic. Small cases only."""
     k, lo, hi, x, smax, _ = _check(k, coef_range, x, secret_max, prior)
-    weights = ([Fraction(1)] * (smax + 1) if prior is None
-               else [Fraction(float(v)) for v in np.asarray(prior, dtype=np.float64)])
+    weights = (
+        [Fraction(1)] * (smax + 1)
+        if prior is None
+        else [Fraction(float(v)) for v in np.asarray(prior, dtype=np.float64)]
+    )
     tot_w = sum(weights)
     joint: dict[int, Counter] = {}
     n_tuples = (hi - lo + 1) ** (k - 1)
@@ -212,20 +232,39 @@ def msss_guess_count_bruteforce(k: int, coef_range: tuple[int, int], *, x: int,
             median = f
             break
     return GuessCount(
-        k=k, coef_range=(lo, hi), x=x, secret_max=smax, share_min=shares[0],
-        share_max=shares[-1], t_min=eq20_count_bruteforce(shares[0], x, k),
+        k=k,
+        coef_range=(lo, hi),
+        x=x,
+        secret_max=smax,
+        share_min=shares[0],
+        share_max=shares[-1],
+        t_min=eq20_count_bruteforce(shares[0], x, k),
         t_max=eq20_count_bruteforce(shares[-1], x, k),
         t_median=eq20_count_bruteforce(median, x, k),
-        candidates_min=min(cand), candidates_max=max(cand), candidates_mean=float(mean),
-        bayes_success=float(best), prior_success=float(max(weights) / tot_w))
+        candidates_min=min(cand),
+        candidates_max=max(cand),
+        candidates_mean=float(mean),
+        bayes_success=float(best),
+        prior_success=float(max(weights) / tot_w),
+    )
 
 
-DEFAULT_RANGES: tuple[tuple[int, int], ...] = ((0, 255), (1, 256), (257, 1024), (257, 4096),
-                                               (1025, 4096))
+DEFAULT_RANGES: tuple[tuple[int, int], ...] = (
+    (0, 255),
+    (1, 256),
+    (257, 1024),
+    (257, 4096),
+    (1025, 4096),
+)
 
 
-def msss_guess_table(ks=(2, 3), coef_ranges=DEFAULT_RANGES, xs=(1, 2, 3, 4, 5), *,
-                     secret_max: int = 255, prior=None) -> list[GuessCount]:
+def msss_guess_table(
+    ks=(2, 3), coef_ranges=DEFAULT_RANGES, xs=(1, 2, 3, 4, 5), *, secret_max: int = 255, prior=None
+) -> list[GuessCount]:
     """:func:`msss_guess_count` for every (k, range, x): the T table of issue 5 item 6."""
-    return [msss_guess_count(k, r, x=x, secret_max=secret_max, prior=prior)
-            for k in ks for r in coef_ranges for x in xs]
+    return [
+        msss_guess_count(k, r, x=x, secret_max=secret_max, prior=prior)
+        for k in ks
+        for r in coef_ranges
+        for x in xs
+    ]

@@ -118,8 +118,9 @@ def discretize(values, bins: int | str | np.ndarray = 64) -> tuple[np.ndarray, i
     if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0):
         raise ValueError("bin edges must be a strictly increasing 1-D array of >= 2 values")
     if v.size and (v.min() < edges[0] or v.max() >= edges[-1]):
-        raise ValueError(f"values in [{v.min()}, {v.max()}] fall outside the edges "
-                         f"[{edges[0]}, {edges[-1]})")
+        raise ValueError(
+            f"values in [{v.min()}, {v.max()}] fall outside the edges [{edges[0]}, {edges[-1]})"
+        )
     codes = np.searchsorted(edges, v, side="right") - 1
     return codes.astype(np.int64), int(edges.size - 1)
 
@@ -222,8 +223,9 @@ def _pairs(secret, share, mask) -> tuple[np.ndarray, np.ndarray]:
     return c.reshape(-1), s.reshape(-1)
 
 
-def mutual_information(secret, share, *, bins: int | str | np.ndarray = 64,
-                       permutations: int = 20, mask=None) -> MutualInformation:
+def mutual_information(
+    secret, share, *, bins: int | str | np.ndarray = 64, permutations: int = 20, mask=None
+) -> MutualInformation:
     """Plug-in I(C; S) with Miller–Madow correction and a permutation baseline (see module).
 
     ``secret``: integer values, one per voxel (a colour channel 0..255), each distinct value
@@ -241,12 +243,16 @@ def mutual_information(secret, share, *, bins: int | str | np.ndarray = 64,
     base = [_mi_terms(cs, mc, ss[random_permutation(ss.size)], ms)[1] for _ in range(permutations)]
     b = np.asarray(base, dtype=np.float64)
     return MutualInformation(
-        bits=mm, plugin_bits=plug,
+        bits=mm,
+        plugin_bits=plug,
         baseline_mean=float(b.mean()) if b.size else 0.0,
         baseline_std=float(b.std(ddof=1)) if b.size > 1 else 0.0,
         baseline_max=float(b.max()) if b.size else 0.0,
-        permutations=permutations, n=int(c.size),
-        secret_entropy_bits=entropy_bits(np.bincount(cs, minlength=mc)), cells=(mc, ms))
+        permutations=permutations,
+        n=int(c.size),
+        secret_entropy_bits=entropy_bits(np.bincount(cs, minlength=mc)),
+        cells=(mc, ms),
+    )
 
 
 @dataclass(frozen=True)
@@ -281,16 +287,24 @@ def _window_scores(table: np.ndarray, tol: int) -> np.ndarray:
     if tol == 0:
         return table
     v = table.shape[-1]
-    cum = np.concatenate([np.zeros(table.shape[:-1] + (1,), table.dtype),
-                          np.cumsum(table, axis=-1)], axis=-1)
+    cum = np.concatenate(
+        [np.zeros(table.shape[:-1] + (1,), table.dtype), np.cumsum(table, axis=-1)], axis=-1
+    )
     g = np.arange(v)
     hi = np.minimum(g + tol + 1, v)
     lo = np.maximum(g - tol, 0)
     return cum[..., hi] - cum[..., lo]
 
 
-def best_guess_success(secret, share, *, bins: int | str | np.ndarray = 64, tolerance: int = 0,
-                       train_fraction: float = 0.5, mask=None) -> GuessSuccess:
+def best_guess_success(
+    secret,
+    share,
+    *,
+    bins: int | str | np.ndarray = 64,
+    tolerance: int = 0,
+    train_fraction: float = 0.5,
+    mask=None,
+) -> GuessSuccess:
     """Success rate of the best single-share guess of the secret, cross-validated.
 
     The voxels are split at random into a training part (``train_fraction``) and a test
@@ -314,8 +328,9 @@ def best_guess_success(secret, share, *, bins: int | str | np.ndarray = 64, tole
     v = int(c.max()) + 1
     ss, ms = discretize(s, bins)
     if ms * v > _MAX_TABLE:
-        raise ValueError(f"{ms} share cells x {v} secret values is too large a table: use "
-                         "fewer bins")
+        raise ValueError(
+            f"{ms} share cells x {v} secret values is too large a table: use fewer bins"
+        )
     perm = random_permutation(c.size)
     n_train = min(max(1, int(round(train_fraction * c.size))), c.size - 1)
     tr, te = perm[:n_train], perm[n_train:]
@@ -328,5 +343,6 @@ def best_guess_success(secret, share, *, bins: int | str | np.ndarray = 64, tole
     ct = c[te]
     ok = np.abs(guess[ss[te]] - ct) <= tolerance
     ok0 = np.abs(prior_guess - ct) <= tolerance
-    return GuessSuccess(float(ok.mean()), float(ok0.mean()), int(tolerance), int(tr.size),
-                        int(te.size), ms)
+    return GuessSuccess(
+        float(ok.mean()), float(ok0.mean()), int(tolerance), int(tr.size), int(te.size), ms
+    )

@@ -7,8 +7,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 
-def table(headers: Sequence[str], rows: Sequence[Sequence[object]], *,
-          align: str | None = None) -> str:
+def table(
+    headers: Sequence[str], rows: Sequence[Sequence[object]], *, align: str | None = None
+) -> str:
     """A GitHub Markdown table; ``align`` one letter per column (l, r, c), default l then r."""
     n = len(headers)
     if align is None:
@@ -16,8 +17,10 @@ def table(headers: Sequence[str], rows: Sequence[Sequence[object]], *,
     if len(align) != n:
         raise ValueError(f"align needs {n} letters, got {align!r}")
     sep = {"l": ":---", "r": "---:", "c": ":---:"}
-    out = ["| " + " | ".join(str(h) for h in headers) + " |",
-           "| " + " | ".join(sep[a] for a in align) + " |"]
+    out = [
+        "| " + " | ".join(str(h) for h in headers) + " |",
+        "| " + " | ".join(sep[a] for a in align) + " |",
+    ]
     for r in rows:
         if len(r) != n:
             raise ValueError(f"row {r!r} has {len(r)} cells, expected {n}")

@@ -78,8 +78,9 @@ class ImageQuality:
         return d
 
 
-def compare_images(recovered: np.ndarray, plain: np.ndarray,
-                   plain_alpha: np.ndarray | None = None) -> ImageQuality:
+def compare_images(
+    recovered: np.ndarray, plain: np.ndarray, plain_alpha: np.ndarray | None = None
+) -> ImageQuality:
     """:class:`ImageQuality` of ``recovered`` against ``plain`` (alpha: the plain opacity)."""
     a, b = _pair(recovered, plain)
     err = np.abs(a - b)
@@ -92,8 +93,14 @@ def compare_images(recovered: np.ndarray, plain: np.ndarray,
             raise ValueError(f"alpha shape {covered.shape} != image {pixel_exact.shape}")
     ncov = int(covered.sum())
     exact = float(pixel_exact[covered].mean()) if ncov else 1.0
-    return ImageQuality(psnr(recovered, plain), int(err.max()), float(err.mean()), exact, ncov,
-                        int((err != 0).sum()))
+    return ImageQuality(
+        psnr(recovered, plain),
+        int(err.max()),
+        float(err.mean()),
+        exact,
+        ncov,
+        int((err != 0).sum()),
+    )
 
 
 def difference_image(recovered: np.ndarray, plain: np.ndarray) -> np.ndarray:

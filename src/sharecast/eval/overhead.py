@@ -91,16 +91,26 @@ class FrameBytes:
         return self.total_bytes - self.formula_bits * self.pixels / 8.0
 
     def to_dict(self) -> dict:
-        return {"scheme": self.scheme, "k": self.k, "images": self.images,
-                "width": self.width, "height": self.height,
-                "image_bytes": list(self.image_bytes), "total_bytes": self.total_bytes,
-                "opacity_images": self.opacity_images, "b": self.b,
-                "bits_per_pixel": self.bits_per_pixel, "overhead": self.overhead,
-                "formula_bits": self.formula_bits, "extra_bytes": self.extra_bytes}
+        return {
+            "scheme": self.scheme,
+            "k": self.k,
+            "images": self.images,
+            "width": self.width,
+            "height": self.height,
+            "image_bytes": list(self.image_bytes),
+            "total_bytes": self.total_bytes,
+            "opacity_images": self.opacity_images,
+            "b": self.b,
+            "bits_per_pixel": self.bits_per_pixel,
+            "overhead": self.overhead,
+            "formula_bits": self.formula_bits,
+            "extra_bytes": self.extra_bytes,
+        }
 
 
-def measure_frame(images: Sequence[ShareImage], *,
-                  opacity: Literal["once", "all"] = "once") -> FrameBytes:
+def measure_frame(
+    images: Sequence[ShareImage], *, opacity: Literal["once", "all"] = "once"
+) -> FrameBytes:
     """Encode ``images`` as a client receives them and count the bytes."""
     imgs = list(images)
     if not imgs:
@@ -114,5 +124,6 @@ def measure_frame(images: Sequence[ShareImage], *,
         sizes.append(len(encode_image(im, with_opacity=with_op)))
     w, h = imgs[0].size
     n_op = len(imgs) if opacity == "all" else 1
-    return FrameBytes(p.scheme, p.k, len(imgs), w, h, tuple(sizes), n_op, p.image_value_bits,
-                      p.channels)
+    return FrameBytes(
+        p.scheme, p.k, len(imgs), w, h, tuple(sizes), n_op, p.image_value_bits, p.channels
+    )

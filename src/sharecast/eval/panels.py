@@ -37,17 +37,28 @@ def _agg():
     return plt
 
 
-def picture_grid(path: Path, rows: list[list[Panel | None]], *, row_labels: list[str],
-                 title: str, panel_in: float = PANEL_IN, dpi: int = DPI) -> Path:
+def picture_grid(
+    path: Path,
+    rows: list[list[Panel | None]],
+    *,
+    row_labels: list[str],
+    title: str,
+    panel_in: float = PANEL_IN,
+    dpi: int = DPI,
+) -> Path:
     """Write a grid of panels (``None`` leaves a cell empty) to ``path``."""
     plt = _agg()
     nrows = len(rows)
     ncols = max(len(r) for r in rows)
     if len(row_labels) != nrows:
         raise ValueError(f"{nrows} rows but {len(row_labels)} row labels")
-    fig, axes = plt.subplots(nrows, ncols, figsize=(ncols * panel_in + 0.6,
-                                                    nrows * (panel_in + 0.55) + 0.5),
-                             squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        nrows,
+        ncols,
+        figsize=(ncols * panel_in + 0.6, nrows * (panel_in + 0.55) + 0.5),
+        squeeze=False,
+        layout="constrained",
+    )
     for i, row in enumerate(rows):
         for j in range(ncols):
             ax = axes[i][j]
@@ -59,8 +70,9 @@ def picture_grid(path: Path, rows: list[list[Panel | None]], *, row_labels: list
                 continue
             if p.kind == "diff":
                 vmax = max(1.0, float(np.max(p.image)))
-                im = ax.imshow(p.image, cmap="inferno", vmin=0.0, vmax=vmax,
-                               interpolation="nearest")
+                im = ax.imshow(
+                    p.image, cmap="inferno", vmin=0.0, vmax=vmax, interpolation="nearest"
+                )
                 cb = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.02)
                 cb.set_label("|error| (levels of 255)", fontsize=7)
                 cb.ax.tick_params(labelsize=7)

@@ -26,9 +26,15 @@ class Reporter:
                 TimeElapsedColumn,
             )
 
-            self._prog = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                                  MofNCompleteColumn(), TimeElapsedColumn(), console=console,
-                                  transient=False)
+            self._prog = Progress(
+                SpinnerColumn(),
+                TextColumn("{task.description}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                console=console,
+                transient=False,
+            )
             self._overall = self._prog.add_task("sharecast evaluate", total=total_steps)
 
     def __enter__(self) -> Reporter:

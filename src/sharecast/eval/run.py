@@ -59,8 +59,9 @@ def plan(cfg: EvalConfig) -> int:
     return n
 
 
-def evaluate(out: str | Path, config: EvalConfig | None = None, *, progress: bool = True,
-             console=None) -> Path:
+def evaluate(
+    out: str | Path, config: EvalConfig | None = None, *, progress: bool = True, console=None
+) -> Path:
     """Run the evaluation and write ``out/REPORT.md``, its figures and ``results.json``."""
     cfg = config or EvalConfig.full()
     unknown = [d for d in cfg.datasets if d not in DATASETS]
@@ -79,8 +80,12 @@ def evaluate(out: str | Path, config: EvalConfig | None = None, *, progress: boo
             warm_up()
         for name in cfg.datasets:
             with rep.step(f"{name}: load and classify"):
-                ds = load_dataset(DATASETS[name], cfg.data_dir, force_phantom=cfg.force_phantom,
-                                  phantom_size=cfg.phantom_size)
+                ds = load_dataset(
+                    DATASETS[name],
+                    cfg.data_dir,
+                    force_phantom=cfg.force_phantom,
+                    phantom_size=cfg.phantom_size,
+                )
             if ds.fallback:
                 rep.log(f"{name}: using the phantom — {ds.fallback}")
             datasets.measure(ctx, ds)

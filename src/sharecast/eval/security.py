@@ -44,12 +44,33 @@ from .leakage import (
 from .stats import chi2_sf, chi_square_uniform, gammainc, gammaincc
 
 __all__ = [
-    "ChannelLeakage", "GuessCount", "GuessSuccess", "MutualInformation", "OpacityView",
-    "RSSAttack", "SecurityMeasurement", "auto_bins", "best_guess_success", "chi2_sf",
-    "chi_square_uniform", "discretize", "eq20_count", "equal_value_components", "gammainc",
-    "gammaincc", "joint_codes", "measure_security", "msss_guess_count",
-    "msss_guess_count_bruteforce", "msss_guess_table", "msss_share_mi_exact", "mutual_information",
-    "opacity_view", "rss_candidates", "rss_share_mi_exact", "rss_two_share_attack",
+    "ChannelLeakage",
+    "GuessCount",
+    "GuessSuccess",
+    "MutualInformation",
+    "OpacityView",
+    "RSSAttack",
+    "SecurityMeasurement",
+    "auto_bins",
+    "best_guess_success",
+    "chi2_sf",
+    "chi_square_uniform",
+    "discretize",
+    "eq20_count",
+    "equal_value_components",
+    "gammainc",
+    "gammaincc",
+    "joint_codes",
+    "measure_security",
+    "msss_guess_count",
+    "msss_guess_count_bruteforce",
+    "msss_guess_table",
+    "msss_share_mi_exact",
+    "mutual_information",
+    "opacity_view",
+    "rss_candidates",
+    "rss_share_mi_exact",
+    "rss_two_share_attack",
     "single_share_leakage",
 ]
 
@@ -70,8 +91,13 @@ class OpacityView:
     camera: Camera
 
 
-def opacity_view(volume, *, camera: Camera | None = None, size: tuple[int, int] = (128, 128),
-                 step: float | None = None) -> OpacityView:
+def opacity_view(
+    volume,
+    *,
+    camera: Camera | None = None,
+    size: tuple[int, int] = (128, 128),
+    step: float | None = None,
+) -> OpacityView:
     """The opacity a single datacenter holds of any share volume (or RGBA volume): voxel
     statistics and the rendered accumulated-opacity image, A = Σ_i O_i (DESIGN §1). Identical
     for SR-MPVR, SR-MSSS and SR-RSS: the shape is not hidden by any of them."""
@@ -79,13 +105,21 @@ def opacity_view(volume, *, camera: Camera | None = None, size: tuple[int, int] 
     if alpha.ndim != 3:
         raise ValueError(f"need an (nz, ny, nx) opacity volume, got shape {alpha.shape}")
     geom = Geometry.of(volume)
-    cam = camera or orbit(geom.shape, geom.spacing, geom.origin, azimuth=30.0, elevation=20.0,
-                          width=size[0], height=size[1])
+    cam = camera or orbit(
+        geom.shape,
+        geom.spacing,
+        geom.origin,
+        azimuth=30.0,
+        elevation=20.0,
+        width=size[0],
+        height=size[1],
+    )
     prep = PreparedOpacity.build(alpha, geom)
     ones = np.ones(alpha.shape + (1,), dtype=np.uint8)
     _, acc = composite(ones, prep, cam, step=step)
-    return OpacityView(float(np.mean(alpha > 0)), float(np.mean(alpha >= 0.5)),
-                       float(alpha.mean()), acc, cam)
+    return OpacityView(
+        float(np.mean(alpha > 0)), float(np.mean(alpha >= 0.5)), float(alpha.mean()), acc, cam
+    )
 
 
 @dataclass(frozen=True)
@@ -107,9 +141,16 @@ class ChannelLeakage:
     guess: GuessSuccess
 
 
-def single_share_leakage(rgb: np.ndarray, shares: list[ShareVolume], *, x: int,
-                         bins: int = 64, permutations: int = 20, mask=None,
-                         channels=(0, 1, 2)) -> list[ChannelLeakage]:
+def single_share_leakage(
+    rgb: np.ndarray,
+    shares: list[ShareVolume],
+    *,
+    x: int,
+    bins: int = 64,
+    permutations: int = 20,
+    mask=None,
+    channels=(0, 1, 2),
+) -> list[ChannelLeakage]:
     """Per-channel leakage of datacenter x's share volume about the colours ``rgb``.
 
     ``shares``: the n share volumes of one sharing (only share x is looked at); ``mask``:
@@ -130,13 +171,15 @@ def single_share_leakage(rgb: np.ndarray, shares: list[ShareVolume], *, x: int,
         fbins: int | str = bins
         mi_res = None
         if p.scheme == "msss" and x > 1:
-            codes, _ = joint_codes(discretize(share[sel], bins), discretize(share[sel] % x,
-                                                                            "exact"))
+            codes, _ = joint_codes(
+                discretize(share[sel], bins), discretize(share[sel] % x, "exact")
+            )
             feats = np.zeros(share.shape, dtype=np.int64)
             feats[sel] = codes
             fbins = "exact"
-            mi_res = mutual_information(secret, feats, bins="exact", permutations=permutations,
-                                        mask=sel)
+            mi_res = mutual_information(
+                secret, feats, bins="exact", permutations=permutations, mask=sel
+            )
         guess = best_guess_success(secret, feats, bins=fbins, mask=sel)
         counts = np.bincount(secret[sel].reshape(-1), minlength=256)
         if p.scheme == "mpvr":
@@ -144,8 +187,9 @@ def single_share_leakage(rgb: np.ndarray, shares: list[ShareVolume], *, x: int,
         elif p.scheme == "msss":
             exact = msss_share_mi_exact(counts, p.k, (p.coef_min, p.coef_max), x)
         else:
-            exact = rss_share_mi_exact(col[sel].reshape(-1, 3), x, channel=c, t=p.t,
-                                       coef_range=(p.coef_min, p.coef_max))
+            exact = rss_share_mi_exact(
+                col[sel].reshape(-1, 3), x, channel=c, t=p.t, coef_range=(p.coef_min, p.coef_max)
+            )
         out.append(ChannelLeakage(p.scheme, x, int(c), mi, mi_res, float(exact), guess))
     return out
 
@@ -166,11 +210,17 @@ class SecurityMeasurement:
 
 
 def _leak_row(leak: ChannelLeakage) -> dict:
-    d = {"channel": "RGB"[leak.channel], "mi_bits": leak.mi.bits,
-         "baseline_bits": leak.mi.baseline_mean, "baseline_std": leak.mi.baseline_std,
-         "z": leak.mi.z, "exact_bits": leak.exact_bits,
-         "secret_entropy_bits": leak.mi.secret_entropy_bits,
-         "guess_success": leak.guess.success, "prior_success": leak.guess.prior_success}
+    d = {
+        "channel": "RGB"[leak.channel],
+        "mi_bits": leak.mi.bits,
+        "baseline_bits": leak.mi.baseline_mean,
+        "baseline_std": leak.mi.baseline_std,
+        "z": leak.mi.z,
+        "exact_bits": leak.exact_bits,
+        "secret_entropy_bits": leak.mi.secret_entropy_bits,
+        "guess_success": leak.guess.success,
+        "prior_success": leak.guess.prior_success,
+    }
     if leak.mi_residue is not None:
         d["mi_residue_bits"] = leak.mi_residue.bits
         d["residue_baseline_bits"] = leak.mi_residue.baseline_mean
@@ -178,24 +228,37 @@ def _leak_row(leak: ChannelLeakage) -> dict:
 
 
 def _attack_row(a: RSSAttack) -> dict:
-    return {"exact": a.exact, "within": {str(k): v for k, v in a.within.items()},
-            "certain": a.certain, "channel_certain": list(a.channel_certain),
-            "truth_consistent": a.truth_consistent, "median_candidates": a.median_candidates,
-            "mean_log2_candidates": a.mean_log2_candidates, "voxels": a.n_voxels}
+    return {
+        "exact": a.exact,
+        "within": {str(k): v for k, v in a.within.items()},
+        "certain": a.certain,
+        "channel_certain": list(a.channel_certain),
+        "truth_consistent": a.truth_consistent,
+        "median_candidates": a.median_candidates,
+        "mean_log2_candidates": a.mean_log2_candidates,
+        "voxels": a.n_voxels,
+    }
 
 
-def auto_bins(n: int, secret_values: int, *, per_cell: int = 8, lo: int = 4, hi: int = 64
-              ) -> int:
+def auto_bins(n: int, secret_values: int, *, per_cell: int = 8, lo: int = 4, hi: int = 64) -> int:
     """Share bins for n samples of a secret with ``secret_values`` distinct values: about
     ``per_cell`` samples per joint cell, so the plug-in bias (≈ cells/(2N ln 2) before the
     Miller–Madow correction) stays small: clip(n / (per_cell·V), lo, hi)."""
     return int(np.clip(n // max(1, per_cell * secret_values), lo, hi))
 
 
-def measure_security(rgba, *, xs=(1, 5), bins: int | None = None, permutations: int = 20,
-                     region: str = "visible", max_voxels: int = 1 << 20,
-                     attack_pairs=((1, 2), (4, 5)), camera: Camera | None = None,
-                     t_table: bool = True) -> SecurityMeasurement:
+def measure_security(
+    rgba,
+    *,
+    xs=(1, 5),
+    bins: int | None = None,
+    permutations: int = 20,
+    region: str = "visible",
+    max_voxels: int = 1 << 20,
+    attack_pairs=((1, 2), (4, 5)),
+    camera: Camera | None = None,
+    t_table: bool = True,
+) -> SecurityMeasurement:
     """The security section of the report (paper §7.1) measured on one classified volume.
 
     With the default parameters of each scheme ((3, 5) SR-MPVR and SR-MSSS, (3, 4, 5)
@@ -228,28 +291,55 @@ def measure_security(rgba, *, xs=(1, 5), bins: int | None = None, permutations: 
         bins = auto_bins(int(sel.sum()), nvals)
     shares = {s: share_volume(rgba, default_params(s)) for s in ("mpvr", "msss", "rss")}
     q = shares["mpvr"][0].params.q
-    num: dict = {"voxels": int(rgba.alpha.size), "visible_fraction": float(np.mean(rgba.alpha > 0)),
-                 "region": region, "measured_voxels": int(sel.sum()), "bins": bins,
-                 "permutations": permutations}
-    num["uniformity"] = {str(x): dict(zip(("stat", "p"), chi_square_uniform(
-        shares["mpvr"][x - 1].values, q, bins=64), strict=True)) for x in xs}
-    num["leakage"] = {s: {str(x): [_leak_row(r) for r in single_share_leakage(
-        rgb, shares[s], x=x, bins=bins, permutations=permutations, mask=sel)] for x in xs}
-        for s in shares}
+    num: dict = {
+        "voxels": int(rgba.alpha.size),
+        "visible_fraction": float(np.mean(rgba.alpha > 0)),
+        "region": region,
+        "measured_voxels": int(sel.sum()),
+        "bins": bins,
+        "permutations": permutations,
+    }
+    num["uniformity"] = {
+        str(x): dict(
+            zip(
+                ("stat", "p"),
+                chi_square_uniform(shares["mpvr"][x - 1].values, q, bins=64),
+                strict=True,
+            )
+        )
+        for x in xs
+    }
+    num["leakage"] = {
+        s: {
+            str(x): [
+                _leak_row(r)
+                for r in single_share_leakage(
+                    rgb, shares[s], x=x, bins=bins, permutations=permutations, mask=sel
+                )
+            ]
+            for x in xs
+        }
+        for s in shares
+    }
     rp = shares["rss"][0].params
-    num["rss_whole_colour_exact_bits"] = {str(x): rss_share_mi_exact(
-        rgb[sel].reshape(-1, 3), x, channel=None, t=rp.t, coef_range=(rp.coef_min, rp.coef_max))
-        for x in xs}
+    num["rss_whole_colour_exact_bits"] = {
+        str(x): rss_share_mi_exact(
+            rgb[sel].reshape(-1, 3), x, channel=None, t=rp.t, coef_range=(rp.coef_min, rp.coef_max)
+        )
+        for x in xs
+    }
     if t_table:
-        num["t_table"] = [vars(g) | {"coef_range": list(g.coef_range)}
-                          for g in msss_guess_table()]
+        num["t_table"] = [vars(g) | {"coef_range": list(g.coef_range)} for g in msss_guess_table()]
     vis = rgba.alpha > 0
     palette, weights = np.unique(rgb[vis].reshape(-1, 3), axis=0, return_counts=True)
     num["rss_attack"], guesses = {}, {}
     for xi, xj in attack_pairs:
         si, sj = shares["rss"][xi - 1].values, shares["rss"][xj - 1].values
-        runs = {"blind": dict(coherence=False), "coherent": dict(coherence=True),
-                "palette": dict(coherence=True, palette=palette, palette_weights=weights)}
+        runs = {
+            "blind": dict(coherence=False),
+            "coherent": dict(coherence=True),
+            "palette": dict(coherence=True, palette=palette, palette_weights=weights),
+        }
         key = f"{xi},{xj}"
         num["rss_attack"][key] = {}
         for name, kw in runs.items():
@@ -258,8 +348,11 @@ def measure_security(rgba, *, xs=(1, 5), bins: int | None = None, permutations: 
             if name == "coherent":
                 guesses[key] = a.guess
     view = opacity_view(shares["mpvr"][0], camera=camera)
-    num["opacity"] = {"nonzero_fraction": view.nonzero_fraction,
-                      "opaque_fraction": view.opaque_fraction, "mean": view.mean_opacity}
+    num["opacity"] = {
+        "nonzero_fraction": view.nonzero_fraction,
+        "opaque_fraction": view.opaque_fraction,
+        "mean": view.mean_opacity,
+    }
     num["summary"] = _summary(num, xs)
     return SecurityMeasurement(num, view, guesses)
 
@@ -269,17 +362,18 @@ def _summary(num: dict, xs) -> dict[str, str]:
     lk = num["leakage"]
     p_min = min(u["p"] for u in num["uniformity"].values())
     mp = max(r["mi_bits"] - r["baseline_bits"] for r in lk["mpvr"][xm])
-    ms = max(r.get("mi_residue_bits", r["mi_bits"]) - r.get("residue_baseline_bits",
-                                                            r["baseline_bits"])
-             for r in lk["msss"][xm])
+    ms = max(
+        r.get("mi_residue_bits", r["mi_bits"]) - r.get("residue_baseline_bits", r["baseline_bits"])
+        for r in lk["msss"][xm]
+    )
     ms_ex = max(r["exact_bits"] for r in lk["msss"][xm])
     rs = num["rss_whole_colour_exact_bits"][xm]
     att = max(num["rss_attack"].values(), key=lambda a: a["palette"]["exact"])
     return {
         "mpvr": f"share uniform on [0, q) (χ² p ≥ {p_min:.2g}); MI {mp:+.4f} bit vs baseline",
         "msss": f"one share: {ms:.2f} bit/channel above baseline, {ms_ex:.2f} exact "
-                f"(x = {xm}: C mod x readable)",
+        f"(x = {xm}: C mod x readable)",
         "rss": f"one share: {rs:.2f} bit of the colour (x = {xm}); two shares: "
-               f"{att['palette']['exact']:.0%} exact with the palette, "
-               f"{att['coherent']['exact']:.1%} blind",
+        f"{att['palette']['exact']:.0%} exact with the palette, "
+        f"{att['coherent']['exact']:.1%} blind",
     }

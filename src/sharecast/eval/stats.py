@@ -169,11 +169,14 @@ def chi_square_uniform(values, q: int, bins: int = 64) -> tuple[float, float]:
     widths = np.diff(edges).astype(np.float64)
     expected = n * widths / float(q)
     if n == 0 or expected.min() < 5.0:
-        raise ValueError(f"{n} values are too few for {bins} bins (need >= 5 expected per bin): "
-                         "use fewer bins or more values")
+        raise ValueError(
+            f"{n} values are too few for {bins} bins (need >= 5 expected per bin): "
+            "use fewer bins or more values"
+        )
     if int(v.min()) < 0 or int(v.max()) >= q:
-        raise ValueError(f"values must lie in [0, q) = [0, {q}), got [{int(v.min())}, "
-                         f"{int(v.max())}]")
+        raise ValueError(
+            f"values must lie in [0, q) = [0, {q}), got [{int(v.min())}, {int(v.max())}]"
+        )
     if v.dtype.kind == "u":
         v = v.astype(np.uint64)
         idx = np.searchsorted(edges.astype(np.uint64), v, side="right") - 1

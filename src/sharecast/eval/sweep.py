@@ -53,10 +53,17 @@ class SweepPoint:
         return self.frame.overhead
 
     def to_dict(self) -> dict:
-        return {"scheme": self.scheme, "label": self.label, "setting": self.setting,
-                "frame": self.frame.to_dict(), "overhead": self.overhead,
-                "quality": self.quality.to_dict(), "worst": self.worst.to_dict(),
-                "theorem1": self.theorem1, "over_limit": self.over_limit}
+        return {
+            "scheme": self.scheme,
+            "label": self.label,
+            "setting": self.setting,
+            "frame": self.frame.to_dict(),
+            "overhead": self.overhead,
+            "quality": self.quality.to_dict(),
+            "worst": self.worst.to_dict(),
+            "theorem1": self.theorem1,
+            "over_limit": self.over_limit,
+        }
 
 
 def secret_share(rgba_rgb: np.ndarray, alpha: np.ndarray, spacing, origin) -> ShareVolume:
@@ -65,14 +72,22 @@ def secret_share(rgba_rgb: np.ndarray, alpha: np.ndarray, spacing, origin) -> Sh
     return ShareVolume(p, 1, rgba_rgb.astype(np.int64), alpha, spacing, origin)
 
 
-def _mpvr_image(sv: ShareVolume, p: SchemeParams, prep: PreparedOpacity, cam: Camera
-                ) -> ShareImage:
+def _mpvr_image(sv: ShareVolume, p: SchemeParams, prep: PreparedOpacity, cam: Camera) -> ShareImage:
     c, a = render_mod_q(sv.values, prep, cam, q=p.q, d=p.d, f=p.f, tau=p.tau)
     return ShareImage(p, sv.x, c, opacity_u8(a), sv.volume_id)
 
 
-def mpvr_point(secret: ShareVolume, prep: PreparedOpacity, cam: Camera, plain: RenderedImage,
-               d: int, f: int, *, k: int = 3, n: int = 5) -> tuple[SweepPoint, np.ndarray]:
+def mpvr_point(
+    secret: ShareVolume,
+    prep: PreparedOpacity,
+    cam: Camera,
+    plain: RenderedImage,
+    d: int,
+    f: int,
+    *,
+    k: int = 3,
+    n: int = 5,
+) -> tuple[SweepPoint, np.ndarray]:
     """SR-MPVR at (d, f) through (1, 1) sharing; bytes of k share images at its b."""
     p1 = SchemeParams("mpvr", 1, 1, d=d, f=f)
     im = _mpvr_image(replace(secret, params=p1), p1, prep, cam)
@@ -82,21 +97,31 @@ def mpvr_point(secret: ShareVolume, prep: PreparedOpacity, cam: Camera, plain: R
     frame = measure_frame([ShareImage(pk, x, im.values, im.opacity) for x in range(1, k + 1)])
     cmax = max_samples_eq15(d, f)
     c = max_samples_per_ray(prep.geometry, prep.geometry.default_step())
-    point = SweepPoint("mpvr", f"d={d}, f={f}", {"d": d, "f": f, "q": p1.q}, frame, q, q,
-                       theorem1=bool(cmax >= 0 and c <= cmax), over_limit=int(r.unresolved))
+    point = SweepPoint(
+        "mpvr",
+        f"d={d}, f={f}",
+        {"d": d, "f": f, "q": p1.q},
+        frame,
+        q,
+        q,
+        theorem1=bool(cmax >= 0 and c <= cmax),
+        over_limit=int(r.unresolved),
+    )
     return point, r.rgb
 
 
-def mpvr_check(shares: list[ShareVolume], prep: PreparedOpacity, cam: Camera,
-               expected_rgb: np.ndarray) -> bool:
+def mpvr_check(
+    shares: list[ShareVolume], prep: PreparedOpacity, cam: Camera, expected_rgb: np.ndarray
+) -> bool:
     """Whether real shares (any k of them) recover exactly ``expected_rgb``."""
     p = shares[0].params
     imgs = [_mpvr_image(sv, p, prep, cam) for sv in shares[: p.k]]
     return bool(np.array_equal(recover(imgs, verify=False).rgb, expected_rgb))
 
 
-def _subset_qualities(imgs: list[ShareImage], plain: RenderedImage
-                      ) -> tuple[ImageQuality, ImageQuality]:
+def _subset_qualities(
+    imgs: list[ShareImage], plain: RenderedImage
+) -> tuple[ImageQuality, ImageQuality]:
     """Quality from shares 1..k and from the worst k-subset (lowest PSNR)."""
     k = imgs[0].params.k
     first = worst = None
@@ -113,8 +138,9 @@ def _worse(a: ImageQuality, b: ImageQuality) -> bool:
     return (a.psnr_db, -a.max_error) < (b.psnr_db, -b.max_error)
 
 
-def rss_point(shares: list[ShareVolume], prep: PreparedOpacity, cam: Camera,
-              plain: RenderedImage, g: int) -> SweepPoint:
+def rss_point(
+    shares: list[ShareVolume], prep: PreparedOpacity, cam: Camera, plain: RenderedImage, g: int
+) -> SweepPoint:
     """SR-RSS with share images rounded to g decimals, every 4-subset recovered."""
     p = shares[0].params.with_(g=g)
     imgs = [render_share(replace(sv, params=p), cam, prepared=prep) for sv in shares]
@@ -123,15 +149,19 @@ def rss_point(shares: list[ShareVolume], prep: PreparedOpacity, cam: Camera,
     return SweepPoint("rss", f"g={g}", {"g": g}, frame, first, worst)
 
 
-def msss_point(shares: list[ShareVolume], prep: PreparedOpacity, cam: Camera,
-               plain: RenderedImage, precision: int) -> SweepPoint:
+def msss_point(
+    shares: list[ShareVolume],
+    prep: PreparedOpacity,
+    cam: Camera,
+    plain: RenderedImage,
+    precision: int,
+) -> SweepPoint:
     """SR-MSSS with float32 or float64 share images, every k-subset recovered."""
     p = shares[0].params.with_(precision=precision)
     imgs = [render_share(replace(sv, params=p), cam, prepared=prep) for sv in shares]
     first, worst = _subset_qualities(imgs, plain)
     frame = measure_frame(imgs[: p.k])
-    return SweepPoint("msss", f"float{precision}", {"precision": precision}, frame, first,
-                      worst)
+    return SweepPoint("msss", f"float{precision}", {"precision": precision}, frame, first, worst)
 
 
 def best_per_overhead(points: list[SweepPoint]) -> list[SweepPoint]:

@@ -30,8 +30,7 @@ from ..field import uniform_below
 from ..schemes import ShareImage, recover
 
 
-def central_region(height: int, width: int, fraction: float = 1.0 / 3.0
-                   ) -> tuple[slice, slice]:
+def central_region(height: int, width: int, fraction: float = 1.0 / 3.0) -> tuple[slice, slice]:
     """The centred rectangle covering ``fraction`` of each image side."""
     h = max(1, int(round(height * fraction)))
     w = max(1, int(round(width * fraction)))
@@ -62,8 +61,9 @@ def randomize(im: ShareImage, region: tuple[slice, slice]) -> ShareImage:
     return replace(im, values=vals)
 
 
-def consistent_shift(images: Sequence[ShareImage], region: tuple[slice, slice],
-                     delta_rgb: tuple[int, int, int]) -> list[ShareImage]:
+def consistent_shift(
+    images: Sequence[ShareImage], region: tuple[slice, slice], delta_rgb: tuple[int, int, int]
+) -> list[ShareImage]:
     """Every image plus the shares of a colour offset inside ``region``.
 
     The offset at a pixel is δ'_c = round(δ_c·A) (A = the public pixel opacity, so the
@@ -78,8 +78,7 @@ def consistent_shift(images: Sequence[ShareImage], region: tuple[slice, slice],
     sel = np.zeros(ref.shape, dtype=bool)
     sel[region] = True
     a = ref.astype(np.float64) / 255.0
-    dlt = [np.where(sel, np.floor(int(dc) * a + 0.5), 0.0).astype(np.int64)
-           for dc in delta_rgb]
+    dlt = [np.where(sel, np.floor(int(dc) * a + 0.5), 0.0).astype(np.int64) for dc in delta_rgb]
     for im in images:
         p = im.params
         vals = im.values.copy()

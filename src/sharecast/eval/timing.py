@@ -44,13 +44,24 @@ class Timing:
         return len(self.times_ms)
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "times_ms": list(self.times_ms), "median_ms": self.median_ms,
-                "p10_ms": self.p10_ms, "p90_ms": self.p90_ms, "ratio": self.ratio}
+        return {
+            "name": self.name,
+            "times_ms": list(self.times_ms),
+            "median_ms": self.median_ms,
+            "p10_ms": self.p10_ms,
+            "p90_ms": self.p90_ms,
+            "ratio": self.ratio,
+        }
 
 
-def alternate(candidates: Mapping[str, Callable[[], object]], *, runs: int, warmup: int = 1,
-              setup: Mapping[str, Callable[[], object]] | None = None,
-              clock: Callable[[], float] = time.perf_counter) -> dict[str, Timing]:
+def alternate(
+    candidates: Mapping[str, Callable[[], object]],
+    *,
+    runs: int,
+    warmup: int = 1,
+    setup: Mapping[str, Callable[[], object]] | None = None,
+    clock: Callable[[], float] = time.perf_counter,
+) -> dict[str, Timing]:
     """Time ``candidates`` in alternation; the first is the anchor of the ratios."""
     if not candidates:
         raise ValueError("no candidates to time")

@@ -91,8 +91,9 @@ class VtkRenderer:
         img.SetDimensions(nx, ny, nz)  # VTK points: x fastest, as our [z, y, x] C order
         img.SetSpacing(*rgba.spacing)
         img.SetOrigin(*rgba.origin)
-        arr = numpy_support.numpy_to_vtk(rgba4.reshape(-1, 4), deep=True,
-                                         array_type=vtk.VTK_UNSIGNED_CHAR)
+        arr = numpy_support.numpy_to_vtk(
+            rgba4.reshape(-1, 4), deep=True, array_type=vtk.VTK_UNSIGNED_CHAR
+        )
         arr.SetName("rgba")
         img.GetPointData().SetScalars(arr)
         del rgba4
@@ -170,8 +171,10 @@ class VtkRenderer:
             mt.SetGlobalMaximumNumberOfThreads(old)
             self.mapper.SetNumberOfThreads(self.threads)
         if self.mapper.GetNumberOfThreads() != self.threads:
-            raise RuntimeError(f"VTK runs {self.mapper.GetNumberOfThreads()} threads, "
-                               f"not the {self.threads} asked for")
+            raise RuntimeError(
+                f"VTK runs {self.mapper.GetNumberOfThreads()} threads, "
+                f"not the {self.threads} asked for"
+            )
 
     def __call__(self) -> None:
         self.window.Render()

@@ -74,15 +74,15 @@ def mpvr_fast_path_ok(q: int, d: int, f: int) -> bool:
 
 
 def _eps_bound_exact(c: int, d: int, f: int) -> Fraction:
-    return (Fraction(510 * c, 10 ** (f + d)) + Fraction(1275 * c, 10 ** (f + 1))
-            + Fraction(1020, 10**d))
+    return (
+        Fraction(510 * c, 10 ** (f + d)) + Fraction(1275 * c, 10 ** (f + 1)) + Fraction(1020, 10**d)
+    )
 
 
 def epsilon_bound(c: int, d: int, f: int) -> float:
     """Upper bound on |ε| for c samples per ray (eq. 15):
     510c·10^-(f+d) + 127.5c·10^-f + 1020·10^-d."""
-    return float(_eps_bound_exact(_nonneg_int("c", c), _nonneg_int("d", d),
-                                  _nonneg_int("f", f)))
+    return float(_eps_bound_exact(_nonneg_int("c", c), _nonneg_int("d", d), _nonneg_int("f", f)))
 
 
 def max_samples_theorem1(d: int, f: int) -> int:
@@ -128,8 +128,9 @@ def mpvr_max_scaled_colour(d: int, f: int, eps_max: float | Rational | None = No
     return math.floor((255 + e) * 10 ** (d + f))
 
 
-def choose_q(d: int = DEFAULT_D, f: int = DEFAULT_F,
-             eps_max: float | Rational | None = None) -> int:
+def choose_q(
+    d: int = DEFAULT_D, f: int = DEFAULT_F, eps_max: float | Rational | None = None
+) -> int:
     """Smallest prime q > (255 + ε_max)·10^(d+f) (section 6.2.1); ε_max defaults to 1.
 
     Raises ValueError if that prime is not below 2^62 (the field arithmetic's limit).

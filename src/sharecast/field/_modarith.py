@@ -299,8 +299,13 @@ def mulmod_const_array(a: object, c: int, q: int) -> np.ndarray:
     arr = np.ascontiguousarray(_i64(a))
     cc = int(c) % q
     out = np.empty(arr.shape, dtype=np.int64)
-    bad = _mulmod_const_kernel(arr.reshape(-1), np.int64(cc),
-                               np.uint64(shoup_precompute(cc, q)), np.int64(q), out.reshape(-1))
+    bad = _mulmod_const_kernel(
+        arr.reshape(-1),
+        np.int64(cc),
+        np.uint64(shoup_precompute(cc, q)),
+        np.int64(q),
+        out.reshape(-1),
+    )
     if bad:
         raise ValueError(f"{bad} element(s) outside [0, q) passed to mulmod_const_array")
     return out

@@ -69,8 +69,9 @@ def _shape_tuple(shape: int | tuple[int, ...]) -> tuple[int, ...]:
     return shp
 
 
-def uniform_below(shape: int | tuple[int, ...], m: int, *,
-                  random_bytes: Callable[[int], bytes] = os.urandom) -> np.ndarray:
+def uniform_below(
+    shape: int | tuple[int, ...], m: int, *, random_bytes: Callable[[int], bytes] = os.urandom
+) -> np.ndarray:
     """int64 array of the given shape, exactly uniform on [0, m), 1 <= m <= 2^63.
 
     ``random_bytes`` must be a CSPRNG (default ``os.urandom``); it is a parameter only so
@@ -97,8 +98,9 @@ def uniform_below(shape: int | tuple[int, ...], m: int, *,
     return out
 
 
-def uniform_mod_q(shape: int | tuple[int, ...], q: int, *,
-                  random_bytes: Callable[[int], bytes] = os.urandom) -> np.ndarray:
+def uniform_mod_q(
+    shape: int | tuple[int, ...], q: int, *, random_bytes: Callable[[int], bytes] = os.urandom
+) -> np.ndarray:
     """int64 array exactly uniform on [0, q) (random Shamir coefficients, eq. 6)."""
     q = int(q)
     if q < 2:
@@ -106,8 +108,13 @@ def uniform_mod_q(shape: int | tuple[int, ...], q: int, *,
     return uniform_below(shape, q, random_bytes=random_bytes)
 
 
-def uniform_int_range(shape: int | tuple[int, ...], lo: int, hi: int, *,
-                      random_bytes: Callable[[int], bytes] = os.urandom) -> np.ndarray:
+def uniform_int_range(
+    shape: int | tuple[int, ...],
+    lo: int,
+    hi: int,
+    *,
+    random_bytes: Callable[[int], bytes] = os.urandom,
+) -> np.ndarray:
     """int64 array exactly uniform on the inclusive range [lo, hi] (same rejection method)."""
     lo = int(lo)
     hi = int(hi)

@@ -76,8 +76,11 @@ def _content_digest(value: str | None) -> bytes | None:
             if len(raw) != 32:
                 raise ValueError(f"{len(raw)} bytes, expected 32")
         except ValueError as exc:
-            raise RequestError(400, f"malformed Content-Digest sha-256 ({exc}); send "
-                               "'Content-Digest: sha-256=:<base64>:'") from None
+            raise RequestError(
+                400,
+                f"malformed Content-Digest sha-256 ({exc}); send "
+                "'Content-Digest: sha-256=:<base64>:'",
+            ) from None
         return raw
     return None
 
@@ -88,8 +91,9 @@ def _write_batch(f, parts: list[bytes], digest) -> None:
         digest.update(part)
 
 
-async def _receive_upload(request: Request, dc: Datacenter, volume_id: str, path: Path
-                          ) -> tuple[wire.WireHeader, int, str]:
+async def _receive_upload(
+    request: Request, dc: Datacenter, volume_id: str, path: Path
+) -> tuple[wire.WireHeader, int, str]:
     """Stream an upload body to ``path``; ``(header, bytes, sha256 hex)``. Refuses early."""
     cap = dc.limits.max_upload_bytes
     declared = request.headers.get("content-length")
@@ -97,8 +101,9 @@ async def _receive_upload(request: Request, dc: Datacenter, volume_id: str, path
         if not declared.isdigit():
             raise RequestError(400, f"malformed Content-Length {declared!r}")
         if int(declared) > cap:
-            raise RequestError(413, f"upload of {int(declared)} bytes is over this datacenter's "
-                               f"cap of {cap} bytes")
+            raise RequestError(
+                413, f"upload of {int(declared)} bytes is over this datacenter's cap of {cap} bytes"
+            )
     head: bytearray | None = bytearray()
     header: wire.WireHeader | None = None
     total = 0
@@ -125,12 +130,16 @@ async def _receive_upload(request: Request, dc: Datacenter, volume_id: str, path
                     raise RequestError(status, f"invalid share volume header: {exc}") from None
                 dc.check_upload_header(header, volume_id)
                 if declared is not None and int(declared) != header.total_size:
-                    raise RequestError(400, f"Content-Length is {declared} but the share "
-                                       f"volume's header declares {header.total_size} bytes")
+                    raise RequestError(
+                        400,
+                        f"Content-Length is {declared} but the share "
+                        f"volume's header declares {header.total_size} bytes",
+                    )
                 chunk, head = bytes(head), None
             if total > header.total_size:
-                raise RequestError(400, f"body is longer than the {header.total_size} bytes its "
-                                   "header declares")
+                raise RequestError(
+                    400, f"body is longer than the {header.total_size} bytes its header declares"
+                )
             batch.append(chunk)
             batch_len += len(chunk)
             if batch_len >= WRITE_BATCH:
@@ -140,8 +149,11 @@ async def _receive_upload(request: Request, dc: Datacenter, volume_id: str, path
     if header is None:
         raise RequestError(400, f"body of {total} bytes ends inside the share volume header")
     if total < header.total_size:
-        raise RequestError(400, f"body ended after {total} of the {header.total_size} bytes "
-                           "its header declares (interrupted upload?)")
+        raise RequestError(
+            400,
+            f"body ended after {total} of the {header.total_size} bytes "
+            "its header declares (interrupted upload?)",
+        )
     return header, total, digest.hexdigest()
 
 
@@ -157,8 +169,14 @@ async def _read_limited(request: Request, cap: int) -> bytes:
     return bytes(out)
 
 
-def create_app(dc: Datacenter, tokens: Tokens, *, warm_up: bool = True, preload: bool = False,
-               close_on_shutdown: bool = True) -> FastAPI:
+def create_app(
+    dc: Datacenter,
+    tokens: Tokens,
+    *,
+    warm_up: bool = True,
+    preload: bool = False,
+    close_on_shutdown: bool = True,
+) -> FastAPI:
     """The FastAPI app serving ``dc``; startup warms the kernels (and preloads volumes)."""
 
     @asynccontextmanager
@@ -181,8 +199,14 @@ def create_app(dc: Datacenter, tokens: Tokens, *, warm_up: bool = True, preload:
             if close_on_shutdown:
                 dc.close()
 
-    app = FastAPI(title="sharecast datacenter", version="1", lifespan=lifespan,
-                  docs_url=None, redoc_url=None, openapi_url=None)
+    app = FastAPI(
+        title="sharecast datacenter",
+        version="1",
+        lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
+        openapi_url=None,
+    )
     upload_slots = asyncio.Semaphore(dc.limits.max_pending_uploads)
 
     def auth(request: Request, role: Role) -> None:
@@ -205,16 +229,17 @@ def create_app(dc: Datacenter, tokens: Tokens, *, warm_up: bool = True, preload:
 
     @app.exception_handler(StoreError)
     async def _store(_r, exc: StoreError):
-        status = {VolumeNotFound: 404, VolumeExists: 409, InvalidVolumeId: 422}.get(
-            type(exc), 500)
+        status = {VolumeNotFound: 404, VolumeExists: 409, InvalidVolumeId: 422}.get(type(exc), 500)
         if isinstance(exc, CorruptVolume):
             log.error("%s", exc)
         return _detail(status, str(exc))
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_r, exc: RequestValidationError):
-        parts = [f"{'.'.join(str(p) for p in e.get('loc', ()))}: {e.get('msg')}"
-                 for e in exc.errors()[:5]]
+        parts = [
+            f"{'.'.join(str(p) for p in e.get('loc', ()))}: {e.get('msg')}"
+            for e in exc.errors()[:5]
+        ]
         return _detail(422, "invalid request: " + "; ".join(parts))
 
     @app.exception_handler(StarletteHTTPException)
@@ -253,8 +278,10 @@ def create_app(dc: Datacenter, tokens: Tokens, *, warm_up: bool = True, preload:
         auth(request, "owner")
         check_volume_id(volume_id)
         if volume_id in dc.store and not replace:
-            raise VolumeExists(f"volume {volume_id!r} is already stored; delete it first or "
-                               "upload with ?replace=true")
+            raise VolumeExists(
+                f"volume {volume_id!r} is already stored; delete it first or "
+                "upload with ?replace=true"
+            )
         want = _content_digest(request.headers.get("content-digest"))
         try:
             await asyncio.wait_for(upload_slots.acquire(), dc.limits.queue_wait_s)
@@ -265,12 +292,23 @@ def create_app(dc: Datacenter, tokens: Tokens, *, warm_up: bool = True, preload:
             t0 = time.perf_counter()
             _h, nbytes, sha = await _receive_upload(request, dc, volume_id, path)
             if want is not None and want.hex() != sha:
-                raise RequestError(400, f"Content-Digest says sha-256 {want.hex()}, the body "
-                                   f"has {sha}: corrupted in transit")
-            info = await dc.uploads.run(lambda: dc.ingest(
-                path, volume_id=volume_id, sha256=sha, nbytes=nbytes, replace=replace))
-            log.info("stored %s (share %d, %d bytes) in %.2f s", volume_id, info.x, nbytes,
-                     time.perf_counter() - t0)
+                raise RequestError(
+                    400,
+                    f"Content-Digest says sha-256 {want.hex()}, the body "
+                    f"has {sha}: corrupted in transit",
+                )
+            info = await dc.uploads.run(
+                lambda: dc.ingest(
+                    path, volume_id=volume_id, sha256=sha, nbytes=nbytes, replace=replace
+                )
+            )
+            log.info(
+                "stored %s (share %d, %d bytes) in %.2f s",
+                volume_id,
+                info.x,
+                nbytes,
+                time.perf_counter() - t0,
+            )
             return info.public()
         finally:
             path.unlink(missing_ok=True)
@@ -293,7 +331,10 @@ def create_app(dc: Datacenter, tokens: Tokens, *, warm_up: bool = True, preload:
         t0 = time.perf_counter()
         data, ms = await dc.renders.run(dc.render_bytes, plan)
         waited = (time.perf_counter() - t0) * 1e3 - ms
-        return Response(data, media_type=MEDIA_TYPE,
-                        headers={"X-Render-Ms": f"{ms:.3f}", "X-Queue-Ms": f"{max(0, waited):.3f}"})
+        return Response(
+            data,
+            media_type=MEDIA_TYPE,
+            headers={"X-Render-Ms": f"{ms:.3f}", "X-Queue-Ms": f"{max(0, waited):.3f}"},
+        )
 
     return app

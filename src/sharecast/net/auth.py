@@ -44,11 +44,15 @@ def new_token() -> str:
 def check_token(token: object, what: str) -> str:
     """Validate a token's form: 16..512 characters of the RFC 6750 ``b64token`` set."""
     if not isinstance(token, str) or not _TOKEN_RE.fullmatch(token):
-        raise ConfigError(f"{what} must be a non-empty string of [A-Za-z0-9._~+/=-] "
-                          "(e.g. secrets.token_urlsafe(32))")
+        raise ConfigError(
+            f"{what} must be a non-empty string of [A-Za-z0-9._~+/=-] "
+            "(e.g. secrets.token_urlsafe(32))"
+        )
     if not MIN_TOKEN_LENGTH <= len(token) <= MAX_TOKEN_LENGTH:
-        raise ConfigError(f"{what} must have {MIN_TOKEN_LENGTH}..{MAX_TOKEN_LENGTH} characters, "
-                          f"found {len(token)}")
+        raise ConfigError(
+            f"{what} must have {MIN_TOKEN_LENGTH}..{MAX_TOKEN_LENGTH} characters, "
+            f"found {len(token)}"
+        )
     return token
 
 
@@ -63,8 +67,9 @@ class Tokens:
         check_token(self.owner, "the owner token")
         check_token(self.client, "the client token")
         if hmac.compare_digest(self.owner.encode(), self.client.encode()):
-            raise ConfigError("the owner and client tokens must differ (they grant different "
-                              "rights)")
+            raise ConfigError(
+                "the owner and client tokens must differ (they grant different rights)"
+            )
 
     def __repr__(self) -> str:
         return "Tokens(owner=<hidden>, client=<hidden>)"
@@ -75,8 +80,13 @@ class Tokens:
         return cls(new_token(), new_token())
 
     @classmethod
-    def resolve(cls, owner: str | None = None, client: str | None = None, *,
-                env: Mapping[str, str] | None = None) -> Tokens:
+    def resolve(
+        cls,
+        owner: str | None = None,
+        client: str | None = None,
+        *,
+        env: Mapping[str, str] | None = None,
+    ) -> Tokens:
         """Tokens from the options, else from ``SHARECAST_OWNER_TOKEN`` / ``..._CLIENT_TOKEN``."""
         env = os.environ if env is None else env
         owner = owner or env.get(OWNER_ENV) or None
@@ -125,8 +135,9 @@ def authorize(header: str | None, tokens: Tokens, role: Role) -> None:
         raise ValueError(f"role must be 'owner' or 'client', got {role!r}")
     given = parse_bearer(header)
     if given is None:
-        raise AuthFailure(401, "missing or malformed bearer token: send "
-                          "'Authorization: Bearer <token>'")
+        raise AuthFailure(
+            401, "missing or malformed bearer token: send 'Authorization: Bearer <token>'"
+        )
     g = given.encode()
     is_owner = hmac.compare_digest(g, tokens.owner.encode())
     is_client = hmac.compare_digest(g, tokens.client.encode())

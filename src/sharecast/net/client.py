@@ -67,33 +67,51 @@ class _Outcome:
     opacity: bool = False
 
     def report(self, named: Sequence[int] = ()) -> DatacenterReport:
-        return DatacenterReport(self.entry.x, self.entry.url, self.status, self.detail,
-                                self.elapsed_ms, self.nbytes, self.render_ms, self.opacity,
-                                self.entry.x in named)
+        return DatacenterReport(
+            self.entry.x,
+            self.entry.url,
+            self.status,
+            self.detail,
+            self.elapsed_ms,
+            self.nbytes,
+            self.render_ms,
+            self.opacity,
+            self.entry.x in named,
+        )
 
 
 def _resolve_token(token: str | None, manifest: Manifest) -> str:
     tok = token or os.environ.get(CLIENT_ENV) or manifest.client_token
     if not tok:
-        raise ConfigError(f"no client token: pass token=, set {CLIENT_ENV}, or publish the "
-                          "manifest with the client token included")
+        raise ConfigError(
+            f"no client token: pass token=, set {CLIENT_ENV}, or publish the "
+            "manifest with the client token included"
+        )
     return check_token(tok, "the client token")
 
 
 class AsyncClient:
     """The asyncio client (one per event loop); see the module docstring."""
 
-    def __init__(self, manifest: Manifest | str | os.PathLike, *, token: str | None = None,
-                 timeout: float = 30.0, connect_timeout: float = 5.0,
-                 transport: httpx.AsyncBaseTransport | None = None) -> None:
+    def __init__(
+        self,
+        manifest: Manifest | str | os.PathLike,
+        *,
+        token: str | None = None,
+        timeout: float = 30.0,
+        connect_timeout: float = 5.0,
+        transport: httpx.AsyncBaseTransport | None = None,
+    ) -> None:
         self.manifest = manifest if isinstance(manifest, Manifest) else Manifest.load(manifest)
         if not (timeout > 0 and connect_timeout > 0):
             raise ConfigError("timeouts must be positive")
         self.timeout = float(timeout)
         self._headers = bearer(_resolve_token(token, self.manifest))
         self._http = httpx.AsyncClient(
-            timeout=httpx.Timeout(timeout, connect=connect_timeout), transport=transport,
-            limits=httpx.Limits(max_connections=64, max_keepalive_connections=32))
+            timeout=httpx.Timeout(timeout, connect=connect_timeout),
+            transport=transport,
+            limits=httpx.Limits(max_connections=64, max_keepalive_connections=32),
+        )
         self._failed_at: dict[int, float] = {}
 
     async def aclose(self) -> None:
@@ -112,16 +130,35 @@ class AsyncClient:
 
     # -- one datacenter -----------------------------------------------------------------
 
-    async def _fetch(self, entry: DatacenterEntry, camera: Camera, step: float | None,
-                     opacity: bool, view_id: str | None, timeout: float) -> _Outcome:
+    async def _fetch(
+        self,
+        entry: DatacenterEntry,
+        camera: Camera,
+        step: float | None,
+        opacity: bool,
+        view_id: str | None,
+        timeout: float,
+    ) -> _Outcome:
         m = self.manifest
         nonce = os.urandom(16)
-        body = {"camera": camera.to_dict(), "step": step, "opacity": opacity,
-                "view_id": view_id, "nonce": nonce.hex(),
-                "expect": {"x": entry.x, "params": m.params.to_dict()}}
-        expected = image_size(m.params, camera.width, camera.height, x=entry.x,
-                              volume_id=m.volume_id, with_opacity=opacity, view_id=view_id,
-                              nonce=nonce)
+        body = {
+            "camera": camera.to_dict(),
+            "step": step,
+            "opacity": opacity,
+            "view_id": view_id,
+            "nonce": nonce.hex(),
+            "expect": {"x": entry.x, "params": m.params.to_dict()},
+        }
+        expected = image_size(
+            m.params,
+            camera.width,
+            camera.height,
+            x=entry.x,
+            volume_id=m.volume_id,
+            with_opacity=opacity,
+            view_id=view_id,
+            nonce=nonce,
+        )
         url = f"{entry.url}/v1/volumes/{m.volume_id}/render"
         t0 = time.perf_counter()
         out = _Outcome(entry, "error", opacity=opacity)
@@ -182,9 +219,16 @@ class AsyncClient:
 
     # -- a frame ------------------------------------------------------------------------
 
-    async def view(self, camera: Camera, *, mode: str = "verify", step: float | None = None,
-                   deadline: float | None = None, view_id: str | None = None,
-                   hedge_after: float | None = None) -> ViewResult:
+    async def view(
+        self,
+        camera: Camera,
+        *,
+        mode: str = "verify",
+        step: float | None = None,
+        deadline: float | None = None,
+        view_id: str | None = None,
+        hedge_after: float | None = None,
+    ) -> ViewResult:
         """Recover one view; see the module docstring for the modes.
 
         Args:
@@ -204,23 +248,31 @@ class AsyncClient:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         t0 = time.perf_counter()
         if mode == "verify":
-            outs = await self._gather(self._order(), camera, step, view_id,
-                                      min(self.timeout, deadline or self.timeout))
+            outs = await self._gather(
+                self._order(), camera, step, view_id, min(self.timeout, deadline or self.timeout)
+            )
         else:
             outs = await self._fast(camera, step, view_id, hedge_after)
         return await self._finish(outs, mode, camera, t0)
 
-    async def _gather(self, entries: Sequence[DatacenterEntry], camera: Camera,
-                      step: float | None, view_id: str | None, timeout: float
-                      ) -> list[_Outcome]:
-        outs = await asyncio.gather(*(self._fetch(e, camera, step, True, view_id, timeout)
-                                      for e in entries))
+    async def _gather(
+        self,
+        entries: Sequence[DatacenterEntry],
+        camera: Camera,
+        step: float | None,
+        view_id: str | None,
+        timeout: float,
+    ) -> list[_Outcome]:
+        outs = await asyncio.gather(
+            *(self._fetch(e, camera, step, True, view_id, timeout) for e in entries)
+        )
         for o in outs:
             self._note(o)
         return list(outs)
 
-    async def _fast(self, camera: Camera, step: float | None, view_id: str | None,
-                    hedge_after: float | None) -> list[_Outcome]:
+    async def _fast(
+        self, camera: Camera, step: float | None, view_id: str | None, hedge_after: float | None
+    ) -> list[_Outcome]:
         k = self.manifest.params.k
         queue = self._order()
         inflight: dict[asyncio.Task, _Outcome] = {}
@@ -229,8 +281,7 @@ class AsyncClient:
         def launch(opacity: bool) -> None:
             e = queue.pop(0)
             t = asyncio.create_task(self._fetch(e, camera, step, opacity, view_id, self.timeout))
-            inflight[t] = _Outcome(e, "cancelled", "not needed: k shares were in",
-                                   opacity=opacity)
+            inflight[t] = _Outcome(e, "cancelled", "not needed: k shares were in", opacity=opacity)
 
         def ok() -> list[_Outcome]:
             return [o for o in done_outs if o.status == "ok"]
@@ -250,8 +301,9 @@ class AsyncClient:
                 if not inflight:
                     break
                 wait = hedge_after if (hedge_after and queue) else None
-                done, _ = await asyncio.wait(inflight, timeout=wait,
-                                             return_when=asyncio.FIRST_COMPLETED)
+                done, _ = await asyncio.wait(
+                    inflight, timeout=wait, return_when=asyncio.FIRST_COMPLETED
+                )
                 if not done:
                     launch(not opacity_covered())
                     continue
@@ -271,22 +323,34 @@ class AsyncClient:
         asked = {o.entry.x for o in done_outs}
         return done_outs + [_Outcome(e, "not asked") for e in queue if e.x not in asked]
 
-    async def _finish(self, outs: list[_Outcome], mode: str, camera: Camera, t0: float
-                      ) -> ViewResult:
+    async def _finish(
+        self, outs: list[_Outcome], mode: str, camera: Camera, t0: float
+    ) -> ViewResult:
         order = {d.x: i for i, d in enumerate(self.manifest.datacenters)}
         outs = sorted(outs, key=lambda o: order[o.entry.x])
         good = [o.image for o in outs if o.status == "ok"]
         k = self.manifest.params.k
         if len(good) < k or not any(o.opacity for o in outs if o.status == "ok"):
-            lines = "; ".join(f"share {o.entry.x} ({o.entry.url}): {o.status}"
-                              + (f" - {o.detail}" if o.detail else "") for o in outs)
-            raise NotEnoughShares(f"{len(good)} valid share image(s), k = {k} needed (with the "
-                                  f"opacity from at least one): {lines}",
-                                  reports=[o.report() for o in outs])
+            lines = "; ".join(
+                f"share {o.entry.x} ({o.entry.url}): {o.status}"
+                + (f" - {o.detail}" if o.detail else "")
+                for o in outs
+            )
+            raise NotEnoughShares(
+                f"{len(good)} valid share image(s), k = {k} needed (with the "
+                f"opacity from at least one): {lines}",
+                reports=[o.report() for o in outs],
+            )
         rec = await asyncio.to_thread(recover, good, verify=True)
         reports = tuple(o.report(rec.named) for o in outs)
-        return ViewResult(rec, mode, reports, (time.perf_counter() - t0) * 1e3, camera,
-                          tuple(sorted(good, key=lambda im: im.x)))
+        return ViewResult(
+            rec,
+            mode,
+            reports,
+            (time.perf_counter() - t0) * 1e3,
+            camera,
+            tuple(sorted(good, key=lambda im: im.x)),
+        )
 
 
 async def _error_detail(r: httpx.Response) -> str:
@@ -301,8 +365,15 @@ async def _error_detail(r: httpx.Response) -> str:
         return raw[:200].decode("utf-8", "replace") or r.reason_phrase
 
 
-def _mismatch(im: ShareImage, nonce: bytes | None, entry: DatacenterEntry, m: Manifest,
-              camera: Camera, opacity: bool, sent: bytes) -> str:
+def _mismatch(
+    im: ShareImage,
+    nonce: bytes | None,
+    entry: DatacenterEntry,
+    m: Manifest,
+    camera: Camera,
+    opacity: bool,
+    sent: bytes,
+) -> str:
     """Why a decoded answer does not belong to the request, or ``""``."""
     if nonce != sent:
         return "the answer does not carry this request's nonce"
@@ -328,8 +399,9 @@ class Client:
 
     def __init__(self, manifest: Manifest | str | os.PathLike, **kw) -> None:
         self._loop = asyncio.new_event_loop()
-        self._thread = threading.Thread(target=self._loop.run_forever, daemon=True,
-                                        name="sharecast-client")
+        self._thread = threading.Thread(
+            target=self._loop.run_forever, daemon=True, name="sharecast-client"
+        )
         self._thread.start()
         try:
             self._client = AsyncClient(manifest, **kw)
@@ -364,4 +436,3 @@ class Client:
 
     def __exit__(self, *exc) -> None:
         self.close()
-

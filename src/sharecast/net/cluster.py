@@ -38,9 +38,17 @@ _CLI = "import sys; from sharecast.cli import main; sys.exit(main())"
 class DatacenterProcess:
     """One ``sharecast datacenter`` child process."""
 
-    def __init__(self, index: int, store: Path, tokens: Tokens, *, host: str = "127.0.0.1",
-                 tamper: str | None = None, extra_args: Sequence[str] = (),
-                 env: Mapping[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        index: int,
+        store: Path,
+        tokens: Tokens,
+        *,
+        host: str = "127.0.0.1",
+        tamper: str | None = None,
+        extra_args: Sequence[str] = (),
+        env: Mapping[str, str] | None = None,
+    ) -> None:
         self.index = index
         self.store = Path(store)
         self.tokens = tokens
@@ -71,16 +79,34 @@ class DatacenterProcess:
             raise ServiceStartError(f"datacenter {self.index} is already running")
         self.store.parent.mkdir(parents=True, exist_ok=True)
         self._port_file.unlink(missing_ok=True)
-        cmd = [sys.executable, "-c", _CLI, "datacenter", "--store", str(self.store),
-               "--host", self.host, "--port", str(self.port or 0),
-               "--port-file", str(self._port_file), *self.extra_args]
+        cmd = [
+            sys.executable,
+            "-c",
+            _CLI,
+            "datacenter",
+            "--store",
+            str(self.store),
+            "--host",
+            self.host,
+            "--port",
+            str(self.port or 0),
+            "--port-file",
+            str(self._port_file),
+            *self.extra_args,
+        ]
         if self.tamper:
             cmd += ["--tamper", self.tamper]
         env = {**os.environ, **self.env, **self.tokens.as_env()}
         log = open(self.log_path, "ab")
         try:
-            self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=log,
-                                         env=env, start_new_session=True)
+            self.proc = subprocess.Popen(
+                cmd,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=log,
+                env=env,
+                start_new_session=True,
+            )
         finally:
             log.close()
 
@@ -97,8 +123,10 @@ class DatacenterProcess:
         while time.monotonic() < deadline:
             if not self.alive:
                 rc = self.proc.returncode if self.proc else None
-                raise ServiceStartError(f"datacenter {self.index} exited with status {rc}; log "
-                                        f"{self.log_path}:\n{self._log_tail()}")
+                raise ServiceStartError(
+                    f"datacenter {self.index} exited with status {rc}; log "
+                    f"{self.log_path}:\n{self._log_tail()}"
+                )
             if self._port_file.exists():
                 try:
                     self.port = int(self._port_file.read_text().strip())
@@ -113,8 +141,10 @@ class DatacenterProcess:
                     pass
             time.sleep(0.05)
         self.kill()
-        raise ServiceStartError(f"datacenter {self.index} not ready after {timeout:g} s; log "
-                                f"{self.log_path}:\n{self._log_tail()}")
+        raise ServiceStartError(
+            f"datacenter {self.index} not ready after {timeout:g} s; log "
+            f"{self.log_path}:\n{self._log_tail()}"
+        )
 
     def start(self, timeout: float = 90.0) -> DatacenterProcess:
         self.launch()
@@ -144,8 +174,9 @@ class DatacenterProcess:
                 pass
             self.proc.wait(10.0)
 
-    def restart(self, timeout: float = 90.0, *, tamper: str | None | object = ...
-                ) -> DatacenterProcess:
+    def restart(
+        self, timeout: float = 90.0, *, tamper: str | None | object = ...
+    ) -> DatacenterProcess:
         """Stop if running, start again on the same port and store.
 
         ``tamper``: a mode makes the restarted process a TEST/DEMO ADVERSARY, ``None`` an honest
@@ -191,10 +222,17 @@ class Datacenters(Sequence[DatacenterProcess]):
         self.stop()
 
 
-def start_datacenters(n: int, store_root: str | os.PathLike, tokens: Tokens | Sequence[Tokens],
-                      *, tamper: Mapping[int, str] | None = None, host: str = "127.0.0.1",
-                      extra_args: Sequence[str] = (), env: Mapping[str, str] | None = None,
-                      timeout: float = 120.0) -> Datacenters:
+def start_datacenters(
+    n: int,
+    store_root: str | os.PathLike,
+    tokens: Tokens | Sequence[Tokens],
+    *,
+    tamper: Mapping[int, str] | None = None,
+    host: str = "127.0.0.1",
+    extra_args: Sequence[str] = (),
+    env: Mapping[str, str] | None = None,
+    timeout: float = 120.0,
+) -> Datacenters:
     """Start ``n`` datacenter processes in parallel and wait until all are ready.
 
     Args:
@@ -219,8 +257,18 @@ def start_datacenters(n: int, store_root: str | os.PathLike, tokens: Tokens | Se
     if bad:
         raise ValueError(f"tamper names datacenter(s) {bad}, outside 1..{n}")
     root = Path(store_root)
-    procs = [DatacenterProcess(i, root / f"dc{i}", toks[i - 1], host=host, tamper=tamper.get(i),
-                               extra_args=extra_args, env=env) for i in range(1, n + 1)]
+    procs = [
+        DatacenterProcess(
+            i,
+            root / f"dc{i}",
+            toks[i - 1],
+            host=host,
+            tamper=tamper.get(i),
+            extra_args=extra_args,
+            env=env,
+        )
+        for i in range(1, n + 1)
+    ]
     dcs = Datacenters(procs)
     try:
         for p in procs:

@@ -73,8 +73,9 @@ class CorruptVolume(StoreError):
 class DatacenterError(NetError):
     """A datacenter refused a request or could not be reached."""
 
-    def __init__(self, message: str, *, url: str = "", status: int | None = None,
-                 detail: str = "") -> None:
+    def __init__(
+        self, message: str, *, url: str = "", status: int | None = None, detail: str = ""
+    ) -> None:
         super().__init__(message)
         self.url = url
         self.status = status

@@ -42,8 +42,9 @@ def check_url(url: object) -> str:
     if parts.scheme not in ("http", "https") or not parts.hostname:
         raise ConfigError(f"datacenter URL must look like http://host:port, got {url!r}")
     if parts.query or parts.fragment or parts.username or parts.password:
-        raise ConfigError(f"datacenter URL must not carry a query, fragment or credentials: "
-                          f"{url!r}")
+        raise ConfigError(
+            f"datacenter URL must not carry a query, fragment or credentials: {url!r}"
+        )
     try:
         parts.port  # noqa: B018 - validates the port
     except ValueError as exc:
@@ -74,8 +75,7 @@ class Manifest:
     shape: tuple[int, int, int]
     spacing: tuple[float, float, float] = (1.0, 1.0, 1.0)
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    created: str = field(default_factory=lambda: time.strftime("%Y-%m-%dT%H:%M:%SZ",
-                                                               time.gmtime()))
+    created: str = field(default_factory=lambda: time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
     client_token: str | None = None
 
     def __post_init__(self) -> None:
@@ -105,8 +105,10 @@ class Manifest:
 
     def __repr__(self) -> str:
         tok = ", client_token=<hidden>" if self.client_token else ""
-        return (f"Manifest({self.volume_id!r}, {self.params.describe()}, "
-                f"{[d.url for d in self.datacenters]}{tok})")
+        return (
+            f"Manifest({self.volume_id!r}, {self.params.describe()}, "
+            f"{[d.url for d in self.datacenters]}{tok})"
+        )
 
     @property
     def geometry(self) -> Geometry:
@@ -124,12 +126,19 @@ class Manifest:
         return replace(self, client_token=None)
 
     def to_dict(self) -> dict:
-        out = {"format": FORMAT, "version": VERSION, "volume_id": self.volume_id,
-               "params": self.params.to_dict(),
-               "geometry": {"shape": list(self.shape), "spacing": list(self.spacing),
-                            "origin": list(self.origin)},
-               "datacenters": [{"url": d.url, "x": d.x} for d in self.datacenters],
-               "created": self.created}
+        out = {
+            "format": FORMAT,
+            "version": VERSION,
+            "volume_id": self.volume_id,
+            "params": self.params.to_dict(),
+            "geometry": {
+                "shape": list(self.shape),
+                "spacing": list(self.spacing),
+                "origin": list(self.origin),
+            },
+            "datacenters": [{"url": d.url, "x": d.x} for d in self.datacenters],
+            "created": self.created,
+        }
         if self.client_token:
             out["client_token"] = self.client_token
         return out
@@ -141,14 +150,21 @@ class Manifest:
         if d.get("format") != FORMAT:
             raise ManifestError(f"not a sharecast manifest (format {d.get('format')!r})")
         if d.get("version") != VERSION:
-            raise ManifestError(f"manifest version {d.get('version')!r}; this code reads "
-                                f"version {VERSION}")
+            raise ManifestError(
+                f"manifest version {d.get('version')!r}; this code reads version {VERSION}"
+            )
         try:
             geo = d["geometry"]
-            return cls(d["volume_id"], SchemeParams.from_dict(d["params"]),
-                       tuple(DatacenterEntry(e["url"], e["x"]) for e in d["datacenters"]),
-                       tuple(geo["shape"]), tuple(geo["spacing"]), tuple(geo["origin"]),
-                       str(d.get("created", "")), d.get("client_token"))
+            return cls(
+                d["volume_id"],
+                SchemeParams.from_dict(d["params"]),
+                tuple(DatacenterEntry(e["url"], e["x"]) for e in d["datacenters"]),
+                tuple(geo["shape"]),
+                tuple(geo["spacing"]),
+                tuple(geo["origin"]),
+                str(d.get("created", "")),
+                d.get("client_token"),
+            )
         except ManifestError:
             raise
         except (KeyError, TypeError, ParameterError, ConfigError) as exc:

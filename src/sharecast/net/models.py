@@ -46,8 +46,16 @@ class CameraModel(_Strict):
 
     def to_camera(self) -> Camera:
         """The camera (raises ValueError for degenerate views)."""
-        return Camera(self.eye, self.target, self.up, self.width, self.height, self.projection,
-                      self.fov_y, self.parallel_scale)
+        return Camera(
+            self.eye,
+            self.target,
+            self.up,
+            self.width,
+            self.height,
+            self.projection,
+            self.fov_y,
+            self.parallel_scale,
+        )
 
 
 class ExpectModel(_Strict):

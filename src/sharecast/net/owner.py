@@ -65,25 +65,42 @@ class PublishResult:
 def default_volume_id(source: str) -> str:
     """A valid volume id from a file name (``CT head.nii.gz`` -> ``CT-head``)."""
     name = Path(str(source)).name
-    for ext in (".gz", ".nii", ".nrrd", ".nhdr", ".raw", ".npy", ".npz", ".vtk", ".img",
-                ".hdr", ".dcm"):
+    for ext in (
+        ".gz",
+        ".nii",
+        ".nrrd",
+        ".nhdr",
+        ".raw",
+        ".npy",
+        ".npz",
+        ".vtk",
+        ".img",
+        ".hdr",
+        ".dcm",
+    ):
         if name.lower().endswith(ext):
             name = name[: -len(ext)]
     name = re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-._")[:64]
     return name if name and name[0].isalnum() else "volume"
 
 
-def prepare(volume: Volume | RGBAVolume | str | Path, *, preset: str | None = None,
-            shading: bool = True, progress: Callable[[float], None] | None = None
-            ) -> RGBAVolume:
+def prepare(
+    volume: Volume | RGBAVolume | str | Path,
+    *,
+    preset: str | None = None,
+    shading: bool = True,
+    progress: Callable[[float], None] | None = None,
+) -> RGBAVolume:
     """The pre-classified volume: an RGBAVolume as is; a Volume or file classified."""
     if isinstance(volume, RGBAVolume):
         return volume
     if isinstance(volume, str | Path):
         volume = load_volume(volume)
     if not isinstance(volume, Volume):
-        raise ConfigError(f"cannot publish a {type(volume).__name__}: give a Volume, an "
-                          "RGBAVolume or a volume file")
+        raise ConfigError(
+            f"cannot publish a {type(volume).__name__}: give a Volume, an "
+            "RGBAVolume or a volume file"
+        )
     preset = preset or ("colour-coded" if "lesion_range" in volume.meta else "ct-bone")
     return classify(volume, preset, shading=shading, progress=progress)
 
@@ -95,9 +112,17 @@ def _tokens(owner_token: str | Sequence[str], n: int) -> list[str]:
     return [check_token(t, "the owner token") for t in toks]
 
 
-async def _upload_one(http: httpx.AsyncClient, url: str, token: str, shares: list, i: int, *,
-                      replace: bool, progress: Progress | None,
-                      encoding: asyncio.Semaphore) -> UploadResult:
+async def _upload_one(
+    http: httpx.AsyncClient,
+    url: str,
+    token: str,
+    shares: list,
+    i: int,
+    *,
+    replace: bool,
+    progress: Progress | None,
+    encoding: asyncio.Semaphore,
+) -> UploadResult:
     vid, x = shares[i].volume_id, shares[i].x
     async with encoding:  # one encoding at a time: each share is dropped before the next
         data = await asyncio.to_thread(encode_volume, shares[i])
@@ -109,15 +134,23 @@ async def _upload_one(http: httpx.AsyncClient, url: str, token: str, shares: lis
     async def body():
         view = memoryview(data)
         for off in range(0, total, SLICE):
-            yield bytes(view[off:off + SLICE])
+            yield bytes(view[off : off + SLICE])
             if progress:
                 progress(task, min(total, off + SLICE), total)
 
-    headers = {**bearer(token), "Content-Type": MEDIA_TYPE, "Content-Length": str(total),
-               "Content-Digest": f"sha-256=:{base64.b64encode(digest).decode()}:"}
+    headers = {
+        **bearer(token),
+        "Content-Type": MEDIA_TYPE,
+        "Content-Length": str(total),
+        "Content-Digest": f"sha-256=:{base64.b64encode(digest).decode()}:",
+    }
     t0 = time.perf_counter()
-    r = await http.put(f"{url}/v1/volumes/{vid}", params={"replace": str(replace).lower()},
-                       content=body(), headers=headers)
+    r = await http.put(
+        f"{url}/v1/volumes/{vid}",
+        params={"replace": str(replace).lower()},
+        content=body(),
+        headers=headers,
+    )
     if r.status_code != 201:
         try:
             detail = r.json()["detail"]
@@ -127,11 +160,17 @@ async def _upload_one(http: httpx.AsyncClient, url: str, token: str, shares: lis
     return UploadResult(url, x, total, time.perf_counter() - t0, r.json())
 
 
-async def aupload(shares: list[ShareVolume], urls: Sequence[str],
-                  owner_token: str | Sequence[str], *, replace: bool = False,
-                  release: bool = False, timeout: float = 600.0,
-                  transport: httpx.AsyncBaseTransport | None = None,
-                  progress: Progress | None = None) -> list[UploadResult]:
+async def aupload(
+    shares: list[ShareVolume],
+    urls: Sequence[str],
+    owner_token: str | Sequence[str],
+    *,
+    replace: bool = False,
+    release: bool = False,
+    timeout: float = 600.0,
+    transport: httpx.AsyncBaseTransport | None = None,
+    progress: Progress | None = None,
+) -> list[UploadResult]:
     """Upload ``shares[p]`` to ``urls[p]`` concurrently; raise :class:`UploadError` if any fails.
 
     ``release=True`` replaces each entry of ``shares`` by None once it is encoded (memory).
@@ -142,13 +181,18 @@ async def aupload(shares: list[ShareVolume], urls: Sequence[str],
     toks = _tokens(owner_token, len(urls))
     work = shares if release else list(shares)
     encoding = asyncio.Semaphore(1)
-    async with httpx.AsyncClient(timeout=httpx.Timeout(timeout, connect=10.0),
-                                 transport=transport) as http:
+    async with httpx.AsyncClient(
+        timeout=httpx.Timeout(timeout, connect=10.0), transport=transport
+    ) as http:
         results = await asyncio.gather(
-            *(_upload_one(http, u, t, work, i, replace=replace, progress=progress,
-                          encoding=encoding)
-              for i, (u, t) in enumerate(zip(urls, toks, strict=True))),
-            return_exceptions=True)
+            *(
+                _upload_one(
+                    http, u, t, work, i, replace=replace, progress=progress, encoding=encoding
+                )
+                for i, (u, t) in enumerate(zip(urls, toks, strict=True))
+            ),
+            return_exceptions=True,
+        )
     failures = {}
     for u, res in zip(urls, results, strict=True):
         if isinstance(res, BaseException):
@@ -157,24 +201,34 @@ async def aupload(shares: list[ShareVolume], urls: Sequence[str],
             failures[u] = str(res) or type(res).__name__
     if failures:
         lines = "; ".join(f"{u}: {m}" for u, m in failures.items())
-        raise UploadError(f"upload failed at {len(failures)} of {len(urls)} datacenter(s): "
-                          f"{lines}", failures=failures)
+        raise UploadError(
+            f"upload failed at {len(failures)} of {len(urls)} datacenter(s): {lines}",
+            failures=failures,
+        )
     return list(results)  # type: ignore[arg-type]
 
 
-def manifest_for(shares: Sequence[ShareVolume], urls: Sequence[str], *,
-                 client_token: str | None = None) -> Manifest:
+def manifest_for(
+    shares: Sequence[ShareVolume], urls: Sequence[str], *, client_token: str | None = None
+) -> Manifest:
     """The manifest of ``shares`` uploaded to ``urls`` (share ``shares[p].x`` at ``urls[p]``)."""
     if not shares or len(shares) != len(urls):
         raise ConfigError(f"{len(shares)} share volumes for {len(urls)} datacenters")
     sv = shares[0]
-    return Manifest(sv.volume_id, sv.params,
-                    tuple(DatacenterEntry(u, s.x) for u, s in zip(urls, shares, strict=True)),
-                    sv.shape, tuple(sv.spacing), tuple(sv.origin), client_token=client_token)
+    return Manifest(
+        sv.volume_id,
+        sv.params,
+        tuple(DatacenterEntry(u, s.x) for u, s in zip(urls, shares, strict=True)),
+        sv.shape,
+        tuple(sv.spacing),
+        tuple(sv.origin),
+        client_token=client_token,
+    )
 
 
-def upload_shares(shares: list[ShareVolume], urls: Sequence[str],
-                  owner_token: str | Sequence[str], **kw) -> list[UploadResult]:
+def upload_shares(
+    shares: list[ShareVolume], urls: Sequence[str], owner_token: str | Sequence[str], **kw
+) -> list[UploadResult]:
     """Synchronous :func:`aupload`."""
     return asyncio.run(aupload(shares, urls, owner_token, **kw))
 
@@ -198,11 +252,17 @@ class _RichProgress:
             class Col(column):
                 def render(self, task):
                     return super().render(task) if task.fields.get("bytes") else Text("")
+
             return Col()
 
-        self.p = Progress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
-                          bytes_only(DownloadColumn), bytes_only(TransferSpeedColumn),
-                          TimeElapsedColumn())
+        self.p = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TaskProgressColumn(),
+            bytes_only(DownloadColumn),
+            bytes_only(TransferSpeedColumn),
+            TimeElapsedColumn(),
+        )
         self.tasks: dict[str, int] = {}
 
     def __call__(self, name: str, done: float, total: float, *, nbytes: bool = True) -> None:
@@ -214,13 +274,25 @@ class _RichProgress:
         return lambda f: self(name, f, 1.0, nbytes=False)
 
 
-def publish(volume: Volume | RGBAVolume | str | Path, datacenters: Sequence[str], *,
-            owner_token: str | Sequence[str], scheme: str = "mpvr", k: int | None = None,
-            n: int | None = None, params: SchemeParams | dict | None = None,
-            preset: str | None = None, shading: bool = True, volume_id: str | None = None,
-            manifest_path: str | Path | None = None, replace: bool = False,
-            client_token: str | None = None, progress: bool = True, timeout: float = 600.0,
-            transport: httpx.AsyncBaseTransport | None = None) -> PublishResult:
+def publish(
+    volume: Volume | RGBAVolume | str | Path,
+    datacenters: Sequence[str],
+    *,
+    owner_token: str | Sequence[str],
+    scheme: str = "mpvr",
+    k: int | None = None,
+    n: int | None = None,
+    params: SchemeParams | dict | None = None,
+    preset: str | None = None,
+    shading: bool = True,
+    volume_id: str | None = None,
+    manifest_path: str | Path | None = None,
+    replace: bool = False,
+    client_token: str | None = None,
+    progress: bool = True,
+    timeout: float = 600.0,
+    transport: httpx.AsyncBaseTransport | None = None,
+) -> PublishResult:
     """Pre-classify, share and upload a volume; return (and optionally write) its manifest.
 
     Args:
@@ -248,8 +320,9 @@ def publish(volume: Volume | RGBAVolume | str | Path, datacenters: Sequence[str]
     else:
         p = default_params(scheme, k, n if n is not None else len(urls), **(params or {}))
     if p.n != len(urls):
-        raise ConfigError(f"n = {p.n} shares but {len(urls)} datacenter URLs: give one URL per "
-                          "share")
+        raise ConfigError(
+            f"n = {p.n} shares but {len(urls)} datacenter URLs: give one URL per share"
+        )
     src = volume if isinstance(volume, str | Path) else getattr(volume, "source", "")
     vid = check_volume_id(volume_id or default_volume_id(str(src) or "volume"))
     if client_token is not None:
@@ -259,21 +332,45 @@ def publish(volume: Volume | RGBAVolume | str | Path, datacenters: Sequence[str]
     t0 = time.perf_counter()
     ctx = bars.p if bars else _Null()
     with ctx:
-        rgba = prepare(volume, preset=preset, shading=shading,
-                       progress=bars.fraction("classify") if bars else None)
+        rgba = prepare(
+            volume,
+            preset=preset,
+            shading=shading,
+            progress=bars.fraction("classify") if bars else None,
+        )
         timings["classify_s"] = time.perf_counter() - t0
         t1 = time.perf_counter()
-        shares = share_volume(rgba, p, volume_id=vid,
-                              progress=bars.fraction(f"share ({p.describe()})") if bars else None)
+        shares = share_volume(
+            rgba,
+            p,
+            volume_id=vid,
+            progress=bars.fraction(f"share ({p.describe()})") if bars else None,
+        )
         timings["share_s"] = time.perf_counter() - t1
         t2 = time.perf_counter()
-        uploads = asyncio.run(aupload(shares, urls, owner_token, replace=replace, release=True,
-                                      timeout=timeout, transport=transport, progress=bars))
+        uploads = asyncio.run(
+            aupload(
+                shares,
+                urls,
+                owner_token,
+                replace=replace,
+                release=True,
+                timeout=timeout,
+                transport=transport,
+                progress=bars,
+            )
+        )
         timings["upload_s"] = time.perf_counter() - t2
     del shares
-    manifest = Manifest(vid, p, tuple(DatacenterEntry(u, i + 1) for i, u in enumerate(urls)),
-                        rgba.alpha.shape, tuple(rgba.spacing), tuple(rgba.origin),
-                        client_token=client_token)
+    manifest = Manifest(
+        vid,
+        p,
+        tuple(DatacenterEntry(u, i + 1) for i, u in enumerate(urls)),
+        rgba.alpha.shape,
+        tuple(rgba.spacing),
+        tuple(rgba.origin),
+        client_token=client_token,
+    )
     path = manifest.save(manifest_path) if manifest_path is not None else None
     return PublishResult(manifest, path, tuple(uploads), timings)
 

@@ -35,8 +35,9 @@ class Busy(Exception):
 class WorkerPool:
     """``await pool.run(fn, *args)`` runs ``fn`` in the pool's thread(s), bounded."""
 
-    def __init__(self, name: str, *, threads: int = 1, max_pending: int = 8,
-                 wait_s: float = 30.0) -> None:
+    def __init__(
+        self, name: str, *, threads: int = 1, max_pending: int = 8, wait_s: float = 30.0
+    ) -> None:
         if threads < 1 or max_pending < 1 or not wait_s > 0:
             raise ValueError("threads and max_pending must be >= 1 and wait_s > 0")
         self.name = name
@@ -64,8 +65,10 @@ class WorkerPool:
         with self._lock:
             if self._pending >= self.max_pending:
                 self.refused += 1
-                raise Busy(f"{self.name}: {self._pending} jobs already admitted (the limit); "
-                           "try again shortly")
+                raise Busy(
+                    f"{self.name}: {self._pending} jobs already admitted (the limit); "
+                    "try again shortly"
+                )
             self._pending += 1
         try:
             fut = self._executor.submit(fn, *args)
@@ -81,8 +84,11 @@ class WorkerPool:
             if fut.cancel():  # still queued: withdraw it
                 with self._lock:
                     self.refused += 1
-                raise Busy(f"{self.name}: waited {self.wait_s:g} s in the queue without "
-                           "starting; try again later", retry_after=self.wait_s) from None
+                raise Busy(
+                    f"{self.name}: waited {self.wait_s:g} s in the queue without "
+                    "starting; try again later",
+                    retry_after=self.wait_s,
+                ) from None
             return await afut  # already running: it finishes (bounded work)
 
     def shutdown(self) -> None:

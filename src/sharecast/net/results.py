@@ -82,8 +82,9 @@ class ViewResult:
         return 8.0 * self.bytes_received / (self.camera.width * self.camera.height)
 
     def summary(self) -> str:
-        parts = [f"{self.mode} mode: {len(self.answered)} share image(s) from "
-                 f"{list(self.answered)}"]
+        parts = [
+            f"{self.mode} mode: {len(self.answered)} share image(s) from {list(self.answered)}"
+        ]
         if self.timed_out:
             parts.append(f"timed out {list(self.timed_out)}")
         if self.errored:

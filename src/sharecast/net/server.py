@@ -45,8 +45,10 @@ class ServerConfig:
             check_mode(self.tamper)
 
     def __repr__(self) -> str:
-        return (f"ServerConfig(store={str(self.store)!r}, host={self.host!r}, port={self.port}, "
-                f"tamper={self.tamper!r})")
+        return (
+            f"ServerConfig(store={str(self.store)!r}, host={self.host!r}, port={self.port}, "
+            f"tamper={self.tamper!r})"
+        )
 
 
 def bind_socket(host: str, port: int) -> socket.socket:
@@ -76,12 +78,15 @@ def serve(config: ServerConfig) -> int:
 
     from .app import create_app
 
-    logging.basicConfig(level=config.log_level.upper(),
-                        format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    logging.basicConfig(
+        level=config.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s"
+    )
     dc = Datacenter(config.store, limits=config.limits, tamper=config.tamper)
     if config.tamper:
-        log.warning("TEST/DEMO ADVERSARY: this datacenter tampers with its share images "
-                    "(mode %r)", config.tamper)
+        log.warning(
+            "TEST/DEMO ADVERSARY: this datacenter tampers with its share images (mode %r)",
+            config.tamper,
+        )
     if dc.store.skipped:
         for vid, why in dc.store.skipped.items():
             log.error("not serving %s: %s", vid, why)
@@ -92,14 +97,24 @@ def serve(config: ServerConfig) -> int:
         raise
     port = sock.getsockname()[1]
     app = create_app(dc, config.tokens, preload=config.preload)
-    ucfg = uvicorn.Config(app, log_level=config.log_level, access_log=config.access_log,
-                          limit_concurrency=256, timeout_keep_alive=30,
-                          timeout_graceful_shutdown=5)
+    ucfg = uvicorn.Config(
+        app,
+        log_level=config.log_level,
+        access_log=config.access_log,
+        limit_concurrency=256,
+        timeout_keep_alive=30,
+        timeout_graceful_shutdown=5,
+    )
     server = uvicorn.Server(ucfg)
     if config.port_file is not None:
         _write_port(Path(config.port_file), port)
-    log.info("datacenter serving %s on http://%s:%d (%d volumes)", config.store, config.host,
-             port, len(dc.store.ids()))
+    log.info(
+        "datacenter serving %s on http://%s:%d (%d volumes)",
+        config.store,
+        config.host,
+        port,
+        len(dc.store.ids()),
+    )
     print(f"listening on http://{config.host}:{port}", file=sys.stderr, flush=True)
     try:
         server.run(sockets=[sock])

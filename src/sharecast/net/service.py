@@ -50,17 +50,24 @@ class Limits:
     """Caps that keep any request from crashing the process or exhausting its memory."""
 
     max_upload_bytes: int = 4 << 30
-    max_image: int = 4096            # pixels per side (so at most 4096² per image)
-    max_samples: int = 16384         # samples per ray
+    max_image: int = 4096  # pixels per side (so at most 4096² per image)
+    max_samples: int = 16384  # samples per ray
     max_json_bytes: int = 64 << 10
     max_pending_renders: int = 8
     max_pending_uploads: int = 2
     queue_wait_s: float = 30.0
-    cache_bytes: int = 8 << 30       # loaded share volumes kept in memory
+    cache_bytes: int = 8 << 30  # loaded share volumes kept in memory
 
     def __post_init__(self) -> None:
-        for name in ("max_upload_bytes", "max_image", "max_samples", "max_json_bytes",
-                     "max_pending_renders", "max_pending_uploads", "cache_bytes"):
+        for name in (
+            "max_upload_bytes",
+            "max_image",
+            "max_samples",
+            "max_json_bytes",
+            "max_pending_renders",
+            "max_pending_uploads",
+            "cache_bytes",
+        ):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1")
         if not self.queue_wait_s > 0:
@@ -133,25 +140,43 @@ def _geometry(info: VolumeInfo) -> Geometry:
 
 def _normalise(sv: ShareVolume) -> ShareVolume:
     """Store SR-MSSS shares as int32 when they fit, like :func:`share_volume` makes them."""
-    if sv.params.scheme == "msss" and sv.params.volume_share_max < 2**31 \
-            and sv.values.dtype != np.int32:
-        return ShareVolume(sv.params, sv.x, sv.values.astype(np.int32), sv.alpha, sv.spacing,
-                           sv.origin, sv.volume_id)
+    if (
+        sv.params.scheme == "msss"
+        and sv.params.volume_share_max < 2**31
+        and sv.values.dtype != np.int32
+    ):
+        return ShareVolume(
+            sv.params,
+            sv.x,
+            sv.values.astype(np.int32),
+            sv.alpha,
+            sv.spacing,
+            sv.origin,
+            sv.volume_id,
+        )
     return sv
 
 
 class Datacenter:
     """One datacenter: a share store, its loaded volumes, a render pool and an upload pool."""
 
-    def __init__(self, store: str | Path | ShareStore, *, limits: Limits | None = None,
-                 tamper: str | None = None, fsync: bool = True) -> None:
+    def __init__(
+        self,
+        store: str | Path | ShareStore,
+        *,
+        limits: Limits | None = None,
+        tamper: str | None = None,
+        fsync: bool = True,
+    ) -> None:
         self.limits = limits or Limits()
         self.store = store if isinstance(store, ShareStore) else ShareStore(store, fsync=fsync)
         self.cache = VolumeCache(self.store, self.limits.cache_bytes)
-        self.renders = WorkerPool("render", max_pending=self.limits.max_pending_renders,
-                                  wait_s=self.limits.queue_wait_s)
-        self.uploads = WorkerPool("upload", max_pending=self.limits.max_pending_uploads,
-                                  wait_s=self.limits.queue_wait_s)
+        self.renders = WorkerPool(
+            "render", max_pending=self.limits.max_pending_renders, wait_s=self.limits.queue_wait_s
+        )
+        self.uploads = WorkerPool(
+            "upload", max_pending=self.limits.max_pending_uploads, wait_s=self.limits.queue_wait_s
+        )
         self.tamper = Tamperer(tamper) if tamper else None
         self.ready = False
         self.started = time.time()
@@ -179,10 +204,17 @@ class Datacenter:
             self.cache.get(vid)
 
     def health(self) -> dict:
-        return {"status": "ok", "ready": self.ready, "volumes": len(self.store.ids()),
-                "renders": {"pending": self.renders.pending, "completed": self.renders.completed,
-                            "refused": self.renders.refused},
-                "uptime_s": round(time.time() - self.started, 3)}
+        return {
+            "status": "ok",
+            "ready": self.ready,
+            "volumes": len(self.store.ids()),
+            "renders": {
+                "pending": self.renders.pending,
+                "completed": self.renders.completed,
+                "refused": self.renders.refused,
+            },
+            "uptime_s": round(time.time() - self.started, 3),
+        }
 
     # -- rendering ----------------------------------------------------------------------
 
@@ -192,8 +224,11 @@ class Datacenter:
         cam = req.camera
         lim = self.limits.max_image
         if cam.width > lim or cam.height > lim:
-            raise RequestError(422, f"image {cam.width}x{cam.height} is over this datacenter's "
-                               f"cap of {lim}x{lim} pixels")
+            raise RequestError(
+                422,
+                f"image {cam.width}x{cam.height} is over this datacenter's "
+                f"cap of {lim}x{lim} pixels",
+            )
         try:
             camera = cam.to_camera()
         except ValueError as exc:
@@ -209,37 +244,61 @@ class Datacenter:
         cmax = info.params.max_samples
         if cmax is not None and c > cmax:
             p = info.params
-            raise RequestError(422, f"rays through this volume can take up to {c} samples at "
-                               f"step {step:g}, but d={p.d}, f={p.f} bound the error by 1 only "
-                               f"for c <= {cmax} (paper eq. 15): use a larger step")
+            raise RequestError(
+                422,
+                f"rays through this volume can take up to {c} samples at "
+                f"step {step:g}, but d={p.d}, f={p.f} bound the error by 1 only "
+                f"for c <= {cmax} (paper eq. 15): use a larger step",
+            )
         if c > self.limits.max_samples:
-            raise RequestError(422, f"step {step:g} gives up to {c} samples per ray, over this "
-                               f"datacenter's cap of {self.limits.max_samples}")
-        return RenderPlan(volume_id, camera, req.step, req.opacity, req.view_id,
-                          bytes.fromhex(req.nonce) if req.nonce else None)
+            raise RequestError(
+                422,
+                f"step {step:g} gives up to {c} samples per ray, over this "
+                f"datacenter's cap of {self.limits.max_samples}",
+            )
+        return RenderPlan(
+            volume_id,
+            camera,
+            req.step,
+            req.opacity,
+            req.view_id,
+            bytes.fromhex(req.nonce) if req.nonce else None,
+        )
 
     @staticmethod
     def _check_expect(info: VolumeInfo, expect) -> None:
         if expect.x is not None and expect.x != info.x:
-            raise RequestError(409, f"this datacenter holds share {info.x} of "
-                               f"{info.volume_id!r}, the request expects share {expect.x}")
+            raise RequestError(
+                409,
+                f"this datacenter holds share {info.x} of "
+                f"{info.volume_id!r}, the request expects share {expect.x}",
+            )
         if expect.params is not None:
             try:
                 want = SchemeParams.from_dict(dict(expect.params))
             except (ParameterError, TypeError) as exc:
                 raise RequestError(422, f"expect.params: {exc}") from None
             if want != info.params:
-                raise RequestError(409, f"volume {info.volume_id!r} here is shared as "
-                                   f"{info.params.describe()}, the request expects "
-                                   f"{want.describe()} (stale manifest?)")
+                raise RequestError(
+                    409,
+                    f"volume {info.volume_id!r} here is shared as "
+                    f"{info.params.describe()}, the request expects "
+                    f"{want.describe()} (stale manifest?)",
+                )
 
     def render_bytes(self, plan: RenderPlan) -> tuple[bytes, float]:
         """Render the share image and encode it (worker thread); ``(bytes, render ms)``."""
         item = self.cache.get(plan.volume_id)
         t0 = time.perf_counter()
         try:
-            im = render_share(item.sv, plan.camera, step=plan.step, prepared=item.prepared,
-                              with_opacity=plan.opacity, view_id=plan.view_id or "")
+            im = render_share(
+                item.sv,
+                plan.camera,
+                step=plan.step,
+                prepared=item.prepared,
+                with_opacity=plan.opacity,
+                view_id=plan.view_id or "",
+            )
         except ParameterError as exc:
             raise RequestError(422, str(exc)) from None
         if self.tamper is not None:
@@ -254,8 +313,10 @@ class Datacenter:
         if h.kind is not wire.Kind.VOLUME:
             raise RequestError(422, "expected a share volume, the body is a share image")
         if h.volume_id != volume_id:
-            raise RequestError(422, f"the URL names volume {volume_id!r}, the share volume's "
-                               f"header {h.volume_id!r}")
+            raise RequestError(
+                422,
+                f"the URL names volume {volume_id!r}, the share volume's header {h.volume_id!r}",
+            )
         try:
             params = params_from_header(h)
         except ParameterError as exc:
@@ -268,13 +329,17 @@ class Datacenter:
             raise RequestError(422, f"unusable volume geometry: {exc}") from None
         loaded = h.count * params.channels * 8 + 4 * h.count
         if loaded > self.limits.cache_bytes:
-            raise RequestError(413, f"the volume needs about {loaded >> 20} MiB loaded, over "
-                               f"this datacenter's memory cap of {self.limits.cache_bytes >> 20}"
-                               " MiB")
+            raise RequestError(
+                413,
+                f"the volume needs about {loaded >> 20} MiB loaded, over "
+                f"this datacenter's memory cap of {self.limits.cache_bytes >> 20}"
+                " MiB",
+            )
         return params
 
-    def ingest(self, path: Path, *, volume_id: str, sha256: str, nbytes: int,
-               replace: bool) -> VolumeInfo:
+    def ingest(
+        self, path: Path, *, volume_id: str, sha256: str, nbytes: int, replace: bool
+    ) -> VolumeInfo:
         """Decode a received upload (checksum verified), commit it, keep it loaded."""
         failure: RequestError | None = None
         with open(path, "rb") as f:
@@ -295,8 +360,9 @@ class Datacenter:
             raise failure
         path.unlink(missing_ok=True)
         if sv.volume_id != volume_id:
-            raise RequestError(422, f"the URL names volume {volume_id!r}, the share volume "
-                               f"{sv.volume_id!r}")
+            raise RequestError(
+                422, f"the URL names volume {volume_id!r}, the share volume {sv.volume_id!r}"
+            )
         sv = _normalise(sv)
         info = self.store.commit(sv, upload_sha256=sha256, upload_bytes=nbytes, replace=replace)
         self.cache.put(Loaded(sv, PreparedOpacity.build(sv.alpha, _geometry(info)), info))

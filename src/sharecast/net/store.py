@@ -55,7 +55,8 @@ def check_volume_id(volume_id: object) -> str:
     if not isinstance(volume_id, str) or not _ID_RE.fullmatch(volume_id):
         raise InvalidVolumeId(
             f"volume id must be 1..64 characters of [A-Za-z0-9._-] starting with a letter or "
-            f"digit, got {volume_id!r}")
+            f"digit, got {volume_id!r}"
+        )
     return volume_id
 
 
@@ -81,22 +82,39 @@ class VolumeInfo:
         return n * self.params.channels * np.dtype(self.dtype).itemsize + 4 * n
 
     def to_dict(self) -> dict:
-        return {"format": FORMAT, "version": VERSION, "volume_id": self.volume_id, "x": self.x,
-                "params": self.params.to_dict(), "shape": list(self.shape),
-                "spacing": list(self.spacing), "origin": list(self.origin), "dtype": self.dtype,
-                "upload_sha256": self.upload_sha256, "upload_bytes": self.upload_bytes,
-                "created": self.created}
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "volume_id": self.volume_id,
+            "x": self.x,
+            "params": self.params.to_dict(),
+            "shape": list(self.shape),
+            "spacing": list(self.spacing),
+            "origin": list(self.origin),
+            "dtype": self.dtype,
+            "upload_sha256": self.upload_sha256,
+            "upload_bytes": self.upload_bytes,
+            "created": self.created,
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> VolumeInfo:
         if d.get("format") != FORMAT or d.get("version") != VERSION:
-            raise ValueError(f"not a {FORMAT} v{VERSION} record: {d.get('format')!r} "
-                             f"v{d.get('version')!r}")
-        return cls(check_volume_id(d["volume_id"]), int(d["x"]),
-                   SchemeParams.from_dict(d["params"]), tuple(int(v) for v in d["shape"]),
-                   tuple(float(v) for v in d["spacing"]), tuple(float(v) for v in d["origin"]),
-                   str(np.dtype(d["dtype"])), str(d["upload_sha256"]), int(d["upload_bytes"]),
-                   float(d["created"]))
+            raise ValueError(
+                f"not a {FORMAT} v{VERSION} record: {d.get('format')!r} v{d.get('version')!r}"
+            )
+        return cls(
+            check_volume_id(d["volume_id"]),
+            int(d["x"]),
+            SchemeParams.from_dict(d["params"]),
+            tuple(int(v) for v in d["shape"]),
+            tuple(float(v) for v in d["spacing"]),
+            tuple(float(v) for v in d["origin"]),
+            str(np.dtype(d["dtype"])),
+            str(d["upload_sha256"]),
+            int(d["upload_bytes"]),
+            float(d["created"]),
+        )
 
     def public(self) -> dict:
         """The JSON the owner endpoints answer."""
@@ -142,8 +160,9 @@ class ShareStore:
             fcntl.flock(self._lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(self._lock_fd)
-            raise StoreLocked(f"share store {self.root} is in use by another datacenter "
-                              "process") from None
+            raise StoreLocked(
+                f"share store {self.root} is in use by another datacenter process"
+            ) from None
         self._mutex = threading.Lock()
         self._recover()
         self._infos: dict[str, VolumeInfo] = {}
@@ -214,8 +233,7 @@ class ShareStore:
         except (OSError, ValueError, KeyError, TypeError, ParameterError) as exc:
             raise CorruptVolume(f"volume {path.name!r}: unreadable metadata ({exc})") from None
         if info.volume_id != path.name:
-            raise CorruptVolume(f"volume directory {path.name!r} holds volume "
-                                f"{info.volume_id!r}")
+            raise CorruptVolume(f"volume directory {path.name!r} holds volume {info.volume_id!r}")
         return info
 
     def load(self, volume_id: str) -> ShareVolume:
@@ -231,15 +249,21 @@ class ShareStore:
         except FileNotFoundError:
             raise VolumeNotFound(f"volume {volume_id!r} was deleted") from None
         except (ValueError, KeyError, OSError) as exc:
-            raise CorruptVolume(f"volume {volume_id!r}: stored data failed to read or its "
-                                f"checksum ({exc})") from None
+            raise CorruptVolume(
+                f"volume {volume_id!r}: stored data failed to read or its checksum ({exc})"
+            ) from None
         want = info.shape + (info.params.channels,)
-        if values.shape != want or alpha.shape != info.shape or alpha.dtype != np.float32 \
-                or str(values.dtype) != info.dtype:
-            raise CorruptVolume(f"volume {volume_id!r}: arrays {values.dtype}{values.shape} / "
-                                f"{alpha.dtype}{alpha.shape} disagree with the metadata")
-        return ShareVolume(info.params, info.x, values, alpha, info.spacing, info.origin,
-                           volume_id)
+        if (
+            values.shape != want
+            or alpha.shape != info.shape
+            or alpha.dtype != np.float32
+            or str(values.dtype) != info.dtype
+        ):
+            raise CorruptVolume(
+                f"volume {volume_id!r}: arrays {values.dtype}{values.shape} / "
+                f"{alpha.dtype}{alpha.shape} disagree with the metadata"
+            )
+        return ShareVolume(info.params, info.x, values, alpha, info.spacing, info.origin, volume_id)
 
     # -- changes ------------------------------------------------------------------------
 
@@ -247,32 +271,57 @@ class ShareStore:
         """A fresh path under tmp/ (removed on the next open if left behind)."""
         return self.root / "tmp" / f"{secrets.token_hex(8)}{suffix}"
 
-    def commit(self, sv: ShareVolume, *, upload_sha256: str = "", upload_bytes: int = 0,
-               replace: bool = False) -> VolumeInfo:
+    def commit(
+        self,
+        sv: ShareVolume,
+        *,
+        upload_sha256: str = "",
+        upload_bytes: int = 0,
+        replace: bool = False,
+    ) -> VolumeInfo:
         """Write ``sv`` under tmp/, then make it visible atomically under volumes/<id>."""
         import zarr
         from zarr.codecs import BytesCodec, Crc32cCodec
 
         vid = check_volume_id(sv.volume_id)
         if vid in self and not replace:
-            raise VolumeExists(f"volume {vid!r} is already stored (share {self.info(vid).x}); "
-                               "delete it first or upload with replace")
+            raise VolumeExists(
+                f"volume {vid!r} is already stored (share {self.info(vid).x}); "
+                "delete it first or upload with replace"
+            )
         values = np.ascontiguousarray(sv.values)
         nz, ny, nx = sv.shape
         slab = max(1, min(nz, CHUNK_BYTES // max(1, values[0].nbytes)))
-        info = VolumeInfo(vid, int(sv.x), sv.params, (nz, ny, nx), tuple(sv.spacing),
-                          tuple(sv.origin), str(values.dtype), upload_sha256, int(upload_bytes),
-                          time.time())
+        info = VolumeInfo(
+            vid,
+            int(sv.x),
+            sv.params,
+            (nz, ny, nx),
+            tuple(sv.spacing),
+            tuple(sv.origin),
+            str(values.dtype),
+            upload_sha256,
+            int(upload_bytes),
+            time.time(),
+        )
         tmp = self.temp_path(".zarr")
         try:
-            g = zarr.open_group(str(tmp), mode="w", zarr_format=3,
-                                attributes={"sharecast": info.to_dict()})
-            for name, arr, chunks in (("values", values, (slab, ny, nx, values.shape[3])),
-                                      ("alpha", np.ascontiguousarray(sv.alpha, np.float32),
-                                       (slab, ny, nx))):
-                z = g.create_array(name, shape=arr.shape, chunks=chunks, dtype=arr.dtype,
-                                   serializer=BytesCodec(), compressors=[Crc32cCodec()],
-                                   fill_value=0)
+            g = zarr.open_group(
+                str(tmp), mode="w", zarr_format=3, attributes={"sharecast": info.to_dict()}
+            )
+            for name, arr, chunks in (
+                ("values", values, (slab, ny, nx, values.shape[3])),
+                ("alpha", np.ascontiguousarray(sv.alpha, np.float32), (slab, ny, nx)),
+            ):
+                z = g.create_array(
+                    name,
+                    shape=arr.shape,
+                    chunks=chunks,
+                    dtype=arr.dtype,
+                    serializer=BytesCodec(),
+                    compressors=[Crc32cCodec()],
+                    fill_value=0,
+                )
                 z[...] = arr
             if self.fsync:
                 _fsync_tree(tmp)

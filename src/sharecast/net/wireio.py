@@ -16,23 +16,39 @@ from ..schemes.files import wire_params
 MEDIA_TYPE = "application/vnd.sharecast.share"
 
 
-def encode_image(im: ShareImage, *, with_opacity: bool = True, nonce: bytes | None = None
-                 ) -> bytes:
+def encode_image(im: ShareImage, *, with_opacity: bool = True, nonce: bytes | None = None) -> bytes:
     """Bytes of a share image (:func:`sharecast.schemes.files.encode_image`) plus nonce."""
     return files.encode_image(im, with_opacity=with_opacity, nonce=nonce)
 
 
-def decode_image(buf, *, max_total_size: int | None = None
-                 ) -> tuple[ShareImage, wire.WireHeader]:
+def decode_image(buf, *, max_total_size: int | None = None) -> tuple[ShareImage, wire.WireHeader]:
     """A share image and its header (checksum verified, parameters re-validated)."""
     return files.decode_image_with_header(buf, max_total_size=max_total_size)
 
 
-def image_size(p: SchemeParams, width: int, height: int, *, x: int, volume_id: str,
-               with_opacity: bool, view_id: str | None = None, nonce: bytes | None = None
-               ) -> int:
+def image_size(
+    p: SchemeParams,
+    width: int,
+    height: int,
+    *,
+    x: int,
+    volume_id: str,
+    with_opacity: bool,
+    view_id: str | None = None,
+    nonce: bytes | None = None,
+) -> int:
     """Exact bytes of the share image a datacenter must answer (header, payload, trailer)."""
-    return wire.encoded_size("image", p.scheme, (height, width), volume_id=volume_id,
-                             params=wire_params(p), bit_width=files.image_bit_width(p),
-                             opacity="uint8" if with_opacity else "none", x=x, k=p.k, n=p.n,
-                             view_id=view_id, nonce=nonce)
+    return wire.encoded_size(
+        "image",
+        p.scheme,
+        (height, width),
+        volume_id=volume_id,
+        params=wire_params(p),
+        bit_width=files.image_bit_width(p),
+        opacity="uint8" if with_opacity else "none",
+        x=x,
+        k=p.k,
+        n=p.n,
+        view_id=view_id,
+        nonce=nonce,
+    )

@@ -19,7 +19,20 @@ from .raycast import (
 from .rays import Geometry, generate_rays, max_samples_per_ray
 
 __all__ = [
-    "Camera", "look_at", "orbit", "Geometry", "generate_rays", "max_samples_per_ray",
-    "DEFAULT_TAU", "PreparedOpacity", "RenderedImage", "composite", "render", "resolve_step",
-    "to_rgb8", "save_png", "over_background", "straight_rgba",
+    "Camera",
+    "look_at",
+    "orbit",
+    "Geometry",
+    "generate_rays",
+    "max_samples_per_ray",
+    "DEFAULT_TAU",
+    "PreparedOpacity",
+    "RenderedImage",
+    "composite",
+    "render",
+    "resolve_step",
+    "to_rgb8",
+    "save_png",
+    "over_background",
+    "straight_rgba",
 ]

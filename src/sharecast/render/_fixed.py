@@ -98,8 +98,9 @@ def composite_mod_q(
             while i <= i1:
                 x0, y0, z0, fx, fy, fz = locate(ox, oy, oz, dx, dy, dz, i * step, nx, ny, nz)
                 if skip:
-                    nxt = empty_skip(cmax, cshift, bmax, shift, ox, oy, oz, ix, iy, iz,
-                                     x0, y0, z0, i, inv_step)
+                    nxt = empty_skip(
+                        cmax, cshift, bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i, inv_step
+                    )
                     if nxt >= 0:
                         i = nxt
                         continue
@@ -124,8 +125,9 @@ def composite_mod_q(
                             else:
                                 for c in range(8):
                                     cs += vf[corner_index(b, sy, sz, c), ch] * dv[c]
-                                acc[ch] = reduce_fast(acc[ch] + reduce_fast(cs, q, qinv) * o_f,
-                                                      q, qinv)
+                                acc[ch] = reduce_fast(
+                                    acc[ch] + reduce_fast(cs, q, qinv) * o_f, q, qinv
+                                )
                     trans = trans * (1.0 - a_s)
                     if trans < tau:
                         break

@@ -66,8 +66,9 @@ def composite_float(
             while i <= i1:
                 x0, y0, z0, fx, fy, fz = locate(ox, oy, oz, dx, dy, dz, i * step, nx, ny, nz)
                 if skip:
-                    nxt = empty_skip(cmax, cshift, bmax, shift, ox, oy, oz, ix, iy, iz,
-                                     x0, y0, z0, i, inv_step)
+                    nxt = empty_skip(
+                        cmax, cshift, bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i, inv_step
+                    )
                     if nxt >= 0:
                         i = nxt
                         continue

@@ -123,8 +123,16 @@ def weights(fx: float, fy: float, fz: float):
     gx = 1.0 - fx
     gy = 1.0 - fy
     gz = 1.0 - fz
-    return (gx * gy * gz, fx * gy * gz, gx * fy * gz, fx * fy * gz,
-            gx * gy * fz, fx * gy * fz, gx * fy * fz, fx * fy * fz)
+    return (
+        gx * gy * gz,
+        fx * gy * gz,
+        gx * fy * gz,
+        fx * fy * gz,
+        gx * gy * fz,
+        fx * gy * fz,
+        gx * fy * fz,
+        fx * fy * fz,
+    )
 
 
 @njit(inline="always", cache=True)
@@ -135,20 +143,32 @@ def interp_alpha(a, b, sy, sz, w) -> float:
     the strides of y and z (all uint64).
     """
     one = np.uint64(1)
-    return (w[0] * a[b] + w[1] * a[b + one]
-            + w[2] * a[b + sy] + w[3] * a[b + sy + one]
-            + w[4] * a[b + sz] + w[5] * a[b + sz + one]
-            + w[6] * a[b + sz + sy] + w[7] * a[b + sz + sy + one])
+    return (
+        w[0] * a[b]
+        + w[1] * a[b + one]
+        + w[2] * a[b + sy]
+        + w[3] * a[b + sy + one]
+        + w[4] * a[b + sz]
+        + w[5] * a[b + sz + one]
+        + w[6] * a[b + sz + sy]
+        + w[7] * a[b + sz + sy + one]
+    )
 
 
 @njit(inline="always", cache=True)
 def interp_channel(v, ch, b, sy, sz, w) -> float:
     """C_s = Σ_v D_v C_v for one channel (paper eq. 1) of ``v`` flattened to (voxels, C)."""
     one = np.uint64(1)
-    return (w[0] * v[b, ch] + w[1] * v[b + one, ch]
-            + w[2] * v[b + sy, ch] + w[3] * v[b + sy + one, ch]
-            + w[4] * v[b + sz, ch] + w[5] * v[b + sz + one, ch]
-            + w[6] * v[b + sz + sy, ch] + w[7] * v[b + sz + sy + one, ch])
+    return (
+        w[0] * v[b, ch]
+        + w[1] * v[b + one, ch]
+        + w[2] * v[b + sy, ch]
+        + w[3] * v[b + sy + one, ch]
+        + w[4] * v[b + sz, ch]
+        + w[5] * v[b + sz + one, ch]
+        + w[6] * v[b + sz + sy, ch]
+        + w[7] * v[b + sz + sy + one, ch]
+    )
 
 
 @njit(inline="always", cache=True)
@@ -174,8 +194,7 @@ def locate(ox, oy, oz, dx, dy, dz, t, nx, ny, nz):
 
 
 @njit(inline="always", cache=True)
-def empty_skip(cmax, cshift, bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i,
-               inv_step) -> int:
+def empty_skip(cmax, cshift, bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i, inv_step) -> int:
     """−1 if the sample's blocks may hold opacity, else the next sample index to visit.
 
     Two levels: the coarse grid (2^cshift cells) skips large empty regions in one jump,
@@ -228,8 +247,14 @@ def ray(cam, r: int):
         dz = cam[5] + th * (u * cam[8] + v * cam[11])
         nrm = np.sqrt(dx * dx + dy * dy + dz * dz)
         dx, dy, dz = dx / nrm, dy / nrm, dz / nrm
-    return ((ox - cam[18]) / cam[21], (oy - cam[19]) / cam[22], (oz - cam[20]) / cam[23],
-            dx / cam[21], dy / cam[22], dz / cam[23])
+    return (
+        (ox - cam[18]) / cam[21],
+        (oy - cam[19]) / cam[22],
+        (oz - cam[20]) / cam[23],
+        dx / cam[21],
+        dy / cam[22],
+        dz / cam[23],
+    )
 
 
 #: Rays per work item of the parallel loops (per-item scratch is allocated once).

@@ -90,39 +90,67 @@ class Camera:
     def with_size(self, width: int, height: int) -> Camera:
         """The same view at another image size."""
         return Camera(
-            self.eye, self.target, self.up, width, height, self.projection, self.fov_y,
+            self.eye,
+            self.target,
+            self.up,
+            width,
+            height,
+            self.projection,
+            self.fov_y,
             self.parallel_scale,
         )
 
     def to_dict(self) -> dict:
         """Plain-JSON form (used on the wire and in manifests)."""
         return {
-            "eye": list(self.eye), "target": list(self.target), "up": list(self.up),
-            "width": self.width, "height": self.height, "projection": self.projection,
-            "fov_y": self.fov_y, "parallel_scale": self.parallel_scale,
+            "eye": list(self.eye),
+            "target": list(self.target),
+            "up": list(self.up),
+            "width": self.width,
+            "height": self.height,
+            "projection": self.projection,
+            "fov_y": self.fov_y,
+            "parallel_scale": self.parallel_scale,
         }
 
     @classmethod
     def from_dict(cls, d: dict) -> Camera:
         """Inverse of :meth:`to_dict`; validates every field."""
         return cls(
-            eye=d["eye"], target=d["target"], up=d.get("up", (0.0, 0.0, 1.0)),
-            width=d.get("width", 512), height=d.get("height", 512),
-            projection=d.get("projection", "perspective"), fov_y=float(d.get("fov_y", 30.0)),
+            eye=d["eye"],
+            target=d["target"],
+            up=d.get("up", (0.0, 0.0, 1.0)),
+            width=d.get("width", 512),
+            height=d.get("height", 512),
+            projection=d.get("projection", "perspective"),
+            fov_y=float(d.get("fov_y", 30.0)),
             parallel_scale=float(d.get("parallel_scale", 1.0)),
         )
 
 
 def look_at(
-    eye, target, up=(0.0, 0.0, 1.0), *, width: int = 512, height: int = 512,
-    projection: Projection = "perspective", fov_y: float = 30.0, parallel_scale: float = 1.0,
+    eye,
+    target,
+    up=(0.0, 0.0, 1.0),
+    *,
+    width: int = 512,
+    height: int = 512,
+    projection: Projection = "perspective",
+    fov_y: float = 30.0,
+    parallel_scale: float = 1.0,
 ) -> Camera:
     """A camera at ``eye`` looking at ``target``."""
     return Camera(eye, target, up, width, height, projection, fov_y, parallel_scale)
 
 
-_AXES = {"+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0),
-         "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)}
+_AXES = {
+    "+x": (1.0, 0.0, 0.0),
+    "-x": (-1.0, 0.0, 0.0),
+    "+y": (0.0, 1.0, 0.0),
+    "-y": (0.0, -1.0, 0.0),
+    "+z": (0.0, 0.0, 1.0),
+    "-z": (0.0, 0.0, -1.0),
+}
 
 
 def orbit_frame(up: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

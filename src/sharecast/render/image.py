@@ -15,8 +15,12 @@ from PIL import Image
 
 def parse_color(spec: str | tuple | list) -> tuple[int, int, int]:
     """``"black"``, ``"white"``, ``"#rrggbb"`` or an (r, g, b) triple → uint8 triple."""
-    named = {"black": (0, 0, 0), "white": (255, 255, 255), "grey": (128, 128, 128),
-             "gray": (128, 128, 128)}
+    named = {
+        "black": (0, 0, 0),
+        "white": (255, 255, 255),
+        "grey": (128, 128, 128),
+        "gray": (128, 128, 128),
+    }
     if isinstance(spec, str):
         s = spec.strip().lower()
         if s in named:
@@ -52,7 +56,10 @@ def straight_rgba(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
 
 
 def save_png(
-    path: str | Path, rgb: np.ndarray, alpha: np.ndarray | None = None, *,
+    path: str | Path,
+    rgb: np.ndarray,
+    alpha: np.ndarray | None = None,
+    *,
     background=None,
 ) -> Path:
     """Write a rendered image: RGB over ``background`` if given, else straight RGBA

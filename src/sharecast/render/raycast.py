@@ -45,7 +45,10 @@ class PreparedOpacity:
 
     @classmethod
     def build(
-        cls, alpha: np.ndarray, geometry: Geometry, shift: int = DEFAULT_BLOCK_SHIFT,
+        cls,
+        alpha: np.ndarray,
+        geometry: Geometry,
+        shift: int = DEFAULT_BLOCK_SHIFT,
         coarse_shift: int = DEFAULT_COARSE_SHIFT,
     ) -> PreparedOpacity:
         """Contiguous alpha and the block-maximum grids (fine 2^shift, coarse
@@ -109,8 +112,19 @@ def composite(
     cols = np.ascontiguousarray(colors)
     with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         composite_float(
-            cols, prepared.alpha, prepared.cmax, prepared.cshift, prepared.bmax, prepared.shift,
-            cam, n, s, float(tau), bool(skip), out_c, out_a,
+            cols,
+            prepared.alpha,
+            prepared.cmax,
+            prepared.cshift,
+            prepared.bmax,
+            prepared.shift,
+            cam,
+            n,
+            s,
+            float(tau),
+            bool(skip),
+            out_c,
+            out_a,
         )
     h, w = camera.height, camera.width
     return out_c.reshape(h, w, -1), out_a.reshape(h, w)

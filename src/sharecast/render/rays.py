@@ -93,12 +93,24 @@ def camera_vector(camera: Camera, geom: Geometry) -> np.ndarray:
     inside the parallel kernels from it, with the formulas of :func:`generate_rays`."""
     f, r, u = camera.basis()
     parallel = camera.projection == "parallel"
-    vec = np.concatenate([
-        np.asarray(camera.eye, dtype=np.float64), f, r, u,
-        [np.tan(np.radians(camera.fov_y) / 2.0), camera.width / camera.height,
-         camera.parallel_scale, 1.0 if parallel else 0.0, camera.width, camera.height],
-        np.asarray(geom.origin, dtype=np.float64), np.asarray(geom.spacing, dtype=np.float64),
-    ])
+    vec = np.concatenate(
+        [
+            np.asarray(camera.eye, dtype=np.float64),
+            f,
+            r,
+            u,
+            [
+                np.tan(np.radians(camera.fov_y) / 2.0),
+                camera.width / camera.height,
+                camera.parallel_scale,
+                1.0 if parallel else 0.0,
+                camera.width,
+                camera.height,
+            ],
+            np.asarray(geom.origin, dtype=np.float64),
+            np.asarray(geom.spacing, dtype=np.float64),
+        ]
+    )
     assert vec.shape == (24,)
     return vec
 

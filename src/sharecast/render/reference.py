@@ -125,8 +125,11 @@ def reference_mod_q(
             for dz in (0, 1):
                 for dy in (0, 1):
                     for dx in (0, 1):
-                        w = ((fr[0] if dx else 1.0 - fr[0]) * (fr[1] if dy else 1.0 - fr[1])
-                             * (fr[2] if dz else 1.0 - fr[2]))
+                        w = (
+                            (fr[0] if dx else 1.0 - fr[0])
+                            * (fr[1] if dy else 1.0 - fr[1])
+                            * (fr[2] if dz else 1.0 - fr[2])
+                        )
                         zz, yy, xx = c0[2] + dz, c0[1] + dy, c0[0] + dx
                         a_s += w * float(alpha[zz, yy, xx])
                         corners.append((w, zz, yy, xx))
@@ -135,8 +138,13 @@ def reference_mod_q(
                 continue
             o_f = int(np.floor(a_s * trans * sf + 0.5))
             for ch in range(nch):
-                cs = sum(int(shares[zz, yy, xx, ch]) * int(np.floor(w * sd + 0.5))
-                         for w, zz, yy, xx in corners) % q
+                cs = (
+                    sum(
+                        int(shares[zz, yy, xx, ch]) * int(np.floor(w * sd + 0.5))
+                        for w, zz, yy, xx in corners
+                    )
+                    % q
+                )
                 acc[ch] = (acc[ch] + cs * o_f) % q
             trans *= 1.0 - a_s
             if trans < tau:

@@ -22,16 +22,27 @@ from .rays import camera_vector
 
 
 def render_float_shares(
-    shares: np.ndarray, prepared: PreparedOpacity, camera: Camera, *,
-    step: float | None = None, tau: float = DEFAULT_TAU,
+    shares: np.ndarray,
+    prepared: PreparedOpacity,
+    camera: Camera,
+    *,
+    step: float | None = None,
+    tau: float = DEFAULT_TAU,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Float share image ``(C_p (H, W, C) float64, A (H, W) float64)``."""
     return composite(shares, prepared, camera, step=step, tau=tau, skip=True)
 
 
 def render_mod_q(
-    shares: np.ndarray, prepared: PreparedOpacity, camera: Camera, *, q: int, d: int, f: int,
-    step: float | None = None, tau: float | None = None,
+    shares: np.ndarray,
+    prepared: PreparedOpacity,
+    camera: Camera,
+    *,
+    q: int,
+    d: int,
+    f: int,
+    step: float | None = None,
+    tau: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """SR-MPVR share image ``(C'_p (H, W, C) int64 in [0, q), A (H, W) float64)``.
 
@@ -58,9 +69,23 @@ def render_mod_q(
     wide = not mpvr_fast_path_ok(q, d, f) or q >= 2**52
     with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         composite_mod_q(
-            np.ascontiguousarray(shares), prepared.alpha, prepared.cmax, prepared.cshift,
-            prepared.bmax, prepared.shift, cam, n, s, t, True, np.int64(q), float(10**d),
-            float(10**f), wide, out_c, out_a,
+            np.ascontiguousarray(shares),
+            prepared.alpha,
+            prepared.cmax,
+            prepared.cshift,
+            prepared.bmax,
+            prepared.shift,
+            cam,
+            n,
+            s,
+            t,
+            True,
+            np.int64(q),
+            float(10**d),
+            float(10**f),
+            wide,
+            out_c,
+            out_a,
         )
     h, w = camera.height, camera.width
     return out_c.reshape(h, w, -1), out_a.reshape(h, w)

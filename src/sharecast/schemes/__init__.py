@@ -42,19 +42,30 @@ _IMPL = {"mpvr": mpvr, "msss": msss, "rss": rss}
 NAMES = {"mpvr": "SR-MPVR", "msss": "SR-MSSS", "rss": "SR-RSS"}
 
 
-def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
-                 progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
+def share_volume(
+    rgba: RGBAVolume,
+    params: SchemeParams,
+    *,
+    volume_id: str = "volume",
+    progress: Callable[[float], None] | None = None,
+) -> list[ShareVolume]:
     """Owner: the n share volumes of a pre-classified volume (H(V) of the paper)."""
-    return _IMPL[params.scheme].share_volume(rgba, params, volume_id=volume_id,
-                                             progress=progress)
+    return _IMPL[params.scheme].share_volume(rgba, params, volume_id=volume_id, progress=progress)
 
 
-def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
-                 prepared: PreparedOpacity | None = None, with_opacity: bool = True,
-                 view_id: str = "") -> ShareImage:
+def render_share(
+    sv: ShareVolume,
+    camera: Camera,
+    *,
+    step: float | None = None,
+    prepared: PreparedOpacity | None = None,
+    with_opacity: bool = True,
+    view_id: str = "",
+) -> ShareImage:
     """Datacenter: the share image of one view (R(H(V)))."""
-    return _IMPL[sv.params.scheme].render_share(sv, camera, step=step, prepared=prepared,
-                                                with_opacity=with_opacity, view_id=view_id)
+    return _IMPL[sv.params.scheme].render_share(
+        sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
+    )
 
 
 def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
@@ -66,7 +77,20 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
 
 
 __all__ = [
-    "DEFAULT_MSSS_PRECISION", "DEFAULT_RSS_G", "NAMES", "SCHEMES", "IncompatibleShares",
-    "InsufficientShares", "ParameterError", "Recovery", "SchemeError", "SchemeParams",
-    "ShareImage", "ShareVolume", "default_params", "recover", "render_share", "share_volume",
+    "DEFAULT_MSSS_PRECISION",
+    "DEFAULT_RSS_G",
+    "NAMES",
+    "SCHEMES",
+    "IncompatibleShares",
+    "InsufficientShares",
+    "ParameterError",
+    "Recovery",
+    "SchemeError",
+    "SchemeParams",
+    "ShareImage",
+    "ShareVolume",
+    "default_params",
+    "recover",
+    "render_share",
+    "share_volume",
 ]

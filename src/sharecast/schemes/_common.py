@@ -14,9 +14,16 @@ from ._types import IncompatibleShares, InsufficientShares, Recovery, ShareImage
 BLOCK_VOXELS = 1 << 20
 
 
-def split_blocks(rgba, params: SchemeParams, split: Callable[[np.ndarray], np.ndarray], *,
-                 dtype, channels: int, volume_id: str,
-                 progress: Callable[[float], None] | None) -> list[ShareVolume]:
+def split_blocks(
+    rgba,
+    params: SchemeParams,
+    split: Callable[[np.ndarray], np.ndarray],
+    *,
+    dtype,
+    channels: int,
+    volume_id: str,
+    progress: Callable[[float], None] | None,
+) -> list[ShareVolume]:
     """Share ``rgba.rgb`` block by block: ``split(rgb (m, 3) uint8) -> (n, m, channels)``.
 
     Returns the n share volumes (share p at x = p, opacity copied into each); only one
@@ -33,12 +40,23 @@ def split_blocks(rgba, params: SchemeParams, split: Callable[[np.ndarray], np.nd
         if progress:
             progress(b1 / nvox)
     shape = rgba.alpha.shape
-    return [ShareVolume(params, p + 1, out[p].reshape(shape + (channels,)), rgba.alpha,
-                        rgba.spacing, rgba.origin, volume_id) for p in range(params.n)]
+    return [
+        ShareVolume(
+            params,
+            p + 1,
+            out[p].reshape(shape + (channels,)),
+            rgba.alpha,
+            rgba.spacing,
+            rgba.origin,
+            volume_id,
+        )
+        for p in range(params.n)
+    ]
 
 
-def check_images(images: Sequence[ShareImage], params: SchemeParams | None = None
-                 ) -> tuple[SchemeParams, list[ShareImage]]:
+def check_images(
+    images: Sequence[ShareImage], params: SchemeParams | None = None
+) -> tuple[SchemeParams, list[ShareImage]]:
     """Images sorted by x, after checking they belong together and number at least k."""
     imgs = [im for im in images if im is not None]
     if not imgs:
@@ -51,18 +69,22 @@ def check_images(images: Sequence[ShareImage], params: SchemeParams | None = Non
     for im in imgs:
         if im.params != p:
             raise IncompatibleShares(
-                f"share {im.x} has parameters {im.params.describe()}, expected {p.describe()}")
+                f"share {im.x} has parameters {im.params.describe()}, expected {p.describe()}"
+            )
         if im.values.shape != shape:
             raise IncompatibleShares(
-                f"share {im.x} has shape {im.values.shape}, share {imgs[0].x} {shape}")
+                f"share {im.x} has shape {im.values.shape}, share {imgs[0].x} {shape}"
+            )
         if not (1 <= im.x <= p.n):
             raise IncompatibleShares(f"share index {im.x} outside 1..{p.n}")
         if im.opacity is not None and im.opacity.shape != shape[:2]:
-            raise IncompatibleShares(f"share {im.x}: opacity shape {im.opacity.shape} != "
-                                     f"{shape[:2]}")
+            raise IncompatibleShares(
+                f"share {im.x}: opacity shape {im.opacity.shape} != {shape[:2]}"
+            )
     if len(imgs) < p.k:
         raise InsufficientShares(
-            f"{len(imgs)} share image(s) ({sorted(xs)}) but k = {p.k} are needed to recover")
+            f"{len(imgs)} share image(s) ({sorted(xs)}) but k = {p.k} are needed to recover"
+        )
     return p, sorted(imgs, key=lambda im: im.x)
 
 
@@ -109,7 +131,8 @@ def check_ray_length(params: SchemeParams, geom: Geometry, step: float | None) -
             raise ParameterError(
                 f"rays through this volume can take up to {c} samples at step {s:g}, but "
                 f"d={params.d}, f={params.f} bound the error by 1 only for c <= {cmax} "
-                f"(paper eq. 15 / Theorem 1): use a larger step or a larger f")
+                f"(paper eq. 15 / Theorem 1): use a larger step or a larger f"
+            )
     return s
 
 
@@ -127,9 +150,18 @@ def opacity_u8(alpha: np.ndarray) -> np.ndarray:
     return np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
 
 
-def finish_recovery(rgb: np.ndarray, opacity: np.ndarray, used: tuple[int, ...],
-                    wrong: dict[int, int], op_wrong: dict[int, int], unresolved: int, *,
-                    checked: bool, verify: bool, notes: Sequence[str] = ()) -> Recovery:
+def finish_recovery(
+    rgb: np.ndarray,
+    opacity: np.ndarray,
+    used: tuple[int, ...],
+    wrong: dict[int, int],
+    op_wrong: dict[int, int],
+    unresolved: int,
+    *,
+    checked: bool,
+    verify: bool,
+    notes: Sequence[str] = (),
+) -> Recovery:
     """The :class:`Recovery` every scheme returns, from what its decoder found.
 
     ``wrong``/``op_wrong``: per-share wrong counts from the colour and opacity checks;
@@ -141,10 +173,21 @@ def finish_recovery(rgb: np.ndarray, opacity: np.ndarray, used: tuple[int, ...],
     tampered = bool(named) or unresolved > 0
     msg = list(notes)
     if not checked:
-        msg.insert(0, "only k shares used: nothing could be checked" if verify
-                   else "verification off")
-    return Recovery(rgb, opacity, used, wrong, named, bool(named) and unresolved == 0,
-                    tampered, checked and unresolved == 0, unresolved, "; ".join(msg))
+        msg.insert(
+            0, "only k shares used: nothing could be checked" if verify else "verification off"
+        )
+    return Recovery(
+        rgb,
+        opacity,
+        used,
+        wrong,
+        named,
+        bool(named) and unresolved == 0,
+        tampered,
+        checked and unresolved == 0,
+        unresolved,
+        "; ".join(msg),
+    )
 
 
 def merge_wrong(*dicts: dict[int, int]) -> dict[int, int]:

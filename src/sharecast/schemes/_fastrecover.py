@@ -170,8 +170,13 @@ def _mpvr_fused(ys, lam, q, scale, limit, out) -> tuple[int, int]:
     over = 0
     for i in range(out.size):
         a0, a1, a2, a3, a4 = y0[i], y1[i], y2[i], y3[i], y4[i]
-        bad += (_out_of_field(a0, q) | _out_of_field(a1, q) | _out_of_field(a2, q)
-                | _out_of_field(a3, q) | _out_of_field(a4, q))
+        bad += (
+            _out_of_field(a0, q)
+            | _out_of_field(a1, q)
+            | _out_of_field(a2, q)
+            | _out_of_field(a3, q)
+            | _out_of_field(a4, q)
+        )
         acc = _add_term(_add_term(mulmod_float(a0, l0, f0, q), a1, l1, f1, q), a2, l2, f2, q)
         acc = _add_term(_add_term(acc, a3, l3, f3, q), a4, l4, f4, q)
         over += acc > limit
@@ -187,8 +192,7 @@ def _rational_fused(ys, nums, den, scale, out) -> None:
         c0, c1, c2, c3, c4 = nums[r, 0], nums[r, 1], nums[r, 2], nums[r, 3], nums[r, 4]
         d = den[r] * scale
         for i in range(out.shape[1]):
-            v = math.floor((((c0 * y0[i] + c1 * y1[i]) + c2 * y2[i]) + c3 * y3[i]
-                            + c4 * y4[i]) / d)
+            v = math.floor((((c0 * y0[i] + c1 * y1[i]) + c2 * y2[i]) + c3 * y3[i] + c4 * y4[i]) / d)
             out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
 
 

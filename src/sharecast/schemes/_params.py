@@ -90,7 +90,8 @@ class SchemeParams:
             if k < 4:
                 raise ParameterError(
                     f"SR-RSS shares R, G, B in one polynomial with t >= 1 random coefficients: "
-                    f"k = t + 3 >= 4, got k={k}")
+                    f"k = t + 3 >= 4, got k={k}"
+                )
             if self.coef_min < 0:
                 lo, hi = ramp_default_coeff_range(self.t, 3, n)
             else:
@@ -111,7 +112,8 @@ class SchemeParams:
         if q <= bound:
             raise ParameterError(
                 f"q = {q} must exceed the largest reconstructed colour (255 + ε_max)·10^(d+f) "
-                f"= {bound} (paper eq. 13)")
+                f"= {bound} (paper eq. 13)"
+            )
         if q >= 2**62 or not is_prime(q):
             raise ParameterError(f"q = {q} must be a prime below 2^62")
 
@@ -177,10 +179,13 @@ class SchemeParams:
         if self.scheme == "mpvr":
             return f"SR-MPVR ({self.k}, {self.n}), d={self.d}, f={self.f}, q={self.q}"
         if self.scheme == "msss":
-            return (f"SR-MSSS ({self.k}, {self.n}), a_i in [{self.coef_min}, {self.coef_max}], "
-                    f"float{self.precision} share images")
-        return (f"SR-RSS (3, {self.k}, {self.n}), a_j in [{self.coef_min}, {self.coef_max}], "
-                f"g={self.g}")
+            return (
+                f"SR-MSSS ({self.k}, {self.n}), a_i in [{self.coef_min}, {self.coef_max}], "
+                f"float{self.precision} share images"
+            )
+        return (
+            f"SR-RSS (3, {self.k}, {self.n}), a_j in [{self.coef_min}, {self.coef_max}], g={self.g}"
+        )
 
 
 def default_params(scheme: str, k: int | None = None, n: int | None = None, **kw) -> SchemeParams:

@@ -16,8 +16,11 @@ from ._params import SchemeParams
 from ._types import ShareImage, ShareVolume
 
 #: public parameters each scheme puts on the wire
-_KEYS = {"mpvr": ("q", "d", "f"), "msss": ("coef_min", "coef_max", "precision"),
-         "rss": ("g", "coef_min", "coef_max")}
+_KEYS = {
+    "mpvr": ("q", "d", "f"),
+    "msss": ("coef_min", "coef_max", "precision"),
+    "rss": ("g", "coef_min", "coef_max"),
+}
 
 
 def wire_params(p: SchemeParams) -> dict:
@@ -40,9 +43,18 @@ def encode_volume(sv: ShareVolume) -> bytes:
     vals = sv.values[..., 0] if p.scheme == "rss" else sv.values
     width = None if p.scheme != "msss" else max(1, int(p.volume_share_max).bit_length())
     return wire.encode_share_volume(
-        np.ascontiguousarray(vals), np.ascontiguousarray(sv.alpha, dtype=np.float32),
-        scheme=p.scheme, x=sv.x, k=p.k, n=p.n, volume_id=sv.volume_id, params=wire_params(p),
-        spacing=sv.spacing, origin=sv.origin, bit_width=width)
+        np.ascontiguousarray(vals),
+        np.ascontiguousarray(sv.alpha, dtype=np.float32),
+        scheme=p.scheme,
+        x=sv.x,
+        k=p.k,
+        n=p.n,
+        volume_id=sv.volume_id,
+        params=wire_params(p),
+        spacing=sv.spacing,
+        origin=sv.origin,
+        bit_width=width,
+    )
 
 
 def decode_volume(buf, *, max_total_size: int | None = None) -> ShareVolume:
@@ -55,8 +67,15 @@ def decode_volume(buf, *, max_total_size: int | None = None) -> ShareVolume:
         vals = vals[..., None]
     elif vals.dtype != np.int64:
         vals = vals.astype(np.int64)
-    return ShareVolume(p, h.x, np.ascontiguousarray(vals), np.ascontiguousarray(f.alpha),
-                       tuple(h.spacing), tuple(h.origin), h.volume_id)
+    return ShareVolume(
+        p,
+        h.x,
+        np.ascontiguousarray(vals),
+        np.ascontiguousarray(f.alpha),
+        tuple(h.spacing),
+        tuple(h.origin),
+        h.volume_id,
+    )
 
 
 def image_bit_width(p: SchemeParams) -> int:
@@ -64,8 +83,7 @@ def image_bit_width(p: SchemeParams) -> int:
     return p.precision if p.scheme == "msss" else p.image_value_bits
 
 
-def encode_image(im: ShareImage, *, with_opacity: bool = True,
-                 nonce: bytes | None = None) -> bytes:
+def encode_image(im: ShareImage, *, with_opacity: bool = True, nonce: bytes | None = None) -> bytes:
     """Bytes of a share image (opacity as uint8, only if present and wanted; ``nonce``:
     the request's nonce, echoed so a client can match answer and request)."""
     p = im.params
@@ -74,13 +92,23 @@ def encode_image(im: ShareImage, *, with_opacity: bool = True,
         vals = vals.astype(np.float32 if p.precision == 32 else np.float64, copy=False)
     op = im.opacity if with_opacity else None
     return wire.encode_share_image(
-        np.ascontiguousarray(vals), scheme=p.scheme, x=im.x, k=p.k, n=p.n,
-        volume_id=im.volume_id, params=wire_params(p), opacity=op,
-        view_id=im.view_id or None, nonce=nonce, bit_width=image_bit_width(p))
+        np.ascontiguousarray(vals),
+        scheme=p.scheme,
+        x=im.x,
+        k=p.k,
+        n=p.n,
+        volume_id=im.volume_id,
+        params=wire_params(p),
+        opacity=op,
+        view_id=im.view_id or None,
+        nonce=nonce,
+        bit_width=image_bit_width(p),
+    )
 
 
-def decode_image_with_header(buf, *, max_total_size: int | None = None
-                             ) -> tuple[ShareImage, wire.WireHeader]:
+def decode_image_with_header(
+    buf, *, max_total_size: int | None = None
+) -> tuple[ShareImage, wire.WireHeader]:
     """A share image and its header (checksum verified, parameters re-validated)."""
     f = wire.decode_share_image(buf, copy=True, max_total_size=max_total_size)
     h = f.header

@@ -54,24 +54,40 @@ def decode_colour(c_prime: int, d: int, f: int) -> int:
     return int(c_prime) // 10 ** (d + f)
 
 
-def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
-                 progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
+def share_volume(
+    rgba: RGBAVolume,
+    params: SchemeParams,
+    *,
+    volume_id: str = "volume",
+    progress: Callable[[float], None] | None = None,
+) -> list[ShareVolume]:
     """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each)."""
     return split_blocks(
-        rgba, params, lambda rgb: shamir_split(rgb.astype(np.int64), params.k, params.n,
-                                               params.q),
-        dtype=np.int64, channels=3, volume_id=volume_id, progress=progress)
+        rgba,
+        params,
+        lambda rgb: shamir_split(rgb.astype(np.int64), params.k, params.n, params.q),
+        dtype=np.int64,
+        channels=3,
+        volume_id=volume_id,
+        progress=progress,
+    )
 
-def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
-                 prepared: PreparedOpacity | None = None, with_opacity: bool = True,
-                 view_id: str = "") -> ShareImage:
+
+def render_share(
+    sv: ShareVolume,
+    camera: Camera,
+    *,
+    step: float | None = None,
+    prepared: PreparedOpacity | None = None,
+    with_opacity: bool = True,
+    view_id: str = "",
+) -> ShareImage:
     """Datacenter p's share image C'_p of one view (refuses rays beyond Theorem 1)."""
     p = sv.params
     prep = prepared_for(sv, prepared)
     s = check_ray_length(p, Geometry(sv.shape, sv.spacing, sv.origin), step)
     c, a = render_mod_q(sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau)
-    return ShareImage(p, sv.x, c, opacity_u8(a) if with_opacity else None, sv.volume_id,
-                      view_id)
+    return ShareImage(p, sv.x, c, opacity_u8(a) if with_opacity else None, sv.volume_id, view_id)
 
 
 def _value_range_error(imgs: Sequence[ShareImage], q: int) -> ValueError:
@@ -107,13 +123,22 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         lam = np.array(lagrange_coefficients_at_zero(used, p.q), dtype=np.int64)
         pre = np.array([shoup_precompute(int(c), p.q) for c in lam], dtype=np.uint64)
         out = np.empty(int(np.prod(shape)), dtype=np.uint8)
-        n_over, bad = mpvr_kernel(flat_views([im.values for im in use], np.int64), lam, pre,
-                                  p.q, scale, limit, out)
+        n_over, bad = mpvr_kernel(
+            flat_views([im.values for im in use], np.int64), lam, pre, p.q, scale, limit, out
+        )
         if bad:
             raise _value_range_error(use, p.q)
         rgb = out.reshape(shape)
         checked = False
-    notes = ([f"{n_over} value(s) above (255 + ε_max)·10^(d+f): not a real colour"]
-             if n_over else [])
-    return finish_recovery(rgb, opacity, used, wrong, op_wrong, unresolved + op_unres + n_over,
-                           checked=checked, verify=verify, notes=notes)
+    notes = [f"{n_over} value(s) above (255 + ε_max)·10^(d+f): not a real colour"] if n_over else []
+    return finish_recovery(
+        rgb,
+        opacity,
+        used,
+        wrong,
+        op_wrong,
+        unresolved + op_unres + n_over,
+        checked=checked,
+        verify=verify,
+        notes=notes,
+    )

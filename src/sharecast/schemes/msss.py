@@ -32,24 +32,41 @@ from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
 
 
-def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
-                 progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
+def share_volume(
+    rgba: RGBAVolume,
+    params: SchemeParams,
+    *,
+    volume_id: str = "volume",
+    progress: Callable[[float], None] | None = None,
+) -> list[ShareVolume]:
     """The n SR-MSSS share volumes of ``rgba`` (int32 values when they fit)."""
     rng = (params.coef_min, params.coef_max)
     dtype = np.int32 if params.volume_share_max < 2**31 else np.int64
-    return split_blocks(rgba, params, lambda rgb: integer_split(rgb, params.k, params.n, rng),
-                        dtype=dtype, channels=3, volume_id=volume_id, progress=progress)
+    return split_blocks(
+        rgba,
+        params,
+        lambda rgb: integer_split(rgb, params.k, params.n, rng),
+        dtype=dtype,
+        channels=3,
+        volume_id=volume_id,
+        progress=progress,
+    )
 
-def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
-                 prepared: PreparedOpacity | None = None, with_opacity: bool = True,
-                 view_id: str = "") -> ShareImage:
+
+def render_share(
+    sv: ShareVolume,
+    camera: Camera,
+    *,
+    step: float | None = None,
+    prepared: PreparedOpacity | None = None,
+    with_opacity: bool = True,
+    view_id: str = "",
+) -> ShareImage:
     """Datacenter p's float share image, at the scheme's precision (float32/float64)."""
     p = sv.params
-    c, a = render_float_shares(sv.values, prepared_for(sv, prepared), camera, step=step,
-                               tau=p.tau)
+    c, a = render_float_shares(sv.values, prepared_for(sv, prepared), camera, step=step, tau=p.tau)
     vals = c.astype(np.float32) if p.precision == 32 else c
-    return ShareImage(p, sv.x, vals, opacity_u8(a) if with_opacity else None, sv.volume_id,
-                      view_id)
+    return ShareImage(p, sv.x, vals, opacity_u8(a) if with_opacity else None, sv.volume_id, view_id)
 
 
 def share_precision(values: np.ndarray, precision: int) -> np.ndarray:
@@ -92,8 +109,9 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         rational_kernel(ys, nums, dens, 1.0, out)
         rgb = out.reshape(shape)
         checked = False
-    return finish_recovery(rgb, opacity, used, wrong, op_wrong, unresolved + op_unres,
-                           checked=checked, verify=verify)
+    return finish_recovery(
+        rgb, opacity, used, wrong, op_wrong, unresolved + op_unres, checked=checked, verify=verify
+    )
 
 
 def _not_finite(imgs: Sequence[ShareImage]) -> ValueError:

@@ -33,26 +33,41 @@ from ._params import SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
 
 
-def share_volume(rgba: RGBAVolume, params: SchemeParams, *, volume_id: str = "volume",
-                 progress: Callable[[float], None] | None = None) -> list[ShareVolume]:
+def share_volume(
+    rgba: RGBAVolume,
+    params: SchemeParams,
+    *,
+    volume_id: str = "volume",
+    progress: Callable[[float], None] | None = None,
+) -> list[ShareVolume]:
     """The n SR-RSS share volumes of ``rgba`` (one channel; uint16 when it fits)."""
     dtype = np.uint16 if params.volume_share_max <= 65535 else np.int64
     rng = (params.coef_min, params.coef_max)
     return split_blocks(
-        rgba, params,
+        rgba,
+        params,
         lambda rgb: ramp_split(np.ascontiguousarray(rgb.T), params.t, params.n, coeff_range=rng),
-        dtype=dtype, channels=1, volume_id=volume_id, progress=progress)
+        dtype=dtype,
+        channels=1,
+        volume_id=volume_id,
+        progress=progress,
+    )
 
-def render_share(sv: ShareVolume, camera: Camera, *, step: float | None = None,
-                 prepared: PreparedOpacity | None = None, with_opacity: bool = True,
-                 view_id: str = "") -> ShareImage:
+
+def render_share(
+    sv: ShareVolume,
+    camera: Camera,
+    *,
+    step: float | None = None,
+    prepared: PreparedOpacity | None = None,
+    with_opacity: bool = True,
+    view_id: str = "",
+) -> ShareImage:
     """Datacenter p's share image C_p^(g) = round(C_p·10^g), int64 (H, W, 1)."""
     p = sv.params
-    c, a = render_float_shares(sv.values, prepared_for(sv, prepared), camera, step=step,
-                               tau=p.tau)
+    c, a = render_float_shares(sv.values, prepared_for(sv, prepared), camera, step=step, tau=p.tau)
     vals = np.floor(c * 10.0**p.g + 0.5).astype(np.int64)
-    return ShareImage(p, sv.x, vals, opacity_u8(a) if with_opacity else None, sv.volume_id,
-                      view_id)
+    return ShareImage(p, sv.x, vals, opacity_u8(a) if with_opacity else None, sv.volume_id, view_id)
 
 
 def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
@@ -68,8 +83,9 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         # each value carries the rounding to g decimals (≤ 0.5) plus float compositing error
         prec = 0.5 + np.abs(y) * 1e-9
         res = real_consistency_check(y, xs, p.k, precision=prec)
-        rgb = np.clip(np.floor(np.moveaxis(res.coefficients[p.t:], 0, -1) / scale), 0,
-                      255).astype(np.uint8)
+        rgb = np.clip(np.floor(np.moveaxis(res.coefficients[p.t :], 0, -1) / scale), 0, 255).astype(
+            np.uint8
+        )
         counts = res.suspect_counts
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
@@ -78,17 +94,19 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         use = imgs[: p.k]
         used = tuple(im.x for im in use)
         ys = flat_views([im.values for im in use])  # int64: exact below 2^53
-        nums, dens = rational_rows(exact_vandermonde_inverse(used)[p.t:])
+        nums, dens = rational_rows(exact_vandermonde_inverse(used)[p.t :])
         out = np.empty((3, ys[0].size), dtype=np.uint8)
         rational_kernel(ys, nums, dens, scale, out)
-        rgb = np.ascontiguousarray(np.moveaxis(out.reshape((3,) + imgs[0].values.shape[:2]),
-                                               0, -1))
+        rgb = np.ascontiguousarray(np.moveaxis(out.reshape((3,) + imgs[0].values.shape[:2]), 0, -1))
         checked = False
     unresolved += op_unres
     notes = []
     if checked and len(imgs) == p.k + 1:
-        notes.append("one extra share: tampering is detected but cannot be attributed"
-                     if wrong or op_wrong or unresolved
-                     else "one extra share: tampering would be detected, not attributed")
-    return finish_recovery(rgb, opacity, used, wrong, op_wrong, unresolved, checked=checked,
-                           verify=verify, notes=notes)
+        notes.append(
+            "one extra share: tampering is detected but cannot be attributed"
+            if wrong or op_wrong or unresolved
+            else "one extra share: tampering would be detected, not attributed"
+        )
+    return finish_recovery(
+        rgb, opacity, used, wrong, op_wrong, unresolved, checked=checked, verify=verify, notes=notes
+    )

@@ -41,15 +41,17 @@ def _check_range(coeff_range: tuple[int, int]) -> tuple[int, int]:
     return lo, hi
 
 
-def integer_share_bound(k: int, n: int, coeff_range: tuple[int, int] = DEFAULT_COEFF_RANGE,
-                        secret_max: int = 255) -> int:
+def integer_share_bound(
+    k: int, n: int, coeff_range: tuple[int, int] = DEFAULT_COEFF_RANGE, secret_max: int = 255
+) -> int:
     """Largest possible share value: secret_max + hi·Σ_{i=1}^{k-1} n^i ((3, 5): 255 + 30·hi)."""
     _, hi = _check_range(coeff_range)
     return operator.index(secret_max) + hi * sum(n**i for i in range(1, k))
 
 
-def integer_split(secret: object, k: int, n: int,
-                  coeff_range: tuple[int, int] = DEFAULT_COEFF_RANGE) -> np.ndarray:
+def integer_split(
+    secret: object, k: int, n: int, coeff_range: tuple[int, int] = DEFAULT_COEFF_RANGE
+) -> np.ndarray:
     """Shares (n, *secret.shape) of non-negative integer secrets at x = 1..n, no modulus.
 
     dtype int32 if ``integer_share_bound`` fits int32, else int64 (ValueError beyond int64).

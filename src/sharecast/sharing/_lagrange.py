@@ -116,8 +116,10 @@ def real_lagrange_coefficients_at_zero(xs: object) -> np.ndarray:
 def _vandermonde_inverse(xs: tuple[int, ...]) -> tuple[tuple[Fraction, ...], ...]:
     m = len(xs)
     # augmented [V | I], V[i][j] = x_i^j; Gauss–Jordan over Q
-    a = [[Fraction(x) ** j for j in range(m)] + [Fraction(int(i == r)) for i in range(m)]
-         for r, x in enumerate(xs)]
+    a = [
+        [Fraction(x) ** j for j in range(m)] + [Fraction(int(i == r)) for i in range(m)]
+        for r, x in enumerate(xs)
+    ]
     for col in range(m):
         piv = next(r for r in range(col, m) if a[r][col] != 0)
         a[col], a[piv] = a[piv], a[col]

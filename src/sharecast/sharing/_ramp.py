@@ -40,8 +40,7 @@ _BLOCK = 1 << 21
 
 def ramp_share_bound(t: int, l: int, n: int, coeff_hi: int, secret_max: int = 255) -> int:
     """max_x F(x) over x <= n: coeff_hi·Σ_{j<t} n^j + secret_max·Σ_{j<l} n^(t+j)."""
-    return (coeff_hi * sum(n**j for j in range(t))
-            + secret_max * sum(n ** (t + j) for j in range(l)))
+    return coeff_hi * sum(n**j for j in range(t)) + secret_max * sum(n ** (t + j) for j in range(l))
 
 
 def ramp_default_coeff_range(t: int, l: int, n: int, secret_max: int = 255) -> tuple[int, int]:
@@ -55,7 +54,8 @@ def ramp_default_coeff_range(t: int, l: int, n: int, secret_max: int = 255) -> t
     if a_max < secret_max:
         raise ValueError(
             f"(t={t}, l={l}, n={n}) shares cannot fit 16 bits with a useful random range "
-            f"(a_max = {a_max}); pass coeff_range explicitly")
+            f"(a_max = {a_max}); pass coeff_range explicitly"
+        )
     return 0, a_max
 
 
@@ -66,8 +66,14 @@ def _check_tln(t: int, l: int, n: int) -> tuple[int, int, int]:
     return t, l, n
 
 
-def ramp_split(secrets: object, t: int, n: int, *, coeff_range: tuple[int, int] | None = None,
-               secret_max: int = 255) -> np.ndarray:
+def ramp_split(
+    secrets: object,
+    t: int,
+    n: int,
+    *,
+    coeff_range: tuple[int, int] | None = None,
+    secret_max: int = 255,
+) -> np.ndarray:
     """Shares (n, ...) int64 of l secrets (secrets has shape (l, ...)) at x = 1..n.
 
     Random coefficients r_0..r_{t-1} uniform on ``coeff_range`` (inclusive, from
@@ -80,8 +86,11 @@ def ramp_split(secrets: object, t: int, n: int, *, coeff_range: tuple[int, int] 
     t, l, n = _check_tln(t, l, n)
     if s.size and (int(s.min()) < 0 or int(s.max()) > secret_max):
         raise ValueError(f"secrets must lie in [0, {secret_max}]")
-    lo, hi = ramp_default_coeff_range(t, l, n, secret_max) if coeff_range is None else (
-        operator.index(coeff_range[0]), operator.index(coeff_range[1]))
+    lo, hi = (
+        ramp_default_coeff_range(t, l, n, secret_max)
+        if coeff_range is None
+        else (operator.index(coeff_range[0]), operator.index(coeff_range[1]))
+    )
     if not 0 <= lo <= hi:
         raise ValueError(f"coeff_range must satisfy 0 <= lo <= hi, got {(lo, hi)}")
     if ramp_share_bound(t, l, n, hi, secret_max) > 2**63 - 1:
@@ -147,8 +156,9 @@ def rss_split(rgb: object, n: int = 5) -> np.ndarray:
     return shares.astype(np.uint16)
 
 
-def rss_reconstruct(shares: object, xs: object) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                          np.ndarray]:
+def rss_reconstruct(
+    shares: object, xs: object
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(K, R, G, B) float64 from 4 SR-RSS shares (4, ...) at share numbers xs (any 4 of 1..5).
 
     Solves the 4×4 Vandermonde system (section 6.4.3); the caller drops K and floors R, G, B.

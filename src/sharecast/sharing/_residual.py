@@ -78,8 +78,9 @@ class ResidualCheckResult:
         return self.verified and not self.inconsistent.any()
 
 
-def _ratios(y: np.ndarray, prec: np.ndarray, xs: tuple[int, ...], sub: list[int],
-            targets: list[int]) -> np.ndarray:
+def _ratios(
+    y: np.ndarray, prec: np.ndarray, xs: tuple[int, ...], sub: list[int], targets: list[int]
+) -> np.ndarray:
     """(len(targets), P) |y_o - ŷ_o| / tol_o for the fit through the rows ``sub``."""
     sx = tuple(xs[i] for i in sub)
     out = np.empty((len(targets),) + y.shape[1:], dtype=np.float64)
@@ -98,8 +99,9 @@ def _ratios(y: np.ndarray, prec: np.ndarray, xs: tuple[int, ...], sub: list[int]
     return out
 
 
-def real_consistency_check(shares: object, xs: object, r: int, *,
-                           precision: float | np.ndarray) -> ResidualCheckResult:
+def real_consistency_check(
+    shares: object, xs: object, r: int, *, precision: float | np.ndarray
+) -> ResidualCheckResult:
     """Check m >= r real-valued shares (m, ...) at xs against a polynomial with r coefficients.
 
     ``precision``: bound δ on each share value's absolute error (>= 0), a scalar or an array
@@ -124,10 +126,16 @@ def real_consistency_check(shares: object, xs: object, r: int, *,
     coeffs = real_interpolating_coefficients(y[:r], x[:r])
     suspect = np.full(y.shape[1], -1, dtype=np.int64)
     if m == r:
-        return ResidualCheckResult(coeffs.reshape((r,) + shape),
-                                   np.zeros(shape, dtype=bool), suspect.reshape(shape),
-                                   np.zeros(shape), x, r, False,
-                                   f"only r = {r} shares: no redundancy, nothing can be checked")
+        return ResidualCheckResult(
+            coeffs.reshape((r,) + shape),
+            np.zeros(shape, dtype=bool),
+            suspect.reshape(shape),
+            np.zeros(shape),
+            x,
+            r,
+            False,
+            f"only r = {r} shares: no redundancy, nothing can be checked",
+        )
     ratio = _ratios(y, prec, x, list(range(r)), list(range(r, m))).max(axis=0)
     bad = ratio > 1.0
     if m >= r + 2 and bad.any():
@@ -145,11 +153,22 @@ def real_consistency_check(shares: object, xs: object, r: int, *,
             sel = sus_b == i
             if sel.any():
                 rest = [j for j in range(m) if j != i][:r]
-                cb[:, sel] = real_interpolating_coefficients(yb[rest][:, sel],
-                                                             tuple(x[j] for j in rest))
+                cb[:, sel] = real_interpolating_coefficients(
+                    yb[rest][:, sel], tuple(x[j] for j in rest)
+                )
         coeffs[:, bad] = cb
-    reason = (f"{m} shares, r = {r}: detects inconsistency"
-              + ("; names a single wrong share" if m >= r + 2 else
-                 "; cannot name the wrong share (needs r + 2 shares)"))
-    return ResidualCheckResult(coeffs.reshape((r,) + shape), bad.reshape(shape),
-                               suspect.reshape(shape), ratio.reshape(shape), x, r, True, reason)
+    reason = f"{m} shares, r = {r}: detects inconsistency" + (
+        "; names a single wrong share"
+        if m >= r + 2
+        else "; cannot name the wrong share (needs r + 2 shares)"
+    )
+    return ResidualCheckResult(
+        coeffs.reshape((r,) + shape),
+        bad.reshape(shape),
+        suspect.reshape(shape),
+        ratio.reshape(shape),
+        x,
+        r,
+        True,
+        reason,
+    )

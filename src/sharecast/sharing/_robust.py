@@ -237,21 +237,33 @@ def shamir_robust_decode(shares: object, xs: object, k: int, q: int) -> RobustDe
     uncorr = np.zeros(y2.shape[1], dtype=bool)
     if m == k:
         lam = lagrange_coefficients_at(x, 0, q)
-        bad = lincomb_kernel(y2, np.array(lam, dtype=np.int64),
-                             np.array([shoup_precompute(c, q) for c in lam], dtype=np.uint64),
-                             np.int64(q), values)
-        reason = (f"only k = {k} shares: no redundancy, a wrong share cannot be detected "
-                  f"(need more than k shares, section 7.1.2)")
+        bad = lincomb_kernel(
+            y2,
+            np.array(lam, dtype=np.int64),
+            np.array([shoup_precompute(c, q) for c in lam], dtype=np.uint64),
+            np.int64(q),
+            values,
+        )
+        reason = (
+            f"only k = {k} shares: no redundancy, a wrong share cannot be detected "
+            f"(need more than k shares, section 7.1.2)"
+        )
         verified = False
     else:
-        bad = _decode_kernel(y2, *_tables(x, k, q), np.int64((m - k) // 2), np.int64(q),
-                             values, wrong, uncorr)
+        bad = _decode_kernel(
+            y2, *_tables(x, k, q), np.int64((m - k) // 2), np.int64(q), values, wrong, uncorr
+        )
         e = (m - k) // 2
-        reason = (f"{m} shares, k = {k}: corrects {e} and detects {m - k} wrong share(s) "
-                  f"per value")
+        reason = f"{m} shares, k = {k}: corrects {e} and detects {m - k} wrong share(s) per value"
         verified = True
     if bad:
         raise ValueError(f"{bad} share value(s) outside [0, q): not shares of GF({q})")
-    return RobustDecodeResult(values=values.reshape(shape), wrong_mask=wrong.reshape((m,) + shape),
-                              uncorrectable=uncorr.reshape(shape), xs=x, k=k,
-                              verified=verified, reason=reason)
+    return RobustDecodeResult(
+        values=values.reshape(shape),
+        wrong_mask=wrong.reshape((m,) + shape),
+        uncorrectable=uncorr.reshape(shape),
+        xs=x,
+        k=k,
+        verified=verified,
+        reason=reason,
+    )

@@ -32,12 +32,29 @@ for _code, _names in {
     for _n in _names:
         _DTYPE_NAMES[_n] = _code
 
-ACCEPTED_DTYPES = ("uint8", "int8", "uint16", "int16", "uint32", "int32", "uint64", "int64",
-                   "float16", "float32", "float64")
+ACCEPTED_DTYPES = (
+    "uint8",
+    "int8",
+    "uint16",
+    "int16",
+    "uint32",
+    "int32",
+    "uint64",
+    "int64",
+    "float16",
+    "float32",
+    "float64",
+)
 
 _ENDIAN_NAMES = {
-    "little": "<", "le": "<", "<": "<", "l": "<",
-    "big": ">", "be": ">", ">": ">", "b": ">",
+    "little": "<",
+    "le": "<",
+    "<": "<",
+    "l": "<",
+    "big": ">",
+    "be": ">",
+    ">": ">",
+    "b": ">",
 }
 
 
@@ -55,8 +72,9 @@ def parse_endian(endian: str | None, path: PathLike | None = None) -> str | None
     if key in ("native", "="):
         return "<" if np.little_endian else ">"
     if key not in _ENDIAN_NAMES:
-        raise HeaderError(path, "unknown endianness", expected="'little' or 'big'",
-                          found=repr(endian))
+        raise HeaderError(
+            path, "unknown endianness", expected="'little' or 'big'", found=repr(endian)
+        )
     return _ENDIAN_NAMES[key]
 
 
@@ -76,22 +94,27 @@ def parse_dtype(
         if dt.byteorder in "<>":
             order_from_name = dt.byteorder
         if code not in _DTYPE_NAMES:
-            raise UnknownDtypeError(path, "unsupported data type", expected=ACCEPTED_DTYPES,
-                                    found=str(dt))
+            raise UnknownDtypeError(
+                path, "unsupported data type", expected=ACCEPTED_DTYPES, found=str(dt)
+            )
     else:
         name = str(dtype).strip().lower()
         if name[:1] in "<>=|" and len(name) > 1:
             order_from_name = {"<": "<", ">": ">"}.get(name[0])
             name = name[1:]
         if name not in _DTYPE_NAMES:
-            raise UnknownDtypeError(path, "unknown data type", expected=ACCEPTED_DTYPES,
-                                    found=repr(dtype))
+            raise UnknownDtypeError(
+                path, "unknown data type", expected=ACCEPTED_DTYPES, found=repr(dtype)
+            )
         code = _DTYPE_NAMES[name]
     order = parse_endian(endian, path)
     if order_from_name and order and order_from_name != order:
-        raise HeaderError(path, "data type and endianness disagree",
-                          expected=f"byte order {order_from_name} (from {dtype!r})",
-                          found=f"endian={endian!r}")
+        raise HeaderError(
+            path,
+            "data type and endianness disagree",
+            expected=f"byte order {order_from_name} (from {dtype!r})",
+            found=f"endian={endian!r}",
+        )
     order = order or order_from_name
     itemsize = int(code[1:])
     assumed = itemsize > 1 and order is None
@@ -139,16 +162,20 @@ def apply_rescale(arr: np.ndarray, slope: float, intercept: float) -> np.ndarray
     return (arr.astype(np.float64) * slope + intercept).astype(out_t)
 
 
-def vec3(value: Any, what: str, path: PathLike | None = None, *, positive: bool = False
-         ) -> tuple[float, float, float]:
+def vec3(
+    value: Any, what: str, path: PathLike | None = None, *, positive: bool = False
+) -> tuple[float, float, float]:
     """Validate a 3-vector (spacing, origin) and return it as floats."""
     try:
         seq = [float(v) for v in (value if isinstance(value, Sequence | np.ndarray) else [value])]
     except (TypeError, ValueError):
-        raise HeaderError(path, f"{what} must be three numbers", expected="3 numbers",
-                          found=repr(value)) from None
-    if len(seq) != 3 or not all(math.isfinite(v) for v in seq) or (
-        positive and not all(v > 0 for v in seq)
+        raise HeaderError(
+            path, f"{what} must be three numbers", expected="3 numbers", found=repr(value)
+        ) from None
+    if (
+        len(seq) != 3
+        or not all(math.isfinite(v) for v in seq)
+        or (positive and not all(v > 0 for v in seq))
     ):
         need = "3 positive finite numbers" if positive else "3 finite numbers"
         raise HeaderError(path, f"invalid {what}", expected=need, found=repr(value))
@@ -159,11 +186,13 @@ def dims3(value: Any, path: PathLike | None = None) -> tuple[int, int, int]:
     """Validate dims ``(nx, ny, nz)``: three positive integers."""
     try:
         seq = [int(v) for v in value]
-        ok = len(seq) == 3 and all(v > 0 and float(v) == float(w) for v, w in zip(seq, value,
-                                                                               strict=True))
+        ok = len(seq) == 3 and all(
+            v > 0 and float(v) == float(w) for v, w in zip(seq, value, strict=True)
+        )
     except (TypeError, ValueError):
         ok, seq = False, []
     if not ok:
-        raise HeaderError(path, "invalid dims", expected="3 positive integers (nx, ny, nz)",
-                          found=repr(value))
+        raise HeaderError(
+            path, "invalid dims", expected="3 positive integers (nx, ny, nz)", found=repr(value)
+        )
     return seq[0], seq[1], seq[2]

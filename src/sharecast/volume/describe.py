@@ -19,9 +19,22 @@ from ._types import Volume
 PERCENTILES = (1, 5, 25, 50, 75, 95, 99)
 HIST_BINS = 16
 _SPARK = " ▁▂▃▄▅▆▇█"
-_META_KEYS = ("format", "modality", "units", "stored_dtype", "lesion_range", "lesion_center_xyz",
-              "provenance", "spacing_from", "ordered_by", "space", "rescale_slope",
-              "rescale_intercept", "scl_slope", "scl_inter")
+_META_KEYS = (
+    "format",
+    "modality",
+    "units",
+    "stored_dtype",
+    "lesion_range",
+    "lesion_center_xyz",
+    "provenance",
+    "spacing_from",
+    "ordered_by",
+    "space",
+    "rescale_slope",
+    "rescale_intercept",
+    "scl_slope",
+    "scl_inter",
+)
 
 
 def _num(x: Any, dtype: np.dtype) -> float | int:
@@ -60,8 +73,14 @@ def describe(volume: Volume) -> dict[str, Any]:
         "meta": {k: volume.meta[k] for k in _META_KEYS if k in volume.meta},
     }
     if vals.size == 0:
-        out.update(min=None, max=None, mean=None, std=None, percentiles={},
-                   histogram={"edges": [], "counts": [], "spark": ""})
+        out.update(
+            min=None,
+            max=None,
+            mean=None,
+            std=None,
+            percentiles={},
+            histogram={"edges": [], "counts": [], "spark": ""},
+        )
         return out
     lo, hi = vals.min(), vals.max()
     out["min"] = _num(lo, data.dtype)
@@ -71,10 +90,14 @@ def describe(volume: Volume) -> dict[str, Any]:
     pct = np.percentile(vals, PERCENTILES)
     out["percentiles"] = {p: float(v) for p, v in zip(PERCENTILES, pct, strict=True)}
     lo_f, hi_f = float(lo), float(hi)
-    counts, edges = np.histogram(vals, bins=HIST_BINS,
-                                 range=(lo_f, hi_f if hi_f > lo_f else lo_f + 1.0))
-    out["histogram"] = {"edges": [float(e) for e in edges], "counts": [int(c) for c in counts],
-                        "spark": _spark(counts)}
+    counts, edges = np.histogram(
+        vals, bins=HIST_BINS, range=(lo_f, hi_f if hi_f > lo_f else lo_f + 1.0)
+    )
+    out["histogram"] = {
+        "edges": [float(e) for e in edges],
+        "counts": [int(c) for c in counts],
+        "spark": _spark(counts),
+    }
     return out
 
 
@@ -127,6 +150,8 @@ def format_description(volume: Volume, *, bar_width: int = 30) -> str:
     cmax = max(counts)
     for i, c in enumerate(counts):
         bar = "█" * _log_len(c, cmax, bar_width)
-        lines.append(f"  [{edges[i]:>11.5g}, {edges[i + 1]:>11.5g}{']' if i == 15 else ')'} "
-                     f"{bar:<{bar_width}} {c}")
+        lines.append(
+            f"  [{edges[i]:>11.5g}, {edges[i + 1]:>11.5g}{']' if i == 15 else ')'} "
+            f"{bar:<{bar_width}} {c}"
+        )
     return "\n".join(lines)

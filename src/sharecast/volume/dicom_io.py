@@ -59,8 +59,10 @@ def _floats(value: Any, n: int) -> np.ndarray | None:
 
 def _fg(ds: Any, frame: int, seq: str, attr: str) -> Any:
     """Attribute from the per-frame, then shared functional groups of a multi-frame file."""
-    for groups, idx in (("PerFrameFunctionalGroupsSequence", frame),
-                        ("SharedFunctionalGroupsSequence", 0)):
+    for groups, idx in (
+        ("PerFrameFunctionalGroupsSequence", frame),
+        ("SharedFunctionalGroupsSequence", 0),
+    ):
         g = ds.get(groups)
         if g is not None and len(g) > idx:
             items = getattr(g[idx], seq, None)
@@ -73,12 +75,18 @@ def _slices_of(ds: Any) -> list[_Slice]:
     nframes = int(ds.get("NumberOfFrames", 1) or 1)
     if nframes <= 1:
         ps = _floats(ds.get("PixelSpacing"), 2)
-        return [_Slice(ds, None, _floats(ds.get("ImagePositionPatient"), 3),
-                       _floats(ds.get("ImageOrientationPatient"), 6),
-                       None if ps is None else (ps[0], ps[1]),
-                       float(ds.get("RescaleSlope", 1.0) or 1.0),
-                       float(ds.get("RescaleIntercept", 0.0) or 0.0),
-                       int(ds.InstanceNumber) if "InstanceNumber" in ds else None)]
+        return [
+            _Slice(
+                ds,
+                None,
+                _floats(ds.get("ImagePositionPatient"), 3),
+                _floats(ds.get("ImageOrientationPatient"), 6),
+                None if ps is None else (ps[0], ps[1]),
+                float(ds.get("RescaleSlope", 1.0) or 1.0),
+                float(ds.get("RescaleIntercept", 0.0) or 0.0),
+                int(ds.InstanceNumber) if "InstanceNumber" in ds else None,
+            )
+        ]
     out = []
     for f in range(nframes):
         ps = _floats(_fg(ds, f, "PixelMeasuresSequence", "PixelSpacing"), 2)
@@ -87,12 +95,18 @@ def _slices_of(ds: Any) -> list[_Slice]:
         ipp = _floats(_fg(ds, f, "PlanePositionSequence", "ImagePositionPatient"), 3)
         if ipp is not None and "PerFrameFunctionalGroupsSequence" not in ds:
             ipp = None  # a legacy multi-frame file states one position for all frames
-        out.append(_Slice(ds, f, ipp,
-                          _floats(_fg(ds, f, "PlaneOrientationSequence",
-                                      "ImageOrientationPatient"), 6),
-                          None if ps is None else (ps[0], ps[1]),
-                          1.0 if slope is None else float(slope),
-                          0.0 if inter is None else float(inter), f + 1))
+        out.append(
+            _Slice(
+                ds,
+                f,
+                ipp,
+                _floats(_fg(ds, f, "PlaneOrientationSequence", "ImageOrientationPatient"), 6),
+                None if ps is None else (ps[0], ps[1]),
+                1.0 if slope is None else float(slope),
+                0.0 if inter is None else float(inter),
+                f + 1,
+            )
+        )
     return out
 
 
@@ -117,22 +131,29 @@ def _read_files(p: Path, series_uid: str | None) -> tuple[list[Any], int]:
     if not datasets:
         subdirs = [d.name for d in p.iterdir() if d.is_dir()]
         hint = f"; sub-folders {subdirs[:5]} may hold the series" if subdirs else ""
-        raise DicomSeriesError(p, f"no DICOM image files in folder{hint}",
-                               expected="files with a 'DICM' preamble and PixelData",
-                               found=f"{len(files)} files, none usable")
+        raise DicomSeriesError(
+            p,
+            f"no DICOM image files in folder{hint}",
+            expected="files with a 'DICM' preamble and PixelData",
+            found=f"{len(files)} files, none usable",
+        )
     groups: dict[str, list[Any]] = {}
     for ds in datasets:
         groups.setdefault(str(ds.get("SeriesInstanceUID", "")), []).append(ds)
     if series_uid is not None:
         if series_uid not in groups:
-            raise DicomSeriesError(p, "requested series not in folder", expected=series_uid,
-                                   found=sorted(groups))
+            raise DicomSeriesError(
+                p, "requested series not in folder", expected=series_uid, found=sorted(groups)
+            )
         return groups[series_uid], skipped
     if len(groups) > 1:
-        found = [f"{uid} ({len(g)} files, {g[0].get('SeriesDescription', '')!s})"
-                 for uid, g in groups.items()]
-        raise DicomSeriesError(p, "folder holds several series; pass series_uid=",
-                               expected="one series", found=found)
+        found = [
+            f"{uid} ({len(g)} files, {g[0].get('SeriesDescription', '')!s})"
+            for uid, g in groups.items()
+        ]
+        raise DicomSeriesError(
+            p, "folder holds several series; pass series_uid=", expected="one series", found=found
+        )
     return datasets, skipped
 
 
@@ -142,19 +163,24 @@ def _uniform(values: list[Any], what: str, where: Path) -> Any:
         if (first is None) != (v is None) or (
             first is not None and not np.allclose(v, first, rtol=_UNIFORM_RTOL, atol=1e-4)
         ):
-            raise DicomSeriesError(where, f"{what} differs between slices",
-                                   expected=first if first is None else list(np.ravel(first)),
-                                   found=v if v is None else list(np.ravel(v)))
+            raise DicomSeriesError(
+                where,
+                f"{what} differs between slices",
+                expected=first if first is None else list(np.ravel(first)),
+                found=v if v is None else list(np.ravel(v)),
+            )
     return first
 
 
-def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped: int
-              ) -> Volume:
+def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped: int) -> Volume:
     ds0 = slices[0].ds
     if int(ds0.get("SamplesPerPixel", 1)) != 1:
-        raise UnsupportedFormatError(where, "colour DICOM images are not supported",
-                                     expected="SamplesPerPixel 1",
-                                     found=ds0.get("SamplesPerPixel"))
+        raise UnsupportedFormatError(
+            where,
+            "colour DICOM images are not supported",
+            expected="SamplesPerPixel 1",
+            found=ds0.get("SamplesPerPixel"),
+        )
     _uniform([(int(s.ds.Rows), int(s.ds.Columns)) for s in slices], "image size", where)
     iop = _uniform([s.iop for s in slices], "ImageOrientationPatient", where)
     ps = _uniform([s.pixel_spacing for s in slices], "PixelSpacing", where)
@@ -175,46 +201,61 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
         meta["ordered_by"] = "InstanceNumber"
         key = np.array([slices[i].instance for i in order], dtype=float)
     else:
-        raise DicomSeriesError(where, "cannot order slices",
-                               expected="ImagePositionPatient or InstanceNumber on every slice",
-                               found="neither")
+        raise DicomSeriesError(
+            where,
+            "cannot order slices",
+            expected="ImagePositionPatient or InstanceNumber on every slice",
+            found="neither",
+        )
     dup = np.nonzero(np.diff(key) <= (1e-4 if meta["ordered_by"] != "InstanceNumber" else 0))[0]
     if dup.size:
-        raise DicomSeriesError(where, f"{dup.size} pair(s) of slices share one "
-                               f"{meta['ordered_by']} (several echoes, phases or acquisitions?)",
-                               expected="distinct slice positions", found=float(key[dup[0]]))
+        raise DicomSeriesError(
+            where,
+            f"{dup.size} pair(s) of slices share one "
+            f"{meta['ordered_by']} (several echoes, phases or acquisitions?)",
+            expected="distinct slice positions",
+            found=float(key[dup[0]]),
+        )
     ordered = [slices[i] for i in order]
     if meta["ordered_by"] == "ImagePositionPatient" and len(ordered) > 1:
         steps = np.diff(key)
         dz = float(np.median(steps))
         if not np.allclose(steps, dz, rtol=_UNIFORM_RTOL, atol=1e-3) and not allow_nonuniform:
-            raise DicomSeriesError(where, "non-uniform slice spacing (missing slice?); pass "
-                                   "allow_nonuniform=True to use the mean step",
-                                   expected=f"steps of {dz:.4g} mm",
-                                   found=f"{steps.min():.4g}..{steps.max():.4g} mm")
+            raise DicomSeriesError(
+                where,
+                "non-uniform slice spacing (missing slice?); pass "
+                "allow_nonuniform=True to use the mean step",
+                expected=f"steps of {dz:.4g} mm",
+                found=f"{steps.min():.4g}..{steps.max():.4g} mm",
+            )
         dz = float(np.mean(steps)) if allow_nonuniform else dz
         meta["slice_positions"] = [float(v) for v in key]
     else:
         dz_tag = ds0.get("SpacingBetweenSlices") or ds0.get("SliceThickness")
         dz = float(dz_tag) if dz_tag else 1.0
-        meta["spacing_z_from"] = "SpacingBetweenSlices/SliceThickness" if dz_tag \
-            else "default, ASSUMED 1"
+        meta["spacing_z_from"] = (
+            "SpacingBetweenSlices/SliceThickness" if dz_tag else "default, ASSUMED 1"
+        )
     try:
         stack = np.stack([s.pixels() for s in ordered])
     except Exception as exc:  # pydicom raises several types for missing codecs
         ts = getattr(getattr(ds0, "file_meta", None), "TransferSyntaxUID", None)
         name = getattr(ts, "name", ts)
-        raise UnsupportedFormatError(where, f"cannot decode DICOM pixel data: {exc}",
-                                     expected="uncompressed or a supported codec",
-                                     found=f"transfer syntax {name}") from None
+        raise UnsupportedFormatError(
+            where,
+            f"cannot decode DICOM pixel data: {exc}",
+            expected="uncompressed or a supported codec",
+            found=f"transfer syntax {name}",
+        ) from None
     slopes = np.array([s.slope for s in ordered])
     inters = np.array([s.intercept for s in ordered])
     if np.all(slopes == slopes[0]) and np.all(inters == inters[0]):
         data = apply_rescale(stack, slopes[0], inters[0])
         meta.update(rescale_slope=float(slopes[0]), rescale_intercept=float(inters[0]))
     else:
-        data = (stack.astype(np.float64) * slopes[:, None, None] + inters[:, None, None]
-                ).astype(np.float32)
+        data = (stack.astype(np.float64) * slopes[:, None, None] + inters[:, None, None]).astype(
+            np.float32
+        )
         meta["rescale_per_slice"] = True
     modality = str(ds0.get("Modality", ""))
     rtype = ds0.get("RescaleType")
@@ -224,24 +265,35 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
     if first_ipp is None:  # legacy multi-frame: one top-level position, that of frame 1
         first_ipp = _floats(ordered[0].ds.get("ImagePositionPatient"), 3)
     origin = tuple(float(v) for v in first_ipp) if first_ipp is not None else (0.0, 0.0, 0.0)
-    meta.update({
-        "format": "dicom", "modality": modality, "units": units, "space": "LPS",
-        "direction": np.column_stack([r, c, n]).tolist(), "n_slices": len(ordered),
-        "stored_dtype": stack.dtype.str, "files_skipped": skipped,
-        "pixel_spacing_from": "PixelSpacing" if ps is not None else "default, ASSUMED 1",
-    })
+    meta.update(
+        {
+            "format": "dicom",
+            "modality": modality,
+            "units": units,
+            "space": "LPS",
+            "direction": np.column_stack([r, c, n]).tolist(),
+            "n_slices": len(ordered),
+            "stored_dtype": stack.dtype.str,
+            "files_skipped": skipped,
+            "pixel_spacing_from": "PixelSpacing" if ps is not None else "default, ASSUMED 1",
+        }
+    )
     for tag, key_ in (("WindowCenter", "window_center"), ("WindowWidth", "window_width")):
         v = ds0.get(tag)
         if v is not None:
             meta[key_] = float(v[0] if hasattr(v, "__len__") and not isinstance(v, str) else v)
-    return Volume(data=to_native(np.ascontiguousarray(data)), spacing=(float(dx), float(dy), dz),
-                  origin=origin,  # type: ignore[arg-type]
-                  source=f"DICOM {modality} series {where.name} ({len(ordered)} slices)",
-                  meta=meta)
+    return Volume(
+        data=to_native(np.ascontiguousarray(data)),
+        spacing=(float(dx), float(dy), dz),
+        origin=origin,  # type: ignore[arg-type]
+        source=f"DICOM {modality} series {where.name} ({len(ordered)} slices)",
+        meta=meta,
+    )
 
 
-def read_dicom(path: PathLike, *, series_uid: str | None = None,
-               allow_nonuniform: bool = False) -> Volume:
+def read_dicom(
+    path: PathLike, *, series_uid: str | None = None, allow_nonuniform: bool = False
+) -> Volume:
     """Read a DICOM series folder (or one multi-frame file) into a :class:`Volume`.
 
     A single-frame file names its series: the series is read from the file's folder.
@@ -265,12 +317,16 @@ def read_dicom(path: PathLike, *, series_uid: str | None = None,
             return _assemble(_slices_of(ds), p, allow_nonuniform, 0)
         uid = series_uid or str(ds.get("SeriesInstanceUID", ""))
         datasets, skipped = _read_files(p.parent, uid)
-        return _assemble([s for d in datasets for s in _slices_of(d)], p.parent,
-                         allow_nonuniform, skipped)
+        return _assemble(
+            [s for d in datasets for s in _slices_of(d)], p.parent, allow_nonuniform, skipped
+        )
     datasets, skipped = _read_files(p, series_uid)
     multi = [d for d in datasets if int(d.get("NumberOfFrames", 1) or 1) > 1]
     if multi and len(datasets) > 1:
-        raise DicomSeriesError(p, "folder mixes multi-frame and other image files",
-                               expected="one multi-frame file or single-frame slices",
-                               found=f"{len(multi)} multi-frame of {len(datasets)}")
+        raise DicomSeriesError(
+            p,
+            "folder mixes multi-frame and other image files",
+            expected="one multi-frame file or single-frame slices",
+            found=f"{len(multi)} multi-frame of {len(datasets)}",
+        )
     return _assemble([s for d in datasets for s in _slices_of(d)], p, allow_nonuniform, skipped)

@@ -47,18 +47,29 @@ READERS: dict[str, Callable[..., Volume]] = {
 }
 
 _EXTENSIONS = {
-    ".nii": "nifti", ".nii.gz": "nifti", ".hdr": "nifti", ".img": "nifti",
-    ".nrrd": "nrrd", ".nhdr": "nrrd",
+    ".nii": "nifti",
+    ".nii.gz": "nifti",
+    ".hdr": "nifti",
+    ".img": "nifti",
+    ".nrrd": "nrrd",
+    ".nhdr": "nrrd",
     ".vtk": "vtk",
-    ".npy": "npy", ".npz": "npz",
-    ".dcm": "dicom", ".dicom": "dicom", ".ima": "dicom",
-    ".raw": "raw", ".bin": "raw", ".raw.gz": "raw", ".bin.gz": "raw",
+    ".npy": "npy",
+    ".npz": "npz",
+    ".dcm": "dicom",
+    ".dicom": "dicom",
+    ".ima": "dicom",
+    ".raw": "raw",
+    ".bin": "raw",
+    ".raw.gz": "raw",
+    ".bin.gz": "raw",
 }
 
 
 def _is_nifti(head: bytes) -> bool:
     return (len(head) >= 348 and head[344:348] in (b"n+1\x00", b"ni1\x00")) or (
-        len(head) >= 8 and head[4:8] in (b"n+2\x00", b"ni2\x00"))
+        len(head) >= 8 and head[4:8] in (b"n+2\x00", b"ni2\x00")
+    )
 
 
 def _ext(p: Path) -> str:
@@ -98,15 +109,21 @@ def detect_format(path: PathLike) -> str:
         except (OSError, EOFError, zlib.error):
             inner = b""
         if _is_nifti(inner):
-            raise UnsupportedFormatError(p, "gzip'd NIfTI must be named *.nii.gz",
-                                         expected="name ending .nii.gz", found=p.name)
+            raise UnsupportedFormatError(
+                p,
+                "gzip'd NIfTI must be named *.nii.gz",
+                expected="name ending .nii.gz",
+                found=p.name,
+            )
         return "raw"
     if ext in _EXTENSIONS:
         return _EXTENSIONS[ext]
     raise UnsupportedFormatError(
-        p, "unknown volume format",
+        p,
+        "unknown volume format",
         expected="raw(.gz)/.bin, NRRD, NIfTI, DICOM folder or file, .npy/.npz, legacy .vtk",
-        found=f"extension {ext or 'none'!r}, first bytes {head[:8]!r}")
+        found=f"extension {ext or 'none'!r}, first bytes {head[:8]!r}",
+    )
 
 
 def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Volume:
@@ -128,16 +145,18 @@ def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Vo
     """
     fmt = format.lower() if format else detect_format(path)
     if fmt not in READERS:
-        raise UnsupportedFormatError(path, "unknown format name", expected=sorted(READERS),
-                                     found=format)
+        raise UnsupportedFormatError(
+            path, "unknown format name", expected=sorted(READERS), found=format
+        )
     reader = READERS[fmt]
     params = inspect.signature(reader).parameters
     override = {k: opts.pop(k) for k in ("spacing", "origin") if k in opts and k not in params}
     bad = sorted(set(opts) - set(params))
     if bad:
         ok = sorted(k for k in params if k != "path") + ["spacing", "origin"]
-        raise TypeError(f"option(s) {bad} not accepted for {fmt} files; accepted: "
-                        f"{sorted(set(ok))}")
+        raise TypeError(
+            f"option(s) {bad} not accepted for {fmt} files; accepted: {sorted(set(ok))}"
+        )
     vol = reader(path, **opts)
     if override:
         changes: dict[str, Any] = {}

@@ -57,20 +57,28 @@ def read_nifti(path: PathLike) -> Volume:
             raise TruncatedFileError(p, "gzip stream ends early (truncated .nii.gz)") from None
         raise HeaderError(p, f"not a readable NIfTI header: {exc}") from None
     if not isinstance(img, nib.Nifti1Pair):  # NIfTI-1/2 single files and pairs
-        raise UnsupportedFormatError(p, "not a NIfTI image", expected="NIfTI-1 or NIfTI-2",
-                                     found=type(img).__name__)
+        raise UnsupportedFormatError(
+            p, "not a NIfTI image", expected="NIfTI-1 or NIfTI-2", found=type(img).__name__
+        )
     shape = img.shape
     if len(shape) < 3 or any(s != 1 for s in shape[3:]):
-        raise UnsupportedFormatError(p, "NIfTI is not a single 3-D volume",
-                                     expected="shape (nx, ny, nz) or (nx, ny, nz, 1)",
-                                     found=f"shape {shape}")
+        raise UnsupportedFormatError(
+            p,
+            "NIfTI is not a single 3-D volume",
+            expected="shape (nx, ny, nz) or (nx, ny, nz, 1)",
+            found=f"shape {shape}",
+        )
     hdr = img.header
     try:
         raw = np.asanyarray(img.dataobj.get_unscaled())
     except (OSError, EOFError, ValueError) as exc:
         expect = int(np.prod(shape)) * hdr.get_data_dtype().itemsize
-        raise TruncatedFileError(p, f"NIfTI payload unreadable: {exc}".rstrip(),
-                                 expected=f"{expect} data bytes", found="fewer") from None
+        raise TruncatedFileError(
+            p,
+            f"NIfTI payload unreadable: {exc}".rstrip(),
+            expected=f"{expect} data bytes",
+            found="fewer",
+        ) from None
     raw = raw.reshape(shape[:3])
     slope = float(getattr(img.dataobj, "slope", 1.0))
     inter = float(getattr(img.dataobj, "inter", 0.0))
@@ -100,8 +108,17 @@ def read_nifti(path: PathLike) -> Volume:
         "spatial_unit": space_unit,
     }
     try:
-        return Volume(data=data, spacing=tuple(zooms), origin=origin,  # type: ignore[arg-type]
-                      source=f"NIfTI {p.name}", meta=meta)
+        return Volume(
+            data=data,
+            spacing=tuple(zooms),
+            origin=origin,  # type: ignore[arg-type]
+            source=f"NIfTI {p.name}",
+            meta=meta,
+        )
     except ValueError as exc:
-        raise HeaderError(p, f"invalid NIfTI geometry: {exc}", expected="pixdim[1:4] > 0",
-                          found=hdr.get_zooms()[:3]) from None
+        raise HeaderError(
+            p,
+            f"invalid NIfTI geometry: {exc}",
+            expected="pixdim[1:4] > 0",
+            found=hdr.get_zooms()[:3],
+        ) from None

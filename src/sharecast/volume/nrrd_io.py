@@ -54,8 +54,9 @@ def read_nrrd(path: PathLike) -> Volume:
     with p.open("rb") as fh:
         magic = fh.read(8)
     if not magic.startswith(NRRD_MAGIC):
-        raise HeaderError(p, "not a NRRD file (bad magic line)", expected="'NRRD000x'",
-                          found=repr(magic))
+        raise HeaderError(
+            p, "not a NRRD file (bad magic line)", expected="'NRRD000x'", found=repr(magic)
+        )
     try:
         with p.open("rb") as fh:
             header = nrrd.read_header(fh)
@@ -75,38 +76,56 @@ def read_nrrd(path: PathLike) -> Volume:
             # pynrrd reports "expected-found=difference"; a positive difference is missing data
             too_short = not msg.rstrip().split("=")[-1].strip().startswith("-")
             cls = TruncatedFileError if too_short else SizeMismatchError
-            raise cls(p, "NRRD payload size does not match the header",
-                      expected=f"{math.prod(sizes)} elements of {header['type']}",
-                      found=msg.split(":")[-1].strip()) from None
+            raise cls(
+                p,
+                "NRRD payload size does not match the header",
+                expected=f"{math.prod(sizes)} elements of {header['type']}",
+                found=msg.split(":")[-1].strip(),
+            ) from None
         raise HeaderError(p, f"NRRD header/data inconsistent: {msg}") from None
     except KeyError:
-        raise UnknownDtypeError(p, "unknown NRRD data type", expected="a NRRD type name "
-                                "(int8 ... uint64, float, double)", found=repr(header["type"])
-                                ) from None
+        raise UnknownDtypeError(
+            p,
+            "unknown NRRD data type",
+            expected="a NRRD type name (int8 ... uint64, float, double)",
+            found=repr(header["type"]),
+        ) from None
     except (ValueError, EOFError, OSError) as exc:
-        raise TruncatedFileError(p, f"NRRD payload unreadable (truncated or corrupt): {exc}"
-                                 ) from None
+        raise TruncatedFileError(
+            p, f"NRRD payload unreadable (truncated or corrupt): {exc}"
+        ) from None
 
     ndim = data.ndim
     spatial = _spatial_axes(header, ndim)
     if len(spatial) != ndim:
-        raise HeaderError(p, "NRRD axis metadata does not match dimension",
-                          expected=f"{ndim} axes", found=f"{len(spatial)}")
+        raise HeaderError(
+            p,
+            "NRRD axis metadata does not match dimension",
+            expected=f"{ndim} axes",
+            found=f"{len(spatial)}",
+        )
     c_spatial = spatial[::-1]  # C order: slowest (z) first
     drop = [ax for ax, s in enumerate(c_spatial) if not s]
     for ax in drop:
         if data.shape[ax] != 1:
             raise UnsupportedFormatError(
-                p, "multi-component NRRD (vector/colour axis) is not supported",
-                expected="a scalar volume", found=f"non-spatial axis of size {data.shape[ax]}")
+                p,
+                "multi-component NRRD (vector/colour axis) is not supported",
+                expected="a scalar volume",
+                found=f"non-spatial axis of size {data.shape[ax]}",
+            )
     data = np.squeeze(data, axis=tuple(drop)) if drop else data
     if data.ndim != 3:
-        raise UnsupportedFormatError(p, "NRRD is not a 3-D volume", expected="3 spatial axes",
-                                     found=f"shape {data.shape}")
+        raise UnsupportedFormatError(
+            p, "NRRD is not a 3-D volume", expected="3 spatial axes", found=f"shape {data.shape}"
+        )
     spatial_idx = [a for a, s in enumerate(spatial) if s]  # file axes x, y, z
 
-    meta: dict[str, Any] = {"format": "nrrd", "stored_dtype": data.dtype.str,
-                            "encoding": header.get("encoding")}
+    meta: dict[str, Any] = {
+        "format": "nrrd",
+        "stored_dtype": data.dtype.str,
+        "encoding": header.get("encoding"),
+    }
     if "space" in header:
         meta["space"] = header["space"]
     dirs = header.get("space directions")
@@ -114,8 +133,9 @@ def read_nrrd(path: PathLike) -> Volume:
         vecs = np.asarray(dirs, dtype=float)[spatial_idx]
         norms = np.linalg.norm(vecs, axis=1)
         if not np.all(norms > 0):
-            raise HeaderError(p, "zero-length space direction", expected="non-zero vectors",
-                              found=vecs.tolist())
+            raise HeaderError(
+                p, "zero-length space direction", expected="non-zero vectors", found=vecs.tolist()
+            )
         spacing = tuple(float(n) for n in norms)
         meta["direction"] = (vecs / norms[:, None]).T.tolist()
         meta["spacing_from"] = "space directions"
@@ -130,13 +150,19 @@ def read_nrrd(path: PathLike) -> Volume:
     if "space origin" in header:
         org = np.asarray(header["space origin"], dtype=float)
         if org.shape != (3,) or not np.all(np.isfinite(org)):
-            raise HeaderError(p, "invalid space origin", expected="3 finite numbers",
-                              found=org.tolist())
+            raise HeaderError(
+                p, "invalid space origin", expected="3 finite numbers", found=org.tolist()
+            )
         origin = tuple(float(o) for o in org)
     else:
         origin = (0.0, 0.0, 0.0)
     try:
-        return Volume(data=to_native(data), spacing=spacing, origin=origin,  # type: ignore[arg-type]
-                      source=f"NRRD {p.name}", meta=meta)
+        return Volume(
+            data=to_native(data),
+            spacing=spacing,
+            origin=origin,  # type: ignore[arg-type]
+            source=f"NRRD {p.name}",
+            meta=meta,
+        )
     except ValueError as exc:
         raise HeaderError(p, f"invalid NRRD geometry: {exc}") from None

@@ -23,11 +23,16 @@ _GEOMETRY_KEYS = ("spacing", "origin")
 
 def _check_array(arr: np.ndarray, p: Path, what: str) -> np.ndarray:
     if arr.dtype.kind not in "uifb":
-        raise UnsupportedFormatError(p, f"{what} has an unsupported data type",
-                                     expected="integer, float or bool", found=str(arr.dtype))
+        raise UnsupportedFormatError(
+            p,
+            f"{what} has an unsupported data type",
+            expected="integer, float or bool",
+            found=str(arr.dtype),
+        )
     if arr.ndim != 3:
-        raise UnsupportedFormatError(p, f"{what} is not 3-D", expected="shape (nz, ny, nx)",
-                                     found=f"shape {arr.shape}")
+        raise UnsupportedFormatError(
+            p, f"{what} is not 3-D", expected="shape (nz, ny, nx)", found=f"shape {arr.shape}"
+        )
     if arr.dtype.kind == "b":
         arr = arr.astype(np.uint8)
     return to_native(arr)
@@ -44,21 +49,26 @@ def read_npy(path: PathLike, *, spacing: Any = None, origin: Any = None) -> Volu
         msg = str(exc)
         if "pickle" in msg.lower():
             raise UnsupportedFormatError(p, "object arrays (pickles) are refused") from None
-        raise TruncatedFileError(p, f".npy payload unreadable (truncated or corrupt): {msg}"
-                                 ) from None
+        raise TruncatedFileError(
+            p, f".npy payload unreadable (truncated or corrupt): {msg}"
+        ) from None
     if not isinstance(arr, np.ndarray):
-        raise UnsupportedFormatError(p, "not a .npy array", expected="ndarray",
-                                     found=type(arr).__name__)
+        raise UnsupportedFormatError(
+            p, "not a .npy array", expected="ndarray", found=type(arr).__name__
+        )
     data = _check_array(arr, p, "array")
     sp = vec3(spacing if spacing is not None else (1, 1, 1), "spacing", p, positive=True)
     org = vec3(origin if origin is not None else (0, 0, 0), "origin", p)
-    meta = {"format": "npy", "spacing_from": "keyword" if spacing is not None
-            else "default, ASSUMED 1 1 1"}
+    meta = {
+        "format": "npy",
+        "spacing_from": "keyword" if spacing is not None else "default, ASSUMED 1 1 1",
+    }
     return Volume(data=data, spacing=sp, origin=org, source=f"npy {p.name}", meta=meta)
 
 
-def read_npz(path: PathLike, *, key: str | None = None, spacing: Any = None,
-             origin: Any = None) -> Volume:
+def read_npz(
+    path: PathLike, *, key: str | None = None, spacing: Any = None, origin: Any = None
+) -> Volume:
     """Read an ``.npz``: array ``key`` (default ``data`` or the only one) plus geometry."""
     p = Path(path)
     try:
@@ -66,11 +76,13 @@ def read_npz(path: PathLike, *, key: str | None = None, spacing: Any = None,
     except FileNotFoundError:
         raise
     except (zipfile.BadZipFile, EOFError, ValueError, OSError) as exc:
-        raise TruncatedFileError(p, f".npz archive unreadable (truncated or corrupt): {exc}"
-                                 ) from None
+        raise TruncatedFileError(
+            p, f".npz archive unreadable (truncated or corrupt): {exc}"
+        ) from None
     if not isinstance(z, np.lib.npyio.NpzFile):
-        raise UnsupportedFormatError(p, "not an .npz archive", expected=".npz",
-                                     found=type(z).__name__)
+        raise UnsupportedFormatError(
+            p, "not an .npz archive", expected=".npz", found=type(z).__name__
+        )
     with z:
         names = list(z.files)
         if key is None:
@@ -79,9 +91,12 @@ def read_npz(path: PathLike, *, key: str | None = None, spacing: Any = None,
             else:
                 cands = [n for n in names if n not in _GEOMETRY_KEYS]
                 if len(cands) != 1:
-                    raise HeaderError(p, "cannot tell which array is the volume; pass key=",
-                                      expected="an array named 'data' or a single array",
-                                      found=names)
+                    raise HeaderError(
+                        p,
+                        "cannot tell which array is the volume; pass key=",
+                        expected="an array named 'data' or a single array",
+                        found=names,
+                    )
                 key = cands[0]
         if key not in names:
             raise HeaderError(p, "array not in archive", expected=key, found=names)

@@ -60,18 +60,19 @@ from ._types import Volume
 
 AIR_HU = -1000.0
 LESION_RANGE = (140.0, 160.0)
-LESION_GUARD = 10.0                   # HU kept free around the range outside the lesion
+LESION_GUARD = 10.0  # HU kept free around the range outside the lesion
 LESION_RIM_HU = 145.0
 LESION_CORE_HU = 155.0
-LESION_CENTER = (0.35, -0.35, 0.25)   # normalised (x, y, z): inside the brain, clear of the rest
-LESION_AXES = (0.09, 0.08, 0.075)     # normalised semi-axes, before the 2-voxel minimum
-LESION_CORE_FRACTION = 0.55           # core: normalised ellipsoid radius <= 0.55
+LESION_CENTER = (0.35, -0.35, 0.25)  # normalised (x, y, z): inside the brain, clear of the rest
+LESION_AXES = (0.09, 0.08, 0.075)  # normalised semi-axes, before the 2-voxel minimum
+LESION_CORE_FRACTION = 0.55  # core: normalised ellipsoid radius <= 0.55
 SCALP_MARGIN = 0.04
-PSF_SIGMA = 1.0                       # voxels, Gaussian point-spread of the antialiased phantom
+PSF_SIGMA = 1.0  # voxels, Gaussian point-spread of the antialiased phantom
 
 # (tissue, HU, centre (x, y, z), semi-axes (A, B, C), beta in degrees about z)
-KAK_SLANEY_HU: tuple[tuple[str, float, tuple[float, float, float],
-                           tuple[float, float, float], float], ...] = (
+KAK_SLANEY_HU: tuple[
+    tuple[str, float, tuple[float, float, float], tuple[float, float, float], float], ...
+] = (
     ("skull", 1100.0, (0.0, 0.0, 0.0), (0.69, 0.92, 0.90), 0.0),
     ("brain", 30.0, (0.0, 0.0, 0.0), (0.6624, 0.874, 0.88), 0.0),
     ("ventricle_c", 8.0, (-0.22, 0.0, -0.25), (0.41, 0.16, 0.21), 108.0),
@@ -86,9 +87,14 @@ KAK_SLANEY_HU: tuple[tuple[str, float, tuple[float, float, float],
 SCALP_HU = 40.0
 
 
-def _ellipsoid_q(u: tuple[np.ndarray, np.ndarray, np.ndarray], centre: tuple[float, ...],
-                 axes: tuple[float, ...], beta_deg: float, margin: float = 0.0,
-                 with_grad: bool = False):
+def _ellipsoid_q(
+    u: tuple[np.ndarray, np.ndarray, np.ndarray],
+    centre: tuple[float, ...],
+    axes: tuple[float, ...],
+    beta_deg: float,
+    margin: float = 0.0,
+    with_grad: bool = False,
+):
     """Quadratic form ``q`` (<= 1 inside) on the bounding box of one ellipsoid.
 
     Returns the ``(z, y, x)`` slices of the box (grown by ``margin``) and ``q`` on it,
@@ -97,8 +103,7 @@ def _ellipsoid_q(u: tuple[np.ndarray, np.ndarray, np.ndarray], centre: tuple[flo
     ux, uy, uz = u
     a, b, c = axes
     cb, sb = math.cos(math.radians(beta_deg)), math.sin(math.radians(beta_deg))
-    half = (math.hypot(a * cb, b * sb) + margin, math.hypot(a * sb, b * cb) + margin,
-            c + margin)
+    half = (math.hypot(a * cb, b * sb) + margin, math.hypot(a * sb, b * cb) + margin, c + margin)
     sl = []
     for coords, c0, h in zip((uz, uy, ux), centre[::-1], half[::-1], strict=True):
         lo = int(np.searchsorted(coords, c0 - h, side="left"))
@@ -147,9 +152,15 @@ def _coverage(u, centre, axes, beta, h: float):
     return box, np.clip(0.5 - dist / h, 0.0, 1.0).astype(np.float32), q
 
 
-def _paint(out: np.ndarray, u: tuple[np.ndarray, ...], centre: tuple[float, ...],
-           axes: tuple[float, ...], beta: float, value: float, h: float = 0.0
-           ) -> tuple[tuple[slice, slice, slice], np.ndarray]:
+def _paint(
+    out: np.ndarray,
+    u: tuple[np.ndarray, ...],
+    centre: tuple[float, ...],
+    axes: tuple[float, ...],
+    beta: float,
+    value: float,
+    h: float = 0.0,
+) -> tuple[tuple[slice, slice, slice], np.ndarray]:
     """Paint ``value`` into one ellipsoid: hard (h = 0) or blended by coverage (voxel
     size h); returns its box and inside-mask (q <= 1)."""
     if h <= 0.0:
@@ -163,8 +174,13 @@ def _paint(out: np.ndarray, u: tuple[np.ndarray, ...], centre: tuple[float, ...]
     return box, q <= 1.0
 
 
-def shepp_logan_phantom(size: int | tuple[int, int, int] = 128, *, lesion: bool = True,
-                        field_of_view: float = 210.0, antialias: bool = True) -> Volume:
+def shepp_logan_phantom(
+    size: int | tuple[int, int, int] = 128,
+    *,
+    lesion: bool = True,
+    field_of_view: float = 210.0,
+    antialias: bool = True,
+) -> Volume:
     """The 3-D Shepp–Logan head phantom in HU (see the module docstring).
 
     Args:
@@ -196,8 +212,7 @@ def shepp_logan_phantom(size: int | tuple[int, int, int] = 128, *, lesion: bool 
 
     h = 2.0 / (sum((nx, ny, nz)) / 3.0) if antialias else 0.0
     skull_axes = KAK_SLANEY_HU[0][3]
-    _paint(out, u, (0.0, 0.0, 0.0), tuple(a + SCALP_MARGIN for a in skull_axes), 0.0, SCALP_HU,
-           h)
+    _paint(out, u, (0.0, 0.0, 0.0), tuple(a + SCALP_MARGIN for a in skull_axes), 0.0, SCALP_HU, h)
     brain_mask = np.zeros(out.shape, dtype=bool)
     for name, hu, centre, axes, beta in KAK_SLANEY_HU:
         box, inside = _paint(out, u, centre, axes, beta, hu, h)
@@ -210,19 +225,24 @@ def shepp_logan_phantom(size: int | tuple[int, int, int] = 128, *, lesion: bool 
     tissues = {"air": AIR_HU, "scalp": SCALP_HU}
     tissues.update({name: hu for name, hu, *_ in KAK_SLANEY_HU})
     meta: dict[str, Any] = {
-        "modality": "CT", "units": "HU", "phantom": "3-D Shepp-Logan (Kak & Slaney 1988), HU",
-        "tissues": tissues, "lesion_range": LESION_RANGE, "lesion": lesion,
+        "modality": "CT",
+        "units": "HU",
+        "phantom": "3-D Shepp-Logan (Kak & Slaney 1988), HU",
+        "tissues": tissues,
+        "lesion_range": LESION_RANGE,
+        "lesion": lesion,
         "field_of_view_mm": float(field_of_view),
     }
     if antialias:
         out = _gaussian_blur(out, PSF_SIGMA)
     zone = np.zeros(out.shape, dtype=bool)
     if lesion:
-        idx = [int(min(n - 1, max(0, math.floor((c + 1.0) * n / 2.0))))
-               for c, n in zip(LESION_CENTER, (nx, ny, nz), strict=True)]
+        idx = [
+            int(min(n - 1, max(0, math.floor((c + 1.0) * n / 2.0))))
+            for c, n in zip(LESION_CENTER, (nx, ny, nz), strict=True)
+        ]
         centre = tuple(float(ui[i]) for ui, i in zip(u, idx, strict=True))
-        axes = tuple(max(a, 2.0 * 2.0 / n) for a, n in zip(LESION_AXES, (nx, ny, nz),
-                                                          strict=True))
+        axes = tuple(max(a, 2.0 * 2.0 / n) for a, n in zip(LESION_AXES, (nx, ny, nz), strict=True))
         if antialias:
             core = tuple(a * LESION_CORE_FRACTION for a in axes)
             box, f_rim, q = _coverage(u, centre, axes, 0.0, h)
@@ -237,19 +257,27 @@ def shepp_logan_phantom(size: int | tuple[int, int, int] = 128, *, lesion: bool 
             in_brain = brain_mask[box]
             sub = out[box]
             sub[(q <= 1.0) & in_brain] = LESION_RIM_HU
-            sub[(q <= LESION_CORE_FRACTION ** 2) & in_brain] = LESION_CORE_HU
+            sub[(q <= LESION_CORE_FRACTION**2) & in_brain] = LESION_CORE_HU
             zone[box] = (q <= 1.0) & in_brain
-        meta.update({
-            "lesion_center_xyz": tuple(float(c * half_mm) for c in centre),
-            "lesion_center_ijk": tuple(idx),
-            "lesion_semi_axes_mm": tuple(float(a * half_mm) for a in axes),
-            "lesion_values": (LESION_RIM_HU, LESION_CORE_HU),
-            "lesion_voxels": 0,
-        })
+        meta.update(
+            {
+                "lesion_center_xyz": tuple(float(c * half_mm) for c in centre),
+                "lesion_center_ijk": tuple(idx),
+                "lesion_semi_axes_mm": tuple(float(a * half_mm) for a in axes),
+                "lesion_values": (LESION_RIM_HU, LESION_CORE_HU),
+                "lesion_voxels": 0,
+            }
+        )
         tissues.update({"lesion_rim": LESION_RIM_HU, "lesion_core": LESION_CORE_HU})
     else:
-        meta.update({"lesion_center_xyz": None, "lesion_center_ijk": None,
-                     "lesion_semi_axes_mm": None, "lesion_voxels": 0})
+        meta.update(
+            {
+                "lesion_center_xyz": None,
+                "lesion_center_ijk": None,
+                "lesion_semi_axes_mm": None,
+                "lesion_voxels": 0,
+            }
+        )
     if antialias:  # keep LESION_RANGE the lesion's alone: move blended values outside it
         lo, hi = LESION_RANGE[0] - LESION_GUARD, LESION_RANGE[1] + LESION_GUARD
         stray = (out >= lo) & (out <= hi) & ~zone
@@ -258,6 +286,11 @@ def shepp_logan_phantom(size: int | tuple[int, int, int] = 128, *, lesion: bool 
         lo, hi = LESION_RANGE
         meta["lesion_voxels"] = int(np.count_nonzero((out >= lo) & (out <= hi)))
     meta["antialias"] = bool(antialias)
-    return Volume(data=out, spacing=spacing, origin=origin,  # type: ignore[arg-type]
-                  source=f"procedural Shepp-Logan head phantom {nx}x{ny}x{nz}"
-                         f"{' with lesion' if lesion else ''}", meta=meta)
+    return Volume(
+        data=out,
+        spacing=spacing,
+        origin=origin,  # type: ignore[arg-type]
+        source=f"procedural Shepp-Logan head phantom {nx}x{ny}x{nz}"
+        f"{' with lesion' if lesion else ''}",
+        meta=meta,
+    )

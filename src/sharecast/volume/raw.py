@@ -95,8 +95,9 @@ def parse_raw_name(path: PathLike) -> dict[str, Any] | None:
     return out
 
 
-def known_spacing(name: str, dims: tuple[int, int, int]
-                  ) -> tuple[tuple[float, float, float], str] | None:
+def known_spacing(
+    name: str, dims: tuple[int, int, int]
+) -> tuple[tuple[float, float, float], str] | None:
     """Spacing of a shared data set from the built-in table (``name`` may carry a suffix)."""
     name = name.lower()
     for (key, kdims), value in KNOWN_SPACINGS.items():
@@ -125,15 +126,24 @@ def read_sidecar(path: PathLike) -> tuple[dict[str, Any], Path | None]:
             except (UnicodeDecodeError, json.JSONDecodeError) as exc:
                 raise HeaderError(cand, f"sidecar is not valid JSON: {exc}") from None
             if not isinstance(obj, dict):
-                raise HeaderError(cand, "sidecar must be a JSON object",
-                                  expected="{...}", found=type(obj).__name__)
+                raise HeaderError(
+                    cand,
+                    "sidecar must be a JSON object",
+                    expected="{...}",
+                    found=type(obj).__name__,
+                )
             unknown = sorted(set(obj) - set(SIDECAR_KEYS))
             if unknown:
-                raise HeaderError(cand, "unknown sidecar keys", expected=list(SIDECAR_KEYS),
-                                  found=unknown)
+                raise HeaderError(
+                    cand, "unknown sidecar keys", expected=list(SIDECAR_KEYS), found=unknown
+                )
             if "meta" in obj and not isinstance(obj["meta"], dict):
-                raise HeaderError(cand, "sidecar 'meta' must be an object",
-                                  expected="{...}", found=type(obj["meta"]).__name__)
+                raise HeaderError(
+                    cand,
+                    "sidecar 'meta' must be an object",
+                    expected="{...}",
+                    found=type(obj["meta"]).__name__,
+                )
             return obj, cand
     return {}, None
 
@@ -149,8 +159,7 @@ def _read_payload(path: Path, offset: int, dt: np.dtype, count: int) -> tuple[np
             with gzip.open(path, "rb") as g:
                 blob = bytearray(g.read())  # writeable, so the array needs no copy
         except EOFError:
-            raise TruncatedFileError(path, "gzip stream ends early (truncated .gz file)"
-                                     ) from None
+            raise TruncatedFileError(path, "gzip stream ends early (truncated .gz file)") from None
         except (gzip.BadGzipFile, zlib.error) as exc:
             raise VolumeFormatError(path, f"corrupt gzip data: {exc}") from None
         total = len(blob)
@@ -160,15 +169,23 @@ def _read_payload(path: Path, offset: int, dt: np.dtype, count: int) -> tuple[np
     expected = offset + nbytes
     what = "decompressed size" if compressed else "file size"
     if total < expected:
-        raise TruncatedFileError(path, f"raw {what} too small (truncated?)",
-                                 expected=f"{expected} bytes", found=f"{total} bytes")
+        raise TruncatedFileError(
+            path,
+            f"raw {what} too small (truncated?)",
+            expected=f"{expected} bytes",
+            found=f"{total} bytes",
+        )
     if total > expected:
         hint = ""
         if offset == 0:
             extra = total - expected
             hint = f"; if it starts with a {extra}-byte header, pass header_bytes={extra}"
-        raise SizeMismatchError(path, f"raw {what} does not match dims x itemsize{hint}",
-                                expected=f"{expected} bytes", found=f"{total} bytes")
+        raise SizeMismatchError(
+            path,
+            f"raw {what} does not match dims x itemsize{hint}",
+            expected=f"{expected} bytes",
+            found=f"{total} bytes",
+        )
     if compressed:
         return np.frombuffer(blob, dtype=dt, count=count, offset=offset), True
     return np.fromfile(path, dtype=dt, count=count, offset=offset), False
@@ -224,9 +241,11 @@ def read_raw(
     if dims_v is None or dtype_v is None:
         missing = [k for k, v in (("dims", dims_v), ("dtype", dtype_v)) if v is None]
         raise MissingMetadataError(
-            p, f"raw file without {' and '.join(missing)}: pass them as keywords, write a "
+            p,
+            f"raw file without {' and '.join(missing)}: pass them as keywords, write a "
             f"sidecar {sidecar_candidates(p)[0].name}, or name the file "
-            "NAME_NXxNYxNZ_DTYPE[_le|_be].raw")
+            "NAME_NXxNYxNZ_DTYPE[_le|_be].raw",
+        )
     nx, ny, nz = dims3(dims_v, side_path if prov["dims"].startswith("sidecar") else p)
     endian_v = pick("endian", endian)
     dt, assumed = parse_dtype(dtype_v, endian_v, p)
@@ -244,9 +263,11 @@ def read_raw(
         known = known_spacing(from_name.get("name", ""), (nx, ny, nz)) if from_name else None
         if known:
             sp, how = known
-            prov["spacing"] = ("built-in table (README of shared/data)" if how == "stated"
-                               else "built-in table, ASSUMED (usually quoted; true spacing "
-                                    "unknown)")
+            prov["spacing"] = (
+                "built-in table (README of shared/data)"
+                if how == "stated"
+                else "built-in table, ASSUMED (usually quoted; true spacing unknown)"
+            )
         else:
             sp, prov["spacing"] = (1.0, 1.0, 1.0), "default, ASSUMED 1 1 1"
     spacing_v = vec3(sp, "spacing", p, positive=True)
@@ -258,13 +279,17 @@ def read_raw(
     flat, compressed = _read_payload(p, int(hb), dt, nx * ny * nz)
     data = to_native(flat.reshape(nz, ny, nx))
     meta: dict[str, Any] = dict(side.get("meta", {}))
-    meta.update({
-        "format": "raw.gz" if compressed else "raw",
-        "stored_dtype": dt.str,
-        "header_bytes": int(hb),
-        "provenance": prov,
-    })
-    parts = [f"raw{' (gzip)' if compressed else ''} {p.name}", f"{nx}x{ny}x{nz} {dt.str}",
-             f"spacing {spacing_v} from {prov['spacing']}"]
-    return Volume(data=data, spacing=spacing_v, origin=origin_v, source="; ".join(parts),
-                  meta=meta)
+    meta.update(
+        {
+            "format": "raw.gz" if compressed else "raw",
+            "stored_dtype": dt.str,
+            "header_bytes": int(hb),
+            "provenance": prov,
+        }
+    )
+    parts = [
+        f"raw{' (gzip)' if compressed else ''} {p.name}",
+        f"{nx}x{ny}x{nz} {dt.str}",
+        f"spacing {spacing_v} from {prov['spacing']}",
+    ]
+    return Volume(data=data, spacing=spacing_v, origin=origin_v, source="; ".join(parts), meta=meta)

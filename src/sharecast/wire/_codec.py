@@ -136,8 +136,10 @@ def _in_unit(a: np.ndarray, what: str) -> None:
     bad = ~((a >= 0) & (a <= 1))
     if bad.any():
         i = int(np.argmax(bad.reshape(-1)))
-        raise BadParameter(f"{what} must be finite and in [0, 1], found {float(a.reshape(-1)[i])} "
-                           f"at flat index {i}")
+        raise BadParameter(
+            f"{what} must be finite and in [0, 1], found {float(a.reshape(-1)[i])} "
+            f"at flat index {i}"
+        )
 
 
 def _alpha_u8(alpha: np.ndarray) -> np.ndarray:
@@ -148,8 +150,10 @@ def _alpha_u8(alpha: np.ndarray) -> np.ndarray:
     if bad.any():
         i = int(np.argmax(bad.reshape(-1)))
         found = float(alpha.reshape(-1)[i])
-        raise BadParameter(f"opacity='uint8' needs every alpha to be a float32 k/255; alpha at "
-                           f"flat index {i} is {found!r}; use opacity='float32'")
+        raise BadParameter(
+            f"opacity='uint8' needs every alpha to be a float32 k/255; alpha at "
+            f"flat index {i} is {found!r}; use opacity='float32'"
+        )
     return u8
 
 
@@ -175,18 +179,27 @@ def _parts(header: WireHeader, values: np.ndarray, opacity: np.ndarray | None) -
     return parts
 
 
-def volume_parts(shares: np.ndarray, alpha: np.ndarray, *, scheme: Scheme | str, x: int, k: int,
-                 n: int, volume_id: str, params: Mapping[str, object] | None = None,
-                 spacing: tuple[float, float, float] = (1.0, 1.0, 1.0),
-                 origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                 bit_width: int | None = None, opacity: Opacity | str = "float32") -> list:
+def volume_parts(
+    shares: np.ndarray,
+    alpha: np.ndarray,
+    *,
+    scheme: Scheme | str,
+    x: int,
+    k: int,
+    n: int,
+    volume_id: str,
+    params: Mapping[str, object] | None = None,
+    spacing: tuple[float, float, float] = (1.0, 1.0, 1.0),
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    bit_width: int | None = None,
+    opacity: Opacity | str = "float32",
+) -> list:
     """The pieces of :func:`encode_share_volume`'s output, for streaming writes."""
     sch = as_enum(Scheme, scheme, "scheme")
     op = as_enum(Opacity, opacity, "volume opacity")
     shares, alpha = np.asarray(shares), np.asarray(alpha)
     if alpha.ndim != 3 or alpha.dtype != np.float32:
-        raise BadParameter(f"alpha must be float32 (nz, ny, nx), found {alpha.dtype} "
-                           f"{alpha.shape}")
+        raise BadParameter(f"alpha must be float32 (nz, ny, nx), found {alpha.dtype} {alpha.shape}")
     ch = _channels(sch)
     _grid_values(shares, alpha.shape, ch, "volume")
     _int_values(shares, "volume")
@@ -196,20 +209,40 @@ def volume_parts(shares: np.ndarray, alpha: np.ndarray, *, scheme: Scheme | str,
     if width is None:  # SR-MSSS: the bit length of the largest share
         width = max(1, int(shares.max(initial=0)).bit_length())
     op_arr = _alpha_u8(alpha) if op is Opacity.UINT8 else alpha
-    header = WireHeader(kind=Kind.VOLUME, scheme=sch, x=index(x, "x"), k=index(k, "k"),
-                        n=index(n, "n"), shape=tuple(int(d) for d in alpha.shape), channels=ch,
-                        bit_width=index(width, "bit_width"),
-                        value_encoding=ValueEncoding.UINT, opacity=op, volume_id=volume_id,
-                        params=params, spacing=tuple(spacing), origin=tuple(origin))
+    header = WireHeader(
+        kind=Kind.VOLUME,
+        scheme=sch,
+        x=index(x, "x"),
+        k=index(k, "k"),
+        n=index(n, "n"),
+        shape=tuple(int(d) for d in alpha.shape),
+        channels=ch,
+        bit_width=index(width, "bit_width"),
+        value_encoding=ValueEncoding.UINT,
+        opacity=op,
+        volume_id=volume_id,
+        params=params,
+        spacing=tuple(spacing),
+        origin=tuple(origin),
+    )
     return _parts(header, shares, op_arr)
 
 
-def encode_share_volume(shares: np.ndarray, alpha: np.ndarray, *, scheme: Scheme | str, x: int,
-                        k: int, n: int, volume_id: str,
-                        params: Mapping[str, object] | None = None,
-                        spacing: tuple[float, float, float] = (1.0, 1.0, 1.0),
-                        origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                        bit_width: int | None = None, opacity: Opacity | str = "float32") -> bytes:
+def encode_share_volume(
+    shares: np.ndarray,
+    alpha: np.ndarray,
+    *,
+    scheme: Scheme | str,
+    x: int,
+    k: int,
+    n: int,
+    volume_id: str,
+    params: Mapping[str, object] | None = None,
+    spacing: tuple[float, float, float] = (1.0, 1.0, 1.0),
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    bit_width: int | None = None,
+    opacity: Opacity | str = "float32",
+) -> bytes:
     """Encode share volume ``x`` of a (k, n) scheme for datacenter ``x``.
 
     Args:
@@ -228,15 +261,38 @@ def encode_share_volume(shares: np.ndarray, alpha: np.ndarray, *, scheme: Scheme
     Raises:
         BadParameter: a value does not fit the width or bound (e.g. ``>= q``), bad id/shape.
     """
-    return b"".join(volume_parts(shares, alpha, scheme=scheme, x=x, k=k, n=n,
-                                 volume_id=volume_id, params=params, spacing=spacing,
-                                 origin=origin, bit_width=bit_width, opacity=opacity))
+    return b"".join(
+        volume_parts(
+            shares,
+            alpha,
+            scheme=scheme,
+            x=x,
+            k=k,
+            n=n,
+            volume_id=volume_id,
+            params=params,
+            spacing=spacing,
+            origin=origin,
+            bit_width=bit_width,
+            opacity=opacity,
+        )
+    )
 
 
-def image_parts(shares: np.ndarray, *, scheme: Scheme | str, x: int, k: int, n: int,
-                volume_id: str, params: Mapping[str, object] | None = None,
-                opacity: np.ndarray | None = None, view_id: str | None = None,
-                nonce: bytes | None = None, bit_width: int | None = None) -> list:
+def image_parts(
+    shares: np.ndarray,
+    *,
+    scheme: Scheme | str,
+    x: int,
+    k: int,
+    n: int,
+    volume_id: str,
+    params: Mapping[str, object] | None = None,
+    opacity: np.ndarray | None = None,
+    view_id: str | None = None,
+    nonce: bytes | None = None,
+    bit_width: int | None = None,
+) -> list:
     """The pieces of :func:`encode_share_image`'s output, for streaming writes."""
     sch = as_enum(Scheme, scheme, "scheme")
     shares = np.asarray(shares)
@@ -268,23 +324,45 @@ def image_parts(shares: np.ndarray, *, scheme: Scheme | str, x: int, k: int, n: 
             raise BadParameter(f"image opacity must have shape {grid}, found {op_arr.shape}")
         if op_arr.dtype != np.uint8:
             if op_arr.dtype.kind != "f":
-                raise BadParameter(f"image opacity must be uint8 or float in [0, 1], found "
-                                   f"{op_arr.dtype}")
+                raise BadParameter(
+                    f"image opacity must be uint8 or float in [0, 1], found {op_arr.dtype}"
+                )
             _in_unit(op_arr, "image opacity")
             op_arr = np.rint(op_arr.astype(np.float64) * 255.0).astype(np.uint8)
         op = Opacity.UINT8
-    header = WireHeader(kind=Kind.IMAGE, scheme=sch, x=index(x, "x"), k=index(k, "k"),
-                        n=index(n, "n"), shape=grid, channels=ch,
-                        bit_width=index(width, "bit_width"), value_encoding=enc, opacity=op,
-                        volume_id=volume_id, params=params, view_id=view_id,
-                        nonce=None if nonce is None else bytes(nonce))
+    header = WireHeader(
+        kind=Kind.IMAGE,
+        scheme=sch,
+        x=index(x, "x"),
+        k=index(k, "k"),
+        n=index(n, "n"),
+        shape=grid,
+        channels=ch,
+        bit_width=index(width, "bit_width"),
+        value_encoding=enc,
+        opacity=op,
+        volume_id=volume_id,
+        params=params,
+        view_id=view_id,
+        nonce=None if nonce is None else bytes(nonce),
+    )
     return _parts(header, shares, op_arr)
 
 
-def encode_share_image(shares: np.ndarray, *, scheme: Scheme | str, x: int, k: int, n: int,
-                       volume_id: str, params: Mapping[str, object] | None = None,
-                       opacity: np.ndarray | None = None, view_id: str | None = None,
-                       nonce: bytes | None = None, bit_width: int | None = None) -> bytes:
+def encode_share_image(
+    shares: np.ndarray,
+    *,
+    scheme: Scheme | str,
+    x: int,
+    k: int,
+    n: int,
+    volume_id: str,
+    params: Mapping[str, object] | None = None,
+    opacity: np.ndarray | None = None,
+    view_id: str | None = None,
+    nonce: bytes | None = None,
+    bit_width: int | None = None,
+) -> bytes:
     """Encode the share image rendered by datacenter ``x``.
 
     Args:
@@ -298,9 +376,21 @@ def encode_share_image(shares: np.ndarray, *, scheme: Scheme | str, x: int, k: i
             nonce <= 64 bytes).
         bit_width: SR-MSSS precision 32/64 (default: the array's); others follow q / g.
     """
-    return b"".join(image_parts(shares, scheme=scheme, x=x, k=k, n=n, volume_id=volume_id,
-                                params=params, opacity=opacity, view_id=view_id, nonce=nonce,
-                                bit_width=bit_width))
+    return b"".join(
+        image_parts(
+            shares,
+            scheme=scheme,
+            x=x,
+            k=k,
+            n=n,
+            volume_id=volume_id,
+            params=params,
+            opacity=opacity,
+            view_id=view_id,
+            nonce=nonce,
+            bit_width=bit_width,
+        )
+    )
 
 
 def _view(mv: memoryview, offset: int, dtype: str, count: int, copy: bool) -> np.ndarray:
@@ -316,16 +406,23 @@ def _decode(buf, want: Kind | None, verify: bool, copy: bool, max_total_size: in
     if want is not None and h.kind is not want:
         raise BadParameter(f"expected a share {want.value}, found a share {h.kind.value}")
     if len(mv) < h.total_size:
-        raise Truncated(f"share {h.kind.value} needs {h.total_size} bytes, found {len(mv)}",
-                        needed=h.total_size, found=len(mv))
+        raise Truncated(
+            f"share {h.kind.value} needs {h.total_size} bytes, found {len(mv)}",
+            needed=h.total_size,
+            found=len(mv),
+        )
     if len(mv) > h.total_size:
-        raise BadParameter(f"{len(mv) - h.total_size} trailing bytes after the "
-                           f"{h.total_size}-byte share {h.kind.value}")
+        raise BadParameter(
+            f"{len(mv) - h.total_size} trailing bytes after the "
+            f"{h.total_size}-byte share {h.kind.value}"
+        )
     if verify:
-        digest = hashlib.blake2b(mv[: -DIGEST_SIZE], digest_size=DIGEST_SIZE).digest()
+        digest = hashlib.blake2b(mv[:-DIGEST_SIZE], digest_size=DIGEST_SIZE).digest()
         if digest != bytes(mv[-DIGEST_SIZE:]):
-            raise ChecksumMismatch(f"BLAKE2b-128 mismatch: trailer {mv[-DIGEST_SIZE:].hex()}, "
-                                   f"content gives {digest.hex()}")
+            raise ChecksumMismatch(
+                f"BLAKE2b-128 mismatch: trailer {mv[-DIGEST_SIZE:].hex()}, "
+                f"content gives {digest.hex()}"
+            )
     start, nval = h.header_size, h.count * h.channels
     grid = h.shape + ((h.channels,) if h.channels > 1 else ())
     if h.value_encoding is ValueEncoding.FLOAT:
@@ -339,8 +436,9 @@ def _decode(buf, want: Kind | None, verify: bool, copy: bool, max_total_size: in
             if nval and int(vals.max()) > bound:
                 raise BadParameter(f"share value {int(vals.max())} exceeds {what} = {bound}")
         else:
-            raw = unpack_values(mv[start : start + h.values_size], h.bit_width, nval,
-                                max_value=bound, what=what)
+            raw = unpack_values(
+                mv[start : start + h.values_size], h.bit_width, nval, max_value=bound, what=what
+            )
             small = h.kind is Kind.VOLUME and h.scheme is Scheme.RSS and h.bit_width < 16
             vals = raw.astype(np.uint16) if small else raw.view(np.int64)
     op_at, op = start + h.opacity_offset, None
@@ -356,8 +454,9 @@ def _decode(buf, want: Kind | None, verify: bool, copy: bool, max_total_size: in
     return h, vals.reshape(grid), None if op is None else op.reshape(h.shape)
 
 
-def decode_share_volume(buf, *, verify: bool = True, copy: bool = False,
-                        max_total_size: int | None = None) -> ShareVolumeFile:
+def decode_share_volume(
+    buf, *, verify: bool = True, copy: bool = False, max_total_size: int | None = None
+) -> ShareVolumeFile:
     """Decode a share volume from bytes, bytearray, memoryview or mmap.
 
     Args:
@@ -372,15 +471,17 @@ def decode_share_volume(buf, *, verify: bool = True, copy: bool = False,
     return ShareVolumeFile(header=h, shares=vals, alpha=op)
 
 
-def decode_share_image(buf, *, verify: bool = True, copy: bool = False,
-                       max_total_size: int | None = None) -> ShareImageFile:
+def decode_share_image(
+    buf, *, verify: bool = True, copy: bool = False, max_total_size: int | None = None
+) -> ShareImageFile:
     """Decode a share image; arguments as :func:`decode_share_volume`."""
     h, vals, op = _decode(buf, Kind.IMAGE, verify, copy, max_total_size)
     return ShareImageFile(header=h, shares=vals, opacity=op)
 
 
-def decode_share(buf, *, verify: bool = True, copy: bool = False,
-                 max_total_size: int | None = None) -> ShareVolumeFile | ShareImageFile:
+def decode_share(
+    buf, *, verify: bool = True, copy: bool = False, max_total_size: int | None = None
+) -> ShareVolumeFile | ShareImageFile:
     """Decode either kind, as the header says."""
     h, vals, op = _decode(buf, None, verify, copy, max_total_size)
     if h.kind is Kind.VOLUME:

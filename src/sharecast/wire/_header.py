@@ -185,8 +185,9 @@ def _check_scheme(h: WireHeader) -> None:
         raise BadParameter(f"{ctx}: expected {want_ch} channels, found {h.channels}")
     want_enc = ValueEncoding.FLOAT if (s, kind) == (Scheme.MSSS, Kind.IMAGE) else ValueEncoding.UINT
     if h.value_encoding is not want_enc:
-        raise BadParameter(f"{ctx}: expected value encoding {want_enc.value}, found "
-                           f"{h.value_encoding.value}")
+        raise BadParameter(
+            f"{ctx}: expected value encoding {want_enc.value}, found {h.value_encoding.value}"
+        )
     if want_enc is ValueEncoding.FLOAT and b not in (32, 64):
         raise BadParameter(f"{ctx}: float precision must be 32 or 64 bits, found {b}")
     if want_enc is ValueEncoding.UINT and not 1 <= b <= 63:
@@ -206,16 +207,19 @@ def _check_scheme(h: WireHeader) -> None:
         if not 2 <= q < 2**63:
             raise BadParameter(f"{ctx}: q must be in 2..2^63-1 (int64 arithmetic), found {q}")
         if b != (q - 1).bit_length():
-            raise BadParameter(f"{ctx}: bit width must be ceil(log2 q) = {(q - 1).bit_length()} "
-                               f"for q = {q}, found {b}")
+            raise BadParameter(
+                f"{ctx}: bit width must be ceil(log2 q) = {(q - 1).bit_length()} "
+                f"for q = {q}, found {b}"
+            )
         if h.n >= q:
             raise BadParameter(f"{ctx}: n = {h.n} share indices need q > n, found q = {q}")
         if kind is Kind.IMAGE:
             need(p, "d", int, ctx)
             need(p, "f", int, ctx)
         if "d" in p and "f" in p and q <= 255 * 10 ** (p["d"] + p["f"]):
-            raise BadParameter(f"{ctx}: q = {q} must exceed 255 * 10^(d+f) = "
-                               f"{255 * 10 ** (p['d'] + p['f'])}")
+            raise BadParameter(
+                f"{ctx}: q = {q} must exceed 255 * 10^(d+f) = {255 * 10 ** (p['d'] + p['f'])}"
+            )
     if s is Scheme.RSS:
         smax = p.get("share_max", RSS_SHARE_MAX)
         if not 1 <= smax < 2**48:
@@ -233,22 +237,27 @@ def validate(h: WireHeader) -> WireHeader:
         )
     ndim = 3 if h.kind is Kind.VOLUME else 2
     if len(h.shape) != ndim or not all(1 <= d < 2**32 for d in h.shape):
-        raise BadParameter(f"share {h.kind.value} shape must be {ndim} dimensions in "
-                           f"1..2^32-1, found {h.shape}")
+        raise BadParameter(
+            f"share {h.kind.value} shape must be {ndim} dimensions in 1..2^32-1, found {h.shape}"
+        )
     want_op = (
         (Opacity.UINT8, Opacity.FLOAT32) if h.kind is Kind.VOLUME else (Opacity.NONE, Opacity.UINT8)
     )
     if h.opacity not in want_op:
-        raise BadParameter(f"share {h.kind.value} opacity must be one of "
-                           f"{[o.value for o in want_op]}, found {h.opacity.value}")
+        raise BadParameter(
+            f"share {h.kind.value} opacity must be one of "
+            f"{[o.value for o in want_op]}, found {h.opacity.value}"
+        )
     check_id(h.volume_id, "volume id")
     if h.view_id is not None:
         check_id(h.view_id, "view id")
     if h.nonce is not None and len(h.nonce) > 64:
         raise BadParameter(f"nonce must be at most 64 bytes, found {len(h.nonce)}")
     if (h.kind is Kind.VOLUME) != (h.spacing is not None and h.origin is not None):
-        raise BadParameter("spacing and origin are required for a share volume and "
-                           f"not allowed for a share image, found {h.spacing}, {h.origin}")
+        raise BadParameter(
+            "spacing and origin are required for a share volume and "
+            f"not allowed for a share image, found {h.spacing}, {h.origin}"
+        )
     _check_scheme(h)
     return h
 
@@ -286,16 +295,51 @@ def build_header(h: WireHeader) -> tuple[WireHeader, bytes]:
     if len(block) > MAX_PARAM_LEN:
         raise BadParameter(f"parameter block is {len(block)} bytes, at most {MAX_PARAM_LEN}")
     pad = (-(FIXED_SIZE + len(block))) % 8
-    fields = {f: getattr(h, f) for f in ("kind", "scheme", "x", "k", "n", "shape", "channels",
-                                         "bit_width", "value_encoding", "opacity")}
-    norm = validate(WireHeader(**fields, **_split_params(decode_params(block), h.kind),
-                               header_size=FIXED_SIZE + len(block) + pad))
+    fields = {
+        f: getattr(h, f)
+        for f in (
+            "kind",
+            "scheme",
+            "x",
+            "k",
+            "n",
+            "shape",
+            "channels",
+            "bit_width",
+            "value_encoding",
+            "opacity",
+        )
+    }
+    norm = validate(
+        WireHeader(
+            **fields,
+            **_split_params(decode_params(block), h.kind),
+            header_size=FIXED_SIZE + len(block) + pad,
+        )
+    )
     dims = norm.shape if norm.kind is Kind.VOLUME else (*norm.shape, 1)
-    codes = [_CODES[type(e)].index(e) for e in (norm.kind, norm.scheme, norm.value_encoding,
-                                                 norm.opacity)]
-    fixed = FIXED.pack(MAGIC, VERSION, codes[0], codes[1], norm.x, norm.k, norm.n, norm.channels,
-                       norm.bit_width, codes[2], codes[3], 0, *dims, len(block),
-                       norm.payload_size, 0)
+    codes = [
+        _CODES[type(e)].index(e)
+        for e in (norm.kind, norm.scheme, norm.value_encoding, norm.opacity)
+    ]
+    fixed = FIXED.pack(
+        MAGIC,
+        VERSION,
+        codes[0],
+        codes[1],
+        norm.x,
+        norm.k,
+        norm.n,
+        norm.channels,
+        norm.bit_width,
+        codes[2],
+        codes[3],
+        0,
+        *dims,
+        len(block),
+        norm.payload_size,
+        0,
+    )
     rest = block + bytes(pad)
     crc = zlib.crc32(rest, zlib.crc32(fixed[:-4]))
     return norm, fixed[:-4] + struct.pack("<I", crc) + rest
@@ -313,45 +357,78 @@ def parse_header(buf, *, max_total_size: int | None = None) -> WireHeader:
     if head[:6] != MAGIC[: len(head[:6])]:
         raise BadMagic(f"expected magic {MAGIC!r}, found {head[:6]!r}")
     if len(head) < 8:
-        raise Truncated(f"header needs {FIXED_SIZE} bytes, found {len(mv)}",
-                        needed=FIXED_SIZE, found=len(mv))
+        raise Truncated(
+            f"header needs {FIXED_SIZE} bytes, found {len(mv)}", needed=FIXED_SIZE, found=len(mv)
+        )
     version = struct.unpack_from("<H", head, 6)[0]
     if version != VERSION:
-        raise UnsupportedVersion(f"this code reads wire format version {VERSION}, "
-                                 f"found version {version}")
+        raise UnsupportedVersion(
+            f"this code reads wire format version {VERSION}, found version {version}"
+        )
     if len(mv) < FIXED_SIZE:
-        raise Truncated(f"header needs {FIXED_SIZE} bytes, found {len(mv)}",
-                        needed=FIXED_SIZE, found=len(mv))
-    (_, _, kind, scheme, x, k, n, channels, width, venc, oenc, flags, d0, d1, d2, plen,
-     payload_len, crc) = FIXED.unpack_from(mv)
+        raise Truncated(
+            f"header needs {FIXED_SIZE} bytes, found {len(mv)}", needed=FIXED_SIZE, found=len(mv)
+        )
+    (
+        _,
+        _,
+        kind,
+        scheme,
+        x,
+        k,
+        n,
+        channels,
+        width,
+        venc,
+        oenc,
+        flags,
+        d0,
+        d1,
+        d2,
+        plen,
+        payload_len,
+        crc,
+    ) = FIXED.unpack_from(mv)
     if plen > MAX_PARAM_LEN:
         raise BadParameter(f"parameter block length must be <= {MAX_PARAM_LEN}, found {plen}")
     hsize = FIXED_SIZE + plen + (-(FIXED_SIZE + plen)) % 8
     if len(mv) < hsize:
-        raise Truncated(f"header needs {hsize} bytes, found {len(mv)}", needed=hsize,
-                        found=len(mv))
+        raise Truncated(f"header needs {hsize} bytes, found {len(mv)}", needed=hsize, found=len(mv))
     body = bytes(mv[:hsize])
     found_crc = zlib.crc32(body[: FIXED_SIZE - 4] + body[FIXED_SIZE:])
     if found_crc != crc:
-        raise ChecksumMismatch(f"header CRC32 mismatch: header says {crc:#010x}, "
-                               f"bytes give {found_crc:#010x}")
+        raise ChecksumMismatch(
+            f"header CRC32 mismatch: header says {crc:#010x}, bytes give {found_crc:#010x}"
+        )
     if flags != 0:
         raise BadParameter(f"header flags must be 0 in version {VERSION}, found {flags:#x}")
-    if any(body[FIXED_SIZE + plen:]):
+    if any(body[FIXED_SIZE + plen :]):
         raise BadParameter("header padding after the parameter block must be zero")
     kind_e = _from_code(Kind, kind, "kind")
     if kind_e is Kind.IMAGE and d2 != 1:
         raise BadParameter(f"share image dims must be (H, W, 1), found ({d0}, {d1}, {d2})")
-    h = validate(WireHeader(
-        kind=kind_e, scheme=_from_code(Scheme, scheme, "scheme"), x=x, k=k, n=n,
-        shape=(d0, d1, d2) if kind_e is Kind.VOLUME else (d0, d1), channels=channels,
-        bit_width=width, value_encoding=_from_code(ValueEncoding, venc, "value encoding"),
-        opacity=_from_code(Opacity, oenc, "opacity encoding"), version=version,
-        header_size=hsize, **_split_params(decode_params(body[FIXED_SIZE:FIXED_SIZE + plen]),
-                                           kind_e)))
+    h = validate(
+        WireHeader(
+            kind=kind_e,
+            scheme=_from_code(Scheme, scheme, "scheme"),
+            x=x,
+            k=k,
+            n=n,
+            shape=(d0, d1, d2) if kind_e is Kind.VOLUME else (d0, d1),
+            channels=channels,
+            bit_width=width,
+            value_encoding=_from_code(ValueEncoding, venc, "value encoding"),
+            opacity=_from_code(Opacity, oenc, "opacity encoding"),
+            version=version,
+            header_size=hsize,
+            **_split_params(decode_params(body[FIXED_SIZE : FIXED_SIZE + plen]), kind_e),
+        )
+    )
     if payload_len != h.payload_size:
-        raise BadParameter(f"payload length field says {payload_len} bytes, the header's "
-                           f"shape/width/opacity give {h.payload_size}")
+        raise BadParameter(
+            f"payload length field says {payload_len} bytes, the header's "
+            f"shape/width/opacity give {h.payload_size}"
+        )
     if max_total_size is not None and h.total_size > max_total_size:
         raise TooLarge(f"encoding is {h.total_size} bytes, the limit is {max_total_size}")
     return h

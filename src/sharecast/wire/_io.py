@@ -67,9 +67,14 @@ def peek_header(source, *, max_total_size: int | None = None) -> WireHeader:
             source.seek(pos)
 
 
-def read_file(path: str | os.PathLike, *, mmap: bool = False, verify: bool = True,
-              copy: bool = False, max_total_size: int | None = None
-              ) -> ShareVolumeFile | ShareImageFile:
+def read_file(
+    path: str | os.PathLike,
+    *,
+    mmap: bool = False,
+    verify: bool = True,
+    copy: bool = False,
+    max_total_size: int | None = None,
+) -> ShareVolumeFile | ShareImageFile:
     """Read and decode a share volume or share image file.
 
     The header is validated (and ``max_total_size`` enforced) before the rest is read.  With
@@ -80,11 +85,16 @@ def read_file(path: str | os.PathLike, *, mmap: bool = False, verify: bool = Tru
         h = peek_header(f, max_total_size=max_total_size)
         size = os.fstat(f.fileno()).st_size
         if size < h.total_size:
-            raise Truncated(f"{path}: file has {size} bytes, its header declares {h.total_size}",
-                            needed=h.total_size, found=size)
+            raise Truncated(
+                f"{path}: file has {size} bytes, its header declares {h.total_size}",
+                needed=h.total_size,
+                found=size,
+            )
         if size > h.total_size:
-            raise BadParameter(f"{path}: {size - h.total_size} trailing bytes after the "
-                               f"{h.total_size}-byte encoding")
+            raise BadParameter(
+                f"{path}: {size - h.total_size} trailing bytes after the "
+                f"{h.total_size}-byte encoding"
+            )
         if mmap:
             buf: object = _mmap.mmap(f.fileno(), 0, access=_mmap.ACCESS_READ)
         else:
@@ -127,11 +137,21 @@ def write_share_image(path: str | os.PathLike, shares, **kw) -> int:
     return write_file(path, image_parts(shares, **kw))
 
 
-def plan_header(kind: Kind | str, scheme: Scheme | str, shape: tuple[int, ...], *,
-                volume_id: str = "v", params: Mapping[str, object] | None = None,
-                bit_width: int | None = None, opacity: Opacity | str | None = None,
-                x: int = 1, k: int = 1, n: int = 1, view_id: str | None = None,
-                nonce: bytes | None = None) -> WireHeader:
+def plan_header(
+    kind: Kind | str,
+    scheme: Scheme | str,
+    shape: tuple[int, ...],
+    *,
+    volume_id: str = "v",
+    params: Mapping[str, object] | None = None,
+    bit_width: int | None = None,
+    opacity: Opacity | str | None = None,
+    x: int = 1,
+    k: int = 1,
+    n: int = 1,
+    view_id: str | None = None,
+    nonce: bytes | None = None,
+) -> WireHeader:
     """The validated header an encoder would write for these parameters (no data needed).
 
     ``opacity`` defaults to float32 for a volume and uint8 for an image; ``bit_width`` to
@@ -147,13 +167,24 @@ def plan_header(kind: Kind | str, scheme: Scheme | str, shape: tuple[int, ...], 
         opacity = Opacity.FLOAT32 if kd is Kind.VOLUME else Opacity.UINT8
     vol = kd is Kind.VOLUME
     enc = ValueEncoding.FLOAT if (sch, kd) == (Scheme.MSSS, Kind.IMAGE) else ValueEncoding.UINT
-    h = WireHeader(kind=kd, scheme=sch, x=index(x, "x"), k=index(k, "k"), n=index(n, "n"),
-                   shape=tuple(index(d, "shape") for d in shape), channels=_channels(sch),
-                   bit_width=index(width, "bit_width"), value_encoding=enc,
-                   opacity=as_enum(Opacity, opacity, "opacity"), volume_id=volume_id,
-                   params=params, view_id=view_id, nonce=nonce,
-                   spacing=(1.0, 1.0, 1.0) if vol else None,
-                   origin=(0.0, 0.0, 0.0) if vol else None)
+    h = WireHeader(
+        kind=kd,
+        scheme=sch,
+        x=index(x, "x"),
+        k=index(k, "k"),
+        n=index(n, "n"),
+        shape=tuple(index(d, "shape") for d in shape),
+        channels=_channels(sch),
+        bit_width=index(width, "bit_width"),
+        value_encoding=enc,
+        opacity=as_enum(Opacity, opacity, "opacity"),
+        volume_id=volume_id,
+        params=params,
+        view_id=view_id,
+        nonce=nonce,
+        spacing=(1.0, 1.0, 1.0) if vol else None,
+        origin=(0.0, 0.0, 0.0) if vol else None,
+    )
     return build_header(h)[0]
 
 

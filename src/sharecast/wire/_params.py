@@ -26,7 +26,12 @@ ParamValue = int | float | str | bytes | tuple[float, ...]
 
 UINT, INT, FLOAT, STR, BYTES, FLOATS = 1, 2, 3, 4, 5, 6
 _TYPE_NAMES = {
-    UINT: "uint", INT: "int", FLOAT: "float", STR: "str", BYTES: "bytes", FLOATS: "floats"
+    UINT: "uint",
+    INT: "int",
+    FLOAT: "float",
+    STR: "str",
+    BYTES: "bytes",
+    FLOATS: "floats",
 }
 _KEY_RE = re.compile(r"[a-z][a-z0-9_]{0,31}")
 _ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")

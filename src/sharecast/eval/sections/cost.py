@@ -23,9 +23,10 @@ def measure_creation(ctx: Context, ds: Dataset) -> None:
     runs = ctx.config.creation_runs
     params = {s: default_params(s) for s in SCHEMES}
     holder: dict = {}
-    cands = {s: (lambda s=s: holder.__setitem__(s, share_volume(ds.rgba, params[s],
-                                                                volume_id=ds.name)))
-             for s in SCHEMES}
+    cands = {
+        s: (lambda s=s: holder.__setitem__(s, share_volume(ds.rgba, params[s], volume_id=ds.name)))
+        for s in SCHEMES
+    }
     setup = {s: (lambda s=s: holder.pop(s, None)) for s in SCHEMES}
     with ctx.rep.step(f"{ds.name}: share creation ({runs} alternating runs per scheme)"):
         t = alternate(cands, runs=runs, warmup=0, setup=setup)
@@ -37,11 +38,20 @@ def measure_creation(ctx: Context, ds: Dataset) -> None:
             tick()
     vox = int(ds.rgba.alpha.size)
     ctx.section("cost").setdefault("creation", {})[ds.name] = {
-        "label": ds.label, "short": ds.short, "voxels": vox,
+        "label": ds.label,
+        "short": ds.short,
+        "voxels": vox,
         "how": how(runs, 0) + " (kernels compiled before)",
-        "schemes": {s: {"timing": t[s].to_dict(), "params": params[s].describe(),
-                        "share_volume_bytes": sizes[s], "bytes_per_voxel": sizes[s] / vox,
-                        "n": params[s].n} for s in SCHEMES},
+        "schemes": {
+            s: {
+                "timing": t[s].to_dict(),
+                "params": params[s].describe(),
+                "share_volume_bytes": sizes[s],
+                "bytes_per_voxel": sizes[s] / vox,
+                "n": params[s].n,
+            }
+            for s in SCHEMES
+        },
     }
 
 
@@ -55,30 +65,42 @@ def measure_render(ctx: Context, ds: Dataset) -> None:
         sv = ctx.shares[s][0]
         cands[s] = lambda sv=sv: render_share(sv, cam, prepared=prep)
     threads = numba.get_num_threads()
-    res = {"label": ds.label, "short": ds.short, "view": ds.view_text(cfg.size),
-           "threads": threads,
-           "how": how(cfg.runs, cfg.warmup), "vtk": None}
+    res = {
+        "label": ds.label,
+        "short": ds.short,
+        "view": ds.view_text(cfg.size),
+        "threads": threads,
+        "how": how(cfg.runs, cfg.warmup),
+        "vtk": None,
+    }
     vt = None
     version = vtk_version() if cfg.vtk else None
     if version is not None:
         with ctx.rep.step(f"{ds.name}: VTK set-up (space leaping built single-threaded)"):
             vt = VtkRenderer(ds.rgba, cam, ds.geometry.default_step(), threads)
         cands["vtk"] = vt
-        res["vtk"] = {"version": version, "window": window_kind(),
-                      "mapper": "vtkFixedPointVolumeRayCastMapper"}
+        res["vtk"] = {
+            "version": version,
+            "window": window_kind(),
+            "mapper": "vtkFixedPointVolumeRayCastMapper",
+        }
     else:
-        res["vtk_missing"] = ("VTK not enabled" if not cfg.vtk else
-                              "VTK not installed (pip install -e '.[bench]')")
-    with ctx.rep.step(f"{ds.name}: render timing at {cfg.size}² ({', '.join(cands)}; "
-                      f"{cfg.runs} runs)"):
+        res["vtk_missing"] = (
+            "VTK not enabled" if not cfg.vtk else "VTK not installed (pip install -e '.[bench]')"
+        )
+    with ctx.rep.step(
+        f"{ds.name}: render timing at {cfg.size}² ({', '.join(cands)}; {cfg.runs} runs)"
+    ):
         t = alternate(cands, runs=cfg.runs, warmup=cfg.warmup)
     res["timings"] = {name: t[name].to_dict() for name in t}
     if vt is not None:
         plain = ds.plain(cam)
         d = np.abs(vt.image().astype(np.int16) - plain.rgb.astype(np.int16))
-        res["vtk"]["image_check"] = {"mean_abs_diff": float(d.mean()),
-                                     "max_abs_diff": int(d.max()),
-                                     "pixels_off_by_more_than_16": float((d.max(-1) > 16).mean())}
+        res["vtk"]["image_check"] = {
+            "mean_abs_diff": float(d.mean()),
+            "max_abs_diff": int(d.max()),
+            "pixels_off_by_more_than_16": float((d.max(-1) > 16).mean()),
+        }
         res["vtk"]["ratio"] = {name: t[name].median_ms / t["vtk"].median_ms for name in t}
         del vt
     ctx.section("cost").setdefault("render", {})[ds.name] = res
@@ -98,13 +120,22 @@ def measure_recovery(ctx: Context, ds: Dataset) -> None:
         t = alternate(cands, runs=runs, warmup=cfg.warmup)
     cost = ctx.section("cost")
     w, h = ctx.share_images["mpvr"][0].size
-    cost["recovery"] = {"label": ds.label, "view": ds.view_text(cfg.size), "size": [w, h],
-                        "how": how(runs, cfg.warmup),
-                        "schemes": {s: {"k": ctx.share_images[s][0].params.k,
-                                        "n": len(ctx.share_images[s]),
-                                        "from_k": t[f"{s}/k"].to_dict(),
-                                        "verified_n": t[f"{s}/n"].to_dict(),
-                                        "paper_ms": PAPER_RECOVER_MS[s]} for s in SCHEMES}}
+    cost["recovery"] = {
+        "label": ds.label,
+        "view": ds.view_text(cfg.size),
+        "size": [w, h],
+        "how": how(runs, cfg.warmup),
+        "schemes": {
+            s: {
+                "k": ctx.share_images[s][0].params.k,
+                "n": len(ctx.share_images[s]),
+                "from_k": t[f"{s}/k"].to_dict(),
+                "verified_n": t[f"{s}/n"].to_dict(),
+                "paper_ms": PAPER_RECOVER_MS[s],
+            }
+            for s in SCHEMES
+        },
+    }
     cost["bytes"] = {"label": ds.label, "size": [w, h], "schemes": {}}
     for s in SCHEMES:
         imgs = ctx.share_images[s]
@@ -112,7 +143,8 @@ def measure_recovery(ctx: Context, ds: Dataset) -> None:
         cost["bytes"]["schemes"][s] = {
             "params": imgs[0].params.describe(),
             "fast": measure_frame(imgs[:k], opacity="once").to_dict(),
-            "verify": measure_frame(imgs, opacity="all").to_dict()}
+            "verify": measure_frame(imgs, opacity="all").to_dict(),
+        }
 
 
 def scheme_name(s: str) -> str:

@@ -12,8 +12,12 @@ from ..panels import Panel, picture_grid
 from ..tamper import central_region, consistent_shift, randomize, subset_recoveries
 
 CASES = ("none", "one", "two", "all")
-CASE_TEXT = {"none": "no share tampered", "one": "share 1 tampered",
-             "two": "shares 1 and 2 tampered", "all": "all shares shifted consistently"}
+CASE_TEXT = {
+    "none": "no share tampered",
+    "one": "share 1 tampered",
+    "two": "shares 1 and 2 tampered",
+    "all": "all shares shifted consistently",
+}
 #: colour offset of the consistent (homomorphic) attack: a green tint
 DELTA = (0, 60, 0)
 
@@ -56,14 +60,20 @@ def measure(ctx: Context, ds: Dataset) -> None:
                 q_sub = compare_images(cmp.first_rgb, plain.rgb, plain.alpha)
                 q_sc = compare_images(r.rgb, plain.rgb, plain.alpha)
                 per[case] = {
-                    "subsets": len(cmp.subsets), "distinct_images": cmp.distinct,
+                    "subsets": len(cmp.subsets),
+                    "distinct_images": cmp.distinct,
                     "detected_by_subsets": cmp.detected,
                     "first_subset": list(cmp.subsets[0]),
                     "first_subset_quality": q_sub.to_dict(),
-                    "sharecast": {"tampered": r.tampered, "verified": r.verified,
-                                  "corrected": r.corrected, "named": list(r.named),
-                                  "unresolved": r.unresolved, "summary": r.summary(),
-                                  "verdict": _verdict(r)},
+                    "sharecast": {
+                        "tampered": r.tampered,
+                        "verified": r.verified,
+                        "corrected": r.corrected,
+                        "named": list(r.named),
+                        "unresolved": r.unresolved,
+                        "summary": r.summary(),
+                        "verdict": _verdict(r),
+                    },
                     "sharecast_quality": q_sc.to_dict(),
                 }
                 ctx.images[f"tamper/{s}/{case}/subset"] = cmp.first_rgb
@@ -81,19 +91,31 @@ def figures(ctx: Context) -> None:
             d = res[s][case]
             sub = ", ".join(str(x) for x in d["first_subset"])
             det = "subsets disagree" if d["detected_by_subsets"] else "subsets agree"
-            top.append(Panel(ctx.images[f"tamper/{s}/{case}/subset"], CASE_TEXT[case],
-                             f"shares {{{sub}}}; {d['distinct_images']} distinct images\n"
-                             f"from {d['subsets']} subsets: {det}"))
+            top.append(
+                Panel(
+                    ctx.images[f"tamper/{s}/{case}/subset"],
+                    CASE_TEXT[case],
+                    f"shares {{{sub}}}; {d['distinct_images']} distinct images\n"
+                    f"from {d['subsets']} subsets: {det}",
+                )
+            )
             sc = d["sharecast"]
             q = d["sharecast_quality"]
-            bottom.append(Panel(ctx.images[f"tamper/{s}/{case}/sharecast"], CASE_TEXT[case],
-                                f"{sc['verdict']}; max error {q['max_error']} vs plain"))
+            bottom.append(
+                Panel(
+                    ctx.images[f"tamper/{s}/{case}/sharecast"],
+                    CASE_TEXT[case],
+                    f"{sc['verdict']}; max error {q['max_error']} vs plain",
+                )
+            )
         n = res[s]["none"]["subsets"]
         path = picture_grid(
-            ctx.figure_path(f"fig3_tamper_{s}.png"), [top, bottom],
+            ctx.figure_path(f"fig3_tamper_{s}.png"),
+            [top, bottom],
             row_labels=["paper: compare k-subsets", "sharecast: recover(all n)"],
             title=f"{NAMES[s]} on {res['dataset']}: tampered share images ({n} k-subsets)",
-            dpi=ctx.config.dpi)
+            dpi=ctx.config.dpi,
+        )
         ctx.figures[f"tamper/{s}"] = path
 
 
@@ -107,7 +129,8 @@ def write(ctx: Context) -> str:
         return "## 3. Tampering (paper Fig. 9)\n\nNot measured.\n"
     r0, r1, c0, c1 = res["region"]
     lines = [
-        "## 3. Tampering (paper Fig. 9)", "",
+        "## 3. Tampering (paper Fig. 9)",
+        "",
         f"On {res['dataset']}, {res['view']}. *Tampered* = the share values in the central "
         f"rectangle (rows {r0}–{r1 - 1}, columns {c0}–{c1 - 1}) replaced by uniformly random "
         "values of the share's range (`sharecast.eval.tamper.randomize`). *All shifted* = every "
@@ -119,7 +142,9 @@ def write(ctx: Context) -> str:
         "(SR-MPVR: Reed–Solomon decoding, corrects ⌊(n−k)/2⌋ = 1 wrong share per value and "
         "names it; SR-MSSS: residual checks, names a single wrong share with n ≥ k + 2; "
         "SR-RSS (3, 4, 5): one spare share, detects only). Max error = max |recovered − "
-        "plain| over all pixels and channels.", ""]
+        "plain| over all pixels and channels.",
+        "",
+    ]
     rss_none = _get_none(res, "rss")
     if rss_none is not None and rss_none["detected_by_subsets"]:
         lines += [
@@ -128,7 +153,9 @@ def write(ctx: Context) -> str:
             "the rounding of the share images to g decimals is amplified differently by each "
             "subset's Vandermonde inverse, so the paper's comparison of reconstructions raises "
             "a false alarm on every frame of a lossy scheme; sharecast compares the shares "
-            "against their rounding tolerance instead (verdict 'verified' when untouched).", ""]
+            "against their rounding tolerance instead (verdict 'verified' when untouched).",
+            "",
+        ]
     rows = []
     for s in SCHEMES:
         if s not in res:
@@ -136,18 +163,44 @@ def write(ctx: Context) -> str:
         for case in CASES:
             d = res[s][case]
             sc = d["sharecast"]
-            rows.append([NAMES[s], CASE_TEXT[case],
-                         f"{d['distinct_images']} of {d['subsets']}",
-                         "yes" if d["detected_by_subsets"] else "no",
-                         d["first_subset_quality"]["max_error"], sc["verdict"],
-                         d["sharecast_quality"]["max_error"]])
-    lines += [table(["scheme", "case", "distinct images over k-subsets", "subsets disagree",
-                     "max error, shares {1..k}", "sharecast verdict (all n)",
-                     "sharecast max error"], rows, align="lllcrlr"), ""]
+            rows.append(
+                [
+                    NAMES[s],
+                    CASE_TEXT[case],
+                    f"{d['distinct_images']} of {d['subsets']}",
+                    "yes" if d["detected_by_subsets"] else "no",
+                    d["first_subset_quality"]["max_error"],
+                    sc["verdict"],
+                    d["sharecast_quality"]["max_error"],
+                ]
+            )
+    lines += [
+        table(
+            [
+                "scheme",
+                "case",
+                "distinct images over k-subsets",
+                "subsets disagree",
+                "max error, shares {1..k}",
+                "sharecast verdict (all n)",
+                "sharecast max error",
+            ],
+            rows,
+            align="lllcrlr",
+        ),
+        "",
+    ]
     for i, s in enumerate(s for s in SCHEMES if f"tamper/{s}" in ctx.figures):
-        lines += [figure(ctx.figures[f"tamper/{s}"], ctx.out,
-                         f"{NAMES[s]}: top row, the image the paper's client recovers from the "
-                         "first k shares, with the number of distinct images over all "
-                         "k-subsets; bottom row, sharecast's verified recovery from all n and "
-                         "its verdict.", number=f"Figure 3{'abc'[i]}"), ""]
+        lines += [
+            figure(
+                ctx.figures[f"tamper/{s}"],
+                ctx.out,
+                f"{NAMES[s]}: top row, the image the paper's client recovers from the "
+                "first k shares, with the number of distinct images over all "
+                "k-subsets; bottom row, sharecast's verified recovery from all n and "
+                "its verdict.",
+                number=f"Figure 3{'abc'[i]}",
+            ),
+            "",
+        ]
     return "\n".join(lines)
