@@ -9,8 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sharecast.classify import gradient, gradient_magnitude, normals
-from sharecast.classify._gradient import gradient_block
+from sharecast.classify._gradient import gradient, gradient_block, gradient_magnitude, normals
 from sharecast.volume import Volume
 
 # Binary-exact spacings, so a linear ramp's differences are exact in float32.

@@ -11,16 +11,9 @@ import numpy as np
 import pytest
 from conftest import data_file
 
-from sharecast.classify import (
-    HU_WINDOW,
-    LESION_OPACITY,
-    LESION_RGB,
-    TransferFunctionError,
-    get_preset,
-    list_presets,
-    robust_range,
-    value_mapping,
-)
+from sharecast.classify import TransferFunctionError, get_preset, list_presets
+from sharecast.classify._mapping import HU_WINDOW, robust_range, value_mapping
+from sharecast.classify._presets import LESION_OPACITY, LESION_RGB
 from sharecast.volume import Volume
 
 

@@ -13,15 +13,15 @@ import pytest
 from conftest import data_file
 
 from sharecast.classify import (
-    LESION_RGB,
     Phong,
     RGBAVolume,
     TransferFunction,
     TransferFunctionError,
     classify,
     get_preset,
-    shade,
 )
+from sharecast.classify._presets import LESION_RGB
+from sharecast.classify._shading import shade
 from sharecast.volume import Volume
 
 C = (0.4, 0.2, 1.0)

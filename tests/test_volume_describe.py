@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from sharecast.volume import Volume, describe, format_description
+from sharecast.volume import Volume, format_description
+from sharecast.volume.describe import describe
 
 
 def _ramp() -> Volume:

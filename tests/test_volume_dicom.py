@@ -12,7 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from sharecast.volume import DicomSeriesError, detect_format, load_volume, read_dicom
+from sharecast.volume import DicomSeriesError, load_volume
+from sharecast.volume.dicom_io import read_dicom
+from sharecast.volume.load import detect_format
 
 pydicom = pytest.importorskip("pydicom")
 from pydicom.dataset import Dataset, FileMetaDataset  # noqa: E402

@@ -17,8 +17,8 @@ from sharecast.volume import (
     UnsupportedFormatError,
     VolumeFormatError,
     load_volume,
-    read_raw,
 )
+from sharecast.volume.raw import read_raw
 
 
 def _raises(cls, path, *args, match=None, **kw):

@@ -15,16 +15,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sharecast.volume import (
-    detect_format,
-    load_volume,
-    read_nifti,
-    read_npy,
-    read_npz,
-    read_nrrd,
-    read_raw,
-    read_vtk,
-)
+from sharecast.volume import load_volume
+from sharecast.volume.load import detect_format
+from sharecast.volume.nifti_io import read_nifti
+from sharecast.volume.nrrd_io import read_nrrd
+from sharecast.volume.numpy_io import read_npy, read_npz
+from sharecast.volume.raw import read_raw
+from sharecast.volume.vtk_io import read_vtk
 
 NX, NY, NZ = 5, 4, 3
 

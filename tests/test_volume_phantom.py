@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sharecast.volume import LESION_RANGE, shepp_logan_phantom
-from sharecast.volume.phantom import KAK_SLANEY_HU
+from sharecast.volume import shepp_logan_phantom
+from sharecast.volume.phantom import KAK_SLANEY_HU, LESION_RANGE
 
 
 def _lesion_mask(vol):

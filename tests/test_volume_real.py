@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 from conftest import data_file, sha256_of
 
-from sharecast.volume import detect_format, load_volume, read_raw, read_vtk
+from sharecast.volume import load_volume
+from sharecast.volume.load import detect_format
+from sharecast.volume.raw import read_raw
+from sharecast.volume.vtk_io import read_vtk
 
 # (dir, file, dims (x, y, z), native dtype, stored dtype, spacing, sha256 from the README)
 REAL = [

@@ -9,36 +9,36 @@ DESIGN §1 steps 2–5 (paper section 4.1, the pre ray-projection step)::
 Array layout as :class:`sharecast.volume.Volume`: ``[z, y, x]``; vector components last in
 x, y, z order. Modules: ``_gradient`` (∇f, |∇f|, normals), ``_transfer`` (TransferFunction),
 ``_mapping`` (HU/MR presets onto other value ranges), ``_presets`` (Slicer presets, ct-skin,
-colour-coded), ``_shading`` (Phong), ``_classify`` (the entry point).
+colour-coded), ``_shading`` (Phong), ``_classify`` (the entry point), ``_errors`` (the
+exception tree). Importing the package loads numpy only.
+
+Public API (``__all__``):
+
+* :func:`classify` — volume + transfer function → :class:`RGBAVolume` (shaded colours
+  0..255 and opacities, the secrets the schemes share);
+* :class:`RGBAVolume` — the pre-classified volume;
+* :class:`TransferFunction` — piecewise-linear colour, opacity and gradient opacity;
+* :func:`get_preset`, :func:`list_presets` — the named transfer functions (``--preset``);
+* :class:`Phong` — the shading coefficients ``classify(..., phong=)`` takes;
+* the error tree, below :class:`sharecast.SharecastError`: :class:`ClassifyError`,
+  :class:`TransferFunctionError`, :class:`UnknownPresetError`.
 """
 
-from ._classify import DEFAULT_LIGHT, classify
-from ._gradient import gradient, gradient_magnitude, normals
-from ._mapping import HU_WINDOW, MR_WINDOW, ValueMapping, robust_range, value_mapping
-from ._presets import LESION_OPACITY, LESION_RGB, get_preset, list_presets
-from ._shading import Phong, shade, unit_light
-from ._transfer import TransferFunction, TransferFunctionError
+from ._classify import classify
+from ._errors import ClassifyError, TransferFunctionError, UnknownPresetError
+from ._presets import get_preset, list_presets
+from ._shading import Phong
+from ._transfer import TransferFunction
 from ._types import RGBAVolume
 
 __all__ = [
+    "ClassifyError",
+    "Phong",
     "RGBAVolume",
-    "classify",
-    "DEFAULT_LIGHT",
-    "gradient",
-    "gradient_magnitude",
-    "normals",
     "TransferFunction",
     "TransferFunctionError",
+    "UnknownPresetError",
+    "classify",
     "get_preset",
     "list_presets",
-    "LESION_RGB",
-    "LESION_OPACITY",
-    "ValueMapping",
-    "value_mapping",
-    "robust_range",
-    "HU_WINDOW",
-    "MR_WINDOW",
-    "Phong",
-    "shade",
-    "unit_light",
 ]

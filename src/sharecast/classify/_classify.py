@@ -23,6 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..volume import Volume
+from ._errors import ClassifyError
 from ._gradient import REL_EPS, gradient_block, gradient_magnitude
 from ._mapping import value_mapping
 from ._presets import get_preset
@@ -92,7 +93,7 @@ def classify(
     phong = Phong() if phong is None else phong
     lvec = unit_light(light)
     if slab_voxels < 1:
-        raise ValueError(f"slab_voxels must be >= 1, got {slab_voxels}")
+        raise ClassifyError(f"slab_voxels must be >= 1, got {slab_voxels}")
     if volume.data.dtype.kind not in "biuf":
         raise TypeError(f"volume data must be numeric (bool, int, float), got {volume.data.dtype}")
     if volume.data.dtype.kind == "b":
@@ -103,10 +104,10 @@ def classify(
     rgb = np.empty((nz, ny, nx, 3), dtype=np.uint8)
     alpha = np.empty((nz, ny, nx), dtype=np.float32)
     if data.size == 0:
-        raise ValueError("cannot classify an empty volume")
+        raise ClassifyError("cannot classify an empty volume")
     vmin, vmax = data.min(), data.max()
     if not (np.isfinite(vmin) and np.isfinite(vmax)):
-        raise ValueError("volume data contain NaN or infinity; fill or mask them first")
+        raise ClassifyError("volume data contain NaN or infinity; fill or mask them first")
     eps = REL_EPS * (float(vmax) - float(vmin)) / min(volume.spacing)
     need_grad = shading or f.gradient_opacity is not None
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..volume import Volume
+from ._errors import ClassifyError
 
 __all__ = ["gradient", "gradient_magnitude", "normals", "gradient_block"]
 
@@ -64,14 +65,16 @@ def _as_data_spacing(
 ) -> tuple[np.ndarray, tuple[float, float, float]]:
     if isinstance(volume, Volume):
         if spacing is not None:
-            raise ValueError("give spacing only with a bare array; a Volume carries its own")
+            raise ClassifyError("give spacing only with a bare array; a Volume carries its own")
         return volume.data, volume.spacing
     data = np.asarray(volume)
     if data.ndim != 3:
-        raise ValueError(f"expected a 3-D array indexed [z, y, x], got shape {data.shape}")
+        raise ClassifyError(f"expected a 3-D array indexed [z, y, x], got shape {data.shape}")
     sp = (1.0, 1.0, 1.0) if spacing is None else tuple(float(s) for s in spacing)
     if len(sp) != 3 or not all(np.isfinite(v) and v > 0 for v in sp):
-        raise ValueError(f"spacing must be three positive finite numbers (dx, dy, dz): {spacing}")
+        raise ClassifyError(
+            f"spacing must be three positive finite numbers (dx, dy, dz): {spacing}"
+        )
     return data, sp  # type: ignore[return-value]
 
 
@@ -88,7 +91,7 @@ def gradient_block(
     """
     nz, ny, nx = data.shape
     if not 0 <= z0 < z1 <= nz:
-        raise ValueError(f"slab [{z0}, {z1}) outside 0..{nz}")
+        raise ClassifyError(f"slab [{z0}, {z1}) outside 0..{nz}")
     dx, dy, dz = spacing
     out = np.empty((z1 - z0, ny, nx, 3), dtype=np.float32)
     slab = data[z0:z1]
@@ -123,7 +126,7 @@ def gradient_magnitude(grad: np.ndarray) -> np.ndarray:
     """``|∇f| = sqrt(gx² + gy² + gz²)`` of a gradient field ``(..., 3)``, as float32."""
     g = np.asarray(grad)
     if g.shape[-1:] != (3,):
-        raise ValueError(f"gradient must have its 3 components last, got shape {g.shape}")
+        raise ClassifyError(f"gradient must have its 3 components last, got shape {g.shape}")
     g = g.astype(np.float32, copy=False)
     return np.sqrt(np.einsum("...i,...i->...", g, g))
 
@@ -143,7 +146,7 @@ def normals(grad: np.ndarray, *, eps: float | None = None) -> np.ndarray:
     if eps is None:
         eps = REL_EPS * float(mag.max()) if mag.size else 0.0
     if eps < 0:
-        raise ValueError(f"eps must be >= 0, got {eps}")
+        raise ClassifyError(f"eps must be >= 0, got {eps}")
     surface = mag > eps
     inv = np.zeros_like(mag)
     np.divide(np.float32(-1.0), mag, out=inv, where=surface)

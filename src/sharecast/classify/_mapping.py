@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..volume import Volume
+from ._errors import ClassifyError
 
 __all__ = ["ValueMapping", "value_mapping", "robust_range", "HU_WINDOW", "MR_WINDOW", "MODES"]
 
@@ -65,7 +66,7 @@ def robust_range(data: np.ndarray) -> tuple[float, float]:
     """
     flat = data.reshape(-1)
     if flat.size == 0:
-        raise ValueError("cannot take the value range of an empty volume")
+        raise ClassifyError("cannot take the value range of an empty volume")
     sample = flat[:: max(1, flat.size // _SAMPLE)]
     lo, hi = (float(p) for p in np.percentile(sample, [0.1, 99.9]))
     if hi <= lo:
@@ -89,13 +90,13 @@ def _linear(data: np.ndarray, window: tuple[float, float], why: str) -> ValueMap
 def value_mapping(volume: Volume, units: str, mode: str = "auto") -> ValueMapping:
     """Choose the affine map from a preset's ``units`` onto ``volume``'s values (see module doc)."""
     if mode not in MODES:
-        raise ValueError(f"mapping mode must be one of {MODES}, got {mode!r}")
+        raise ClassifyError(f"mapping mode must be one of {MODES}, got {mode!r}")
     if units == "data":
         if mode not in ("auto", "identity"):
-            raise ValueError(f"a transfer function in data units cannot be mapped with {mode!r}")
+            raise ClassifyError(f"a transfer function in data units cannot be mapped with {mode!r}")
         return ValueMapping(1.0, 0.0, "identity", "transfer function is in data units")
     if units not in ("HU", "MR"):
-        raise ValueError(f"unknown preset units {units!r}")
+        raise ClassifyError(f"unknown preset units {units!r}")
     data = volume.data
     window = HU_WINDOW if units == "HU" else MR_WINDOW
     if mode == "identity":
@@ -115,7 +116,7 @@ def value_mapping(volume: Volume, units: str, mode: str = "auto") -> ValueMappin
     if tag is not None:
         return _linear(data, window, f"meta units are {meta_units!r}, not HU")
     if data.size == 0:
-        raise ValueError("cannot map a preset onto an empty volume")
+        raise ClassifyError("cannot map a preset onto an empty volume")
     vmin, vmax = float(data.min()), float(data.max())
     if vmin < -100:
         return ValueMapping(1.0, 0.0, "identity", f"signed data down to {vmin:g}: taken as HU")

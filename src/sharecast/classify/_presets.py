@@ -38,8 +38,9 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 from ..volume import Volume
+from ._errors import TransferFunctionError, UnknownPresetError
 from ._mapping import value_mapping
-from ._transfer import TransferFunction, TransferFunctionError
+from ._transfer import TransferFunction
 
 __all__ = ["get_preset", "list_presets", "LESION_RGB", "LESION_OPACITY"]
 
@@ -216,7 +217,7 @@ def get_preset(
     else:
         key = _canonical(name)
         if key not in _BUILTIN:
-            raise KeyError(
+            raise UnknownPresetError(
                 f"unknown preset {name!r}; choose one of {list_presets()} "
                 "(or 'lesion'), or give a .json file"
             )
@@ -235,8 +236,8 @@ def get_preset(
         lesion_range = meta.get("lesion_range") if isinstance(meta, dict) else None
     if lesion_range is None:
         raise TransferFunctionError(
-            "the colour-coded preset needs the value range to paint: pass lesion_range=(lo, hi) "
-            "or a volume whose meta has 'lesion_range'"
+            "the colour-coded preset needs the value range to paint: give --lesion-range LO HI "
+            "(lesion_range=(lo, hi) in Python) or a volume whose meta has 'lesion_range'"
         )
     try:
         lo, hi = (float(v) for v in lesion_range)

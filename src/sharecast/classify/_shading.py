@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._errors import ClassifyError
+
 __all__ = ["Phong", "unit_light", "shade", "quantize"]
 
 
@@ -47,7 +49,7 @@ class Phong:
             except (TypeError, ValueError):
                 ok = False
             if not ok:
-                raise ValueError(f"Phong {name} must be a finite number >= 0, got {v!r}")
+                raise ClassifyError(f"Phong {name} must be a finite number >= 0, got {v!r}")
             object.__setattr__(self, name, float(v))
 
 
@@ -56,10 +58,10 @@ def unit_light(light: Sequence[float]) -> np.ndarray:
     try:
         v = np.asarray(light, dtype=np.float64).reshape(3)
     except (TypeError, ValueError):
-        raise ValueError(f"light must be three numbers (x, y, z), got {light!r}") from None
+        raise ClassifyError(f"light must be three numbers (x, y, z), got {light!r}") from None
     n = float(np.linalg.norm(v))
     if not (math.isfinite(n) and n > 0):
-        raise ValueError(f"light must be a non-zero finite vector, got {light!r}")
+        raise ClassifyError(f"light must be a non-zero finite vector, got {light!r}")
     return v / n
 
 

@@ -34,6 +34,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ._errors import TransferFunctionError
+
 __all__ = ["TransferFunction", "TransferFunctionError", "UNITS"]
 
 #: Allowed values of :attr:`TransferFunction.units`.
@@ -41,10 +43,6 @@ UNITS = ("data", "HU", "MR")
 
 _FORMAT = "sharecast-transfer-function"
 _VERSION = 1
-
-
-class TransferFunctionError(ValueError):
-    """An invalid transfer function (unsorted points, values out of range, bad JSON)."""
 
 
 def _points(

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._errors import ClassifyError
+
 
 @dataclass(frozen=True)
 class RGBAVolume:
@@ -34,11 +36,11 @@ class RGBAVolume:
 
     def __post_init__(self) -> None:
         if self.rgb.dtype != np.uint8 or self.rgb.ndim != 4 or self.rgb.shape[-1] != 3:
-            raise ValueError(
+            raise ClassifyError(
                 f"rgb must be uint8 of shape (nz, ny, nx, 3), got {self.rgb.dtype} {self.rgb.shape}"
             )
         if self.alpha.dtype != np.float32 or self.alpha.shape != self.rgb.shape[:3]:
-            raise ValueError(
+            raise ClassifyError(
                 f"alpha must be float32 of shape {self.rgb.shape[:3]}, "
                 f"got {self.alpha.dtype} {self.alpha.shape}"
             )

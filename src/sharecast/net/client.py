@@ -84,8 +84,8 @@ def _resolve_token(token: str | None, manifest: Manifest) -> str:
     tok = token or os.environ.get(CLIENT_ENV) or manifest.client_token
     if not tok:
         raise ConfigError(
-            f"no client token: pass token=, set {CLIENT_ENV}, or publish the "
-            "manifest with the client token included"
+            f"no client token: give --client-token (token= in Python), set {CLIENT_ENV}, "
+            "or publish the manifest with the client token included"
         )
     return check_token(tok, "the client token")
 

@@ -4,7 +4,7 @@ Everything the network layer raises on purpose is a :class:`NetError` (a ``Runti
 so the command line prints it as one line); the ones caused by what the caller passed are
 also ``ValueError``::
 
-    NetError(RuntimeError)
+    NetError(SharecastError, RuntimeError)
     ├── ConfigError(ValueError)        bad options: tokens, URLs, sizes, tamper mode
     │   └── ManifestError              a manifest that cannot be read or does not validate
     ├── StoreError                     the datacenter's on-disk share store
@@ -13,6 +13,7 @@ also ``ValueError``::
     │   ├── VolumeExists               an upload would replace a volume without ``replace``
     │   ├── StoreLocked                another datacenter process holds the store
     │   └── CorruptVolume              a stored chunk or its metadata fails its checksum
+    │                                  (IntegrityError)
     ├── DatacenterError                a datacenter answered an error (``url``, ``status``,
     │   │                              ``detail``) or could not be reached (``status`` None)
     │   └── AuthError                  401 / 403: missing, wrong or other-role token
@@ -31,10 +32,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from ..errors import IntegrityError, SharecastError
 from ..schemes import InsufficientShares
 
 
-class NetError(RuntimeError):
+class NetError(SharecastError, RuntimeError):
     """Base of every error :mod:`sharecast.net` raises on purpose."""
 
 
@@ -66,7 +68,7 @@ class StoreLocked(StoreError):
     """Another datacenter process holds the store's lock."""
 
 
-class CorruptVolume(StoreError):
+class CorruptVolume(StoreError, IntegrityError):
     """Stored data failed its checksum or its metadata is unreadable."""
 
 

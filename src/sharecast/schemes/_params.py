@@ -19,6 +19,7 @@ from __future__ import annotations
 import operator
 from dataclasses import asdict, dataclass, replace
 
+from ..errors import SharecastError
 from ..field import (
     DEFAULT_D,
     DEFAULT_EPS_MAX,
@@ -43,7 +44,7 @@ DEFAULT_RSS_G = 2
 MAX_SHARES = 64
 
 
-class ParameterError(ValueError):
+class ParameterError(SharecastError, ValueError):
     """Scheme parameters that cannot work; the message says which and why."""
 
 

@@ -7,10 +7,11 @@ from functools import cached_property
 
 import numpy as np
 
+from ..errors import SharecastError
 from ._params import SchemeParams
 
 
-class SchemeError(ValueError):
+class SchemeError(SharecastError, ValueError):
     """Base of the scheme errors; every message says what to do."""
 
 

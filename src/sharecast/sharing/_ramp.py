@@ -54,7 +54,7 @@ def ramp_default_coeff_range(t: int, l: int, n: int, secret_max: int = 255) -> t
     if a_max < secret_max:
         raise ValueError(
             f"(t={t}, l={l}, n={n}) shares cannot fit 16 bits with a useful random range "
-            f"(a_max = {a_max}); pass coeff_range explicitly"
+            f"(a_max = {a_max}); use fewer shares (-n), or pass coeff_range= in Python"
         )
     return 0, a_max
 

@@ -3,12 +3,26 @@
 ``load_volume(path, **opts)`` reads raw / gzip'd raw (with sidecar or file-name
 geometry), NRRD, NIfTI, DICOM series and multi-frame files, ``.npy``/``.npz`` and legacy
 VTK STRUCTURED_POINTS into one :class:`Volume` (``data[z, y, x]``, spacing/origin in
-x, y, z order). Errors are the tree in :mod:`sharecast.volume.errors`.
+x, y, z order). Importing this package loads numpy only; each reader imports its
+third-party parser (pydicom, nibabel, pynrrd) when it is first used.
+
+Public API (``__all__``):
+
+* :class:`Volume` — the one volume type;
+* :func:`load_volume` — read any supported file or DICOM folder (the per-format readers
+  are in :mod:`.raw`, :mod:`.nrrd_io`, :mod:`.nifti_io`, :mod:`.dicom_io`,
+  :mod:`.numpy_io`, :mod:`.vtk_io`; format detection in :mod:`.load`);
+* :func:`shepp_logan_phantom` — the embedded 3-D head phantom (:mod:`.phantom`);
+* :func:`format_description` — the summary ``sharecast info`` prints (:mod:`.describe`);
+* the error tree of :mod:`sharecast.volume.errors`, below :class:`sharecast.SharecastError`:
+  :class:`VolumeError`, :class:`VolumeFormatError`, :class:`UnsupportedFormatError`,
+  :class:`UnknownDtypeError`, :class:`HeaderError`, :class:`MissingMetadataError`,
+  :class:`SizeMismatchError`, :class:`TruncatedFileError`, :class:`DicomSeriesError`,
+  :class:`UnsupportedOptionError`.
 """
 
 from ._types import Volume
-from .describe import describe, format_description
-from .dicom_io import read_dicom
+from .describe import format_description
 from .errors import (
     DicomSeriesError,
     HeaderError,
@@ -17,19 +31,14 @@ from .errors import (
     TruncatedFileError,
     UnknownDtypeError,
     UnsupportedFormatError,
+    UnsupportedOptionError,
+    VolumeError,
     VolumeFormatError,
 )
-from .load import READERS, detect_format, load_volume
-from .nifti_io import read_nifti
-from .nrrd_io import read_nrrd
-from .numpy_io import read_npy, read_npz
-from .phantom import LESION_RANGE, shepp_logan_phantom
-from .raw import parse_raw_name, read_raw
-from .vtk_io import read_vtk
+from .load import load_volume
+from .phantom import shepp_logan_phantom
 
 __all__ = [
-    "LESION_RANGE",
-    "READERS",
     "DicomSeriesError",
     "HeaderError",
     "MissingMetadataError",
@@ -37,19 +46,11 @@ __all__ = [
     "TruncatedFileError",
     "UnknownDtypeError",
     "UnsupportedFormatError",
+    "UnsupportedOptionError",
     "Volume",
+    "VolumeError",
     "VolumeFormatError",
-    "describe",
-    "detect_format",
     "format_description",
     "load_volume",
-    "parse_raw_name",
-    "read_dicom",
-    "read_nifti",
-    "read_npy",
-    "read_npz",
-    "read_nrrd",
-    "read_raw",
-    "read_vtk",
     "shepp_logan_phantom",
 ]

@@ -13,8 +13,11 @@ Axis order (documented once, used everywhere):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+
+from .errors import VolumeError
 
 
 @dataclass(frozen=True)
@@ -33,17 +36,17 @@ class Volume:
     spacing: tuple[float, float, float] = (1.0, 1.0, 1.0)
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     source: str = ""
-    meta: dict = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.data.ndim != 3:
-            raise ValueError(f"Volume data must be 3-D (z, y, x), got shape {self.data.shape}")
+            raise VolumeError(f"Volume data must be 3-D (z, y, x), got shape {self.data.shape}")
         sp = tuple(float(s) for s in self.spacing)
         if len(sp) != 3 or not all(np.isfinite(s) and s > 0 for s in sp):
-            raise ValueError(f"spacing must be three positive finite numbers, got {self.spacing}")
+            raise VolumeError(f"spacing must be three positive finite numbers, got {self.spacing}")
         org = tuple(float(o) for o in self.origin)
         if len(org) != 3 or not all(np.isfinite(o) for o in org):
-            raise ValueError(f"origin must be three finite numbers, got {self.origin}")
+            raise VolumeError(f"origin must be three finite numbers, got {self.origin}")
         object.__setattr__(self, "spacing", sp)
         object.__setattr__(self, "origin", org)
 

@@ -152,7 +152,10 @@ def _read_files(p: Path, series_uid: str | None) -> tuple[list[Any], int]:
             for uid, g in groups.items()
         ]
         raise DicomSeriesError(
-            p, "folder holds several series; pass series_uid=", expected="one series", found=found
+            p,
+            "folder holds several series; choose one with --series-uid UID (series_uid= in Python)",
+            expected="one series",
+            found=found,
         )
     return datasets, skipped
 
@@ -223,8 +226,8 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
         if not np.allclose(steps, dz, rtol=_UNIFORM_RTOL, atol=1e-3) and not allow_nonuniform:
             raise DicomSeriesError(
                 where,
-                "non-uniform slice spacing (missing slice?); pass "
-                "allow_nonuniform=True to use the mean step",
+                "non-uniform slice spacing (missing slice?); --allow-nonuniform "
+                "(allow_nonuniform=True in Python) uses the mean step",
                 expected=f"steps of {dz:.4g} mm",
                 found=f"{steps.min():.4g}..{steps.max():.4g} mm",
             )

@@ -2,16 +2,18 @@
 
 Every reader raises one of these (never a bare ``ValueError`` from numpy or a
 third-party parser) and every message names the file, what was expected and
-what was found::
+what was found. The tree hangs below :class:`sharecast.SharecastError`::
 
-    VolumeFormatError(ValueError)        the file cannot be read as a volume
-    ├── UnsupportedFormatError           format not recognised, or a variant not supported
-    ├── UnknownDtypeError                a data-type name that no reader knows
-    ├── HeaderError                      header / sidecar / metadata malformed or inconsistent
-    │   └── MissingMetadataError         metadata needed to read the file is absent (raw dims)
-    ├── SizeMismatchError                payload size differs from dims x itemsize
-    │   └── TruncatedFileError           payload shorter than the header promises
-    └── DicomSeriesError                 a DICOM folder without a usable, consistent series
+    VolumeError(SharecastError, ValueError)  a volume that cannot be made or read
+    ├── VolumeFormatError                    the file cannot be read as a volume
+    │   ├── UnsupportedFormatError           format not recognised, or a variant not supported
+    │   ├── UnknownDtypeError                a data-type name that no reader knows
+    │   ├── HeaderError                      header / sidecar / metadata malformed or inconsistent
+    │   │   └── MissingMetadataError         metadata needed to read the file is absent (raw dims)
+    │   ├── SizeMismatchError                payload size differs from dims x itemsize
+    │   │   └── TruncatedFileError           payload shorter than the header promises
+    │   └── DicomSeriesError                 a DICOM folder without a usable, consistent series
+    └── UnsupportedOptionError(TypeError)    a reader option the file's format does not take
 
 A missing path raises the built-in :class:`FileNotFoundError`. Because the base
 class derives from :class:`ValueError`, ``except ValueError`` keeps working for
@@ -23,8 +25,15 @@ from __future__ import annotations
 import os
 from typing import Any
 
+from ..errors import SharecastError
 
-class VolumeFormatError(ValueError):
+
+class VolumeError(SharecastError, ValueError):
+    """Base of the volume errors: a volume that cannot be made (bad data, spacing,
+    phantom size) or read (:class:`VolumeFormatError`)."""
+
+
+class VolumeFormatError(VolumeError):
     """A file that cannot be read as a volume.
 
     Attributes:
@@ -80,6 +89,13 @@ class DicomSeriesError(VolumeFormatError):
     """A DICOM folder holds no usable series, several series, or an inconsistent one."""
 
 
+class UnsupportedOptionError(VolumeError, TypeError):
+    """A reader option (``dims=``, ``series_uid=`` ...) that the file's format does not take.
+
+    Also a :class:`TypeError`, as for an unexpected keyword argument.
+    """
+
+
 __all__ = [
     "DicomSeriesError",
     "HeaderError",
@@ -88,5 +104,7 @@ __all__ = [
     "TruncatedFileError",
     "UnknownDtypeError",
     "UnsupportedFormatError",
+    "UnsupportedOptionError",
+    "VolumeError",
     "VolumeFormatError",
 ]

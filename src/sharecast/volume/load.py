@@ -29,7 +29,7 @@ from typing import Any
 from ._common import PathLike, read_head, vec3
 from ._types import Volume
 from .dicom_io import read_dicom
-from .errors import UnsupportedFormatError
+from .errors import UnsupportedFormatError, UnsupportedOptionError
 from .nifti_io import read_nifti
 from .nrrd_io import read_nrrd
 from .numpy_io import read_npy, read_npz
@@ -141,7 +141,8 @@ def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Vo
         FileNotFoundError: ``path`` does not exist.
         VolumeFormatError: (a subclass of) when the file cannot be read; see
             :mod:`sharecast.volume.errors`.
-        TypeError: an option the chosen reader does not accept.
+        UnsupportedOptionError: an option the chosen reader does not accept (also a
+            ``TypeError``).
     """
     fmt = format.lower() if format else detect_format(path)
     if fmt not in READERS:
@@ -154,8 +155,10 @@ def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Vo
     bad = sorted(set(opts) - set(params))
     if bad:
         ok = sorted(k for k in params if k != "path") + ["spacing", "origin"]
-        raise TypeError(
-            f"option(s) {bad} not accepted for {fmt} files; accepted: {sorted(set(ok))}"
+        flags = ", ".join("--" + k.replace("_", "-") for k in bad)
+        raise UnsupportedOptionError(
+            f"option(s) {bad} ({flags} on the command line) not accepted for {fmt} files; "
+            f"accepted: {sorted(set(ok))}"
         )
     vol = reader(path, **opts)
     if override:

@@ -93,7 +93,8 @@ def read_npz(
                 if len(cands) != 1:
                     raise HeaderError(
                         p,
-                        "cannot tell which array is the volume; pass key=",
+                        "cannot tell which array is the volume; name it with --key NAME "
+                        "(key= in Python)",
                         expected="an array named 'data' or a single array",
                         found=names,
                     )

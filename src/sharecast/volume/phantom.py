@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 
 from ._types import Volume
+from .errors import VolumeError
 
 AIR_HU = -1000.0
 LESION_RANGE = (140.0, 160.0)
@@ -203,9 +204,11 @@ def shepp_logan_phantom(
         except TypeError:
             dims = ()
     if len(dims) != 3 or not all(isinstance(n, int | np.integer) and n >= 16 for n in dims):
-        raise ValueError(f"size must be an int >= 16 or three such ints (nx, ny, nz), got {size!r}")
+        raise VolumeError(
+            f"size must be an int >= 16 or three such ints (nx, ny, nz), got {size!r}"
+        )
     if not (math.isfinite(field_of_view) and field_of_view > 0):
-        raise ValueError(f"field_of_view must be a positive number of mm, got {field_of_view!r}")
+        raise VolumeError(f"field_of_view must be a positive number of mm, got {field_of_view!r}")
     nx, ny, nz = (int(n) for n in dims)
     u = tuple(-1.0 + (2.0 * np.arange(n) + 1.0) / n for n in (nx, ny, nz))
     out = np.full((nz, ny, nx), AIR_HU, dtype=np.float32)

@@ -73,6 +73,8 @@ KNOWN_SPACINGS: dict[tuple[str, tuple[int, int, int]], tuple[tuple[float, float,
     ("hydrogen_atom", (128, 128, 128)): ((1.0, 1.0, 1.0), "stated"),
 }
 
+#: The command-line options that give a raw file's missing geometry (for messages).
+_FLAGS = {"dims": "--dims NX NY NZ", "dtype": "--dtype TYPE"}
 SIDECAR_KEYS = ("dims", "dtype", "endian", "spacing", "origin", "header_bytes", "meta")
 
 
@@ -179,7 +181,10 @@ def _read_payload(path: Path, offset: int, dt: np.dtype, count: int) -> tuple[np
         hint = ""
         if offset == 0:
             extra = total - expected
-            hint = f"; if it starts with a {extra}-byte header, pass header_bytes={extra}"
+            hint = (
+                f"; if it starts with a {extra}-byte header, skip it with --header-bytes "
+                f"{extra} (header_bytes={extra} in Python)"
+            )
         raise SizeMismatchError(
             path,
             f"raw {what} does not match dims x itemsize{hint}",
@@ -240,9 +245,12 @@ def read_raw(
     dtype_v = pick("dtype", dtype)
     if dims_v is None or dtype_v is None:
         missing = [k for k, v in (("dims", dims_v), ("dtype", dtype_v)) if v is None]
+        flags = " and ".join(_FLAGS[m] for m in missing)
+        keywords = ", ".join(f"{m}=" for m in missing)
         raise MissingMetadataError(
             p,
-            f"raw file without {' and '.join(missing)}: pass them as keywords, write a "
+            f"raw file without {' and '.join(missing)}: give {flags} ({keywords} in Python), "
+            f"write a "
             f"sidecar {sidecar_candidates(p)[0].name}, or name the file "
             "NAME_NXxNYxNZ_DTYPE[_le|_be].raw",
         )

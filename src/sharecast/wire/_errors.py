@@ -3,11 +3,11 @@
 Every error the decoder can raise on untrusted bytes is a :class:`WireFormatError`
 (itself a :class:`ValueError`), so a server can map the whole family to a 4xx answer::
 
-    WireFormatError(ValueError)
+    WireFormatError(SharecastError, ValueError)
     ├── BadMagic            the buffer does not start with b"SHCAST"
     ├── UnsupportedVersion  a format version this code does not read
     ├── Truncated           fewer bytes than the header says (``needed`` tells how many)
-    ├── ChecksumMismatch    header CRC32 or BLAKE2b-128 digest does not match
+    ├── ChecksumMismatch    header CRC32 or BLAKE2b-128 digest does not match (IntegrityError)
     └── BadParameter        a field, parameter or value that is out of range or inconsistent
         └── TooLarge        a declared size above the caller's limit
 
@@ -17,8 +17,10 @@ Encoders raise :class:`BadParameter` for values that do not fit the declared bit
 
 from __future__ import annotations
 
+from ..errors import IntegrityError, SharecastError
 
-class WireFormatError(ValueError):
+
+class WireFormatError(SharecastError, ValueError):
     """Base class of every wire-format error."""
 
 
@@ -44,7 +46,7 @@ class Truncated(WireFormatError):
         self.found = found
 
 
-class ChecksumMismatch(WireFormatError):
+class ChecksumMismatch(WireFormatError, IntegrityError):
     """The header CRC32 or the BLAKE2b-128 digest over header + payload does not match."""
 
 
