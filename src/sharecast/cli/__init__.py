@@ -1,33 +1,44 @@
-"""The ``sharecast`` command line: one sub-command per module in this package.
+"""The ``sharecast`` command line: one sub-command per entry of the command modules.
 
-Every command validates its arguments and exits with status 2 and a one-line
-message (no traceback) on bad input; ``--debug`` shows the traceback.
+Exit status: 0 on success; 2 and a one-line message (no traceback) for a user error — any
+:class:`sharecast.SharecastError` (bad input, options, parameters, a refused request) or an
+``OSError`` (missing file, permissions, network); 3 for an integrity failure — an
+:class:`sharecast.IntegrityError` (bytes that fail their checksum) or an image whose
+tampering was detected and not corrected (``recover``, ``view``); argparse's usage errors
+exit 2 as well. Any other exception is a bug in sharecast and propagates with its
+traceback. ``--debug`` shows the traceback of the one-line errors too.
+
+Start-up stays light: building the parser imports only the command modules (standard
+library and :mod:`sharecast.errors`), and only the chosen command adds its arguments and,
+when it runs, imports its layers; ``sharecast --help`` and ``sharecast info`` load neither
+numba, zarr, FastAPI, uvicorn, httpx nor matplotlib.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Collection, Sequence
 
-from . import _volume_cmds
+from ..errors import SharecastError
+from . import _demo, _evaluate, _net_cmds, _share_cmds, _volume_cmds
+from ._common import Command, UsageError
 
-_MODULES = [_volume_cmds]
+__all__ = ["COMMANDS", "UsageError", "build_parser", "main"]
+
+#: Every sub-command, in the order ``sharecast --help`` lists them.
+COMMANDS: tuple[Command, ...] = (
+    *_volume_cmds.COMMANDS,
+    *_share_cmds.COMMANDS,
+    *_net_cmds.COMMANDS,
+    *_demo.COMMANDS,
+    *_evaluate.COMMANDS,
+)
 
 
-def _optional_modules() -> list:
-    """Command modules of the later layers (schemes, network, evaluation)."""
-    mods = []
-    for name in ("_share_cmds", "_net_cmds", "_demo", "_evaluate"):
-        try:
-            mods.append(__import__(f"{__name__}.{name}", fromlist=[name]))
-        except ModuleNotFoundError as exc:  # a layer that is not installed in this build
-            if exc.name != f"{__name__}.{name}":
-                raise
-    return mods
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every sub-command registered."""
+def build_parser(commands: Collection[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser; ``commands`` names the sub-commands whose arguments are added
+    (default all; the others are listed with their help only)."""
     p = argparse.ArgumentParser(
         prog="sharecast",
         description="Secure cloud volume rendering by Shamir secret sharing of "
@@ -35,14 +46,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    for mod in _MODULES + _optional_modules():
-        mod.register(sub)
+    for cmd in COMMANDS:
+        sp = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
+        if commands is None or cmd.name in commands:
+            cmd.configure(sp)
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``sharecast`` console script."""
-    parser = build_parser()
+def _chosen(argv: Sequence[str]) -> str | None:
+    """The sub-command in ``argv`` (the global options before it take no values)."""
+    names = {c.name for c in COMMANDS}
+    return next((a for a in argv if a in names), None)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``sharecast`` console script; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    chosen = _chosen(argv)
+    parser = build_parser([chosen] if chosen else [])
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
@@ -52,11 +73,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, OSError, KeyError, RuntimeError) as exc:
+    except (SharecastError, OSError) as exc:
         if args.debug:
             raise
         print(f"sharecast {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return exc.exit_code if isinstance(exc, SharecastError) else 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,17 +17,12 @@ import statistics
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+from ._common import Command
 
-from ..classify import classify
-from ..eval.metrics import compare_images
-from ..eval.overhead import CONVENTIONAL_BITS, PAPER_OVERHEAD, formula_bits, overhead
-from ..net import Client, Tokens, publish, start_datacenters
-from ..render import Geometry, PreparedOpacity, orbit, over_background, render, save_png
-from ..schemes import NAMES, default_params
-from ..schemes.preview import share_preview
-from ..volume import load_volume, shepp_logan_phantom
+if TYPE_CHECKING:
+    import numpy as np
 
 SCHEMES = ("mpvr", "msss", "rss")
 FRAMES = 3
@@ -35,8 +30,7 @@ FRAMES = 3
 VIEWS = ((30.0, 15.0), (120.0, 30.0), (250.0, -20.0))
 
 
-def register(sub) -> None:
-    p = sub.add_parser("demo", help="the whole chain: 5 datacenters, 3 schemes, faults")
+def _configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--volume", default=None, help="a volume file instead of the phantom")
     p.add_argument("--phantom-size", type=int, default=128, help="phantom size (default 128)")
     p.add_argument(
@@ -50,6 +44,9 @@ def register(sub) -> None:
     p.add_argument("--up", default="+z", choices=["+x", "-x", "+y", "-y", "+z", "-z"])
     p.add_argument("--out", default="demo-output", help="output folder (default demo-output)")
     p.set_defaults(func=cmd_demo)
+
+
+COMMANDS = (Command("demo", "the whole chain: 5 datacenters, 3 schemes, faults", _configure),)
 
 
 def _figure(path: Path, title: str, panels: list[tuple[str, np.ndarray]]) -> Path:
@@ -70,9 +67,11 @@ def _figure(path: Path, title: str, panels: list[tuple[str, np.ndarray]]) -> Pat
     return path
 
 
-def _table(rows: list[dict]) -> None:
+def _table(rows: list[dict[str, Any]]) -> None:
     from rich.console import Console
     from rich.table import Table
+
+    from ..eval.overhead import CONVENTIONAL_BITS
 
     t = Table(title="sharecast through 5 loopback datacenters")
     cols = [
@@ -104,6 +103,17 @@ def _table(rows: list[dict]) -> None:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..classify import classify
+    from ..eval.metrics import compare_images
+    from ..eval.overhead import PAPER_OVERHEAD, formula_bits, overhead
+    from ..net import Client, Tokens, publish, start_datacenters
+    from ..render import Geometry, PreparedOpacity, orbit, over_background, render, save_png
+    from ..schemes import NAMES, default_params
+    from ..schemes.preview import share_preview
+    from ..volume import load_volume, shepp_logan_phantom
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     vol = load_volume(args.volume) if args.volume else shepp_logan_phantom(args.phantom_size)

@@ -5,15 +5,21 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ._common import Command, UsageError, blame_options
+
+if TYPE_CHECKING:
+    from ..eval.config import EvalConfig
+
+_HELP = "reproduce the paper's evaluation: REPORT.md with figures"
 
 
-def register(sub) -> None:
-    p = sub.add_parser(
-        "evaluate",
-        help="reproduce the paper's evaluation: REPORT.md with figures",
-        description="Measure the three schemes on the four data sets (paper section 7) and "
+def _configure(p: argparse.ArgumentParser) -> None:
+    p.description = (
+        "Measure the three schemes on the four data sets (paper section 7) and "
         "write OUT/REPORT.md, its PNG figures and results.json. Data sets come from --data "
-        "(default ../shared/data); the phantom stands in for any that is absent.",
+        "(default ../shared/data); the phantom stands in for any that is absent."
     )
     p.add_argument("--out", default="report", help="output folder (default report)")
     p.add_argument(
@@ -66,11 +72,14 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_evaluate)
 
 
-def config_from_args(args: argparse.Namespace):
+COMMANDS = (Command("evaluate", _HELP, _configure),)
+
+
+def config_from_args(args: argparse.Namespace) -> EvalConfig:
     from ..eval.config import EvalConfig
 
     cfg = EvalConfig.tiny() if args.tiny else EvalConfig.full()
-    kw: dict = {}
+    kw: dict[str, Any] = {}
     if args.data is not None:
         kw["data_dir"] = Path(args.data)
     if args.datasets is not None:
@@ -86,14 +95,15 @@ def config_from_args(args: argparse.Namespace):
         v = getattr(args, opt)
         if v is not None:
             if v < 1:
-                raise ValueError(f"--{opt.replace('_', '-')} must be >= 1, got {v}")
+                raise UsageError(f"--{opt.replace('_', '-')} must be >= 1, got {v}")
             kw[key] = v
     for key in ("size", "sweep_size"):
         if key in kw and not 16 <= kw[key] <= 4096:
-            raise ValueError(f"--{key.replace('_', '-')} must be in 16..4096, got {kw[key]}")
+            raise UsageError(f"--{key.replace('_', '-')} must be in 16..4096, got {kw[key]}")
     if args.no_vtk:
         kw["vtk"] = False
-    return cfg.with_(**kw)
+    with blame_options("evaluate options"):
+        return cfg.with_(**kw)
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:

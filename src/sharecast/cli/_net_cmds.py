@@ -11,15 +11,21 @@ import os
 import sys
 from pathlib import Path
 
-from ..schemes import SCHEMES
-from ._common import add_view_args, add_volume_args, camera_from_args, load_from_args
+from ._common import (
+    Command,
+    UsageError,
+    add_view_args,
+    add_volume_args,
+    camera_from_args,
+    check_background,
+    load_from_args,
+)
 from ._volume_cmds import add_classify_args
 
 MiB = 1 << 20
 
 
-def register(sub) -> None:
-    p = sub.add_parser("datacenter", help="run a datacenter service (FastAPI on uvicorn)")
+def _configure_datacenter(p: argparse.ArgumentParser) -> None:
     p.add_argument("--store", required=True, type=Path, help="folder of the share store")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default loopback)")
     p.add_argument("--port", type=int, default=8700, help="port (default 8700; 0 = any free)")
@@ -63,9 +69,10 @@ def register(sub) -> None:
     p.add_argument("--access-log", action="store_true", help="log every request")
     p.set_defaults(func=cmd_datacenter)
 
-    p = sub.add_parser(
-        "publish", help="pre-classify, share and upload a volume; write a client manifest"
-    )
+
+def _configure_publish(p: argparse.ArgumentParser) -> None:
+    from ..schemes import SCHEMES
+
     add_volume_args(p)
     add_classify_args(p)
     p.add_argument("--scheme", choices=list(SCHEMES), default="mpvr")
@@ -104,7 +111,8 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_publish)
 
-    p = sub.add_parser("view", help="render a view through the datacenters and recover it")
+
+def _configure_view(p: argparse.ArgumentParser) -> None:
     p.add_argument("--manifest", required=True, type=Path)
     p.add_argument(
         "--mode",
@@ -119,11 +127,24 @@ def register(sub) -> None:
     add_view_args(p)
     p.set_defaults(func=cmd_view)
 
-    p = sub.add_parser("volumes", help="list (or delete) the volumes on datacenters (owner)")
+
+def _configure_volumes(p: argparse.ArgumentParser) -> None:
     p.add_argument("--datacenter", action="append", required=True, metavar="URL")
     p.add_argument("--delete", metavar="VOLUME_ID", default=None, help="delete this volume")
     _token_args(p, owner=True, client=False)
     p.set_defaults(func=cmd_volumes)
+
+
+COMMANDS = (
+    Command("datacenter", "run a datacenter service (FastAPI on uvicorn)", _configure_datacenter),
+    Command(
+        "publish",
+        "pre-classify, share and upload a volume; write a client manifest",
+        _configure_publish,
+    ),
+    Command("view", "render a view through the datacenters and recover it", _configure_view),
+    Command("volumes", "list (or delete) the volumes on datacenters (owner)", _configure_volumes),
+)
 
 
 def _token_args(p: argparse.ArgumentParser, *, owner: bool, client: bool) -> None:
@@ -141,12 +162,12 @@ def _token_args(p: argparse.ArgumentParser, *, owner: bool, client: bool) -> Non
         )
 
 
-def _owner_token(args) -> str:
+def _owner_token(args: argparse.Namespace) -> str:
     from ..net.auth import OWNER_ENV
 
     tok = args.owner_token or os.environ.get(OWNER_ENV)
     if not tok:
-        raise ValueError(f"give --owner-token or set {OWNER_ENV}")
+        raise UsageError(f"give --owner-token or set {OWNER_ENV}")
     return tok
 
 
@@ -178,16 +199,16 @@ def cmd_datacenter(args: argparse.Namespace) -> int:
     return serve(cfg)
 
 
-def _int_params(items: list[str]) -> dict:
-    out = {}
+def _int_params(items: list[str]) -> dict[str, int]:
+    out: dict[str, int] = {}
     for item in items:
         key, sep, val = item.partition("=")
         if not sep or not key.isidentifier():
-            raise ValueError(f"--param takes KEY=INT, got {item!r}")
+            raise UsageError(f"--param takes KEY=INT, got {item!r}")
         try:
             out[key] = int(val)
         except ValueError:
-            raise ValueError(f"--param {key}: {val!r} is not an integer") from None
+            raise UsageError(f"--param {key}: {val!r} is not an integer") from None
     return out
 
 
@@ -202,7 +223,7 @@ def cmd_publish(args: argparse.Namespace) -> int:
     if args.include_client_token:
         client = args.client_token or os.environ.get(CLIENT_ENV)
         if not client:
-            raise ValueError(f"--include-client-token needs --client-token or {CLIENT_ENV}")
+            raise UsageError(f"--include-client-token needs --client-token or {CLIENT_ENV}")
     rgba = classify_from_args(args, vol, quiet=args.quiet)
     res = publish(
         rgba,
@@ -232,6 +253,7 @@ def cmd_publish(args: argparse.Namespace) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     from ..net.client import Client
 
+    check_background(args.background)
     with Client(args.manifest, token=args.client_token, timeout=args.timeout) as c:
         cam = camera_from_args(args, c.manifest.geometry)
         res = c.view(cam, mode=args.mode, step=args.step)
@@ -270,13 +292,21 @@ def cmd_volumes(args: argparse.Namespace) -> int:
             print(f"{url}: unreachable ({exc})")
             status = 1
             continue
+        try:
+            body = r.json()
+        except ValueError:  # not JSON: not a sharecast datacenter (a proxy's error page?)
+            body = None
         if r.status_code != 200:
-            print(f"{url}: HTTP {r.status_code}: {r.json().get('detail', r.text)}")
+            detail = body.get("detail", r.text) if isinstance(body, dict) else r.text[:200]
+            print(f"{url}: HTTP {r.status_code}: {detail}")
             status = 1
         elif args.delete:
             print(f"{url}: deleted {args.delete}")
+        elif not (isinstance(body, dict) and isinstance(body.get("volumes"), list)):
+            print(f"{url}: not a sharecast datacenter answer: {r.text[:200]!r}")
+            status = 1
         else:
-            vols = r.json()["volumes"]
+            vols = body["volumes"]
             print(f"{url}: {len(vols)} volume(s)")
             for v in vols:
                 print(

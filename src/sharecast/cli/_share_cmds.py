@@ -9,27 +9,30 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
+import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..render import Geometry
-from ..schemes import NAMES, SCHEMES, default_params, recover, render_share, share_volume
-from ..schemes import files as share_files
 from ._common import (
+    Command,
     Timer,
     add_view_args,
     add_volume_args,
+    blame_options,
     camera_from_args,
+    check_background,
     load_from_args,
     progress_bar,
 )
 from ._volume_cmds import add_classify_args, classify_from_args
 
+if TYPE_CHECKING:
+    from ..schemes import SchemeParams
+
 SHARE_FILE = "share.bin"
 
 
-def register(sub) -> None:
-    p = sub.add_parser("share", help="owner: pre-classify a volume and split it into n shares")
+def _configure_share(p: argparse.ArgumentParser) -> None:
     add_volume_args(p)
     add_classify_args(p)
     add_scheme_args(p)
@@ -37,7 +40,8 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", required=True, help="folder for the share folders")
     p.set_defaults(func=cmd_share)
 
-    p = sub.add_parser("render-share", help="datacenter: render one share volume")
+
+def _configure_render_share(p: argparse.ArgumentParser) -> None:
     p.add_argument("share", help="a share folder (DIR/share_<p>) or its share.bin")
     add_view_args(p)
     p.add_argument("--no-opacity", action="store_true", help="leave the opacity out")
@@ -45,7 +49,8 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", required=True, help="share image file to write")
     p.set_defaults(func=cmd_render_share)
 
-    p = sub.add_parser("recover", help="client: recover the image from >= k share images")
+
+def _configure_recover(p: argparse.ArgumentParser) -> None:
     p.add_argument("images", nargs="+", help="share image files")
     p.add_argument("--no-verify", action="store_true", help="use k shares, check nothing")
     p.add_argument("--background", default="black", help="background colour (default black)")
@@ -53,8 +58,17 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_recover)
 
 
+COMMANDS = (
+    Command("share", "owner: pre-classify a volume and split it into n shares", _configure_share),
+    Command("render-share", "datacenter: render one share volume", _configure_render_share),
+    Command("recover", "client: recover the image from >= k share images", _configure_recover),
+)
+
+
 def add_scheme_args(p: argparse.ArgumentParser) -> None:
     """--scheme, -k, -n and the scheme's own parameters."""
+    from ..schemes import SCHEMES
+
     g = p.add_argument_group("scheme")
     g.add_argument(
         "--scheme",
@@ -76,17 +90,23 @@ def add_scheme_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def params_from_args(args: argparse.Namespace):
+def params_from_args(args: argparse.Namespace) -> SchemeParams:
     """Validated scheme parameters from the options."""
+    from ..schemes import default_params
+
     kw = {
         key: getattr(args, key)
         for key in ("d", "f", "g", "precision")
         if getattr(args, key) is not None
     }
-    return default_params(args.scheme, args.k, args.n, **kw)
+    with blame_options("scheme options (--scheme, -k, -n, -d, -f, -g, --precision)"):
+        return default_params(args.scheme, args.k, args.n, **kw)
 
 
 def cmd_share(args: argparse.Namespace) -> int:
+    from ..schemes import NAMES, share_volume
+    from ..schemes import files as share_files
+
     params = params_from_args(args)
     vol = load_from_args(args)
     rgba = classify_from_args(args, vol)
@@ -118,6 +138,10 @@ def _share_path(arg: str) -> Path:
 
 
 def cmd_render_share(args: argparse.Namespace) -> int:
+    from ..render import Geometry
+    from ..schemes import NAMES, render_share
+    from ..schemes import files as share_files
+
     sv = share_files.read_volume(_share_path(args.share))
     cam = camera_from_args(args, Geometry(sv.shape, sv.spacing, sv.origin))
     with Timer() as t:
@@ -137,7 +161,10 @@ def cmd_render_share(args: argparse.Namespace) -> int:
 
 def cmd_recover(args: argparse.Namespace) -> int:
     from ..render import save_png
+    from ..schemes import files as share_files
+    from ..schemes import recover
 
+    check_background(args.background)
     images = [share_files.read_image(p) for p in args.images]
     with Timer() as t:
         res = recover(images, verify=not args.no_verify)
@@ -146,10 +173,10 @@ def cmd_recover(args: argparse.Namespace) -> int:
     print(res.summary())
     for x, c in res.wrong.items():
         print(f"  share {x}: {c} wrong value(s)")
-    return 1 if res.tampered and not res.verified else 0
-
-
-def share_index(path: str) -> int | None:
-    """The p of a ``share_<p>`` path, if any (for messages)."""
-    m = re.search(r"share_(\d+)", path)
-    return int(m.group(1)) if m else None
+    if res.tampered and not res.verified:
+        print(
+            "warning: tampering detected and not corrected; the image is NOT verified",
+            file=sys.stderr,
+        )
+        return 3
+    return 0
