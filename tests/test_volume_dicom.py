@@ -220,3 +220,24 @@ def test_multiframe_file_with_functional_groups(tmp_path):
         assert np.array_equal(vol.data[k], 2 * _pixels(k).astype(np.int64) + 10)
     assert vol.spacing == pytest.approx((0.7, 0.9, 1.5))
     assert vol.origin == (0.0, 0.0, -3.0)
+
+
+def test_cli_series_uid_and_allow_nonuniform(tmp_path, capsys):
+    """The flags the DICOM messages name exist on the command line and reach the reader."""
+    from sharecast.cli import main
+
+    d = tmp_path / "mixed"
+    a = _write_series(d, [(0.0, 0.0, float(k)) for k in range(3)])
+    for f in list(d.iterdir()):
+        f.rename(d / ("a_" + f.name))
+    _write_series(d, [(0.0, 0.0, float(k)) for k in range(2)])
+    assert main(["info", str(d)]) == 2
+    assert "--series-uid UID" in capsys.readouterr().err
+    assert main(["info", str(d), "--series-uid", a]) == 0
+    assert f"{COLS} x {ROWS} x 3" in capsys.readouterr().out
+
+    _write_series(tmp_path / "gap", [(0.0, 0.0, z) for z in (0.0, 1.0, 2.0, 4.0, 5.0)])
+    assert main(["info", str(tmp_path / "gap")]) == 2
+    assert "--allow-nonuniform" in capsys.readouterr().err
+    assert main(["info", str(tmp_path / "gap"), "--allow-nonuniform"]) == 0
+    assert f"{COLS} x {ROWS} x 5" in capsys.readouterr().out

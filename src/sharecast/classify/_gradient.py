@@ -75,7 +75,7 @@ def _as_data_spacing(
         raise ClassifyError(
             f"spacing must be three positive finite numbers (dx, dy, dz): {spacing}"
         )
-    return data, sp  # type: ignore[return-value]
+    return data, sp
 
 
 def gradient_block(
@@ -128,7 +128,8 @@ def gradient_magnitude(grad: np.ndarray) -> np.ndarray:
     if g.shape[-1:] != (3,):
         raise ClassifyError(f"gradient must have its 3 components last, got shape {g.shape}")
     g = g.astype(np.float32, copy=False)
-    return np.sqrt(np.einsum("...i,...i->...", g, g))
+    mag: np.ndarray = np.sqrt(np.einsum("...i,...i->...", g, g))
+    return mag
 
 
 def normals(grad: np.ndarray, *, eps: float | None = None) -> np.ndarray:
@@ -150,4 +151,5 @@ def normals(grad: np.ndarray, *, eps: float | None = None) -> np.ndarray:
     surface = mag > eps
     inv = np.zeros_like(mag)
     np.divide(np.float32(-1.0), mag, out=inv, where=surface)
-    return g * inv[..., None]
+    n: np.ndarray = g * inv[..., None]
+    return n

@@ -53,7 +53,7 @@ class Phong:
             object.__setattr__(self, name, float(v))
 
 
-def unit_light(light: Sequence[float]) -> np.ndarray:
+def unit_light(light: Sequence[float] | np.ndarray) -> np.ndarray:
     """The light direction ``(x, y, z)`` (towards the light, volume frame), normalised."""
     try:
         v = np.asarray(light, dtype=np.float64).reshape(3)
@@ -77,7 +77,7 @@ def shade(
     base: np.ndarray,
     grad: np.ndarray,
     mag: np.ndarray,
-    light: Sequence[float],
+    light: Sequence[float] | np.ndarray,
     phong: Phong | None = None,
     eps: float = 0.0,
 ) -> np.ndarray:

@@ -29,8 +29,9 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -79,10 +80,14 @@ def _points(
     return tuple(tuple(float(v) for v in row) for row in arr)
 
 
+#: Control points: tuples of the same width, sorted by their first number.
+Points = tuple[tuple[float, ...], ...]
+
+
 def _interp(x: np.ndarray, pts: tuple[tuple[float, ...], ...], col: int) -> np.ndarray:
     xp = np.fromiter((p[0] for p in pts), dtype=np.float64, count=len(pts))
     fp = np.fromiter((p[col] for p in pts), dtype=np.float64, count=len(pts))
-    return np.interp(x, xp, fp)
+    return np.asarray(np.interp(x, xp, fp), dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -148,7 +153,8 @@ class TransferFunction:
         if self.gradient_weight is None:
             return np.broadcast_to(g, np.broadcast_shapes(v.shape, g.shape)).copy()
         w = _interp(v, self.gradient_weight, 1)
-        return 1.0 - w + w * g
+        out: np.ndarray = 1.0 - w + w * g
+        return out
 
     def alpha(
         self, values: np.ndarray | float, grad_mag: np.ndarray | float | None = None
@@ -165,7 +171,8 @@ class TransferFunction:
                 f"transfer function {self.name!r} modulates opacity by gradient magnitude: "
                 "pass grad_mag"
             )
-        return np.clip(a * self.gradient_factor(values, grad_mag), 0.0, 1.0)
+        out: np.ndarray = np.clip(a * self.gradient_factor(values, grad_mag), 0.0, 1.0)
+        return out
 
     # ---- transformations --------------------------------------------------------------
     def remapped(self, scale: float, offset: float, *, units: str = "data") -> TransferFunction:
@@ -176,7 +183,7 @@ class TransferFunction:
         if not (math.isfinite(scale) and scale > 0 and math.isfinite(offset)):
             raise TransferFunctionError(f"need finite scale > 0 and offset, got {scale}, {offset}")
 
-        def mv(pts):
+        def mv(pts: Points | None) -> Any:  # same widths as pts
             return None if pts is None else tuple((scale * p[0] + offset, *p[1:]) for p in pts)
 
         go = self.gradient_opacity
@@ -218,7 +225,9 @@ class TransferFunction:
             raise TransferFunctionError(f"ramp must be > 0, got {ramp}")
         a, b = lo - ramp, hi + ramp
 
-        def paint(pts, inside: tuple[float, ...], col_values) -> tuple:
+        def paint(
+            pts: Points, inside: tuple[float, ...], col_values: Callable[[np.ndarray], np.ndarray]
+        ) -> Any:  # points of the same width as pts
             xs = np.array([a, b])
             edge = [tuple(float(c) for c in col_values(xs)[i]) for i in range(2)]
             inner = [(lo, *inside)] + ([(hi, *inside)] if hi > lo else [])
@@ -248,7 +257,7 @@ class TransferFunction:
         )
 
     # ---- JSON -------------------------------------------------------------------------
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """Plain-data form (the JSON schema of :meth:`to_json`)."""
         return {
             "format": _FORMAT,
@@ -268,7 +277,7 @@ class TransferFunction:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> TransferFunction:
+    def from_dict(cls, d: dict[str, Any]) -> TransferFunction:
         """Build from :meth:`to_dict`'s form; ``"rgb_scale": 255`` means colours in 0..255."""
         if not isinstance(d, dict):
             raise TransferFunctionError(f"transfer function JSON must be an object, got {type(d)}")
@@ -329,13 +338,13 @@ class TransferFunction:
             raise TransferFunctionError(f"transfer function is not valid JSON: {exc}") from None
         return cls.from_dict(d)
 
-    def save(self, path: str | os.PathLike) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write :meth:`to_json` to ``path``."""
         with open(path, "w", encoding="utf-8") as fh:
             fh.write(self.to_json())
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> TransferFunction:
+    def load(cls, path: str | os.PathLike[str]) -> TransferFunction:
         """Read a JSON file written by :meth:`save` (or by hand)."""
         with open(path, encoding="utf-8") as fh:
             return cls.from_json(fh.read())
@@ -346,7 +355,7 @@ class TransferFunction:
         scalar_opacity: str,
         color_transfer: str,
         gradient_opacity: str | None = None,
-        **kw,
+        **kw: Any,
     ) -> TransferFunction:
         """Build from 3D Slicer's ``presets.xml`` / ``.vp`` strings (``"n x1 y1 x2 y2 …"``).
 
@@ -355,7 +364,7 @@ class TransferFunction:
         ``"4 0 1 255 1"``) is dropped (no modulation).
         """
 
-        def parse(s: str, width: int, what: str) -> list[list[float]]:
+        def parse(s: str, width: int, what: str) -> Any:  # points; the constructor checks them
             try:
                 nums = [float(t) for t in s.split()]
             except ValueError:

@@ -7,6 +7,7 @@ spacing and origin in x, y, z order.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -32,7 +33,7 @@ class RGBAVolume:
     spacing: tuple[float, float, float] = (1.0, 1.0, 1.0)
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     source: str = ""
-    meta: dict = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.rgb.dtype != np.uint8 or self.rgb.ndim != 4 or self.rgb.shape[-1] != 3:
@@ -50,7 +51,7 @@ class RGBAVolume:
     @property
     def shape(self) -> tuple[int, int, int]:
         """Grid shape ``(nz, ny, nx)``."""
-        return tuple(self.alpha.shape)  # type: ignore[return-value]
+        return tuple(self.alpha.shape)
 
     @property
     def dims(self) -> tuple[int, int, int]:

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from .errors import HeaderError, UnknownDtypeError
+from .errors import HeaderError, UnknownDtypeError, VolumeError
 
 PathLike = str | os.PathLike[str]
 
@@ -160,6 +160,14 @@ def apply_rescale(arr: np.ndarray, slope: float, intercept: float) -> np.ndarray
                 return out.astype(t)
     out_t = np.float64 if arr.dtype == np.float64 else np.float32
     return (arr.astype(np.float64) * slope + intercept).astype(out_t)
+
+
+def xyz(values: Iterable[Any]) -> tuple[float, float, float]:
+    """Three numbers (x, y, z) as a float triple (:class:`VolumeError` unless three)."""
+    t = tuple(float(v) for v in values)
+    if len(t) != 3:
+        raise VolumeError(f"expected three numbers (x, y, z), got {len(t)}: {t}")
+    return t[0], t[1], t[2]
 
 
 def vec3(

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ._common import PathLike, apply_rescale, read_head, to_native
+from ._common import PathLike, apply_rescale, read_head, to_native, xyz
 from ._types import Volume
 from .errors import DicomSeriesError, UnsupportedFormatError
 
@@ -43,7 +43,7 @@ class _Slice:
     instance: int | None
 
     def pixels(self) -> np.ndarray:
-        arr = self.ds.pixel_array
+        arr: np.ndarray = self.ds.pixel_array
         return arr if self.frame is None else arr[self.frame]
 
 
@@ -194,15 +194,18 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
     else:
         r, c, n = np.eye(3)
     meta: dict[str, Any] = {}
-    if all(s.ipp is not None for s in slices):
-        pos = np.array([float(np.dot(s.ipp, n)) for s in slices])
+    ipps = [s.ipp for s in slices]
+    instances = [s.instance for s in slices]
+    if all(v is not None for v in ipps):
+        pos = np.array([float(np.dot(v, n)) for v in ipps if v is not None])
         order = np.argsort(pos, kind="stable")
         meta["ordered_by"] = "ImagePositionPatient"
         key = pos[order]
-    elif all(s.instance is not None for s in slices):
-        order = np.argsort([s.instance for s in slices], kind="stable")
+    elif all(v is not None for v in instances):
+        inst = np.array(instances, dtype=float)
+        order = np.argsort(inst, kind="stable")
         meta["ordered_by"] = "InstanceNumber"
-        key = np.array([slices[i].instance for i in order], dtype=float)
+        key = inst[order]
     else:
         raise DicomSeriesError(
             where,
@@ -267,7 +270,7 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
     first_ipp = ordered[0].ipp
     if first_ipp is None:  # legacy multi-frame: one top-level position, that of frame 1
         first_ipp = _floats(ordered[0].ds.get("ImagePositionPatient"), 3)
-    origin = tuple(float(v) for v in first_ipp) if first_ipp is not None else (0.0, 0.0, 0.0)
+    origin = xyz(first_ipp) if first_ipp is not None else (0.0, 0.0, 0.0)
     meta.update(
         {
             "format": "dicom",
@@ -288,7 +291,7 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
     return Volume(
         data=to_native(np.ascontiguousarray(data)),
         spacing=(float(dx), float(dy), dz),
-        origin=origin,  # type: ignore[arg-type]
+        origin=origin,
         source=f"DICOM {modality} series {where.name} ({len(ordered)} slices)",
         meta=meta,
     )

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ._common import PathLike, apply_rescale, read_head, to_native
+from ._common import PathLike, apply_rescale, read_head, to_native, xyz
 from ._types import Volume
 from .errors import HeaderError, TruncatedFileError, UnsupportedFormatError
 
@@ -68,9 +68,10 @@ def read_nifti(path: PathLike) -> Volume:
             expected="shape (nx, ny, nz) or (nx, ny, nz, 1)",
             found=f"shape {shape}",
         )
-    hdr = img.header
+    hdr: Any = img.header  # nibabel's header and array proxy are only partly typed
+    dataobj: Any = img.dataobj
     try:
-        raw = np.asanyarray(img.dataobj.get_unscaled())
+        raw = np.asanyarray(dataobj.get_unscaled())
     except (OSError, EOFError, ValueError) as exc:
         expect = int(np.prod(shape)) * hdr.get_data_dtype().itemsize
         raise TruncatedFileError(
@@ -80,8 +81,8 @@ def read_nifti(path: PathLike) -> Volume:
             found="fewer",
         ) from None
     raw = raw.reshape(shape[:3])
-    slope = float(getattr(img.dataobj, "slope", 1.0))
-    inter = float(getattr(img.dataobj, "inter", 0.0))
+    slope = float(getattr(dataobj, "slope", 1.0))
+    inter = float(getattr(dataobj, "inter", 0.0))
     if not np.isfinite(slope) or slope == 0.0:
         slope, inter = 1.0, 0.0  # NIfTI-1: scl_slope == 0 means "no scaling"
     values = apply_rescale(raw, slope, inter)
@@ -94,7 +95,7 @@ def read_nifti(path: PathLike) -> Volume:
     cols = affine[:3, :3]
     norms = np.linalg.norm(cols, axis=0)
     direction = (cols / np.where(norms > 0, norms, 1.0)).tolist()
-    origin = tuple(float(v) * scale for v in affine[:3, 3])
+    origin = xyz(float(v) * scale for v in affine[:3, 3])
     meta: dict[str, Any] = {
         "format": "nifti",
         "stored_dtype": hdr.get_data_dtype().str,
@@ -110,8 +111,8 @@ def read_nifti(path: PathLike) -> Volume:
     try:
         return Volume(
             data=data,
-            spacing=tuple(zooms),
-            origin=origin,  # type: ignore[arg-type]
+            spacing=xyz(zooms),
+            origin=origin,
             source=f"NIfTI {p.name}",
             meta=meta,
         )

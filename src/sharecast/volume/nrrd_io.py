@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ._common import PathLike, to_native
+from ._common import PathLike, to_native, xyz
 from ._types import Volume
 from .errors import (
     HeaderError,
@@ -136,13 +136,13 @@ def read_nrrd(path: PathLike) -> Volume:
             raise HeaderError(
                 p, "zero-length space direction", expected="non-zero vectors", found=vecs.tolist()
             )
-        spacing = tuple(float(n) for n in norms)
+        spacing = xyz(norms)
         meta["direction"] = (vecs / norms[:, None]).T.tolist()
         meta["spacing_from"] = "space directions"
     elif "spacings" in header:
         sp = [float(s) for s in np.asarray(header["spacings"], dtype=float)[spatial_idx]]
         if all(math.isfinite(s) and s > 0 for s in sp):
-            spacing, meta["spacing_from"] = tuple(sp), "spacings"
+            spacing, meta["spacing_from"] = xyz(sp), "spacings"
         else:
             spacing, meta["spacing_from"] = (1.0, 1.0, 1.0), "default, ASSUMED 1 1 1"
     else:
@@ -153,14 +153,14 @@ def read_nrrd(path: PathLike) -> Volume:
             raise HeaderError(
                 p, "invalid space origin", expected="3 finite numbers", found=org.tolist()
             )
-        origin = tuple(float(o) for o in org)
+        origin = xyz(org)
     else:
         origin = (0.0, 0.0, 0.0)
     try:
         return Volume(
             data=to_native(data),
             spacing=spacing,
-            origin=origin,  # type: ignore[arg-type]
+            origin=origin,
             source=f"NRRD {p.name}",
             meta=meta,
         )

@@ -56,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from ._common import xyz
 from ._types import Volume
 from .errors import VolumeError
 
@@ -88,18 +89,22 @@ KAK_SLANEY_HU: tuple[
 SCALP_HU = 40.0
 
 
+#: The ``(z, y, x)`` slices of a box of the grid.
+Box = tuple[slice, slice, slice]
+
+
 def _ellipsoid_q(
-    u: tuple[np.ndarray, np.ndarray, np.ndarray],
+    u: tuple[np.ndarray, ...],
     centre: tuple[float, ...],
     axes: tuple[float, ...],
     beta_deg: float,
     margin: float = 0.0,
     with_grad: bool = False,
-):
+) -> tuple[Box, np.ndarray, np.ndarray | None]:
     """Quadratic form ``q`` (<= 1 inside) on the bounding box of one ellipsoid.
 
-    Returns the ``(z, y, x)`` slices of the box (grown by ``margin``) and ``q`` on it,
-    and with ``with_grad`` also ``|∇q|``.
+    Returns the ``(z, y, x)`` slices of the box (grown by ``margin``), ``q`` on it, and
+    ``|∇q|`` with ``with_grad`` (else None).
     """
     ux, uy, uz = u
     a, b, c = axes
@@ -118,7 +123,7 @@ def _ellipsoid_q(
     q_xy = (xr / a) ** 2 + (yr / b) ** 2
     q = q_xy[None, :, :] + ((dz / c) ** 2)[:, None, None]
     if not with_grad:
-        return (sl[0], sl[1], sl[2]), q
+        return (sl[0], sl[1], sl[2]), q, None
     g_xy = (xr / a**2) ** 2 + (yr / b**2) ** 2
     grad = 2.0 * np.sqrt(g_xy[None, :, :] + ((dz / c**2) ** 2)[:, None, None])
     return (sl[0], sl[1], sl[2]), q, grad
@@ -144,9 +149,16 @@ def _gaussian_blur(a: np.ndarray, sigma: float) -> np.ndarray:
     return out
 
 
-def _coverage(u, centre, axes, beta, h: float):
-    """Box and partial-volume coverage f in [0, 1] of one ellipsoid (module docstring)."""
+def _coverage(
+    u: tuple[np.ndarray, ...],
+    centre: tuple[float, ...],
+    axes: tuple[float, ...],
+    beta: float,
+    h: float,
+) -> tuple[Box, np.ndarray, np.ndarray]:
+    """Box, partial-volume coverage f in [0, 1] and q of one ellipsoid (module docstring)."""
     box, q, grad = _ellipsoid_q(u, centre, axes, beta, margin=2.0 * h, with_grad=True)
+    assert grad is not None
     rq = np.sqrt(q)
     with np.errstate(divide="ignore", invalid="ignore"):
         dist = np.where(grad > 0, (rq - 1.0) * 2.0 * rq / grad, -np.inf)
@@ -161,11 +173,11 @@ def _paint(
     beta: float,
     value: float,
     h: float = 0.0,
-) -> tuple[tuple[slice, slice, slice], np.ndarray]:
+) -> tuple[Box, np.ndarray]:
     """Paint ``value`` into one ellipsoid: hard (h = 0) or blended by coverage (voxel
     size h); returns its box and inside-mask (q <= 1)."""
     if h <= 0.0:
-        box, q = _ellipsoid_q(u, centre, axes, beta)  # type: ignore[arg-type]
+        box, q, _ = _ellipsoid_q(u, centre, axes, beta)
         inside = q <= 1.0
         out[box][inside] = value
         return box, inside
@@ -223,8 +235,8 @@ def shepp_logan_phantom(
             brain_mask[box] = inside
 
     half_mm = field_of_view / 2.0
-    spacing = tuple(field_of_view / n for n in (nx, ny, nz))
-    origin = tuple(-half_mm + s / 2.0 for s in spacing)
+    spacing = xyz(field_of_view / n for n in (nx, ny, nz))
+    origin = xyz(-half_mm + s / 2.0 for s in spacing)
     tissues = {"air": AIR_HU, "scalp": SCALP_HU}
     tissues.update({name: hu for name, hu, *_ in KAK_SLANEY_HU})
     meta: dict[str, Any] = {
@@ -244,8 +256,8 @@ def shepp_logan_phantom(
             int(min(n - 1, max(0, math.floor((c + 1.0) * n / 2.0))))
             for c, n in zip(LESION_CENTER, (nx, ny, nz), strict=True)
         ]
-        centre = tuple(float(ui[i]) for ui, i in zip(u, idx, strict=True))
-        axes = tuple(max(a, 2.0 * 2.0 / n) for a, n in zip(LESION_AXES, (nx, ny, nz), strict=True))
+        centre = xyz(float(ui[i]) for ui, i in zip(u, idx, strict=True))
+        axes = xyz(max(a, 2.0 * 2.0 / n) for a, n in zip(LESION_AXES, (nx, ny, nz), strict=True))
         if antialias:
             core = tuple(a * LESION_CORE_FRACTION for a in axes)
             box, f_rim, q = _coverage(u, centre, axes, 0.0, h)
@@ -256,7 +268,7 @@ def shepp_logan_phantom(
             csub += f_core * (np.float32(LESION_CORE_HU) - csub)
             zone[box] = f_rim > 0
         else:
-            box, q = _ellipsoid_q(u, centre, axes, 0.0)  # type: ignore[arg-type]
+            box, q, _ = _ellipsoid_q(u, centre, axes, 0.0)
             in_brain = brain_mask[box]
             sub = out[box]
             sub[(q <= 1.0) & in_brain] = LESION_RIM_HU
@@ -292,7 +304,7 @@ def shepp_logan_phantom(
     return Volume(
         data=out,
         spacing=spacing,
-        origin=origin,  # type: ignore[arg-type]
+        origin=origin,
         source=f"procedural Shepp-Logan head phantom {nx}x{ny}x{nz}"
         f"{' with lesion' if lesion else ''}",
         meta=meta,

@@ -173,7 +173,7 @@ def read_vtk(path: PathLike) -> Volume:
                 expected=f"{nx}*{ny}*{nz} = {nx * ny * nz}",
                 found=fields["n"],
             )
-        name, tname, ncomp = scalars  # type: ignore[misc]
+        name, tname, ncomp = scalars
         if ncomp != 1:
             raise UnsupportedFormatError(
                 p, "multi-component SCALARS not supported", expected=1, found=ncomp
