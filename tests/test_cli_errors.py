@@ -204,3 +204,27 @@ def test_info_is_light(tmp_path):
         "from sharecast.cli import main\nassert main(['info', '--phantom-size', '16']) == 0"
     )
     assert _heavy(mods) == []
+
+
+def test_uncorrected_tampering_exits_3(tmp_path, capsys):
+    """``recover`` (like ``view``) exits 3 when tampering is detected and not corrected."""
+    import dataclasses
+
+    from sharecast.schemes import files as share_files
+
+    d = tmp_path / "s"
+    assert main(["share", "--phantom-size", "16", "--scheme", "rss", "-o", str(d)]) == 0
+    imgs = []
+    for p in range(1, 6):
+        out = tmp_path / f"img_{p}.bin"
+        assert main(["render-share", str(d / f"share_{p}"), "--size", "16", "-o", str(out)]) == 0
+        imgs.append(str(out))
+    im = share_files.read_image(imgs[1])
+    values = im.values.copy()
+    values[values > 0] += 1  # an adversary's datacenter, with a valid checksum
+    share_files.write_image(imgs[1], dataclasses.replace(im, values=values))
+    capsys.readouterr()
+    png = str(tmp_path / "rec.png")
+    assert main(["recover", *imgs, "-o", png]) == 3
+    captured = capsys.readouterr()
+    assert "NOT verified" in captured.err and "Traceback" not in captured.err
