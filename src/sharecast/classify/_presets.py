@@ -229,7 +229,9 @@ def get_preset(
         mapped = replace(mapped, description=f"{tf.description}; mapped: {m.mode} ({m.reason})")
     if tf.name != "colour-coded":
         if lesion_range is not None:
-            raise TransferFunctionError(f"lesion_range applies to 'colour-coded', not {name!r}")
+            raise TransferFunctionError(
+                f"--lesion-range (lesion_range=) applies to 'colour-coded', not {name!r}"
+            )
         return mapped
     if lesion_range is None:
         meta = volume.meta if volume is not None else {}
