@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._errors import ClassifyError
+
 __all__ = ["Phong", "unit_light", "shade", "quantize"]
 
 
@@ -47,19 +49,19 @@ class Phong:
             except (TypeError, ValueError):
                 ok = False
             if not ok:
-                raise ValueError(f"Phong {name} must be a finite number >= 0, got {v!r}")
+                raise ClassifyError(f"Phong {name} must be a finite number >= 0, got {v!r}")
             object.__setattr__(self, name, float(v))
 
 
-def unit_light(light: Sequence[float]) -> np.ndarray:
+def unit_light(light: Sequence[float] | np.ndarray) -> np.ndarray:
     """The light direction ``(x, y, z)`` (towards the light, volume frame), normalised."""
     try:
         v = np.asarray(light, dtype=np.float64).reshape(3)
     except (TypeError, ValueError):
-        raise ValueError(f"light must be three numbers (x, y, z), got {light!r}") from None
+        raise ClassifyError(f"light must be three numbers (x, y, z), got {light!r}") from None
     n = float(np.linalg.norm(v))
     if not (math.isfinite(n) and n > 0):
-        raise ValueError(f"light must be a non-zero finite vector, got {light!r}")
+        raise ClassifyError(f"light must be a non-zero finite vector, got {light!r}")
     return v / n
 
 
@@ -75,7 +77,7 @@ def shade(
     base: np.ndarray,
     grad: np.ndarray,
     mag: np.ndarray,
-    light: Sequence[float],
+    light: Sequence[float] | np.ndarray,
     phong: Phong | None = None,
     eps: float = 0.0,
 ) -> np.ndarray:

@@ -7,8 +7,11 @@ spacing and origin in x, y, z order.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+
+from ._errors import ClassifyError
 
 
 @dataclass(frozen=True)
@@ -30,15 +33,15 @@ class RGBAVolume:
     spacing: tuple[float, float, float] = (1.0, 1.0, 1.0)
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     source: str = ""
-    meta: dict = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.rgb.dtype != np.uint8 or self.rgb.ndim != 4 or self.rgb.shape[-1] != 3:
-            raise ValueError(
+            raise ClassifyError(
                 f"rgb must be uint8 of shape (nz, ny, nx, 3), got {self.rgb.dtype} {self.rgb.shape}"
             )
         if self.alpha.dtype != np.float32 or self.alpha.shape != self.rgb.shape[:3]:
-            raise ValueError(
+            raise ClassifyError(
                 f"alpha must be float32 of shape {self.rgb.shape[:3]}, "
                 f"got {self.alpha.dtype} {self.alpha.shape}"
             )
@@ -48,7 +51,7 @@ class RGBAVolume:
     @property
     def shape(self) -> tuple[int, int, int]:
         """Grid shape ``(nz, ny, nx)``."""
-        return tuple(self.alpha.shape)  # type: ignore[return-value]
+        return tuple(self.alpha.shape)
 
     @property
     def dims(self) -> tuple[int, int, int]:
