@@ -1,19 +1,12 @@
-"""A small benchmark harness: alternating A/B timing, robust statistics, tables, JSON.
+"""The benchmarks' harness: the shared timing and environment of :mod:`sharecast.eval`,
+plus what only benchmarks need — tables, JSON dumps, command-line options, peak memory.
 
 Project rule: numbers come from benchmarks, not from timed tests, and every figure is
-compared against an **anchor measured in the same run**. :func:`compare` calls the
-candidates in turn, round after round (A B C A B C …), so slow drifts of a shared machine
-(other processes, thermal state, caches) hit every candidate alike; the figure of merit is
-the **median** over the rounds, with p10/p90 and min/max to show the spread, and the ratio
-of each candidate's median to the anchor's (the first entry).
-
-Statistics (all on wall times from :func:`time.perf_counter`, in seconds):
-
-* median — :func:`statistics.median` (mean of the two middle values for an even count);
-* p10 / p90 — linear interpolation between order statistics (numpy's default
-  ``"linear"`` method): for sorted ``x_0 … x_{n−1}``, ``q(p) = x_⌊h⌋ + (h − ⌊h⌋)(x_⌈h⌉ − x_⌊h⌋)``
-  with ``h = (n − 1)·p``;
-* ratio — ``median(candidate) / median(anchor)``: below 1 the candidate is faster.
+compared against an **anchor measured in the same run**: :func:`compare`,
+:class:`Timing`, :class:`Comparison`, :func:`quantile` (alternating rounds, medians, ratios
+to the first candidate) and :func:`environment` are :mod:`sharecast.eval.timing` and
+:mod:`sharecast.eval.environment`, re-exported here, so ``sharecast evaluate`` and the
+benchmarks time the same way.
 
 Peak memory, two tools with different scopes (choose per question):
 
@@ -42,19 +35,38 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import multiprocessing
 import os
-import platform
 import resource
-import statistics
 import sys
-import time
 import tracemalloc
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
+
+from sharecast.eval.environment import Environment, environment
+from sharecast.eval.timing import Comparison, Timing, compare, how, quantile
+
+__all__ = [
+    "DEFAULT_DATA",
+    "OUT_DIR",
+    "ROOT",
+    "Comparison",
+    "Environment",
+    "PeakMemory",
+    "Timing",
+    "common_parser",
+    "compare",
+    "dump_json",
+    "environment",
+    "how",
+    "peak_rss_child",
+    "print_table",
+    "quantile",
+    "table_rows",
+    "traced_peak",
+]
 
 #: Repository root (benchmarks/ lives directly below it).
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,141 +74,6 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_DATA = Path(os.environ.get("SHARECAST_DATA", ROOT.parent / "shared" / "data"))
 #: Where benchmarks write figures and images (not tracked by git).
 OUT_DIR = ROOT / "benchmarks" / "out"
-
-
-def quantile(values: Sequence[float], p: float) -> float:
-    """Quantile ``p`` ∈ [0, 1] by linear interpolation between order statistics.
-
-    ``q(p) = x_⌊h⌋ + (h − ⌊h⌋)·(x_⌈h⌉ − x_⌊h⌋)``, ``h = (n − 1)·p`` on the sorted values
-    (numpy's default method, so ``quantile(x, p) == np.quantile(x, p)``).
-    """
-    if not values:
-        raise ValueError("quantile of an empty sequence")
-    if not 0.0 <= p <= 1.0:
-        raise ValueError(f"p must be in [0, 1], got {p!r}")
-    xs = sorted(float(v) for v in values)
-    h = (len(xs) - 1) * p
-    lo = math.floor(h)
-    hi = min(lo + 1, len(xs) - 1)
-    return xs[lo] + (h - lo) * (xs[hi] - xs[lo])
-
-
-@dataclass(frozen=True)
-class Timing:
-    """Wall times of one candidate (seconds, in the order they were taken) and their summary."""
-
-    name: str
-    times: tuple[float, ...]
-    median: float
-    p10: float
-    p90: float
-    min: float
-    max: float
-    ratio: float  # median / anchor median (1.0 for the anchor itself)
-
-    @classmethod
-    def of(cls, name: str, times: Sequence[float], anchor_median: float | None) -> Timing:
-        """Summarise ``times``; ``anchor_median=None`` marks the anchor (ratio 1)."""
-        if not times:
-            raise ValueError(f"{name}: no timed runs")
-        med = statistics.median(times)
-        if anchor_median is None:
-            ratio = 1.0
-        elif anchor_median > 0:
-            ratio = med / anchor_median
-        else:
-            ratio = math.inf if med > 0 else 1.0
-        return cls(
-            name,
-            tuple(float(t) for t in times),
-            float(med),
-            quantile(times, 0.1),
-            quantile(times, 0.9),
-            float(min(times)),
-            float(max(times)),
-            float(ratio),
-        )
-
-
-@dataclass(frozen=True)
-class Comparison:
-    """The result of :func:`compare`: one :class:`Timing` per candidate, anchor first.
-
-    ``order`` is the sequence of candidate names in the order they were called, warm-up
-    calls included (``warmup_calls`` of them come first) — the evidence of alternation.
-    """
-
-    timings: tuple[Timing, ...]
-    runs: int
-    warmup: int
-    order: tuple[str, ...]
-    meta: dict = field(default_factory=dict)
-
-    @property
-    def anchor(self) -> Timing:
-        return self.timings[0]
-
-    def __getitem__(self, name: str) -> Timing:
-        for t in self.timings:
-            if t.name == name:
-                return t
-        raise KeyError(name)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON form: every time in seconds."""
-        return {
-            "anchor": self.anchor.name,
-            "runs": self.runs,
-            "warmup": self.warmup,
-            "order": list(self.order),
-            "meta": dict(self.meta),
-            "timings": [asdict(t) | {"times": list(t.times)} for t in self.timings],
-        }
-
-
-def compare(
-    candidates: Mapping[str, Callable[[], object]],
-    *,
-    runs: int = 7,
-    warmup: int = 1,
-    clock: Callable[[], float] = time.perf_counter,
-    meta: dict | None = None,
-) -> Comparison:
-    """Time the candidates alternately, round after round, and summarise.
-
-    ``warmup`` rounds (untimed: numba compilation, caches, first-call setup) then ``runs``
-    timed rounds; in each round every candidate is called once, in the mapping's order
-    (A B A B … for two). The first entry is the anchor; each candidate's ``ratio`` is
-    ``median(candidate) / median(anchor)``. Only the call itself is timed, with ``clock``
-    read immediately before and after it (injectable for tests).
-    """
-    if not candidates:
-        raise ValueError("compare() needs at least one candidate (the first is the anchor)")
-    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
-        raise ValueError(f"runs must be a positive integer, got {runs!r}")
-    if isinstance(warmup, bool) or not isinstance(warmup, int) or warmup < 0:
-        raise ValueError(f"warmup must be a non-negative integer, got {warmup!r}")
-    names = list(candidates)
-    for n in names:
-        if not callable(candidates[n]):
-            raise TypeError(f"candidate {n!r} is not callable")
-    order: list[str] = []
-    for _ in range(warmup):
-        for n in names:
-            order.append(n)
-            candidates[n]()
-    times: dict[str, list[float]] = {n: [] for n in names}
-    for _ in range(runs):
-        for n in names:
-            fn = candidates[n]
-            order.append(n)
-            t0 = clock()
-            fn()
-            t1 = clock()
-            times[n].append(t1 - t0)
-    anchor = Timing.of(names[0], times[names[0]], None)
-    rest = [Timing.of(n, times[n], anchor.median) for n in names[1:]]
-    return Comparison((anchor, *rest), runs, warmup, tuple(order), dict(meta or {}))
 
 
 # ----------------------------------------------------------------------------- output
@@ -270,32 +147,6 @@ def print_table(cmp: Comparison, title: str = "", *, file=None, plain: bool = Fa
     print(caption, file=file)
 
 
-def environment() -> dict[str, Any]:
-    """What the figures were measured on (for the JSON dump)."""
-    env: dict[str, Any] = {
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "cpu_count": os.cpu_count(),
-        "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    }
-    try:
-        env["load_avg"] = os.getloadavg()
-    except OSError:  # pragma: no cover - not on every OS
-        pass
-    for mod in ("numpy", "numba", "vtk"):
-        m = sys.modules.get(mod)
-        if m is not None:
-            env[mod] = getattr(m, "__version__", None) or _vtk_version(m)
-    return env
-
-
-def _vtk_version(m) -> str | None:
-    try:
-        return m.vtkVersion.GetVTKVersion()
-    except AttributeError:
-        return None
-
-
 def dump_json(path: str | Path, payload: Mapping[str, Any]) -> Path:
     """Write ``payload`` (Comparisons are converted) plus the environment to ``path``."""
     path = Path(path)
@@ -312,7 +163,7 @@ def dump_json(path: str | Path, payload: Mapping[str, Any]) -> Path:
             return o.item()
         return o
 
-    doc = {"environment": environment(), **conv(payload)}
+    doc = {"environment": asdict(environment()), **conv(payload)}
     path.write_text(json.dumps(doc, indent=2, allow_nan=True) + "\n")
     return path
 

@@ -17,10 +17,10 @@ from PIL import Image
 from sharecast.cli import main
 from sharecast.eval import EvalConfig, evaluate
 from sharecast.eval.datasets import DATASETS, load_dataset
-from sharecast.eval.markdown import table
+from sharecast.eval.report.markdown import table
 from sharecast.eval.metrics import compare_images, format_psnr, psnr
 from sharecast.eval.overhead import formula_bits, measure_frame, overhead
-from sharecast.eval.timing import alternate
+from sharecast.eval.timing import compare
 from sharecast.schemes.files import encode_image
 
 
@@ -59,9 +59,9 @@ def test_alternate_interleaves_and_takes_medians():
     calls: list[str] = []
     ticks = iter(range(1000))
     cands = {"a": lambda: calls.append("a"), "b": lambda: calls.append("b")}
-    t = alternate(cands, runs=3, warmup=1, clock=lambda: float(next(ticks)))
+    t = compare(cands, runs=3, warmup=1, clock=lambda: float(next(ticks)))
     assert calls == ["a", "b"] * 4
-    assert t["a"].times_ms == (1000.0,) * 3 and t["a"].ratio == 1.0 and t["b"].ratio == 1.0
+    assert t["a"].times == (1.0,) * 3 and t["a"].ratio == 1.0 and t["b"].ratio == 1.0
 
 
 def test_markdown_table_escapes_and_checks():
@@ -139,7 +139,7 @@ def test_psnr_is_infinite_exactly_when_images_are_equal(report):
         if not equal:
             assert math.isfinite(q["psnr_db"]) and q["psnr_db"] > 0
     # SR-MSSS at float64 is identical to the plain image: the report says ∞ (identical)
-    assert all(d["msss"]["from_k"]["identical"] for d in res["pictures"]["quality"].values())
+    assert all(d["schemes"]["msss"]["from_k"]["identical"] for d in res["pictures"].values())
     assert "∞ (identical)" in md
 
 
@@ -194,7 +194,7 @@ def test_measured_bytes_are_the_wire_encoding():
 
 def test_tampering_verdicts(report):
     _, res, _ = report
-    t = res["tampering"]
+    t = res["tampering"]["schemes"]
     for s in ("mpvr", "msss", "rss"):
         assert not t[s]["none"]["sharecast"]["tampered"] and t[s]["none"]["sharecast"]["verified"]
         assert t[s]["one"]["sharecast"]["tampered"] and t[s]["two"]["sharecast"]["tampered"]
@@ -219,9 +219,10 @@ def test_sweep_and_defaults_are_consistent(report):
         assert ov == sorted(ov) and ov[0] < ov[1]
         default = next(p for p in d["mpvr"] if p["label"] == "d=4, f=6")
         assert default["theorem1"] and default["quality"]["max_error"] <= 1
-    pq = res["pictures"]["quality"]
+    pq = res["pictures"]
     for d in pq.values():
-        assert d["mpvr"]["from_k"]["max_error"] <= 1 and d["rss"]["from_k"]["max_error"] <= 1
+        s = d["schemes"]
+        assert s["mpvr"]["from_k"]["max_error"] <= 1 and s["rss"]["from_k"]["max_error"] <= 1
 
 
 def test_timings_are_medians_of_the_stated_runs(report):
@@ -231,12 +232,12 @@ def test_timings_are_medians_of_the_stated_runs(report):
     for s in rec.values():
         for key in ("from_k", "verified_n"):
             tm = s[key]
-            assert len(tm["times_ms"]) == runs
-            assert tm["median_ms"] == pytest.approx(statistics.median(tm["times_ms"]))
+            assert len(tm["times"]) == runs
+            assert tm["median"] == pytest.approx(statistics.median(tm["times"]))
     for r in res["cost"]["render"].values():
-        plain = r["timings"]["plain"]["median_ms"]
+        plain = r["timings"]["plain"]["median"]
         for tm in r["timings"].values():
-            assert tm["ratio"] == pytest.approx(tm["median_ms"] / plain)
+            assert tm["ratio"] == pytest.approx(tm["median"] / plain)
 
 
 def test_security_section(report):
@@ -253,14 +254,14 @@ def test_security_section(report):
     assert max(c["exact_bits"] for c in num["leakage"]["msss"]["5"]) > 1.5
     assert all(c["exact_bits"] == 0.0 for c in num["leakage"]["mpvr"]["1"])
     for s in ("mpvr", "msss", "rss"):
-        assert sec["summary"][s] in md
+        assert num["summary"][s] in md
 
 
 def test_single_dataset_without_vtk_says_so(tmp_path, monkeypatch):
     from rich.console import Console
 
     import sharecast.eval.run as run_mod
-    import sharecast.eval.sections.cost as cost_mod
+    import sharecast.eval.measure.cost as cost_mod
 
     monkeypatch.setattr(cost_mod, "vtk_version", lambda: None)
     monkeypatch.setattr(run_mod, "vtk_version", lambda: None)

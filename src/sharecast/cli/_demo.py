@@ -22,7 +22,8 @@ import numpy as np
 
 from ..classify import classify
 from ..eval.metrics import compare_images
-from ..eval.overhead import CONVENTIONAL_BITS, PAPER_OVERHEAD, formula_bits, overhead
+from ..eval.overhead import CONVENTIONAL_BITS, formula_bits, overhead
+from ..eval.paper import OVERHEAD as PAPER_OVERHEAD
 from ..net import Client, Tokens, publish, start_datacenters
 from ..render import Geometry, PreparedOpacity, orbit, over_background, render, save_png
 from ..schemes import NAMES, default_params

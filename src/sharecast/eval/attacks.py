@@ -36,17 +36,28 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["RSSAttack", "rss_candidates", "rss_two_share_attack", "equal_value_components"]
 
 
 @numba.njit(cache=True)
-def _cdiv(a, b):
+def _cdiv(a: int, b: int) -> int:
     return -((-a) // b)
 
 
 @numba.njit(cache=True)
-def _candidates_kernel(e_arr, ulo_arr, uhi_arr, s, t, count, guess, cmin, cmax):
+def _candidates_kernel(
+    e_arr: np.ndarray,
+    ulo_arr: np.ndarray,
+    uhi_arr: np.ndarray,
+    s: int,
+    t: int,
+    count: np.ndarray,
+    guess: np.ndarray,
+    cmin: np.ndarray,
+    cmax: np.ndarray,
+) -> None:
     """Per voxel: number of (R, G, B) ∈ [0,255]³ with R + sG + tB = E and ulo ≤ G + sB ≤ uhi,
     the candidate nearest the centroid, and each channel's min and max over the candidates."""
     for v in range(e_arr.size):
@@ -103,7 +114,7 @@ def _candidates_kernel(e_arr, ulo_arr, uhi_arr, s, t, count, guess, cmin, cmax):
 
 
 def rss_candidates(
-    e, u_lo, u_hi, *, xs: tuple[int, int]
+    e: ArrayLike, u_lo: ArrayLike, u_hi: ArrayLike, *, xs: tuple[int, int]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Candidate colours for arrays E, u_lo, u_hi (same shape) of a share pair ``xs``.
 
@@ -134,7 +145,7 @@ def rss_candidates(
 
 
 @numba.njit(cache=True)
-def _find(parent, i):
+def _find(parent: np.ndarray, i: int) -> int:
     root = i
     while parent[root] != root:
         root = parent[root]
@@ -146,7 +157,7 @@ def _find(parent, i):
 
 
 @numba.njit(cache=True)
-def _components_kernel(vals, parent):
+def _components_kernel(vals: np.ndarray, parent: np.ndarray) -> None:
     nz, ny, nx = vals.shape
     for z in range(nz):
         for y in range(ny):
@@ -217,7 +228,15 @@ def _u_interval(
     return -((-(a0[0] + base)) // xij), (a0[1] + base) // xij
 
 
-def _palette_guess(guess, e, ulo, uhi, palette, weights, s):
+def _palette_guess(
+    guess: np.ndarray,
+    e: np.ndarray,
+    ulo: np.ndarray,
+    uhi: np.ndarray,
+    palette: ArrayLike,
+    weights: ArrayLike | None,
+    s: tuple[int, int],
+) -> np.ndarray:
     """Replace the guess by the heaviest palette colour consistent with (E, u interval)."""
     pal = np.asarray(palette, dtype=np.int64).reshape(-1, 3)
     w = np.ones(pal.shape[0]) if weights is None else np.asarray(weights, dtype=np.float64)
@@ -243,17 +262,17 @@ def _palette_guess(guess, e, ulo, uhi, palette, weights, s):
 
 
 def rss_two_share_attack(
-    share_i,
-    share_j,
+    share_i: np.ndarray,
+    share_j: np.ndarray,
     *,
     xs: tuple[int, int],
     rgb: np.ndarray,
     a0_range: tuple[int, int] = (0, 26010),
     coherence: bool = True,
-    mask=None,
-    tolerances=(1, 2, 5, 10),
-    palette=None,
-    palette_weights=None,
+    mask: ArrayLike | None = None,
+    tolerances: tuple[int, ...] = (1, 2, 5, 10),
+    palette: ArrayLike | None = None,
+    palette_weights: ArrayLike | None = None,
 ) -> RSSAttack:
     """Carry out the two-datacenter attack on share volumes (nz, ny, nx) or (…, 1) of SR-RSS
     (3, 4, 5) at share numbers ``xs`` and score it against the true colours ``rgb``.

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 #: (d, f) pairs of the SR-MPVR quality-vs-overhead sweep: every split of d + f into
 #: 1 ≤ d ≤ 6, 1 ≤ f ≤ 8 for d + f in 3..10 and 12 (the paper plots the best PSNR at each
@@ -65,11 +66,11 @@ class EvalConfig:
     dpi: int = 140  # figure resolution (a 512² picture panel is shown at about 400 pixels)
 
     @classmethod
-    def full(cls, **kw) -> EvalConfig:
+    def full(cls, **kw: Any) -> EvalConfig:
         return cls(**kw)
 
     @classmethod
-    def tiny(cls, **kw) -> EvalConfig:
+    def tiny(cls, **kw: Any) -> EvalConfig:
         """The test configuration: phantom 32³, 64² images, two sweep points."""
         base = cls(
             force_phantom=True,
@@ -90,10 +91,10 @@ class EvalConfig:
         )
         return replace(base, **kw)
 
-    def with_(self, **kw) -> EvalConfig:
+    def with_(self, **kw: Any) -> EvalConfig:
         return replace(self, **kw)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, object]:
         d = asdict(self)
         d["data_dir"] = str(self.data_dir)
         return d

@@ -13,7 +13,7 @@ IronProt   ironprot        the same iron protein, 68³
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
@@ -22,6 +22,7 @@ import numpy as np
 from ..classify import RGBAVolume, TransferFunction, classify
 from ..render import Camera, Geometry, PreparedOpacity, RenderedImage, orbit, render
 from ..volume import Volume, load_volume, shepp_logan_phantom
+from .paper import TABLE1, PaperDataset
 
 #: Bonsai (uint8, data units): leaves green and translucent, trunk brown, pot grey — the
 #: transfer function of ``benchmarks/render_vs_vtk.py``.
@@ -45,7 +46,6 @@ class DatasetSpec:
     """A shared data set, the paper's counterpart and how to classify and view it."""
 
     name: str
-    paper_name: str
     file: str  # relative to the data folder
     dims: tuple[int, int, int]  # x, y, z
     dtype: str  # numpy dtype string, byte order included
@@ -54,10 +54,16 @@ class DatasetSpec:
     azimuth: float
     elevation: float
     up: str
-    paper_dims: tuple[int, int, int]
-    paper_bits: int
-    paper_size: str
     note: str = ""
+
+    @property
+    def paper(self) -> PaperDataset:
+        """The paper's Table 1 row this data set stands for."""
+        return TABLE1[self.name]
+
+    @property
+    def paper_name(self) -> str:
+        return self.paper.name
 
     @property
     def preset_name(self) -> str:
@@ -69,7 +75,6 @@ DATASETS: dict[str, DatasetSpec] = {
     for s in (
         DatasetSpec(
             "bucky",
-            "Bucky",
             "bucky/bucky_32x32x32_uint8.raw",
             (32, 32, 32),
             "u1",
@@ -78,14 +83,10 @@ DATASETS: dict[str, DatasetSpec] = {
             30.0,
             15.0,
             "+z",
-            (32, 32, 32),
-            8,
-            "32.2 KB",
             "the paper's data set",
         ),
         DatasetSpec(
             "ironprot",
-            "IronProt",
             "ironprot/ironprot_68x68x68_uint8.raw",
             (68, 68, 68),
             "u1",
@@ -94,14 +95,10 @@ DATASETS: dict[str, DatasetSpec] = {
             30.0,
             15.0,
             "+z",
-            (68, 68, 68),
-            8,
-            "307.3 KB",
             "the paper's data set",
         ),
         DatasetSpec(
             "cthead",
-            "Head",
             "cthead/cthead_256x256x113_uint16_be.raw.gz",
             (256, 256, 113),
             ">u2",
@@ -110,14 +107,10 @@ DATASETS: dict[str, DatasetSpec] = {
             300.0,
             10.0,
             "-z",
-            (256, 256, 124),
-            8,
-            "7.8 MB",
             "UNC CT head for the paper's Head; spacing unknown, 1 1 2 as usually quoted",
         ),
         DatasetSpec(
             "bonsai",
-            "Foot",
             "bonsai/bonsai_256x256x256_uint8.raw.gz",
             (256, 256, 256),
             "u1",
@@ -126,9 +119,6 @@ DATASETS: dict[str, DatasetSpec] = {
             60.0,
             15.0,
             "+y",
-            (256, 256, 256),
-            8,
-            "16 MB",
             "the Foot is not available: bonsai has its size",
         ),
     )
@@ -144,6 +134,9 @@ class Dataset:
     rgba: RGBAVolume
     path: Path | None  # the file read, None for the phantom
     fallback: str | None  # why the phantom stands in, or None
+    _plain: dict[tuple[Camera, float | None], RenderedImage] = field(
+        default_factory=dict, init=False, repr=False
+    )
 
     @property
     def name(self) -> str:
@@ -199,15 +192,17 @@ class Dataset:
     def plain(self, camera: Camera, tau: float | None = None) -> RenderedImage:
         """The plain (conventional) render R(V) of a view; cached per camera and τ."""
         key = (camera, tau)
-        cache = self.__dict__.setdefault("_plain", {})
+        cache = self._plain
         if key not in cache:
-            kw = {} if tau is None else {"tau": tau}
-            cache[key] = render(self.rgba, camera, prepared=self.prepared, **kw)
+            if tau is None:
+                cache[key] = render(self.rgba, camera, prepared=self.prepared)
+            else:
+                cache[key] = render(self.rgba, camera, prepared=self.prepared, tau=tau)
         return cache[key]
 
     def release(self) -> None:
         """Forget cached renders (memory)."""
-        self.__dict__.pop("_plain", None)
+        self._plain.clear()
 
 
 def load_dataset(

@@ -1,4 +1,8 @@
-"""Where the numbers were measured: machine, threads, library versions, commit."""
+"""Where the numbers were measured: machine, threads, library versions, commit, load.
+
+One implementation for ``sharecast evaluate`` (the report's header, ``results.json``) and
+``benchmarks/`` (their JSON dumps).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,8 @@ import os
 import platform
 import subprocess
 import sys
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 
@@ -34,30 +40,51 @@ def git_commit(cwd: Path | None = None) -> str | None:
     return r.stdout.strip() or None
 
 
-def load_average() -> list[float] | None:
+def load_average() -> tuple[float, float, float] | None:
     """1-, 5- and 15-minute load averages (how busy the shared machine was)."""
     try:
-        return [round(v, 2) for v in os.getloadavg()]
+        a, b, c = os.getloadavg()
     except OSError:
         return None
+    return (round(a, 2), round(b, 2), round(c, 2))
 
 
-def environment() -> dict:
+@dataclass(frozen=True)
+class Environment:
+    """The machine and software one run measured on."""
+
+    cpu: str
+    cores: int | None
+    numba_threads: int
+    numba_threading_layer: str
+    python: str
+    numpy: str
+    numba: str
+    vtk: str | None
+    platform: str
+    commit: str | None
+    load_at_start: tuple[float, float, float] | None
+    time: str
+
+
+def environment() -> Environment:
+    """The environment now (imports numba and numpy; VTK's version only if installed)."""
     import numba
     import numpy
 
     from .vtk_reference import vtk_version
 
-    return {
-        "cpu": cpu_model(),
-        "cores": os.cpu_count(),
-        "numba_threads": numba.get_num_threads(),
-        "numba_threading_layer": numba.config.THREADING_LAYER,
-        "python": sys.version.split()[0],
-        "numpy": numpy.__version__,
-        "numba": numba.__version__,
-        "vtk": vtk_version(),
-        "platform": platform.platform(),
-        "commit": git_commit(),
-        "load_at_start": load_average(),
-    }
+    return Environment(
+        cpu=cpu_model(),
+        cores=os.cpu_count(),
+        numba_threads=int(numba.get_num_threads()),
+        numba_threading_layer=str(getattr(numba.config, "THREADING_LAYER", "?")),
+        python=sys.version.split()[0],
+        numpy=numpy.__version__,
+        numba=str(numba.__version__),
+        vtk=vtk_version(),
+        platform=platform.platform(),
+        commit=git_commit(),
+        load_at_start=load_average(),
+        time=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    )

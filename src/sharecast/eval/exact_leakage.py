@@ -22,6 +22,7 @@ from __future__ import annotations
 import operator
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .leakage import entropy_bits
 
@@ -62,7 +63,8 @@ def box_convolve(counts: np.ndarray, lo: int, hi: int, stride: int = 1) -> np.nd
     lower = s - (hi + 1) * stride + stride  # C[s − (hi+1)·stride]
     out = cum[np.clip(upper, 0, None)] * (upper >= 0)
     out = out - cum[np.clip(lower, 0, None)] * (lower >= 0)
-    return out
+    res: np.ndarray = out
+    return res
 
 
 def _scaled_delta(value: int) -> np.ndarray:
@@ -142,7 +144,7 @@ def _mi_from_conditionals(
     return max(0.0, h_s - h_cond)
 
 
-def _prior(secret_counts) -> np.ndarray:
+def _prior(secret_counts: ArrayLike) -> np.ndarray:
     p = np.asarray(secret_counts, dtype=np.float64).reshape(-1)
     if p.size == 0 or np.any(p < 0) or p.sum() <= 0:
         raise ValueError("secret_counts must be non-negative with a positive sum")
@@ -150,7 +152,12 @@ def _prior(secret_counts) -> np.ndarray:
 
 
 def msss_share_mi_exact(
-    secret_counts, k: int, coef_range: tuple[int, int], x: int, *, edges: np.ndarray | None = None
+    secret_counts: ArrayLike,
+    k: int,
+    coef_range: tuple[int, int],
+    x: int,
+    *,
+    edges: np.ndarray | None = None,
 ) -> float:
     """Exact I(C; S_x) in bits for SR-MSSS share x of one channel whose values 0..V−1 occur
     with weights ``secret_counts`` (e.g. np.bincount of a channel, or np.ones(256))."""
@@ -161,7 +168,7 @@ def msss_share_mi_exact(
 
 
 def rss_share_mi_exact(
-    colours,
+    colours: ArrayLike,
     x: int,
     *,
     channel: int | None,

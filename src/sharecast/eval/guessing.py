@@ -30,11 +30,13 @@ from __future__ import annotations
 import itertools
 import operator
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import lru_cache
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .exact_leakage import msss_noise_counts
 
@@ -128,7 +130,7 @@ class GuessCount:
 
 
 def _check(
-    k: int, coef_range: tuple[int, int], x: int, secret_max: int, prior
+    k: int, coef_range: tuple[int, int], x: int, secret_max: int, prior: ArrayLike | None
 ) -> tuple[int, int, int, int, int, np.ndarray]:
     k, x, secret_max = operator.index(k), operator.index(x), operator.index(secret_max)
     lo, hi = (operator.index(v) for v in coef_range)
@@ -150,7 +152,12 @@ def _median_share(counts: np.ndarray, offset: int) -> int:
 
 
 def msss_guess_count(
-    k: int, coef_range: tuple[int, int], *, x: int, secret_max: int = 255, prior=None
+    k: int,
+    coef_range: tuple[int, int],
+    *,
+    x: int,
+    secret_max: int = 255,
+    prior: ArrayLike | None = None,
 ) -> GuessCount:
     """T of eq. 20 over the shares of one channel, and the exact figures it stands for.
 
@@ -194,7 +201,12 @@ def msss_guess_count(
 
 
 def msss_guess_count_bruteforce(
-    k: int, coef_range: tuple[int, int], *, x: int, secret_max: int = 255, prior=None
+    k: int,
+    coef_range: tuple[int, int],
+    *,
+    x: int,
+    secret_max: int = 255,
+    prior: ArrayLike | None = None,
 ) -> GuessCount:
     """:func:`msss_guess_count` by enumerating every (C, a_1, …, a_{k−1}) in range (and T by
     :func:`eq20_count_bruteforce`); exact rational arithmetic. Small cases only."""
@@ -205,7 +217,7 @@ def msss_guess_count_bruteforce(
         else [Fraction(float(v)) for v in np.asarray(prior, dtype=np.float64)]
     )
     tot_w = sum(weights)
-    joint: dict[int, Counter] = {}
+    joint: dict[int, Counter[int]] = {}
     n_tuples = (hi - lo + 1) ** (k - 1)
     for c in range(smax + 1):
         for a in itertools.product(range(lo, hi + 1), repeat=k - 1):
@@ -214,7 +226,7 @@ def msss_guess_count_bruteforce(
     best = Fraction(0)
     cand: list[int] = []
     mean = Fraction(0)
-    uniform_mass: Counter = Counter()
+    uniform_mass: Counter[int] = Counter()
     for f, cnt in joint.items():
         uniform_mass[f] = sum(cnt.values())
         mass = {c: weights[c] * Fraction(n, n_tuples) / tot_w for c, n in cnt.items()}
@@ -259,7 +271,12 @@ DEFAULT_RANGES: tuple[tuple[int, int], ...] = (
 
 
 def msss_guess_table(
-    ks=(2, 3), coef_ranges=DEFAULT_RANGES, xs=(1, 2, 3, 4, 5), *, secret_max: int = 255, prior=None
+    ks: Sequence[int] = (2, 3),
+    coef_ranges: Sequence[tuple[int, int]] = DEFAULT_RANGES,
+    xs: Sequence[int] = (1, 2, 3, 4, 5),
+    *,
+    secret_max: int = 255,
+    prior: ArrayLike | None = None,
 ) -> list[GuessCount]:
     """:func:`msss_guess_count` for every (k, range, x): the T table of issue 5 item 6."""
     return [

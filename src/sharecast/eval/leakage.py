@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "GuessSuccess",
@@ -51,7 +52,7 @@ _MAX_TABLE = 1 << 26
 
 
 @numba.njit(cache=True)
-def _fisher_yates(out, words):
+def _fisher_yates(out: np.ndarray, words: np.ndarray) -> bool:
     """Shuffle ``out`` in place; j uniform on [0, i] by Lemire's multiply-and-reject on
     32-bit words (exactly uniform). Returns False if ``words`` ran out (caller redraws)."""
     mask = np.uint64(0xFFFFFFFF)
@@ -90,7 +91,7 @@ def random_permutation(n: int) -> np.ndarray:
             return out
 
 
-def discretize(values, bins: int | str | np.ndarray = 64) -> tuple[np.ndarray, int]:
+def discretize(values: ArrayLike, bins: int | str | np.ndarray = 64) -> tuple[np.ndarray, int]:
     """Codes 0..m−1 (int64, flattened) of ``values`` and the number m of cells.
 
     ``bins``: an int — equal-frequency (quantile) bins, or the distinct values themselves
@@ -143,7 +144,7 @@ def joint_codes(*columns: tuple[np.ndarray, int]) -> tuple[np.ndarray, int]:
     return dense.astype(np.int64), int(uniq.size)
 
 
-def entropy_bits(counts) -> float:
+def entropy_bits(counts: ArrayLike) -> float:
     """Plug-in entropy −Σ (n_i/N) log2(n_i/N) of a histogram (zeros ignored)."""
     c = np.asarray(counts, dtype=np.float64).reshape(-1)
     c = c[c > 0]
@@ -207,7 +208,9 @@ class MutualInformation:
         return self.bits / self.secret_entropy_bits if self.secret_entropy_bits > 0 else 0.0
 
 
-def _pairs(secret, share, mask) -> tuple[np.ndarray, np.ndarray]:
+def _pairs(
+    secret: ArrayLike, share: ArrayLike, mask: ArrayLike | None
+) -> tuple[np.ndarray, np.ndarray]:
     """Flat (secret, share) pairs, validated, restricted to ``mask`` if given."""
     c = np.asarray(secret)
     s = np.asarray(share)
@@ -224,7 +227,12 @@ def _pairs(secret, share, mask) -> tuple[np.ndarray, np.ndarray]:
 
 
 def mutual_information(
-    secret, share, *, bins: int | str | np.ndarray = 64, permutations: int = 20, mask=None
+    secret: ArrayLike,
+    share: ArrayLike,
+    *,
+    bins: int | str | np.ndarray = 64,
+    permutations: int = 20,
+    mask: ArrayLike | None = None,
 ) -> MutualInformation:
     """Plug-in I(C; S) with Miller–Madow correction and a permutation baseline (see module).
 
@@ -293,17 +301,18 @@ def _window_scores(table: np.ndarray, tol: int) -> np.ndarray:
     g = np.arange(v)
     hi = np.minimum(g + tol + 1, v)
     lo = np.maximum(g - tol, 0)
-    return cum[..., hi] - cum[..., lo]
+    out: np.ndarray = cum[..., hi] - cum[..., lo]
+    return out
 
 
 def best_guess_success(
-    secret,
-    share,
+    secret: ArrayLike,
+    share: ArrayLike,
     *,
     bins: int | str | np.ndarray = 64,
     tolerance: int = 0,
     train_fraction: float = 0.5,
-    mask=None,
+    mask: ArrayLike | None = None,
 ) -> GuessSuccess:
     """Success rate of the best single-share guess of the secret, cross-validated.
 

@@ -71,7 +71,7 @@ class ImageQuality:
     def psnr_text(self) -> str:
         return format_psnr(self.psnr_db)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, object]:
         d = asdict(self)
         d["psnr_db"] = None if math.isinf(self.psnr_db) else self.psnr_db  # JSON has no ∞
         d["identical"] = self.identical
@@ -106,4 +106,5 @@ def compare_images(
 def difference_image(recovered: np.ndarray, plain: np.ndarray) -> np.ndarray:
     """Per-pixel max over channels of |recovered − plain|, int64 (H, W)."""
     a, b = _pair(recovered, plain)
-    return np.abs(a - b).max(axis=-1)
+    out: np.ndarray = np.abs(a - b).max(axis=-1)
+    return out

@@ -30,10 +30,6 @@ from ..schemes.files import encode_image
 
 #: Bits per pixel of conventional server-side rendering (RGBA, 8 bits each).
 CONVENTIONAL_BITS = 32
-#: The paper's b (7.2.2): ⌈log2 q⌉ for d = 4, f = 6; float32; ⌈log2(65536·10)⌉ for g = 1.
-PAPER_B = {"mpvr": 42, "msss": 32, "rss": 20}
-#: The paper's overheads ("approximately 11 times", "8 times", "twice").
-PAPER_OVERHEAD = {"mpvr": 11.0, "msss": 8.0, "rss": 2.0}
 
 
 def formula_bits(channels: int, b: int, k: int, opacity_bits: int = 8) -> int:
@@ -90,7 +86,7 @@ class FrameBytes:
         """Bytes beyond the formula: headers, parameter blocks, digests, padding."""
         return self.total_bytes - self.formula_bits * self.pixels / 8.0
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, object]:
         return {
             "scheme": self.scheme,
             "k": self.k,

@@ -4,18 +4,25 @@ step's own bar, and log lines above them (rich). ``Reporter(enabled=False)`` is 
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.progress import Progress
 
 
 class Reporter:
     """``with rep.step("bonsai: share creation", total=9) as tick: ... tick()``."""
 
-    def __init__(self, total_steps: int, *, enabled: bool = True, console=None) -> None:
+    def __init__(
+        self, total_steps: int, *, enabled: bool = True, console: Console | None = None
+    ) -> None:
         self.enabled = enabled
         self.t0 = time.perf_counter()
         self.lines: list[str] = []
-        self._prog = None
+        self._prog: Progress | None = None
         if enabled:
             from rich.progress import (
                 BarColumn,
@@ -42,7 +49,7 @@ class Reporter:
             self._prog.start()
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         if self._prog is not None:
             self._prog.stop()
 
@@ -60,25 +67,26 @@ class Reporter:
             self._prog.update(self._overall, total=(task.total or 0) + n)
 
     @contextmanager
-    def step(self, description: str, *, total: int = 1) -> Iterator:
+    def step(self, description: str, *, total: int = 1) -> Iterator[Callable[..., None]]:
         """One step of the plan; yields ``tick(n=1)`` for its own sub-progress."""
         t0 = time.perf_counter()
-        if self._prog is None:
+        prog = self._prog
+        if prog is None:
             yield lambda n=1: None
             self.lines.append(f"{description}: {time.perf_counter() - t0:.1f} s")
             return
-        sub = self._prog.add_task(f"  {description}", total=max(total, 1))
-        self._prog.update(self._overall, description=f"sharecast evaluate: {description}")
+        sub = prog.add_task(f"  {description}", total=max(total, 1))
+        prog.update(self._overall, description=f"sharecast evaluate: {description}")
 
         def tick(n: int = 1) -> None:
-            self._prog.advance(sub, n)
+            prog.advance(sub, n)
 
         try:
             yield tick
         finally:
-            self._prog.update(sub, completed=max(total, 1), visible=False)
-            self._prog.remove_task(sub)
-            self._prog.advance(self._overall, 1)
+            prog.update(sub, completed=max(total, 1), visible=False)
+            prog.remove_task(sub)
+            prog.advance(self._overall, 1)
             self.log(f"{description}: {time.perf_counter() - t0:.1f} s")
 
     @property

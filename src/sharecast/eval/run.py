@@ -11,7 +11,9 @@ timing against the plain renderer and VTK].
 from __future__ import annotations
 
 import gc
+from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numba
 
@@ -23,10 +25,27 @@ from .config import EvalConfig
 from .context import Context
 from .datasets import DATASETS, load_dataset
 from .environment import environment, load_average
+from .measure import cost, datasets, pictures, quality, security, tampering
 from .progress import Reporter
 from .report import draw_figures, write_report
-from .sections import confidentiality, cost, datasets, pictures, quality, tampering
+from .results import (
+    Cost,
+    Creation,
+    DatasetInfo,
+    FrameBytesOfView,
+    PicturesOfDataset,
+    QualitySweep,
+    RecoveryTiming,
+    RenderTiming,
+    Results,
+    Security,
+    Tampering,
+    Views,
+)
 from .vtk_reference import vtk_version
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 
 def warm_up() -> None:
@@ -53,14 +72,18 @@ def plan(cfg: EvalConfig) -> int:
     for name in cfg.datasets:
         n += 5  # load, creation, share bytes, pictures, sweep
         if name == head:
-            n += 3 + confidentiality.steps()  # views, tampering, recovery timing
+            n += 3 + security.STEPS  # views, tampering, recovery timing
         if name in cfg.render_timing_datasets:
             n += 1 + (1 if vtk else 0)
     return n
 
 
 def evaluate(
-    out: str | Path, config: EvalConfig | None = None, *, progress: bool = True, console=None
+    out: str | Path,
+    config: EvalConfig | None = None,
+    *,
+    progress: bool = True,
+    console: Console | None = None,
 ) -> Path:
     """Run the evaluation and write ``out/REPORT.md``, its figures and ``results.json``."""
     cfg = config or EvalConfig.full()
@@ -72,10 +95,19 @@ def evaluate(
     if cfg.threads:
         numba.set_num_threads(cfg.threads)
     head = head_of(cfg)
+    infos: dict[str, DatasetInfo] = {}
+    pics: dict[str, PicturesOfDataset] = {}
+    sweeps: dict[str, QualitySweep] = {}
+    creation: dict[str, Creation] = {}
+    render: dict[str, RenderTiming] = {}
+    views: Views | None = None
+    tamper: Tampering | None = None
+    rec: RecoveryTiming | None = None
+    frame: FrameBytesOfView | None = None
+    sec: Security | None = None
     with Reporter(plan(cfg), enabled=progress, console=console) as rep:
-        ctx = Context(cfg, out, rep, head)
-        ctx.results["config"] = cfg.to_dict()
-        ctx.results["environment"] = environment()
+        ctx = Context(cfg, rep, head)
+        env = environment()
         with rep.step("warm-up: compile the kernels on a 16³ phantom"):
             warm_up()
         for name in cfg.datasets:
@@ -88,25 +120,38 @@ def evaluate(
                 )
             if ds.fallback:
                 rep.log(f"{name}: using the phantom — {ds.fallback}")
-            datasets.measure(ctx, ds)
-            cost.measure_creation(ctx, ds)
-            pictures.measure(ctx, ds)
+            infos[name] = datasets.dataset_info(ds)
+            creation[name] = cost.creation(ctx, ds)
+            pics[name] = pictures.pictures(ctx, ds)
             if name == head:
-                pictures.measure_views(ctx, ds)
-                tampering.measure(ctx, ds)
-                cost.measure_recovery(ctx, ds)
-                confidentiality.measure(ctx, ds)
-            quality.measure(ctx, ds)
+                views = pictures.views(ctx, ds)
+                tamper = tampering.tampering(ctx, ds)
+                rec, frame = cost.recovery(ctx, ds)
+                sec = security.security(ctx, ds)
+            sweeps[name] = quality.quality_sweep(ctx, ds)
             if name in cfg.render_timing_datasets:
-                cost.measure_render(ctx, ds)
+                render[name] = cost.render_timing(ctx, ds)
             ctx.release()
             ds.release()
             del ds
             gc.collect()
+        partial = Results(
+            config=cfg,
+            environment=env,
+            head=head,
+            datasets=infos,
+            pictures=pics,
+            views=views,
+            tampering=tamper,
+            quality=sweeps,
+            cost=Cost(creation, render, rec, frame),
+            security=sec,
+            elapsed_s=0.0,
+            load_at_end=None,
+        )
         with rep.step("figures"):
-            draw_figures(ctx)
-        ctx.results["elapsed_s"] = rep.elapsed_s
-        ctx.results["load_at_end"] = load_average()
+            figures = draw_figures(partial, ctx.images, out)
+        results = replace(partial, elapsed_s=rep.elapsed_s, load_at_end=load_average())
         with rep.step("REPORT.md"):
-            write_report(ctx, rep.elapsed_s)
+            write_report(results, figures, out, rep.lines)
     return out / "REPORT.md"

@@ -12,16 +12,19 @@ Everything the report's security section needs, as pure functions (no I/O):
   (:mod:`.attacks`).
 * :func:`opacity_view` — what every datacenter sees of the shape, the same in all schemes.
 * :func:`single_share_leakage` — the per-scheme, per-channel leakage table of one share.
-* :func:`measure_security` — all of the above on one classified volume, as JSON-able numbers
-  for the report (issue 5, item 6).
+* :func:`measure_security` — all of the above on one classified volume, as typed numbers
+  for the report (:class:`~sharecast.eval.results.SecurityNumbers`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..classify import RGBAVolume
 from ..render import Camera, Geometry, PreparedOpacity, composite, orbit
 from ..schemes import SchemeParams, ShareVolume
 from .attacks import RSSAttack, equal_value_components, rss_candidates, rss_two_share_attack
@@ -40,6 +43,14 @@ from .leakage import (
     discretize,
     joint_codes,
     mutual_information,
+)
+from .results import (
+    AttackModes,
+    AttackResult,
+    LeakageRow,
+    OpacityStats,
+    SecurityNumbers,
+    Uniformity,
 )
 from .stats import chi2_sf, chi_square_uniform, gammainc, gammaincc
 
@@ -92,7 +103,7 @@ class OpacityView:
 
 
 def opacity_view(
-    volume,
+    volume: ShareVolume | RGBAVolume,
     *,
     camera: Camera | None = None,
     size: tuple[int, int] = (128, 128),
@@ -148,8 +159,8 @@ def single_share_leakage(
     x: int,
     bins: int = 64,
     permutations: int = 20,
-    mask=None,
-    channels=(0, 1, 2),
+    mask: ArrayLike | None = None,
+    channels: Sequence[int] = (0, 1, 2),
 ) -> list[ChannelLeakage]:
     """Per-channel leakage of datacenter x's share volume about the colours ``rgb``.
 
@@ -198,46 +209,45 @@ def single_share_leakage(
 class SecurityMeasurement:
     """Everything :func:`measure_security` found on one classified volume.
 
-    numbers: JSON-able nested dict (see :func:`measure_security`); opacity: the single
-    datacenter's view of the shape; attack_guess: the colours the two-datacenter adversary
-    guessed, (nz, ny, nx, 3) uint8 per share pair "xi,xj" (render them with the volume's
-    opacity to see what it sees).
+    numbers: the typed figures (:class:`~sharecast.eval.results.SecurityNumbers`); opacity:
+    the single datacenter's view of the shape; attack_guess: the colours the two-datacenter
+    adversary guessed, (nz, ny, nx, 3) uint8 per share pair (x_i, x_j) (render them with
+    the volume's opacity to see what it sees).
     """
 
-    numbers: dict
+    numbers: SecurityNumbers
     opacity: OpacityView
-    attack_guess: dict[str, np.ndarray]
+    attack_guess: dict[tuple[int, int], np.ndarray]
 
 
-def _leak_row(leak: ChannelLeakage) -> dict:
-    d = {
-        "channel": "RGB"[leak.channel],
-        "mi_bits": leak.mi.bits,
-        "baseline_bits": leak.mi.baseline_mean,
-        "baseline_std": leak.mi.baseline_std,
-        "z": leak.mi.z,
-        "exact_bits": leak.exact_bits,
-        "secret_entropy_bits": leak.mi.secret_entropy_bits,
-        "guess_success": leak.guess.success,
-        "prior_success": leak.guess.prior_success,
-    }
-    if leak.mi_residue is not None:
-        d["mi_residue_bits"] = leak.mi_residue.bits
-        d["residue_baseline_bits"] = leak.mi_residue.baseline_mean
-    return d
+def _leak_row(leak: ChannelLeakage) -> LeakageRow:
+    res = leak.mi_residue
+    return LeakageRow(
+        channel="RGB"[leak.channel],
+        mi_bits=leak.mi.bits,
+        baseline_bits=leak.mi.baseline_mean,
+        baseline_std=leak.mi.baseline_std,
+        z=leak.mi.z,
+        exact_bits=leak.exact_bits,
+        secret_entropy_bits=leak.mi.secret_entropy_bits,
+        guess_success=leak.guess.success,
+        prior_success=leak.guess.prior_success,
+        mi_residue_bits=None if res is None else res.bits,
+        residue_baseline_bits=None if res is None else res.baseline_mean,
+    )
 
 
-def _attack_row(a: RSSAttack) -> dict:
-    return {
-        "exact": a.exact,
-        "within": {str(k): v for k, v in a.within.items()},
-        "certain": a.certain,
-        "channel_certain": list(a.channel_certain),
-        "truth_consistent": a.truth_consistent,
-        "median_candidates": a.median_candidates,
-        "mean_log2_candidates": a.mean_log2_candidates,
-        "voxels": a.n_voxels,
-    }
+def _attack_row(a: RSSAttack) -> AttackResult:
+    return AttackResult(
+        exact=a.exact,
+        within=dict(a.within),
+        certain=a.certain,
+        channel_certain=a.channel_certain,
+        truth_consistent=a.truth_consistent,
+        median_candidates=a.median_candidates,
+        mean_log2_candidates=a.mean_log2_candidates,
+        voxels=a.n_voxels,
+    )
 
 
 def auto_bins(n: int, secret_values: int, *, per_cell: int = 8, lo: int = 4, hi: int = 64) -> int:
@@ -248,14 +258,14 @@ def auto_bins(n: int, secret_values: int, *, per_cell: int = 8, lo: int = 4, hi:
 
 
 def measure_security(
-    rgba,
+    rgba: RGBAVolume,
     *,
-    xs=(1, 5),
+    xs: tuple[int, ...] = (1, 5),
     bins: int | None = None,
     permutations: int = 20,
     region: str = "visible",
     max_voxels: int = 1 << 20,
-    attack_pairs=((1, 2), (4, 5)),
+    attack_pairs: tuple[tuple[int, int], ...] = ((1, 2), (4, 5)),
     camera: Camera | None = None,
     t_table: bool = True,
 ) -> SecurityMeasurement:
@@ -269,7 +279,7 @@ def measure_security(
     the exact whole-colour leak of one SR-RSS share; the eq. 20 table (``t_table``); the
     two-datacenter SR-RSS attack for ``attack_pairs`` — blind, with equal-E coherence, and
     with the palette of colours in use (an adversary who knows the colour table: an upper
-    bound); and the opacity view. ``numbers["summary"]`` holds one line per scheme.
+    bound); and the opacity view. ``numbers.summary`` holds one line per scheme.
     """
     from ..schemes import default_params, share_volume
     from .leakage import random_permutation
@@ -291,89 +301,92 @@ def measure_security(
         bins = auto_bins(int(sel.sum()), nvals)
     shares = {s: share_volume(rgba, default_params(s)) for s in ("mpvr", "msss", "rss")}
     q = shares["mpvr"][0].params.q
-    num: dict = {
-        "voxels": int(rgba.alpha.size),
-        "visible_fraction": float(np.mean(rgba.alpha > 0)),
-        "region": region,
-        "measured_voxels": int(sel.sum()),
-        "bins": bins,
-        "permutations": permutations,
+    uniformity = {
+        x: Uniformity(*chi_square_uniform(shares["mpvr"][x - 1].values, q, bins=64)) for x in xs
     }
-    num["uniformity"] = {
-        str(x): dict(
-            zip(
-                ("stat", "p"),
-                chi_square_uniform(shares["mpvr"][x - 1].values, q, bins=64),
-                strict=True,
-            )
-        )
-        for x in xs
-    }
-    num["leakage"] = {
+    leakage = {
         s: {
-            str(x): [
+            x: tuple(
                 _leak_row(r)
                 for r in single_share_leakage(
                     rgb, shares[s], x=x, bins=bins, permutations=permutations, mask=sel
                 )
-            ]
+            )
             for x in xs
         }
         for s in shares
     }
     rp = shares["rss"][0].params
-    num["rss_whole_colour_exact_bits"] = {
-        str(x): rss_share_mi_exact(
+    whole = {
+        x: rss_share_mi_exact(
             rgb[sel].reshape(-1, 3), x, channel=None, t=rp.t, coef_range=(rp.coef_min, rp.coef_max)
         )
         for x in xs
     }
-    if t_table:
-        num["t_table"] = [vars(g) | {"coef_range": list(g.coef_range)} for g in msss_guess_table()]
     vis = rgba.alpha > 0
     palette, weights = np.unique(rgb[vis].reshape(-1, 3), axis=0, return_counts=True)
-    num["rss_attack"], guesses = {}, {}
+    attacks: dict[tuple[int, int], AttackModes] = {}
+    guesses: dict[tuple[int, int], np.ndarray] = {}
     for xi, xj in attack_pairs:
         si, sj = shares["rss"][xi - 1].values, shares["rss"][xj - 1].values
-        runs = {
-            "blind": dict(coherence=False),
-            "coherent": dict(coherence=True),
-            "palette": dict(coherence=True, palette=palette, palette_weights=weights),
-        }
-        key = f"{xi},{xj}"
-        num["rss_attack"][key] = {}
-        for name, kw in runs.items():
-            a = rss_two_share_attack(si, sj, xs=(xi, xj), rgb=rgb, mask=vis, **kw)
-            num["rss_attack"][key][name] = _attack_row(a)
-            if name == "coherent":
-                guesses[key] = a.guess
+        blind = rss_two_share_attack(si, sj, xs=(xi, xj), rgb=rgb, mask=vis, coherence=False)
+        coherent = rss_two_share_attack(si, sj, xs=(xi, xj), rgb=rgb, mask=vis, coherence=True)
+        pal = rss_two_share_attack(
+            si,
+            sj,
+            xs=(xi, xj),
+            rgb=rgb,
+            mask=vis,
+            coherence=True,
+            palette=palette,
+            palette_weights=weights,
+        )
+        attacks[(xi, xj)] = AttackModes(_attack_row(blind), _attack_row(coherent), _attack_row(pal))
+        guesses[(xi, xj)] = coherent.guess
     view = opacity_view(shares["mpvr"][0], camera=camera)
-    num["opacity"] = {
-        "nonzero_fraction": view.nonzero_fraction,
-        "opaque_fraction": view.opaque_fraction,
-        "mean": view.mean_opacity,
-    }
-    num["summary"] = _summary(num, xs)
+    num = SecurityNumbers(
+        voxels=int(rgba.alpha.size),
+        visible_fraction=float(np.mean(rgba.alpha > 0)),
+        region=region,
+        measured_voxels=int(sel.sum()),
+        bins=bins,
+        permutations=permutations,
+        uniformity=uniformity,
+        leakage=leakage,
+        rss_whole_colour_exact_bits=whole,
+        t_table=tuple(msss_guess_table()) if t_table else (),
+        rss_attack=attacks,
+        opacity=OpacityStats(view.nonzero_fraction, view.opaque_fraction, view.mean_opacity),
+        summary=summary_lines(uniformity, leakage, whole, attacks, max(xs)),
+    )
     return SecurityMeasurement(num, view, guesses)
 
 
-def _summary(num: dict, xs) -> dict[str, str]:
-    xm = str(max(xs))
-    lk = num["leakage"]
-    p_min = min(u["p"] for u in num["uniformity"].values())
-    mp = max(r["mi_bits"] - r["baseline_bits"] for r in lk["mpvr"][xm])
+def summary_lines(
+    uniformity: Mapping[int, Uniformity],
+    leakage: Mapping[str, Mapping[int, Sequence[LeakageRow]]],
+    whole: Mapping[int, float],
+    attacks: Mapping[tuple[int, int], AttackModes],
+    xm: int,
+) -> dict[str, str]:
+    """One line per scheme on what one share (and two SR-RSS shares) reveal."""
+    p_min = min(u.p for u in uniformity.values())
+    mp = max(r.excess_bits for r in leakage["mpvr"][xm])
     ms = max(
-        r.get("mi_residue_bits", r["mi_bits"]) - r.get("residue_baseline_bits", r["baseline_bits"])
-        for r in lk["msss"][xm]
+        r.excess_bits if r.residue_excess_bits is None else r.residue_excess_bits
+        for r in leakage["msss"][xm]
     )
-    ms_ex = max(r["exact_bits"] for r in lk["msss"][xm])
-    rs = num["rss_whole_colour_exact_bits"][xm]
-    att = max(num["rss_attack"].values(), key=lambda a: a["palette"]["exact"])
-    return {
+    ms_ex = max(r.exact_bits for r in leakage["msss"][xm])
+    out = {
         "mpvr": f"share uniform on [0, q) (χ² p ≥ {p_min:.2g}); MI {mp:+.4f} bit vs baseline",
         "msss": f"one share: {ms:.2f} bit/channel above baseline, {ms_ex:.2f} exact "
         f"(x = {xm}: C mod x readable)",
-        "rss": f"one share: {rs:.2f} bit of the colour (x = {xm}); two shares: "
-        f"{att['palette']['exact']:.0%} exact with the palette, "
-        f"{att['coherent']['exact']:.1%} blind",
+        "rss": f"one share: {whole[xm]:.2f} bit of the colour (x = {xm})",
     }
+    if attacks:
+        att = max(attacks.values(), key=lambda a: a.palette.exact)
+        out["rss"] += (
+            f"; two shares: {att.palette.exact:.0%} exact with the palette, "
+            f"{att.coherent.exact:.1%} blind"
+        )
+    return out

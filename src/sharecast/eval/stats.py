@@ -17,6 +17,7 @@ import math
 import operator
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["gammaincc", "gammainc", "chi2_sf", "chi_square_uniform", "uniform_bin_edges"]
 
@@ -99,29 +100,29 @@ def _gammainc_scalar(a: float, x: float) -> float:
     return 1.0 - _continued_fraction_q(a, x)
 
 
-def gammaincc(a, x):
+def gammaincc(a: ArrayLike, x: ArrayLike) -> float | np.ndarray:
     """Regularised upper incomplete gamma Q(a, x) = Γ(a, x)/Γ(a), a > 0, x ≥ 0.
 
     Scalars give a float, arrays (broadcast) a float64 array. Q(1, x) = e^−x,
     Q(1/2, x) = erfc(√x), Q(n, x) = e^−x Σ_{j<n} x^j/j! (the tests check these).
     """
     if np.ndim(a) == 0 and np.ndim(x) == 0:
-        return _gammaincc_scalar(a, x)
+        return _gammaincc_scalar(float(np.asarray(a)), float(np.asarray(x)))
     aa, xx = np.broadcast_arrays(np.asarray(a, dtype=np.float64), np.asarray(x, dtype=np.float64))
     out = np.empty(aa.shape, dtype=np.float64)
     for idx in np.ndindex(aa.shape):
-        out[idx] = _gammaincc_scalar(aa[idx], xx[idx])
+        out[idx] = _gammaincc_scalar(float(aa[idx]), float(xx[idx]))
     return out
 
 
-def gammainc(a, x):
+def gammainc(a: ArrayLike, x: ArrayLike) -> float | np.ndarray:
     """Regularised lower incomplete gamma P(a, x) = 1 − Q(a, x), accurate where P is small."""
     if np.ndim(a) == 0 and np.ndim(x) == 0:
-        return _gammainc_scalar(a, x)
+        return _gammainc_scalar(float(np.asarray(a)), float(np.asarray(x)))
     aa, xx = np.broadcast_arrays(np.asarray(a, dtype=np.float64), np.asarray(x, dtype=np.float64))
     out = np.empty(aa.shape, dtype=np.float64)
     for idx in np.ndindex(aa.shape):
-        out[idx] = _gammainc_scalar(aa[idx], xx[idx])
+        out[idx] = _gammainc_scalar(float(aa[idx]), float(xx[idx]))
     return out
 
 
@@ -149,7 +150,7 @@ def uniform_bin_edges(q: int, bins: int) -> np.ndarray:
     return np.array([-((-j * q) // bins) for j in range(bins + 1)], dtype=np.int64)
 
 
-def chi_square_uniform(values, q: int, bins: int = 64) -> tuple[float, float]:
+def chi_square_uniform(values: ArrayLike, q: int, bins: int = 64) -> tuple[float, float]:
     """Pearson's chi-square test that integer ``values`` are uniform on [0, q).
 
     The values are put in the ``bins`` bins of :func:`uniform_bin_edges`; with observed

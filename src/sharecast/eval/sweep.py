@@ -41,7 +41,7 @@ class SweepPoint:
 
     scheme: str
     label: str
-    setting: dict
+    setting: dict[str, int]
     frame: FrameBytes
     quality: ImageQuality  # the paper's subset: shares 1..k
     worst: ImageQuality  # the worst k-subset (the same as quality for SR-MPVR)
@@ -52,7 +52,7 @@ class SweepPoint:
     def overhead(self) -> float:
         return self.frame.overhead
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, object]:
         return {
             "scheme": self.scheme,
             "label": self.label,
@@ -66,7 +66,12 @@ class SweepPoint:
         }
 
 
-def secret_share(rgba_rgb: np.ndarray, alpha: np.ndarray, spacing, origin) -> ShareVolume:
+def secret_share(
+    rgba_rgb: np.ndarray,
+    alpha: np.ndarray,
+    spacing: tuple[float, float, float],
+    origin: tuple[float, float, float],
+) -> ShareVolume:
     """The (1, 1) SR-MPVR "share" of a volume: the colour itself as int64 (q-independent)."""
     p = SchemeParams("mpvr", 1, 1)
     return ShareVolume(p, 1, rgba_rgb.astype(np.int64), alpha, spacing, origin)

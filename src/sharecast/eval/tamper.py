@@ -125,4 +125,6 @@ def subset_recoveries(images: Sequence[ShareImage]) -> SubsetComparison:
             first = rgb
         if not any(np.array_equal(rgb, s) for s in seen):
             seen.append(rgb)
+    if first is None:
+        raise ValueError(f"need at least k = {k} share images, got {len(imgs)}")
     return SubsetComparison(tuple(subsets), len(seen), first)

@@ -32,8 +32,13 @@ more samples per opaque ray.
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..classify import RGBAVolume
+    from ..render import Camera
 
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")  # before vtk import
 
@@ -59,7 +64,7 @@ def window_kind() -> str:
     return type(vtk.vtkRenderWindow()).__name__
 
 
-def clipping_range(camera, rgba) -> tuple[float, float]:
+def clipping_range(camera: Camera, rgba: RGBAVolume) -> tuple[float, float]:
     """Near/far distances along the view direction that enclose the whole volume box."""
     nz, ny, nx = rgba.alpha.shape
     lo = np.asarray(rgba.origin, dtype=np.float64)
@@ -78,7 +83,7 @@ class VtkRenderer:
     ``renderer()`` renders one frame (the call to time); :meth:`image` reads it back.
     """
 
-    def __init__(self, rgba, camera, step: float, threads: int) -> None:
+    def __init__(self, rgba: RGBAVolume, camera: Camera, step: float, threads: int) -> None:
         import vtk
         from vtkmodules.util import numpy_support
 

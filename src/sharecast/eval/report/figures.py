@@ -8,14 +8,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..results import QualitySweep
+from ..sweep import SweepPoint
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
 DPI = 130
 
+#: The figures a run drew: figure key → PNG path (absent keys: not drawn).
+Figures = dict[str, Path]
 
-def _plt():
+
+def _plt() -> Any:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -24,22 +35,20 @@ def _plt():
     return plt
 
 
-def _psnr(p: dict) -> float:
-    v = p["quality"]["psnr_db"]
-    return math.inf if v is None else float(v)
+def _psnr(p: SweepPoint) -> float:
+    return float(p.quality.psnr_db)
 
 
-def _worst(p: dict) -> float:
-    v = p["worst"]["psnr_db"]
-    return math.inf if v is None else float(v)
+def _worst(p: SweepPoint) -> float:
+    return float(p.worst.psnr_db)
 
 
-def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) -> Path:
-    """One subplot per data set: PSNR (dB) against data overhead (× conventional).
+def _points(d: QualitySweep) -> tuple[SweepPoint, ...]:
+    return d.mpvr + d.rss + d.msss
 
-    ``panels[label] = {"mpvr": [point dicts], "mpvr_best": [...], "rss": [...],
-    "msss": [...]}`` with the :meth:`SweepPoint.to_dict` layout.
-    """
+
+def quality_overhead(path: Path, panels: Mapping[str, QualitySweep], *, dpi: int = DPI) -> Path:
+    """One subplot per data set (keyed by its label): PSNR (dB) against data overhead."""
     plt = _plt()
     n = len(panels)
     ncols = 2 if n > 1 else 1
@@ -50,8 +59,7 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
     finite = [
         v
         for d in panels.values()
-        for key in ("mpvr", "rss", "msss")
-        for p in d.get(key, [])
+        for p in _points(d)
         for v in (_psnr(p), _worst(p))
         if math.isfinite(v)
     ]
@@ -63,19 +71,19 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
         def y(v: float) -> float:
             return inf_y if math.isinf(v) else v
 
-        allp = d.get("mpvr", [])
+        allp = d.mpvr
         if allp:
             ax.scatter(
-                [p["overhead"] for p in allp],
+                [p.overhead for p in allp],
                 [y(_psnr(p)) for p in allp],
                 s=12,
                 color="0.7",
                 label="SR-MPVR, every (d, f)",
                 zorder=2,
             )
-        best = d.get("mpvr_best", [])
+        best = d.mpvr_best
         if best:
-            xs = [p["overhead"] for p in best]
+            xs = [p.overhead for p in best]
             ax.plot(
                 xs,
                 [y(_psnr(p)) for p in best],
@@ -87,16 +95,16 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
             )
             for p in best:
                 ax.annotate(
-                    f"{p['setting']['d']},{p['setting']['f']}",
-                    (p["overhead"], y(_psnr(p))),
+                    f"{p.setting['d']},{p.setting['f']}",
+                    (p.overhead, y(_psnr(p))),
                     textcoords="offset points",
                     xytext=(3, -11),
                     fontsize=7,
                     color="tab:blue",
                 )
-        rss = d.get("rss", [])
+        rss = d.rss
         if rss:
-            xs = [p["overhead"] for p in rss]
+            xs = [p.overhead for p in rss]
             ax.plot(
                 xs,
                 [y(_psnr(p)) for p in rss],
@@ -118,17 +126,17 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
             )
             for p in rss:
                 ax.annotate(
-                    f"g={p['setting']['g']}",
-                    (p["overhead"], y(_psnr(p))),
+                    f"g={p.setting['g']}",
+                    (p.overhead, y(_psnr(p))),
                     textcoords="offset points",
                     xytext=(4, 4),
                     fontsize=7,
                     color="tab:red",
                 )
-        msss = d.get("msss", [])
+        msss = d.msss
         if msss:
             ax.plot(
-                [p["overhead"] for p in msss],
+                [p.overhead for p in msss],
                 [y(_psnr(p)) for p in msss],
                 "^",
                 color="tab:green",
@@ -137,7 +145,7 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
                 zorder=4,
             )
             ax.plot(
-                [p["overhead"] for p in msss],
+                [p.overhead for p in msss],
                 [y(_worst(p)) for p in msss],
                 "v",
                 color="tab:green",
@@ -148,8 +156,8 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
             )
             for p in msss:
                 ax.annotate(
-                    p["label"],
-                    (p["overhead"], y(_psnr(p))),
+                    p.label,
+                    (p.overhead, y(_psnr(p))),
                     textcoords="offset points",
                     xytext=(-12, -12),
                     fontsize=7,
@@ -158,13 +166,13 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
                 )
         defaults = [
             p
-            for key, lab in (("mpvr", "d=4, f=6"), ("rss", "g=2"), ("msss", "float64"))
-            for p in d.get(key, [])
-            if p["label"] == lab
+            for pts, lab in ((d.mpvr, "d=4, f=6"), (d.rss, "g=2"), (d.msss, "float64"))
+            for p in pts
+            if p.label == lab
         ]
         if defaults:
             ax.scatter(
-                [p["overhead"] for p in defaults],
+                [p.overhead for p in defaults],
                 [y(_psnr(p)) for p in defaults],
                 s=150,
                 facecolors="none",
@@ -183,7 +191,7 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
             fontsize=7.5,
             color="0.3",
         )
-        xs_all = [p["overhead"] for key in ("mpvr", "rss", "msss") for p in d.get(key, [])]
+        xs_all = [p.overhead for p in _points(d)]
         if xs_all:
             span = max(xs_all) - min(xs_all) or 1.0
             ax.set_xlim(min(xs_all) - 0.05 * span, max(xs_all) + 0.12 * span)
@@ -206,9 +214,9 @@ def quality_overhead(path: Path, panels: Mapping[str, dict], *, dpi: int = DPI) 
 
 
 def grouped_bars(
-    ax,
+    ax: Axes,
     groups: Sequence[str],
-    series: Mapping[str, Sequence[float]],
+    series: Mapping[str, Sequence[float | None]],
     *,
     ylabel: str,
     title: str,
@@ -251,14 +259,28 @@ def grouped_bars(
     )
 
 
-def cost_figure(path: Path, panels: Sequence[dict], *, dpi: int = DPI) -> Path:
-    """Several bar charts in a row; each dict holds the :func:`grouped_bars` arguments."""
+@dataclass(frozen=True)
+class BarPanel:
+    """One bar chart of :func:`cost_figure`: the :func:`grouped_bars` arguments."""
+
+    groups: Sequence[str]
+    series: Mapping[str, Sequence[float | None]]
+    ylabel: str
+    title: str
+    log: bool = False
+    fmt: str = "{:.0f}"
+
+
+def cost_figure(path: Path, panels: Sequence[BarPanel], *, dpi: int = DPI) -> Path:
+    """Several bar charts in a row."""
     plt = _plt()
     fig, axes = plt.subplots(
         1, len(panels), figsize=(5.4 * len(panels), 4.8), squeeze=False, layout="constrained"
     )
-    for ax, kw in zip(axes.flat, panels, strict=True):
-        grouped_bars(ax, **kw)
+    for ax, bp in zip(axes.flat, panels, strict=True):
+        grouped_bars(
+            ax, bp.groups, bp.series, ylabel=bp.ylabel, title=bp.title, log=bp.log, fmt=bp.fmt
+        )
     fig.suptitle("Cost (paper 7.2.1): medians of alternating runs on this machine", fontsize=11)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, facecolor="white", pil_kwargs={"compress_level": 4})

@@ -8,8 +8,10 @@ black" means identical and a single differing value is visible.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +30,7 @@ class Panel:
     kind: str = "rgb"
 
 
-def _agg():
+def _agg() -> Any:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -39,9 +41,9 @@ def _agg():
 
 def picture_grid(
     path: Path,
-    rows: list[list[Panel | None]],
+    rows: Sequence[Sequence[Panel | None]],
     *,
-    row_labels: list[str],
+    row_labels: Sequence[str],
     title: str,
     panel_in: float = PANEL_IN,
     dpi: int = DPI,

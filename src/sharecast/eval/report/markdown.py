@@ -6,6 +6,8 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..metrics import ImageQuality, format_psnr
+
 
 def table(
     headers: Sequence[str], rows: Sequence[Sequence[object]], *, align: str | None = None
@@ -64,3 +66,8 @@ def ratio(v: float) -> str:
 def times(v: float) -> str:
     """An overhead figure: '11.06×'."""
     return f"{v:.2f}×"
+
+
+def psnr(q: ImageQuality) -> str:
+    """The PSNR of an image comparison: '∞ (identical)' or '41.23 dB'."""
+    return format_psnr(q.psnr_db)

@@ -1,1 +1,0 @@
-"""The report's sections: each module measures (``measure*``) and writes (``write``) one."""
