@@ -17,9 +17,9 @@ from PIL import Image
 from sharecast.cli import main
 from sharecast.eval import EvalConfig, evaluate
 from sharecast.eval.datasets import DATASETS, load_dataset
-from sharecast.eval.report.markdown import table
 from sharecast.eval.metrics import compare_images, format_psnr, psnr
 from sharecast.eval.overhead import formula_bits, measure_frame, overhead
+from sharecast.eval.report.markdown import table
 from sharecast.eval.timing import compare
 from sharecast.schemes.files import encode_image
 
@@ -260,8 +260,8 @@ def test_security_section(report):
 def test_single_dataset_without_vtk_says_so(tmp_path, monkeypatch):
     from rich.console import Console
 
-    import sharecast.eval.run as run_mod
     import sharecast.eval.measure.cost as cost_mod
+    import sharecast.eval.run as run_mod
 
     monkeypatch.setattr(cost_mod, "vtk_version", lambda: None)
     monkeypatch.setattr(run_mod, "vtk_version", lambda: None)

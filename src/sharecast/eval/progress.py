@@ -60,12 +60,6 @@ class Reporter:
         if self._prog is not None:
             self._prog.console.print(stamp, highlight=False, markup=False)
 
-    def add_steps(self, n: int) -> None:
-        """Grow the overall plan (a step that turns out to need more)."""
-        if self._prog is not None:
-            task = self._prog.tasks[self._overall]
-            self._prog.update(self._overall, total=(task.total or 0) + n)
-
     @contextmanager
     def step(self, description: str, *, total: int = 1) -> Iterator[Callable[..., None]]:
         """One step of the plan; yields ``tick(n=1)`` for its own sub-progress."""

@@ -21,7 +21,6 @@ Overheads come from the measured bytes of k share images (:mod:`.overhead`).
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -178,7 +177,3 @@ def best_per_overhead(points: list[SweepPoint]) -> list[SweepPoint]:
         if cur is None or _worse(cur.quality, pt.quality):
             best[key] = pt
     return [best[k] for k in sorted(best)]
-
-
-def finite_or_none(v: float) -> float | None:
-    return None if math.isinf(v) else v
