@@ -11,6 +11,7 @@ import importlib
 import io
 import json
 import operator
+import os
 import sys
 from pathlib import Path
 
@@ -223,3 +224,14 @@ def test_run_all_discovers_modules_with_main(tmp_path):
     (tmp_path / "gamma.py").write_text("class X:\n    def main(self):\n        pass\n")
     assert run_all.discover(tmp_path) == ["alpha"]
     assert "render_vs_vtk" in run_all.discover()
+
+
+def test_timing_and_environment_are_the_packages():
+    """One implementation: the benchmarks time and describe the machine as ``evaluate`` does."""
+    from sharecast.eval import environment, timing
+
+    for name in ("compare", "Timing", "Comparison", "quantile", "how"):
+        assert getattr(H, name) is getattr(timing, name), name
+    assert H.environment is environment.environment
+    env = H.environment()
+    assert env.cores == os.cpu_count() and env.python
