@@ -51,6 +51,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _harness import common_parser, compare, dump_json, peak_rss_child, print_table  # noqa: E402
 
 from sharecast.classify import classify  # noqa: E402
+from sharecast.eval import paper  # noqa: E402
 from sharecast.field import mpvr_max_scaled_colour, uniform_int_range, uniform_mod_q  # noqa: E402
 from sharecast.render import Geometry, PreparedOpacity, composite, orbit, render  # noqa: E402
 from sharecast.schemes import (  # noqa: E402
@@ -75,9 +76,8 @@ from sharecast.volume import load_volume, shepp_logan_phantom  # noqa: E402
 
 RENDER_TARGET = {"mpvr": 1.5, "msss": 1.1, "rss": 0.6}  # share render / plain render
 RECOVER_TARGET_MS = 5.0
-PAPER_RECOVER_MS = {"mpvr": 132.0, "msss": 29.0, "rss": 34.0}  # paper 7.2.1, Core 2 Quad
-#: the paper's b: ⌈log2 q⌉ for q > 2.55e12 (d = 4, f = 6); float32; 65536·10^g for g = 1
-PAPER_B = {"mpvr": 42, "msss": 32, "rss": 20}
+PAPER_RECOVER_MS = paper.RECOVER_MS  # paper 7.2.1, Core 2 Quad
+PAPER_B = paper.B  # paper 7.2.2: the bits of one share value
 MEMORY_TARGET = 2.0  # peak of rendering a share volume / the share volume's size
 DRAW_BLOCK = 1 << 21
 DATASETS = {  # name: (file under --data, load_volume options, orbit up axis)
