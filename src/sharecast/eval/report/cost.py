@@ -10,9 +10,9 @@ import numpy as np
 from ...schemes import NAMES, SCHEMES
 from ..datasets import format_bytes
 from ..overhead import formula_bits, overhead
-from ..paper import B as PAPER_B
 from ..paper import OVERHEAD as PAPER_OVERHEAD
 from ..paper import RECOVER_MACHINE, RECOVER_MS
+from ..paper import B as PAPER_B
 from ..results import FrameBytesOfView, RecoveryTiming, RenderTiming, Results
 from . import prose
 from .figures import BarPanel, Figures, cost_figure

@@ -20,8 +20,8 @@ from ..paper import (
     RAY_SAMPLES_PREMISE,
     RECOVER_MS,
     RECOVER_SIZE,
-    THEOREM1_SAMPLES,
     T_CLAIM,
+    THEOREM1_SAMPLES,
 )
 from ..paper import TABLE1 as PAPER_TABLE1
 from ..results import (
@@ -245,8 +245,7 @@ def _gap(a: float, b: float) -> float:
 
 #: why a scheme's recovery costs what it does here (appended to the cost paragraph)
 COST_REASON = {
-    "mpvr": " — its mod-q Lagrange combination runs on int64 here (q < 2^42), not on big "
-    "integers",
+    "mpvr": " — its mod-q Lagrange combination runs on int64 here (q < 2^42), not on big integers",
 }
 CHEAPER_REASON = {"rss": " (one channel to combine, not three)"}
 
@@ -262,9 +261,7 @@ def computation_cost(rec: RecoveryTiming | None) -> str | None:
     order = sorted(t, key=t.__getitem__)
     paper_order = sorted(RECOVER_MS, key=RECOVER_MS.__getitem__, reverse=True)
     level = dict(zip(paper_order, ("High", "Moderate", "Low"), strict=False))
-    paper = " > ".join(
-        f"{level[s]} ({NAMES[s]} {RECOVER_MS[s]:g} ms)" for s in paper_order
-    )
+    paper = " > ".join(f"{level[s]} ({NAMES[s]} {RECOVER_MS[s]:g} ms)" for s in paper_order)
     measured = ", ".join(f"{NAMES[s]} {ms(t[s])}" for s in rec.schemes)
     w, h = rec.size
     text = (
@@ -345,13 +342,9 @@ def mpvr_df(sweeps: Mapping[str, QualitySweep]) -> str | None:
         if default is None:
             continue
         n += 1
-        best = next(
-            (p for p in d.mpvr_best if abs(p.overhead - default.overhead) < 1e-9), default
-        )
+        best = next((p for p in d.mpvr_best if abs(p.overhead - default.overhead) < 1e-9), default)
         if best.label != default.label:
-            better.append(
-                (d.label, best.label, best.quality.psnr_db, default.quality.psnr_db)
-            )
+            better.append((d.label, best.label, best.quality.psnr_db, default.quality.psnr_db))
         ok = {
             (p.setting["d"], p.setting["f"])
             for p in d.mpvr

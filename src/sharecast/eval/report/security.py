@@ -110,7 +110,12 @@ def t_table(num: SecurityNumbers) -> str:
         claim[key] = claim.get(key, True) and g.t_min > T_CLAIM
     xs = sorted({g.x for g in num.t_table})
     rows = [
-        [k, f"[{rng[0]}, {rng[1]}]", *(per.get(x, "—") for x in xs), "yes" if claim[k, rng] else "no"]
+        [
+            k,
+            f"[{rng[0]}, {rng[1]}]",
+            *(per.get(x, "—") for x in xs),
+            "yes" if claim[k, rng] else "no",
+        ]
         for (k, rng), per in by.items()
     ]
     return table(
@@ -123,7 +128,11 @@ def t_table(num: SecurityNumbers) -> str:
 def attack_table(num: SecurityNumbers) -> str:
     rows = []
     for pair, modes in num.rss_attack.items():
-        for mode, a in (("blind", modes.blind), ("coherent", modes.coherent), ("palette", modes.palette)):
+        for mode, a in (
+            ("blind", modes.blind),
+            ("coherent", modes.coherent),
+            ("palette", modes.palette),
+        ):
             rows.append(
                 [
                     pair_text(pair),

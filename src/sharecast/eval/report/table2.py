@@ -59,8 +59,7 @@ def headline(r: Results) -> str:
         row(
             "  max error / exact pixels",
             lambda s: (
-                f"{qual.schemes[s].from_k.max_error} / "
-                f"{pct(qual.schemes[s].from_k.exact_pixels)}"
+                f"{qual.schemes[s].from_k.max_error} / {pct(qual.schemes[s].from_k.exact_pixels)}"
             ),
         )
     if len(r.pictures) > 1:
