@@ -107,7 +107,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     from ..classify import classify
     from ..eval.metrics import compare_images
-    from ..eval.overhead import PAPER_OVERHEAD, formula_bits, overhead
+    from ..eval.overhead import formula_bits, overhead
+    from ..eval.paper import OVERHEAD as PAPER_OVERHEAD
     from ..net import Client, Tokens, publish, start_datacenters
     from ..render import Geometry, PreparedOpacity, orbit, over_background, render, save_png
     from ..schemes import NAMES, default_params

@@ -21,7 +21,6 @@ Overheads come from the measured bytes of k share images (:mod:`.overhead`).
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -41,7 +40,7 @@ class SweepPoint:
 
     scheme: str
     label: str
-    setting: dict
+    setting: dict[str, int]
     frame: FrameBytes
     quality: ImageQuality  # the paper's subset: shares 1..k
     worst: ImageQuality  # the worst k-subset (the same as quality for SR-MPVR)
@@ -52,7 +51,7 @@ class SweepPoint:
     def overhead(self) -> float:
         return self.frame.overhead
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, object]:
         return {
             "scheme": self.scheme,
             "label": self.label,
@@ -66,7 +65,12 @@ class SweepPoint:
         }
 
 
-def secret_share(rgba_rgb: np.ndarray, alpha: np.ndarray, spacing, origin) -> ShareVolume:
+def secret_share(
+    rgba_rgb: np.ndarray,
+    alpha: np.ndarray,
+    spacing: tuple[float, float, float],
+    origin: tuple[float, float, float],
+) -> ShareVolume:
     """The (1, 1) SR-MPVR "share" of a volume: the colour itself as int64 (q-independent)."""
     p = SchemeParams("mpvr", 1, 1)
     return ShareVolume(p, 1, rgba_rgb.astype(np.int64), alpha, spacing, origin)
@@ -173,7 +177,3 @@ def best_per_overhead(points: list[SweepPoint]) -> list[SweepPoint]:
         if cur is None or _worse(cur.quality, pt.quality):
             best[key] = pt
     return [best[k] for k in sorted(best)]
-
-
-def finite_or_none(v: float) -> float | None:
-    return None if math.isinf(v) else v
