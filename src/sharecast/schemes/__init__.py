@@ -1,34 +1,47 @@
-"""The three secure schemes behind one interface (DESIGN §1, paper §6).
+"""The secure schemes, one :class:`Scheme` object each, behind one registry (DESIGN §1, §2).
 
 ::
 
-    from sharecast.schemes import default_params, share_volume, render_share, recover
-    params = default_params("mpvr")                 # (3, 5), d = 4, f = 6, q = 2560000000013
-    shares = share_volume(rgba, params)             # n ShareVolume, opacity in each
-    images = [render_share(s, camera) for s in shares[:3]]   # at the datacenters
-    result = recover(images)                        # any >= k; with more, verified
+    from sharecast.schemes import get_scheme
+    mpvr = get_scheme("mpvr")                       # SR-MPVR; also "msss", "rss"
+    params = mpvr.params()                          # MPVRParams: (3, 5), d = 4, f = 6, q = …
+    shares = mpvr.share_volume(rgba, params)        # n ShareVolume, opacity in each
+    images = [mpvr.render_share(s, camera) for s in shares[:3]]   # at the datacenters
+    result = mpvr.recover(images)                   # any >= k; with more, verified
     result.rgb, result.alpha, result.summary()
 
-``share_volume`` / ``render_share`` / ``recover`` dispatch on ``params.scheme`` to
-:mod:`.mpvr`, :mod:`.msss` and :mod:`.rss`; :mod:`.files` converts to and from the
-wire format of :mod:`sharecast.wire`.
+A scheme object (:class:`Scheme`) has a ``name`` (``"mpvr"``), a ``display_name``
+(``"SR-MPVR"``), a parameter class (:class:`MPVRParams`, :class:`MSSSParams`,
+:class:`RSSParams`, each a :class:`SchemeParams` that validates itself once), share
+creation, share rendering and recovery, what one share ``reveals``, and its layout on the
+wire; the parameters know the wire bit width (``image_value_bits``), the
+``bits_per_pixel`` (3bk + 8 / 4b + 8) and the ``overhead`` (bits/32 − 1).  A new scheme
+subclasses :class:`Scheme` and calls :func:`register`; :func:`get_scheme` and
+:func:`schemes` find it, and the CLI, the network and the wire format ask it.
+
+:func:`share_volume`, :func:`render_share`, :func:`recover` and :func:`default_params`
+dispatch on the parameters' (or images') scheme, for callers that hold parameters rather
+than a scheme.  :mod:`.files` converts to and from the wire format of
+:mod:`sharecast.wire`; :mod:`.preview` draws share images.
+
+Public API: :class:`Scheme`, :func:`register`, :func:`get_scheme`, :func:`schemes`;
+:class:`SchemeParams`, :class:`MPVRParams`, :class:`MSSSParams`, :class:`RSSParams`;
+:class:`ShareVolume`, :class:`ShareImage`, :class:`Recovery`; :func:`default_params`,
+:func:`share_volume`, :func:`render_share`, :func:`recover`; the errors
+:class:`SchemeError`, :class:`InsufficientShares`, :class:`IncompatibleShares`,
+:class:`ParameterError`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
-from . import mpvr, msss, rss
-from ._params import (
-    DEFAULT_MSSS_PRECISION,
-    DEFAULT_RSS_G,
-    SCHEMES,
-    ParameterError,
-    SchemeParams,
-    default_params,
-)
+from ._params import ParameterError, SchemeParams
+from ._registry import get_scheme, register, schemes
+from ._scheme import Scheme
 from ._types import (
     IncompatibleShares,
     InsufficientShares,
@@ -37,9 +50,22 @@ from ._types import (
     ShareImage,
     ShareVolume,
 )
+from .mpvr import MPVRParams
+from .msss import DEFAULT_MSSS_PRECISION, MSSSParams
+from .rss import DEFAULT_RSS_G, RSSParams
 
-_IMPL = {"mpvr": mpvr, "msss": msss, "rss": rss}
-NAMES = {"mpvr": "SR-MPVR", "msss": "SR-MSSS", "rss": "SR-RSS"}
+#: compatibility: the names of the built-in schemes, and their display names
+SCHEMES = ("mpvr", "msss", "rss")
+NAMES = {s: get_scheme(s).display_name for s in SCHEMES}
+
+
+def default_params(
+    scheme: str, k: int | None = None, n: int | None = None, **kw: int
+) -> SchemeParams:
+    """The scheme's default parameters with any field changed: ``get_scheme(scheme).params``
+    (SR-MPVR and SR-MSSS (3, 5); SR-RSS (3, 4, 5))."""
+    p: SchemeParams = get_scheme(scheme).params(k, n, **kw)
+    return p
 
 
 def share_volume(
@@ -50,7 +76,8 @@ def share_volume(
     progress: Callable[[float], None] | None = None,
 ) -> list[ShareVolume]:
     """Owner: the n share volumes of a pre-classified volume (H(V) of the paper)."""
-    return _IMPL[params.scheme].share_volume(rgba, params, volume_id=volume_id, progress=progress)
+    s: Scheme[Any] = get_scheme(params.scheme)
+    return s.share_volume(rgba, params, volume_id=volume_id, progress=progress)
 
 
 def render_share(
@@ -63,7 +90,7 @@ def render_share(
     view_id: str = "",
 ) -> ShareImage:
     """Datacenter: the share image of one view (R(H(V)))."""
-    return _IMPL[sv.params.scheme].render_share(
+    return get_scheme(sv.params.scheme).render_share(
         sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
     )
 
@@ -73,24 +100,27 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     imgs = [im for im in images if im is not None]
     if not imgs:
         raise InsufficientShares("no share images to recover from")
-    return _IMPL[imgs[0].params.scheme].recover(imgs, verify=verify)
+    return get_scheme(imgs[0].params.scheme).recover(imgs, verify=verify)
 
 
 __all__ = [
-    "DEFAULT_MSSS_PRECISION",
-    "DEFAULT_RSS_G",
-    "NAMES",
-    "SCHEMES",
     "IncompatibleShares",
     "InsufficientShares",
+    "MPVRParams",
+    "MSSSParams",
     "ParameterError",
+    "RSSParams",
     "Recovery",
+    "Scheme",
     "SchemeError",
     "SchemeParams",
     "ShareImage",
     "ShareVolume",
     "default_params",
+    "get_scheme",
     "recover",
+    "register",
     "render_share",
+    "schemes",
     "share_volume",
 ]

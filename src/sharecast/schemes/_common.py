@@ -1,4 +1,4 @@
-"""What the three schemes share: input checks, opacity consensus, the ray-length rule."""
+"""What the schemes share: block-wise sharing, input checks, opacity consensus, results."""
 
 from __future__ import annotations
 
@@ -6,8 +6,11 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ..render import Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
-from ._params import ParameterError, SchemeParams
+from typing import Any
+
+from ..classify import RGBAVolume
+from ..render import Geometry, PreparedOpacity
+from ._params import SchemeParams
 from ._types import IncompatibleShares, InsufficientShares, Recovery, ShareImage, ShareVolume
 
 #: voxels shared per block, so share creation of a 256³ volume stays within memory
@@ -15,11 +18,11 @@ BLOCK_VOXELS = 1 << 20
 
 
 def split_blocks(
-    rgba,
+    rgba: RGBAVolume,
     params: SchemeParams,
     split: Callable[[np.ndarray], np.ndarray],
     *,
-    dtype,
+    dtype: np.dtype[Any],
     channels: int,
     volume_id: str,
     progress: Callable[[float], None] | None,
@@ -99,7 +102,7 @@ def opacity_consensus(images: Sequence[ShareImage]) -> tuple[np.ndarray, dict[in
     with_op = [im for im in images if im.opacity is not None]
     if not with_op:
         raise InsufficientShares("no share image carries the opacity: ask one datacenter for it")
-    stack = np.stack([im.opacity for im in with_op])
+    stack = np.stack([im.opacity for im in with_op if im.opacity is not None])
     first = stack[0]
     wrong: dict[int, int] = {}
     if len(with_op) == 1 or (stack == first).all():
@@ -119,21 +122,6 @@ def opacity_consensus(images: Sequence[ShareImage]) -> tuple[np.ndarray, dict[in
         if c:
             wrong[im.x] = c
     return major, wrong, unresolved
-
-
-def check_ray_length(params: SchemeParams, geom: Geometry, step: float | None) -> float:
-    """The step, after refusing a view whose rays could exceed Theorem 1's sample count."""
-    s = resolve_step(geom, step)
-    cmax = params.max_samples
-    if cmax is not None:
-        c = max_samples_per_ray(geom, s)
-        if c > cmax:
-            raise ParameterError(
-                f"rays through this volume can take up to {c} samples at step {s:g}, but "
-                f"d={params.d}, f={params.f} bound the error by 1 only for c <= {cmax} "
-                f"(paper eq. 15 / Theorem 1): use a larger step or a larger f"
-            )
-    return s
 
 
 def prepared_for(sv: ShareVolume, prepared: PreparedOpacity | None) -> PreparedOpacity:

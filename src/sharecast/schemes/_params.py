@@ -1,46 +1,31 @@
-"""Public parameters of the three schemes, validated in one place.
+"""The base of every scheme's public parameters, validated once when constructed.
 
-Nothing here is secret: the parameters travel in every share file and manifest.
+Nothing here is secret: the parameters travel in every share file and manifest.  Each
+scheme subclasses :class:`SchemeParams` with its own fields (``MPVRParams``: d, f, q;
+``MSSSParams``: coef_min, coef_max, precision; ``RSSParams``: coef_min, coef_max, g) and
+checks them in ``_validate``; this module checks what all share: integers,
+``2 <= k <= n <= MAX_SHARES`` (k = 1 would hand the colour itself to every datacenter).
 
-=========  =======================================================================
-scheme     parameters
-=========  =======================================================================
-``mpvr``   k ≤ n, d, f (DESIGN defaults 4, 6), q prime > (255 + ε_max)·10^(d+f)
-``msss``   k ≤ n, random coefficients a_i in [coef_min, coef_max] (default
-           [257, 1024], paper 7.1.1: a_i > 256), share-image float precision 32/64
-``rss``    k = t + 3 shares needed (t random coefficients, (3, 4, 5): t = 1), n ≥ k,
-           a_j in [coef_min, coef_max] (default [0, 26010] for (3, 4, 5): 16-bit
-           shares), share images rounded to g decimals (default g = 2, see errata)
-=========  =======================================================================
+The same class reads and writes the wire format's parameter block (:meth:`to_wire`,
+:meth:`from_wire`) and the JSON manifests (:meth:`to_dict`, :meth:`from_dict`), so the
+rules are written once and the wire, the CLI and the network all ask them.
 """
 
 from __future__ import annotations
 
 import operator
-from dataclasses import asdict, dataclass, replace
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any, ClassVar, TypeVar
 
-from ..field import (
-    DEFAULT_D,
-    DEFAULT_EPS_MAX,
-    DEFAULT_F,
-    choose_q,
-    is_prime,
-    max_samples_eq15,
-    mpvr_max_scaled_colour,
-)
 from ..render import DEFAULT_TAU
-from ..sharing._integer import DEFAULT_COEFF_RANGE, integer_share_bound
-from ..sharing._ramp import ramp_default_coeff_range, ramp_share_bound
+from ..wire import BadParameter
 
-SCHEMES = ("mpvr", "msss", "rss")
-#: SR-MSSS share-image precision in bits; chosen from the measured floor flips
-#: (see ``benchmarks/schemes.py`` and the tests): float32 share images flip the
-#: floor on a few per cent of pixels after the Lagrange amplification, float64 on
-#: none measured.
-DEFAULT_MSSS_PRECISION = 64
-#: SR-RSS share-image decimals (errata: g = 1 can exceed an error of 1).
-DEFAULT_RSS_G = 2
+#: at most this many shares (x = 1..64)
 MAX_SHARES = 64
+
+P = TypeVar("P", bound="SchemeParams")
 
 
 class ParameterError(ValueError):
@@ -48,150 +33,133 @@ class ParameterError(ValueError):
 
 
 @dataclass(frozen=True)
-class SchemeParams:
-    """The public parameters of one sharing of one volume."""
+class SchemeParams(ABC):
+    """The public parameters of one sharing of one volume (k of n, and the scheme's own).
 
-    scheme: str
+    ``scheme`` (a class attribute) is the registered scheme's name; every other field is an
+    integer and is validated in ``__post_init__``.
+    """
+
+    scheme: ClassVar[str]
     k: int
     n: int
-    d: int = DEFAULT_D
-    f: int = DEFAULT_F
-    q: int = 0
-    g: int = DEFAULT_RSS_G
-    coef_min: int = -1
-    coef_max: int = -1
-    precision: int = DEFAULT_MSSS_PRECISION
 
     def __post_init__(self) -> None:
-        s = self.scheme
-        if s not in SCHEMES:
-            raise ParameterError(f"unknown scheme {s!r}: choose one of {', '.join(SCHEMES)}")
         try:
-            for name in ("k", "n", "d", "f", "q", "g", "coef_min", "coef_max", "precision"):
-                object.__setattr__(self, name, operator.index(getattr(self, name)))
+            for f in fields(self):
+                object.__setattr__(self, f.name, operator.index(getattr(self, f.name)))
         except TypeError as exc:
             raise ParameterError(f"scheme parameters must be integers: {exc}") from None
         k, n = self.k, self.n
-        if not (1 <= k <= n <= MAX_SHARES):
-            raise ParameterError(f"need 1 <= k <= n <= {MAX_SHARES}, got k={k}, n={n}")
-        if s == "mpvr":
-            self._check_mpvr()
-        elif s == "msss":
-            if k < 2:
-                raise ParameterError("SR-MSSS needs k >= 2 (k = 1 hands out the colour)")
-            lo, hi = DEFAULT_COEFF_RANGE if self.coef_min < 0 else (self.coef_min, self.coef_max)
-            if not (0 <= lo <= hi):
-                raise ParameterError(f"coefficient range must be 0 <= min <= max, got {lo}..{hi}")
-            object.__setattr__(self, "coef_min", lo)
-            object.__setattr__(self, "coef_max", hi)
-            if self.precision not in (32, 64):
-                raise ParameterError(f"SR-MSSS precision must be 32 or 64, got {self.precision}")
-        else:
-            if k < 4:
-                raise ParameterError(
-                    f"SR-RSS shares R, G, B in one polynomial with t >= 1 random coefficients: "
-                    f"k = t + 3 >= 4, got k={k}"
-                )
-            if self.coef_min < 0:
-                lo, hi = ramp_default_coeff_range(self.t, 3, n)
-            else:
-                lo, hi = self.coef_min, self.coef_max
-            if not (0 <= lo <= hi):
-                raise ParameterError(f"coefficient range must be 0 <= min <= max, got {lo}..{hi}")
-            object.__setattr__(self, "coef_min", lo)
-            object.__setattr__(self, "coef_max", hi)
-            if not (0 <= self.g <= 6):
-                raise ParameterError(f"SR-RSS g must be in 0..6, got {self.g}")
+        if not (2 <= k <= n <= MAX_SHARES):
+            why = " (k = 1 hands every datacenter the colour itself)" if k == 1 else ""
+            raise ParameterError(f"need 2 <= k <= n <= {MAX_SHARES}, got k={k}, n={n}{why}")
+        self._validate()
 
-    def _check_mpvr(self) -> None:
-        if not (1 <= self.d <= 9 and 1 <= self.f <= 12):
-            raise ParameterError(f"need 1 <= d <= 9 and 1 <= f <= 12, got d={self.d}, f={self.f}")
-        if self.q == 0:
-            object.__setattr__(self, "q", choose_q(self.d, self.f))
-        q, bound = self.q, mpvr_max_scaled_colour(self.d, self.f, DEFAULT_EPS_MAX)
-        if q <= bound:
-            raise ParameterError(
-                f"q = {q} must exceed the largest reconstructed colour (255 + ε_max)·10^(d+f) "
-                f"= {bound} (paper eq. 13)"
-            )
-        if q >= 2**62 or not is_prime(q):
-            raise ParameterError(f"q = {q} must be a prime below 2^62")
+    @abstractmethod
+    def _validate(self) -> None:
+        """Check (and complete, e.g. choose q) the scheme's own fields."""
 
-    # -- derived quantities -------------------------------------------------------------
+    # -- what the scheme's shares look like ---------------------------------------------
 
     @property
-    def t(self) -> int:
-        """SR-RSS: number of random coefficients (k − 3)."""
-        return self.k - 3
+    @abstractmethod
+    def channels(self) -> int:
+        """Share values per voxel / pixel (3, or 1 for SR-RSS)."""
+
+    @property
+    @abstractmethod
+    def volume_share_max(self) -> int:
+        """Largest value a share volume can hold."""
+
+    @property
+    @abstractmethod
+    def image_value_bits(self) -> int:
+        """Bits per share-image value on the wire (b of the paper's 3bk + 8 / 4b + 8)."""
+
+    @property
+    def image_value_max(self) -> int | None:
+        """Largest integer a share image may hold, or ``None`` when its values are floats."""
+        return (1 << self.image_value_bits) - 1
 
     @property
     def tau(self) -> float:
         """Early-termination threshold the datacenters and the plain reference use."""
-        return 0.5 * 10.0 ** (-self.f) if self.scheme == "mpvr" else DEFAULT_TAU
-
-    @property
-    def channels(self) -> int:
-        """Share channels per voxel / pixel: 3, or 1 for SR-RSS."""
-        return 1 if self.scheme == "rss" else 3
+        return DEFAULT_TAU
 
     @property
     def max_samples(self) -> int | None:
-        """SR-MPVR: the most samples per ray with |ε| ≤ 1 by eq. 15 (Theorem 1)."""
-        return max_samples_eq15(self.d, self.f) if self.scheme == "mpvr" else None
+        """The most samples per ray the scheme's error bound allows (``None``: no limit)."""
+        return None
 
     @property
-    def volume_share_max(self) -> int:
-        """Largest value a share volume can hold."""
-        if self.scheme == "mpvr":
-            return self.q - 1
-        if self.scheme == "msss":
-            return integer_share_bound(self.k, self.n, (self.coef_min, self.coef_max))
-        return ramp_share_bound(self.t, 3, self.n, self.coef_max)
+    def bits_per_pixel(self) -> int:
+        """Bits a client receives per pixel: k images of C values at b bits + one 8-bit
+        opacity, 3bk + 8 (SR-MPVR, SR-MSSS) or 4b + 8 (SR-RSS (3, 4, 5); DESIGN §1)."""
+        return self.k * self.channels * self.image_value_bits + 8
 
     @property
-    def image_value_bits(self) -> int:
-        """Bits per share-image value on the wire (b of the paper's 3bk + 8 / 4b + 8)."""
-        if self.scheme == "mpvr":
-            return (self.q - 1).bit_length()
-        if self.scheme == "msss":
-            return self.precision
-        return (self.volume_share_max * 10**self.g).bit_length()
+    def overhead(self) -> float:
+        """Data overhead against 32-bit RGBA server-side rendering: bits/32 − 1 (paper 7.2.2)."""
+        return self.bits_per_pixel / 32 - 1
 
-    def with_(self, **kw) -> SchemeParams:
+    @abstractmethod
+    def describe(self) -> str:
+        """One line for humans."""
+
+    # -- copies and serialisation -------------------------------------------------------
+
+    def with_(self: P, **kw: int) -> P:
         """A copy with some fields changed (re-validated)."""
         return replace(self, **kw)
 
-    def to_dict(self) -> dict:
-        """Plain dict (JSON manifests, wire parameter blocks)."""
-        return asdict(self)
+    def own_fields(self) -> dict[str, int]:
+        """The scheme's own fields (all but k and n)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("k", "n")}
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict with the scheme's name (JSON manifests, ``params.json``)."""
+        return {"scheme": self.scheme, "k": self.k, "n": self.n, **self.own_fields()}
 
     @classmethod
-    def from_dict(cls, d: dict) -> SchemeParams:
-        """Inverse of :meth:`to_dict`; unknown keys are refused."""
-        allowed = set(cls.__dataclass_fields__)
-        extra = set(d) - allowed
+    def from_dict(cls, d: Mapping[str, Any]) -> SchemeParams:
+        """Inverse of :meth:`to_dict` (any registered scheme); unknown keys are refused."""
+        from ._registry import get_scheme
+
+        rest = dict(d)
+        name = rest.pop("scheme", None)
+        target = get_scheme(str(name)).params_type if cls is SchemeParams else cls
+        if cls is not SchemeParams and name not in (None, target.scheme):
+            raise ParameterError(f"parameters of {name!r}, expected {target.scheme!r}")
+        allowed = {f.name for f in fields(target)}
+        extra = set(rest) - allowed
         if extra:
             raise ParameterError(f"unknown scheme parameter(s): {', '.join(sorted(extra))}")
-        return cls(**d)
+        return target(**rest)
 
-    def describe(self) -> str:
-        """One line for humans."""
-        if self.scheme == "mpvr":
-            return f"SR-MPVR ({self.k}, {self.n}), d={self.d}, f={self.f}, q={self.q}"
-        if self.scheme == "msss":
-            return (
-                f"SR-MSSS ({self.k}, {self.n}), a_i in [{self.coef_min}, {self.coef_max}], "
-                f"float{self.precision} share images"
-            )
-        return (
-            f"SR-RSS (3, {self.k}, {self.n}), a_j in [{self.coef_min}, {self.coef_max}], g={self.g}"
-        )
+    def to_wire(self) -> dict[str, int]:
+        """The public parameters as the wire header's parameter block carries them."""
+        return self.own_fields()
 
+    @classmethod
+    def from_wire(cls: type[P], k: int, n: int, block: Mapping[str, object]) -> P:
+        """Parameters from a wire header (k, n and its parameter block), validated.
 
-def default_params(scheme: str, k: int | None = None, n: int | None = None, **kw) -> SchemeParams:
-    """Defaults: SR-MPVR and SR-MSSS (3, 5); SR-RSS (3, 4, 5)."""
-    if k is None:
-        k = 4 if scheme == "rss" else 3
-    if n is None:
-        n = 5
-    return SchemeParams(scheme, k, n, **kw)
+        Missing fields take the class defaults, other keys are ignored (callers may add
+        their own); a field of the wrong type or an invalid combination raises
+        :class:`sharecast.wire.BadParameter`, so a decoder raises only wire errors.
+        """
+        kw: dict[str, int] = {}
+        for f in fields(cls):
+            if f.name in ("k", "n") or f.name not in block:
+                continue
+            val = block[f.name]
+            if isinstance(val, bool) or not isinstance(val, int):
+                raise BadParameter(
+                    f"{cls.scheme}: parameter {f.name!r} must be int, found {type(val).__name__}"
+                )
+            kw[f.name] = val
+        try:
+            return cls(k, n, **kw)
+        except ParameterError as exc:
+            raise BadParameter(f"{cls.scheme} parameters: {exc}") from None

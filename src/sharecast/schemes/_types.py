@@ -26,7 +26,8 @@ class IncompatibleShares(SchemeError):
 class ShareVolume:
     """Share volume V_p of datacenter p: colour shares and the (public) opacity.
 
-    values: (nz, ny, nx, C) — SR-MPVR int64 in [0, q), SR-MSSS int32/int64, SR-RSS uint16.
+    values: (nz, ny, nx, C) in the scheme's ``volume_dtype`` — SR-MPVR int64 in [0, q),
+        SR-MSSS int32/int64, SR-RSS uint16.
     alpha: float32 (nz, ny, nx), identical in every share (opacity is not hidden).
     """
 
@@ -40,7 +41,8 @@ class ShareVolume:
 
     @property
     def shape(self) -> tuple[int, int, int]:
-        return tuple(self.alpha.shape)  # type: ignore[return-value]
+        nz, ny, nx = self.alpha.shape
+        return (int(nz), int(ny), int(nx))
 
     @property
     def nbytes(self) -> int:
@@ -100,7 +102,7 @@ class Recovery:
     @cached_property
     def alpha(self) -> np.ndarray:
         """Pixel opacity A = opacity / 255, float64 (H, W)."""
-        return self.opacity / 255.0
+        return np.asarray(self.opacity / 255.0)
 
     def summary(self) -> str:
         """One line: shares used, integrity verdict."""

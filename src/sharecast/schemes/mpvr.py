@@ -12,17 +12,28 @@ Client:      C' = Σ_p λ_p C'_p mod q over any k shares, colour = ⌊C' / 10^(d
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..classify import RGBAVolume
-from ..field import mpvr_max_scaled_colour, shoup_precompute
-from ..render import Camera, Geometry, PreparedOpacity
+from ..field import (
+    DEFAULT_D,
+    DEFAULT_EPS_MAX,
+    DEFAULT_F,
+    choose_q,
+    is_prime,
+    max_samples_eq15,
+    mpvr_max_scaled_colour,
+    shoup_precompute,
+)
+from ..render import Camera, Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
 from ..render.shares import render_mod_q
 from ..sharing import lagrange_coefficients_at_zero, shamir_robust_decode, shamir_split
+from ..wire import Kind, ValueEncoding, ValueLayout
 from ._common import (
     check_images,
-    check_ray_length,
     finish_recovery,
     opacity_consensus,
     opacity_u8,
@@ -30,8 +41,67 @@ from ._common import (
     split_blocks,
 )
 from ._fastrecover import flat_views, mpvr_kernel
-from ._params import SchemeParams
+from ._params import ParameterError, SchemeParams
+from ._registry import register
+from ._scheme import Scheme, _to_rgb
 from ._types import Recovery, ShareImage, ShareVolume
+
+
+@dataclass(frozen=True)
+class MPVRParams(SchemeParams):
+    """SR-MPVR: k ≤ n, d, f (DESIGN defaults 4, 6), q prime > (255 + ε_max)·10^(d+f).
+
+    ``q = 0`` (the default) chooses the smallest suitable prime (:func:`choose_q`).
+    """
+
+    scheme = "mpvr"
+    d: int = DEFAULT_D
+    f: int = DEFAULT_F
+    q: int = 0
+
+    def _validate(self) -> None:
+        if not (1 <= self.d <= 9 and 1 <= self.f <= 12):
+            raise ParameterError(f"need 1 <= d <= 9 and 1 <= f <= 12, got d={self.d}, f={self.f}")
+        if self.q == 0:
+            object.__setattr__(self, "q", choose_q(self.d, self.f))
+        q, bound = self.q, mpvr_max_scaled_colour(self.d, self.f, DEFAULT_EPS_MAX)
+        if q <= bound:
+            raise ParameterError(
+                f"q = {q} must exceed the largest reconstructed colour (255 + ε_max)·10^(d+f) "
+                f"= {bound} (paper eq. 13)"
+            )
+        if q >= 2**62 or not is_prime(q):
+            raise ParameterError(f"q = {q} must be a prime below 2^62")
+
+    @property
+    def channels(self) -> int:
+        return 3
+
+    @property
+    def tau(self) -> float:
+        """τ = 0.5·10^−f: every later O_i^(f) rounds to 0, so termination is exact."""
+        return 0.5 * 10.0 ** (-self.f)
+
+    @property
+    def max_samples(self) -> int:
+        """The most samples per ray with |ε| ≤ 1 by eq. 15 (Theorem 1)."""
+        return int(max_samples_eq15(self.d, self.f))
+
+    @property
+    def volume_share_max(self) -> int:
+        return self.q - 1
+
+    @property
+    def image_value_bits(self) -> int:
+        """b = ⌈log2 q⌉ (42 for the default q)."""
+        return (self.q - 1).bit_length()
+
+    @property
+    def image_value_max(self) -> int:
+        return self.q - 1
+
+    def describe(self) -> str:
+        return f"SR-MPVR ({self.k}, {self.n}), d={self.d}, f={self.f}, q={self.q}"
 
 
 def fixed_point(x: float, digits: int) -> int:
@@ -39,12 +109,12 @@ def fixed_point(x: float, digits: int) -> int:
     return int(np.floor(float(x) * 10**digits + 0.5))
 
 
-def scaled_interpolation(corner_shares, d_weights, q: int) -> int:
+def scaled_interpolation(corner_shares: Sequence[int], d_weights: Sequence[int], q: int) -> int:
     """C'_{s,p} = Σ_v C_{v,p} D_v^(d) mod q (paper eqs. 8, 17), in Python integers."""
     return sum(int(c) * int(w) for c, w in zip(corner_shares, d_weights, strict=True)) % q
 
 
-def scaled_composite(sample_shares, o_f, q: int) -> int:
+def scaled_composite(sample_shares: Sequence[int], o_f: Sequence[int], q: int) -> int:
     """C'_p = Σ_i C'_{s_i,p} O_i^(f) mod q (paper eqs. 11, 18), in Python integers."""
     return sum(int(c) * int(o) for c, o in zip(sample_shares, o_f, strict=True)) % q
 
@@ -54,23 +124,105 @@ def decode_colour(c_prime: int, d: int, f: int) -> int:
     return int(c_prime) // 10 ** (d + f)
 
 
+def check_ray_length(params: MPVRParams, geom: Geometry, step: float | None) -> float:
+    """The step, after refusing a view whose rays could exceed Theorem 1's sample count."""
+    s = resolve_step(geom, step)
+    cmax = params.max_samples
+    c = max_samples_per_ray(geom, s)
+    if c > cmax:
+        raise ParameterError(
+            f"rays through this volume can take up to {c} samples at step {s:g}, but "
+            f"d={params.d}, f={params.f} bound the error by 1 only for c <= {cmax} "
+            f"(paper eq. 15 / Theorem 1): use a larger step or a larger f"
+        )
+    return s
+
+
+class MPVR(Scheme[MPVRParams]):
+    """SR-MPVR: Shamir over GF(q), fixed-point ray-casting (perfect secrecy)."""
+
+    name = "mpvr"
+    display_name = "SR-MPVR"
+    wire_code = 1
+    params_type = MPVRParams
+    reveals = (
+        "nothing: one share value is uniform on [0, q) whatever the colour (perfect "
+        "secrecy); the opacity, and so the shape, is public"
+    )
+    corrects = True
+
+    def volume_dtype(self, params: MPVRParams) -> np.dtype[Any]:
+        return np.dtype(np.int64)
+
+    def share_volume(
+        self,
+        rgba: RGBAVolume,
+        params: MPVRParams,
+        *,
+        volume_id: str = "volume",
+        progress: Callable[[float], None] | None = None,
+    ) -> list[ShareVolume]:
+        """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each)."""
+        p = self.check(params)
+        return split_blocks(
+            rgba,
+            p,
+            lambda rgb: shamir_split(rgb.astype(np.int64), p.k, p.n, p.q),
+            dtype=np.dtype(np.int64),
+            channels=3,
+            volume_id=volume_id,
+            progress=progress,
+        )
+
+    def render_share(
+        self,
+        sv: ShareVolume,
+        camera: Camera,
+        *,
+        step: float | None = None,
+        prepared: PreparedOpacity | None = None,
+        with_opacity: bool = True,
+        view_id: str = "",
+    ) -> ShareImage:
+        """Datacenter p's share image C'_p of one view (refuses rays beyond Theorem 1)."""
+        p = self.check(sv.params)
+        prep = prepared_for(sv, prepared)
+        s = check_ray_length(p, Geometry(sv.shape, sv.spacing, sv.origin), step)
+        c, a = render_mod_q(sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau)
+        op = opacity_u8(a) if with_opacity else None
+        return ShareImage(p, sv.x, c, op, sv.volume_id, view_id)
+
+    def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
+        """Recover the image from ≥ k share images; with more than k, detect, correct and
+        name wrong shares."""
+        return recover(images, verify=verify)
+
+    def preview(self, im: ShareImage) -> np.ndarray:
+        """255·C'_p / q per channel: uniform noise wherever the ray hit anything."""
+        p = self.check(im.params)
+        return _to_rgb(im.values.astype(np.float64) / p.q * 255.0)
+
+    def layout(self, kind: Kind, params: MPVRParams) -> ValueLayout:
+        """Volumes and images: 3 × [0, q) at b = ⌈log2 q⌉ bits."""
+        return ValueLayout(
+            3,
+            ValueEncoding.UINT,
+            bit_width=params.image_value_bits,
+            max_value=params.q - 1,
+            what="q - 1",
+            parsed=params,
+        )
+
+
 def share_volume(
     rgba: RGBAVolume,
-    params: SchemeParams,
+    params: MPVRParams,
     *,
     volume_id: str = "volume",
     progress: Callable[[float], None] | None = None,
 ) -> list[ShareVolume]:
-    """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each)."""
-    return split_blocks(
-        rgba,
-        params,
-        lambda rgb: shamir_split(rgb.astype(np.int64), params.k, params.n, params.q),
-        dtype=np.int64,
-        channels=3,
-        volume_id=volume_id,
-        progress=progress,
-    )
+    """The n SR-MPVR share volumes of ``rgba`` (:meth:`MPVR.share_volume`)."""
+    return SCHEME.share_volume(rgba, params, volume_id=volume_id, progress=progress)
 
 
 def render_share(
@@ -82,12 +234,10 @@ def render_share(
     with_opacity: bool = True,
     view_id: str = "",
 ) -> ShareImage:
-    """Datacenter p's share image C'_p of one view (refuses rays beyond Theorem 1)."""
-    p = sv.params
-    prep = prepared_for(sv, prepared)
-    s = check_ray_length(p, Geometry(sv.shape, sv.spacing, sv.origin), step)
-    c, a = render_mod_q(sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau)
-    return ShareImage(p, sv.x, c, opacity_u8(a) if with_opacity else None, sv.volume_id, view_id)
+    """Datacenter p's share image C'_p (:meth:`MPVR.render_share`)."""
+    return SCHEME.render_share(
+        sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
+    )
 
 
 def _value_range_error(imgs: Sequence[ShareImage], q: int) -> ValueError:
@@ -97,7 +247,8 @@ def _value_range_error(imgs: Sequence[ShareImage], q: int) -> ValueError:
 
 def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     """Recover the image from ≥ k share images; with more than k, detect, correct and name."""
-    p, imgs = check_images(images)
+    p0, imgs = check_images(images)
+    p = SCHEME.check(p0)
     xs = tuple(im.x for im in imgs)
     opacity, op_wrong, op_unres = opacity_consensus(imgs)
     limit = mpvr_max_scaled_colour(p.d, p.f)
@@ -142,3 +293,6 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         verify=verify,
         notes=notes,
     )
+
+
+SCHEME = register(MPVR())

@@ -12,6 +12,8 @@ Client:      C = Σ_p λ_p C_p with real Lagrange coefficients at 0, colour ⌊C
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -19,6 +21,7 @@ from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
 from ..render.shares import render_float_shares
 from ..sharing import exact_lagrange_coefficients, integer_split, real_consistency_check
+from ..sharing._integer import DEFAULT_COEFF_RANGE, integer_share_bound
 from ._common import (
     check_images,
     finish_recovery,
@@ -28,29 +31,133 @@ from ._common import (
     split_blocks,
 )
 from ._fastrecover import finite_count, flat_views, rational_kernel, rational_rows
-from ._params import SchemeParams
+from ._params import ParameterError, SchemeParams
+from ._registry import register
+from ._scheme import Scheme
 from ._types import Recovery, ShareImage, ShareVolume
+
+#: SR-MSSS share-image precision in bits; chosen from the measured floor flips
+#: (see ``benchmarks/schemes.py`` and the tests): float32 share images flip the
+#: floor on a few per cent of pixels after the Lagrange amplification, float64 on
+#: none measured.
+DEFAULT_MSSS_PRECISION = 64
+
+
+@dataclass(frozen=True)
+class MSSSParams(SchemeParams):
+    """SR-MSSS: k ≤ n, random coefficients a_i in [coef_min, coef_max] (default
+    [257, 1024], paper 7.1.1: a_i > 256), share-image float precision 32 or 64 bits."""
+
+    scheme = "msss"
+    coef_min: int = DEFAULT_COEFF_RANGE[0]
+    coef_max: int = DEFAULT_COEFF_RANGE[1]
+    precision: int = DEFAULT_MSSS_PRECISION
+
+    def _validate(self) -> None:
+        lo, hi = self.coef_min, self.coef_max
+        if not (0 <= lo <= hi):
+            raise ParameterError(f"coefficient range must be 0 <= min <= max, got {lo}..{hi}")
+        if self.precision not in (32, 64):
+            raise ParameterError(f"SR-MSSS precision must be 32 or 64, got {self.precision}")
+        if self.volume_share_max >= 2**63:
+            raise ParameterError(f"coefficients up to {hi} make shares beyond int64")
+
+    @property
+    def channels(self) -> int:
+        return 3
+
+    @property
+    def volume_share_max(self) -> int:
+        """255 + a_max·Σ_{i<k} n^i (the largest share value)."""
+        return integer_share_bound(self.k, self.n, (self.coef_min, self.coef_max))
+
+    @property
+    def image_value_bits(self) -> int:
+        """The float precision, 32 or 64."""
+        return self.precision
+
+    @property
+    def image_value_max(self) -> None:
+        """Share images hold floats."""
+        return None
+
+    def describe(self) -> str:
+        return (
+            f"SR-MSSS ({self.k}, {self.n}), a_i in [{self.coef_min}, {self.coef_max}], "
+            f"float{self.precision} share images"
+        )
+
+
+class MSSS(Scheme[MSSSParams]):
+    """SR-MSSS: Shamir over the integers, float ray-casting (lossless, weaker secrecy)."""
+
+    name = "msss"
+    display_name = "SR-MSSS"
+    wire_code = 2
+    params_type = MSSSParams
+    reveals = (
+        "the colour modulo x exactly (F'(x) ≡ C mod x: about 2.3 bits per channel for "
+        "x = 5), and a little more through the bounded coefficients; the opacity is public"
+    )
+
+    def volume_dtype(self, params: MSSSParams) -> np.dtype[Any]:
+        """int32 when every share fits, else int64."""
+        return np.dtype(np.int32 if params.volume_share_max < 2**31 else np.int64)
+
+    def share_volume(
+        self,
+        rgba: RGBAVolume,
+        params: MSSSParams,
+        *,
+        volume_id: str = "volume",
+        progress: Callable[[float], None] | None = None,
+    ) -> list[ShareVolume]:
+        """The n SR-MSSS share volumes of ``rgba`` (int32 values when they fit)."""
+        p = self.check(params)
+        rng = (p.coef_min, p.coef_max)
+        return split_blocks(
+            rgba,
+            p,
+            lambda rgb: integer_split(rgb, p.k, p.n, rng),
+            dtype=self.volume_dtype(p),
+            channels=3,
+            volume_id=volume_id,
+            progress=progress,
+        )
+
+    def render_share(
+        self,
+        sv: ShareVolume,
+        camera: Camera,
+        *,
+        step: float | None = None,
+        prepared: PreparedOpacity | None = None,
+        with_opacity: bool = True,
+        view_id: str = "",
+    ) -> ShareImage:
+        """Datacenter p's float share image, at the scheme's precision (float32/float64)."""
+        p = self.check(sv.params)
+        prep = prepared_for(sv, prepared)
+        c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau)
+        vals = c.astype(np.float32) if p.precision == 32 else c
+        op = opacity_u8(a) if with_opacity else None
+        return ShareImage(p, sv.x, vals, op, sv.volume_id, view_id)
+
+    def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
+        """Recover from ≥ k share images; extra shares are checked (a single wrong one
+        named and excluded when m ≥ k + 2)."""
+        return recover(images, verify=verify)
 
 
 def share_volume(
     rgba: RGBAVolume,
-    params: SchemeParams,
+    params: MSSSParams,
     *,
     volume_id: str = "volume",
     progress: Callable[[float], None] | None = None,
 ) -> list[ShareVolume]:
-    """The n SR-MSSS share volumes of ``rgba`` (int32 values when they fit)."""
-    rng = (params.coef_min, params.coef_max)
-    dtype = np.int32 if params.volume_share_max < 2**31 else np.int64
-    return split_blocks(
-        rgba,
-        params,
-        lambda rgb: integer_split(rgb, params.k, params.n, rng),
-        dtype=dtype,
-        channels=3,
-        volume_id=volume_id,
-        progress=progress,
-    )
+    """The n SR-MSSS share volumes (:meth:`MSSS.share_volume`)."""
+    return SCHEME.share_volume(rgba, params, volume_id=volume_id, progress=progress)
 
 
 def render_share(
@@ -62,11 +169,10 @@ def render_share(
     with_opacity: bool = True,
     view_id: str = "",
 ) -> ShareImage:
-    """Datacenter p's float share image, at the scheme's precision (float32/float64)."""
-    p = sv.params
-    c, a = render_float_shares(sv.values, prepared_for(sv, prepared), camera, step=step, tau=p.tau)
-    vals = c.astype(np.float32) if p.precision == 32 else c
-    return ShareImage(p, sv.x, vals, opacity_u8(a) if with_opacity else None, sv.volume_id, view_id)
+    """Datacenter p's float share image (:meth:`MSSS.render_share`)."""
+    return SCHEME.render_share(
+        sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
+    )
 
 
 def share_precision(values: np.ndarray, precision: int) -> np.ndarray:
@@ -82,7 +188,8 @@ def share_precision(values: np.ndarray, precision: int) -> np.ndarray:
 def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     """Recover from ≥ k share images; extra shares are checked (and a single wrong one
     named and excluded when m ≥ k + 2)."""
-    p, imgs = check_images(images)
+    p0, imgs = check_images(images)
+    p = SCHEME.check(p0)
     xs = tuple(im.x for im in imgs)
     opacity, op_wrong, op_unres = opacity_consensus(imgs)
     shape = imgs[0].values.shape
@@ -117,3 +224,6 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
 def _not_finite(imgs: Sequence[ShareImage]) -> ValueError:
     bad = [im.x for im in imgs if not np.isfinite(im.values).all()]
     return ValueError(f"share image(s) {bad} contain NaN or infinity")
+
+
+SCHEME = register(MSSS())

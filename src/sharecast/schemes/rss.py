@@ -12,7 +12,9 @@ Client:      solve the Vandermonde system from any k = t + 3 shares for the coef
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +22,8 @@ from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
 from ..render.shares import render_float_shares
 from ..sharing import exact_vandermonde_inverse, ramp_split, real_consistency_check
+from ..sharing._ramp import ramp_default_coeff_range, ramp_share_bound
+from ..wire import BadParameter
 from ._common import (
     check_images,
     finish_recovery,
@@ -29,29 +33,169 @@ from ._common import (
     split_blocks,
 )
 from ._fastrecover import flat_views, rational_kernel, rational_rows
-from ._params import SchemeParams
+from ._params import ParameterError, SchemeParams
+from ._registry import register
+from ._scheme import Scheme
 from ._types import Recovery, ShareImage, ShareVolume
+
+#: SR-RSS share-image decimals (errata: g = 1 can exceed an error of 1).
+DEFAULT_RSS_G = 2
+#: a_0 range of (3, 4, 5): every share fits 16 bits (26010 + 255·(5 + 25 + 125) = 65535).
+DEFAULT_RSS_COEF_MAX = 26010
+
+
+@dataclass(frozen=True)
+class RSSParams(SchemeParams):
+    """SR-RSS: k = t + 3 shares needed (t random coefficients, (3, 4, 5): t = 1), n ≥ k,
+    a_j in [coef_min, coef_max] (default [0, 26010] for (3, 4, 5): 16-bit shares; other
+    (k, n) from :meth:`RSS.params` get the largest range that fits 16 bits), share images
+    rounded to g decimals (default g = 2, see errata)."""
+
+    scheme = "rss"
+    coef_min: int = 0
+    coef_max: int = DEFAULT_RSS_COEF_MAX
+    g: int = DEFAULT_RSS_G
+
+    def _validate(self) -> None:
+        if self.k < 4:
+            raise ParameterError(
+                f"SR-RSS shares R, G, B in one polynomial with t >= 1 random coefficients: "
+                f"k = t + 3 >= 4, got k={self.k}"
+            )
+        lo, hi = self.coef_min, self.coef_max
+        if not (0 <= lo <= hi):
+            raise ParameterError(f"coefficient range must be 0 <= min <= max, got {lo}..{hi}")
+        if not (0 <= self.g <= 6):
+            raise ParameterError(f"SR-RSS g must be in 0..6, got {self.g}")
+        if self.volume_share_max * 10**self.g >= 2**53:
+            raise ParameterError("shares times 10^g must stay below 2^53 (exact float64)")
+
+    @property
+    def t(self) -> int:
+        """Number of random coefficients (k − 3)."""
+        return self.k - 3
+
+    @property
+    def channels(self) -> int:
+        return 1
+
+    @property
+    def volume_share_max(self) -> int:
+        """max_x F(x) over x ≤ n (65535 for the (3, 4, 5) default)."""
+        return int(ramp_share_bound(self.t, 3, self.n, self.coef_max))
+
+    @property
+    def image_value_bits(self) -> int:
+        """bitlen(share max · 10^g) (23 at g = 2)."""
+        return self.image_value_max.bit_length()
+
+    @property
+    def image_value_max(self) -> int:
+        return self.volume_share_max * 10**self.g
+
+    def to_wire(self) -> dict[str, int]:
+        """coef_min, coef_max, g and the derived share_max (which readers check)."""
+        return {**self.own_fields(), "share_max": self.volume_share_max}
+
+    @classmethod
+    def from_wire(cls, k: int, n: int, block: Mapping[str, object]) -> RSSParams:
+        p = super().from_wire(k, n, block)
+        smax = block.get("share_max", p.volume_share_max)
+        if smax != p.volume_share_max:
+            raise BadParameter(
+                f"rss parameters: share_max {smax!r} is not the bound {p.volume_share_max} "
+                f"of coefficients up to {p.coef_max} at n = {n}"
+            )
+        return p
+
+    def describe(self) -> str:
+        return (
+            f"SR-RSS (3, {self.k}, {self.n}), a_j in [{self.coef_min}, {self.coef_max}], "
+            f"g={self.g}"
+        )
+
+
+class RSS(Scheme[RSSParams]):
+    """SR-RSS: (3, k, n) ramp sharing of R, G, B in one share (smallest, weakest)."""
+
+    name = "rss"
+    display_name = "SR-RSS"
+    wire_code = 3
+    params_type = RSSParams
+    reveals = (
+        "part of the colour: one share is K + R·x + G·x² + B·x³ with K uniform on a bounded "
+        "range, so about a bit of it per share, and two shares much more; the opacity is public"
+    )
+    default_k = 4
+
+    def params(self, k: int | None = None, n: int | None = None, **kw: int) -> RSSParams:
+        """Defaults (3, 4, 5); without coef_max, the largest a_max keeping 16-bit shares."""
+        k = self.default_k if k is None else k
+        n = self.default_n if n is None else n
+        if "coef_max" not in kw and isinstance(k, int) and isinstance(n, int) and 4 <= k <= n:
+            try:
+                kw["coef_max"] = ramp_default_coeff_range(k - 3, 3, n)[1]
+            except ValueError as exc:
+                raise ParameterError(str(exc)) from None
+        return RSSParams(k, n, **kw)
+
+    def volume_dtype(self, params: RSSParams) -> np.dtype[Any]:
+        """uint16 when every share fits, else int64."""
+        return np.dtype(np.uint16 if params.volume_share_max <= 65535 else np.int64)
+
+    def share_volume(
+        self,
+        rgba: RGBAVolume,
+        params: RSSParams,
+        *,
+        volume_id: str = "volume",
+        progress: Callable[[float], None] | None = None,
+    ) -> list[ShareVolume]:
+        """The n SR-RSS share volumes of ``rgba`` (one channel; uint16 when it fits)."""
+        p = self.check(params)
+        rng = (p.coef_min, p.coef_max)
+        return split_blocks(
+            rgba,
+            p,
+            lambda rgb: ramp_split(np.ascontiguousarray(rgb.T), p.t, p.n, coeff_range=rng),
+            dtype=self.volume_dtype(p),
+            channels=1,
+            volume_id=volume_id,
+            progress=progress,
+        )
+
+    def render_share(
+        self,
+        sv: ShareVolume,
+        camera: Camera,
+        *,
+        step: float | None = None,
+        prepared: PreparedOpacity | None = None,
+        with_opacity: bool = True,
+        view_id: str = "",
+    ) -> ShareImage:
+        """Datacenter p's share image C_p^(g) = round(C_p·10^g), int64 (H, W, 1)."""
+        p = self.check(sv.params)
+        prep = prepared_for(sv, prepared)
+        c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau)
+        vals = np.floor(c * 10.0**p.g + 0.5).astype(np.int64)
+        op = opacity_u8(a) if with_opacity else None
+        return ShareImage(p, sv.x, vals, op, sv.volume_id, view_id)
+
+    def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
+        """Recover R, G, B from ≥ k share images; extra shares are checked by residuals."""
+        return recover(images, verify=verify)
 
 
 def share_volume(
     rgba: RGBAVolume,
-    params: SchemeParams,
+    params: RSSParams,
     *,
     volume_id: str = "volume",
     progress: Callable[[float], None] | None = None,
 ) -> list[ShareVolume]:
-    """The n SR-RSS share volumes of ``rgba`` (one channel; uint16 when it fits)."""
-    dtype = np.uint16 if params.volume_share_max <= 65535 else np.int64
-    rng = (params.coef_min, params.coef_max)
-    return split_blocks(
-        rgba,
-        params,
-        lambda rgb: ramp_split(np.ascontiguousarray(rgb.T), params.t, params.n, coeff_range=rng),
-        dtype=dtype,
-        channels=1,
-        volume_id=volume_id,
-        progress=progress,
-    )
+    """The n SR-RSS share volumes (:meth:`RSS.share_volume`)."""
+    return SCHEME.share_volume(rgba, params, volume_id=volume_id, progress=progress)
 
 
 def render_share(
@@ -63,16 +207,16 @@ def render_share(
     with_opacity: bool = True,
     view_id: str = "",
 ) -> ShareImage:
-    """Datacenter p's share image C_p^(g) = round(C_p·10^g), int64 (H, W, 1)."""
-    p = sv.params
-    c, a = render_float_shares(sv.values, prepared_for(sv, prepared), camera, step=step, tau=p.tau)
-    vals = np.floor(c * 10.0**p.g + 0.5).astype(np.int64)
-    return ShareImage(p, sv.x, vals, opacity_u8(a) if with_opacity else None, sv.volume_id, view_id)
+    """Datacenter p's share image (:meth:`RSS.render_share`)."""
+    return SCHEME.render_share(
+        sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
+    )
 
 
 def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     """Recover R, G, B from ≥ k share images; extra shares are checked by residuals."""
-    p, imgs = check_images(images)
+    p0, imgs = check_images(images)
+    p = SCHEME.check(p0)
     xs = tuple(im.x for im in imgs)
     opacity, op_wrong, op_unres = opacity_consensus(imgs)
     scale = 10.0**p.g
@@ -100,7 +244,7 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         rgb = np.ascontiguousarray(np.moveaxis(out.reshape((3,) + imgs[0].values.shape[:2]), 0, -1))
         checked = False
     unresolved += op_unres
-    notes = []
+    notes: list[str] = []
     if checked and len(imgs) == p.k + 1:
         notes.append(
             "one extra share: tampering is detected but cannot be attributed"
@@ -110,3 +254,6 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     return finish_recovery(
         rgb, opacity, used, wrong, op_wrong, unresolved, checked=checked, verify=verify, notes=notes
     )
+
+
+SCHEME = register(RSS())

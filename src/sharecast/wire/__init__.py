@@ -8,24 +8,28 @@ so it imports neither.  Everything is little-endian.  Layout of one encoding::
     trailer  16-byte BLAKE2b-128 digest of header + payload
 
 Header (field table in ``_header``): magic ``b"SHCAST"``, version (u16, = 1), kind
-(volume/image), scheme (mpvr/msss/rss), share index x, k, n, channels, bit width, value
+(volume/image), the scheme's code, share index x, k, n, channels, bit width, value
 encoding (packed uint / IEEE float), opacity encoding (none / uint8 / float32), dims, the
 parameter block length, the payload length and a CRC32 of the header (so
 :func:`peek_header` can trust a header before the payload arrives).  The parameter block
 (TLV, ``_params``) holds ``volume_id`` (1..64 of ``[A-Za-z0-9._-]``, first alphanumeric),
 ``spacing``/``origin`` (volumes, x-y-z order), optional ``view_id`` and ``nonce`` (images),
-and the public scheme parameters: ``q`` (SR-MPVR), ``d``, ``f`` (SR-MPVR images), ``g``
-(SR-RSS images), ``coef_min``/``coef_max``, ``share_max`` (SR-RSS, default 65535) and any
-caller keys (``[a-z][a-z0-9_]*``; u64 / i64 / f64 / str / bytes / f64 array values).
+the scheme's public parameters and any caller keys (``[a-z][a-z0-9_]*``; u64 / i64 / f64 /
+str / bytes / f64 array values), so new fields can join without a format change.
 
-What each kind carries (DESIGN §1, "Data overhead"):
+The container knows no scheme.  Each scheme registers a :class:`SchemeFormat`
+(:func:`register_format`; importing :mod:`sharecast.schemes` registers SR-MPVR, SR-MSSS
+and SR-RSS with codes 1, 2, 3): given kind, k, n and the parameter block it builds (and so
+validates, once) its own parameters and answers the :class:`ValueLayout` they imply:
+channels, encoding, bit width and the largest valid value.  The header's fields must
+match it.  The three schemes' layouts (DESIGN §1, "Data overhead"):
 
 ==============  ==========================================  ===========================
 kind / scheme   values (C order, channels innermost)        opacity
 ==============  ==========================================  ===========================
 volume  mpvr    3 × [0, q) at b = ceil(log2 q) (42 bits)     float32 exact (or uint8
-volume  msss    3 × non-negative ints at bitlen(max)         when every alpha is k/255)
-volume  rss     1 × [0, 65535] at 16 bits
+volume  msss    3 × [0, share max] at bitlen(share max)      when every alpha is k/255)
+volume  rss     1 × [0, share max] at 16 bits (3, 4, 5)
 image   mpvr    3 × [0, q) at b bits                         uint8 round(A·255), or none
 image   msss    3 × IEEE float32 or float64 (raw bits)       (sent by one datacenter)
 image   rss     1 × round(C_p·10^g) at bitlen(65535·10^g)
@@ -34,23 +38,30 @@ image   rss     1 × round(C_p·10^g) at bitlen(65535·10^g)
 Bit packing is LSB-first (see :func:`pack_bits`): value i occupies stream bits
 [i·b, (i+1)·b), stream bit s is bit s mod 8 of byte s // 8, the last byte's unused bits are
 zero.  Values that do not fit the width or the scheme's bound (q − 1, 65535·10^g) are
-refused on encode and on decode, never truncated.
+refused on encode and on decode, never truncated.  Volume values of at most 16 bits
+decode as uint16, others as int64 (floats as float32/float64).
 
 Integrity: the CRC32 and BLAKE2b-128 digests detect transport corruption and truncation.
 They are **not authentication** — anyone can recompute them; authenticity comes from the
 transport (TLS, bearer tokens) or the robust decoding of DESIGN §1.  Decoders validate
 every size field against the buffer before allocating, and raise only the
 :class:`WireFormatError` family on bad input.
+
+Public API: :func:`encode_share_volume`, :func:`encode_share_image`,
+:func:`decode_share_volume`, :func:`decode_share_image` (→ :class:`ShareVolumeFile`,
+:class:`ShareImageFile`), :func:`read_file`, :func:`write_file`, :func:`peek_header` and
+:func:`encoded_size`; the header :class:`WireHeader` with :class:`Kind`,
+:class:`ValueEncoding`, :class:`Opacity`, :data:`VERSION` and :data:`MAX_HEADER_SIZE`; the
+scheme hook :class:`SchemeFormat`, :class:`ValueLayout`, :func:`register_format`; and the
+error tree :class:`WireFormatError`, :class:`BadMagic`, :class:`UnsupportedVersion`,
+:class:`Truncated`, :class:`ChecksumMismatch`, :class:`BadParameter`, :class:`TooLarge`.
 """
 
-from ._bits import pack_bits, packed_nbytes, unpack_bits
 from ._codec import (
     ShareImageFile,
     ShareVolumeFile,
-    decode_share,
     decode_share_image,
     decode_share_volume,
-    default_bit_width,
     encode_share_image,
     encode_share_volume,
 )
@@ -63,64 +74,35 @@ from ._errors import (
     UnsupportedVersion,
     WireFormatError,
 )
-from ._header import (
-    DIGEST_SIZE,
-    FIXED_SIZE,
-    MAGIC,
-    MAX_HEADER_SIZE,
-    VERSION,
-    Kind,
-    Opacity,
-    Scheme,
-    ValueEncoding,
-    WireHeader,
-)
-from ._io import (
-    encoded_size,
-    payload_size,
-    peek_header,
-    plan_header,
-    read_file,
-    write_file,
-    write_share_image,
-    write_share_volume,
-)
+from ._formats import Kind, SchemeFormat, ValueEncoding, ValueLayout, register_format
+from ._header import MAX_HEADER_SIZE, VERSION, Opacity, WireHeader
+from ._io import encoded_size, peek_header, read_file, write_file
 
 __all__ = [
+    "MAX_HEADER_SIZE",
+    "VERSION",
     "BadMagic",
     "BadParameter",
     "ChecksumMismatch",
-    "DIGEST_SIZE",
-    "FIXED_SIZE",
     "Kind",
-    "MAGIC",
-    "MAX_HEADER_SIZE",
     "Opacity",
-    "Scheme",
+    "SchemeFormat",
     "ShareImageFile",
     "ShareVolumeFile",
     "TooLarge",
     "Truncated",
     "UnsupportedVersion",
-    "VERSION",
     "ValueEncoding",
+    "ValueLayout",
     "WireFormatError",
     "WireHeader",
-    "decode_share",
     "decode_share_image",
     "decode_share_volume",
-    "default_bit_width",
     "encode_share_image",
     "encode_share_volume",
     "encoded_size",
-    "pack_bits",
-    "packed_nbytes",
-    "payload_size",
     "peek_header",
-    "plan_header",
     "read_file",
-    "unpack_bits",
+    "register_format",
     "write_file",
-    "write_share_image",
-    "write_share_volume",
 ]

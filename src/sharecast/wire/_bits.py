@@ -14,11 +14,15 @@ them once and caches the machine code (``cache=True``).
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
 
 from ._errors import BadParameter, Truncated
+
+if TYPE_CHECKING:
+    from typing_extensions import Buffer
 
 _LITTLE = sys.byteorder == "little"
 _ALIGNED_DTYPES = {8: "<u1", 16: "<u2", 32: "<u4", 64: "<u8"}
@@ -30,7 +34,9 @@ def packed_nbytes(count: int, width: int) -> int:
 
 
 @nb.njit(cache=True, nogil=True)
-def _pack_kernel(vals, width, maxval, out):  # pragma: no cover - compiled
+def _pack_kernel(  # pragma: no cover - compiled
+    vals: np.ndarray, width: int, maxval: np.uint64, out: np.ndarray
+) -> int:
     """Pack ``vals`` (uint64) into ``out`` (uint64 words, zeroed); return first bad index or -1."""
     w = np.uint64(width)
     acc = np.uint64(0)
@@ -56,7 +62,14 @@ def _pack_kernel(vals, width, maxval, out):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, nogil=True)
-def _unpack_kernel(main, tail, width, count, maxval, out):  # pragma: no cover - compiled
+def _unpack_kernel(  # pragma: no cover - compiled
+    main: np.ndarray,
+    tail: np.ndarray,
+    width: int,
+    count: int,
+    maxval: np.uint64,
+    out: np.ndarray,
+) -> int:
     """Unpack ``count`` values from the word stream ``main ++ tail`` (uint64).
 
     ``main`` may be a zero-copy view of the caller's buffer, ``tail`` holds the last partial
@@ -139,11 +152,11 @@ def pack_values(
         dt = np.dtype(_ALIGNED_DTYPES[width])
         src = np.ascontiguousarray(values).reshape(-1)
         if src.dtype.kind == "u" and src.dtype.itemsize <= dt.itemsize:
-            return memoryview(src.astype(dt, copy=False)).cast("B")
+            return src.astype(dt, copy=False).view(np.uint8).data
         over = flat > np.uint64(maxval)
         if over.any():
             raise _refuse(values, int(np.argmax(over)), width, maxval, what)
-        return memoryview(flat.astype(dt, copy=False)).cast("B")
+        return flat.astype(dt, copy=False).view(np.uint8).data
     nbytes = packed_nbytes(flat.size, width)
     words = np.empty((nbytes + 7) // 8, dtype=np.uint64)  # the kernel writes every word
     bad = _pack_kernel(flat, width, np.uint64(maxval), words)
@@ -151,7 +164,7 @@ def pack_values(
         raise _refuse(values, bad, width, maxval, what)
     if not _LITTLE:  # pragma: no cover - big-endian hosts
         words.byteswap(inplace=True)
-    return memoryview(words).cast("B")[:nbytes]
+    return words.view(np.uint8).data[:nbytes]
 
 
 def pack_bits(values: np.ndarray, width: int) -> bytes:
@@ -171,7 +184,7 @@ def pack_bits(values: np.ndarray, width: int) -> bytes:
 
 
 def unpack_values(
-    buf, width: int, count: int, *, max_value: int | None = None, what: str = ""
+    buf: Buffer, width: int, count: int, *, max_value: int | None = None, what: str = ""
 ) -> np.ndarray:
     """Unpack ``count`` values at ``width`` bits from ``buf`` (bytes-like); see :func:`unpack_bits`.
 
@@ -223,7 +236,7 @@ def unpack_values(
     return out
 
 
-def unpack_bits(buf, width: int, count: int) -> np.ndarray:
+def unpack_bits(buf: Buffer, width: int, count: int) -> np.ndarray:
     """Inverse of :func:`pack_bits`: ``count`` values of ``width`` bits from ``buf``.
 
     Args:

@@ -5,34 +5,71 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ._bits import pack_values, unpack_values
 from ._errors import BadParameter, ChecksumMismatch, Truncated
+from ._formats import Kind, ValueEncoding, ValueLayout, format_named
 from ._header import (
     DIGEST_SIZE,
-    RSS_SHARE_MAX,
-    Kind,
     Opacity,
-    Scheme,
-    ValueEncoding,
     WireHeader,
     as_enum,
     build_header,
     parse_header,
 )
-from ._params import need, normalise
+from ._params import ParamValue, normalise
+
+if TYPE_CHECKING:
+    from typing_extensions import Buffer
+
+Part = bytes | memoryview
+
+
+class _HeaderFields:
+    """Shortcuts to the header's fields."""
+
+    header: WireHeader
+
+    @property
+    def scheme(self) -> str:
+        return self.header.scheme
+
+    @property
+    def x(self) -> int:
+        return self.header.x
+
+    @property
+    def k(self) -> int:
+        return self.header.k
+
+    @property
+    def n(self) -> int:
+        return self.header.n
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.header.shape
+
+    @property
+    def params(self) -> dict[str, ParamValue]:
+        return self.header.params
+
+    @property
+    def volume_id(self) -> str:
+        return self.header.volume_id
 
 
 @dataclass(frozen=True)
-class ShareVolumeFile:
+class ShareVolumeFile(_HeaderFields):
     """A decoded share volume (owner → datacenter ``header.x``).
 
     Attributes:
         header: the validated header (scheme, x, k, n, params, spacing, origin, volume id).
-        shares: colour shares, ``(nz, ny, nx, 3)`` int64 for SR-MPVR / SR-MSSS, ``(nz, ny, nx)``
-            uint16 for SR-RSS at <= 16 bits (int64 above).
+        shares: colour shares, ``(nz, ny, nx, C)``, or ``(nz, ny, nx)`` for one channel;
+            uint16 at <= 16 bits, int64 above.
         alpha: opacity, float32 ``(nz, ny, nx)``, bit-identical to what was encoded.
 
     Arrays may be read-only views into the decoded buffer (``copy=True`` gives own arrays).
@@ -42,25 +79,23 @@ class ShareVolumeFile:
     shares: np.ndarray
     alpha: np.ndarray
 
-    scheme = property(lambda self: self.header.scheme)
-    x = property(lambda self: self.header.x)
-    k = property(lambda self: self.header.k)
-    n = property(lambda self: self.header.n)
-    shape = property(lambda self: self.header.shape)
-    params = property(lambda self: self.header.params)
-    volume_id = property(lambda self: self.header.volume_id)
-    spacing = property(lambda self: self.header.spacing)
-    origin = property(lambda self: self.header.origin)
+    @property
+    def spacing(self) -> tuple[float, float, float] | None:
+        return self.header.spacing
+
+    @property
+    def origin(self) -> tuple[float, float, float] | None:
+        return self.header.origin
 
 
 @dataclass(frozen=True)
-class ShareImageFile:
+class ShareImageFile(_HeaderFields):
     """A decoded share image (datacenter ``header.x`` → client).
 
     Attributes:
         header: the validated header (scheme, x, k, n, params, volume id, view id, nonce).
-        shares: ``(H, W, 3)`` int64 (SR-MPVR), float32/float64 (SR-MSSS), or ``(H, W)`` int64
-            (SR-RSS, the values round(C_p · 10^g)).
+        shares: ``(H, W, C)``, or ``(H, W)`` for one channel: int64 for integer values,
+            float32/float64 for float values.
         opacity: ``(H, W)`` uint8 = round(A · 255), or ``None`` when it was not sent.
     """
 
@@ -68,15 +103,13 @@ class ShareImageFile:
     shares: np.ndarray
     opacity: np.ndarray | None
 
-    scheme = property(lambda self: self.header.scheme)
-    x = property(lambda self: self.header.x)
-    k = property(lambda self: self.header.k)
-    n = property(lambda self: self.header.n)
-    shape = property(lambda self: self.header.shape)
-    params = property(lambda self: self.header.params)
-    volume_id = property(lambda self: self.header.volume_id)
-    view_id = property(lambda self: self.header.view_id)
-    nonce = property(lambda self: self.header.nonce)
+    @property
+    def view_id(self) -> str | None:
+        return self.header.view_id
+
+    @property
+    def nonce(self) -> bytes | None:
+        return self.header.nonce
 
     @property
     def alpha(self) -> np.ndarray | None:
@@ -84,29 +117,9 @@ class ShareImageFile:
         return None if self.opacity is None else self.opacity.astype(np.float32) / np.float32(255)
 
 
-def default_bit_width(kind: Kind, scheme: Scheme, params: Mapping[str, object]) -> int | None:
-    """The scheme's bit width when it follows from the parameters alone (DESIGN §1).
-
-    SR-MPVR ``ceil(log2 q)``; SR-RSS volume ``bitlen(share_max)`` (16), image
-    ``ceil(log2(share_max·10^g + 1))`` (23 at g = 2); ``None`` for SR-MSSS (data dependent).
-    """
-    ctx = f"{scheme.value} share {kind.value}"
-    if scheme is Scheme.MPVR:
-        q = need(params, "q", int, ctx)
-        if q < 2:
-            raise BadParameter(f"{ctx}: q must be >= 2, found {q}")
-        return (q - 1).bit_length()
-    if scheme is Scheme.RSS:
-        smax = params.get("share_max", RSS_SHARE_MAX)
-        if isinstance(smax, bool) or not isinstance(smax, int) or smax < 1:
-            raise BadParameter(f"{ctx}: share_max must be a positive integer, found {smax!r}")
-        if kind is Kind.VOLUME:
-            return smax.bit_length()
-        g = need(params, "g", int, ctx)
-        if not 0 <= g <= 14:
-            raise BadParameter(f"{ctx}: g must be in 0..14, found {g}")
-        return (smax * 10**g).bit_length()
-    return None
+def layout_for(kind: Kind, scheme: str, k: int, n: int, params: Mapping[str, ParamValue]) -> ValueLayout:
+    """The registered scheme's value layout for these parameters (BadParameter if none)."""
+    return format_named(scheme).wire_layout(kind, k, n, params)
 
 
 def index(value: object, what: str) -> int:
@@ -114,10 +127,6 @@ def index(value: object, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise BadParameter(f"{what} must be an integer, found {value!r}")
     return int(value)
-
-
-def _channels(scheme: Scheme) -> int:
-    return 1 if scheme is Scheme.RSS else 3
 
 
 def _grid_values(shares: np.ndarray, grid: tuple[int, ...], channels: int, what: str) -> None:
@@ -157,19 +166,21 @@ def _alpha_u8(alpha: np.ndarray) -> np.ndarray:
     return u8
 
 
-def _parts(header: WireHeader, values: np.ndarray, opacity: np.ndarray | None) -> list:
+def _parts(header: WireHeader, values: np.ndarray, opacity: np.ndarray | None) -> list[Part]:
     """Header bytes, packed values, padding and opacity bytes, and the BLAKE2b trailer."""
     norm, head = build_header(header)
+    vals: Part
     if norm.value_encoding is ValueEncoding.FLOAT:
-        vals = memoryview(np.ascontiguousarray(values, dtype=f"<f{norm.bit_width // 8}")).cast("B")
+        arr = np.ascontiguousarray(values, dtype=f"<f{norm.bit_width // 8}")
+        vals = arr.reshape(-1).view(np.uint8).data
     else:
         bound, what = norm.value_bound()
         vals = pack_values(values, norm.bit_width, max_value=bound, what=what)
-    parts = [head, vals]
+    parts: list[Part] = [head, vals]
     if opacity is not None:
         parts.append(bytes(norm.opacity_offset - norm.values_size))
         dt = "<f4" if norm.opacity is Opacity.FLOAT32 else "u1"
-        parts.append(memoryview(np.ascontiguousarray(opacity, dtype=dt)).cast("B"))
+        parts.append(np.ascontiguousarray(opacity, dtype=dt).reshape(-1).view(np.uint8).data)
     h = hashlib.blake2b(digest_size=DIGEST_SIZE)
     for part in parts:
         h.update(part)
@@ -179,11 +190,19 @@ def _parts(header: WireHeader, values: np.ndarray, opacity: np.ndarray | None) -
     return parts
 
 
+def _width(lay: ValueLayout, requested: int | None, shares: np.ndarray) -> int:
+    """The bit width to write: requested, fixed by the scheme, or from the data's maximum."""
+    width = lay.width(requested)
+    if width is None:
+        width = max(1, int(shares.max(initial=0)).bit_length())
+    return index(width, "bit_width")
+
+
 def volume_parts(
     shares: np.ndarray,
     alpha: np.ndarray,
     *,
-    scheme: Scheme | str,
+    scheme: str,
     x: int,
     k: int,
     n: int,
@@ -193,37 +212,34 @@ def volume_parts(
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
     bit_width: int | None = None,
     opacity: Opacity | str = "float32",
-) -> list:
+) -> list[Part]:
     """The pieces of :func:`encode_share_volume`'s output, for streaming writes."""
-    sch = as_enum(Scheme, scheme, "scheme")
     op = as_enum(Opacity, opacity, "volume opacity")
     shares, alpha = np.asarray(shares), np.asarray(alpha)
     if alpha.ndim != 3 or alpha.dtype != np.float32:
         raise BadParameter(f"alpha must be float32 (nz, ny, nx), found {alpha.dtype} {alpha.shape}")
-    ch = _channels(sch)
-    _grid_values(shares, alpha.shape, ch, "volume")
+    xi, ki, ni = index(x, "x"), index(k, "k"), index(n, "n")
+    norm = normalise(params)
+    lay = layout_for(Kind.VOLUME, scheme, ki, ni, norm)
+    _grid_values(shares, alpha.shape, lay.channels, "volume")
     _int_values(shares, "volume")
     _in_unit(alpha, "alpha")
-    params = normalise(params)
-    width = bit_width if bit_width is not None else default_bit_width(Kind.VOLUME, sch, params)
-    if width is None:  # SR-MSSS: the bit length of the largest share
-        width = max(1, int(shares.max(initial=0)).bit_length())
     op_arr = _alpha_u8(alpha) if op is Opacity.UINT8 else alpha
     header = WireHeader(
         kind=Kind.VOLUME,
-        scheme=sch,
-        x=index(x, "x"),
-        k=index(k, "k"),
-        n=index(n, "n"),
+        scheme=scheme,
+        x=xi,
+        k=ki,
+        n=ni,
         shape=tuple(int(d) for d in alpha.shape),
-        channels=ch,
-        bit_width=index(width, "bit_width"),
+        channels=lay.channels,
+        bit_width=_width(lay, bit_width, shares),
         value_encoding=ValueEncoding.UINT,
         opacity=op,
         volume_id=volume_id,
-        params=params,
-        spacing=tuple(spacing),
-        origin=tuple(origin),
+        params=norm,
+        spacing=(float(spacing[0]), float(spacing[1]), float(spacing[2])),
+        origin=(float(origin[0]), float(origin[1]), float(origin[2])),
     )
     return _parts(header, shares, op_arr)
 
@@ -232,7 +248,7 @@ def encode_share_volume(
     shares: np.ndarray,
     alpha: np.ndarray,
     *,
-    scheme: Scheme | str,
+    scheme: str,
     x: int,
     k: int,
     n: int,
@@ -246,15 +262,15 @@ def encode_share_volume(
     """Encode share volume ``x`` of a (k, n) scheme for datacenter ``x``.
 
     Args:
-        shares: colour shares; SR-MPVR int64 in [0, q) and SR-MSSS non-negative integers,
-            shape ``(nz, ny, nx, 3)``; SR-RSS uint16, shape ``(nz, ny, nx)``.
+        shares: integer colour shares, shape ``(nz, ny, nx, C)`` (or ``(nz, ny, nx)`` for
+            one channel), within the bound the scheme's layout gives.
         alpha: float32 ``(nz, ny, nx)`` opacity in [0, 1], stored exactly.
-        scheme: ``"mpvr"``, ``"msss"`` or ``"rss"``.  x, k, n: share index and threshold.
+        scheme: a registered scheme's name (``"mpvr"``, ``"msss"``, ``"rss"``, ...).
+        x, k, n: share index and threshold.
         volume_id: 1..64 chars of ``[A-Za-z0-9._-]``, starting alphanumeric.
-        params: public parameters (``q`` required for SR-MPVR; ``d``, ``f``, ``g``,
-            ``coef_min``/``coef_max``, ``share_max`` and own keys optional).
+        params: the scheme's public parameters (its ``to_wire()``), plus any own keys.
         spacing, origin: the grid geometry in x, y, z order.
-        bit_width: default ceil(log2 q) (MPVR), bitlen(max share) (MSSS), 16 (RSS).
+        bit_width: default the scheme's (e.g. ceil(log2 q) for SR-MPVR).
         opacity: ``"float32"`` (default) or ``"uint8"`` when every alpha is k/255 exactly
             (refused otherwise).
 
@@ -282,7 +298,7 @@ def encode_share_volume(
 def image_parts(
     shares: np.ndarray,
     *,
-    scheme: Scheme | str,
+    scheme: str,
     x: int,
     k: int,
     n: int,
@@ -292,31 +308,29 @@ def image_parts(
     view_id: str | None = None,
     nonce: bytes | None = None,
     bit_width: int | None = None,
-) -> list:
+) -> list[Part]:
     """The pieces of :func:`encode_share_image`'s output, for streaming writes."""
-    sch = as_enum(Scheme, scheme, "scheme")
     shares = np.asarray(shares)
-    ch = _channels(sch)
+    xi, ki, ni = index(x, "x"), index(k, "k"), index(n, "n")
+    norm = normalise(params)
+    lay = layout_for(Kind.IMAGE, scheme, ki, ni, norm)
     if shares.ndim < 2:
         raise BadParameter(f"image shares must be (H, W[, C]), found shape {shares.shape}")
     grid = tuple(int(d) for d in shares.shape[:2])
-    _grid_values(shares, grid, ch, "image")
-    params = normalise(params)
-    enc = ValueEncoding.UINT
-    if sch is Scheme.MSSS:
-        enc = ValueEncoding.FLOAT
+    _grid_values(shares, grid, lay.channels, "image")
+    if lay.encoding is ValueEncoding.FLOAT:
         if shares.dtype.kind != "f":
-            raise BadParameter(f"SR-MSSS image shares must be floats, found {shares.dtype}")
-        width = bit_width if bit_width is not None else shares.dtype.itemsize * 8
+            raise BadParameter(f"{scheme} image shares must be floats, found {shares.dtype}")
+        width = index(lay.width(bit_width) or shares.dtype.itemsize * 8, "bit_width")
         if width not in (32, 64):
-            raise BadParameter(f"SR-MSSS float precision must be 32 or 64 bits, found {width}")
+            raise BadParameter(f"{scheme} float precision must be 32 or 64 bits, found {width}")
         with np.errstate(over="ignore"):  # float64 -> float32 overflow is refused below
             shares = shares.astype(f"<f{width // 8}", copy=False)
         if not np.isfinite(shares).all():
-            raise BadParameter("SR-MSSS image shares must be finite (at the chosen precision)")
+            raise BadParameter(f"{scheme} image shares must be finite (at the chosen precision)")
     else:
         _int_values(shares, "image")
-        width = bit_width if bit_width is not None else default_bit_width(Kind.IMAGE, sch, params)
+        width = _width(lay, bit_width, shares)
     op, op_arr = Opacity.NONE, None
     if opacity is not None:
         op_arr = np.asarray(opacity)
@@ -332,17 +346,17 @@ def image_parts(
         op = Opacity.UINT8
     header = WireHeader(
         kind=Kind.IMAGE,
-        scheme=sch,
-        x=index(x, "x"),
-        k=index(k, "k"),
-        n=index(n, "n"),
+        scheme=scheme,
+        x=xi,
+        k=ki,
+        n=ni,
         shape=grid,
-        channels=ch,
-        bit_width=index(width, "bit_width"),
-        value_encoding=enc,
+        channels=lay.channels,
+        bit_width=width,
+        value_encoding=lay.encoding,
         opacity=op,
         volume_id=volume_id,
-        params=params,
+        params=norm,
         view_id=view_id,
         nonce=None if nonce is None else bytes(nonce),
     )
@@ -352,7 +366,7 @@ def image_parts(
 def encode_share_image(
     shares: np.ndarray,
     *,
-    scheme: Scheme | str,
+    scheme: str,
     x: int,
     k: int,
     n: int,
@@ -366,15 +380,14 @@ def encode_share_image(
     """Encode the share image rendered by datacenter ``x``.
 
     Args:
-        shares: SR-MPVR ``(H, W, 3)`` ints in [0, q); SR-MSSS ``(H, W, 3)`` float32/float64;
-            SR-RSS ``(H, W)`` ints round(C_p · 10^g) in [0, share_max · 10^g].
-        scheme, x, k, n, volume_id, params: as :func:`encode_share_volume`; SR-MPVR images
-            need ``q``, ``d``, ``f``; SR-RSS images need ``g``.
+        shares: ``(H, W, C)`` (or ``(H, W)`` for one channel): integers within the scheme's
+            bound, or floats when the scheme's layout says so (SR-MSSS).
+        scheme, x, k, n, volume_id, params: as :func:`encode_share_volume`.
         opacity: ``None`` (not sent: the client needs it from one datacenter only), a uint8
             ``(H, W)`` array, or floats A in [0, 1] sent as round(A · 255) (half to even).
         view_id, nonce: optional request identification (id charset as volume ids,
             nonce <= 64 bytes).
-        bit_width: SR-MSSS precision 32/64 (default: the array's); others follow q / g.
+        bit_width: default the scheme's (it follows from the parameters).
     """
     return b"".join(
         image_parts(
@@ -400,7 +413,9 @@ def _view(mv: memoryview, offset: int, dtype: str, count: int, copy: bool) -> np
     return arr
 
 
-def _decode(buf, want: Kind | None, verify: bool, copy: bool, max_total_size: int | None):
+def _decode(
+    buf: Buffer, want: Kind | None, verify: bool, copy: bool, max_total_size: int | None
+) -> tuple[WireHeader, np.ndarray, np.ndarray | None]:
     mv = memoryview(buf).cast("B")
     h = parse_header(mv, max_total_size=max_total_size)
     if want is not None and h.kind is not want:
@@ -428,10 +443,10 @@ def _decode(buf, want: Kind | None, verify: bool, copy: bool, max_total_size: in
     if h.value_encoding is ValueEncoding.FLOAT:
         vals = _view(mv, start, f"<f{h.bit_width // 8}", nval, copy)
         if not np.isfinite(vals).all():
-            raise BadParameter("SR-MSSS share values must be finite, found NaN or infinity")
+            raise BadParameter(f"{h.scheme} share values must be finite, found NaN or infinity")
     else:
         bound, what = h.value_bound()
-        if h.kind is Kind.VOLUME and h.scheme is Scheme.RSS and h.bit_width == 16:
+        if h.kind is Kind.VOLUME and h.bit_width == 16:
             vals = _view(mv, start, "<u2", nval, copy)
             if nval and int(vals.max()) > bound:
                 raise BadParameter(f"share value {int(vals.max())} exceeds {what} = {bound}")
@@ -439,7 +454,7 @@ def _decode(buf, want: Kind | None, verify: bool, copy: bool, max_total_size: in
             raw = unpack_values(
                 mv[start : start + h.values_size], h.bit_width, nval, max_value=bound, what=what
             )
-            small = h.kind is Kind.VOLUME and h.scheme is Scheme.RSS and h.bit_width < 16
+            small = h.kind is Kind.VOLUME and h.bit_width < 16
             vals = raw.astype(np.uint16) if small else raw.view(np.int64)
     op_at, op = start + h.opacity_offset, None
     if h.opacity_offset > h.values_size and any(mv[start + h.values_size : op_at]):
@@ -455,7 +470,7 @@ def _decode(buf, want: Kind | None, verify: bool, copy: bool, max_total_size: in
 
 
 def decode_share_volume(
-    buf, *, verify: bool = True, copy: bool = False, max_total_size: int | None = None
+    buf: Buffer, *, verify: bool = True, copy: bool = False, max_total_size: int | None = None
 ) -> ShareVolumeFile:
     """Decode a share volume from bytes, bytearray, memoryview or mmap.
 
@@ -468,11 +483,12 @@ def decode_share_volume(
         WireFormatError: any subclass, with what was expected and what was found.
     """
     h, vals, op = _decode(buf, Kind.VOLUME, verify, copy, max_total_size)
+    assert op is not None  # a volume always carries its opacity (validated)
     return ShareVolumeFile(header=h, shares=vals, alpha=op)
 
 
 def decode_share_image(
-    buf, *, verify: bool = True, copy: bool = False, max_total_size: int | None = None
+    buf: Buffer, *, verify: bool = True, copy: bool = False, max_total_size: int | None = None
 ) -> ShareImageFile:
     """Decode a share image; arguments as :func:`decode_share_volume`."""
     h, vals, op = _decode(buf, Kind.IMAGE, verify, copy, max_total_size)
@@ -480,10 +496,11 @@ def decode_share_image(
 
 
 def decode_share(
-    buf, *, verify: bool = True, copy: bool = False, max_total_size: int | None = None
+    buf: Buffer, *, verify: bool = True, copy: bool = False, max_total_size: int | None = None
 ) -> ShareVolumeFile | ShareImageFile:
     """Decode either kind, as the header says."""
     h, vals, op = _decode(buf, None, verify, copy, max_total_size)
     if h.kind is Kind.VOLUME:
+        assert op is not None
         return ShareVolumeFile(header=h, shares=vals, alpha=op)
     return ShareImageFile(header=h, shares=vals, opacity=op)

@@ -6,11 +6,11 @@ Fixed part (48 bytes, little-endian, ``struct`` format ``<6sHBBHHHBBBBH3IHQI``):
       0   6  magic          b"SHCAST"
       6   2  version        1
       8   1  kind           1 share volume, 2 share image
-      9   1  scheme         1 SR-MPVR, 2 SR-MSSS, 3 SR-RSS
+      9   1  scheme         the registered scheme's code (SR-MPVR 1, SR-MSSS 2, SR-RSS 3)
      10   2  x              share index (evaluation point), 1..n
-     12   2  k              reconstruction threshold, 1..n
+     12   2  k              reconstruction threshold, 1..n (the scheme may ask more)
      14   2  n              number of shares
-     16   1  channels       3 (MPVR, MSSS) or 1 (RSS)
+     16   1  channels       values per grid point, as the scheme's layout says
      17   1  bit_width      bits per value, 1..64
      18   1  value_enc      1 packed unsigned integer, 2 IEEE-754 float (raw bits, 32 or 64)
      19   1  opacity_enc    0 none, 1 uint8, 2 float32
@@ -28,8 +28,10 @@ from __future__ import annotations
 import math
 import struct
 import zlib
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from typing import TYPE_CHECKING, TypeVar
 
 from ._errors import (
     BadMagic,
@@ -39,7 +41,11 @@ from ._errors import (
     Truncated,
     UnsupportedVersion,
 )
+from ._formats import Kind, ValueEncoding, ValueLayout, format_coded, format_named
 from ._params import ParamValue, check_id, decode_params, encode_params, need
+
+if TYPE_CHECKING:
+    from typing_extensions import Buffer
 
 MAGIC = b"SHCAST"
 VERSION = 1
@@ -49,23 +55,6 @@ MAX_PARAM_LEN = 4096
 MAX_HEADER_SIZE = FIXED_SIZE + MAX_PARAM_LEN + 8
 DIGEST_SIZE = 16  # BLAKE2b-128 trailer
 RESERVED = ("volume_id", "view_id", "nonce", "spacing", "origin")
-RSS_SHARE_MAX = 65535  # 26010 + 255 (5 + 25 + 125), DESIGN §1 / paper 6.4.1
-
-
-class Kind(StrEnum):
-    VOLUME = "volume"
-    IMAGE = "image"
-
-
-class Scheme(StrEnum):
-    MPVR = "mpvr"
-    MSSS = "msss"
-    RSS = "rss"
-
-
-class ValueEncoding(StrEnum):
-    UINT = "uint"
-    FLOAT = "float"
 
 
 class Opacity(StrEnum):
@@ -74,26 +63,27 @@ class Opacity(StrEnum):
     FLOAT32 = "float32"
 
 
-_CODES: dict[type, list] = {
-    Kind: [None, Kind.VOLUME, Kind.IMAGE],
-    Scheme: [None, Scheme.MPVR, Scheme.MSSS, Scheme.RSS],
-    ValueEncoding: [None, ValueEncoding.UINT, ValueEncoding.FLOAT],
-    Opacity: [Opacity.NONE, Opacity.UINT8, Opacity.FLOAT32],
-}
+_KINDS: list[Kind | None] = [None, Kind.VOLUME, Kind.IMAGE]
+_ENCODINGS: list[ValueEncoding | None] = [None, ValueEncoding.UINT, ValueEncoding.FLOAT]
+_OPACITIES: list[Opacity | None] = [Opacity.NONE, Opacity.UINT8, Opacity.FLOAT32]
 _OPACITY_BYTES = {Opacity.NONE: 0, Opacity.UINT8: 1, Opacity.FLOAT32: 4}
 
+E = TypeVar("E", Kind, ValueEncoding, Opacity)
 
-def _from_code(enum: type, code: int, what: str):
-    table = _CODES[enum]
-    if not 0 <= code < len(table) or table[code] is None:
+
+def _from_code(table: list[E | None], code: int, what: str) -> E:
+    member = table[code] if 0 <= code < len(table) else None
+    if member is None:
         valid = ", ".join(f"{i}={v.value}" for i, v in enumerate(table) if v is not None)
         raise BadParameter(f"unknown {what} code {code} (expected {valid})")
-    return table[code]
+    return member
 
 
-def as_enum(enum: type, value: object, what: str):
+def as_enum(enum: type[E], value: object, what: str) -> E:
     """Coerce a user-supplied string or enum member to ``enum``, with a clear error."""
     try:
+        if not isinstance(value, str):
+            raise ValueError(value)
         return enum(value)
     except ValueError:
         raise BadParameter(
@@ -105,13 +95,15 @@ def as_enum(enum: type, value: object, what: str):
 class WireHeader:
     """Everything the header says, validated, plus the sizes it implies.
 
-    ``shape`` is ``(nz, ny, nx)`` for a volume and ``(H, W)`` for an image; ``params`` holds the
-    public scheme parameters (``q``, ``d``, ``f``, ``g``, ``coef_min``, ...), without the
-    reserved keys, which have their own attributes.
+    ``scheme`` is the registered scheme's name (``"mpvr"``, ...); ``shape`` is
+    ``(nz, ny, nx)`` for a volume and ``(H, W)`` for an image; ``params`` holds the public
+    scheme parameters (``q``, ``d``, ``f``, ``g``, ``coef_min``, ...), without the reserved
+    keys, which have their own attributes.  ``layout`` is what the scheme said these
+    parameters imply (set by validation).
     """
 
     kind: Kind
-    scheme: Scheme
+    scheme: str
     x: int
     k: int
     n: int
@@ -128,6 +120,7 @@ class WireHeader:
     origin: tuple[float, float, float] | None = None
     version: int = VERSION
     header_size: int = 0
+    layout: ValueLayout | None = field(default=None, compare=False, repr=False)
 
     @property
     def count(self) -> int:
@@ -158,74 +151,40 @@ class WireHeader:
     def value_bound(self) -> tuple[int, str]:
         """Largest valid packed value and its name, e.g. ``(q - 1, "q - 1")``."""
         full = (1 << self.bit_width) - 1
-        if self.scheme is Scheme.MPVR:
-            return min(full, int(self.params["q"]) - 1), "q - 1"
-        if self.scheme is Scheme.RSS:
-            smax = int(self.params.get("share_max", RSS_SHARE_MAX))
-            if self.kind is Kind.IMAGE:
-                return min(full, smax * 10 ** int(self.params["g"])), "share_max * 10^g"
-            return min(full, smax), "share_max"
-        return full, f"2^{self.bit_width} - 1"
+        lay = self.layout
+        if lay is None or lay.max_value is None:
+            return full, f"2^{self.bit_width} - 1"
+        return min(full, lay.max_value), lay.what or str(lay.max_value)
 
 
-def _triple(params: dict, key: str, positive: bool) -> tuple[float, float, float]:
+def _triple(params: Mapping[str, ParamValue], key: str, positive: bool) -> tuple[float, float, float]:
     val = need(params, key, tuple, "a share volume")
+    assert isinstance(val, tuple)
     if len(val) != 3 or (positive and not all(v > 0 for v in val)):
         rule = "three positive numbers" if positive else "three numbers"
         raise BadParameter(f"{key} must be {rule} (x, y, z), found {val}")
-    return val  # type: ignore[return-value]
+    return (float(val[0]), float(val[1]), float(val[2]))
 
 
-def _check_scheme(h: WireHeader) -> None:
-    """Scheme rules (DESIGN §1): channels, value encoding, width and public parameters."""
-    p, kind, s, b = h.params, h.kind, h.scheme, h.bit_width
-    ctx = f"{s.value} share {kind.value}"
-    want_ch = 1 if s is Scheme.RSS else 3
-    if h.channels != want_ch:
-        raise BadParameter(f"{ctx}: expected {want_ch} channels, found {h.channels}")
-    want_enc = ValueEncoding.FLOAT if (s, kind) == (Scheme.MSSS, Kind.IMAGE) else ValueEncoding.UINT
-    if h.value_encoding is not want_enc:
+def _check_scheme(h: WireHeader) -> ValueLayout:
+    """The scheme's layout for the header's parameters, compared with the header's fields."""
+    ctx = f"{h.scheme} share {h.kind.value}"
+    lay = format_named(h.scheme).wire_layout(h.kind, h.k, h.n, h.params)
+    b = h.bit_width
+    if h.channels != lay.channels:
+        raise BadParameter(f"{ctx}: expected {lay.channels} channels, found {h.channels}")
+    if h.value_encoding is not lay.encoding:
         raise BadParameter(
-            f"{ctx}: expected value encoding {want_enc.value}, found {h.value_encoding.value}"
+            f"{ctx}: expected value encoding {lay.encoding.value}, found {h.value_encoding.value}"
         )
-    if want_enc is ValueEncoding.FLOAT and b not in (32, 64):
+    if lay.encoding is ValueEncoding.FLOAT and b not in (32, 64):
         raise BadParameter(f"{ctx}: float precision must be 32 or 64 bits, found {b}")
-    if want_enc is ValueEncoding.UINT and not 1 <= b <= 63:
+    if lay.encoding is ValueEncoding.UINT and not 1 <= b <= 63:
         raise BadParameter(f"{ctx}: integer shares need 1..63 bits (int64), found {b}")
-    for key in ("d", "f", "g", "share_max", "q"):
-        if key in p and need(p, key, int, ctx) < 0:
-            raise BadParameter(f"{ctx}: parameter {key!r} must be >= 0, found {p[key]}")
-    for key in ("d", "f"):
-        if key in p and p[key] > 18:
-            raise BadParameter(f"{ctx}: {key} must be <= 18, found {p[key]}")
-    if "coef_min" in p or "coef_max" in p:
-        lo, hi = need(p, "coef_min", int, ctx), need(p, "coef_max", int, ctx)
-        if lo > hi:
-            raise BadParameter(f"{ctx}: coef_min {lo} > coef_max {hi}")
-    if s is Scheme.MPVR:
-        q = need(p, "q", int, ctx)
-        if not 2 <= q < 2**63:
-            raise BadParameter(f"{ctx}: q must be in 2..2^63-1 (int64 arithmetic), found {q}")
-        if b != (q - 1).bit_length():
-            raise BadParameter(
-                f"{ctx}: bit width must be ceil(log2 q) = {(q - 1).bit_length()} "
-                f"for q = {q}, found {b}"
-            )
-        if h.n >= q:
-            raise BadParameter(f"{ctx}: n = {h.n} share indices need q > n, found q = {q}")
-        if kind is Kind.IMAGE:
-            need(p, "d", int, ctx)
-            need(p, "f", int, ctx)
-        if "d" in p and "f" in p and q <= 255 * 10 ** (p["d"] + p["f"]):
-            raise BadParameter(
-                f"{ctx}: q = {q} must exceed 255 * 10^(d+f) = {255 * 10 ** (p['d'] + p['f'])}"
-            )
-    if s is Scheme.RSS:
-        smax = p.get("share_max", RSS_SHARE_MAX)
-        if not 1 <= smax < 2**48:
-            raise BadParameter(f"{ctx}: share_max must be in 1..2^48-1, found {smax}")
-        if kind is Kind.IMAGE and need(p, "g", int, ctx) > 14:
-            raise BadParameter(f"{ctx}: g must be <= 14, found {p['g']}")
+    if lay.bit_width is not None and b != lay.bit_width:
+        rule = f" ({lay.what})" if lay.what else ""
+        raise BadParameter(f"{ctx}: bit width must be {lay.bit_width}{rule}, found {b}")
+    return lay
 
 
 def validate(h: WireHeader) -> WireHeader:
@@ -258,24 +217,54 @@ def validate(h: WireHeader) -> WireHeader:
             "spacing and origin are required for a share volume and "
             f"not allowed for a share image, found {h.spacing}, {h.origin}"
         )
-    _check_scheme(h)
-    return h
+    return replace(h, layout=_check_scheme(h))
 
 
-def _split_params(raw: dict[str, ParamValue], kind: Kind) -> dict:
+@dataclass(frozen=True)
+class _Reserved:
+    """The reserved keys of a decoded parameter block, and the scheme's own parameters."""
+
+    params: dict[str, ParamValue]
+    volume_id: str
+    view_id: str | None
+    nonce: bytes | None
+    spacing: tuple[float, float, float] | None
+    origin: tuple[float, float, float] | None
+
+
+def _split_params(raw: dict[str, ParamValue], kind: Kind) -> _Reserved:
     """Pull the reserved keys out of a decoded parameter block."""
     params = {k: v for k, v in raw.items() if k not in RESERVED}
-    out: dict = {"params": params, "volume_id": need(raw, "volume_id", str, "header")}
-    if "view_id" in raw:
-        out["view_id"] = need(raw, "view_id", str, "header")
-    if "nonce" in raw:
-        out["nonce"] = need(raw, "nonce", bytes, "header")
+    vid = need(raw, "volume_id", str, "header")
+    view = need(raw, "view_id", str, "header") if "view_id" in raw else None
+    nonce = need(raw, "nonce", bytes, "header") if "nonce" in raw else None
+    assert isinstance(vid, str) and (view is None or isinstance(view, str))
+    assert nonce is None or isinstance(nonce, bytes)
+    spacing = origin = None
     if kind is Kind.VOLUME:
-        out["spacing"] = _triple(raw, "spacing", positive=True)
-        out["origin"] = _triple(raw, "origin", positive=False)
+        spacing = _triple(raw, "spacing", positive=True)
+        origin = _triple(raw, "origin", positive=False)
     elif "spacing" in raw or "origin" in raw:
         raise BadParameter("a share image carries no spacing/origin parameters")
-    return out
+    return _Reserved(params, vid, view, nonce, spacing, origin)
+
+
+def _with_block(h: WireHeader, block: bytes, header_size: int, version: int = VERSION) -> WireHeader:
+    """``h``'s fixed fields with the parameters decoded from ``block``, validated."""
+    r = _split_params(decode_params(block), h.kind)
+    return validate(
+        replace(
+            h,
+            params=r.params,
+            volume_id=r.volume_id,
+            view_id=r.view_id,
+            nonce=r.nonce,
+            spacing=r.spacing,
+            origin=r.origin,
+            version=version,
+            header_size=header_size,
+        )
+    )
 
 
 def build_header(h: WireHeader) -> tuple[WireHeader, bytes]:
@@ -295,45 +284,20 @@ def build_header(h: WireHeader) -> tuple[WireHeader, bytes]:
     if len(block) > MAX_PARAM_LEN:
         raise BadParameter(f"parameter block is {len(block)} bytes, at most {MAX_PARAM_LEN}")
     pad = (-(FIXED_SIZE + len(block))) % 8
-    fields = {
-        f: getattr(h, f)
-        for f in (
-            "kind",
-            "scheme",
-            "x",
-            "k",
-            "n",
-            "shape",
-            "channels",
-            "bit_width",
-            "value_encoding",
-            "opacity",
-        )
-    }
-    norm = validate(
-        WireHeader(
-            **fields,
-            **_split_params(decode_params(block), h.kind),
-            header_size=FIXED_SIZE + len(block) + pad,
-        )
-    )
+    norm = _with_block(h, block, FIXED_SIZE + len(block) + pad)
     dims = norm.shape if norm.kind is Kind.VOLUME else (*norm.shape, 1)
-    codes = [
-        _CODES[type(e)].index(e)
-        for e in (norm.kind, norm.scheme, norm.value_encoding, norm.opacity)
-    ]
     fixed = FIXED.pack(
         MAGIC,
         VERSION,
-        codes[0],
-        codes[1],
+        _KINDS.index(norm.kind),
+        format_named(norm.scheme).wire_code,
         norm.x,
         norm.k,
         norm.n,
         norm.channels,
         norm.bit_width,
-        codes[2],
-        codes[3],
+        _ENCODINGS.index(norm.value_encoding),
+        _OPACITIES.index(norm.opacity),
         0,
         *dims,
         len(block),
@@ -345,7 +309,7 @@ def build_header(h: WireHeader) -> tuple[WireHeader, bytes]:
     return norm, fixed[:-4] + struct.pack("<I", crc) + rest
 
 
-def parse_header(buf, *, max_total_size: int | None = None) -> WireHeader:
+def parse_header(buf: Buffer, *, max_total_size: int | None = None) -> WireHeader:
     """Parse and validate the header at the start of ``buf`` (bytes-like; may hold only it).
 
     Reads at most :data:`MAX_HEADER_SIZE` bytes.  Raises BadMagic, UnsupportedVersion,
@@ -404,26 +368,23 @@ def parse_header(buf, *, max_total_size: int | None = None) -> WireHeader:
         raise BadParameter(f"header flags must be 0 in version {VERSION}, found {flags:#x}")
     if any(body[FIXED_SIZE + plen :]):
         raise BadParameter("header padding after the parameter block must be zero")
-    kind_e = _from_code(Kind, kind, "kind")
+    kind_e = _from_code(_KINDS, kind, "kind")
     if kind_e is Kind.IMAGE and d2 != 1:
         raise BadParameter(f"share image dims must be (H, W, 1), found ({d0}, {d1}, {d2})")
-    h = validate(
-        WireHeader(
-            kind=kind_e,
-            scheme=_from_code(Scheme, scheme, "scheme"),
-            x=x,
-            k=k,
-            n=n,
-            shape=(d0, d1, d2) if kind_e is Kind.VOLUME else (d0, d1),
-            channels=channels,
-            bit_width=width,
-            value_encoding=_from_code(ValueEncoding, venc, "value encoding"),
-            opacity=_from_code(Opacity, oenc, "opacity encoding"),
-            version=version,
-            header_size=hsize,
-            **_split_params(decode_params(body[FIXED_SIZE : FIXED_SIZE + plen]), kind_e),
-        )
+    fixed = WireHeader(
+        kind=kind_e,
+        scheme=format_coded(scheme).name,
+        x=x,
+        k=k,
+        n=n,
+        shape=(d0, d1, d2) if kind_e is Kind.VOLUME else (d0, d1),
+        channels=channels,
+        bit_width=width,
+        value_encoding=_from_code(_ENCODINGS, venc, "value encoding"),
+        opacity=_from_code(_OPACITIES, oenc, "opacity encoding"),
+        volume_id="",
     )
+    h = _with_block(fixed, body[FIXED_SIZE : FIXED_SIZE + plen], hsize, version)
     if payload_len != h.payload_size:
         raise BadParameter(
             f"payload length field says {payload_len} bytes, the header's "

@@ -2,29 +2,31 @@
 
 from __future__ import annotations
 
+import io
 import mmap as _mmap
 import os
 import secrets
 from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any, cast
+
+import numpy as np
 
 from ._codec import (
+    Part,
     ShareImageFile,
     ShareVolumeFile,
-    _channels,
     decode_share,
-    default_bit_width,
     image_parts,
     index,
+    layout_for,
     volume_parts,
 )
 from ._errors import BadParameter, Truncated
+from ._formats import Kind
 from ._header import (
     FIXED_SIZE,
-    Kind,
     Opacity,
-    Scheme,
-    ValueEncoding,
     WireHeader,
     as_enum,
     build_header,
@@ -32,8 +34,13 @@ from ._header import (
 )
 from ._params import normalise
 
+if TYPE_CHECKING:
+    from typing_extensions import Buffer
 
-def peek_header(source, *, max_total_size: int | None = None) -> WireHeader:
+StrPath = str | os.PathLike[str]
+
+
+def peek_header(source: Buffer | IO[bytes], *, max_total_size: int | None = None) -> WireHeader:
     """Parse and validate only the header, before the payload is read.
 
     Args:
@@ -50,25 +57,26 @@ def peek_header(source, *, max_total_size: int | None = None) -> WireHeader:
         Truncated: ``source`` ends inside the header; ``needed`` says how many bytes are needed.
         BadMagic, UnsupportedVersion, ChecksumMismatch, BadParameter, TooLarge.
     """
-    if not hasattr(source, "read"):
+    if not isinstance(source, io.IOBase) and not hasattr(source, "read"):
         return parse_header(source, max_total_size=max_total_size)
-    pos = source.tell() if source.seekable() else None
+    stream = cast(IO[bytes], source)
+    pos = stream.tell() if stream.seekable() else None
     try:
-        head = source.read(FIXED_SIZE)
+        head = stream.read(FIXED_SIZE)
         try:
             return parse_header(head, max_total_size=max_total_size)
         except Truncated as e:
             if len(head) < FIXED_SIZE or e.needed is None:
                 raise
-            head += source.read(e.needed - len(head))
+            head += stream.read(e.needed - len(head))
             return parse_header(head, max_total_size=max_total_size)
     finally:
         if pos is not None:
-            source.seek(pos)
+            stream.seek(pos)
 
 
 def read_file(
-    path: str | os.PathLike,
+    path: StrPath,
     *,
     mmap: bool = False,
     verify: bool = True,
@@ -95,24 +103,26 @@ def read_file(
                 f"{path}: {size - h.total_size} trailing bytes after the "
                 f"{h.total_size}-byte encoding"
             )
+        buf: _mmap.mmap | bytearray
         if mmap:
-            buf: object = _mmap.mmap(f.fileno(), 0, access=_mmap.ACCESS_READ)
+            buf = _mmap.mmap(f.fileno(), 0, access=_mmap.ACCESS_READ)
         else:
             buf = bytearray(size)
-            if f.readinto(buf) != size:  # type: ignore[arg-type]
+            if f.readinto(buf) != size:
                 raise Truncated(f"{path}: file shrank while reading", needed=size)
     return decode_share(buf, verify=verify, copy=copy, max_total_size=max_total_size)
 
 
-def write_file(path: str | os.PathLike, data: bytes | memoryview | Iterable) -> int:
+def write_file(path: StrPath, data: bytes | bytearray | memoryview | Iterable[Part]) -> int:
     """Write an encoding (bytes-like, or the list of parts) atomically; return bytes written.
 
     Writes a temporary file beside ``path``, fsyncs it and renames it over ``path``, so a
     reader never sees a half-written share file.
     """
+    parts: list[Part | bytearray]
     parts = [data] if isinstance(data, bytes | bytearray | memoryview) else list(data)
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
+    target = Path(path)
+    tmp = target.with_name(f".{target.name}.{secrets.token_hex(6)}.tmp")
     written = 0
     try:
         with open(tmp, "wb") as f:
@@ -120,26 +130,26 @@ def write_file(path: str | os.PathLike, data: bytes | memoryview | Iterable) -> 
                 written += f.write(part)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
     return written
 
 
-def write_share_volume(path: str | os.PathLike, shares, alpha, **kw) -> int:
+def write_share_volume(path: StrPath, shares: np.ndarray, alpha: np.ndarray, **kw: Any) -> int:
     """Encode (as :func:`encode_share_volume`) and write without joining a copy in memory."""
     return write_file(path, volume_parts(shares, alpha, **kw))
 
 
-def write_share_image(path: str | os.PathLike, shares, **kw) -> int:
+def write_share_image(path: StrPath, shares: np.ndarray, **kw: Any) -> int:
     """Encode (as :func:`encode_share_image`) and write atomically."""
     return write_file(path, image_parts(shares, **kw))
 
 
 def plan_header(
     kind: Kind | str,
-    scheme: Scheme | str,
+    scheme: str,
     shape: tuple[int, ...],
     *,
     volume_id: str = "v",
@@ -147,39 +157,40 @@ def plan_header(
     bit_width: int | None = None,
     opacity: Opacity | str | None = None,
     x: int = 1,
-    k: int = 1,
-    n: int = 1,
+    k: int = 2,
+    n: int = 2,
     view_id: str | None = None,
     nonce: bytes | None = None,
 ) -> WireHeader:
     """The validated header an encoder would write for these parameters (no data needed).
 
     ``opacity`` defaults to float32 for a volume and uint8 for an image; ``bit_width`` to
-    the scheme's (required for SR-MSSS: the largest share's bit length for a volume, 32 or
-    64 for an image).  Spacing and origin do not change the size.
+    the scheme's (required when the scheme leaves it to the data).  Spacing and origin do
+    not change the size.
     """
-    kd, sch = as_enum(Kind, kind, "kind"), as_enum(Scheme, scheme, "scheme")
-    params = normalise(params)
-    width = bit_width if bit_width is not None else default_bit_width(kd, sch, params)
+    kd = as_enum(Kind, kind, "kind")
+    xi, ki, ni = index(x, "x"), index(k, "k"), index(n, "n")
+    norm = normalise(params)
+    lay = layout_for(kd, scheme, ki, ni, norm)
+    width = lay.width(bit_width)
     if width is None:
-        raise BadParameter(f"msss share {kd.value}: give bit_width (data dependent)")
+        raise BadParameter(f"{scheme} share {kd.value}: give bit_width (data dependent)")
     if opacity is None:
         opacity = Opacity.FLOAT32 if kd is Kind.VOLUME else Opacity.UINT8
     vol = kd is Kind.VOLUME
-    enc = ValueEncoding.FLOAT if (sch, kd) == (Scheme.MSSS, Kind.IMAGE) else ValueEncoding.UINT
     h = WireHeader(
         kind=kd,
-        scheme=sch,
-        x=index(x, "x"),
-        k=index(k, "k"),
-        n=index(n, "n"),
+        scheme=scheme,
+        x=xi,
+        k=ki,
+        n=ni,
         shape=tuple(index(d, "shape") for d in shape),
-        channels=_channels(sch),
+        channels=lay.channels,
         bit_width=index(width, "bit_width"),
-        value_encoding=enc,
+        value_encoding=lay.encoding,
         opacity=as_enum(Opacity, opacity, "opacity"),
         volume_id=volume_id,
-        params=params,
+        params=norm,
         view_id=view_id,
         nonce=nonce,
         spacing=(1.0, 1.0, 1.0) if vol else None,
@@ -188,7 +199,7 @@ def plan_header(
     return build_header(h)[0]
 
 
-def encoded_size(kind: Kind | str, scheme: Scheme | str, shape: tuple[int, ...], **kw) -> int:
+def encoded_size(kind: Kind | str, scheme: str, shape: tuple[int, ...], **kw: Any) -> int:
     """Exact bytes of an encoding (header + payload + 16-byte trailer); args: plan_header.
 
     Known sizes (DESIGN §1, "Data overhead"): payload of an SR-MPVR share image without
@@ -199,6 +210,6 @@ def encoded_size(kind: Kind | str, scheme: Scheme | str, shape: tuple[int, ...],
     return plan_header(kind, scheme, shape, **kw).total_size
 
 
-def payload_size(kind: Kind | str, scheme: Scheme | str, shape: tuple[int, ...], **kw) -> int:
+def payload_size(kind: Kind | str, scheme: str, shape: tuple[int, ...], **kw: Any) -> int:
     """Payload bytes only (values and opacity), as :func:`encoded_size` without overheads."""
     return plan_header(kind, scheme, shape, **kw).payload_size

@@ -93,16 +93,10 @@ def _pack_value(key: str, value: object) -> tuple[int, bytes]:
     )
 
 
-def normalise(params: Mapping[str, object] | None) -> dict[str, object]:
-    """A plain dict with numpy scalars turned into Python ``int``/``float``."""
-    out: dict[str, object] = {}
-    for key, val in (params or {}).items():
-        if isinstance(val, np.integer):
-            val = int(val)
-        elif isinstance(val, np.floating):
-            val = float(val)
-        out[key] = val
-    return out
+def normalise(params: Mapping[str, object] | None) -> dict[str, ParamValue]:
+    """The values as the decoder will see them (numpy scalars to ``int``/``float``, lists
+    to tuples of floats); refuses names and values the block cannot carry."""
+    return decode_params(encode_params(params or {}))
 
 
 def encode_params(params: Mapping[str, object]) -> bytes:
@@ -121,11 +115,11 @@ def _unpack_value(key: str, typ: int, raw: bytes) -> ParamValue:
     if typ in (UINT, INT, FLOAT) and n != 8:
         raise BadParameter(f"parameter {key!r}: {_TYPE_NAMES[typ]} needs 8 bytes, found {n}")
     if typ == UINT:
-        return struct.unpack("<Q", raw)[0]
+        return int(struct.unpack("<Q", raw)[0])
     if typ == INT:
-        return struct.unpack("<q", raw)[0]
+        return int(struct.unpack("<q", raw)[0])
     if typ == FLOAT:
-        val = struct.unpack("<d", raw)[0]
+        val = float(struct.unpack("<d", raw)[0])
         if not math.isfinite(val):
             raise BadParameter(f"parameter {key!r}: float must be finite, found {val}")
         return val
@@ -138,7 +132,7 @@ def _unpack_value(key: str, typ: int, raw: bytes) -> ParamValue:
     if typ == FLOATS:
         if n % 8:
             raise BadParameter(f"parameter {key!r}: float array length {n} is not a multiple of 8")
-        vals = struct.unpack(f"<{n // 8}d", raw)
+        vals = tuple(float(v) for v in struct.unpack(f"<{n // 8}d", raw))
         if not all(math.isfinite(v) for v in vals):
             raise BadParameter(f"parameter {key!r}: float array must be finite, found {vals}")
         return vals
@@ -170,7 +164,7 @@ def decode_params(block: bytes) -> dict[str, ParamValue]:
     return out
 
 
-def need(params: Mapping[str, object], key: str, typ: type, context: str) -> object:
+def need(params: Mapping[str, ParamValue], key: str, typ: type, context: str) -> ParamValue:
     """Return ``params[key]`` checked to be of Python type ``typ``, or raise BadParameter."""
     if key not in params:
         raise BadParameter(f"{context} needs parameter {key!r}; found only {sorted(params)}")
