@@ -7,7 +7,8 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from sharecast.wire import BadParameter, Truncated, pack_bits, packed_nbytes, unpack_bits
+from sharecast.wire import BadParameter, Truncated
+from sharecast.wire._bits import pack_bits, packed_nbytes, unpack_bits
 
 
 def ref_pack(values: list[int], width: int) -> bytes:

@@ -9,8 +9,12 @@ import struct
 import numpy as np
 import pytest
 
+import sharecast.schemes  # noqa: F401  (registers the schemes' wire formats)
 from sharecast import wire
 from sharecast.wire import BadParameter, Truncated
+from sharecast.wire._codec import decode_share
+from sharecast.wire._header import FIXED_SIZE
+from sharecast.wire._io import payload_size, plan_header, write_share_image, write_share_volume
 
 Q = 2560000000013  # a prime above 2.55e12 (DESIGN §1 errata), ceil(log2 q) = 42
 MPVR = {"q": Q, "d": 4, "f": 6}
@@ -87,8 +91,10 @@ def test_msss_volume_round_trip_and_default_width():
     assert out.header.bit_width == (255 + 30 * 10**6).bit_length() == 25
     assert np.array_equal(out.shares, shares) and same_bits(out.alpha, alpha)
     assert out.params == {"coef_min": 257, "coef_max": 10**6}
-    with pytest.raises(BadParameter, match="give bit_width"):
-        wire.encoded_size("volume", "msss", (2, 3, 4))
+    # the width follows from the coefficient range: 255 + 10^6·(5 + 25) needs 25 bits
+    assert len(buf) == wire.encoded_size(
+        "volume", "msss", (2, 3, 4), k=3, n=5, volume_id="CT.head_01-a", params=out.params
+    )
     assert len(buf) == wire.encoded_size(
         "volume", "msss", (2, 3, 4), bit_width=25, volume_id="CT.head_01-a", params=out.params
     )
@@ -107,7 +113,9 @@ def test_rss_volume_round_trip_zero_copy(as_channel):
     assert not out.shares.flags.writeable and not out.alpha.flags.writeable  # views into buf
     own = wire.decode_share_volume(buf, copy=True)
     assert own.shares.flags.writeable and own.alpha.flags.writeable
-    assert len(buf) == wire.encoded_size("volume", "rss", (3, 4, 5), volume_id="CT.head_01-a")
+    assert len(buf) == wire.encoded_size(
+        "volume", "rss", (3, 4, 5), k=4, n=5, volume_id="CT.head_01-a"
+    )
     # 16-bit shares: payload = 2 bytes + 4 bytes of float32 opacity per voxel, no padding.
     assert out.header.payload_size == 60 * 6
 
@@ -164,9 +172,9 @@ def test_msss_image_raw_ieee_bits(dtype):
     shares = (rng.random((5, 6, 3)) * 3e4).astype(dtype)
     shares[0, 0] = (-0.0, np.finfo(dtype).smallest_subnormal, np.finfo(dtype).max)
     op = rng.integers(0, 256, (5, 6), dtype=np.uint8)
-    buf = wire.encode_share_image(shares, **img_kw("msss", opacity=op))
-    out = wire.decode_share_image(buf)
     bits = np.dtype(dtype).itemsize * 8
+    buf = wire.encode_share_image(shares, **img_kw("msss", opacity=op, params={"precision": bits}))
+    out = wire.decode_share_image(buf)
     assert out.header.bit_width == bits and out.shares.dtype == dtype
     assert same_bits(out.shares, shares) and np.array_equal(out.opacity, op)
     assert out.header.payload_size == 5 * 6 * 3 * bits // 8 + 30
@@ -174,7 +182,9 @@ def test_msss_image_raw_ieee_bits(dtype):
         "image",
         "msss",
         (5, 6),
-        bit_width=bits,
+        k=3,
+        n=5,
+        params={"precision": bits},
         volume_id="CT.head_01-a",
         view_id="az30-el10",
         nonce=b"\x00\x01nonce",
@@ -183,12 +193,15 @@ def test_msss_image_raw_ieee_bits(dtype):
 
 def test_msss_image_precision_parameter():
     shares = rng.random((4, 4, 3)) * 100.0
-    out = wire.decode_share_image(wire.encode_share_image(shares, **img_kw("msss", bit_width=32)))
+    f32 = {"precision": 32}
+    out = wire.decode_share_image(wire.encode_share_image(shares, **img_kw("msss", params=f32)))
     assert out.shares.dtype == np.float32 and np.array_equal(out.shares, shares.astype(np.float32))
     with pytest.raises(BadParameter, match="32 or 64"):
-        wire.encode_share_image(shares, **img_kw("msss", bit_width=16))
+        wire.encode_share_image(shares, **img_kw("msss", params={"precision": 16}))
+    with pytest.raises(BadParameter, match="bit width must be 32"):
+        wire.encode_share_image(shares, **img_kw("msss", params=f32, bit_width=64))
     with pytest.raises(BadParameter, match="finite"):
-        wire.encode_share_image(np.full((2, 2, 3), 1e300), **img_kw("msss", bit_width=32))
+        wire.encode_share_image(np.full((2, 2, 3), 1e300), **img_kw("msss", params=f32))
 
 
 @pytest.mark.parametrize("g, width", [(2, 23), (1, 20)])
@@ -213,8 +226,9 @@ def test_bits_per_pixel_accounting():
     H, W = 64, 48
 
     def payload(scheme, params, opacity):
-        return wire.payload_size(
-            "image", scheme, (H, W), volume_id="v", params=params, opacity=opacity
+        k = 4 if scheme == "rss" else 3
+        return payload_size(
+            "image", scheme, (H, W), k=k, n=5, volume_id="v", params=params, opacity=opacity
         )
 
     mpvr_op, mpvr_no = payload("mpvr", MPVR, "uint8"), payload("mpvr", MPVR, "none")
@@ -226,14 +240,14 @@ def test_bits_per_pixel_accounting():
     rss_bits = (rss_op + 3 * rss_no) * 8 / (H * W)  # (3, 4, 5): 4 images
     assert rss_bits == 4 * 23 + 8 == 100 and rss_bits / 32 - 1 == 2.125  # "about 2x"
     whole = wire.encoded_size("image", "mpvr", (H, W), volume_id="v", params=MPVR)
-    hdr = wire.plan_header("image", "mpvr", (H, W), volume_id="v", params=MPVR).header_size
+    hdr = plan_header("image", "mpvr", (H, W), volume_id="v", params=MPVR).header_size
     assert whole == hdr + mpvr_op + 16 and hdr <= 160
 
 
 def test_files_streams_and_peek(tmp_path):
     shares, alpha = mpvr_volume((4, 5, 6))
     path = tmp_path / "share2.shc"
-    n = wire.write_share_volume(path, shares, alpha, **vol_kw())
+    n = write_share_volume(path, shares, alpha, **vol_kw())
     assert n == path.stat().st_size and [p.name for p in tmp_path.iterdir()] == ["share2.shc"]
     for mm in (False, True):
         out = wire.read_file(path, mmap=mm)
@@ -248,7 +262,7 @@ def test_files_streams_and_peek(tmp_path):
     h2 = wire.peek_header(buf[: h.header_size])  # only the header has arrived
     assert h2 == h
     with pytest.raises(Truncated) as e:
-        wire.peek_header(buf[: wire.FIXED_SIZE])
+        wire.peek_header(buf[:FIXED_SIZE])
     assert e.value.needed == h.header_size
     with pytest.raises(wire.TooLarge, match=f"{len(buf)} bytes, the limit is 1000"):
         wire.peek_header(io.BytesIO(buf), max_total_size=1000)
@@ -265,7 +279,7 @@ def test_files_streams_and_peek(tmp_path):
 def test_decode_from_memoryview_and_kind_checks():
     shares, alpha = mpvr_volume()
     buf = bytearray(wire.encode_share_volume(shares, alpha, **vol_kw()))
-    out = wire.decode_share(memoryview(buf))
+    out = decode_share(memoryview(buf))
     assert isinstance(out, wire.ShareVolumeFile) and same_bits(out.alpha, alpha)
     with pytest.raises(BadParameter, match="expected a share image, found a share volume"):
         wire.decode_share_image(buf)
@@ -278,26 +292,31 @@ def test_header_fixed_layout():
     buf = wire.encode_share_image(
         rng.integers(0, 100, (3, 2), dtype=np.int64), **img_kw("rss", params={"g": 2}, k=4)
     )
-    assert buf[:6] == b"SHCAST" and wire.FIXED_SIZE == 48
+    assert buf[:6] == b"SHCAST" and FIXED_SIZE == 48
     assert struct.unpack_from("<HBBHHHBBBB", buf, 6) == (1, 2, 3, 4, 4, 5, 1, 23, 1, 0)
     assert struct.unpack_from("<3I", buf, 22) == (3, 2, 1)
 
 
-def test_rss_share_max_parameter_and_narrow_widths():
-    """A generalised ramp scheme may declare its share range; the width follows it."""
-    shares = rng.integers(0, 1001, (2, 3, 4), dtype=np.int64)
+def test_rss_share_bound_follows_the_parameters_and_narrow_widths():
+    """A ramp sharing with other (k, n) or coefficients has its own share bound; the wire
+    width follows it, and the header's share_max must be that bound."""
+    shares = rng.integers(0, 22421, (2, 3, 4), dtype=np.int64)
     alpha = np.zeros((2, 3, 4), np.float32)
-    kw = vol_kw("rss", k=4, params={"share_max": 1000})
+    kw = vol_kw("rss", k=4, n=4, x=2, params={"coef_min": 0, "coef_max": 1000, "g": 2})
     out = wire.decode_share_volume(wire.encode_share_volume(shares, alpha, **kw))
-    assert out.header.bit_width == 10 and out.shares.dtype == np.uint16
+    # 1000 + 255·(4 + 16 + 64) = 22420: 15 bits
+    assert out.header.bit_width == 15 and out.shares.dtype == np.uint16
     assert np.array_equal(out.shares, shares)
-    shares[1, 2, 3] = 1001  # fits 10 bits, exceeds share_max
-    with pytest.raises(BadParameter, match="value 1001 at flat index 23.*share_max"):
+    shares[1, 2, 3] = 22421  # fits 15 bits, exceeds share_max
+    with pytest.raises(BadParameter, match="value 22421 at flat index 23.*share_max"):
         wire.encode_share_volume(shares, alpha, **kw)
-    img = rng.integers(0, 1000 * 100 + 1, (3, 3), dtype=np.int64)
-    ikw = img_kw("rss", k=4, params={"g": 2, "share_max": 1000})
+    wrong = {"coef_max": 1000, "share_max": 1000}
+    with pytest.raises(BadParameter, match="share_max 1000 is not the bound 22420"):
+        wire.encode_share_volume(shares, alpha, **{**kw, "params": wrong})
+    img = rng.integers(0, 22420 * 100 + 1, (3, 3), dtype=np.int64)
+    ikw = img_kw("rss", k=4, n=4, x=3, params={"coef_max": 1000, "g": 2})
     got = wire.decode_share_image(wire.encode_share_image(img, **ikw))
-    assert got.header.bit_width == (1000 * 100).bit_length() == 17
+    assert got.header.bit_width == (22420 * 100).bit_length() == 22
     assert np.array_equal(got.shares, img)
 
 
@@ -306,7 +325,7 @@ def test_non_contiguous_inputs_and_streamed_image_file(tmp_path):
     shares = base.transpose(1, 2, 0)  # (6, 5, 3), not C-contiguous
     opacity = rng.random((5, 6)).T
     path = tmp_path / "view.shc"
-    size = wire.write_share_image(path, shares, **img_kw(opacity=opacity))
+    size = write_share_image(path, shares, **img_kw(opacity=opacity))
     out = wire.read_file(path, mmap=True)
     assert size == path.stat().st_size == out.header.total_size
     assert np.array_equal(out.shares, shares)

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import sharecast.schemes  # noqa: F401  (registers the schemes' wire formats)
 from sharecast import wire
 from sharecast.wire import (
     BadMagic,
@@ -22,6 +23,8 @@ from sharecast.wire import (
     UnsupportedVersion,
     WireFormatError,
 )
+from sharecast.wire._bits import pack_bits
+from sharecast.wire._codec import decode_share
 
 Q = 2560000000013
 MPVR = {"q": Q, "d": 4, "f": 6}
@@ -49,8 +52,8 @@ def forge(
     kind=1,
     scheme=1,
     x=1,
-    k=1,
-    n=1,
+    k=2,
+    n=2,
     channels=3,
     width=42,
     venc=1,
@@ -62,7 +65,8 @@ def forge(
 ) -> bytes:
     """A hand-made header (no payload) with a correct CRC."""
     if block is None:
-        block = tlv("origin", 6, struct.pack("<3d", 0, 0, 0)) + tlv("q", 1, struct.pack("<Q", Q))
+        block = tlv("d", 1, struct.pack("<Q", 4)) + tlv("f", 1, struct.pack("<Q", 6))
+        block += tlv("origin", 6, struct.pack("<3d", 0, 0, 0)) + tlv("q", 1, struct.pack("<Q", Q))
         block += tlv("spacing", 6, struct.pack("<3d", 1, 1, 1)) + tlv("volume_id", 4, b"big")
     count = int(np.prod(dims, dtype=object))
     if payload_len is None:
@@ -114,7 +118,7 @@ def small_volume(**kw) -> bytes:
         k=3,
         n=5,
         volume_id="vol1",
-        params={"q": Q},
+        params=MPVR,
         **kw,
     )
 
@@ -122,7 +126,8 @@ def small_volume(**kw) -> bytes:
 def test_forged_header_matches_encoder():
     """The hand-written layout (struct table + TLV) is exactly what the encoder writes."""
     buf = small_volume(spacing=(1.0, 1.0, 1.0))
-    block = tlv("origin", 6, bytes(24)) + tlv("q", 1, struct.pack("<Q", Q))
+    block = tlv("d", 1, struct.pack("<Q", 4)) + tlv("f", 1, struct.pack("<Q", 6))
+    block += tlv("origin", 6, bytes(24)) + tlv("q", 1, struct.pack("<Q", Q))
     block += tlv("spacing", 6, struct.pack("<3d", 1, 1, 1)) + tlv("volume_id", 4, b"vol1")
     mine = forge((2, 2, 3), x=2, k=3, n=5, block=block)
     assert buf[: len(mine)] == mine
@@ -133,10 +138,10 @@ def test_truncated_at_every_offset(make):
     buf = make()
     for cut in range(len(buf)):
         with pytest.raises(Truncated):
-            wire.decode_share(buf[:cut])
+            decode_share(buf[:cut])
     h = wire.peek_header(buf)
     with pytest.raises(Truncated, match=f"needs {len(buf)} bytes, found {len(buf) - 1}"):
-        wire.decode_share(buf[:-1])
+        decode_share(buf[:-1])
     with pytest.raises(Truncated, match=f"needs {h.header_size} bytes"):
         wire.peek_header(buf[: h.header_size - 1])
 
@@ -151,19 +156,19 @@ def test_flipped_byte_anywhere_is_detected(bit):
         if i in (34, 35):  # parameter block length: past the buffer or over the 4096 limit
             want = (ChecksumMismatch, Truncated, BadParameter)
         with pytest.raises(want):
-            wire.decode_share(bytes(bad))
+            decode_share(bytes(bad))
     bad = bytearray(buf)
     bad[-40] ^= 1  # in the payload: the header is fine, the trailer is not
     assert wire.peek_header(bytes(bad)).total_size == len(buf)
     with pytest.raises(ChecksumMismatch, match="BLAKE2b-128 mismatch"):
-        wire.decode_share(bytes(bad))
-    assert wire.decode_share(bytes(bad), verify=False).shares.shape == (2, 3, 3)
+        decode_share(bytes(bad))
+    assert decode_share(bytes(bad), verify=False).shares.shape == (2, 3, 3)
 
 
 def test_bad_magic_and_future_version():
     buf = small_image()
     with pytest.raises(BadMagic, match=r"expected magic b'SHCAST', found b'PNG\\r\\n\\x1a'"):
-        wire.decode_share(b"PNG\r\n\x1a" + buf[6:])
+        decode_share(b"PNG\r\n\x1a" + buf[6:])
     with pytest.raises(BadMagic):
         wire.peek_header(b"SHX")
     with pytest.raises(Truncated):
@@ -173,7 +178,7 @@ def test_bad_magic_and_future_version():
         with pytest.raises(
             UnsupportedVersion, match=f"reads wire format version 1, found version {v}"
         ):
-            wire.decode_share(future)
+            decode_share(future)
     with pytest.raises(UnsupportedVersion):
         wire.peek_header(forge((1, 1, 1), version=2)[:10])  # before the fixed part is complete
 
@@ -181,7 +186,7 @@ def test_bad_magic_and_future_version():
 def test_value_over_width_or_bound_refused_on_encode():
     shares = np.zeros((1, 1, 2, 3), dtype=np.int64)
     alpha = np.zeros((1, 1, 2), dtype=np.float32)
-    kw = dict(scheme="mpvr", x=1, k=2, n=3, volume_id="v", params={"q": Q})
+    kw = dict(scheme="mpvr", x=1, k=2, n=3, volume_id="v", params=MPVR)
     for bad, msg in ((Q, "q - 1"), (2**42, "q - 1"), (-1, "value -1")):
         shares[0, 0, 1, 2] = bad
         with pytest.raises(BadParameter, match=msg):
@@ -194,7 +199,7 @@ def test_value_over_width_or_bound_refused_on_encode():
         wire.encode_share_volume(
             msss, alpha, scheme="msss", x=1, k=3, n=5, volume_id="v", bit_width=9
         )
-    with pytest.raises(BadParameter, match="ceil\\(log2 q\\) = 42"):
+    with pytest.raises(BadParameter, match="bit width must be 42"):
         wire.encode_share_volume(shares * 0, alpha, bit_width=40, **kw)
 
 
@@ -203,12 +208,12 @@ def test_value_over_bound_refused_on_decode():
     h = wire.peek_header(bytes(buf))
     vals = np.zeros(18, dtype=np.uint64)
     vals[5] = Q
-    buf[h.header_size : h.header_size + h.values_size] = wire.pack_bits(vals, 42)
+    buf[h.header_size : h.header_size + h.values_size] = pack_bits(vals, 42)
     with pytest.raises(BadParameter, match=f"value {Q} at index 5 .*q - 1"):
-        wire.decode_share(reseal(buf))
+        decode_share(reseal(buf))
     buf[-17] |= 0x80  # padding bit of the last packed byte (18 * 42 = 756 bits)
     with pytest.raises(BadParameter, match="padding bits"):
-        wire.decode_share(reseal(buf))
+        decode_share(reseal(buf))
 
 
 @pytest.mark.parametrize(
@@ -222,8 +227,8 @@ def test_bad_volume_and_view_ids(bad_id):
             np.zeros((1, 1, 3), dtype=np.int64),
             scheme="mpvr",
             x=1,
-            k=1,
-            n=1,
+            k=2,
+            n=2,
             volume_id="ok",
             view_id=bad_id,
             params=MPVR,
@@ -247,7 +252,7 @@ def test_forged_bad_volume_id_refused_on_decode():
     assert wire.decode_share_volume(ok).volume_id == "x" * 64
     evil = ok.replace(b"x" * 64, b"../" + b"x" * 61)
     with pytest.raises(BadParameter, match="volume id must be"):
-        wire.decode_share(reseal(evil))
+        decode_share(reseal(evil))
 
 
 def test_oversized_shape_claim_in_short_buffer_allocates_nothing():
@@ -257,13 +262,13 @@ def test_oversized_shape_claim_in_short_buffer_allocates_nothing():
     tracemalloc.start()
     try:
         with pytest.raises(Truncated, match=f"needs {h.total_size} bytes, found {len(head) + 9}"):
-            wire.decode_share(head + bytes(9))
+            decode_share(head + bytes(9))
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
     assert peak < 1 << 20
     with pytest.raises(TooLarge):
-        wire.decode_share(head, max_total_size=10**9)
+        decode_share(head, max_total_size=10**9)
     # dims whose payload cannot even be expressed in the u64 length field
     with pytest.raises(BadParameter, match="payload length field says 1 bytes"):
         wire.peek_header(forge((2**32 - 1,) * 3, payload_len=1))
@@ -282,12 +287,12 @@ def test_oversized_shape_claim_in_short_buffer_allocates_nothing():
         ("oenc", 9, "unknown opacity encoding code 9"),
         ("flags", 1, "flags must be 0"),
         ("channels", 1, "expected 3 channels"),
-        ("width", 41, "ceil\\(log2 q\\) = 42"),
+        ("width", 41, "bit width must be 42"),
         ("width", 0, "1..63 bits"),
     ],
 )
 def test_inconsistent_header_fields(field, value, msg):
-    args = dict(x=1, k=1, n=1)
+    args = dict(x=1, k=2, n=2)
     args[field] = value
     with pytest.raises(BadParameter, match=msg):
         wire.peek_header(forge((2, 2, 2), **args))
@@ -299,17 +304,19 @@ def test_bad_parameter_blocks():
     spacing = tlv("spacing", 6, struct.pack("<3d", 1, 1, 1))
     geo = origin + spacing
     vid = tlv("volume_id", 4, b"v")
+    d, f = tlv("d", 1, struct.pack("<Q", 4)), tlv("f", 1, struct.pack("<Q", 6))
     cases = [
         (geo + vid, "needs parameter 'q'"),
         (q + q + geo + vid, "'q' appears twice"),
         (geo + vid + tlv("q", 9, bytes(8)), "unknown value type 9"),
         (geo + vid + tlv("q", 1, bytes(4)), "needs 8 bytes, found 4"),
-        (geo + vid + tlv("q", 3, struct.pack("<d", 1.5)), "'q' must be int"),
+        (geo + vid + d + f + tlv("q", 3, struct.pack("<d", 1.5)), "'q' must be int"),
         (geo + vid + tlv("Q", 1, bytes(8)), "invalid name"),
         (geo + vid + q + b"\x05ab", "overrun"),
-        (geo + vid + q + tlv("d", 1, struct.pack("<Q", 2**64 - 1)), "d must be <= 18"),
-        (geo + vid + tlv("q", 1, struct.pack("<Q", 2**63)), "q must be in 2..2\\^63-1"),
-        (geo + vid + tlv("q", 2, struct.pack("<q", -5)), "'q' must be >= 0, found -5"),
+        (geo + vid + q + f + tlv("d", 1, struct.pack("<Q", 2**64 - 1)), "need 1 <= d <= 9"),
+        (geo + vid + d + f + tlv("q", 1, struct.pack("<Q", 2**63)), "prime below 2\\^62"),
+        (geo + vid + d + f + tlv("q", 2, struct.pack("<q", -5)), "q = -5 must exceed"),
+        (geo + vid + q + f, "needs parameter 'd'"),
         (tlv("origin", 6, bytes(16)) + q + vid + spacing, "origin must be three numbers"),
         (origin + tlv("spacing", 6, struct.pack("<3d", 1, 0, 1)) + q + vid, "three positive"),
         (geo + q + tlv("volume_id", 4, b"v\xff"), "not printable ASCII"),
@@ -332,30 +339,36 @@ def test_bad_payload_contents_after_reseal():
         bad = bytearray(buf)
         struct.pack_into("<f", bad, at + 4, val)
         with pytest.raises(BadParameter, match="alpha must be finite and in \\[0, 1\\]"):
-            wire.decode_share(reseal(bad))
+            decode_share(reseal(bad))
     assert h.opacity_offset > h.values_size  # 36 * 42 bits = 189 bytes, padded to 192
     bad = bytearray(buf)
     bad[h.header_size + h.values_size] = 1
     with pytest.raises(BadParameter, match="alignment padding"):
-        wire.decode_share(reseal(bad))
+        decode_share(reseal(bad))
     msss = bytearray(
         wire.encode_share_image(
-            np.ones((1, 2, 3), np.float32), scheme="msss", x=1, k=3, n=5, volume_id="v"
+            np.ones((1, 2, 3), np.float32),
+            scheme="msss",
+            x=1,
+            k=3,
+            n=5,
+            volume_id="v",
+            params={"precision": 32},
         )
     )
     struct.pack_into("<f", msss, wire.peek_header(bytes(msss)).header_size, float("inf"))
     with pytest.raises(BadParameter, match="finite"):
-        wire.decode_share(reseal(msss))
+        decode_share(reseal(msss))
 
 
 def test_encoder_argument_errors():
     sh, al = np.zeros((1, 2, 2, 3), np.int64), np.zeros((1, 2, 2), np.float32)
-    kw = dict(scheme="mpvr", x=1, k=2, n=3, volume_id="v", params={"q": Q})
+    kw = dict(scheme="mpvr", x=1, k=2, n=3, volume_id="v", params=MPVR)
     cases = [
         (dict(scheme="shamir"), "scheme must be one of"),
-        (dict(params={"q": Q, "volume_id": "x"}), "reserved"),
-        (dict(params={"q": Q, "flag": True}), "booleans"),
-        (dict(params={"q": Q, "d": 6, "f": 6}), "must exceed 255"),
+        (dict(params={**MPVR, "volume_id": "x"}), "reserved"),
+        (dict(params={**MPVR, "flag": True}), "booleans"),
+        (dict(params={"q": Q, "d": 6, "f": 6}), "must exceed the largest reconstructed colour"),
         (dict(params={}), "needs parameter 'q'"),
         (dict(x=4), "1 <= x <= n"),
         (dict(x=1.0), "x must be an integer"),
@@ -382,7 +395,7 @@ def test_encoder_argument_errors():
 def test_random_bytes_only_raise_wire_errors(data):
     for buf in (data, b"SHCAST\x01\x00" + data):
         try:
-            wire.decode_share(buf)
+            decode_share(buf)
         except WireFormatError:
             pass
 
@@ -419,6 +432,6 @@ def test_resealed_mutations_only_raise_wire_errors(buf, edits, cut):
     if cut:
         bad = bad[: edits[0][0] % len(bad)]
     try:
-        wire.decode_share(bad)
+        decode_share(bad)
     except WireFormatError:
         pass

@@ -22,14 +22,13 @@ import numpy as np
 
 from ..classify import classify
 from ..eval.metrics import compare_images
-from ..eval.overhead import CONVENTIONAL_BITS, PAPER_OVERHEAD, formula_bits, overhead
+from ..eval.overhead import CONVENTIONAL_BITS, PAPER_OVERHEAD, overhead
 from ..net import Client, Tokens, publish, start_datacenters
 from ..render import Geometry, PreparedOpacity, orbit, over_background, render, save_png
-from ..schemes import NAMES, default_params
+from ..schemes import get_scheme, schemes
 from ..schemes.preview import share_preview
 from ..volume import load_volume, shepp_logan_phantom
 
-SCHEMES = ("mpvr", "msss", "rss")
 FRAMES = 3
 #: (azimuth, elevation) of the three plain views of the volume
 VIEWS = ((30.0, 15.0), (120.0, 30.0), (250.0, -20.0))
@@ -148,8 +147,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     ):
         print("datacenters: " + ", ".join(f"{p.index}={p.url}" for p in dcs))
         manifests, plains = {}, {}
-        for scheme in SCHEMES:
-            params = default_params(scheme)
+        for sch in schemes():
+            scheme, params = sch.name, sch.params()
             res = publish(
                 rgba,
                 dcs.urls,
@@ -165,7 +164,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 views = [client.view(cam, mode="verify") for _ in range(FRAMES)]
             view = views[-1]
             q = compare_images(view.rgb, plain.rgb, plain.alpha)
-            name = NAMES[scheme]
+            name = sch.display_name
             plain_png = over_background(plain.color, plain.alpha, "black")
             rec_png = over_background(view.rgb, view.alpha, "black")
             share_png = share_preview(view.images[0])
@@ -186,7 +185,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 ),
             ]
             bpp = fast.bits_per_pixel
-            b = params.image_value_bits
             rows.append(
                 {
                     "scheme": name,
@@ -194,7 +192,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
                     "exact": f"{q.exact_pixels:.2%}",
                     "psnr": "∞" if q.identical else q.psnr_text(),
                     "bpp": f"{bpp:.1f}",
-                    "formula": formula_bits(params.channels, b, params.k),
+                    "formula": params.bits_per_pixel,
                     "overhead": f"{overhead(bpp):.2f}x",
                     "paper": f"~{PAPER_OVERHEAD[scheme]:g}x",
                     "fast_kb": f"{fast.bytes_received / 1024:.0f}",
@@ -207,10 +205,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
         print("\n-- availability: datacenter 2 is stopped (killed) --")
         dcs[1].kill()
-        for scheme in SCHEMES:
+        for scheme in manifests:
             with Client(manifests[scheme], token=tokens.client, timeout=10.0) as client:
                 v = client.view(cam, mode="verify")
-            print(f"{NAMES[scheme]:8s} {v.summary()}")
+            print(f"{get_scheme(scheme).display_name:8s} {v.summary()}")
         dcs[1].start()
 
         print(
@@ -219,18 +217,18 @@ def cmd_demo(args: argparse.Namespace) -> int:
         )
         dcs[3].tamper = "pixels"
         dcs[3].restart()
-        for scheme in SCHEMES:
+        for scheme in manifests:
             with Client(manifests[scheme], token=tokens.client) as client:
                 v = client.view(cam, mode="verify")
             err = int(np.abs(v.rgb.astype(int) - plains[scheme].rgb.astype(int)).max())
             print(
-                f"{NAMES[scheme]:8s} named {list(v.tampering) or '-'}; "
+                f"{get_scheme(scheme).display_name:8s} named {list(v.tampering) or '-'}; "
                 f"{v.recovery.summary()} (max error vs plain: {err})"
             )
-            if scheme == "mpvr":
+            if get_scheme(scheme).corrects:  # the picture shows the correction
                 written.append(
                     save_png(
-                        out / "mpvr_recovered_with_tampering_dc4.png",
+                        out / f"{scheme}_recovered_with_tampering_dc4.png",
                         over_background(v.rgb, v.alpha, "black"),
                     )
                 )

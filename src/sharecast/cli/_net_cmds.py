@@ -11,7 +11,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..schemes import SCHEMES
+from ..schemes import schemes
 from ._common import add_view_args, add_volume_args, camera_from_args, load_from_args
 from ._volume_cmds import add_classify_args
 
@@ -68,7 +68,7 @@ def register(sub) -> None:
     )
     add_volume_args(p)
     add_classify_args(p)
-    p.add_argument("--scheme", choices=list(SCHEMES), default="mpvr")
+    p.add_argument("--scheme", choices=[s.name for s in schemes()], default="mpvr")
     p.add_argument("-k", type=int, default=None, help="shares needed (default 3; 4 for rss)")
     p.add_argument("-n", type=int, default=None, help="shares (default: one per datacenter)")
     p.add_argument(

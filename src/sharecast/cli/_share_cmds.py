@@ -13,7 +13,7 @@ import re
 from pathlib import Path
 
 from ..render import Geometry
-from ..schemes import NAMES, SCHEMES, default_params, recover, render_share, share_volume
+from ..schemes import default_params, get_scheme, recover, render_share, schemes, share_volume
 from ..schemes import files as share_files
 from ._common import (
     Timer,
@@ -58,7 +58,7 @@ def add_scheme_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("scheme")
     g.add_argument(
         "--scheme",
-        choices=SCHEMES,
+        choices=[s.name for s in schemes()],
         default="mpvr",
         help="mpvr (perfect secrecy), msss (lossless), rss (smallest)",
     )
@@ -91,7 +91,8 @@ def cmd_share(args: argparse.Namespace) -> int:
     vol = load_from_args(args)
     rgba = classify_from_args(args, vol)
     out = Path(args.output)
-    with progress_bar(f"share ({NAMES[params.scheme]} {params.k}-of-{params.n})") as update:
+    name = get_scheme(params.scheme).display_name
+    with progress_bar(f"share ({name} {params.k}-of-{params.n})") as update:
         shares = share_volume(rgba, params, volume_id=args.volume_id, progress=update)
     out.mkdir(parents=True, exist_ok=True)
     public = {
@@ -129,7 +130,8 @@ def cmd_render_share(args: argparse.Namespace) -> int:
 
         save_png(args.png, share_preview(im))
     print(
-        f"share {sv.x} ({NAMES[sv.params.scheme]}): rendered {cam.width}x{cam.height} in "
+        f"share {sv.x} ({get_scheme(sv.params.scheme).display_name}): rendered "
+        f"{cam.width}x{cam.height} in "
         f"{t.ms:.0f} ms -> {path} ({path.stat().st_size} bytes)"
     )
     return 0

@@ -25,7 +25,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from ..render import Geometry
-from ..schemes import NAMES, ParameterError, SchemeParams
+from ..schemes import ParameterError, SchemeParams, get_scheme
 from .auth import check_token
 from .errors import ConfigError, ManifestError
 from .store import check_volume_id
@@ -116,7 +116,7 @@ class Manifest:
 
     @property
     def scheme_name(self) -> str:
-        return NAMES[self.params.scheme]
+        return get_scheme(self.params.scheme).display_name
 
     @property
     def urls(self) -> list[str]:

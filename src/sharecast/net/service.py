@@ -25,8 +25,9 @@ from ..schemes import (
     ParameterError,
     SchemeParams,
     ShareVolume,
-    default_params,
+    get_scheme,
     render_share,
+    schemes,
     share_volume,
 )
 from ..schemes.files import decode_volume, encode_volume, params_from_header
@@ -139,16 +140,13 @@ def _geometry(info: VolumeInfo) -> Geometry:
 
 
 def _normalise(sv: ShareVolume) -> ShareVolume:
-    """Store SR-MSSS shares as int32 when they fit, like :func:`share_volume` makes them."""
-    if (
-        sv.params.scheme == "msss"
-        and sv.params.volume_share_max < 2**31
-        and sv.values.dtype != np.int32
-    ):
+    """Shares in the scheme's own dtype, as :func:`share_volume` makes them."""
+    dtype = get_scheme(sv.params.scheme).volume_dtype(sv.params)
+    if sv.values.dtype != dtype:
         return ShareVolume(
             sv.params,
             sv.x,
-            sv.values.astype(np.int32),
+            sv.values.astype(dtype),
             sv.alpha,
             sv.spacing,
             sv.origin,
@@ -193,8 +191,8 @@ class Datacenter:
         rng = np.arange(4 * 4 * 4 * 3, dtype=np.uint8).reshape(4, 4, 4, 3)
         rgba = RGBAVolume(rng, np.full((4, 4, 4), 0.25, np.float32))
         cam = Camera((1.5, -20.0, 1.5), (1.5, 1.5, 1.5), width=4, height=4)
-        for scheme in ("mpvr", "msss", "rss"):
-            sv = share_volume(rgba, default_params(scheme))[0]
+        for scheme in schemes():
+            sv = share_volume(rgba, scheme.params())[0]
             sv = _normalise(decode_volume(encode_volume(sv)))
             encode_image(render_share(sv, cam))
         self.ready = True

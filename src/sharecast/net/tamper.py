@@ -10,8 +10,9 @@ datacenter is trusted to compute, and every altered value stays encodable on the
 
 ``pixels``  about 1 % of the pixels (at least one) get random values;
 ``image``   every value of the image is random;
-``shift``   every value is shifted by one constant, the same for every frame (mod q for
-            SR-MPVR, mod share_max·10^g + 1 for SR-RSS, an added float for SR-MSSS).
+``shift``   every value is shifted by one constant, the same for every frame (mod the
+            image's value range + 1 for integer share images: q for SR-MPVR,
+            share_max·10^g + 1 for SR-RSS; an added float for float share images, SR-MSSS).
 
 Randomness comes from ``os.urandom`` (:mod:`sharecast.field`), like everything in ``src``.
 """
@@ -39,12 +40,17 @@ def check_mode(mode: str) -> str:
 
 def _bound(im: ShareImage) -> int:
     """Largest value a share image of this scheme may hold on the wire (integer schemes)."""
-    p = im.params
-    return p.q - 1 if p.scheme == "mpvr" else p.volume_share_max * 10**p.g
+    top = im.params.image_value_max
+    assert top is not None, "float share images have no integer bound"
+    return top
+
+
+def _is_float(im: ShareImage) -> bool:
+    return im.params.image_value_max is None
 
 
 def _random_like(im: ShareImage, shape: tuple[int, ...], hi_float: float) -> np.ndarray:
-    if im.params.scheme == "msss":
+    if _is_float(im):
         return uniform_below(shape, 2**53).astype(np.float64) / _UNIT * hi_float
     return uniform_below(shape, _bound(im) + 1)
 
@@ -64,9 +70,9 @@ class Tamperer:
 
     def shift_for(self, im: ShareImage) -> int | float:
         """The constant of ``shift`` mode for this scheme (drawn once, then kept)."""
-        key = (im.params.scheme, im.params.q, im.params.g)
+        key = im.params
         if key not in self._shift:
-            if im.params.scheme == "msss":
+            if _is_float(im):
                 self._shift[key] = 37.0 + float(uniform_below(1, 1000)[0])
             else:
                 b = _bound(im)
@@ -76,7 +82,7 @@ class Tamperer:
     def __call__(self, im: ShareImage) -> ShareImage:
         vals = np.array(im.values, copy=True)
         h, w, c = vals.shape
-        top = float(np.abs(vals).max()) + 1.0 if im.params.scheme == "msss" else 0.0
+        top = float(np.abs(vals).max()) + 1.0 if _is_float(im) else 0.0
         if self.mode == "image":
             vals = _random_like(im, vals.shape, top).astype(vals.dtype)
         elif self.mode == "pixels":
@@ -86,7 +92,7 @@ class Tamperer:
             flat[idx] = _random_like(im, (count, c), top).astype(vals.dtype)
         else:
             s = self.shift_for(im)
-            if im.params.scheme == "msss":
+            if _is_float(im):
                 vals = vals + s
             else:
                 vals = (vals + s) % (_bound(im) + 1)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from .. import wire
 from ..schemes import SchemeParams, ShareImage, files
-from ..schemes.files import wire_params
 
 #: media type of wire-format bodies (share volumes up, share images down)
 MEDIA_TYPE = "application/vnd.sharecast.share"
@@ -38,17 +37,13 @@ def image_size(
     nonce: bytes | None = None,
 ) -> int:
     """Exact bytes of the share image a datacenter must answer (header, payload, trailer)."""
-    return wire.encoded_size(
-        "image",
-        p.scheme,
-        (height, width),
-        volume_id=volume_id,
-        params=wire_params(p),
-        bit_width=files.image_bit_width(p),
-        opacity="uint8" if with_opacity else "none",
+    return files.image_size(
+        p,
+        width,
+        height,
         x=x,
-        k=p.k,
-        n=p.n,
+        volume_id=volume_id,
+        with_opacity=with_opacity,
         view_id=view_id,
         nonce=nonce,
     )

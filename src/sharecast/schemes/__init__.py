@@ -51,8 +51,8 @@ from ._types import (
     ShareVolume,
 )
 from .mpvr import MPVRParams
-from .msss import DEFAULT_MSSS_PRECISION, MSSSParams
-from .rss import DEFAULT_RSS_G, RSSParams
+from .msss import MSSSParams
+from .rss import RSSParams
 
 #: compatibility: the names of the built-in schemes, and their display names
 SCHEMES = ("mpvr", "msss", "rss")

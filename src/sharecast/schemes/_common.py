@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
-
-from typing import Any
 
 from ..classify import RGBAVolume
 from ..render import Geometry, PreparedOpacity

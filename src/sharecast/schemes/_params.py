@@ -41,6 +41,8 @@ class SchemeParams(ABC):
     """
 
     scheme: ClassVar[str]
+    #: fields a wire header must carry (the others default)
+    wire_required: ClassVar[tuple[str, ...]] = ()
     k: int
     n: int
 
@@ -145,8 +147,9 @@ class SchemeParams(ABC):
     def from_wire(cls: type[P], k: int, n: int, block: Mapping[str, object]) -> P:
         """Parameters from a wire header (k, n and its parameter block), validated.
 
-        Missing fields take the class defaults, other keys are ignored (callers may add
-        their own); a field of the wrong type or an invalid combination raises
+        Fields in ``wire_required`` must be present, other missing fields take the class
+        defaults, and unknown keys are ignored (callers may add their own); a field of the
+        wrong type or an invalid combination raises
         :class:`sharecast.wire.BadParameter`, so a decoder raises only wire errors.
         """
         kw: dict[str, int] = {}
@@ -159,6 +162,11 @@ class SchemeParams(ABC):
                     f"{cls.scheme}: parameter {f.name!r} must be int, found {type(val).__name__}"
                 )
             kw[f.name] = val
+        missing = [key for key in cls.wire_required if key not in block]
+        if missing:
+            raise BadParameter(
+                f"{cls.scheme} needs parameter {missing[0]!r}; found only {sorted(block)}"
+            )
         try:
             return cls(k, n, **kw)
         except ParameterError as exc:

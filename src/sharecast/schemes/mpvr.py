@@ -55,6 +55,7 @@ class MPVRParams(SchemeParams):
     """
 
     scheme = "mpvr"
+    wire_required = ("q", "d", "f")
     d: int = DEFAULT_D
     f: int = DEFAULT_F
     q: int = 0
@@ -121,7 +122,7 @@ def scaled_composite(sample_shares: Sequence[int], o_f: Sequence[int], q: int) -
 
 def decode_colour(c_prime: int, d: int, f: int) -> int:
     """Recovered colour ⌊C' / 10^(d+f)⌋ (paper §6.2.4)."""
-    return int(c_prime) // 10 ** (d + f)
+    return int(c_prime) // int(10 ** (d + f))
 
 
 def check_ray_length(params: MPVRParams, geom: Geometry, step: float | None) -> float:

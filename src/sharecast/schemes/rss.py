@@ -23,7 +23,7 @@ from ..render import Camera, PreparedOpacity
 from ..render.shares import render_float_shares
 from ..sharing import exact_vandermonde_inverse, ramp_split, real_consistency_check
 from ..sharing._ramp import ramp_default_coeff_range, ramp_share_bound
-from ..wire import BadParameter
+from ..wire import BadParameter, Kind, ValueEncoding, ValueLayout
 from ._common import (
     check_images,
     finish_recovery,
@@ -91,7 +91,7 @@ class RSSParams(SchemeParams):
 
     @property
     def image_value_max(self) -> int:
-        return self.volume_share_max * 10**self.g
+        return self.volume_share_max * int(10**self.g)
 
     def to_wire(self) -> dict[str, int]:
         """coef_min, coef_max, g and the derived share_max (which readers check)."""
@@ -110,8 +110,7 @@ class RSSParams(SchemeParams):
 
     def describe(self) -> str:
         return (
-            f"SR-RSS (3, {self.k}, {self.n}), a_j in [{self.coef_min}, {self.coef_max}], "
-            f"g={self.g}"
+            f"SR-RSS (3, {self.k}, {self.n}), a_j in [{self.coef_min}, {self.coef_max}], g={self.g}"
         )
 
 
@@ -138,6 +137,19 @@ class RSS(Scheme[RSSParams]):
             except ValueError as exc:
                 raise ParameterError(str(exc)) from None
         return RSSParams(k, n, **kw)
+
+    def layout(self, kind: Kind, params: RSSParams) -> ValueLayout:
+        """Volumes 1 × [0, share_max] (16 bits for (3, 4, 5)); images 1 × round(C_p·10^g)
+        in [0, share_max·10^g] at its bit length (23 bits at g = 2)."""
+        vol = kind is Kind.VOLUME
+        return ValueLayout(
+            1,
+            ValueEncoding.UINT,
+            bit_width=None if vol else params.image_value_bits,
+            max_value=params.volume_share_max if vol else params.image_value_max,
+            what="share_max" if vol else "share_max * 10^g",
+            parsed=params,
+        )
 
     def volume_dtype(self, params: RSSParams) -> np.dtype[Any]:
         """uint16 when every share fits, else int64."""

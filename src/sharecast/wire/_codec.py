@@ -117,7 +117,9 @@ class ShareImageFile(_HeaderFields):
         return None if self.opacity is None else self.opacity.astype(np.float32) / np.float32(255)
 
 
-def layout_for(kind: Kind, scheme: str, k: int, n: int, params: Mapping[str, ParamValue]) -> ValueLayout:
+def layout_for(
+    kind: Kind, scheme: str, k: int, n: int, params: Mapping[str, ParamValue]
+) -> ValueLayout:
     """The registered scheme's value layout for these parameters (BadParameter if none)."""
     return format_named(scheme).wire_layout(kind, k, n, params)
 

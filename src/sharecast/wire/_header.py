@@ -157,7 +157,9 @@ class WireHeader:
         return min(full, lay.max_value), lay.what or str(lay.max_value)
 
 
-def _triple(params: Mapping[str, ParamValue], key: str, positive: bool) -> tuple[float, float, float]:
+def _triple(
+    params: Mapping[str, ParamValue], key: str, positive: bool
+) -> tuple[float, float, float]:
     val = need(params, key, tuple, "a share volume")
     assert isinstance(val, tuple)
     if len(val) != 3 or (positive and not all(v > 0 for v in val)):
@@ -182,8 +184,7 @@ def _check_scheme(h: WireHeader) -> ValueLayout:
     if lay.encoding is ValueEncoding.UINT and not 1 <= b <= 63:
         raise BadParameter(f"{ctx}: integer shares need 1..63 bits (int64), found {b}")
     if lay.bit_width is not None and b != lay.bit_width:
-        rule = f" ({lay.what})" if lay.what else ""
-        raise BadParameter(f"{ctx}: bit width must be {lay.bit_width}{rule}, found {b}")
+        raise BadParameter(f"{ctx}: bit width must be {lay.bit_width}, found {b}")
     return lay
 
 
@@ -249,7 +250,9 @@ def _split_params(raw: dict[str, ParamValue], kind: Kind) -> _Reserved:
     return _Reserved(params, vid, view, nonce, spacing, origin)
 
 
-def _with_block(h: WireHeader, block: bytes, header_size: int, version: int = VERSION) -> WireHeader:
+def _with_block(
+    h: WireHeader, block: bytes, header_size: int, version: int = VERSION
+) -> WireHeader:
     """``h``'s fixed fields with the parameters decoded from ``block``, validated."""
     r = _split_params(decode_params(block), h.kind)
     return validate(
