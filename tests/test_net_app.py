@@ -11,8 +11,10 @@ import asyncio
 import base64
 import hashlib
 import socket
+import struct
 import threading
 import time
+import zlib
 from dataclasses import replace
 
 import httpx
@@ -189,18 +191,16 @@ def test_tokens_refused(server, tokens, rgba, method, path, role, who):
 
 
 def _bad_q_volume(sv):
-    """A share volume whose header is well-formed but whose q is not prime."""
-    vals = sv.values % 2560000000015
-    return wire.encode_share_volume(
-        vals,
-        sv.alpha,
-        scheme="mpvr",
-        x=1,
-        k=3,
-        n=5,
-        volume_id="badq",
-        params={"q": 2560000000015, "d": 4, "f": 6},
-    )
+    """A share volume whose header is well-formed (checksums right) but whose q is not
+    prime; the encoder refuses to write one, so the q field is edited and resealed."""
+    good, bad = struct.pack("<Q", sv.params.q), struct.pack("<Q", 2560000000015)
+    buf = bytearray(encode_volume(sv))
+    hsize = wire.peek_header(bytes(buf)).header_size
+    at = bytes(buf[:hsize]).index(b"\x01q\x01\x08\x00" + good) + 5
+    buf[at : at + 8] = bad
+    struct.pack_into("<I", buf, 44, zlib.crc32(bytes(buf[:44]) + bytes(buf[48:hsize])))
+    buf[-16:] = hashlib.blake2b(bytes(buf[:-16]), digest_size=16).digest()
+    return bytes(buf)
 
 
 def _flip_last_payload_byte(data: bytes) -> bytes:

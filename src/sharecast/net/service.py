@@ -245,7 +245,7 @@ class Datacenter:
             raise RequestError(
                 422,
                 f"rays through this volume can take up to {c} samples at "
-                f"step {step:g}, but d={p.d}, f={p.f} bound the error by 1 only "
+                f"step {step:g}, but {p.describe()} bounds the error by 1 only "
                 f"for c <= {cmax} (paper eq. 15): use a larger step",
             )
         if c > self.limits.max_samples:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..field import uniform_below
-from ..schemes import ShareImage
+from ..schemes import SchemeParams, ShareImage
 from .errors import ConfigError
 
 MODES = ("pixels", "image", "shift")
@@ -61,7 +61,7 @@ class Tamperer:
 
     mode: str
     fraction: float = 0.01
-    _shift: dict = field(default_factory=dict, repr=False)
+    _shift: dict[SchemeParams, int | float] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         check_mode(self.mode)

@@ -18,18 +18,24 @@ double; its floor equals the exact integer floor because a true quotient m − �
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
+from fractions import Fraction
+from typing import Any
 
 import numpy as np
 from numba import njit
+from numpy.typing import DTypeLike
 
 from ..field import mulmod_shoup
+
+Arrays = tuple[np.ndarray, ...]
 
 #: below this modulus :func:`mulmod_float` is exact (quotients < 2^50)
 FLOAT_MULMOD_LIMIT = 2**50
 
 
 @njit(inline="always", cache=True)
-def mulmod_float(a, c, c_over_q, q):
+def mulmod_float(a: Any, c: Any, c_over_q: Any, q: Any) -> Any:
     """a·c mod q for a, c in [0, q), q < 2^50, given c_over_q = c/q (float64).
 
     h = ⌊a·(c/q)⌋ is within ±1 of ⌊a·c/q⌋ (a·c/q < 2^50, float64 relative error below
@@ -46,7 +52,7 @@ def mulmod_float(a, c, c_over_q, q):
 
 
 @njit(cache=True)
-def _lincomb_float(ys, lam, q, acc) -> int:
+def _lincomb_float(ys: Arrays, lam: np.ndarray, q: Any, acc: np.ndarray) -> Any:
     """acc = Σ_j λ_j·ys_j mod q (q < 2^50, float quotients), one pass per share so the
     inner loop vectorises; ``ys`` a tuple of k flat int64 arrays. Returns the number of
     share values outside [0, q)."""
@@ -68,7 +74,9 @@ def _lincomb_float(ys, lam, q, acc) -> int:
 
 
 @njit(cache=True)
-def _lincomb_shoup(ys, lam, lam_pre, q, acc) -> int:
+def _lincomb_shoup(
+    ys: Arrays, lam: np.ndarray, lam_pre: np.ndarray, q: Any, acc: np.ndarray
+) -> Any:
     """As :func:`_lincomb_float` for any q < 2^62, with Shoup products."""
     n = acc.size
     acc[:] = 0
@@ -88,7 +96,7 @@ def _lincomb_shoup(ys, lam, lam_pre, q, acc) -> int:
 
 
 @njit(cache=True)
-def _colours(acc, scale, limit, out) -> int:
+def _colours(acc: np.ndarray, scale: Any, limit: Any, out: np.ndarray) -> Any:
     """out = min(⌊acc/scale⌋, 255) (exact integer floor from a corrected float quotient);
     returns how many acc exceed ``limit``."""
     inv = 1.0 / scale
@@ -109,7 +117,7 @@ def _colours(acc, scale, limit, out) -> int:
 FUSED = 5
 
 
-def _pad(ys: tuple, coeffs: np.ndarray, to: int = FUSED) -> tuple[tuple, np.ndarray]:
+def _pad(ys: Arrays, coeffs: np.ndarray, to: int = FUSED) -> tuple[Arrays, np.ndarray]:
     """Pad to ``to`` shares: extra shares repeat the first with coefficient 0, which adds
     exact zeros (the sums and their order are unchanged)."""
     m = len(ys)
@@ -119,19 +127,19 @@ def _pad(ys: tuple, coeffs: np.ndarray, to: int = FUSED) -> tuple[tuple, np.ndar
 
 
 @njit(inline="always", cache=True)
-def _out_of_field(a, q) -> int:
+def _out_of_field(a: Any, q: Any) -> Any:
     return (a < 0) | (a >= q)
 
 
 @njit(inline="always", cache=True)
-def _add_term(acc, a, lam, f, q):
+def _add_term(acc: Any, a: Any, lam: Any, f: Any, q: Any) -> Any:
     """(acc + a·λ) mod q for acc, a in [0, q)."""
     acc += mulmod_float(a, lam, f, q)
     return acc - q if acc >= q else acc
 
 
 @njit(inline="always", cache=True)
-def _store_colour(acc, scale, inv, out, i) -> None:
+def _store_colour(acc: Any, scale: Any, inv: Any, out: np.ndarray, i: Any) -> None:
     """out[i] = min(⌊acc / scale⌋, 255), the exact integer floor from a float quotient."""
     c = np.int64(float(acc) * inv)
     if c * scale > acc:
@@ -142,7 +150,9 @@ def _store_colour(acc, scale, inv, out, i) -> None:
 
 
 @njit(cache=True)
-def _mpvr_fused3(ys, lam, q, scale, limit, out) -> tuple[int, int]:
+def _mpvr_fused3(
+    ys: Arrays, lam: np.ndarray, q: Any, scale: Any, limit: Any, out: np.ndarray
+) -> Any:
     """Three shares (the default k) in one pass, the sum kept in a register."""
     y0, y1, y2 = ys
     l0, l1, l2 = lam[0], lam[1], lam[2]
@@ -160,7 +170,9 @@ def _mpvr_fused3(ys, lam, q, scale, limit, out) -> tuple[int, int]:
 
 
 @njit(cache=True)
-def _mpvr_fused(ys, lam, q, scale, limit, out) -> tuple[int, int]:
+def _mpvr_fused(
+    ys: Arrays, lam: np.ndarray, q: Any, scale: Any, limit: Any, out: np.ndarray
+) -> Any:
     """Five shares in one pass, the sum kept in a register (float-quotient mulmod)."""
     y0, y1, y2, y3, y4 = ys
     l0, l1, l2, l3, l4 = lam[0], lam[1], lam[2], lam[3], lam[4]
@@ -185,7 +197,9 @@ def _mpvr_fused(ys, lam, q, scale, limit, out) -> tuple[int, int]:
 
 
 @njit(cache=True)
-def _rational_fused(ys, nums, den, scale, out) -> None:
+def _rational_fused(
+    ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, out: np.ndarray
+) -> None:
     """Five shares in one pass per row: out[r] = clip(⌊Σ_j nums[r, j]·y_j / (den_r·scale)⌋)."""
     y0, y1, y2, y3, y4 = ys
     for r in range(nums.shape[0]):
@@ -196,7 +210,15 @@ def _rational_fused(ys, nums, den, scale, out) -> None:
             out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
 
 
-def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out) -> tuple[int, int]:
+def mpvr_kernel(
+    ys: Arrays,
+    lam: np.ndarray,
+    lam_pre: np.ndarray,
+    q: int,
+    scale: int,
+    limit: int,
+    out: np.ndarray,
+) -> tuple[int, int]:
     """SR-MPVR colour from k shares: ys a tuple of k flat int64 arrays → out (N,) uint8.
 
     Returns ``(values above limit, share values outside [0, q))``. Serial and in two
@@ -222,7 +244,9 @@ def mpvr_kernel(ys, lam, lam_pre, q, scale, limit, out) -> tuple[int, int]:
 
 
 @njit(cache=True)
-def _rational_loop(ys, nums, den, scale, out):
+def _rational_loop(
+    ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, out: np.ndarray
+) -> None:
     """ys a tuple of m flat arrays (float64 or int64), nums (r, m) float64 numerators,
     den (r,) -> out (r, N) uint8 = clip(⌊(Σ_j nums[r, j]·ys_j) / (den_r·scale)⌋, 0, 255);
     one vectorisable pass per share and row."""
@@ -242,7 +266,9 @@ def _rational_loop(ys, nums, den, scale, out):
             out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
 
 
-def rational_kernel(ys, nums, den, scale, out) -> None:
+def rational_kernel(
+    ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, out: np.ndarray
+) -> None:
     """out (r, N) uint8 = clip(⌊(Σ_j nums[r, j]·ys_j) / (den_r·scale)⌋, 0, 255) for a tuple
     of m flat share arrays (one fused pass for m ≤ 5, else one pass per share)."""
     if len(ys) <= FUSED and len({a.dtype for a in ys}) == 1:
@@ -252,7 +278,7 @@ def rational_kernel(ys, nums, den, scale, out) -> None:
         _rational_loop(ys, nums, den, float(scale), out)
 
 
-def rational_rows(rows) -> tuple[np.ndarray, np.ndarray]:
+def rational_rows(rows: Iterable[Sequence[Fraction]]) -> tuple[np.ndarray, np.ndarray]:
     """Exact rational rows (tuples of Fractions) as integer numerators over a common
     denominator per row: ``(nums (r, m) float64, den (r,) float64)``."""
     nums, dens = [], []
@@ -263,7 +289,7 @@ def rational_rows(rows) -> tuple[np.ndarray, np.ndarray]:
     return np.array(nums), np.array(dens)
 
 
-def flat_views(arrays, dtype=None) -> tuple:
+def flat_views(arrays: Iterable[np.ndarray], dtype: DTypeLike | None = None) -> Arrays:
     """The arrays as a tuple of flat contiguous arrays (of ``dtype`` if given; views when
     they already are). The kernels convert element by element, so no copy is needed for
     int64 or float32 share images."""
@@ -271,7 +297,7 @@ def flat_views(arrays, dtype=None) -> tuple:
 
 
 @njit(cache=True)
-def finite_count(ys) -> int:
+def finite_count(ys: Arrays) -> Any:
     """Number of non-finite values in the tuple of flat arrays ys."""
     bad = 0
     for j in range(len(ys)):

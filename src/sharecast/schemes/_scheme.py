@@ -17,6 +17,7 @@ from typing import Any, ClassVar, Generic
 import numpy as np
 
 from ..classify import RGBAVolume
+from ..field import uniform_below
 from ..render import Camera, PreparedOpacity
 from ..wire import Kind, ValueEncoding, ValueLayout
 from ._params import P, ParameterError, SchemeParams
@@ -103,6 +104,22 @@ class Scheme(ABC, Generic[P]):
         if params.image_value_max is None:
             return np.dtype(np.float32 if params.image_value_bits == 32 else np.float64)
         return np.dtype(np.int64)
+
+    def random_values(self, im: ShareImage, shape: tuple[int, ...]) -> np.ndarray:
+        """Values uniform over what a share image of ``im``'s sharing may hold (CSPRNG):
+        integers on [0, image_value_max], floats on [0, max(1, max value of ``im``))."""
+        top = im.params.image_value_max
+        if top is None:
+            hi = max(1.0, float(np.max(im.values)) if im.values.size else 1.0)
+            u = uniform_below(shape, 2**53).astype(np.float64) * 2.0**-53
+            return np.asarray(u * hi, dtype=im.values.dtype)
+        return uniform_below(shape, top + 1)
+
+    def add_colour_offset(self, im: ShareImage, delta: Sequence[np.ndarray]) -> np.ndarray:
+        """``im``'s values plus the shares of a colour offset with no random part: the
+        (H, W) integer offsets ``delta`` (R, G, B) shared exactly, so every k-subset
+        recovers the colour plus ``delta`` (a consistent tampering, or a test)."""
+        raise NotImplementedError(f"{self.display_name} does not share colour offsets")
 
     def preview(self, im: ShareImage) -> np.ndarray:
         """uint8 (H, W, 3) picture of a share image: values scaled to the image's maximum,

@@ -46,25 +46,27 @@ from ._registry import register
 from ._scheme import Scheme, _to_rgb
 from ._types import Recovery, ShareImage, ShareVolume
 
+#: the smallest prime above (255 + ε_max)·10^(d+f) for d = 4, f = 6 (DESIGN errata)
+DEFAULT_Q = choose_q(DEFAULT_D, DEFAULT_F)
+
 
 @dataclass(frozen=True)
 class MPVRParams(SchemeParams):
     """SR-MPVR: k ≤ n, d, f (DESIGN defaults 4, 6), q prime > (255 + ε_max)·10^(d+f).
 
-    ``q = 0`` (the default) chooses the smallest suitable prime (:func:`choose_q`).
+    The default q = 2560000000013 is the smallest suitable prime for d = 4, f = 6;
+    :meth:`MPVR.params` chooses it for other (d, f) when q is not given (:func:`choose_q`).
     """
 
     scheme = "mpvr"
     wire_required = ("q", "d", "f")
     d: int = DEFAULT_D
     f: int = DEFAULT_F
-    q: int = 0
+    q: int = DEFAULT_Q
 
     def _validate(self) -> None:
         if not (1 <= self.d <= 9 and 1 <= self.f <= 12):
             raise ParameterError(f"need 1 <= d <= 9 and 1 <= f <= 12, got d={self.d}, f={self.f}")
-        if self.q == 0:
-            object.__setattr__(self, "q", choose_q(self.d, self.f))
         q, bound = self.q, mpvr_max_scaled_colour(self.d, self.f, DEFAULT_EPS_MAX)
         if q <= bound:
             raise ParameterError(
@@ -152,6 +154,15 @@ class MPVR(Scheme[MPVRParams]):
     )
     corrects = True
 
+    def params(self, k: int | None = None, n: int | None = None, **kw: int) -> MPVRParams:
+        """Defaults (3, 5), d = 4, f = 6; without q, the smallest prime for the (d, f)."""
+        if "q" not in kw:
+            try:
+                kw["q"] = choose_q(kw.get("d", DEFAULT_D), kw.get("f", DEFAULT_F))
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"no q for d={kw.get('d')}, f={kw.get('f')}: {exc}") from None
+        return super().params(k, n, **kw)
+
     def volume_dtype(self, params: MPVRParams) -> np.dtype[Any]:
         return np.dtype(np.int64)
 
@@ -198,6 +209,15 @@ class MPVR(Scheme[MPVRParams]):
         name wrong shares."""
         return recover(images, verify=verify)
 
+    def add_colour_offset(self, im: ShareImage, delta: Sequence[np.ndarray]) -> np.ndarray:
+        """C'_p + δ·10^(d+f) mod q per channel (a constant polynomial in each)."""
+        p = self.check(im.params)
+        vals = im.values.copy()
+        scale = 10 ** (p.d + p.f)
+        for c in range(3):
+            vals[..., c] = (vals[..., c] + (delta[c].astype(np.int64) * scale) % p.q) % p.q
+        return vals
+
     def preview(self, im: ShareImage) -> np.ndarray:
         """255·C'_p / q per channel: uniform noise wherever the ray hit anything."""
         p = self.check(im.params)
@@ -239,6 +259,37 @@ def render_share(
     return SCHEME.render_share(
         sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
     )
+
+
+def fixed_point_render(
+    rgb: np.ndarray,
+    prepared: PreparedOpacity,
+    camera: Camera,
+    params: MPVRParams,
+    *,
+    step: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """What any k honest SR-MPVR share images recover, computed from the colours themselves.
+
+    The datacenters' arithmetic is linear mod q, so Σ_p λ_p C'_p = C' of the unshared
+    colour: the same fixed-point ray-casting (eqs. 17, 18) of ``rgb`` (nz, ny, nx, 3),
+    decoded as ⌊C' / 10^(d+f)⌋.  Returns ``(rgb uint8, opacity uint8, values above
+    (255 + ε_max)·10^(d+f))`` (the quality sweeps use it to measure (d, f) without sharing).
+    """
+    p = params
+    c, a = render_mod_q(
+        np.ascontiguousarray(rgb, dtype=np.int64),
+        prepared,
+        camera,
+        q=p.q,
+        d=p.d,
+        f=p.f,
+        step=step,
+        tau=p.tau,
+    )
+    over = int((c > mpvr_max_scaled_colour(p.d, p.f)).sum())
+    out = np.clip(c // int(10 ** (p.d + p.f)), 0, 255).astype(np.uint8)
+    return out, opacity_u8(a), over
 
 
 def _value_range_error(imgs: Sequence[ShareImage], q: int) -> ValueError:

@@ -148,6 +148,14 @@ class MSSS(Scheme[MSSSParams]):
         named and excluded when m ≥ k + 2)."""
         return recover(images, verify=verify)
 
+    def add_colour_offset(self, im: ShareImage, delta: Sequence[np.ndarray]) -> np.ndarray:
+        """C_p + δ per channel (a constant polynomial over the integers)."""
+        self.check(im.params)
+        vals = im.values.copy()
+        for c in range(3):
+            vals[..., c] = vals[..., c] + delta[c].astype(vals.dtype)
+        return vals
+
 
 def share_volume(
     rgba: RGBAVolume,

@@ -198,6 +198,16 @@ class RSS(Scheme[RSSParams]):
         """Recover R, G, B from ≥ k share images; extra shares are checked by residuals."""
         return recover(images, verify=verify)
 
+    def add_colour_offset(self, im: ShareImage, delta: Sequence[np.ndarray]) -> np.ndarray:
+        """C_p^(g) + 10^g·(δ_R x^t + δ_G x^(t+1) + δ_B x^(t+2)), kept in the share range."""
+        p = self.check(im.params)
+        x, t = im.x, p.t
+        d = [np.asarray(v, dtype=np.int64) for v in delta]
+        add = 10**p.g * (d[0] * x**t + d[1] * x ** (t + 1) + d[2] * x ** (t + 2))
+        vals = im.values.copy()
+        vals[..., 0] = np.clip(vals[..., 0] + add, 0, p.image_value_max)
+        return vals
+
 
 def share_volume(
     rgba: RGBAVolume,

@@ -46,7 +46,7 @@ def integer_share_bound(
 ) -> int:
     """Largest possible share value: secret_max + hi·Σ_{i=1}^{k-1} n^i ((3, 5): 255 + 30·hi)."""
     _, hi = _check_range(coeff_range)
-    return operator.index(secret_max) + hi * sum(n**i for i in range(1, k))
+    return int(operator.index(secret_max) + hi * sum(n**i for i in range(1, k)))
 
 
 def integer_split(
@@ -96,4 +96,5 @@ def integer_reconstruct(shares: object, xs: object) -> np.ndarray:
     y = np.asarray(shares)
     if y.ndim < 1 or y.shape[0] != len(x):
         raise ValueError(f"shares must have shape ({len(x)}, ...) for xs = {x}, got {y.shape}")
-    return apply_rational_rows((exact_lagrange_coefficients(x, 0),), y)[0]
+    out: np.ndarray = apply_rational_rows((exact_lagrange_coefficients(x, 0),), y)[0]
+    return out

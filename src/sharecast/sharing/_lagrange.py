@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import math
 import operator
+from collections.abc import Iterable
 from fractions import Fraction
 from functools import lru_cache
+from typing import Any, cast
 
 import numpy as np
 
@@ -39,7 +41,7 @@ __all__ = [
 def as_xs(xs: object) -> tuple[int, ...]:
     """Share numbers as a tuple of distinct Python ints (ValueError otherwise)."""
     try:
-        t = tuple(operator.index(x) for x in xs)  # type: ignore[union-attr]
+        t = tuple(operator.index(x) for x in cast("Iterable[Any]", xs))
     except TypeError as exc:
         raise TypeError(f"share numbers must be integers, got {xs!r}") from exc
     if not t:

@@ -40,7 +40,9 @@ _BLOCK = 1 << 21
 
 def ramp_share_bound(t: int, l: int, n: int, coeff_hi: int, secret_max: int = 255) -> int:
     """max_x F(x) over x <= n: coeff_hi·Σ_{j<t} n^j + secret_max·Σ_{j<l} n^(t+j)."""
-    return coeff_hi * sum(n**j for j in range(t)) + secret_max * sum(n ** (t + j) for j in range(l))
+    return int(
+        coeff_hi * sum(n**j for j in range(t)) + secret_max * sum(n ** (t + j) for j in range(l))
+    )
 
 
 def ramp_default_coeff_range(t: int, l: int, n: int, secret_max: int = 255) -> tuple[int, int]:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numba
 import numpy as np
@@ -72,12 +73,13 @@ class RobustDecodeResult:
     @property
     def wrong_counts(self) -> np.ndarray:
         """int64 (m,): number of values at which each share was found wrong."""
-        return self.wrong_mask.reshape(len(self.xs), -1).sum(axis=1).astype(np.int64)
+        out: np.ndarray = self.wrong_mask.reshape(len(self.xs), -1).sum(axis=1).astype(np.int64)
+        return out
 
     @property
     def corrected(self) -> np.ndarray:
         """bool (...): values where at least one share was wrong and was corrected."""
-        return self.wrong_mask.any(axis=0)
+        return np.asarray(self.wrong_mask.any(axis=0))
 
     @property
     def suspect_shares(self) -> tuple[int, ...]:
@@ -94,7 +96,20 @@ _BLOCK = 2048  # values per block: the block's shares (m·B int64) stay in cache
 
 
 @numba.njit(cache=True)
-def _decode_kernel(ys, subsets, others, pc, pp, zc, zp, e, q, values, wrong, uncorr):
+def _decode_kernel(
+    ys: np.ndarray,
+    subsets: np.ndarray,
+    others: np.ndarray,
+    pc: np.ndarray,
+    pp: np.ndarray,
+    zc: np.ndarray,
+    zp: np.ndarray,
+    e: Any,
+    q: Any,
+    values: np.ndarray,
+    wrong: np.ndarray,
+    uncorr: np.ndarray,
+) -> int:
     """Subset-voting decoder.  ys (m, N); subsets (S, k); others (S, m-k);
     pc/pp (S, m-k, k): Lagrange coefficients (and Shoup constants) predicting share others[s, o]
     from the shares subsets[s]; zc/zp (S, k): coefficients at 0.  Returns #values out of range.
@@ -190,7 +205,9 @@ def _decode_kernel(ys, subsets, others, pc, pp, zc, zp, e, q, values, wrong, unc
 
 
 @lru_cache(maxsize=64)
-def _tables(xs: tuple[int, ...], k: int, q: int):
+def _tables(
+    xs: tuple[int, ...], k: int, q: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Subset tables for the decoder (cached per (xs, k, q); treat as read-only)."""
     m = len(xs)
     subs = list(itertools.combinations(range(m), k))

@@ -14,6 +14,7 @@ of the given share numbers (cached per x-set), Shoup multiplication by each fixe
 from __future__ import annotations
 
 import operator
+from typing import Any
 
 import numba
 import numpy as np
@@ -27,7 +28,9 @@ _BLOCK = 1 << 21  # secrets per block in shamir_split
 
 
 @numba.njit(cache=True)
-def _horner_fold(acc, xs, xs_pre, add, q):
+def _horner_fold(
+    acc: np.ndarray, xs: np.ndarray, xs_pre: np.ndarray, add: np.ndarray, q: Any
+) -> None:
     """acc[p, j] <- (acc[p, j]·xs[p] + add[j]) mod q for all p, j (acc, add in [0, q))."""
     n, m = acc.shape
     for p in range(n):
@@ -41,7 +44,9 @@ def _horner_fold(acc, xs, xs_pre, add, q):
 
 
 @numba.njit(cache=True)
-def lincomb_kernel(ys, coeffs, pre, q, out):
+def lincomb_kernel(
+    ys: np.ndarray, coeffs: np.ndarray, pre: np.ndarray, q: Any, out: np.ndarray
+) -> int:
     """out[j] = Σ_i coeffs[i]·ys[i, j] mod q.  Returns the number of ys outside [0, q)
     (those are reduced first, but the caller should refuse them: they are not shares).
     Row-major loop order (one pass per share row) so the inner loop streams memory."""
