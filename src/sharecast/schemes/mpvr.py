@@ -235,32 +235,6 @@ class MPVR(Scheme[MPVRParams]):
         )
 
 
-def share_volume(
-    rgba: RGBAVolume,
-    params: MPVRParams,
-    *,
-    volume_id: str = "volume",
-    progress: Callable[[float], None] | None = None,
-) -> list[ShareVolume]:
-    """The n SR-MPVR share volumes of ``rgba`` (:meth:`MPVR.share_volume`)."""
-    return SCHEME.share_volume(rgba, params, volume_id=volume_id, progress=progress)
-
-
-def render_share(
-    sv: ShareVolume,
-    camera: Camera,
-    *,
-    step: float | None = None,
-    prepared: PreparedOpacity | None = None,
-    with_opacity: bool = True,
-    view_id: str = "",
-) -> ShareImage:
-    """Datacenter p's share image C'_p (:meth:`MPVR.render_share`)."""
-    return SCHEME.render_share(
-        sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
-    )
-
-
 def fixed_point_render(
     rgb: np.ndarray,
     prepared: PreparedOpacity,

@@ -157,32 +157,6 @@ class MSSS(Scheme[MSSSParams]):
         return vals
 
 
-def share_volume(
-    rgba: RGBAVolume,
-    params: MSSSParams,
-    *,
-    volume_id: str = "volume",
-    progress: Callable[[float], None] | None = None,
-) -> list[ShareVolume]:
-    """The n SR-MSSS share volumes (:meth:`MSSS.share_volume`)."""
-    return SCHEME.share_volume(rgba, params, volume_id=volume_id, progress=progress)
-
-
-def render_share(
-    sv: ShareVolume,
-    camera: Camera,
-    *,
-    step: float | None = None,
-    prepared: PreparedOpacity | None = None,
-    with_opacity: bool = True,
-    view_id: str = "",
-) -> ShareImage:
-    """Datacenter p's float share image (:meth:`MSSS.render_share`)."""
-    return SCHEME.render_share(
-        sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
-    )
-
-
 def share_precision(values: np.ndarray, precision: int) -> np.ndarray:
     """Bound δ on a share image value's absolute error.
 

@@ -209,32 +209,6 @@ class RSS(Scheme[RSSParams]):
         return vals
 
 
-def share_volume(
-    rgba: RGBAVolume,
-    params: RSSParams,
-    *,
-    volume_id: str = "volume",
-    progress: Callable[[float], None] | None = None,
-) -> list[ShareVolume]:
-    """The n SR-RSS share volumes (:meth:`RSS.share_volume`)."""
-    return SCHEME.share_volume(rgba, params, volume_id=volume_id, progress=progress)
-
-
-def render_share(
-    sv: ShareVolume,
-    camera: Camera,
-    *,
-    step: float | None = None,
-    prepared: PreparedOpacity | None = None,
-    with_opacity: bool = True,
-    view_id: str = "",
-) -> ShareImage:
-    """Datacenter p's share image (:meth:`RSS.render_share`)."""
-    return SCHEME.render_share(
-        sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
-    )
-
-
 def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     """Recover R, G, B from ≥ k share images; extra shares are checked by residuals."""
     p0, imgs = check_images(images)
