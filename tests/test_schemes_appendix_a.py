@@ -19,7 +19,8 @@ from sharecast.schemes.mpvr import (
     scaled_composite,
     scaled_interpolation,
 )
-from sharecast.sharing import lagrange_coefficients_at_zero, shamir_evaluate
+from sharecast.sharing import lagrange_coefficients_at_zero
+from sharecast.sharing._shamir import shamir_evaluate
 
 Q = 2560000000013
 

@@ -12,7 +12,7 @@ from sharecast.eval.attacks import equal_value_components, rss_candidates, rss_t
 from sharecast.eval.security import opacity_view
 from sharecast.render import orbit, render
 from sharecast.schemes import default_params, share_volume
-from sharecast.sharing import rss_split
+from sharecast.sharing._ramp import rss_split
 from sharecast.volume import load_volume, shepp_logan_phantom
 
 A0 = (0, 26010)

@@ -25,8 +25,10 @@ from sharecast.sharing import (
     ramp_reconstruct,
     ramp_share_bound,
     ramp_split,
+)
+from sharecast.sharing._lagrange import real_lagrange_coefficients_at_zero
+from sharecast.sharing._ramp import (
     real_interpolating_coefficients,
-    real_lagrange_coefficients_at_zero,
     rss_a0_max,
     rss_reconstruct,
     rss_split,

@@ -13,12 +13,12 @@ import pytest
 
 from sharecast.sharing import (
     integer_split,
-    lagrange_coefficients_at,
     real_consistency_check,
-    rss_split,
     shamir_robust_decode,
     shamir_split,
 )
+from sharecast.sharing._lagrange import lagrange_coefficients_at
+from sharecast.sharing._ramp import rss_split
 
 Q = 2_560_000_000_013
 XS5 = (1, 2, 3, 4, 5)

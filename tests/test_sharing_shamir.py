@@ -16,13 +16,9 @@ from hypothesis import strategies as st
 
 import sharecast.sharing._shamir as shamir_mod
 from sharecast.field import choose_q
-from sharecast.sharing import (
-    lagrange_coefficients_at,
-    lagrange_coefficients_at_zero,
-    shamir_evaluate,
-    shamir_reconstruct,
-    shamir_split,
-)
+from sharecast.sharing import lagrange_coefficients_at_zero, shamir_reconstruct, shamir_split
+from sharecast.sharing._lagrange import lagrange_coefficients_at
+from sharecast.sharing._shamir import shamir_evaluate
 
 Q = 2_560_000_000_013
 

@@ -20,8 +20,13 @@ import numpy as np
 from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
 from ..render.shares import render_float_shares
-from ..sharing import exact_lagrange_coefficients, integer_split, real_consistency_check
-from ..sharing._integer import DEFAULT_COEFF_RANGE, integer_share_bound
+from ..sharing import (
+    DEFAULT_COEFF_RANGE,
+    exact_lagrange_coefficients,
+    integer_share_bound,
+    integer_split,
+    real_consistency_check,
+)
 from ._common import (
     check_images,
     finish_recovery,

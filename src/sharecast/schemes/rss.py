@@ -21,8 +21,13 @@ import numpy as np
 from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
 from ..render.shares import render_float_shares
-from ..sharing import exact_vandermonde_inverse, ramp_split, real_consistency_check
-from ..sharing._ramp import ramp_default_coeff_range, ramp_share_bound
+from ..sharing import (
+    exact_vandermonde_inverse,
+    ramp_default_coeff_range,
+    ramp_share_bound,
+    ramp_split,
+    real_consistency_check,
+)
 from ..wire import BadParameter, Kind, ValueEncoding, ValueLayout
 from ._common import (
     check_images,

@@ -8,58 +8,48 @@
 * ``_residual``: residual-based consistency checks for real-valued shares.
 
 Share p (1-based share number, x = p) is row p - 1 of every split's output.
+
+Public API: :func:`shamir_split`, :func:`shamir_reconstruct`, :func:`shamir_robust_decode`
+(→ :class:`RobustDecodeResult`); :func:`integer_split`, :func:`integer_reconstruct`,
+:func:`integer_share_bound`, :data:`DEFAULT_COEFF_RANGE`; :func:`ramp_split`,
+:func:`ramp_reconstruct`, :func:`ramp_share_bound`, :func:`ramp_default_coeff_range`;
+:func:`lagrange_coefficients_at_zero`, :func:`exact_lagrange_coefficients`,
+:func:`exact_vandermonde_inverse`; :func:`real_consistency_check`
+(→ :class:`ResidualCheckResult`).  The other helpers (``rss_split``, ``shamir_evaluate``,
+``lagrange_coefficients_at``, ...) stay in their modules.
 """
 
 from ._integer import DEFAULT_COEFF_RANGE, integer_reconstruct, integer_share_bound, integer_split
 from ._lagrange import (
-    apply_rational_rows,
     exact_lagrange_coefficients,
     exact_vandermonde_inverse,
-    lagrange_coefficients_at,
     lagrange_coefficients_at_zero,
-    real_lagrange_coefficients_at,
-    real_lagrange_coefficients_at_zero,
 )
 from ._ramp import (
-    UINT16_MAX,
     ramp_default_coeff_range,
     ramp_reconstruct,
     ramp_share_bound,
     ramp_split,
-    real_interpolating_coefficients,
-    rss_a0_max,
-    rss_reconstruct,
-    rss_split,
 )
 from ._residual import ResidualCheckResult, real_consistency_check
 from ._robust import RobustDecodeResult, shamir_robust_decode
-from ._shamir import shamir_evaluate, shamir_reconstruct, shamir_split
+from ._shamir import shamir_reconstruct, shamir_split
 
 __all__ = [
     "DEFAULT_COEFF_RANGE",
-    "UINT16_MAX",
     "ResidualCheckResult",
     "RobustDecodeResult",
-    "apply_rational_rows",
     "exact_lagrange_coefficients",
     "exact_vandermonde_inverse",
     "integer_reconstruct",
     "integer_share_bound",
     "integer_split",
-    "lagrange_coefficients_at",
     "lagrange_coefficients_at_zero",
     "ramp_default_coeff_range",
     "ramp_reconstruct",
     "ramp_share_bound",
     "ramp_split",
     "real_consistency_check",
-    "real_interpolating_coefficients",
-    "real_lagrange_coefficients_at",
-    "real_lagrange_coefficients_at_zero",
-    "rss_a0_max",
-    "rss_reconstruct",
-    "rss_split",
-    "shamir_evaluate",
     "shamir_reconstruct",
     "shamir_robust_decode",
     "shamir_split",
