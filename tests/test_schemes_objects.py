@@ -59,6 +59,9 @@ def test_registry_and_identity():
         get_scheme("msss").check(MPVRParams(3, 5))
     with pytest.raises(ParameterError, match="unknown scheme parameter"):
         SchemeParams.from_dict({"scheme": "rss", "k": 4, "n": 5, "q": 7})
+    legacy = {"scheme": "mpvr", "k": 3, "n": 5, "d": 4, "f": 6, "q": 2560000000013, "g": 2}
+    legacy |= {"coef_min": -1, "coef_max": -1, "precision": 64}  # sharecast 0.1 manifests
+    assert SchemeParams.from_dict(legacy) == MPVRParams(3, 5)
     with pytest.raises(ParameterError, match="parameters of 'rss', expected 'mpvr'"):
         MPVRParams.from_dict({"scheme": "rss", "k": 4, "n": 5})
 

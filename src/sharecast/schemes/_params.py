@@ -27,6 +27,10 @@ MAX_SHARES = 64
 
 P = TypeVar("P", bound="SchemeParams")
 
+#: the one flat parameter layout of sharecast 0.1 (every scheme's fields in every dict):
+#: manifests and stores written then are still read, keeping the scheme's own fields
+_LEGACY_KEYS = frozenset({"d", "f", "q", "g", "coef_min", "coef_max", "precision"})
+
 
 class ParameterError(ValueError):
     """Scheme parameters that cannot work; the message says which and why."""
@@ -134,6 +138,8 @@ class SchemeParams(ABC):
         if cls is not SchemeParams and name not in (None, target.scheme):
             raise ParameterError(f"parameters of {name!r}, expected {target.scheme!r}")
         allowed = {f.name for f in fields(target)}
+        if set(rest) - {"k", "n"} == _LEGACY_KEYS:
+            rest = {key: v for key, v in rest.items() if key in allowed}
         extra = set(rest) - allowed
         if extra:
             raise ParameterError(f"unknown scheme parameter(s): {', '.join(sorted(extra))}")
