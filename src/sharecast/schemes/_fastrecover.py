@@ -6,7 +6,7 @@ Each reads the k share images once, in parallel over pixels, and writes the uint
   colour = ⌊C' / 10^(d+f)⌋, and counts values above (255 + ε_max)·10^(d+f) and share
   values outside [0, q).
 * SR-MSSS: C = (Σ_p n_p C_p) / D with λ_p = n_p / D (exact rational coefficients over a
-  common denominator, as :func:`sharecast.sharing.apply_rational_rows`), colour ⌊C⌋.
+  common denominator, as :func:`sharecast.sharing._lagrange.apply_rational_rows`), colour ⌊C⌋.
 * SR-RSS: the R, G, B rows of the inverse Vandermonde matrix over a common denominator D:
   N = Σ_j n_j y_j is an exact integer, colour = ⌊N / (D·10^g)⌋.
 
