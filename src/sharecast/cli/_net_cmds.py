@@ -71,11 +71,11 @@ def _configure_datacenter(p: argparse.ArgumentParser) -> None:
 
 
 def _configure_publish(p: argparse.ArgumentParser) -> None:
-    from ..schemes import SCHEMES
+    from ..schemes import schemes
 
     add_volume_args(p)
     add_classify_args(p)
-    p.add_argument("--scheme", choices=list(SCHEMES), default="mpvr")
+    p.add_argument("--scheme", choices=[s.name for s in schemes()], default="mpvr")
     p.add_argument("-k", type=int, default=None, help="shares needed (default 3; 4 for rss)")
     p.add_argument("-n", type=int, default=None, help="shares (default: one per datacenter)")
     p.add_argument(

@@ -67,12 +67,12 @@ COMMANDS = (
 
 def add_scheme_args(p: argparse.ArgumentParser) -> None:
     """--scheme, -k, -n and the scheme's own parameters."""
-    from ..schemes import SCHEMES
+    from ..schemes import schemes
 
     g = p.add_argument_group("scheme")
     g.add_argument(
         "--scheme",
-        choices=SCHEMES,
+        choices=[s.name for s in schemes()],
         default="mpvr",
         help="mpvr (perfect secrecy), msss (lossless), rss (smallest)",
     )
@@ -104,14 +104,15 @@ def params_from_args(args: argparse.Namespace) -> SchemeParams:
 
 
 def cmd_share(args: argparse.Namespace) -> int:
-    from ..schemes import NAMES, share_volume
     from ..schemes import files as share_files
+    from ..schemes import get_scheme, share_volume
 
     params = params_from_args(args)
     vol = load_from_args(args)
     rgba = classify_from_args(args, vol)
     out = Path(args.output)
-    with progress_bar(f"share ({NAMES[params.scheme]} {params.k}-of-{params.n})") as update:
+    name = get_scheme(params.scheme).display_name
+    with progress_bar(f"share ({name} {params.k}-of-{params.n})") as update:
         shares = share_volume(rgba, params, volume_id=args.volume_id, progress=update)
     out.mkdir(parents=True, exist_ok=True)
     public = {
@@ -139,8 +140,8 @@ def _share_path(arg: str) -> Path:
 
 def cmd_render_share(args: argparse.Namespace) -> int:
     from ..render import Geometry
-    from ..schemes import NAMES, render_share
     from ..schemes import files as share_files
+    from ..schemes import get_scheme, render_share
 
     sv = share_files.read_volume(_share_path(args.share))
     cam = camera_from_args(args, Geometry(sv.shape, sv.spacing, sv.origin))
@@ -153,7 +154,8 @@ def cmd_render_share(args: argparse.Namespace) -> int:
 
         save_png(args.png, share_preview(im))
     print(
-        f"share {sv.x} ({NAMES[sv.params.scheme]}): rendered {cam.width}x{cam.height} in "
+        f"share {sv.x} ({get_scheme(sv.params.scheme).display_name}): rendered "
+        f"{cam.width}x{cam.height} in "
         f"{t.ms:.0f} ms -> {path} ({path.stat().st_size} bytes)"
     )
     return 0

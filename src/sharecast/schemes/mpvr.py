@@ -12,17 +12,28 @@ Client:      C' = Σ_p λ_p C'_p mod q over any k shares, colour = ⌊C' / 10^(d
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..classify import RGBAVolume
-from ..field import mpvr_max_scaled_colour, shoup_precompute
-from ..render import Camera, Geometry, PreparedOpacity
+from ..field import (
+    DEFAULT_D,
+    DEFAULT_EPS_MAX,
+    DEFAULT_F,
+    choose_q,
+    is_prime,
+    max_samples_eq15,
+    mpvr_max_scaled_colour,
+    shoup_precompute,
+)
+from ..render import Camera, Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
 from ..render.shares import render_mod_q
 from ..sharing import lagrange_coefficients_at_zero, shamir_robust_decode, shamir_split
+from ..wire import Kind, ValueEncoding, ValueLayout
 from ._common import (
     check_images,
-    check_ray_length,
     finish_recovery,
     opacity_consensus,
     opacity_u8,
@@ -30,8 +41,70 @@ from ._common import (
     split_blocks,
 )
 from ._fastrecover import flat_views, mpvr_kernel
-from ._params import SchemeParams
+from ._params import ParameterError, SchemeParams
+from ._registry import register
+from ._scheme import Scheme, _to_rgb
 from ._types import Recovery, ShareImage, ShareVolume
+
+#: the smallest prime above (255 + ε_max)·10^(d+f) for d = 4, f = 6 (DESIGN errata)
+DEFAULT_Q = choose_q(DEFAULT_D, DEFAULT_F)
+
+
+@dataclass(frozen=True)
+class MPVRParams(SchemeParams):
+    """SR-MPVR: k ≤ n, d, f (DESIGN defaults 4, 6), q prime > (255 + ε_max)·10^(d+f).
+
+    The default q = 2560000000013 is the smallest suitable prime for d = 4, f = 6;
+    :meth:`MPVR.params` chooses it for other (d, f) when q is not given (:func:`choose_q`).
+    """
+
+    scheme = "mpvr"
+    wire_required = ("q", "d", "f")
+    d: int = DEFAULT_D
+    f: int = DEFAULT_F
+    q: int = DEFAULT_Q
+
+    def _validate(self) -> None:
+        if not (1 <= self.d <= 9 and 1 <= self.f <= 12):
+            raise ParameterError(f"need 1 <= d <= 9 and 1 <= f <= 12, got d={self.d}, f={self.f}")
+        q, bound = self.q, mpvr_max_scaled_colour(self.d, self.f, DEFAULT_EPS_MAX)
+        if q <= bound:
+            raise ParameterError(
+                f"q = {q} must exceed the largest reconstructed colour (255 + ε_max)·10^(d+f) "
+                f"= {bound} (paper eq. 13)"
+            )
+        if q >= 2**62 or not is_prime(q):
+            raise ParameterError(f"q = {q} must be a prime below 2^62")
+
+    @property
+    def channels(self) -> int:
+        return 3
+
+    @property
+    def tau(self) -> float:
+        """τ = 0.5·10^−f: every later O_i^(f) rounds to 0, so termination is exact."""
+        return 0.5 * 10.0 ** (-self.f)
+
+    @property
+    def max_samples(self) -> int:
+        """The most samples per ray with |ε| ≤ 1 by eq. 15 (Theorem 1)."""
+        return int(max_samples_eq15(self.d, self.f))
+
+    @property
+    def volume_share_max(self) -> int:
+        return self.q - 1
+
+    @property
+    def image_value_bits(self) -> int:
+        """b = ⌈log2 q⌉ (42 for the default q)."""
+        return (self.q - 1).bit_length()
+
+    @property
+    def image_value_max(self) -> int:
+        return self.q - 1
+
+    def describe(self) -> str:
+        return f"SR-MPVR ({self.k}, {self.n}), d={self.d}, f={self.f}, q={self.q}"
 
 
 def fixed_point(x: float, digits: int) -> int:
@@ -39,55 +112,158 @@ def fixed_point(x: float, digits: int) -> int:
     return int(np.floor(float(x) * 10**digits + 0.5))
 
 
-def scaled_interpolation(corner_shares, d_weights, q: int) -> int:
+def scaled_interpolation(corner_shares: Sequence[int], d_weights: Sequence[int], q: int) -> int:
     """C'_{s,p} = Σ_v C_{v,p} D_v^(d) mod q (paper eqs. 8, 17), in Python integers."""
     return sum(int(c) * int(w) for c, w in zip(corner_shares, d_weights, strict=True)) % q
 
 
-def scaled_composite(sample_shares, o_f, q: int) -> int:
+def scaled_composite(sample_shares: Sequence[int], o_f: Sequence[int], q: int) -> int:
     """C'_p = Σ_i C'_{s_i,p} O_i^(f) mod q (paper eqs. 11, 18), in Python integers."""
     return sum(int(c) * int(o) for c, o in zip(sample_shares, o_f, strict=True)) % q
 
 
 def decode_colour(c_prime: int, d: int, f: int) -> int:
     """Recovered colour ⌊C' / 10^(d+f)⌋ (paper §6.2.4)."""
-    return int(c_prime) // 10 ** (d + f)
+    return int(c_prime) // int(10 ** (d + f))
 
 
-def share_volume(
-    rgba: RGBAVolume,
-    params: SchemeParams,
-    *,
-    volume_id: str = "volume",
-    progress: Callable[[float], None] | None = None,
-) -> list[ShareVolume]:
-    """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each)."""
-    return split_blocks(
-        rgba,
-        params,
-        lambda rgb: shamir_split(rgb.astype(np.int64), params.k, params.n, params.q),
-        dtype=np.int64,
-        channels=3,
-        volume_id=volume_id,
-        progress=progress,
+def check_ray_length(params: MPVRParams, geom: Geometry, step: float | None) -> float:
+    """The step, after refusing a view whose rays could exceed Theorem 1's sample count."""
+    s = resolve_step(geom, step)
+    cmax = params.max_samples
+    c = max_samples_per_ray(geom, s)
+    if c > cmax:
+        raise ParameterError(
+            f"rays through this volume can take up to {c} samples at step {s:g}, but "
+            f"d={params.d}, f={params.f} bound the error by 1 only for c <= {cmax} "
+            f"(paper eq. 15 / Theorem 1): use a larger step or a larger f"
+        )
+    return s
+
+
+class MPVR(Scheme[MPVRParams]):
+    """SR-MPVR: Shamir over GF(q), fixed-point ray-casting (perfect secrecy)."""
+
+    name = "mpvr"
+    display_name = "SR-MPVR"
+    wire_code = 1
+    params_type = MPVRParams
+    reveals = (
+        "nothing: one share value is uniform on [0, q) whatever the colour (perfect "
+        "secrecy); the opacity, and so the shape, is public"
     )
+    corrects = True
+
+    def params(self, k: int | None = None, n: int | None = None, **kw: int) -> MPVRParams:
+        """Defaults (3, 5), d = 4, f = 6; without q, the smallest prime for the (d, f)."""
+        if "q" not in kw:
+            try:
+                kw["q"] = choose_q(kw.get("d", DEFAULT_D), kw.get("f", DEFAULT_F))
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"no q for d={kw.get('d')}, f={kw.get('f')}: {exc}") from None
+        return super().params(k, n, **kw)
+
+    def volume_dtype(self, params: MPVRParams) -> np.dtype[Any]:
+        return np.dtype(np.int64)
+
+    def share_volume(
+        self,
+        rgba: RGBAVolume,
+        params: MPVRParams,
+        *,
+        volume_id: str = "volume",
+        progress: Callable[[float], None] | None = None,
+    ) -> list[ShareVolume]:
+        """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each)."""
+        p = self.check(params)
+        return split_blocks(
+            rgba,
+            p,
+            lambda rgb: shamir_split(rgb.astype(np.int64), p.k, p.n, p.q),
+            dtype=np.dtype(np.int64),
+            channels=3,
+            volume_id=volume_id,
+            progress=progress,
+        )
+
+    def render_share(
+        self,
+        sv: ShareVolume,
+        camera: Camera,
+        *,
+        step: float | None = None,
+        prepared: PreparedOpacity | None = None,
+        with_opacity: bool = True,
+        view_id: str = "",
+    ) -> ShareImage:
+        """Datacenter p's share image C'_p of one view (refuses rays beyond Theorem 1)."""
+        p = self.check(sv.params)
+        prep = prepared_for(sv, prepared)
+        s = check_ray_length(p, Geometry(sv.shape, sv.spacing, sv.origin), step)
+        c, a = render_mod_q(sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau)
+        op = opacity_u8(a) if with_opacity else None
+        return ShareImage(p, sv.x, c, op, sv.volume_id, view_id)
+
+    def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
+        """Recover the image from ≥ k share images; with more than k, detect, correct and
+        name wrong shares."""
+        return recover(images, verify=verify)
+
+    def add_colour_offset(self, im: ShareImage, delta: Sequence[np.ndarray]) -> np.ndarray:
+        """C'_p + δ·10^(d+f) mod q per channel (a constant polynomial in each)."""
+        p = self.check(im.params)
+        vals = im.values.copy()
+        scale = 10 ** (p.d + p.f)
+        for c in range(3):
+            vals[..., c] = (vals[..., c] + (delta[c].astype(np.int64) * scale) % p.q) % p.q
+        return vals
+
+    def preview(self, im: ShareImage) -> np.ndarray:
+        """255·C'_p / q per channel: uniform noise wherever the ray hit anything."""
+        p = self.check(im.params)
+        return _to_rgb(im.values.astype(np.float64) / p.q * 255.0)
+
+    def layout(self, kind: Kind, params: MPVRParams) -> ValueLayout:
+        """Volumes and images: 3 × [0, q) at b = ⌈log2 q⌉ bits."""
+        return ValueLayout(
+            3,
+            ValueEncoding.UINT,
+            bit_width=params.image_value_bits,
+            max_value=params.q - 1,
+            what="q - 1",
+            parsed=params,
+        )
 
 
-def render_share(
-    sv: ShareVolume,
+def fixed_point_render(
+    rgb: np.ndarray,
+    prepared: PreparedOpacity,
     camera: Camera,
+    params: MPVRParams,
     *,
     step: float | None = None,
-    prepared: PreparedOpacity | None = None,
-    with_opacity: bool = True,
-    view_id: str = "",
-) -> ShareImage:
-    """Datacenter p's share image C'_p of one view (refuses rays beyond Theorem 1)."""
-    p = sv.params
-    prep = prepared_for(sv, prepared)
-    s = check_ray_length(p, Geometry(sv.shape, sv.spacing, sv.origin), step)
-    c, a = render_mod_q(sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau)
-    return ShareImage(p, sv.x, c, opacity_u8(a) if with_opacity else None, sv.volume_id, view_id)
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """What any k honest SR-MPVR share images recover, computed from the colours themselves.
+
+    The datacenters' arithmetic is linear mod q, so Σ_p λ_p C'_p = C' of the unshared
+    colour: the same fixed-point ray-casting (eqs. 17, 18) of ``rgb`` (nz, ny, nx, 3),
+    decoded as ⌊C' / 10^(d+f)⌋.  Returns ``(rgb uint8, opacity uint8, values above
+    (255 + ε_max)·10^(d+f))`` (the quality sweeps use it to measure (d, f) without sharing).
+    """
+    p = params
+    c, a = render_mod_q(
+        np.ascontiguousarray(rgb, dtype=np.int64),
+        prepared,
+        camera,
+        q=p.q,
+        d=p.d,
+        f=p.f,
+        step=step,
+        tau=p.tau,
+    )
+    over = int((c > mpvr_max_scaled_colour(p.d, p.f)).sum())
+    out = np.clip(c // int(10 ** (p.d + p.f)), 0, 255).astype(np.uint8)
+    return out, opacity_u8(a), over
 
 
 def _value_range_error(imgs: Sequence[ShareImage], q: int) -> ValueError:
@@ -97,7 +273,8 @@ def _value_range_error(imgs: Sequence[ShareImage], q: int) -> ValueError:
 
 def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
     """Recover the image from ≥ k share images; with more than k, detect, correct and name."""
-    p, imgs = check_images(images)
+    p0, imgs = check_images(images)
+    p = SCHEME.check(p0)
     xs = tuple(im.x for im in imgs)
     opacity, op_wrong, op_unres = opacity_consensus(imgs)
     limit = mpvr_max_scaled_colour(p.d, p.f)
@@ -142,3 +319,6 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         verify=verify,
         notes=notes,
     )
+
+
+SCHEME = register(MPVR())
