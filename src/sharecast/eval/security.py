@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 
 from ..classify import RGBAVolume
 from ..render import Camera, Geometry, PreparedOpacity, composite, orbit
-from ..schemes import SchemeParams, ShareVolume
+from ..schemes import MPVRParams, MSSSParams, RSSParams, SchemeParams, ShareVolume
 from .attacks import RSSAttack, equal_value_components, rss_candidates, rss_two_share_attack
 from .exact_leakage import msss_share_mi_exact, rss_share_mi_exact
 from .guessing import (
@@ -176,12 +176,12 @@ def single_share_leakage(
     out = []
     for c in channels:
         secret = col[..., c]
-        share = sv.values[..., 0 if p.scheme == "rss" else c]
+        share = sv.values[..., c if p.channels == 3 else 0]
         mi = mutual_information(secret, share, bins=bins, permutations=permutations, mask=sel)
         feats = share
         fbins: int | str = bins
         mi_res = None
-        if p.scheme == "msss" and x > 1:
+        if isinstance(p, MSSSParams) and x > 1:
             codes, _ = joint_codes(
                 discretize(share[sel], bins), discretize(share[sel] % x, "exact")
             )
@@ -193,14 +193,14 @@ def single_share_leakage(
             )
         guess = best_guess_success(secret, feats, bins=fbins, mask=sel)
         counts = np.bincount(secret[sel].reshape(-1), minlength=256)
-        if p.scheme == "mpvr":
-            exact = 0.0
-        elif p.scheme == "msss":
+        if isinstance(p, MSSSParams):
             exact = msss_share_mi_exact(counts, p.k, (p.coef_min, p.coef_max), x)
-        else:
+        elif isinstance(p, RSSParams):
             exact = rss_share_mi_exact(
                 col[sel].reshape(-1, 3), x, channel=c, t=p.t, coef_range=(p.coef_min, p.coef_max)
             )
+        else:  # SR-MPVR: the share is uniform mod q whatever the colour
+            exact = 0.0
         out.append(ChannelLeakage(p.scheme, x, int(c), mi, mi_res, float(exact), guess))
     return out
 
@@ -300,7 +300,9 @@ def measure_security(
         nvals = max(len(np.unique(rgb[..., c][sel])) for c in range(3))
         bins = auto_bins(int(sel.sum()), nvals)
     shares = {s: share_volume(rgba, default_params(s)) for s in ("mpvr", "msss", "rss")}
-    q = shares["mpvr"][0].params.q
+    mp = shares["mpvr"][0].params
+    assert isinstance(mp, MPVRParams)
+    q = mp.q
     uniformity = {
         x: Uniformity(*chi_square_uniform(shares["mpvr"][x - 1].values, q, bins=64)) for x in xs
     }
@@ -317,6 +319,7 @@ def measure_security(
         for s in shares
     }
     rp = shares["rss"][0].params
+    assert isinstance(rp, RSSParams)
     whole = {
         x: rss_share_mi_exact(
             rgb[sel].reshape(-1, 3), x, channel=None, t=rp.t, coef_range=(rp.coef_min, rp.coef_max)

@@ -4,12 +4,12 @@
   smallest prime above (255 + ε_max)·10^(d+f)); the paper plots the best PSNR at each
   overhead. Shamir sharing is linear mod q, so the image the client recovers from any k
   shares is Σ_i O_i^(f) Σ_v D_v^(d) C_v mod q decoded — the same for every n, k and every
-  draw of the random coefficients. Each point is therefore computed through the scheme
-  with (k, n) = (1, 1) (share = the colour itself, :func:`mpvr_point`), which costs one
-  render instead of k; :func:`mpvr_check` verifies bit for bit, in the same run, that a real
-  (3, 5) share → render → recover gives the same image. Points below Theorem 1's bound are
-  measured on purpose, so the mod-q kernel is called directly (``render_share`` refuses a
-  view whose rays are longer than eq. 15 allows).
+  draw of the random coefficients. Each point is therefore computed from the colours
+  themselves (:func:`mpvr_point`), which costs one render instead of k; :func:`mpvr_check`
+  verifies bit for bit, in the same run, that a real (3, 5) share → render → recover gives
+  the same image. Points below Theorem 1's bound are measured on purpose, so the mod-q
+  kernel is called directly (``render_share`` refuses a view whose rays are longer than
+  eq. 15 allows).
 * **SR-RSS over g** — real (3, 4, 5) shares (their values do not depend on g), rendered
   and rounded at each g, recovered from every 4-subset.
 * **SR-MSSS float32 / float64** — real (3, 5) shares at each share-image precision,
@@ -28,8 +28,9 @@ import numpy as np
 from ..field import max_samples_eq15
 from ..render import Camera, PreparedOpacity, RenderedImage, max_samples_per_ray
 from ..render.shares import render_mod_q
-from ..schemes import SchemeParams, ShareImage, ShareVolume, recover, render_share
+from ..schemes import MPVRParams, ShareImage, ShareVolume, get_scheme, recover, render_share
 from ..schemes._common import opacity_u8
+from ..schemes.mpvr import decode_fixed_point, fixed_point_values
 from .metrics import ImageQuality, compare_images
 from .overhead import FrameBytes, measure_frame
 
@@ -65,24 +66,8 @@ class SweepPoint:
         }
 
 
-def secret_share(
-    rgba_rgb: np.ndarray,
-    alpha: np.ndarray,
-    spacing: tuple[float, float, float],
-    origin: tuple[float, float, float],
-) -> ShareVolume:
-    """The (1, 1) SR-MPVR "share" of a volume: the colour itself as int64 (q-independent)."""
-    p = SchemeParams("mpvr", 1, 1)
-    return ShareVolume(p, 1, rgba_rgb.astype(np.int64), alpha, spacing, origin)
-
-
-def _mpvr_image(sv: ShareVolume, p: SchemeParams, prep: PreparedOpacity, cam: Camera) -> ShareImage:
-    c, a = render_mod_q(sv.values, prep, cam, q=p.q, d=p.d, f=p.f, tau=p.tau)
-    return ShareImage(p, sv.x, c, opacity_u8(a), sv.volume_id)
-
-
 def mpvr_point(
-    secret: ShareVolume,
+    rgb: np.ndarray,
     prep: PreparedOpacity,
     cam: Camera,
     plain: RenderedImage,
@@ -92,26 +77,40 @@ def mpvr_point(
     k: int = 3,
     n: int = 5,
 ) -> tuple[SweepPoint, np.ndarray]:
-    """SR-MPVR at (d, f) through (1, 1) sharing; bytes of k share images at its b."""
-    p1 = SchemeParams("mpvr", 1, 1, d=d, f=f)
-    im = _mpvr_image(replace(secret, params=p1), p1, prep, cam)
-    r = recover([im], verify=False)
-    q = compare_images(r.rgb, plain.rgb, plain.alpha)
-    pk = SchemeParams("mpvr", k, n, d=d, f=f)
-    frame = measure_frame([ShareImage(pk, x, im.values, im.opacity) for x in range(1, k + 1)])
+    """SR-MPVR (k, n) at (d, f) from the colours themselves; bytes of k share images at its b.
+
+    ``rgb`` is the colour volume (nz, ny, nx, 3).  Any k honest shares recover exactly the
+    decoded fixed-point composite of the colours (:func:`~sharecast.schemes.mpvr.
+    fixed_point_values`), so one render replaces k; :func:`mpvr_check` confirms it with real
+    shares in the same run.
+    """
+    pk = get_scheme("mpvr").params(k, n, d=d, f=f)
+    assert isinstance(pk, MPVRParams)
+    c, a = fixed_point_values(rgb, prep, cam, pk)
+    out, over = decode_fixed_point(c, pk)
+    q = compare_images(out, plain.rgb, plain.alpha)
+    op = opacity_u8(a)
+    frame = measure_frame([ShareImage(pk, x, c, op) for x in range(1, k + 1)])
     cmax = max_samples_eq15(d, f)
-    c = max_samples_per_ray(prep.geometry, prep.geometry.default_step())
+    steps = max_samples_per_ray(prep.geometry, prep.geometry.default_step())
     point = SweepPoint(
         "mpvr",
         f"d={d}, f={f}",
-        {"d": d, "f": f, "q": p1.q},
+        {"d": d, "f": f, "q": pk.q},
         frame,
         q,
         q,
-        theorem1=bool(cmax >= 0 and c <= cmax),
-        over_limit=int(r.unresolved),
+        theorem1=bool(cmax >= 0 and steps <= cmax),
+        over_limit=over,
     )
-    return point, r.rgb
+    return point, out
+
+
+def _mpvr_image(sv: ShareVolume, prep: PreparedOpacity, cam: Camera) -> ShareImage:
+    p = sv.params
+    assert isinstance(p, MPVRParams)
+    c, a = render_mod_q(sv.values, prep, cam, q=p.q, d=p.d, f=p.f, tau=p.tau)
+    return ShareImage(p, sv.x, c, opacity_u8(a), sv.volume_id)
 
 
 def mpvr_check(
@@ -119,7 +118,7 @@ def mpvr_check(
 ) -> bool:
     """Whether real shares (any k of them) recover exactly ``expected_rgb``."""
     p = shares[0].params
-    imgs = [_mpvr_image(sv, p, prep, cam) for sv in shares[: p.k]]
+    imgs = [_mpvr_image(sv, prep, cam) for sv in shares[: p.k]]
     return bool(np.array_equal(recover(imgs, verify=False).rgb, expected_rgb))
 
 

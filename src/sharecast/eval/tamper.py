@@ -20,14 +20,12 @@ compare the images; ``sharecast.schemes.recover`` with all n shares is sharecast
 from __future__ import annotations
 
 import itertools
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..field import uniform_below
-from ..schemes import ShareImage, recover
+from ..schemes import ShareImage, get_scheme, recover
 
 
 def central_region(height: int, width: int, fraction: float = 1.0 / 3.0) -> tuple[slice, slice]:
@@ -39,25 +37,11 @@ def central_region(height: int, width: int, fraction: float = 1.0 / 3.0) -> tupl
     return slice(r0, r0 + h), slice(c0, c0 + w)
 
 
-def _uniform01(shape: tuple[int, ...]) -> np.ndarray:
-    """Floats uniform on [0, 1) from os.urandom (53-bit)."""
-    n = int(np.prod(shape))
-    u = np.frombuffer(os.urandom(8 * n), dtype=np.uint64) >> np.uint64(11)
-    return (u.astype(np.float64) * 2.0**-53).reshape(shape)
-
-
 def randomize(im: ShareImage, region: tuple[slice, slice]) -> ShareImage:
     """``im`` with its values in ``region`` replaced by random values of the share's range."""
-    p = im.params
     vals = im.values.copy()
     sub = vals[region]
-    if p.scheme == "mpvr":
-        vals[region] = uniform_below(sub.shape, p.q)
-    elif p.scheme == "msss":
-        top = float(np.max(im.values)) if im.values.size else 1.0
-        vals[region] = (_uniform01(sub.shape) * max(top, 1.0)).astype(vals.dtype)
-    else:
-        vals[region] = uniform_below(sub.shape, p.volume_share_max * 10**p.g + 1)
+    vals[region] = get_scheme(im.params.scheme).random_values(im, sub.shape)
     return replace(im, values=vals)
 
 
@@ -80,19 +64,7 @@ def consistent_shift(
     a = ref.astype(np.float64) / 255.0
     dlt = [np.where(sel, np.floor(int(dc) * a + 0.5), 0.0).astype(np.int64) for dc in delta_rgb]
     for im in images:
-        p = im.params
-        vals = im.values.copy()
-        if p.scheme == "mpvr":
-            scale = 10 ** (p.d + p.f)
-            for c in range(3):
-                vals[..., c] = (vals[..., c] + (dlt[c] * scale) % p.q) % p.q
-        elif p.scheme == "msss":
-            for c in range(3):
-                vals[..., c] = vals[..., c] + dlt[c].astype(vals.dtype)
-        else:
-            x, t = im.x, p.t
-            add = 10**p.g * (dlt[0] * x**t + dlt[1] * x ** (t + 1) + dlt[2] * x ** (t + 2))
-            vals[..., 0] = np.clip(vals[..., 0] + add, 0, p.volume_share_max * 10**p.g)
+        vals = get_scheme(im.params.scheme).add_colour_offset(im, dlt)
         out.append(replace(im, values=vals))
     return out
 

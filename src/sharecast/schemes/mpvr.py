@@ -235,6 +235,42 @@ class MPVR(Scheme[MPVRParams]):
         )
 
 
+def fixed_point_values(
+    rgb: np.ndarray,
+    prepared: PreparedOpacity,
+    camera: Camera,
+    params: MPVRParams,
+    *,
+    step: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """C' = Σ_i O_i^(f) Σ_v D_v^(d) C_v mod q (eqs. 17, 18) of the unshared colours.
+
+    The datacenters' arithmetic is linear mod q, so Σ_p λ_p C'_p over any k honest share
+    images equals this C' of the colour volume ``rgb`` (nz, ny, nx, 3) itself.  Returns
+    ``(C' int64 (H, W, 3), accumulated opacity float (H, W))``.
+    """
+    p = params
+    return render_mod_q(
+        np.ascontiguousarray(rgb, dtype=np.int64),
+        prepared,
+        camera,
+        q=p.q,
+        d=p.d,
+        f=p.f,
+        step=step,
+        tau=p.tau,
+    )
+
+
+def decode_fixed_point(c_prime: np.ndarray, params: MPVRParams) -> tuple[np.ndarray, int]:
+    """colour = ⌊C' / 10^(d+f)⌋ clamped to 0..255, and the number of values above
+    (255 + ε_max)·10^(d+f) (paper eq. 13: no real colour lies there)."""
+    p = params
+    over = int((c_prime > mpvr_max_scaled_colour(p.d, p.f)).sum())
+    out = np.clip(c_prime // int(10 ** (p.d + p.f)), 0, 255).astype(np.uint8)
+    return out, over
+
+
 def fixed_point_render(
     rgb: np.ndarray,
     prepared: PreparedOpacity,
@@ -245,24 +281,12 @@ def fixed_point_render(
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """What any k honest SR-MPVR share images recover, computed from the colours themselves.
 
-    The datacenters' arithmetic is linear mod q, so Σ_p λ_p C'_p = C' of the unshared
-    colour: the same fixed-point ray-casting (eqs. 17, 18) of ``rgb`` (nz, ny, nx, 3),
-    decoded as ⌊C' / 10^(d+f)⌋.  Returns ``(rgb uint8, opacity uint8, values above
-    (255 + ε_max)·10^(d+f))`` (the quality sweeps use it to measure (d, f) without sharing).
+    :func:`fixed_point_values` decoded by :func:`decode_fixed_point`.  Returns ``(rgb uint8,
+    opacity uint8, values above (255 + ε_max)·10^(d+f))`` (the quality sweeps use it to
+    measure (d, f) without sharing).
     """
-    p = params
-    c, a = render_mod_q(
-        np.ascontiguousarray(rgb, dtype=np.int64),
-        prepared,
-        camera,
-        q=p.q,
-        d=p.d,
-        f=p.f,
-        step=step,
-        tau=p.tau,
-    )
-    over = int((c > mpvr_max_scaled_colour(p.d, p.f)).sum())
-    out = np.clip(c // int(10 ** (p.d + p.f)), 0, 255).astype(np.uint8)
+    c, a = fixed_point_values(rgb, prepared, camera, params, step=step)
+    out, over = decode_fixed_point(c, params)
     return out, opacity_u8(a), over
 
 

@@ -14,7 +14,6 @@ from ..sweep import (
     mpvr_point,
     msss_point,
     rss_point,
-    secret_share,
 )
 
 SMALL_VOXELS = 1 << 20  # below this, also check an off-default (d, f) with real shares
@@ -29,7 +28,6 @@ def quality_sweep(ctx: Context, ds: Dataset) -> QualitySweep:
     plain = ds.plain(cam)
     prep = ds.prepared
     pairs = list(dict.fromkeys(list(cfg.mpvr_sweep) + [DEFAULT_DF]))
-    secret = secret_share(ds.rgba.rgb, ds.rgba.alpha, ds.rgba.spacing, ds.rgba.origin)
     total = len(pairs) + len(cfg.rss_sweep) + len(MSSS_PRECISIONS) + 1
     with ctx.rep.step(
         f"{ds.name}: quality vs overhead at {size}² ({len(pairs)} (d, f), {len(cfg.rss_sweep)} g)",
@@ -38,11 +36,10 @@ def quality_sweep(ctx: Context, ds: Dataset) -> QualitySweep:
         points: list[SweepPoint] = []
         rgb_at = {}
         for d, f in pairs:
-            pt, rgb = mpvr_point(secret, prep, cam, plain, d, f)
+            pt, rgb = mpvr_point(ds.rgba.rgb, prep, cam, plain, d, f)
             points.append(pt)
             rgb_at[(d, f)] = rgb
             tick()
-        del secret
         dd, df = DEFAULT_DF
         checks = [
             MpvrCheck(
