@@ -1,13 +1,14 @@
 """``sharecast demo``: the whole chain through real networked services.
 
-On the embedded phantom (or ``--volume FILE``): render the volume conventionally from
-three viewpoints; start 5 datacenter processes on free
-loopback ports, publish the volume with each of SR-MPVR, SR-MSSS and SR-RSS, render one
-view through the network, write for each scheme the plain image, one share image, the
-recovered image and a side-by-side figure to ``--out``, print a table (quality, bytes,
-overhead, time per frame), then stop one datacenter (the image is still recovered) and
-make one tamper (SR-MPVR corrects and names it; the others detect it), and shut every
-process down.
+On the embedded phantom (or ``--volume FILE``): render the volume conventionally from three
+viewpoints; start 5 datacenter processes on free loopback ports (HTTPS with a throwaway CA
+made at start, a fresh owner and client Ed25519 key pair; the datacenters get the public keys
+only), publish the volume with each of SR-MPVR, SR-MSSS and SR-RSS (random volume ids, signed
+manifests), render one view through the network, write for each scheme the plain image, one
+share image, the recovered image and a side-by-side figure to ``--out``, print a table
+(quality, bytes, overhead, time per frame), then stop one datacenter (the image is still
+recovered) and make one tamper (SR-MPVR corrects and names it; the others detect it), and
+shut every process down.
 """
 
 from __future__ import annotations
@@ -17,13 +18,14 @@ import statistics
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..classify import classify
 from ..eval.metrics import compare_images
 from ..eval.overhead import CONVENTIONAL_BITS, PAPER_OVERHEAD, formula_bits, overhead
-from ..net import Client, Tokens, publish, start_datacenters
+from ..net import Client, publish, start_datacenters
 from ..render import Geometry, PreparedOpacity, orbit, over_background, render, save_png
 from ..schemes import NAMES, default_params
 from ..schemes.preview import share_preview
@@ -141,28 +143,33 @@ def cmd_demo(args: argparse.Namespace) -> int:
             )
         )
     print(f"plain renders from {len(VIEWS)} viewpoints written")
-    tokens = Tokens.generate()
     with (
         tempfile.TemporaryDirectory(prefix="sharecast-demo-") as tmp,
-        start_datacenters(5, tmp, tokens) as dcs,
+        start_datacenters(5, tmp, tls=True) as dcs,
     ):
-        print("datacenters: " + ", ".join(f"{p.index}={p.url}" for p in dcs))
+        print("datacenters (TLS, signed requests): " + ", ".join(dcs.endpoints))
+        print(f"owner key {dcs.owner_key.id}, client key {dcs.client_key.id}, CA {dcs.ca}")
+
+        def client(manifest: Any, **kw: Any) -> Client:
+            return Client(manifest, key=dcs.client_key, owner_key=dcs.owner_public, ca=dcs.ca, **kw)
+
         manifests, plains = {}, {}
         for scheme in SCHEMES:
             params = default_params(scheme)
             res = publish(
                 rgba,
-                dcs.urls,
-                owner_token=tokens.owner,
+                dcs.endpoints,
+                key=dcs.owner_key,
+                ca=dcs.ca,
                 params=params,
-                volume_id=f"demo-{scheme}",
+                label=f"demo {scheme}",
                 progress=sys.stdout.isatty(),
             )
             manifests[scheme] = res.manifest
             plain = plains[scheme] = render(rgba, cam, tau=params.tau, prepared=prep)
-            with Client(res.manifest, token=tokens.client) as client:
-                fast = client.view(cam, mode="fast")
-                views = [client.view(cam, mode="verify") for _ in range(FRAMES)]
+            with client(res.manifest) as cl:
+                fast = cl.view(cam, mode="fast")
+                views = [cl.view(cam, mode="verify") for _ in range(FRAMES)]
             view = views[-1]
             q = compare_images(view.rgb, plain.rgb, plain.alpha)
             name = NAMES[scheme]
@@ -208,8 +215,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         print("\n-- availability: datacenter 2 is stopped (killed) --")
         dcs[1].kill()
         for scheme in SCHEMES:
-            with Client(manifests[scheme], token=tokens.client, timeout=10.0) as client:
-                v = client.view(cam, mode="verify")
+            with client(manifests[scheme], timeout=10.0) as cl:
+                v = cl.view(cam, mode="verify")
             print(f"{NAMES[scheme]:8s} {v.summary()}")
         dcs[1].start()
 
@@ -220,8 +227,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         dcs[3].tamper = "pixels"
         dcs[3].restart()
         for scheme in SCHEMES:
-            with Client(manifests[scheme], token=tokens.client) as client:
-                v = client.view(cam, mode="verify")
+            with client(manifests[scheme]) as cl:
+                v = cl.view(cam, mode="verify")
             err = int(np.abs(v.rgb.astype(int) - plains[scheme].rgb.astype(int)).max())
             print(
                 f"{NAMES[scheme]:8s} named {list(v.tampering) or '-'}; "

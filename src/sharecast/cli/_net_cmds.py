@@ -1,15 +1,20 @@
-"""``sharecast datacenter``, ``publish``, ``view`` and ``volumes``: the networked parties.
+"""``sharecast keys``, ``datacenter``, ``publish``, ``view`` and ``volumes``: the networked parties.
 
-Tokens come from options or the environment (``SHARECAST_OWNER_TOKEN``,
-``SHARECAST_CLIENT_TOKEN``); prefer the environment, options show up in process lists.
+Credentials are Ed25519 key pairs (``sharecast keys new``). A datacenter gets public keys only
+(``--owner-key``, ``--client-keys``) and its ``--id``; the owner and clients sign every
+request with a private key read from a file (``--key FILE``, or the environment variable
+``SHARECAST_OWNER_KEY`` / ``SHARECAST_CLIENT_KEY`` naming the file) — never a secret on the
+command line. ``https://`` is verified against ``--ca FILE`` (default: the system's trust
+store); plain ``http://`` is only for loopback unless ``--insecure-http``.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
+import math
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..schemes import SCHEMES
 from ._common import add_view_args, add_volume_args, camera_from_args, load_from_args
@@ -18,37 +23,126 @@ from ._volume_cmds import add_classify_args
 MiB = 1 << 20
 
 
-def register(sub) -> None:
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return v
+
+
+def _transport_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--ca", type=Path, default=None, help="PEM file of CA certificates to trust for https://"
+    )
+    p.add_argument(
+        "--insecure-http",
+        action="store_true",
+        help="allow plain http:// to non-loopback hosts (prints a warning; do not use with "
+        "patient data)",
+    )
+
+
+def _key_arg(p: argparse.ArgumentParser, role: str) -> None:
+    env = "SHARECAST_OWNER_KEY" if role == "owner" else "SHARECAST_CLIENT_KEY"
+    p.add_argument(
+        "--key",
+        type=Path,
+        default=None,
+        help=f"the {role}'s private key file (default: the file ${env} names)",
+    )
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("keys", help="make an Ed25519 key pair for the owner or a client")
+    ks = p.add_subparsers(dest="keys_command", metavar="ACTION", required=True)
+    q = ks.add_parser("new", help="write NAME.key (private, 0600) and NAME.pub")
+    role = q.add_mutually_exclusive_group(required=True)
+    role.add_argument("--owner", action="store_true", help="the owner's key (publish, volumes)")
+    role.add_argument("--client", action="store_true", help="a client's key (view)")
+    q.add_argument("-o", "--out", type=Path, required=True, help="folder to write into")
+    q.add_argument("--name", default=None, help="file name stem (default owner / client)")
+    q.set_defaults(func=cmd_keys_new)
+
     p = sub.add_parser("datacenter", help="run a datacenter service (FastAPI on uvicorn)")
     p.add_argument("--store", required=True, type=Path, help="folder of the share store")
+    p.add_argument("--id", required=True, help="this datacenter's id (requests name it)")
+    p.add_argument(
+        "--owner-key", required=True, type=Path, help="the owner's public key file (.pub)"
+    )
+    p.add_argument(
+        "--client-keys",
+        required=True,
+        type=Path,
+        help="client public keys, one per line; re-read when the file changes (remove a "
+        "line to revoke)",
+    )
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default loopback)")
     p.add_argument("--port", type=int, default=8700, help="port (default 8700; 0 = any free)")
     p.add_argument(
         "--port-file", type=Path, default=None, help="write the port actually bound to this file"
     )
-    _token_args(p, owner=True, client=True)
+    p.add_argument("--tls-cert", type=Path, default=None, help="serve HTTPS: certificate (PEM)")
+    p.add_argument("--tls-key", type=Path, default=None, help="serve HTTPS: its private key")
+    p.add_argument(
+        "--insecure-http",
+        action="store_true",
+        help="allow plain HTTP on a non-loopback address (not for patient data)",
+    )
     g = p.add_argument_group("limits")
-    g.add_argument("--max-upload-mb", type=int, default=4096, help="upload cap (default 4096)")
     g.add_argument(
-        "--max-image", type=int, default=4096, help="largest image side in pixels (default 4096)"
+        "--max-upload-mb", type=_positive_int, default=4096, help="upload cap (default 4096)"
     )
     g.add_argument(
-        "--max-samples", type=int, default=16384, help="most samples per ray (default 16384)"
+        "--max-image",
+        type=_positive_int,
+        default=2048,
+        help="largest image side in pixels (default 2048)",
+    )
+    g.add_argument(
+        "--max-samples", type=_positive_int, default=16384, help="most samples per ray (16384)"
+    )
+    g.add_argument(
+        "--max-render-cost",
+        type=_positive_int,
+        default=2048 * 2048 * 1024,
+        help="largest pixels x samples of one render (default 2048² x 1024)",
+    )
+    g.add_argument(
+        "--per-client",
+        type=_positive_int,
+        default=2,
+        help="renders one client key may have admitted at once (default 2); more get 429",
     )
     g.add_argument(
         "--max-queue",
-        type=int,
+        type=_positive_int,
         default=8,
         help="renders admitted at once, running + waiting (default 8); more get 503",
     )
     g.add_argument(
         "--queue-wait",
-        type=float,
+        type=_positive_float,
         default=30.0,
         help="seconds a render may wait to start before 503 (default 30)",
     )
     g.add_argument(
-        "--cache-mb", type=int, default=8192, help="memory for loaded share volumes (default 8192)"
+        "--cache-mb",
+        type=_positive_int,
+        default=8192,
+        help="memory for loaded share volumes (default 8192)",
     )
     p.add_argument("--preload", action="store_true", help="load every stored volume at start")
     p.add_argument(
@@ -64,7 +158,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_datacenter)
 
     p = sub.add_parser(
-        "publish", help="pre-classify, share and upload a volume; write a client manifest"
+        "publish", help="pre-classify, share and upload a volume; write a signed manifest"
     )
     add_volume_args(p)
     add_classify_args(p)
@@ -82,11 +176,16 @@ def register(sub) -> None:
         "--datacenter",
         action="append",
         required=True,
-        metavar="URL",
-        help="datacenter base URL, once per share (share p goes to the p-th)",
+        metavar="ID=URL",
+        help="datacenter id and base URL, once per share (share p goes to the p-th)",
     )
     p.add_argument(
-        "--volume-id", default=None, help="id on the datacenters (default: from the file name)"
+        "--volume-id", default=None, help="id on the datacenters (default: random, 128 bits)"
+    )
+    p.add_argument(
+        "--label",
+        default=None,
+        help="a human name kept only in the signed manifest (never sent to a datacenter)",
     )
     p.add_argument(
         "--manifest",
@@ -95,63 +194,65 @@ def register(sub) -> None:
         help="manifest to write (default VOLUME_ID.manifest.json)",
     )
     p.add_argument("--replace", action="store_true", help="replace a volume of the same id")
-    p.add_argument(
-        "--include-client-token",
-        action="store_true",
-        help="put the client token (option or env) into the manifest",
-    )
-    _token_args(p, owner=True, client=True)
+    _key_arg(p, "owner")
+    _transport_args(p)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_publish)
 
     p = sub.add_parser("view", help="render a view through the datacenters and recover it")
     p.add_argument("--manifest", required=True, type=Path)
     p.add_argument(
+        "--owner-key",
+        required=True,
+        type=Path,
+        help="the owner's public key (.pub): the manifest's signature is checked with it",
+    )
+    p.add_argument(
         "--mode",
         choices=["verify", "fast"],
         default="verify",
         help="verify (default): ask all, check, correct, name; fast: ask k",
     )
-    p.add_argument("--timeout", type=float, default=30.0, help="per-datacenter seconds")
+    p.add_argument("--timeout", type=_positive_float, default=30.0, help="per-datacenter seconds")
+    p.add_argument(
+        "--hedge-after",
+        type=_positive_float,
+        default=1.0,
+        help="fast mode: ask one more datacenter when k answers are not in after this many "
+        "seconds (default 1)",
+    )
     p.add_argument("--background", default=None, help="composite over this colour")
     p.add_argument("-o", "--output", default="view.png", help="PNG to write")
-    _token_args(p, owner=False, client=True)
+    _key_arg(p, "client")
+    _transport_args(p)
     add_view_args(p)
     p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("volumes", help="list (or delete) the volumes on datacenters (owner)")
-    p.add_argument("--datacenter", action="append", required=True, metavar="URL")
+    p.add_argument("--datacenter", action="append", required=True, metavar="ID=URL")
     p.add_argument("--delete", metavar="VOLUME_ID", default=None, help="delete this volume")
-    _token_args(p, owner=True, client=False)
+    _key_arg(p, "owner")
+    _transport_args(p)
     p.set_defaults(func=cmd_volumes)
 
 
-def _token_args(p: argparse.ArgumentParser, *, owner: bool, client: bool) -> None:
-    if owner:
-        p.add_argument(
-            "--owner-token",
-            default=None,
-            help="owner bearer token (default: $SHARECAST_OWNER_TOKEN)",
-        )
-    if client:
-        p.add_argument(
-            "--client-token",
-            default=None,
-            help="client bearer token (default: $SHARECAST_CLIENT_TOKEN)",
-        )
+def cmd_keys_new(args: argparse.Namespace) -> int:
+    from ..net.keys import PrivateKey, write_key_pair
 
-
-def _owner_token(args) -> str:
-    from ..net.auth import OWNER_ENV
-
-    tok = args.owner_token or os.environ.get(OWNER_ENV)
-    if not tok:
-        raise ValueError(f"give --owner-token or set {OWNER_ENV}")
-    return tok
+    role = "owner" if args.owner else "client"
+    name = args.name or role
+    key = PrivateKey.generate(name)
+    path = write_key_pair(key, args.out, name)
+    print(f"wrote {path} (private, mode 0600) and {path.with_suffix('.pub')}")
+    print(f"key id {key.id}")
+    if role == "owner":
+        print("give the .pub file to every datacenter (--owner-key) and to clients (view)")
+    else:
+        print("add the .pub line to every datacenter's --client-keys file")
+    return 0
 
 
 def cmd_datacenter(args: argparse.Namespace) -> int:
-    from ..net.auth import Tokens
     from ..net.server import ServerConfig, serve
     from ..net.service import Limits
 
@@ -162,10 +263,15 @@ def cmd_datacenter(args: argparse.Namespace) -> int:
         max_pending_renders=args.max_queue,
         queue_wait_s=args.queue_wait,
         cache_bytes=args.cache_mb * MiB,
+        max_render_cost=args.max_render_cost,
+        max_queued_cost=max(args.max_render_cost, 4 * args.max_render_cost),
+        per_client_renders=args.per_client,
     )
     cfg = ServerConfig(
         store=args.store,
-        tokens=Tokens.resolve(args.owner_token, args.client_token),
+        datacenter_id=args.id,
+        owner_key=args.owner_key,
+        client_keys=args.client_keys,
         host=args.host,
         port=args.port,
         limits=limits,
@@ -174,73 +280,100 @@ def cmd_datacenter(args: argparse.Namespace) -> int:
         port_file=args.port_file,
         log_level=args.log_level,
         access_log=args.access_log,
+        tls_cert=args.tls_cert,
+        tls_key=args.tls_key,
+        insecure_http=args.insecure_http,
     )
     return serve(cfg)
 
 
-def _int_params(items: list[str]) -> dict:
+def _int_params(items: list[str]) -> dict[str, int]:
+    from ..net.errors import ConfigError
+
     out = {}
     for item in items:
         key, sep, val = item.partition("=")
         if not sep or not key.isidentifier():
-            raise ValueError(f"--param takes KEY=INT, got {item!r}")
+            raise ConfigError(f"--param takes KEY=INT, got {item!r}")
         try:
             out[key] = int(val)
         except ValueError:
-            raise ValueError(f"--param {key}: {val!r} is not an integer") from None
+            raise ConfigError(f"--param {key}: {val!r} is not an integer") from None
     return out
 
 
 def cmd_publish(args: argparse.Namespace) -> int:
-    from ..net.auth import CLIENT_ENV
-    from ..net.owner import default_volume_id, publish
+    from ..net.owner import new_volume_id, publish
     from ._volume_cmds import classify_from_args
 
     vol = load_from_args(args)
-    vid = args.volume_id or (default_volume_id(args.volume) if args.volume else "phantom")
-    client = None
-    if args.include_client_token:
-        client = args.client_token or os.environ.get(CLIENT_ENV)
-        if not client:
-            raise ValueError(f"--include-client-token needs --client-token or {CLIENT_ENV}")
+    vid = args.volume_id or new_volume_id()
     rgba = classify_from_args(args, vol, quiet=args.quiet)
     res = publish(
         rgba,
         args.datacenter,
-        owner_token=_owner_token(args),
+        key=args.key,
         scheme=args.scheme,
         k=args.k,
         n=args.n,
         params=_int_params(args.param),
         volume_id=vid,
+        label=args.label,
         manifest_path=args.manifest or Path(f"{vid}.manifest.json"),
         replace=args.replace,
-        client_token=client,
+        ca=args.ca,
+        insecure_http=args.insecure_http,
         progress=not args.quiet,
     )
     m = res.manifest
     t = res.timings
     print(
-        f"published {m.volume_id!r} as {m.params.describe()} to {len(m.datacenters)} "
+        f"published volume {m.volume_id} as {m.params.describe()} to {len(m.datacenters)} "
         f"datacenters (share {t['share_s']:.1f} s, upload {t['upload_s']:.1f} s, "
         f"{sum(u.nbytes for u in res.uploads) / MiB:.1f} MiB)"
     )
-    print(f"manifest: {res.manifest_path}" + (" (contains the client token)" if client else ""))
+    print(f"signed manifest: {res.manifest_path}")
     return 0
+
+
+def check_view_args(args: argparse.Namespace) -> None:
+    """Refuse view options that cannot describe a camera (one line, no traceback)."""
+    from ..net.errors import ConfigError
+
+    for name in ("azimuth", "elevation"):
+        if not math.isfinite(getattr(args, name)):
+            raise ConfigError(f"--{name} must be a finite number of degrees")
+    if not (math.isfinite(args.fov) and 0.1 <= args.fov <= 170.0):
+        raise ConfigError(f"--fov must be in 0.1..170 degrees, got {args.fov:g}")
+    if not (math.isfinite(args.zoom) and args.zoom > 0):
+        raise ConfigError(f"--zoom must be > 0, got {args.zoom:g}")
+    if args.step is not None and not (math.isfinite(args.step) and args.step > 0):
+        raise ConfigError(f"--step must be > 0 world units, got {args.step:g}")
+    if any(v < 1 for v in args.size):
+        raise ConfigError(f"--size must be positive, got {' '.join(map(str, args.size))}")
 
 
 def cmd_view(args: argparse.Namespace) -> int:
     from ..net.client import Client
 
-    with Client(args.manifest, token=args.client_token, timeout=args.timeout) as c:
+    check_view_args(args)
+    with Client(
+        args.manifest,
+        key=args.key,
+        owner_key=args.owner_key,
+        ca=args.ca,
+        insecure_http=args.insecure_http,
+        timeout=args.timeout,
+    ) as c:
         cam = camera_from_args(args, c.manifest.geometry)
-        res = c.view(cam, mode=args.mode, step=args.step)
+        hedge = args.hedge_after if args.mode == "fast" else None
+        res = c.view(cam, mode=args.mode, step=args.step, hedge_after=hedge)
     out = res.save_png(args.output, background=args.background)
     for r in res.reports:
         extra = f" ({r.detail})" if r.detail else ""
         ms = f"{r.elapsed_ms:.0f} ms" if r.elapsed_ms is not None else "-"
         flag = "  TAMPERING" if r.tampering else ""
-        print(f"  share {r.x}  {r.url:<28} {r.status:<10} {ms:>8} {r.nbytes:>10} B{flag}{extra}")
+        print(f"  share {r.x}  {r.url:<28} {r.status:<12} {ms:>8} {r.nbytes:>10} B{flag}{extra}")
     print(res.summary())
     print(f"wrote {out}")
     if res.tampered and not res.verified:
@@ -253,35 +386,47 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_volumes(args: argparse.Namespace) -> int:
+    import hashlib
+
     import httpx
 
-    from ..net.auth import bearer
-    from ..net.manifest import check_url
+    from ..net.auth import OWNER_KEY_ENV, Signer
+    from ..net.client import resolve_private_key
+    from ..net.owner import parse_endpoint
+    from ..net.transport import check_transport, ssl_context
 
-    hdr = bearer(_owner_token(args))
+    signer = Signer(resolve_private_key(args.key, OWNER_KEY_ENV, "owner", "--key"))
+    empty = hashlib.sha256(b"").digest()
     status = 0
-    for url in (check_url(u) for u in args.datacenter):
-        try:
-            if args.delete:
-                r = httpx.delete(f"{url}/v1/volumes/{args.delete}", headers=hdr, timeout=30)
+    eps = [parse_endpoint(d) for d in args.datacenter]
+    for _dc, url in eps:
+        check_transport(url, insecure_http=args.insecure_http)
+    with httpx.Client(timeout=30, verify=ssl_context(args.ca)) as http:
+        for dc, url in eps:
+            method = "DELETE" if args.delete else "GET"
+            target = f"{url}/v1/volumes/{args.delete}" if args.delete else f"{url}/v1/volumes"
+            try:
+                r = http.request(method, target, headers=signer.headers(method, target, dc, empty))
+            except httpx.HTTPError as exc:
+                print(f"{dc} {url}: unreachable or TLS refused ({exc})")
+                status = 1
+                continue
+            if r.status_code != 200:
+                try:
+                    detail = r.json().get("detail", r.text)
+                except ValueError:
+                    detail = r.text[:200]
+                print(f"{dc} {url}: HTTP {r.status_code}: {detail}")
+                status = 1
+            elif args.delete:
+                print(f"{dc} {url}: deleted {args.delete}")
             else:
-                r = httpx.get(f"{url}/v1/volumes", headers=hdr, timeout=30)
-        except httpx.HTTPError as exc:
-            print(f"{url}: unreachable ({exc})")
-            status = 1
-            continue
-        if r.status_code != 200:
-            print(f"{url}: HTTP {r.status_code}: {r.json().get('detail', r.text)}")
-            status = 1
-        elif args.delete:
-            print(f"{url}: deleted {args.delete}")
-        else:
-            vols = r.json()["volumes"]
-            print(f"{url}: {len(vols)} volume(s)")
-            for v in vols:
-                print(
-                    f"  {v['volume_id']:<24} share {v['x']} of {v['params']['scheme']} "
-                    f"({v['params']['k']}, {v['params']['n']})  {tuple(v['shape'])}  "
-                    f"{v['nbytes'] / MiB:.1f} MiB"
-                )
+                vols = r.json()["volumes"]
+                print(f"{dc} {url}: {len(vols)} volume(s)")
+                for v in vols:
+                    print(
+                        f"  {v['volume_id']:<34} share {v['x']} of {v['params']['scheme']} "
+                        f"({v['params']['k']}, {v['params']['n']})  {tuple(v['shape'])}  "
+                        f"{v['nbytes'] / MiB:.1f} MiB"
+                    )
     return status

@@ -1,25 +1,37 @@
 """The datacenter's HTTP API (FastAPI): :func:`create_app`.
 
 ==========================================  =======  ===========================================
-endpoint                                    token    answer
+endpoint                                    signer   answer
 ==========================================  =======  ===========================================
-``GET /v1/health``                          none     ``{"status": "ok", "ready": ..., ...}``
+``GET /v1/health``                          none     ``{"status": "ok"|"degraded", "ready": ...,
+                                                     "datacenter": id, "unavailable": [...]}``
 ``GET /v1/volumes``                         owner    ``{"volumes": [info, ...]}``
 ``GET /v1/volumes/{id}``                    owner    info (id, share x, scheme parameters, ...)
-``PUT /v1/volumes/{id}[?replace=true]``     owner    201 + info; body: a share volume in the
-                                                     wire format, streamed to disk, optional
-                                                     ``Content-Digest: sha-256=:<b64>:``
+``PUT /v1/volumes/{id}[?replace=true]       owner    201 + info; body: a share volume in the
+[&sharing_nonce=HEX32]``                             wire format, streamed to disk; its SHA-256
+                                                     is the signed ``Content-Digest``
 ``DELETE /v1/volumes/{id}``                 owner    info of the deleted volume
 ``POST /v1/volumes/{id}/render``            client   the share image in the wire format
                                                      (``application/vnd.sharecast.share``), with
-                                                     ``X-Render-Ms`` / ``X-Queue-Ms``; body: a
-                                                     JSON :class:`~.models.RenderRequest`
+                                                     ``X-Render-Ms`` / ``X-Queue-Ms`` and
+                                                     ``X-Sharecast-Volume-Digest`` (SHA-256 of
+                                                     the upload it was rendered from),
+                                                     ``X-Sharecast-Sharing-Nonce``,
+                                                     ``X-Sharecast-Datacenter``; body: a JSON
+                                                     :class:`~.models.RenderRequest`
 ==========================================  =======  ===========================================
 
-Every refusal is a 4xx (5xx only for the server's own faults) with ``{"detail": "..."}``
-saying what was wrong: 400 malformed body / JSON / checksum, 401 / 403 token, 404 unknown
-volume, 409 exists or does not match the manifest, 413 over a cap, 415 wrong content
-type, 422 invalid values (camera, parameters, ids), 503 render queue full (``Retry-After``).
+Every request but health is signed (:mod:`.auth`): by the owner's key for the owner endpoints,
+by a client key for render. Every refusal is a :class:`~.errors.Refused` answered as
+``{"detail": "..."}`` with **one** log line (no traceback; the connection stays usable): 400
+malformed body / JSON / digest, 401 signature (missing, bad, other datacenter, stale, replayed,
+unknown or revoked key), 403 the other role's key, 404 unknown volume, 409 exists or does not
+match the manifest, 413 over a cap, 415 wrong content type, 422 invalid values (camera,
+parameters, ids, cost), 429 this client has too many renders admitted, 503 render queue full
+(``Retry-After``) or a damaged stored volume (named), 507 the disk is full.
+
+Every response carries ``Cache-Control: no-store`` and ``X-Content-Type-Options: nosniff``
+(and ``Strict-Transport-Security`` under TLS); uvicorn sends no ``server`` banner.
 
 Uploads are checked from their header before the body is read (kind, volume id, scheme
 parameters, geometry, size caps), written to the store's ``tmp/`` while their SHA-256 is
@@ -30,65 +42,97 @@ upload leaves nothing visible.
 from __future__ import annotations
 
 import asyncio
-import base64
+import errno
 import hashlib
 import logging
+import re
 import time
+from collections.abc import AsyncIterator, Awaitable, Callable, MutableMapping
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import IO, Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.requests import ClientDisconnect
 
 from .. import wire
-from .auth import AuthFailure, Role, Tokens, authorize
-from .errors import CorruptVolume, InvalidVolumeId, StoreError, VolumeExists, VolumeNotFound
+from .auth import EMPTY_SHA256, Principal, Role, Verifier
+from .errors import (
+    CorruptVolume,
+    InvalidVolumeId,
+    Refused,
+    StoreError,
+    StoreFull,
+    VolumeExists,
+    VolumeNotFound,
+)
 from .models import RenderRequest, describe_validation
-from .pool import Busy
-from .service import Datacenter, RequestError
+from .service import Datacenter
 from .store import check_volume_id
 from .wireio import MEDIA_TYPE
 
 log = logging.getLogger("sharecast.datacenter")
 WRITE_BATCH = 4 << 20
+_NONCE_RE = re.compile(r"[0-9a-f]{32}")
+
+Scope = MutableMapping[str, Any]
+Message = MutableMapping[str, Any]
+Receive = Callable[[], Awaitable[Message]]
+Send = Callable[[Message], Awaitable[None]]
+ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
 
 
-def _detail(status: int, detail: str, headers: dict | None = None) -> JSONResponse:
+def _detail(status: int, detail: str, headers: dict[str, str] | None = None) -> JSONResponse:
     return JSONResponse({"detail": detail}, status_code=status, headers=headers)
 
 
-def _content_digest(value: str | None) -> bytes | None:
-    """The SHA-256 of an RFC 9530 ``Content-Digest`` header (other algorithms ignored)."""
-    if value is None:
-        return None
-    for item in value.split(","):
-        alg, _, rest = item.strip().partition("=")
-        if alg.strip().lower() != "sha-256":
-            continue
-        rest = rest.strip()
-        try:
-            if not (rest.startswith(":") and rest.endswith(":")):
-                raise ValueError("not an RFC 8941 byte sequence")
-            raw = base64.b64decode(rest[1:-1], validate=True)
-            if len(raw) != 32:
-                raise ValueError(f"{len(raw)} bytes, expected 32")
-        except ValueError as exc:
-            raise RequestError(
-                400,
-                f"malformed Content-Digest sha-256 ({exc}); send "
-                "'Content-Digest: sha-256=:<base64>:'",
+class SecurityHeaders:
+    """ASGI middleware: ``Cache-Control: no-store``, ``nosniff`` (and HSTS) on every answer."""
+
+    def __init__(self, app: ASGIApp, hsts: bool = False) -> None:
+        self.app = app
+        self.extra = [(b"cache-control", b"no-store"), (b"x-content-type-options", b"nosniff")]
+        if hsts:
+            self.extra.append((b"strict-transport-security", b"max-age=31536000"))
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+
+        async def send_with_headers(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                names = {k.lower() for k, _ in message.get("headers", [])}
+                add = [(k, v) for k, v in self.extra if k not in names]
+                message = {**message, "headers": [*message.get("headers", []), *add]}
+            await send(message)
+
+        await self.app(scope, receive, send_with_headers)
+
+
+def _signed_path(request: Request) -> str:
+    """The path with query exactly as the client sent it (what its signature covers)."""
+    raw = request.scope.get("raw_path") or request.scope["path"].encode()
+    qs = request.scope.get("query_string") or b""
+    path = raw.decode("latin-1")
+    return f"{path}?{qs.decode('latin-1')}" if qs else path
+
+
+def _write_batch(f: IO[bytes], parts: list[bytes], digest: Any) -> None:
+    try:
+        for part in parts:
+            f.write(part)
+            digest.update(part)
+    except OSError as exc:
+        if exc.errno == errno.ENOSPC:
+            raise StoreFull(
+                "no space left on the datacenter's disk for this upload; nothing was stored"
             ) from None
-        return raw
-    return None
-
-
-def _write_batch(f, parts: list[bytes], digest) -> None:
-    for part in parts:
-        f.write(part)
-        digest.update(part)
+        raise
 
 
 async def _receive_upload(
@@ -99,9 +143,9 @@ async def _receive_upload(
     declared = request.headers.get("content-length")
     if declared is not None:
         if not declared.isdigit():
-            raise RequestError(400, f"malformed Content-Length {declared!r}")
+            raise Refused(400, f"malformed Content-Length {declared!r}")
         if int(declared) > cap:
-            raise RequestError(
+            raise Refused(
                 413, f"upload of {int(declared)} bytes is over this datacenter's cap of {cap} bytes"
             )
     head: bytearray | None = bytearray()
@@ -116,28 +160,29 @@ async def _receive_upload(
                 continue
             total += len(chunk)
             if header is None:
+                assert head is not None
                 head += chunk
                 try:
                     header = wire.peek_header(bytes(head), max_total_size=cap)
                 except wire.Truncated:
                     if len(head) <= wire.MAX_HEADER_SIZE:
                         continue
-                    raise RequestError(400, "share volume header does not parse") from None
+                    raise Refused(400, "share volume header does not parse") from None
                 except wire.TooLarge as exc:
-                    raise RequestError(413, f"share volume too large: {exc}") from None
+                    raise Refused(413, f"share volume too large: {exc}") from None
                 except wire.WireFormatError as exc:
                     status = 422 if isinstance(exc, wire.BadParameter) else 400
-                    raise RequestError(status, f"invalid share volume header: {exc}") from None
+                    raise Refused(status, f"invalid share volume header: {exc}") from None
                 dc.check_upload_header(header, volume_id)
                 if declared is not None and int(declared) != header.total_size:
-                    raise RequestError(
+                    raise Refused(
                         400,
                         f"Content-Length is {declared} but the share "
                         f"volume's header declares {header.total_size} bytes",
                     )
                 chunk, head = bytes(head), None
             if total > header.total_size:
-                raise RequestError(
+                raise Refused(
                     400, f"body is longer than the {header.total_size} bytes its header declares"
                 )
             batch.append(chunk)
@@ -147,9 +192,9 @@ async def _receive_upload(
                 batch, batch_len = [], 0
         await asyncio.to_thread(_write_batch, f, batch, digest)
     if header is None:
-        raise RequestError(400, f"body of {total} bytes ends inside the share volume header")
+        raise Refused(400, f"body of {total} bytes ends inside the share volume header")
     if total < header.total_size:
-        raise RequestError(
+        raise Refused(
             400,
             f"body ended after {total} of the {header.total_size} bytes "
             "its header declares (interrupted upload?)",
@@ -160,27 +205,31 @@ async def _receive_upload(
 async def _read_limited(request: Request, cap: int) -> bytes:
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > cap:
-        raise RequestError(413, f"request body of {declared} bytes is over the {cap}-byte cap")
+        raise Refused(413, f"request body of {declared} bytes is over the {cap}-byte cap")
     out = bytearray()
     async for chunk in request.stream():
         out += chunk
         if len(out) > cap:
-            raise RequestError(413, f"request body is over the {cap}-byte cap")
+            raise Refused(413, f"request body is over the {cap}-byte cap")
     return bytes(out)
 
 
 def create_app(
     dc: Datacenter,
-    tokens: Tokens,
+    verifier: Verifier,
     *,
+    tls: bool = False,
     warm_up: bool = True,
     preload: bool = False,
     close_on_shutdown: bool = True,
 ) -> FastAPI:
-    """The FastAPI app serving ``dc``; startup warms the kernels (and preloads volumes)."""
+    """The FastAPI app serving ``dc``; startup warms the kernels (and preloads volumes).
+
+    ``verifier`` checks the signed requests (:mod:`.auth`); ``tls`` adds HSTS.
+    """
 
     @asynccontextmanager
-    async def lifespan(_app: FastAPI):
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         async def start() -> None:
             try:
                 if preload:
@@ -209,97 +258,125 @@ def create_app(
     )
     upload_slots = asyncio.Semaphore(dc.limits.max_pending_uploads)
 
-    def auth(request: Request, role: Role) -> None:
-        authorize(request.headers.get("authorization"), tokens, role)
+    def auth(request: Request, role: Role, *, empty_body: bool = False) -> Principal:
+        who = verifier.verify(request.method, _signed_path(request), request.headers, role)
+        if empty_body and who.body_sha256 != EMPTY_SHA256:
+            raise Refused(400, "this request has no body, but its Content-Digest is not empty")
+        return who
 
-    # -- error mapping ------------------------------------------------------------------
+    def refused(request: Request, status: int, detail: str) -> None:
+        level = logging.WARNING if status in (401, 403) or status >= 500 else logging.INFO
+        log.log(level, "refused %s %s: %d %s", request.method, request.url.path, status, detail)
 
-    @app.exception_handler(AuthFailure)
-    async def _auth_failed(_r, exc: AuthFailure):
-        hdr = {"WWW-Authenticate": "Bearer"} if exc.status == 401 else None
-        return _detail(exc.status, exc.detail, hdr)
+    # -- error mapping (one log line each, never a traceback) ---------------------------
 
-    @app.exception_handler(RequestError)
-    async def _refused(_r, exc: RequestError):
-        return _detail(exc.status, exc.detail)
-
-    @app.exception_handler(Busy)
-    async def _busy(_r, exc: Busy):
-        return _detail(503, exc.detail, {"Retry-After": str(max(1, round(exc.retry_after)))})
+    @app.exception_handler(Refused)
+    async def _refused(request: Request, exc: Refused) -> JSONResponse:
+        refused(request, exc.status, exc.detail)
+        return _detail(exc.status, exc.detail, exc.headers or None)
 
     @app.exception_handler(StoreError)
-    async def _store(_r, exc: StoreError):
-        status = {VolumeNotFound: 404, VolumeExists: 409, InvalidVolumeId: 422}.get(type(exc), 500)
+    async def _store(request: Request, exc: StoreError) -> JSONResponse:
+        codes = {VolumeNotFound: 404, VolumeExists: 409, InvalidVolumeId: 422, StoreFull: 507}
+        status = 503 if isinstance(exc, CorruptVolume) else codes.get(type(exc), 500)
         if isinstance(exc, CorruptVolume):
-            log.error("%s", exc)
+            log.error("refused %s %s: %s", request.method, request.url.path, exc)
+        else:
+            refused(request, status, str(exc))
         return _detail(status, str(exc))
 
+    @app.exception_handler(ClientDisconnect)
+    async def _gone(request: Request, _exc: ClientDisconnect) -> Response:
+        log.info("%s %s: the client disconnected mid-body", request.method, request.url.path)
+        return Response(status_code=400)
+
     @app.exception_handler(RequestValidationError)
-    async def _invalid(_r, exc: RequestValidationError):
+    async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         parts = [
             f"{'.'.join(str(p) for p in e.get('loc', ()))}: {e.get('msg')}"
             for e in exc.errors()[:5]
         ]
-        return _detail(422, "invalid request: " + "; ".join(parts))
+        detail = "invalid request: " + "; ".join(parts)
+        refused(request, 422, detail)
+        return _detail(422, detail)
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(_r, exc: StarletteHTTPException):
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        refused(request, exc.status_code, str(exc.detail))
         return _detail(exc.status_code, str(exc.detail), getattr(exc, "headers", None))
 
     @app.exception_handler(Exception)
-    async def _crash(_r, exc: Exception):
+    async def _crash(_r: Request, exc: Exception) -> JSONResponse:
         log.exception("internal error")
-        return _detail(500, f"internal error: {type(exc).__name__}: {exc}")
+        headers = {k.decode(): v.decode() for k, v in SecurityHeaders(app, tls).extra}
+        return _detail(500, f"internal error: {type(exc).__name__}", headers)
 
     # -- endpoints ----------------------------------------------------------------------
 
     @app.get("/v1/health")
-    async def health():
-        return dc.health()
+    async def health() -> dict[str, Any]:
+        out = await asyncio.to_thread(dc.health)
+        out["datacenter"] = verifier.datacenter
+        out["tls"] = tls
+        return out
 
     @app.get("/v1/volumes")
-    async def list_volumes(request: Request):
-        auth(request, "owner")
+    async def list_volumes(request: Request) -> dict[str, Any]:
+        auth(request, "owner", empty_body=True)
         return {"volumes": [i.public() for i in dc.store.infos()]}
 
     @app.get("/v1/volumes/{volume_id}")
-    async def get_volume(volume_id: str, request: Request):
-        auth(request, "owner")
+    async def get_volume(volume_id: str, request: Request) -> dict[str, Any]:
+        auth(request, "owner", empty_body=True)
         return dc.store.info(check_volume_id(volume_id)).public()
 
     @app.delete("/v1/volumes/{volume_id}")
-    async def delete_volume(volume_id: str, request: Request):
-        auth(request, "owner")
+    async def delete_volume(volume_id: str, request: Request) -> dict[str, Any]:
+        auth(request, "owner", empty_body=True)
         info = await asyncio.to_thread(dc.delete, check_volume_id(volume_id))
         return info.public()
 
     @app.put("/v1/volumes/{volume_id}", status_code=201)
-    async def upload(volume_id: str, request: Request, replace: bool = False):
-        auth(request, "owner")
+    async def upload(
+        volume_id: str, request: Request, replace: bool = False, sharing_nonce: str = ""
+    ) -> Any:
+        want = auth(request, "owner").body_sha256
         check_volume_id(volume_id)
+        if sharing_nonce and not _NONCE_RE.fullmatch(sharing_nonce):
+            raise Refused(422, "sharing_nonce must be 32 lower-case hex digits")
         if volume_id in dc.store and not replace:
             raise VolumeExists(
                 f"volume {volume_id!r} is already stored; delete it first or "
                 "upload with ?replace=true"
             )
-        want = _content_digest(request.headers.get("content-digest"))
         try:
             await asyncio.wait_for(upload_slots.acquire(), dc.limits.queue_wait_s)
         except TimeoutError:
-            raise Busy("another upload is in progress; try again later") from None
+            raise Refused(
+                503, "another upload is in progress; try again later", headers={"Retry-After": "5"}
+            ) from None
         path = dc.store.temp_path(".upload")
         try:
             t0 = time.perf_counter()
-            _h, nbytes, sha = await _receive_upload(request, dc, volume_id, path)
-            if want is not None and want.hex() != sha:
-                raise RequestError(
+            try:
+                _h, nbytes, sha = await _receive_upload(request, dc, volume_id, path)
+            except ClientDisconnect:
+                log.info("upload of %s: the client disconnected mid-body", volume_id)
+                return Response(status_code=400)
+            if want.hex() != sha:
+                raise Refused(
                     400,
                     f"Content-Digest says sha-256 {want.hex()}, the body "
                     f"has {sha}: corrupted in transit",
                 )
             info = await dc.uploads.run(
                 lambda: dc.ingest(
-                    path, volume_id=volume_id, sha256=sha, nbytes=nbytes, replace=replace
+                    path,
+                    volume_id=volume_id,
+                    sha256=sha,
+                    nbytes=nbytes,
+                    replace=replace,
+                    sharing_nonce=sharing_nonce,
                 )
             )
             log.info(
@@ -315,26 +392,34 @@ def create_app(
             upload_slots.release()
 
     @app.post("/v1/volumes/{volume_id}/render")
-    async def render(volume_id: str, request: Request):
-        auth(request, "client")
+    async def render(volume_id: str, request: Request) -> Response:
+        who = auth(request, "client")
         check_volume_id(volume_id)
         ctype = request.headers.get("content-type", "application/json")
         if ctype.split(";")[0].strip().lower() != "application/json":
-            raise RequestError(415, f"send the render request as application/json, not {ctype}")
+            raise Refused(415, f"send the render request as application/json, not {ctype}")
         body = await _read_limited(request, dc.limits.max_json_bytes)
+        if hashlib.sha256(body).digest() != who.body_sha256:
+            raise Refused(400, "the body does not match its signed Content-Digest")
         try:
             req = RenderRequest.model_validate_json(body)
         except ValidationError as exc:
             malformed, msg = describe_validation(exc)
-            raise RequestError(400 if malformed else 422, msg) from None
+            raise Refused(400 if malformed else 422, msg) from None
         plan = dc.plan_render(volume_id, req)
         t0 = time.perf_counter()
-        data, ms = await dc.renders.run(dc.render_bytes, plan)
+        with dc.admission.admit(who.key_id, plan.cost):
+            data, ms, info = await dc.renders.run(dc.render_bytes, plan)
         waited = (time.perf_counter() - t0) * 1e3 - ms
-        return Response(
-            data,
-            media_type=MEDIA_TYPE,
-            headers={"X-Render-Ms": f"{ms:.3f}", "X-Queue-Ms": f"{max(0, waited):.3f}"},
-        )
+        headers = {
+            "X-Render-Ms": f"{ms:.3f}",
+            "X-Queue-Ms": f"{max(0, waited):.3f}",
+            "X-Sharecast-Volume-Digest": info.upload_sha256,
+            "X-Sharecast-Datacenter": verifier.datacenter,
+        }
+        if info.sharing_nonce:
+            headers["X-Sharecast-Sharing-Nonce"] = info.sharing_nonce
+        return Response(data, media_type=MEDIA_TYPE, headers=headers)
 
+    app.add_middleware(SecurityHeaders, hsts=tls)
     return app

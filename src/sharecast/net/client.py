@@ -3,7 +3,7 @@
 ::
 
     from sharecast.net import Client
-    with Client("head.manifest.json") as c:          # token: option, env, or manifest
+    with Client("head.manifest.json", key="me.key", owner_key="owner.pub", ca="ca.pem") as c:
         cam = c.camera(azimuth=30, elevation=15, width=512, height=512)
         res = c.view(cam, mode="verify")             # or mode="fast"
         res.rgb, res.alpha, res.verified, res.tampering, res.summary()
@@ -20,10 +20,18 @@ Modes (DESIGN §1, "Integrity and availability"):
     shares nothing can be cross-checked: the image is not verified (and SR-MPVR's range
     check is no help: the default q is the first prime above the largest real colour).
 
+Before every view the manifest's signature is verified with the owner's public key
+(``owner_key``); an unsigned or altered manifest is refused. Every request is signed with the
+client's private key (``key``, or the file ``$SHARECAST_CLIENT_KEY`` names) for the one
+datacenter id it goes to (:mod:`.auth`). Transport: :mod:`.transport` (``ca``,
+``insecure_http``).
+
 Every answer is checked before it is used: HTTP status, size (never more bytes are read than
-the exact expected size), wire checksum, and that its header matches the request (share
-index, scheme parameters, volume, image size, opacity, and the random nonce the request
-carried). A datacenter that fails any check is reported as ``invalid`` and not used.
+the exact expected size), that the datacenter says it rendered from the volume digest (and
+sharing nonce) the signed manifest lists (else ``wrong volume``, left out), wire checksum,
+and that its header matches the request (share index, scheme parameters, volume, image size,
+opacity, and the random nonce the request carried). A datacenter that fails any check is
+reported as ``invalid`` and not used.
 :class:`ViewResult` says which datacenters answered, timed out, errored, sent invalid
 answers or were named as tampering, and whether the image is verified; fewer than k
 valid share images raise :class:`~.errors.NotEnoughShares`.
@@ -32,23 +40,30 @@ valid share images raise :class:`~.errors.NotEnoughShares`.
 from __future__ import annotations
 
 import asyncio
+import hashlib
 import json
 import os
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Coroutine, Sequence
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import httpx
 
 from ..render import Camera, orbit
 from ..schemes import ShareImage, recover
 from ..wire import WireFormatError
-from .auth import CLIENT_ENV, bearer, check_token
+from .auth import CLIENT_KEY_ENV, Signer
 from .errors import ConfigError, NotEnoughShares
+from .keys import PrivateKey, PublicKey, load_private_key, load_public_key
 from .manifest import DatacenterEntry, Manifest
 from .results import DatacenterReport, ViewResult
+from .transport import check_transport, ssl_context
 from .wireio import decode_image, image_size
+
+T = TypeVar("T")
+KeyArg = PrivateKey | str | os.PathLike[str] | None
 
 MODES = ("verify", "fast")
 #: seconds a datacenter that failed is asked last in fast mode
@@ -80,14 +95,24 @@ class _Outcome:
         )
 
 
-def _resolve_token(token: str | None, manifest: Manifest) -> str:
-    tok = token or os.environ.get(CLIENT_ENV) or manifest.client_token
-    if not tok:
+def resolve_private_key(key: KeyArg, env: str, what: str, flag: str) -> PrivateKey:
+    """A private key: given, loaded from the path given, or from the file ``$env`` names."""
+    if isinstance(key, PrivateKey):
+        return key
+    path = key if key is not None else os.environ.get(env)
+    if not path:
+        raise ConfigError(f"no {what} key: give {flag} FILE or set {env} to the key file's path")
+    return load_private_key(path)
+
+
+def resolve_public_key(key: PublicKey | str | os.PathLike[str] | None) -> PublicKey:
+    if isinstance(key, PublicKey):
+        return key
+    if key is None:
         raise ConfigError(
-            f"no client token: pass token=, set {CLIENT_ENV}, or publish the "
-            "manifest with the client token included"
+            "the owner's public key is needed to verify the manifest: give --owner-key FILE"
         )
-    return check_token(tok, "the client token")
+    return load_public_key(key)
 
 
 class AsyncClient:
@@ -95,21 +120,29 @@ class AsyncClient:
 
     def __init__(
         self,
-        manifest: Manifest | str | os.PathLike,
+        manifest: Manifest | str | os.PathLike[str],
         *,
-        token: str | None = None,
+        key: KeyArg = None,
+        owner_key: PublicKey | str | os.PathLike[str] | None = None,
+        ca: str | os.PathLike[str] | None = None,
+        insecure_http: bool = False,
         timeout: float = 30.0,
         connect_timeout: float = 5.0,
         transport: httpx.AsyncBaseTransport | None = None,
     ) -> None:
-        self.manifest = manifest if isinstance(manifest, Manifest) else Manifest.load(manifest)
+        self.owner_key = resolve_public_key(owner_key)
+        m = manifest if isinstance(manifest, Manifest) else Manifest.load(manifest)
+        self.manifest = m.verify(self.owner_key)
+        for d in self.manifest.datacenters:
+            check_transport(d.url, insecure_http=insecure_http)
         if not (timeout > 0 and connect_timeout > 0):
             raise ConfigError("timeouts must be positive")
         self.timeout = float(timeout)
-        self._headers = bearer(_resolve_token(token, self.manifest))
+        self._signer = Signer(resolve_private_key(key, CLIENT_KEY_ENV, "client", "--key"))
         self._http = httpx.AsyncClient(
             timeout=httpx.Timeout(timeout, connect=connect_timeout),
             transport=transport,
+            verify=ssl_context(ca),
             limits=httpx.Limits(max_connections=64, max_keepalive_connections=32),
         )
         self._failed_at: dict[int, float] = {}
@@ -120,10 +153,10 @@ class AsyncClient:
     async def __aenter__(self) -> AsyncClient:
         return self
 
-    async def __aexit__(self, *exc) -> None:
+    async def __aexit__(self, *exc: object) -> None:
         await self.aclose()
 
-    def camera(self, **kw) -> Camera:
+    def camera(self, **kw: Any) -> Camera:
         """An orbit camera around the published volume (args of :func:`sharecast.render.orbit`)."""
         m = self.manifest
         return orbit(m.shape, m.spacing, m.origin, **kw)
@@ -160,13 +193,22 @@ class AsyncClient:
             nonce=nonce,
         )
         url = f"{entry.url}/v1/volumes/{m.volume_id}/render"
+        content = json.dumps(body).encode()
+        headers = {
+            **self._signer.headers("POST", url, entry.id, hashlib.sha256(content).digest()),
+            "Content-Type": "application/json",
+        }
         t0 = time.perf_counter()
         out = _Outcome(entry, "error", opacity=opacity)
         try:
             async with asyncio.timeout(timeout):
-                async with self._http.stream("POST", url, json=body, headers=self._headers) as r:
+                async with self._http.stream("POST", url, content=content, headers=headers) as r:
                     if r.status_code != 200:
                         out.detail = f"HTTP {r.status_code}: {await _error_detail(r)}"
+                        return out
+                    wrong = _wrong_volume(r.headers, entry, m)
+                    if wrong:
+                        out.status, out.detail = "wrong volume", wrong
                         return out
                     buf = bytearray()
                     async for chunk in r.aiter_bytes():
@@ -180,7 +222,7 @@ class AsyncClient:
             out.status, out.detail = "timeout", f"no complete answer within {timeout:g} s"
             return out
         except httpx.ConnectError as exc:
-            out.detail = f"unreachable ({exc})"
+            out.detail = f"unreachable or TLS refused ({exc})"
             return out
         except httpx.HTTPError as exc:
             out.detail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
@@ -246,6 +288,7 @@ class AsyncClient:
         """
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        self.manifest.verify(self.owner_key)  # before every view
         t0 = time.perf_counter()
         if mode == "verify":
             outs = await self._gather(
@@ -275,7 +318,7 @@ class AsyncClient:
     ) -> list[_Outcome]:
         k = self.manifest.params.k
         queue = self._order()
-        inflight: dict[asyncio.Task, _Outcome] = {}
+        inflight: dict[asyncio.Task[_Outcome], _Outcome] = {}
         done_outs: list[_Outcome] = []
 
         def launch(opacity: bool) -> None:
@@ -328,7 +371,7 @@ class AsyncClient:
     ) -> ViewResult:
         order = {d.x: i for i, d in enumerate(self.manifest.datacenters)}
         outs = sorted(outs, key=lambda o: order[o.entry.x])
-        good = [o.image for o in outs if o.status == "ok"]
+        good = [o.image for o in outs if o.status == "ok" and o.image is not None]
         k = self.manifest.params.k
         if len(good) < k or not any(o.opacity for o in outs if o.status == "ok"):
             lines = "; ".join(
@@ -365,6 +408,23 @@ async def _error_detail(r: httpx.Response) -> str:
         return raw[:200].decode("utf-8", "replace") or r.reason_phrase
 
 
+def _wrong_volume(headers: httpx.Headers, entry: DatacenterEntry, m: Manifest) -> str:
+    """Why the datacenter's named volume is not the one the signed manifest lists, or ``""``."""
+    got = headers.get("x-sharecast-volume-digest", "")
+    if entry.volume_sha256 and got != entry.volume_sha256:
+        return (
+            f"serves a different volume: rendered from upload digest {got[:16] or 'none'}..., "
+            f"the signed manifest lists {entry.volume_sha256[:16]}..."
+        )
+    nonce = headers.get("x-sharecast-sharing-nonce", "")
+    if m.sharing_nonce and nonce != m.sharing_nonce:
+        return "serves a different sharing (its sharing nonce is not the manifest's)"
+    dc = headers.get("x-sharecast-datacenter", "")
+    if dc != entry.id:
+        return f"answered as datacenter {dc!r}, the manifest lists {entry.id!r}"
+    return ""
+
+
 def _mismatch(
     im: ShareImage,
     nonce: bytes | None,
@@ -397,7 +457,7 @@ class Client:
     Arguments as :class:`AsyncClient`.
     """
 
-    def __init__(self, manifest: Manifest | str | os.PathLike, **kw) -> None:
+    def __init__(self, manifest: Manifest | str | os.PathLike[str], **kw: Any) -> None:
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(
             target=self._loop.run_forever, daemon=True, name="sharecast-client"
@@ -410,13 +470,13 @@ class Client:
             raise
         self.manifest = self._client.manifest
 
-    def _run(self, coro):
+    def _run(self, coro: Coroutine[Any, Any, T]) -> T:
         return asyncio.run_coroutine_threadsafe(coro, self._loop).result()
 
-    def camera(self, **kw) -> Camera:
+    def camera(self, **kw: Any) -> Camera:
         return self._client.camera(**kw)
 
-    def view(self, camera: Camera, **kw) -> ViewResult:
+    def view(self, camera: Camera, **kw: Any) -> ViewResult:
         """Recover one view (arguments of :meth:`AsyncClient.view`)."""
         return self._run(self._client.view(camera, **kw))
 
@@ -434,5 +494,5 @@ class Client:
     def __enter__(self) -> Client:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()

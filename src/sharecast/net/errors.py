@@ -12,19 +12,25 @@ also ``ValueError``::
     │   ├── VolumeNotFound             no committed volume of that id
     │   ├── VolumeExists               an upload would replace a volume without ``replace``
     │   ├── StoreLocked                another datacenter process holds the store
-    │   └── CorruptVolume              a stored chunk or its metadata fails its checksum
+    │   ├── StoreFull                  the disk is full (ENOSPC): nothing was written (507)
+    │   └── CorruptVolume              a stored chunk is missing, truncated or fails its
+    │                                  checksum, or its metadata is unreadable (503)
     ├── DatacenterError                a datacenter answered an error (``url``, ``status``,
     │   │                              ``detail``) or could not be reached (``status`` None)
-    │   └── AuthError                  401 / 403: missing, wrong or other-role token
+    │   └── AuthError                  401 / 403: a request the datacenter did not accept
+    │                                  as signed by a key it knows for that role
     ├── UploadError                    publishing failed at one or more datacenters
     │                                  (``failures``: url -> message)
     ├── NotEnoughShares(InsufficientShares)
     │                                  fewer than k valid share images arrived
     │                                  (``reports``: what each datacenter did)
-    └── ServiceStartError              a datacenter process exited or never became healthy
+    ├── ServiceStartError              a datacenter process exited or never became healthy
+    └── Refused                        the datacenter's one HTTP refusal: ``status`` (4xx, 503,
+                                       507), ``detail`` and extra ``headers``
 
-The HTTP side maps its own refusals to status codes in :mod:`.app`; those never escape as
-exceptions, they become ``{"detail": "..."}`` answers.
+:class:`Refused` is raised inside the datacenter (signature checks, request validation, the
+bounded pools) and mapped by :mod:`.app` to ``{"detail": "..."}`` answers with one log line;
+it never reaches a client as an exception.
 """
 
 from __future__ import annotations
@@ -66,8 +72,12 @@ class StoreLocked(StoreError):
     """Another datacenter process holds the store's lock."""
 
 
+class StoreFull(StoreError):
+    """The store's disk is full (ENOSPC); the partial write was removed."""
+
+
 class CorruptVolume(StoreError):
-    """Stored data failed its checksum or its metadata is unreadable."""
+    """A stored chunk is missing, truncated or fails its checksum, or the metadata is bad."""
 
 
 class DatacenterError(NetError):
@@ -83,7 +93,7 @@ class DatacenterError(NetError):
 
 
 class AuthError(DatacenterError):
-    """401 / 403: the token was missing, wrong, or belongs to the other role."""
+    """401 / 403: the request was not signed by a key this datacenter knows for the role."""
 
 
 class UploadError(NetError):
@@ -97,10 +107,25 @@ class UploadError(NetError):
 class NotEnoughShares(NetError, InsufficientShares):
     """Fewer than k valid share images arrived; ``reports`` says what each datacenter did."""
 
-    def __init__(self, message: str, *, reports: Sequence = ()) -> None:
+    def __init__(self, message: str, *, reports: Sequence[object] = ()) -> None:
         super().__init__(message)
         self.reports = tuple(reports)
 
 
 class ServiceStartError(NetError):
     """A datacenter process exited early or did not become healthy in time."""
+
+
+class Refused(NetError):
+    """A refused HTTP request: ``status``, a ``detail`` saying what was wrong, and ``headers``.
+
+    A plain exception class (not a dataclass: Starlette sets ``__traceback__`` on it).
+    """
+
+    def __init__(
+        self, status: int, detail: str, *, headers: Mapping[str, str] | None = None
+    ) -> None:
+        super().__init__(detail)
+        self.status = int(status)
+        self.detail = detail
+        self.headers = dict(headers or {})

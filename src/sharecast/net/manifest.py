@@ -1,37 +1,53 @@
-"""The client manifest: what a client needs to view a published volume, nothing secret.
+"""The client manifest, signed by the owner: what a client needs to view a published volume.
 
 JSON, written by the owner (``sharecast publish``), read by the client::
 
-    {"format": "sharecast-manifest", "version": 1,
-     "volume_id": "head",
-     "params": {"scheme": "mpvr", "k": 3, "n": 5, "d": 4, "f": 6, "q": 2560000000013, ...},
-     "geometry": {"shape": [nz, ny, nx], "spacing": [dx, dy, dz], "origin": [x, y, z]},
-     "datacenters": [{"url": "http://10.0.0.1:8700", "x": 1}, ...],
-     "created": "2025-01-01T12:00:00Z"}
+    {"format": "sharecast-manifest", "version": 2,
+     "manifest": {
+        "volume_id": "4f1c...(32 hex, random)",
+        "label": "head CT, 2025-01",          # optional, human; never sent to a datacenter
+        "sharing_nonce": "9a3e...(32 hex, random per sharing)",
+        "params": {"scheme": "mpvr", "k": 3, "n": 5, "d": 4, "f": 6, "q": 2560000000013, ...},
+        "geometry": {"shape": [nz, ny, nx], "spacing": [dx, dy, dz], "origin": [x, y, z]},
+        "datacenters": [{"id": "dc1", "url": "https://10.0.0.1:8700", "x": 1,
+                         "volume_sha256": "<hex SHA-256 of the share volume uploaded>"}, ...],
+        "created": "2025-01-01T12:00:00Z",
+        "owner_key": "<key id of the signing key>"},
+     "signature": {"alg": "ed25519", "key": "<key id>", "value": "<base64>"}}
+
+The signature is Ed25519 over ``b"SHARECAST-MANIFEST-V2\\n"`` followed by the canonical JSON
+of the ``manifest`` object (keys sorted, separators ``,`` and ``:``, ASCII). A client
+verifies it with the owner's **public** key, given out of band (``--owner-key``), before
+every view (:meth:`Manifest.verify`) and refuses an unsigned or altered manifest.
 
 The scheme parameters are public (they travel in every share file); the geometry is what the
-datacenters know anyway (the opacity volume is public) and lets the client place an orbit
-camera. No polynomial coefficients, no colours, and no token unless the owner asks for the
-client token to be included (``client_token``; the file is then written mode 0600).
+datacenters know anyway (the opacity volume is public). No coefficients, colours or keys.
 """
 
 from __future__ import annotations
 
+import base64
 import json
 import os
+import re
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 from urllib.parse import urlsplit
 
 from ..render import Geometry
 from ..schemes import NAMES, ParameterError, SchemeParams
-from .auth import check_token
+from .auth import check_datacenter_id
 from .errors import ConfigError, ManifestError
+from .keys import PrivateKey, PublicKey
 from .store import check_volume_id
 
 FORMAT = "sharecast-manifest"
-VERSION = 1
+VERSION = 2
+SIGNING_TAG = b"SHARECAST-MANIFEST-V2\n"
+_HEX32 = re.compile(r"[0-9a-f]{32}")
+_HEX64 = re.compile(r"[0-9a-f]{64}")
 
 
 def check_url(url: object) -> str:
@@ -40,7 +56,7 @@ def check_url(url: object) -> str:
         raise ConfigError(f"datacenter URL must be a string, got {url!r}")
     parts = urlsplit(url)
     if parts.scheme not in ("http", "https") or not parts.hostname:
-        raise ConfigError(f"datacenter URL must look like http://host:port, got {url!r}")
+        raise ConfigError(f"datacenter URL must look like https://host:port, got {url!r}")
     if parts.query or parts.fragment or parts.username or parts.password:
         raise ConfigError(
             f"datacenter URL must not carry a query, fragment or credentials: {url!r}"
@@ -52,22 +68,36 @@ def check_url(url: object) -> str:
     return url.rstrip("/")
 
 
+def canonical_json(obj: object) -> bytes:
+    """Keys sorted, no spaces, ASCII: the bytes a manifest signature covers (after the tag)."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True).encode()
+
+
 @dataclass(frozen=True)
 class DatacenterEntry:
-    """Datacenter ``url`` holds share ``x``."""
+    """Datacenter ``id`` at ``url`` holds share ``x``, uploaded with SHA-256 ``volume_sha256``."""
 
     url: str
     x: int
+    id: str
+    volume_sha256: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "url", check_url(self.url))
+        check_datacenter_id(self.id)
         if isinstance(self.x, bool) or not isinstance(self.x, int) or self.x < 1:
             raise ConfigError(f"share index must be a positive integer, got {self.x!r}")
+        if self.volume_sha256 and not _HEX64.fullmatch(self.volume_sha256):
+            raise ConfigError(f"volume_sha256 must be 64 hex digits, got {self.volume_sha256!r}")
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
 
 @dataclass(frozen=True)
 class Manifest:
-    """A published volume as the client sees it."""
+    """A published volume as the client sees it (``signature`` set once signed)."""
 
     volume_id: str
     params: SchemeParams
@@ -75,8 +105,11 @@ class Manifest:
     shape: tuple[int, int, int]
     spacing: tuple[float, float, float] = (1.0, 1.0, 1.0)
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    created: str = field(default_factory=lambda: time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
-    client_token: str | None = None
+    sharing_nonce: str = ""
+    label: str | None = None
+    created: str = field(default_factory=_now)
+    owner_key: str = ""
+    signature: bytes | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -89,10 +122,17 @@ class Manifest:
         xs = [d.x for d in dcs]
         if len(set(xs)) != len(xs):
             raise ManifestError(f"share indices repeat: {sorted(xs)}")
+        ids = [d.id for d in dcs]
+        if len(set(ids)) != len(ids):
+            raise ManifestError(f"datacenter ids repeat: {sorted(ids)}")
         if any(x > p.n for x in xs):
             raise ManifestError(f"share indices {sorted(xs)} must lie in 1..n = {p.n}")
         if len(dcs) < p.k:
             raise ManifestError(f"{len(dcs)} datacenter(s) listed but k = {p.k} are needed")
+        if self.sharing_nonce and not _HEX32.fullmatch(self.sharing_nonce):
+            raise ManifestError("sharing_nonce must be 32 hex digits")
+        if self.label is not None and (not isinstance(self.label, str) or len(self.label) > 256):
+            raise ManifestError("label must be a string of at most 256 characters")
         try:
             Geometry(self.shape, self.spacing, self.origin)
         except ValueError as exc:
@@ -100,14 +140,12 @@ class Manifest:
         object.__setattr__(self, "shape", tuple(int(s) for s in self.shape))
         object.__setattr__(self, "spacing", tuple(float(s) for s in self.spacing))
         object.__setattr__(self, "origin", tuple(float(s) for s in self.origin))
-        if self.client_token is not None:
-            check_token(self.client_token, "the manifest's client token")
 
     def __repr__(self) -> str:
-        tok = ", client_token=<hidden>" if self.client_token else ""
+        signed = "signed" if self.signature else "UNSIGNED"
         return (
             f"Manifest({self.volume_id!r}, {self.params.describe()}, "
-            f"{[d.url for d in self.datacenters]}{tok})"
+            f"{[d.url for d in self.datacenters]}, {signed})"
         )
 
     @property
@@ -122,25 +160,61 @@ class Manifest:
     def urls(self) -> list[str]:
         return [d.url for d in self.datacenters]
 
-    def without_token(self) -> Manifest:
-        return replace(self, client_token=None)
+    # -- signing ------------------------------------------------------------------------
 
-    def to_dict(self) -> dict:
-        out = {
-            "format": FORMAT,
-            "version": VERSION,
+    def body(self) -> dict[str, Any]:
+        """The signed part, as JSON data."""
+        out: dict[str, Any] = {
             "volume_id": self.volume_id,
+            "sharing_nonce": self.sharing_nonce,
             "params": self.params.to_dict(),
             "geometry": {
                 "shape": list(self.shape),
                 "spacing": list(self.spacing),
                 "origin": list(self.origin),
             },
-            "datacenters": [{"url": d.url, "x": d.x} for d in self.datacenters],
+            "datacenters": [
+                {"id": d.id, "url": d.url, "x": d.x, "volume_sha256": d.volume_sha256}
+                for d in self.datacenters
+            ],
             "created": self.created,
+            "owner_key": self.owner_key,
         }
-        if self.client_token:
-            out["client_token"] = self.client_token
+        if self.label is not None:
+            out["label"] = self.label
+        return out
+
+    def signed_bytes(self) -> bytes:
+        return SIGNING_TAG + canonical_json(self.body())
+
+    def sign(self, key: PrivateKey) -> Manifest:
+        """This manifest signed by ``key`` (the owner's)."""
+        m = replace(self, owner_key=key.id, signature=None)
+        return replace(m, signature=key.sign(m.signed_bytes()))
+
+    def verify(self, owner: PublicKey) -> Manifest:
+        """``self`` if signed by ``owner``; raise :class:`ManifestError` otherwise."""
+        if self.signature is None:
+            raise ManifestError("the manifest is not signed: ask the owner for a signed one")
+        if self.owner_key != owner.id:
+            raise ManifestError(
+                f"the manifest is signed by key {self.owner_key}, not by the owner key "
+                f"{owner.id} given with --owner-key"
+            )
+        if not owner.verify(self.signature, self.signed_bytes()):
+            raise ManifestError("the manifest's signature does not verify: it was altered")
+        return self
+
+    # -- files --------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"format": FORMAT, "version": VERSION, "manifest": self.body()}
+        if self.signature is not None:
+            out["signature"] = {
+                "alg": "ed25519",
+                "key": self.owner_key,
+                "value": base64.b64encode(self.signature).decode(),
+            }
         return out
 
     @classmethod
@@ -151,44 +225,58 @@ class Manifest:
             raise ManifestError(f"not a sharecast manifest (format {d.get('format')!r})")
         if d.get("version") != VERSION:
             raise ManifestError(
-                f"manifest version {d.get('version')!r}; this code reads version {VERSION}"
+                f"manifest version {d.get('version')!r}; this code reads version {VERSION} "
+                "(publish the volume again)"
             )
         try:
-            geo = d["geometry"]
+            b = d["manifest"]
+            geo = b["geometry"]
+            sig = d.get("signature")
+            value = None
+            if sig is not None:
+                if sig.get("alg") != "ed25519" or sig.get("key") != b["owner_key"]:
+                    raise ManifestError("the signature block names another algorithm or key")
+                value = base64.b64decode(sig["value"], validate=True)
             return cls(
-                d["volume_id"],
-                SchemeParams.from_dict(d["params"]),
-                tuple(DatacenterEntry(e["url"], e["x"]) for e in d["datacenters"]),
+                b["volume_id"],
+                SchemeParams.from_dict(b["params"]),
+                tuple(
+                    DatacenterEntry(e["url"], e["x"], e["id"], e.get("volume_sha256", ""))
+                    for e in b["datacenters"]
+                ),
                 tuple(geo["shape"]),
                 tuple(geo["spacing"]),
                 tuple(geo["origin"]),
-                str(d.get("created", "")),
-                d.get("client_token"),
+                str(b.get("sharing_nonce", "")),
+                b.get("label"),
+                str(b.get("created", "")),
+                str(b.get("owner_key", "")),
+                value,
             )
         except ManifestError:
             raise
-        except (KeyError, TypeError, ParameterError, ConfigError) as exc:
+        except (KeyError, TypeError, ValueError, AttributeError, ParameterError) as exc:
             what = f"missing field {exc}" if isinstance(exc, KeyError) else str(exc)
             raise ManifestError(f"invalid manifest: {what}") from None
 
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the manifest atomically (mode 0600 when it holds a token)."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp")
-        mode = 0o600 if self.client_token else 0o644
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, mode)
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the manifest atomically (mode 0600: the label may be sensitive)."""
+        p = Path(path)
+        tmp = p.with_name(f".{p.name}.tmp")
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
         with os.fdopen(fd, "w") as f:
             json.dump(self.to_dict(), f, indent=2)
             f.write("\n")
-        os.replace(tmp, path)
-        return path
+        os.replace(tmp, p)
+        return p
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> Manifest:
+    def load(cls, path: str | os.PathLike[str]) -> Manifest:
         try:
             text = Path(path).read_text()
-        except OSError as exc:
-            raise ManifestError(f"cannot read manifest {path}: {exc.strerror or exc}") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            why = exc.strerror if isinstance(exc, OSError) else "not text"
+            raise ManifestError(f"cannot read manifest {path}: {why or exc}") from None
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:

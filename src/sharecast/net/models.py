@@ -17,6 +17,7 @@ Every number must be finite (no NaN / Infinity); the camera is further checked b
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -45,7 +46,9 @@ class CameraModel(_Strict):
     parallel_scale: Finite = 1.0
 
     def to_camera(self) -> Camera:
-        """The camera (raises ValueError for degenerate views)."""
+        """The camera (raises ValueError for degenerate views, a zero ``up`` included)."""
+        if math.hypot(*self.up) < 1e-12:
+            raise ValueError("up is zero (or nearly): give a direction, e.g. [0, 0, 1]")
         return Camera(
             self.eye,
             self.target,

@@ -3,28 +3,35 @@
 ::
 
     from sharecast.net import publish
-    res = publish(volume, ["http://dc1:8700", ...], owner_token=tok, scheme="mpvr", k=3,
-                  preset="ct-bone", volume_id="head", manifest_path="head.manifest.json")
-    res.manifest                      # what a client needs (no secrets, no tokens)
+    res = publish(volume, ["dc1=https://dc1:8700", ...], key="owner.key", ca="ca.pem",
+                  scheme="mpvr", k=3, preset="ct-bone", label="head CT",
+                  manifest_path="head.manifest.json")
+    res.manifest                      # signed; what a client needs (no secrets)
 
 Nothing but share volumes leaves the owner: the plaintext colours, the polynomial
-coefficients and the RGBA volume stay in this process. Uploads run concurrently (one
-connection per datacenter), each body streamed from its wire encoding with a
-``Content-Digest: sha-256`` the datacenter checks before accepting it; the encodings are
-made one share at a time, so at most one int64 share volume beyond those not yet encoded is
-alive (``release=True`` drops each share once it is encoded).
+coefficients, the RGBA volume and the human ``label`` stay in this process (the label only
+in the signed manifest). The volume id is random (128 bits), never derived from a file name,
+and every sharing gets a random sharing nonce. Uploads run concurrently (one connection per
+datacenter), each body streamed from its wire encoding and signed (:mod:`.auth`) for that
+one datacenter with the body's ``Content-Digest: sha-256`` (which the datacenter checks
+before accepting it); the encodings are made one share at a time, so at most one int64 share
+volume beyond those not yet encoded is alive (``release=True`` drops each share once it is
+encoded). The manifest lists each upload's SHA-256 and is signed by the owner's key.
 """
 
 from __future__ import annotations
 
 import asyncio
-import base64
 import hashlib
-import re
+import os
+import secrets
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import AsyncIterator, Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import TracebackType
+from typing import Any
+from urllib.parse import quote
 
 import httpx
 
@@ -32,10 +39,12 @@ from ..classify import RGBAVolume, classify
 from ..schemes import SchemeParams, ShareVolume, default_params, share_volume
 from ..schemes.files import encode_volume
 from ..volume import Volume, load_volume
-from .auth import bearer, check_token
+from .auth import OWNER_KEY_ENV, Signer, check_datacenter_id
+from .client import KeyArg, resolve_private_key
 from .errors import ConfigError, UploadError
 from .manifest import DatacenterEntry, Manifest, check_url
 from .store import check_volume_id
+from .transport import check_transport, ssl_context
 from .wireio import MEDIA_TYPE
 
 SLICE = 1 << 20  # bytes per streamed body piece (and progress step)
@@ -48,10 +57,13 @@ class UploadResult:
     """One datacenter's acceptance of its share volume."""
 
     url: str
+    datacenter: str
     x: int
     nbytes: int
     seconds: float
-    stored: dict
+    sha256: str
+    sharing_nonce: str
+    stored: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -59,29 +71,28 @@ class PublishResult:
     manifest: Manifest
     manifest_path: Path | None
     uploads: tuple[UploadResult, ...]
-    timings: dict
+    timings: dict[str, float]
 
 
-def default_volume_id(source: str) -> str:
-    """A valid volume id from a file name (``CT head.nii.gz`` -> ``CT-head``)."""
-    name = Path(str(source)).name
-    for ext in (
-        ".gz",
-        ".nii",
-        ".nrrd",
-        ".nhdr",
-        ".raw",
-        ".npy",
-        ".npz",
-        ".vtk",
-        ".img",
-        ".hdr",
-        ".dcm",
-    ):
-        if name.lower().endswith(ext):
-            name = name[: -len(ext)]
-    name = re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-._")[:64]
-    return name if name and name[0].isalnum() else "volume"
+Endpoint = str | tuple[str, str]
+
+
+def new_volume_id() -> str:
+    """A random volume id: 128 bits from the CSPRNG, 32 hex digits (no patient data)."""
+    return secrets.token_hex(16)
+
+
+def parse_endpoint(item: Endpoint) -> tuple[str, str]:
+    """``(datacenter id, base URL)`` from ``"ID=URL"`` or an ``(id, url)`` pair."""
+    if isinstance(item, tuple):
+        dc, url = item
+    else:
+        dc, sep, url = str(item).partition("=")
+        if not sep or "://" in dc:
+            raise ConfigError(
+                f"datacenter must be given as ID=URL (e.g. dc1=https://host:8700), got {item!r}"
+            )
+    return check_datacenter_id(dc), check_url(url)
 
 
 def prepare(
@@ -105,94 +116,115 @@ def prepare(
     return classify(volume, preset, shading=shading, progress=progress)
 
 
-def _tokens(owner_token: str | Sequence[str], n: int) -> list[str]:
-    toks = [owner_token] * n if isinstance(owner_token, str) else list(owner_token)
-    if len(toks) != n:
-        raise ConfigError(f"{len(toks)} owner tokens for {n} datacenters")
-    return [check_token(t, "the owner token") for t in toks]
-
-
 async def _upload_one(
     http: httpx.AsyncClient,
-    url: str,
-    token: str,
-    shares: list,
+    endpoint: tuple[str, str],
+    signer: Signer,
+    shares: list[ShareVolume | None],
     i: int,
     *,
     replace: bool,
+    sharing_nonce: str,
     progress: Progress | None,
     encoding: asyncio.Semaphore,
 ) -> UploadResult:
-    vid, x = shares[i].volume_id, shares[i].x
+    dc, url = endpoint
+    sv = shares[i]
+    assert sv is not None
+    vid, x = sv.volume_id, sv.x
     async with encoding:  # one encoding at a time: each share is dropped before the next
-        data = await asyncio.to_thread(encode_volume, shares[i])
+        data = await asyncio.to_thread(encode_volume, sv)
         shares[i] = None
+        del sv
     digest = await asyncio.to_thread(lambda: hashlib.sha256(data).digest())
     task = f"share {x} -> {url}"
     total = len(data)
 
-    async def body():
+    async def body() -> AsyncIterator[bytes]:
         view = memoryview(data)
         for off in range(0, total, SLICE):
             yield bytes(view[off : off + SLICE])
             if progress:
                 progress(task, min(total, off + SLICE), total)
 
+    target = (
+        f"{url}/v1/volumes/{quote(vid)}?replace={str(replace).lower()}"
+        f"&sharing_nonce={sharing_nonce}"
+    )
     headers = {
-        **bearer(token),
+        **signer.headers("PUT", target, dc, digest),
         "Content-Type": MEDIA_TYPE,
         "Content-Length": str(total),
-        "Content-Digest": f"sha-256=:{base64.b64encode(digest).decode()}:",
     }
     t0 = time.perf_counter()
-    r = await http.put(
-        f"{url}/v1/volumes/{vid}",
-        params={"replace": str(replace).lower()},
-        content=body(),
-        headers=headers,
-    )
+    r = await http.put(target, content=body(), headers=headers)
     if r.status_code != 201:
         try:
             detail = r.json()["detail"]
         except (ValueError, KeyError, TypeError):
             detail = r.text[:200]
         raise UploadError(f"HTTP {r.status_code}: {detail}")
-    return UploadResult(url, x, total, time.perf_counter() - t0, r.json())
+    stored = r.json()
+    if stored.get("upload_sha256") != digest.hex():
+        raise UploadError(f"{url} stored a different digest than the one uploaded")
+    return UploadResult(
+        url, dc, x, total, time.perf_counter() - t0, digest.hex(), sharing_nonce, stored
+    )
 
 
 async def aupload(
-    shares: list[ShareVolume],
-    urls: Sequence[str],
-    owner_token: str | Sequence[str],
+    shares: Sequence[ShareVolume | None],
+    datacenters: Sequence[Endpoint],
+    key: KeyArg = None,
     *,
     replace: bool = False,
     release: bool = False,
+    sharing_nonce: str | None = None,
+    ca: str | os.PathLike[str] | None = None,
+    insecure_http: bool = False,
     timeout: float = 600.0,
     transport: httpx.AsyncBaseTransport | None = None,
     progress: Progress | None = None,
 ) -> list[UploadResult]:
-    """Upload ``shares[p]`` to ``urls[p]`` concurrently; raise :class:`UploadError` if any fails.
+    """Upload ``shares[p]`` to datacenter ``p`` concurrently, each request signed by the
+    owner's ``key`` for that datacenter's id; raise :class:`UploadError` if any fails.
 
-    ``release=True`` replaces each entry of ``shares`` by None once it is encoded (memory).
+    ``datacenters``: ``"ID=URL"`` strings or ``(id, url)`` pairs. ``sharing_nonce``: 32 hex
+    digits stored with every share (default: fresh random). ``release=True`` replaces each
+    entry of ``shares`` (a list) by None once it is encoded (memory).
     """
-    urls = [check_url(u) for u in urls]
-    if len(urls) != len(shares):
-        raise ConfigError(f"{len(shares)} share volumes for {len(urls)} datacenters")
-    toks = _tokens(owner_token, len(urls))
-    work = shares if release else list(shares)
+    eps = [parse_endpoint(d) for d in datacenters]
+    for _dc, u in eps:
+        check_transport(u, insecure_http=insecure_http)
+    if len(eps) != len(shares):
+        raise ConfigError(f"{len(shares)} share volumes for {len(eps)} datacenters")
+    signer = Signer(resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key"))
+    nonce = sharing_nonce or secrets.token_hex(16)
+    work: list[ShareVolume | None] = (
+        shares if (release and isinstance(shares, list)) else list(shares)
+    )
     encoding = asyncio.Semaphore(1)
     async with httpx.AsyncClient(
-        timeout=httpx.Timeout(timeout, connect=10.0), transport=transport
+        timeout=httpx.Timeout(timeout, connect=10.0), transport=transport, verify=ssl_context(ca)
     ) as http:
         results = await asyncio.gather(
             *(
                 _upload_one(
-                    http, u, t, work, i, replace=replace, progress=progress, encoding=encoding
+                    http,
+                    ep,
+                    signer,
+                    work,
+                    i,
+                    replace=replace,
+                    sharing_nonce=nonce,
+                    progress=progress,
+                    encoding=encoding,
                 )
-                for i, (u, t) in enumerate(zip(urls, toks, strict=True))
+                for i, ep in enumerate(eps)
             ),
             return_exceptions=True,
         )
+    urls = [u for _dc, u in eps]
     failures = {}
     for u, res in zip(urls, results, strict=True):
         if isinstance(res, BaseException):
@@ -209,28 +241,42 @@ async def aupload(
 
 
 def manifest_for(
-    shares: Sequence[ShareVolume], urls: Sequence[str], *, client_token: str | None = None
+    share: ShareVolume | RGBAVolume,
+    params: SchemeParams,
+    volume_id: str,
+    uploads: Sequence[UploadResult],
+    key: KeyArg = None,
+    *,
+    label: str | None = None,
 ) -> Manifest:
-    """The manifest of ``shares`` uploaded to ``urls`` (share ``shares[p].x`` at ``urls[p]``)."""
-    if not shares or len(shares) != len(urls):
-        raise ConfigError(f"{len(shares)} share volumes for {len(urls)} datacenters")
-    sv = shares[0]
-    return Manifest(
-        sv.volume_id,
-        sv.params,
-        tuple(DatacenterEntry(u, s.x) for u, s in zip(urls, shares, strict=True)),
-        sv.shape,
-        tuple(sv.spacing),
-        tuple(sv.origin),
-        client_token=client_token,
+    """The owner-signed manifest of a volume whose shares ``uploads`` went out.
+
+    ``share``: any share volume of it (or the RGBA volume) for the geometry.
+    """
+    if not uploads:
+        raise ConfigError("no uploads to describe")
+    nonces = {u.sharing_nonce for u in uploads}
+    if len(nonces) != 1:
+        raise ConfigError("the uploads belong to different sharings")
+    shape = share.alpha.shape
+    m = Manifest(
+        volume_id,
+        params,
+        tuple(DatacenterEntry(u.url, u.x, u.datacenter, u.sha256) for u in uploads),
+        (int(shape[0]), int(shape[1]), int(shape[2])),
+        (float(share.spacing[0]), float(share.spacing[1]), float(share.spacing[2])),
+        (float(share.origin[0]), float(share.origin[1]), float(share.origin[2])),
+        sharing_nonce=nonces.pop(),
+        label=label,
     )
+    return m.sign(resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key"))
 
 
 def upload_shares(
-    shares: list[ShareVolume], urls: Sequence[str], owner_token: str | Sequence[str], **kw
+    shares: Sequence[ShareVolume], datacenters: Sequence[Endpoint], key: KeyArg = None, **kw: Any
 ) -> list[UploadResult]:
     """Synchronous :func:`aupload`."""
-    return asyncio.run(aupload(shares, urls, owner_token, **kw))
+    return asyncio.run(aupload(shares, datacenters, key, **kw))
 
 
 class _RichProgress:
@@ -248,9 +294,9 @@ class _RichProgress:
         )
         from rich.text import Text
 
-        def bytes_only(column):
-            class Col(column):
-                def render(self, task):
+        def bytes_only(column: Any) -> Any:
+            class Col(column):  # type: ignore[misc]
+                def render(self, task: Any) -> Any:
                     return super().render(task) if task.fields.get("bytes") else Text("")
 
             return Col()
@@ -263,7 +309,7 @@ class _RichProgress:
             bytes_only(TransferSpeedColumn),
             TimeElapsedColumn(),
         )
-        self.tasks: dict[str, int] = {}
+        self.tasks: dict[str, Any] = {}
 
     def __call__(self, name: str, done: float, total: float, *, nbytes: bool = True) -> None:
         if name not in self.tasks:
@@ -276,57 +322,62 @@ class _RichProgress:
 
 def publish(
     volume: Volume | RGBAVolume | str | Path,
-    datacenters: Sequence[str],
+    datacenters: Sequence[Endpoint],
     *,
-    owner_token: str | Sequence[str],
+    key: KeyArg = None,
     scheme: str = "mpvr",
     k: int | None = None,
     n: int | None = None,
-    params: SchemeParams | dict | None = None,
+    params: SchemeParams | dict[str, int] | None = None,
     preset: str | None = None,
     shading: bool = True,
     volume_id: str | None = None,
+    label: str | None = None,
     manifest_path: str | Path | None = None,
     replace: bool = False,
-    client_token: str | None = None,
+    ca: str | os.PathLike[str] | None = None,
+    insecure_http: bool = False,
     progress: bool = True,
     timeout: float = 600.0,
     transport: httpx.AsyncBaseTransport | None = None,
 ) -> PublishResult:
-    """Pre-classify, share and upload a volume; return (and optionally write) its manifest.
+    """Pre-classify, share and upload a volume; return (and optionally write) its signed manifest.
 
     Args:
         volume: a :class:`Volume` (classified with ``preset``), an :class:`RGBAVolume`, or
             a volume file.
-        datacenters: base URLs; datacenter p (1-based) receives share p.
-        owner_token: one owner token for all, or one per datacenter.
+        datacenters: ``"ID=URL"`` strings or ``(id, url)`` pairs; datacenter p (1-based)
+            receives share p.
+        key: the owner's private key (a :class:`PrivateKey` or a file; default the file
+            ``$SHARECAST_OWNER_KEY`` names): signs every upload and the manifest.
         scheme, k, n: the sharing (n defaults to the number of datacenters; defaults as
             :func:`sharecast.schemes.default_params`); ``params`` gives the full
             :class:`SchemeParams` (or its extra keywords: ``{"d": 4, "f": 6}``) instead.
-        volume_id: the id on the datacenters (default from the file name, or ``volume``).
+        volume_id: the id on the datacenters (default: random, 128 bits).
+        label: a human name kept in the signed manifest only (never sent to a datacenter).
         manifest_path: write the manifest there.
-        client_token: include this client token in the manifest (only if asked).
+        ca, insecure_http: transport (:mod:`.transport`).
         progress: rich progress bars on the terminal.
         transport: an httpx transport (tests record what is sent).
 
     Raises:
         UploadError: some datacenter refused or could not be reached.
     """
-    urls = [check_url(u) for u in datacenters]
-    if not urls:
-        raise ConfigError("give at least one datacenter URL")
+    eps = [parse_endpoint(d) for d in datacenters]
+    if not eps:
+        raise ConfigError("give at least one datacenter (ID=URL)")
+    for _dc, u in eps:
+        check_transport(u, insecure_http=insecure_http)
+    owner = resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key")
     if isinstance(params, SchemeParams):
         p = params
     else:
-        p = default_params(scheme, k, n if n is not None else len(urls), **(params or {}))
-    if p.n != len(urls):
+        p = default_params(scheme, k, n if n is not None else len(eps), **(params or {}))
+    if p.n != len(eps):
         raise ConfigError(
-            f"n = {p.n} shares but {len(urls)} datacenter URLs: give one URL per share"
+            f"n = {p.n} shares but {len(eps)} datacenters: give one datacenter per share"
         )
-    src = volume if isinstance(volume, str | Path) else getattr(volume, "source", "")
-    vid = check_volume_id(volume_id or default_volume_id(str(src) or "volume"))
-    if client_token is not None:
-        check_token(client_token, "the client token")
+    vid = check_volume_id(volume_id or new_volume_id())
     bars = _RichProgress() if progress else None
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -340,21 +391,25 @@ def publish(
         )
         timings["classify_s"] = time.perf_counter() - t0
         t1 = time.perf_counter()
-        shares = share_volume(
-            rgba,
-            p,
-            volume_id=vid,
-            progress=bars.fraction(f"share ({p.describe()})") if bars else None,
+        shares: list[ShareVolume | None] = list(
+            share_volume(
+                rgba,
+                p,
+                volume_id=vid,
+                progress=bars.fraction(f"share ({p.describe()})") if bars else None,
+            )
         )
         timings["share_s"] = time.perf_counter() - t1
         t2 = time.perf_counter()
         uploads = asyncio.run(
             aupload(
                 shares,
-                urls,
-                owner_token,
+                eps,
+                owner,
                 replace=replace,
                 release=True,
+                ca=ca,
+                insecure_http=insecure_http,
                 timeout=timeout,
                 transport=transport,
                 progress=bars,
@@ -362,22 +417,16 @@ def publish(
         )
         timings["upload_s"] = time.perf_counter() - t2
     del shares
-    manifest = Manifest(
-        vid,
-        p,
-        tuple(DatacenterEntry(u, i + 1) for i, u in enumerate(urls)),
-        rgba.alpha.shape,
-        tuple(rgba.spacing),
-        tuple(rgba.origin),
-        client_token=client_token,
-    )
+    manifest = manifest_for(rgba, p, vid, uploads, owner, label=label)
     path = manifest.save(manifest_path) if manifest_path is not None else None
     return PublishResult(manifest, path, tuple(uploads), timings)
 
 
 class _Null:
-    def __enter__(self):
+    def __enter__(self) -> _Null:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(
+        self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
         return None

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from ..render import Camera, save_png
 from ..schemes import Recovery, ShareImage
@@ -15,7 +16,8 @@ class DatacenterReport:
     """What one datacenter did for one frame.
 
     ``status``: ``ok``, ``timeout``, ``error`` (HTTP error or unreachable), ``invalid`` (an
-    answer that failed a check), ``cancelled`` (fast mode: not needed any more) or
+    answer that failed a check), ``wrong volume`` (rendered from a share volume other than
+    the one the signed manifest lists), ``cancelled`` (fast mode: not needed any more) or
     ``not asked``. ``tampering``: named by the recovery as having sent wrong values.
     """
 
@@ -63,8 +65,10 @@ class ViewResult:
 
     @property
     def errored(self) -> dict[int, str]:
-        """x -> message for datacenters that errored or sent invalid answers."""
-        return {r.x: r.detail for r in self.reports if r.status in ("error", "invalid")}
+        """x -> message for datacenters that errored, sent invalid answers or served another
+        volume."""
+        bad = ("error", "invalid", "wrong volume")
+        return {r.x: r.detail for r in self.reports if r.status in bad}
 
     @property
     def tampering(self) -> tuple[int, ...]:
@@ -93,5 +97,5 @@ class ViewResult:
         parts.append(f"{self.bytes_received} bytes, {self.elapsed_ms:.1f} ms")
         return "; ".join(parts)
 
-    def save_png(self, path: str | os.PathLike, *, background=None) -> Path:
+    def save_png(self, path: str | os.PathLike[str], *, background: Any = None) -> Path:
         return save_png(Path(path), self.rgb, self.alpha, background=background)

@@ -5,6 +5,10 @@ port back at once; port 0 picks a free one) and handed to uvicorn; with ``port_f
 actual port is written there (atomically) once bound, which is how
 :func:`sharecast.net.cluster.start_datacenters` learns it without racing for free ports.
 uvicorn stops gracefully on SIGINT / SIGTERM; the store lock is released on exit.
+
+A datacenter is started with its id and **public** keys only (:mod:`.auth`); with
+``tls_cert`` / ``tls_key`` it serves HTTPS. Listening on a non-loopback address without TLS
+is refused unless ``insecure_http`` (then a warning is logged). No ``server`` banner.
 """
 
 from __future__ import annotations
@@ -16,9 +20,11 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .auth import Tokens
+from .auth import WINDOW_S, Verifier, check_datacenter_id
+from .errors import ConfigError
 from .service import Datacenter, Limits
 from .tamper import check_mode
+from .transport import is_loopback
 
 log = logging.getLogger("sharecast.datacenter")
 
@@ -28,7 +34,9 @@ class ServerConfig:
     """Everything ``sharecast datacenter`` is started with."""
 
     store: Path
-    tokens: Tokens
+    datacenter_id: str
+    owner_key: Path
+    client_keys: Path
     host: str = "127.0.0.1"
     port: int = 8700
     limits: Limits = field(default_factory=Limits)
@@ -37,12 +45,30 @@ class ServerConfig:
     port_file: Path | None = None
     log_level: str = "info"
     access_log: bool = False
+    tls_cert: Path | None = None
+    tls_key: Path | None = None
+    insecure_http: bool = False
+    window_s: float = WINDOW_S
 
     def __post_init__(self) -> None:
         if not 0 <= int(self.port) <= 65535:
-            raise ValueError(f"port must be in 0..65535, got {self.port}")
+            raise ConfigError(f"port must be in 0..65535, got {self.port}")
+        check_datacenter_id(self.datacenter_id)
         if self.tamper is not None:
             check_mode(self.tamper)
+        if (self.tls_cert is None) != (self.tls_key is None):
+            raise ConfigError("give both --tls-cert and --tls-key (or neither)")
+        if self.tls_cert is None and not is_loopback(self.host) and not self.insecure_http:
+            raise ConfigError(
+                f"refusing to serve plain HTTP on {self.host} (not loopback): give "
+                "--tls-cert and --tls-key, or --insecure-http at your own risk"
+            )
+        if not self.window_s > 0:
+            raise ConfigError("the signature window must be positive")
+
+    @property
+    def tls(self) -> bool:
+        return self.tls_cert is not None
 
     def __repr__(self) -> str:
         return (
@@ -81,6 +107,13 @@ def serve(config: ServerConfig) -> int:
     logging.basicConfig(
         level=config.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s"
     )
+    verifier = Verifier.from_files(
+        config.datacenter_id, config.owner_key, config.client_keys, window=config.window_s
+    )
+    if not config.tls:
+        log.warning(
+            "serving plain HTTP%s", "" if is_loopback(config.host) else " (--insecure-http)"
+        )
     dc = Datacenter(config.store, limits=config.limits, tamper=config.tamper)
     if config.tamper:
         log.warning(
@@ -96,7 +129,7 @@ def serve(config: ServerConfig) -> int:
         dc.close()
         raise
     port = sock.getsockname()[1]
-    app = create_app(dc, config.tokens, preload=config.preload)
+    app = create_app(dc, verifier, tls=config.tls, preload=config.preload)
     ucfg = uvicorn.Config(
         app,
         log_level=config.log_level,
@@ -104,18 +137,24 @@ def serve(config: ServerConfig) -> int:
         limit_concurrency=256,
         timeout_keep_alive=30,
         timeout_graceful_shutdown=5,
+        server_header=False,
+        ssl_certfile=str(config.tls_cert) if config.tls_cert else None,
+        ssl_keyfile=str(config.tls_key) if config.tls_key else None,
     )
     server = uvicorn.Server(ucfg)
     if config.port_file is not None:
         _write_port(Path(config.port_file), port)
+    scheme = "https" if config.tls else "http"
     log.info(
-        "datacenter serving %s on http://%s:%d (%d volumes)",
+        "datacenter %s serving %s on %s://%s:%d (%d volumes)",
+        config.datacenter_id,
         config.store,
+        scheme,
         config.host,
         port,
         len(dc.store.ids()),
     )
-    print(f"listening on http://{config.host}:{port}", file=sys.stderr, flush=True)
+    print(f"listening on {scheme}://{config.host}:{port}", file=sys.stderr, flush=True)
     try:
         server.run(sockets=[sock])
     finally:

@@ -4,7 +4,7 @@
 (:meth:`Datacenter.plan_render`: volume known, manifest expectations, image and ray-length
 caps) run on the event loop before a request is queued; the heavy work
 (:meth:`Datacenter.render_bytes`, :meth:`Datacenter.ingest`) runs in the bounded pools of
-:mod:`.pool`. Refusals are :class:`RequestError` with an HTTP status and a message.
+:mod:`.pool`. Refusals are :class:`~.errors.Refused` with an HTTP status and a message.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import time
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,19 +31,12 @@ from ..schemes import (
     share_volume,
 )
 from ..schemes.files import decode_volume, encode_volume, params_from_header
-from .pool import WorkerPool
+from .errors import Refused
+from .models import RenderRequest
+from .pool import Admission, WorkerPool
 from .store import ShareStore, VolumeInfo
 from .tamper import Tamperer
 from .wireio import encode_image
-
-
-class RequestError(Exception):
-    """A refused request: HTTP ``status`` and a ``detail`` saying what was wrong."""
-
-    def __init__(self, status: int, detail: str) -> None:
-        super().__init__(detail)
-        self.status = status
-        self.detail = detail
 
 
 @dataclass(frozen=True)
@@ -50,13 +44,19 @@ class Limits:
     """Caps that keep any request from crashing the process or exhausting its memory."""
 
     max_upload_bytes: int = 4 << 30
-    max_image: int = 4096  # pixels per side (so at most 4096² per image)
+    max_image: int = 2048  # pixels per side (so at most 2048² per image)
     max_samples: int = 16384  # samples per ray
     max_json_bytes: int = 64 << 10
     max_pending_renders: int = 8
     max_pending_uploads: int = 2
     queue_wait_s: float = 30.0
     cache_bytes: int = 8 << 30  # loaded share volumes kept in memory
+    #: one request's cost cap: pixels × samples per ray (2048² pixels × 1024 samples)
+    max_render_cost: int = 2048 * 2048 * 1024
+    #: all admitted renders' cost together (running + queued)
+    max_queued_cost: int = 4 * 2048 * 2048 * 1024
+    #: renders one client key may have admitted at once
+    per_client_renders: int = 2
 
     def __post_init__(self) -> None:
         for name in (
@@ -67,6 +67,9 @@ class Limits:
             "max_pending_renders",
             "max_pending_uploads",
             "cache_bytes",
+            "max_render_cost",
+            "max_queued_cost",
+            "per_client_renders",
         ):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1")
@@ -93,6 +96,7 @@ class RenderPlan:
     opacity: bool
     view_id: str | None
     nonce: bytes | None
+    cost: int = 0
 
 
 class VolumeCache:
@@ -121,8 +125,13 @@ class VolumeCache:
             self._items.pop(volume_id, None)
 
     def get(self, volume_id: str) -> Loaded:
-        """The loaded volume, read from the store (checksums verified) when not in memory."""
+        """The loaded volume, read from the store (checksums verified) when not in memory.
+
+        The store is checked first (every chunk present and whole), so a damaged volume is
+        refused even while a good copy is still in memory.
+        """
         info = self.store.info(volume_id)
+        self.store.check(volume_id)
         with self._lock:
             item = self._items.get(volume_id)
             if item is not None and item.info == info:
@@ -177,6 +186,9 @@ class Datacenter:
         self.uploads = WorkerPool(
             "upload", max_pending=self.limits.max_pending_uploads, wait_s=self.limits.queue_wait_s
         )
+        self.admission = Admission(
+            per_client=self.limits.per_client_renders, max_cost=self.limits.max_queued_cost
+        )
         self.tamper = Tamperer(tamper) if tamper else None
         self.ready = False
         self.started = time.time()
@@ -203,11 +215,14 @@ class Datacenter:
         for vid in self.store.ids():
             self.cache.get(vid)
 
-    def health(self) -> dict:
+    def health(self) -> dict[str, Any]:
+        """Open status: ``degraded`` (and the ids) when a stored volume cannot be served."""
+        bad = self.store.unavailable()
         return {
-            "status": "ok",
+            "status": "degraded" if bad else "ok",
             "ready": self.ready,
-            "volumes": len(self.store.ids()),
+            "volumes": len([v for v in self.store.ids() if v not in bad]),
+            "unavailable": sorted(bad),
             "renders": {
                 "pending": self.renders.pending,
                 "completed": self.renders.completed,
@@ -218,13 +233,13 @@ class Datacenter:
 
     # -- rendering ----------------------------------------------------------------------
 
-    def plan_render(self, volume_id: str, req) -> RenderPlan:
+    def plan_render(self, volume_id: str, req: RenderRequest) -> RenderPlan:
         """Check a parsed :class:`~.models.RenderRequest` against the stored volume and caps."""
         info = self.store.info(volume_id)
         cam = req.camera
         lim = self.limits.max_image
         if cam.width > lim or cam.height > lim:
-            raise RequestError(
+            raise Refused(
                 422,
                 f"image {cam.width}x{cam.height} is over this datacenter's "
                 f"cap of {lim}x{lim} pixels",
@@ -232,29 +247,37 @@ class Datacenter:
         try:
             camera = cam.to_camera()
         except ValueError as exc:
-            raise RequestError(422, f"invalid camera: {exc}") from None
+            raise Refused(422, f"invalid camera: {exc}") from None
         if req.expect is not None:
             self._check_expect(info, req.expect)
         geom = _geometry(info)
         try:
             step = resolve_step(geom, req.step)
         except ValueError as exc:
-            raise RequestError(422, f"invalid step: {exc}") from None
+            raise Refused(422, f"invalid step: {exc}") from None
         c = max_samples_per_ray(geom, step)
         cmax = info.params.max_samples
         if cmax is not None and c > cmax:
             p = info.params
-            raise RequestError(
+            raise Refused(
                 422,
                 f"rays through this volume can take up to {c} samples at "
                 f"step {step:g}, but d={p.d}, f={p.f} bound the error by 1 only "
                 f"for c <= {cmax} (paper eq. 15): use a larger step",
             )
         if c > self.limits.max_samples:
-            raise RequestError(
+            raise Refused(
                 422,
                 f"step {step:g} gives up to {c} samples per ray, over this "
                 f"datacenter's cap of {self.limits.max_samples}",
+            )
+        cost = cam.width * cam.height * c
+        if cost > self.limits.max_render_cost:
+            raise Refused(
+                422,
+                f"this render costs {cam.width}x{cam.height} pixels x {c} samples = {cost}, "
+                f"over this datacenter's cap of {self.limits.max_render_cost}: use a smaller "
+                "image or a larger step",
             )
         return RenderPlan(
             volume_id,
@@ -263,12 +286,13 @@ class Datacenter:
             req.opacity,
             req.view_id,
             bytes.fromhex(req.nonce) if req.nonce else None,
+            cost,
         )
 
     @staticmethod
-    def _check_expect(info: VolumeInfo, expect) -> None:
+    def _check_expect(info: VolumeInfo, expect: Any) -> None:
         if expect.x is not None and expect.x != info.x:
-            raise RequestError(
+            raise Refused(
                 409,
                 f"this datacenter holds share {info.x} of "
                 f"{info.volume_id!r}, the request expects share {expect.x}",
@@ -277,17 +301,21 @@ class Datacenter:
             try:
                 want = SchemeParams.from_dict(dict(expect.params))
             except (ParameterError, TypeError) as exc:
-                raise RequestError(422, f"expect.params: {exc}") from None
+                raise Refused(422, f"expect.params: {exc}") from None
             if want != info.params:
-                raise RequestError(
+                raise Refused(
                     409,
                     f"volume {info.volume_id!r} here is shared as "
                     f"{info.params.describe()}, the request expects "
                     f"{want.describe()} (stale manifest?)",
                 )
 
-    def render_bytes(self, plan: RenderPlan) -> tuple[bytes, float]:
-        """Render the share image and encode it (worker thread); ``(bytes, render ms)``."""
+    def render_bytes(self, plan: RenderPlan) -> tuple[bytes, float, VolumeInfo]:
+        """Render the share image and encode it (worker thread).
+
+        ``(bytes, render ms, the stored volume's info)``: the info names the upload digest
+        the image was rendered from.
+        """
         item = self.cache.get(plan.volume_id)
         t0 = time.perf_counter()
         try:
@@ -300,36 +328,36 @@ class Datacenter:
                 view_id=plan.view_id or "",
             )
         except ParameterError as exc:
-            raise RequestError(422, str(exc)) from None
+            raise Refused(422, str(exc)) from None
         if self.tamper is not None:
             im = self.tamper(im)  # TEST/DEMO ADVERSARY (--tamper)
         data = encode_image(im, with_opacity=plan.opacity, nonce=plan.nonce)
-        return data, (time.perf_counter() - t0) * 1e3
+        return data, (time.perf_counter() - t0) * 1e3, item.info
 
     # -- uploads ------------------------------------------------------------------------
 
     def check_upload_header(self, h: wire.WireHeader, volume_id: str) -> SchemeParams:
         """Refuse an upload from its header alone, before the body is read."""
         if h.kind is not wire.Kind.VOLUME:
-            raise RequestError(422, "expected a share volume, the body is a share image")
+            raise Refused(422, "expected a share volume, the body is a share image")
         if h.volume_id != volume_id:
-            raise RequestError(
+            raise Refused(
                 422,
                 f"the URL names volume {volume_id!r}, the share volume's header {h.volume_id!r}",
             )
         try:
             params = params_from_header(h)
         except ParameterError as exc:
-            raise RequestError(422, f"wrong scheme parameters: {exc}") from None
+            raise Refused(422, f"wrong scheme parameters: {exc}") from None
         if h.x > params.n:
-            raise RequestError(422, f"share index {h.x} outside 1..{params.n}")
+            raise Refused(422, f"share index {h.x} outside 1..{params.n}")
         try:
-            Geometry(h.shape, h.spacing, h.origin)
+            Geometry(h.shape, h.spacing, h.origin)  # type: ignore[arg-type]
         except ValueError as exc:
-            raise RequestError(422, f"unusable volume geometry: {exc}") from None
+            raise Refused(422, f"unusable volume geometry: {exc}") from None
         loaded = h.count * params.channels * 8 + 4 * h.count
         if loaded > self.limits.cache_bytes:
-            raise RequestError(
+            raise Refused(
                 413,
                 f"the volume needs about {loaded >> 20} MiB loaded, over "
                 f"this datacenter's memory cap of {self.limits.cache_bytes >> 20}"
@@ -338,19 +366,26 @@ class Datacenter:
         return params
 
     def ingest(
-        self, path: Path, *, volume_id: str, sha256: str, nbytes: int, replace: bool
+        self,
+        path: Path,
+        *,
+        volume_id: str,
+        sha256: str,
+        nbytes: int,
+        replace: bool,
+        sharing_nonce: str = "",
     ) -> VolumeInfo:
         """Decode a received upload (checksum verified), commit it, keep it loaded."""
-        failure: RequestError | None = None
+        failure: Refused | None = None
         with open(path, "rb") as f:
             mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
             try:
                 sv = decode_volume(mm, max_total_size=self.limits.max_upload_bytes)
             except wire.WireFormatError as exc:
                 status = 422 if isinstance(exc, wire.BadParameter) else 400
-                failure = RequestError(status, f"invalid share volume: {exc}")
+                failure = Refused(status, f"invalid share volume: {exc}")
             except ParameterError as exc:
-                failure = RequestError(422, f"wrong scheme parameters: {exc}")
+                failure = Refused(422, f"wrong scheme parameters: {exc}")
             finally:
                 try:  # the decoded arrays are copies; views die with the traceback
                     mm.close()
@@ -360,11 +395,17 @@ class Datacenter:
             raise failure
         path.unlink(missing_ok=True)
         if sv.volume_id != volume_id:
-            raise RequestError(
+            raise Refused(
                 422, f"the URL names volume {volume_id!r}, the share volume {sv.volume_id!r}"
             )
         sv = _normalise(sv)
-        info = self.store.commit(sv, upload_sha256=sha256, upload_bytes=nbytes, replace=replace)
+        info = self.store.commit(
+            sv,
+            upload_sha256=sha256,
+            upload_bytes=nbytes,
+            replace=replace,
+            sharing_nonce=sharing_nonce,
+        )
         self.cache.put(Loaded(sv, PreparedOpacity.build(sv.alpha, _geometry(info)), info))
         return info
 

@@ -55,7 +55,7 @@ class Tamperer:
 
     mode: str
     fraction: float = 0.01
-    _shift: dict = field(default_factory=dict, repr=False)
+    _shift: dict[tuple[str, int, int], int | float] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         check_mode(self.mode)

@@ -21,7 +21,9 @@ def encode_image(im: ShareImage, *, with_opacity: bool = True, nonce: bytes | No
     return files.encode_image(im, with_opacity=with_opacity, nonce=nonce)
 
 
-def decode_image(buf, *, max_total_size: int | None = None) -> tuple[ShareImage, wire.WireHeader]:
+def decode_image(
+    buf: bytes | bytearray | memoryview, *, max_total_size: int | None = None
+) -> tuple[ShareImage, wire.WireHeader]:
     """A share image and its header (checksum verified, parameters re-validated)."""
     return files.decode_image_with_header(buf, max_total_size=max_total_size)
 
