@@ -1,15 +1,18 @@
 """The datacenter API on a real uvicorn server on loopback (in a thread of the test process).
 
-Tokens on every endpoint, a table of malformed requests (each answers its 4xx with a JSON
-``detail`` string, and the server still answers afterwards), uploads refused from their
-header, interrupted uploads leaving nothing visible, and the bounded render queue.
+Signed requests on every endpoint (another datacenter's, replayed, stale, unknown, other role),
+a table of malformed requests (each answers its 4xx with a JSON ``detail`` string, and the
+server still answers afterwards), uploads refused from their header, interrupted uploads
+leaving nothing visible, the bounded render queue, security headers, store integrity (503,
+health degraded) and a full disk (507).
 """
 
 from __future__ import annotations
 
 import asyncio
-import base64
+import errno
 import hashlib
+import json
 import socket
 import threading
 import time
@@ -18,63 +21,21 @@ from dataclasses import replace
 import httpx
 import numpy as np
 import pytest
-import uvicorn
+from _netkit import Creds, ThreadServer, sign
 
 from sharecast import wire
 from sharecast.classify import classify
-from sharecast.net import Datacenter, Limits, Tokens
-from sharecast.net.app import create_app
-from sharecast.net.server import bind_socket
+from sharecast.net import Limits
 from sharecast.net.wireio import MEDIA_TYPE, decode_image
 from sharecast.render import orbit
 from sharecast.schemes import default_params, render_share, share_volume
 from sharecast.schemes.files import encode_volume
 from sharecast.volume import shepp_logan_phantom
 
-LIMITS = Limits(
-    max_upload_bytes=2 << 20,
-    max_image=400,
-    max_samples=4000,
-    max_pending_renders=2,
-    queue_wait_s=20.0,
-)
-
-
-class ThreadServer:
-    """uvicorn serving a Datacenter in a daemon thread, on a free loopback port."""
-
-    def __init__(self, store, tokens: Tokens, limits: Limits = LIMITS) -> None:
-        self.dc = Datacenter(store, limits=limits, fsync=False)
-        self.sock = bind_socket("127.0.0.1", 0)
-        self.url = f"http://127.0.0.1:{self.sock.getsockname()[1]}"
-        cfg = uvicorn.Config(
-            create_app(self.dc, tokens), log_level="warning", timeout_graceful_shutdown=2
-        )
-        self.server = uvicorn.Server(cfg)
-        self.thread = threading.Thread(
-            target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True
-        )
-        self.thread.start()
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(f"{self.url}/v1/health", timeout=2).json().get("ready"):
-                    return
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.05)
-        self.stop()
-        raise RuntimeError("in-thread datacenter did not become ready")
-
-    def stop(self) -> None:
-        self.server.should_exit = True
-        self.thread.join(15)
-        self.sock.close()
-
 
 @pytest.fixture(scope="module")
-def tokens():
-    return Tokens.generate()
+def creds(tmp_path_factory):
+    return Creds.make(tmp_path_factory.mktemp("keys"))
 
 
 @pytest.fixture(scope="module")
@@ -88,15 +49,10 @@ def shares(rgba):
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory, tokens, shares):
-    s = ThreadServer(tmp_path_factory.mktemp("dc"), tokens)
+def server(tmp_path_factory, creds, shares):
+    s = ThreadServer(tmp_path_factory.mktemp("dc"), creds)
     try:
-        r = httpx.put(
-            f"{s.url}/v1/volumes/ph",
-            content=encode_volume(shares[1]),
-            headers={"Authorization": f"Bearer {tokens.owner}"},
-            timeout=30,
-        )
+        r = s.request("PUT", "/v1/volumes/ph", creds.owner, encode_volume(shares[1]))
         assert r.status_code == 201, r.text
         yield s
     finally:
@@ -116,76 +72,152 @@ def _cam(rgba, size=32, **kw):
     )
 
 
-def _auth(tok):
-    return {"Authorization": f"Bearer {tok}"}
+def _render_body(rgba, size=32, **extra) -> bytes:
+    return json.dumps({"camera": _cam(rgba, size).to_dict(), **extra}).encode()
 
 
-def _render_body(rgba, size=32, **extra):
-    return {"camera": _cam(rgba, size).to_dict(), **extra}
+JSON = {"content-type": "application/json"}
 
 
-def test_health_needs_no_token(server):
+def _render(server, key, body, **kw):
+    return server.request(
+        "POST", "/v1/volumes/ph/render", key, body, headers={**JSON, **kw.pop("headers", {})}
+    )
+
+
+def test_health_needs_no_signature_and_has_security_headers(server):
     r = httpx.get(f"{server.url}/v1/health")
     assert r.status_code == 200 and r.json()["status"] == "ok" and r.json()["volumes"] == 1
+    assert r.json()["datacenter"] == "dc-a" and r.json()["unavailable"] == []
+    assert r.headers["cache-control"] == "no-store"
+    assert r.headers["x-content-type-options"] == "nosniff"
+    assert "server" not in r.headers
+    assert "strict-transport-security" not in r.headers  # plain HTTP on loopback
 
 
-def test_render_answers_the_wire_share_image(server, tokens, rgba, shares):
+def test_render_answers_the_wire_share_image(server, creds, rgba, shares):
     nonce = "0123456789abcdef"
-    r = httpx.post(
-        f"{server.url}/v1/volumes/ph/render",
-        headers=_auth(tokens.client),
-        json=_render_body(rgba, view_id="v1", nonce=nonce),
-        timeout=30,
-    )
+    r = _render(server, creds.client, _render_body(rgba, view_id="v1", nonce=nonce))
     assert r.status_code == 200 and r.headers["content-type"] == MEDIA_TYPE
     assert float(r.headers["x-render-ms"]) >= 0
+    assert r.headers["cache-control"] == "no-store" and "server" not in r.headers
+    assert r.headers["x-sharecast-datacenter"] == "dc-a"
+    assert (
+        r.headers["x-sharecast-volume-digest"]
+        == hashlib.sha256(encode_volume(shares[1])).hexdigest()
+    )
     im, h = decode_image(r.content)
     assert h.nonce == bytes.fromhex(nonce) and im.view_id == "v1" and im.x == 2
     ref = render_share(shares[1], _cam(rgba), view_id="v1")
     np.testing.assert_array_equal(im.values, ref.values)
     np.testing.assert_array_equal(im.opacity, ref.opacity)
-    r = httpx.post(
-        f"{server.url}/v1/volumes/ph/render",
-        headers=_auth(tokens.client),
-        json=_render_body(rgba, opacity=False),
-        timeout=30,
-    )
+    r = _render(server, creds.client, _render_body(rgba, opacity=False))
     assert decode_image(r.content)[0].opacity is None
 
 
 ENDPOINTS = [
     ("GET", "/v1/volumes", "owner"),
     ("GET", "/v1/volumes/ph", "owner"),
-    ("DELETE", "/v1/volumes/ph", "owner"),
+    ("DELETE", "/v1/volumes/nope", "owner"),
     ("PUT", "/v1/volumes/ph2", "owner"),
     ("POST", "/v1/volumes/ph/render", "client"),
+]
+WHO = [
+    "none",
+    "unknown key",
+    "other role",
+    "malformed",
+    "other datacenter",
+    "replayed",
+    "stale",
+    "future",
+    "bad signature",
+    "other path",
+    "other method",
+    "body altered",
 ]
 
 
 @pytest.mark.parametrize("method, path, role", ENDPOINTS)
-@pytest.mark.parametrize("who", ["none", "wrong", "other", "malformed"])
-def test_tokens_refused(server, tokens, rgba, method, path, role, who):
-    other = tokens.client if role == "owner" else tokens.owner
-    headers = {
-        "none": {},
-        "wrong": _auth(Tokens.generate().owner),
-        "other": _auth(other),
-        "malformed": {"Authorization": f"Token {tokens.owner}"},
-    }[who]
-    kw = {"json": _render_body(rgba)} if method == "POST" else {}
+@pytest.mark.parametrize("who", WHO)
+def test_signatures_refused(server, creds, rgba, method, path, role, who):
+    """Every endpoint refuses: no signature, a key it does not know, the other role's key
+    (403), a malformed header, a request signed for another datacenter, a replay of a request
+    it accepted, one signed 2 minutes ago or ahead, a forged signature, and a signature made
+    for another path, method or body."""
+    key = creds.owner if role == "owner" else creds.client
+    other = creds.client if role == "owner" else creds.owner
+    url = f"{server.url}{path}"
+    body = b""
+    if method == "POST":
+        body = _render_body(rgba)
     if method == "PUT":
-        kw = {"content": b"SHCAST" + bytes(100)}
-    r = httpx.request(method, f"{server.url}{path}", headers=headers, timeout=30, **kw)
-    assert r.status_code == (403 if who == "other" else 401), r.text
+        body = b"SHCAST" + bytes(100)
+    extra = JSON if method == "POST" else {}
+
+    def signed(k=key, m=method, u=url, dc=server.id, b=body, **kw):
+        return sign(k, m, u, dc, b, **kw)
+
+    if who == "replayed":
+        first = httpx.request(method, url, content=body, headers={**signed(), **extra})
+        assert first.status_code not in (401, 403), first.text  # accepted (maybe 4xx after)
+        headers = dict(first.request.headers)
+    elif who == "none":
+        headers = {}
+    elif who == "unknown key":
+        headers = signed(k=creds.stranger)
+    elif who == "other role":
+        headers = signed(k=other)
+    elif who == "malformed":
+        headers = {**signed(), "Authorization": "Bearer " + "a" * 43}
+    elif who == "other datacenter":
+        headers = signed(dc="dc-b")
+    elif who in ("stale", "future"):
+        from sharecast.net import Signer
+
+        shift = -120 if who == "stale" else 120
+        s = Signer(key, clock=lambda: time.time() + shift)
+        headers = s.headers(method, url, server.id, hashlib.sha256(body).digest())
+    elif who == "bad signature":
+        h = signed()
+        a = h["Authorization"]
+        sig = a.rsplit("sig=", 1)[1]
+        flipped = ("B" if sig[0] == "A" else "A") + sig[1:]
+        headers = {**h, "Authorization": a.rsplit("sig=", 1)[0] + "sig=" + flipped}
+    elif who == "other path":
+        headers = signed(u=f"{server.url}/v1/volumes/zzz")
+    elif who == "other method":
+        headers = signed(m="PATCH")
+    else:  # body altered: signed for another body (its digest in the header too)
+        headers = signed(b=body + b"x")
+    r = httpx.request(method, url, content=body, headers={**headers, **extra}, timeout=30)
+    if who == "body altered":  # the signature is valid; the body does not match its digest
+        assert r.status_code == 400, r.text  # (PUT: the garbage header is refused first)
+        assert method == "PUT" or "digest" in r.json()["detail"].lower(), r.text
+    else:
+        assert r.status_code == (403 if who == "other role" else 401), r.text
     assert isinstance(r.json()["detail"], str) and r.json()["detail"]
     if r.status_code == 401:
-        assert r.headers["www-authenticate"] == "Bearer"
-    assert (
-        httpx.get(f"{server.url}/v1/volumes", headers=_auth(tokens.owner)).json()["volumes"][0][
-            "volume_id"
-        ]
-        == "ph"
-    )  # nothing was deleted
+        assert r.headers["www-authenticate"] == "Sharecast-Ed25519"
+    if who == "other datacenter":
+        assert "dc-b" in r.json()["detail"]
+    if who == "replayed":
+        assert "replay" in r.json()["detail"]
+    vols = server.request("GET", "/v1/volumes", creds.owner).json()["volumes"]
+    assert [v["volume_id"] for v in vols] == ["ph"]  # nothing was stored or deleted
+
+
+def test_revoked_client_key_is_refused_at_once(server, creds, rgba):
+    """Removing a client's line from --client-keys revokes it (the file is re-read on change)."""
+    assert _render(server, creds.client, _render_body(rgba)).status_code == 200
+    text = creds.clients.read_text()
+    try:
+        creds.clients.write_text("# nobody\n")
+        r = _render(server, creds.client, _render_body(rgba))
+        assert r.status_code == 401 and "revoked" in r.json()["detail"]
+    finally:
+        creds.clients.write_text(text + "\n")
+    assert _render(server, creds.client, _render_body(rgba)).status_code == 200
 
 
 def _bad_q_volume(sv):
@@ -209,11 +241,12 @@ def _flip_last_payload_byte(data: bytes) -> bytes:
     return bytes(b)
 
 
-def _malformed_cases(rgba, shares, tokens):
-    """(name, method, path, headers, body, expected status)."""
+def _malformed_cases(rgba, shares):
+    """(name, method, path, headers, body, expected status); headers: the signer's role
+    ("client" / "owner"), or (role, extra headers, signed digest override)."""
     cam = _cam(rgba).to_dict()
-    R, O = _auth(tokens.client), _auth(tokens.owner)
-    J = {**R, "content-type": "application/json"}
+    R, O = "client", "owner"
+    J = (R, JSON, None)
     vol = encode_volume(shares[0])
     small = share_volume(
         classify(shepp_logan_phantom(16), "colour-coded"), default_params("mpvr"), volume_id="small"
@@ -225,7 +258,6 @@ def _malformed_cases(rgba, shares, tokens):
     img = __import__("sharecast.schemes.files", fromlist=["x"]).encode_image(
         render_share(shares[0], _cam(rgba, 8))
     )
-    digest = base64.b64encode(hashlib.sha256(b"other").digest()).decode()
 
     def body(**kw):
         import json
@@ -308,7 +340,7 @@ def _malformed_cases(rgba, shares, tokens):
             "text/plain",
             "POST",
             "/v1/volumes/ph/render",
-            {**R, "content-type": "text/plain"},
+            (R, {"content-type": "text/plain"}, None),
             body(),
             415,
         ),
@@ -347,7 +379,7 @@ def _malformed_cases(rgba, shares, tokens):
             "upload Content-Digest mismatch",
             "PUT",
             "/v1/volumes/small",
-            {**O, "content-digest": f"sha-256=:{digest}:"},
+            (O, {}, hashlib.sha256(b"other").digest()),
             small_bytes,
             400,
         ),
@@ -355,7 +387,7 @@ def _malformed_cases(rgba, shares, tokens):
             "upload malformed Content-Digest",
             "PUT",
             "/v1/volumes/small",
-            {**O, "content-digest": "sha-256=abc"},
+            (O, {"content-digest": "sha-256=abc"}, None),
             small_bytes,
             400,
         ),
@@ -363,13 +395,25 @@ def _malformed_cases(rgba, shares, tokens):
     ]
 
 
-def test_malformed_requests_table(server, tokens, rgba, shares):
-    cases = _malformed_cases(rgba, shares, tokens)
+def _headers(creds, server, method, url, body, spec):
+    role, extra, digest = spec if isinstance(spec, tuple) else (spec, {}, None)
+    key = creds.owner if role == "owner" else creds.client
+    raw = body.encode() if isinstance(body, str) else (body or b"")
+    h = httpx.Headers(sign(key, method, url, server.id, raw, digest=digest))
+    h.update(extra)  # case-insensitive: an extra Content-Digest replaces the signed one
+    return h
+
+
+def test_malformed_requests_table(server, creds, rgba, shares):
+    cases = _malformed_cases(rgba, shares)
+    assert len(cases) == 43
     seen = []
     with httpx.Client(timeout=30) as c:
-        for name, method, path, headers, body, status in cases:
+        for name, method, path, spec, body, status in cases:
+            url = f"{server.url}{path}"
+            headers = _headers(creds, server, method, url, body, spec)
             try:
-                r = c.request(method, f"{server.url}{path}", headers=headers, content=body)
+                r = c.request(method, url, headers=headers, content=body)
             except httpx.HTTPError as exc:  # the server may close after refusing a body
                 pytest.fail(f"{name}: {exc}")
             seen.append((name, r.status_code))
@@ -378,63 +422,50 @@ def test_malformed_requests_table(server, tokens, rgba, shares):
             assert isinstance(detail, str) and len(detail) > 5, name
         # still serving: health, listing and a correct render
         assert c.get(f"{server.url}/v1/health").json()["status"] == "ok"
-        vols = c.get(f"{server.url}/v1/volumes", headers=_auth(tokens.owner)).json()["volumes"]
+        url = f"{server.url}/v1/volumes"
+        vols = c.get(url, headers=sign(creds.owner, "GET", url, server.id)).json()["volumes"]
         assert [v["volume_id"] for v in vols] == ["ph"]
+        url = f"{server.url}/v1/volumes/ph/render"
+        body = _render_body(rgba)
         r = c.post(
-            f"{server.url}/v1/volumes/ph/render",
-            headers=_auth(tokens.client),
-            json=_render_body(rgba),
+            url, content=body, headers={**sign(creds.client, "POST", url, server.id, body), **JSON}
         )
         assert r.status_code == 200
     assert not list((server.dc.store.root / "tmp").iterdir())
     assert len(seen) == len(cases)
 
 
-def test_upload_replace_and_delete(server, tokens, rgba, shares):
-    O = _auth(tokens.owner)
+def test_upload_replace_and_delete(server, creds, rgba, shares):
     sv = replace(shares[2], volume_id="ph3")
     data = encode_volume(sv)
-    dig = base64.b64encode(hashlib.sha256(data).digest()).decode()
-    r = httpx.put(
-        f"{server.url}/v1/volumes/ph3",
-        content=data,
-        timeout=30,
-        headers={**O, "content-digest": f"sha-256=:{dig}:"},
-    )
+    r = server.request("PUT", "/v1/volumes/ph3?sharing_nonce=" + "ab" * 16, creds.owner, data)
     assert r.status_code == 201 and r.json()["x"] == 3
     assert r.json()["upload_sha256"] == hashlib.sha256(data).hexdigest()
-    r = httpx.put(
-        f"{server.url}/v1/volumes/ph3?replace=true",
-        timeout=30,
-        headers=O,
-        content=encode_volume(replace(shares[3], volume_id="ph3")),
-    )
+    assert r.json()["sharing_nonce"] == "ab" * 16
+    data4 = encode_volume(replace(shares[3], volume_id="ph3"))
+    r = server.request("PUT", "/v1/volumes/ph3?replace=true", creds.owner, data4)
     assert r.status_code == 201 and r.json()["x"] == 4
-    r = httpx.post(
-        f"{server.url}/v1/volumes/ph3/render",
-        headers=_auth(tokens.client),
-        json=_render_body(rgba),
-        timeout=30,
-    )
+    path = "/v1/volumes/ph3/render"
+    r = server.request("POST", path, creds.client, _render_body(rgba), headers=JSON)
     assert decode_image(r.content)[0].x == 4  # the cache follows the replacement
-    assert httpx.delete(f"{server.url}/v1/volumes/ph3", headers=O).status_code == 200
-    r = httpx.post(
-        f"{server.url}/v1/volumes/ph3/render",
-        headers=_auth(tokens.client),
-        json=_render_body(rgba),
-        timeout=30,
-    )
+    assert r.headers["x-sharecast-volume-digest"] == hashlib.sha256(data4).hexdigest()
+    assert server.request("DELETE", "/v1/volumes/ph3", creds.owner).status_code == 200
+    r = server.request("POST", path, creds.client, _render_body(rgba), headers=JSON)
     assert r.status_code == 404
 
 
-def _partial_upload(url: str, token: str, data: bytes, send: int) -> None:
-    """Send the headers and ``send`` bytes of ``data``, then drop the connection."""
-    host, port = url.removeprefix("http://").split(":")
+def _partial_upload(server, creds, data: bytes, send: int) -> None:
+    """Send the signed headers and ``send`` bytes of ``data``, then drop the connection."""
+    host, port = server.url.removeprefix("http://").split(":")
+    url = f"{server.url}/v1/volumes/partial"
+    h = sign(creds.owner, "PUT", url, server.id, data)
     with socket.create_connection((host, int(port)), timeout=10) as s:
         s.sendall(
             (
                 f"PUT /v1/volumes/partial HTTP/1.1\r\nHost: {host}\r\n"
-                f"Authorization: Bearer {token}\r\nContent-Length: {len(data)}\r\n"
+                f"Authorization: {h['Authorization']}\r\n"
+                f"Content-Digest: {h['Content-Digest']}\r\n"
+                f"Content-Length: {len(data)}\r\n"
                 "Content-Type: application/vnd.sharecast.share\r\n\r\n"
             ).encode()
         )
@@ -443,21 +474,26 @@ def _partial_upload(url: str, token: str, data: bytes, send: int) -> None:
 
 
 @pytest.mark.parametrize("fraction", [0.0005, 0.5, 0.999])
-def test_interrupted_upload_leaves_nothing(server, tokens, shares, fraction):
+def test_interrupted_upload_leaves_nothing(server, creds, shares, fraction, caplog):
     data = encode_volume(replace(shares[4], volume_id="partial"))
-    _partial_upload(server.url, tokens.owner, data, int(len(data) * fraction))
-    deadline = time.monotonic() + 20
-    tmp = server.dc.store.root / "tmp"
-    while list(tmp.iterdir()) and time.monotonic() < deadline:
-        time.sleep(0.05)
+    with caplog.at_level("INFO", logger="sharecast.datacenter"):
+        _partial_upload(server, creds, data, int(len(data) * fraction))
+        deadline = time.monotonic() + 20
+        tmp = server.dc.store.root / "tmp"
+        while list(tmp.iterdir()) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.2)
     assert not list(tmp.iterdir())
-    vols = httpx.get(f"{server.url}/v1/volumes", headers=_auth(tokens.owner)).json()["volumes"]
+    vols = server.request("GET", "/v1/volumes", creds.owner).json()["volumes"]
     assert "partial" not in [v["volume_id"] for v in vols]
     assert not (server.dc.store.root / "volumes" / "partial").exists()
     assert httpx.get(f"{server.url}/v1/health").status_code == 200
+    mine = [r for r in caplog.records if "partial" in r.getMessage()]
+    assert len(mine) == 1 and "disconnected" in mine[0].getMessage(), [r.getMessage() for r in mine]
+    assert not any(r.exc_info for r in caplog.records)
 
 
-def test_render_queue_bounded_and_never_mixed(server, tokens, rgba):
+def test_render_queue_bounded_and_never_mixed(server, creds, rgba):
     """12 simultaneous renders while the render thread is busy and 2 may be admitted: the
     other 10 get 503 at once; the admitted ones run after it and are not corrupted."""
     body = _render_body(rgba, 96)
@@ -465,15 +501,16 @@ def test_render_queue_bounded_and_never_mixed(server, tokens, rgba):
     gate = threading.Event()
     blocker = pool._executor.submit(gate.wait, 30)  # occupy the one render thread
     refused0 = pool.refused
+    url = f"{server.url}/v1/volumes/ph/render"
 
     async def burst():
         async with httpx.AsyncClient(timeout=60) as c:
             tasks = [
                 asyncio.ensure_future(
                     c.post(
-                        f"{server.url}/v1/volumes/ph/render",
-                        headers=_auth(tokens.client),
-                        json=body,
+                        url,
+                        headers={**sign(creds.client, "POST", url, server.id, body), **JSON},
+                        content=body,
                     )
                 )
                 for _ in range(12)
@@ -495,7 +532,148 @@ def test_render_queue_bounded_and_never_mixed(server, tokens, rgba):
     assert ok[0] == ok[1]
     busy = next(r for r in rs if r.status_code == 503)
     assert int(busy.headers["retry-after"]) >= 1 and "admitted" in busy.json()["detail"]
-    r = httpx.post(
-        f"{server.url}/v1/volumes/ph/render", headers=_auth(tokens.client), json=body, timeout=60
-    )
+    r = _render(server, creds.client, body)
     assert r.status_code == 200 and r.content == ok[0]
+
+
+def test_per_client_limit_and_cost_cap(tmp_path, creds, rgba, shares):
+    """One client key may have ``per_client_renders`` admitted (then 429) while another client
+    still gets in; a render over the cost cap (pixels x samples) is 422."""
+    other = __import__("sharecast.net", fromlist=["x"]).PrivateKey.generate("other")
+    clients = creds.root / "clients2.pub"
+    clients.write_text(f"{creds.client.public.line()}\n{other.public.line()}\n")
+    limits = Limits(
+        max_image=400,
+        max_samples=4000,
+        max_pending_renders=8,
+        per_client_renders=1,
+        max_render_cost=200 * 200 * 40,
+        max_queued_cost=10**12,
+    )
+    c2 = Creds(creds.root, creds.owner, creds.client, creds.stranger, creds.owner_pub, clients)
+    s = ThreadServer(tmp_path / "dc", c2, "dc-l", limits)
+    try:
+        assert (
+            s.request("PUT", "/v1/volumes/ph", creds.owner, encode_volume(shares[0])).status_code
+            == 201
+        )
+        pool = s.dc.renders
+        gate = threading.Event()
+        blocker = pool._executor.submit(gate.wait, 30)
+        body = _render_body(rgba, 32)
+        url = f"{s.url}/v1/volumes/ph/render"
+
+        async def go():
+            async with httpx.AsyncClient(timeout=60) as c:
+
+                def post(key):
+                    h = {**sign(key, "POST", url, s.id, body), **JSON}
+                    return asyncio.ensure_future(c.post(url, headers=h, content=body))
+
+                first = post(creds.client)
+                while s.dc.admission.cost == 0:
+                    await asyncio.sleep(0.01)
+                second = await post(creds.client)  # same client: refused at once
+                third = post(other)  # another client: admitted
+                while s.dc.admission.cost < 2 * 32 * 32:
+                    await asyncio.sleep(0.01)
+                gate.set()
+                return await first, second, await third
+
+        try:
+            a, b, c = asyncio.run(asyncio.wait_for(go(), 60))
+        finally:
+            gate.set()
+            blocker.result(30)
+        assert (a.status_code, b.status_code, c.status_code) == (200, 429, 200), b.text
+        assert "per client" in b.json()["detail"] and b.headers["retry-after"]
+        r = s.request(
+            "POST", "/v1/volumes/ph/render", creds.client, _render_body(rgba, 400), headers=JSON
+        )
+        assert r.status_code == 422 and "cost" in r.json()["detail"], r.status_code
+    finally:
+        s.stop()
+
+
+@pytest.mark.parametrize("up", [[0.0, 0.0, 0.0], [0.0, 0.0, 1e-300]])
+def test_zero_up_is_422(server, creds, rgba, up):
+    d = json.loads(_render_body(rgba))
+    d["camera"]["up"] = up
+    r = _render(server, creds.client, json.dumps(d).encode())
+    assert r.status_code == 422 and "up" in r.json()["detail"], r.text
+
+
+@pytest.mark.parametrize("damage", ["delete", "truncate", "flip"])
+def test_damaged_store_chunk_is_503_and_health_degraded(tmp_path, creds, rgba, shares, damage):
+    """A missing, truncated or altered chunk is never read as zeros: 503 naming the volume,
+    /v1/health degraded with the volume listed; the other volume still renders."""
+    s = ThreadServer(tmp_path / "dc", creds, "dc-s")
+    try:
+        for vid, sv in (("good", shares[0]), ("bad", shares[1])):
+            data = encode_volume(replace(sv, volume_id=vid))
+            assert s.request("PUT", f"/v1/volumes/{vid}", creds.owner, data).status_code == 201
+        chunks = sorted((s.dc.store.root / "volumes" / "bad" / "values" / "c").rglob("*"))
+        chunk = next(p for p in chunks if p.is_file())
+        if damage == "delete":
+            chunk.unlink()
+        elif damage == "truncate":
+            chunk.write_bytes(chunk.read_bytes()[:-7])
+        else:
+            b = bytearray(chunk.read_bytes())
+            b[len(b) // 2] ^= 0x10
+            chunk.write_bytes(bytes(b))
+            s.dc.cache.drop("bad")  # an altered chunk is caught when the volume is read
+        r = s.request(
+            "POST", "/v1/volumes/bad/render", creds.client, _render_body(rgba), headers=JSON
+        )
+        assert r.status_code == 503 and "'bad'" in r.json()["detail"], r.text
+        h = httpx.get(f"{s.url}/v1/health").json()
+        assert h["status"] == "degraded" and h["unavailable"] == ["bad"] and h["volumes"] == 1
+        r = s.request(
+            "POST", "/v1/volumes/good/render", creds.client, _render_body(rgba), headers=JSON
+        )
+        assert r.status_code == 200
+    finally:
+        s.stop()
+
+
+@pytest.mark.parametrize("where", ["upload", "commit"])
+def test_disk_full_is_507_and_leaves_nothing(tmp_path, creds, shares, monkeypatch, where):
+    import sharecast.net.app as app_mod
+    import sharecast.net.store as store_mod
+
+    def full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    s = ThreadServer(tmp_path / "dc", creds, "dc-f")
+    try:
+        monkeypatch.setattr(
+            app_mod if where == "upload" else store_mod,
+            "_write_batch" if where == "upload" else "write_volume",
+            full,
+        )
+        data = encode_volume(replace(shares[0], volume_id="full"))
+        r = s.request("PUT", "/v1/volumes/full", creds.owner, data)
+        assert r.status_code == 507 and "space" in r.json()["detail"], r.text
+        assert not list((s.dc.store.root / "tmp").iterdir())
+        assert not (s.dc.store.root / "volumes" / "full").exists()
+        monkeypatch.undo()
+        assert s.request("PUT", "/v1/volumes/full", creds.owner, data).status_code == 201
+    finally:
+        s.stop()
+
+
+def test_refused_request_is_one_log_line_and_keeps_the_connection(server, creds, caplog):
+    url = f"{server.url}/v1/volumes"
+    with caplog.at_level("INFO"), httpx.Client(timeout=30) as c:
+        caplog.clear()
+        r = c.get(url)  # unsigned
+        assert r.status_code == 401
+        time.sleep(0.1)
+        lines = [rec for rec in caplog.records if rec.name.startswith(("sharecast", "uvicorn"))]
+        assert len(lines) == 1, [rec.getMessage() for rec in lines]
+        assert lines[0].levelname in ("WARNING", "INFO") and not lines[0].exc_info
+        assert "Traceback" not in caplog.text
+        r = c.get(url, headers=sign(creds.owner, "GET", url, server.id))  # same client
+        assert r.status_code == 200
+        assert r.extensions.get("http_version") == b"HTTP/1.1"

@@ -123,10 +123,15 @@ def _signed_path(request: Request) -> str:
 
 
 def _write_batch(f: IO[bytes], parts: list[bytes], digest: Any) -> None:
+    for part in parts:
+        f.write(part)
+        digest.update(part)
+
+
+async def _flush(f: IO[bytes], parts: list[bytes], digest: Any) -> None:
+    """Write a batch off the event loop; a full disk is :class:`StoreFull` (507)."""
     try:
-        for part in parts:
-            f.write(part)
-            digest.update(part)
+        await asyncio.to_thread(_write_batch, f, parts, digest)
     except OSError as exc:
         if exc.errno == errno.ENOSPC:
             raise StoreFull(
@@ -188,9 +193,9 @@ async def _receive_upload(
             batch.append(chunk)
             batch_len += len(chunk)
             if batch_len >= WRITE_BATCH:
-                await asyncio.to_thread(_write_batch, f, batch, digest)
+                await _flush(f, batch, digest)
                 batch, batch_len = [], 0
-        await asyncio.to_thread(_write_batch, f, batch, digest)
+        await _flush(f, batch, digest)
     if header is None:
         raise Refused(400, f"body of {total} bytes ends inside the share volume header")
     if total < header.total_size:
