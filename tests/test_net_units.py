@@ -1,4 +1,5 @@
-"""sharecast.net pieces without a server: tokens, store, manifest, tamper, pool, wire sizes."""
+"""sharecast.net pieces without a server: keys, signatures, store, manifest, tamper, pool,
+wire sizes, transport rules."""
 
 from __future__ import annotations
 
@@ -18,17 +19,26 @@ from sharecast.net import (
     InvalidVolumeId,
     Manifest,
     ManifestError,
+    PrivateKey,
+    Refused,
     ShareStore,
+    Signer,
     StoreLocked,
-    Tokens,
+    UploadResult,
+    Verifier,
     VolumeExists,
     VolumeNotFound,
+    load_private_key,
+    load_public_key,
+    load_public_keys,
     manifest_for,
+    new_volume_id,
+    write_key_pair,
 )
-from sharecast.net.auth import AuthFailure, authorize, bearer, parse_bearer
-from sharecast.net.owner import default_volume_id
-from sharecast.net.pool import Busy, WorkerPool
+from sharecast.net.auth import EMPTY_SHA256, KeyFile, canonical
+from sharecast.net.pool import Admission, WorkerPool
 from sharecast.net.tamper import Tamperer
+from sharecast.net.transport import check_transport, is_loopback
 from sharecast.net.wireio import decode_image, encode_image, image_size
 from sharecast.render import orbit
 from sharecast.schemes import default_params, recover, render_share, share_volume
@@ -60,57 +70,166 @@ def _cam(rgba, size=32):
     )
 
 
-# -- tokens ----------------------------------------------------------------------------
+# -- keys and signatures ---------------------------------------------------------------
 
 
-def test_tokens_validate_and_hide():
-    t = Tokens.generate()
-    assert t.owner != t.client and len(t.owner) >= 40
-    assert t.owner not in repr(t) and t.client not in repr(t)
-    with pytest.raises(ConfigError, match="differ"):
-        Tokens("a" * 20, "a" * 20)
-    with pytest.raises(ConfigError, match="16..512"):
-        Tokens("short", "b" * 20)
-    with pytest.raises(ConfigError, match="non-empty string"):
-        Tokens("has space in it !!!!", "b" * 20)
+def test_key_files_roundtrip_and_private_mode(tmp_path):
+    key = PrivateKey.generate("alice")
+    path = write_key_pair(key, tmp_path, "alice")
+    assert (path.stat().st_mode & 0o777) == 0o600
+    assert path.read_bytes().startswith(b"-----BEGIN PRIVATE KEY-----")
+    pub = (tmp_path / "alice.pub").read_text()
+    assert pub.startswith("sharecast-ed25519 ") and pub.strip().endswith(" alice")
+    assert load_private_key(path).id == key.id == load_public_key(tmp_path / "alice.pub").id
+    assert "PRIVATE" not in repr(key) and key.pem().decode() not in repr(key)
+    with pytest.raises(ConfigError, match="exists"):
+        write_key_pair(key, tmp_path, "alice")
+    for mode in (0o640, 0o604, 0o660):
+        os.chmod(path, mode)
+        with pytest.raises(ConfigError, match="chmod 600"):
+            load_private_key(path)
+    os.chmod(path, 0o400)
+    assert load_private_key(path).id == key.id
 
 
-def test_tokens_resolve_options_win_over_env():
-    env = {"SHARECAST_OWNER_TOKEN": "o" * 20, "SHARECAST_CLIENT_TOKEN": "c" * 20}
-    t = Tokens.resolve(env=env)
-    assert (t.owner, t.client) == ("o" * 20, "c" * 20)
-    t = Tokens.resolve(owner="p" * 20, env=env)
-    assert t.owner == "p" * 20
-    with pytest.raises(ConfigError, match="SHARECAST_CLIENT_TOKEN"):
-        Tokens.resolve(env={"SHARECAST_OWNER_TOKEN": "o" * 20})
+def test_public_keys_file_comments_and_errors(tmp_path):
+    a, b = PrivateKey.generate("a"), PrivateKey.generate("b")
+    f = tmp_path / "clients.pub"
+    f.write_text(f"# clients\n\n{a.public.line()}\n  {b.public.line()}  \n")
+    assert [k.id for k in load_public_keys(f)] == [a.id, b.id]
+    f.write_text("ssh-ed25519 AAAA x\n")
+    with pytest.raises(ConfigError, match="line 1"):
+        load_public_keys(f)
+    f.write_text("sharecast-ed25519 AAAA\n")
+    with pytest.raises(ConfigError, match="32 bytes"):
+        load_public_keys(f)
 
 
-@pytest.mark.parametrize(
-    "header, role, status",
-    [
-        (None, "owner", 401),
-        ("", "client", 401),
-        ("Basic abc", "client", 401),
-        ("Bearer", "client", 401),
-        ("Bearer wrong-token-wrong-token", "client", 401),
-        ("Bearer OWNER", "client", 403),
-        ("Bearer CLIENT", "owner", 403),
-    ],
-)
-def test_authorize_refusals(header, role, status):
-    t = Tokens("O" * 24, "C" * 24)
-    if header:
-        header = header.replace("OWNER", t.owner).replace("CLIENT", t.client)
-    with pytest.raises(AuthFailure) as ei:
-        authorize(header, t, role)
-    assert ei.value.status == status and ei.value.detail
+def _verifier(tmp_path, now, **kw):
+    owner, client = PrivateKey.generate("o"), PrivateKey.generate("c")
+    (tmp_path / "o.pub").write_text(owner.public.line() + "\n")
+    (tmp_path / "c.pub").write_text(client.public.line() + "\n")
+    v = Verifier.from_files("dc1", tmp_path / "o.pub", tmp_path / "c.pub", **kw)
+    v.clock = lambda: now[0]
+    return v, owner, client
 
 
-def test_authorize_accepts_own_role():
-    t = Tokens.generate()
-    authorize(bearer(t.owner)["Authorization"], t, "owner")
-    authorize(f"bearer   {t.client}  ", t, "client")
-    assert parse_bearer("Bearer a b") is None
+def test_verifier_accepts_once_and_refuses_replays_other_dc_and_stale(tmp_path):
+    now = [1_000_000.0]
+    v, owner, client = _verifier(tmp_path, now, window=60)
+    s = Signer(client, clock=lambda: now[0])
+    h = s.headers("POST", "http://x/v1/volumes/a/render?z=1", "dc1", b"\x01" * 32)
+    hh = {"authorization": h["Authorization"], "content-digest": h["Content-Digest"]}
+    who = v.verify("POST", "/v1/volumes/a/render?z=1", hh, "client")
+    assert who.role == "client" and who.key_id == client.id and who.body_sha256 == b"\x01" * 32
+    with pytest.raises(Refused, match="replayed") as ei:
+        v.verify("POST", "/v1/volumes/a/render?z=1", hh, "client")
+    assert ei.value.status == 401 and ei.value.headers["WWW-Authenticate"] == "Sharecast-Ed25519"
+
+    def hdr(key, dc="dc1", path="/v1/volumes", method="GET"):
+        h = Signer(key, clock=lambda: now[0]).headers(method, f"http://x{path}", dc, EMPTY_SHA256)
+        return {"authorization": h["Authorization"], "content-digest": h["Content-Digest"]}
+
+    with pytest.raises(Refused, match="addressed to datacenter 'dc2'"):
+        v.verify("GET", "/v1/volumes", hdr(owner, dc="dc2"), "owner")
+    with pytest.raises(Refused, match="bad signature"):
+        v.verify("GET", "/v1/volumes/other", hdr(owner), "owner")
+    with pytest.raises(Refused, match="bad signature"):
+        v.verify("DELETE", "/v1/volumes", hdr(owner), "owner")
+    with pytest.raises(Refused) as ei:
+        v.verify("GET", "/v1/volumes", hdr(client), "owner")
+    assert ei.value.status == 403
+    with pytest.raises(Refused, match="unknown key"):
+        v.verify("GET", "/v1/volumes", hdr(PrivateKey.generate()), "owner")
+    old = hdr(owner)
+    now[0] += 61
+    with pytest.raises(Refused, match="clock"):
+        v.verify("GET", "/v1/volumes", old, "owner")
+    # a nonce is forgotten only after its timestamp left the window: the cache stays bounded
+    assert len(v.nonces) <= 2
+    v.verify("GET", "/v1/volumes", hdr(owner), "owner")
+    assert len(v.nonces) == 1
+
+
+def test_canonical_string_is_documented():
+    msg = canonical("get", "/v1/volumes?x=1", "dc1", 17, "ab" * 16, b"\x00" * 32, "k" * 32)
+    assert msg.decode().split("\n") == [
+        "SHARECAST-REQUEST-V1",
+        "GET",
+        "/v1/volumes?x=1",
+        "dc1",
+        "17",
+        "ab" * 16,
+        "00" * 32,
+        "k" * 32,
+    ]
+
+
+def test_nonce_cache_full_is_503(tmp_path):
+    now = [5000.0]
+    v, owner, _ = _verifier(tmp_path, now, window=60, max_nonces=3)
+    s = Signer(owner, clock=lambda: now[0])
+
+    def hdr():
+        h = s.headers("GET", "http://x/v1/volumes", "dc1", EMPTY_SHA256)
+        return {k.lower(): x for k, x in h.items()}
+
+    for _ in range(3):
+        v.verify("GET", "/v1/volumes", hdr(), "owner")
+    with pytest.raises(Refused) as ei:
+        v.verify("GET", "/v1/volumes", hdr(), "owner")
+    assert ei.value.status == 503
+
+
+def test_key_file_reloads_on_change_and_fails_closed(tmp_path):
+    a, b = PrivateKey.generate("a"), PrivateKey.generate("b")
+    f = tmp_path / "clients.pub"
+    f.write_text(a.public.line() + "\n")
+    kf = KeyFile(f, "client")
+    assert set(kf.keys()) == {a.id}
+    f.write_text(a.public.line() + "\n" + b.public.line() + "\n")
+    assert set(kf.keys()) == {a.id, b.id}
+    f.write_text(b.public.line() + "\n")  # a revoked
+    assert set(kf.keys()) == {b.id}
+    f.write_text("garbage line\n")
+    assert dict(kf.keys()) == {}  # unreadable: nobody, until fixed
+    f.unlink()
+    assert dict(kf.keys()) == {}
+
+
+def test_same_key_for_both_roles_is_refused(tmp_path):
+    k = PrivateKey.generate()
+    (tmp_path / "k.pub").write_text(k.public.line() + "\n")
+    with pytest.raises(ConfigError, match="both"):
+        Verifier.from_files("dc1", tmp_path / "k.pub", tmp_path / "k.pub")
+
+
+def test_transport_rules(capsys):
+    assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
+    assert is_loopback("127.5.0.1") and not is_loopback("10.0.0.1")
+    assert not is_loopback("example.org")
+    check_transport("http://127.0.0.1:1")
+    check_transport("https://example.org:1")
+    with pytest.raises(ConfigError, match="insecure-http"):
+        check_transport("http://10.0.0.1:8700")
+    check_transport("http://10.0.0.1:8700", insecure_http=True)
+    assert "warning" in capsys.readouterr().err
+
+
+def test_admission_per_client_and_cost():
+    adm = Admission(per_client=1, max_cost=100)
+    with adm.admit("a", 60):
+        with pytest.raises(Refused) as ei:
+            with adm.admit("a", 1):
+                pass
+        assert ei.value.status == 429
+        with pytest.raises(Refused) as ei:
+            with adm.admit("b", 41):
+                pass
+        assert ei.value.status == 503
+        with adm.admit("b", 40):
+            assert adm.cost == 100
+    assert adm.cost == 0
 
 
 # -- store -----------------------------------------------------------------------------
@@ -188,8 +307,52 @@ def test_store_detects_corrupt_chunk(tmp_path, shares):
     raw[100] ^= 0x40
     chunk.write_bytes(bytes(raw))
     with ShareStore(tmp_path) as st:
-        with pytest.raises(CorruptVolume, match="checksum"):
+        with pytest.raises(CorruptVolume, match="altered"):
             st.load("ph-mpvr")
+        assert "ph-mpvr" in st.unavailable()  # and it stays unavailable
+
+
+@pytest.mark.parametrize("damage", ["delete", "truncate", "index"])
+def test_store_missing_chunk_is_never_zeros(tmp_path, shares, damage):
+    """Zarr reads a missing chunk as its fill value; the store's index makes it an error."""
+    with ShareStore(tmp_path, fsync=False) as st:
+        st.commit(shares["mpvr"][0])
+    vol = tmp_path / "volumes" / "ph-mpvr"
+    index = json.loads((vol / "index.json").read_text())
+    assert index["format"] == "sharecast-store-index" and "values/c/0/0/0/0" in index["files"]
+    chunk = vol / "values" / "c" / "0" / "0" / "0" / "0"
+    if damage == "delete":
+        chunk.unlink()
+    elif damage == "truncate":
+        chunk.write_bytes(chunk.read_bytes()[:10])
+    else:
+        (vol / "index.json").unlink()
+    with ShareStore(tmp_path) as st:
+        with pytest.raises(CorruptVolume, match="ph-mpvr"):
+            st.check("ph-mpvr")
+        with pytest.raises(CorruptVolume, match="ph-mpvr"):
+            st.load("ph-mpvr")
+        assert list(st.unavailable()) == ["ph-mpvr"]
+
+
+def test_store_disk_full_leaves_nothing(tmp_path, shares, monkeypatch):
+    import errno
+
+    import sharecast.net.store as store_mod
+    from sharecast.net import StoreFull
+
+    real = store_mod.write_volume
+
+    def half_then_full(path, *a):
+        real(path, *a)  # something was written ...
+        raise OSError(errno.ENOSPC, "No space left on device")  # ... then the disk filled
+
+    monkeypatch.setattr(store_mod, "write_volume", half_then_full)
+    with ShareStore(tmp_path, fsync=False) as st:
+        with pytest.raises(StoreFull, match="nothing was stored"):
+            st.commit(shares["mpvr"][0])
+        assert st.ids() == [] and list((tmp_path / "tmp").iterdir()) == []
+        assert list((tmp_path / "volumes").iterdir()) == []
 
 
 def test_store_skips_unreadable_metadata(tmp_path, shares):
@@ -203,49 +366,98 @@ def test_store_skips_unreadable_metadata(tmp_path, shares):
 # -- manifest --------------------------------------------------------------------------
 
 
-def test_manifest_roundtrip_no_token_by_default(tmp_path, shares):
-    urls = [f"http://127.0.0.1:{9000 + i}" for i in range(5)]
-    m = manifest_for(shares["mpvr"], urls)
+def _manifest(shares, key, **kw):
+    svs = shares["mpvr"]
+    ups = [
+        UploadResult(
+            f"http://127.0.0.1:{9000 + i}", f"dc{i + 1}", sv.x, 1, 0.1, f"{i:064x}", "ab" * 16, {}
+        )
+        for i, sv in enumerate(svs)
+    ]
+    return manifest_for(svs[0], svs[0].params, svs[0].volume_id, ups, key, **kw)
+
+
+def test_manifest_signed_roundtrip_label_and_mode(tmp_path, shares):
+    key = PrivateKey.generate("owner")
+    m = _manifest(shares, key, label="Jane Doe head CT")
     path = m.save(tmp_path / "m.json")
-    text = path.read_text()
-    assert "token" not in text
+    assert (path.stat().st_mode & 0o777) == 0o600
     back = Manifest.load(path)
-    assert back == m and back.params.q == 2560000000013
+    assert back == m and back.params.q == 2560000000013 and back.label == "Jane Doe head CT"
+    assert back.verify(key.public) is back
     assert back.geometry.shape == shares["mpvr"][0].shape
-    tok = Tokens.generate().client
-    m2 = manifest_for(shares["mpvr"], urls, client_token=tok)
-    p2 = m2.save(tmp_path / "m2.json")
-    assert (p2.stat().st_mode & 0o777) == 0o600 and tok not in repr(m2)
-    assert Manifest.load(p2).client_token == tok
+    assert [d.id for d in back.datacenters] == [f"dc{i}" for i in range(1, 6)]
+    assert back.sharing_nonce == "ab" * 16 and back.owner_key == key.id
+    d = json.loads(path.read_text())
+    assert d["signature"]["alg"] == "ed25519" and d["version"] == 2
+    with pytest.raises(ManifestError, match="not by the owner key"):
+        back.verify(PrivateKey.generate().public)
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        lambda d: d["manifest"]["datacenters"][0].update(url="http://127.0.0.1:1"),
+        lambda d: d["manifest"]["datacenters"][1].update(volume_sha256="f" * 64),
+        lambda d: d["manifest"]["params"].update(k=2),
+        lambda d: d["manifest"].update(volume_id="0" * 32),
+        lambda d: d["manifest"].update(label="other"),
+        lambda d: d["manifest"].update(sharing_nonce="cd" * 16),
+        lambda d: d["manifest"]["geometry"].update(spacing=[1, 1, 2]),
+        lambda d: d["manifest"]["datacenters"].reverse(),
+    ],
+)
+def test_manifest_altered_or_unsigned_is_refused(tmp_path, shares, edit):
+    key = PrivateKey.generate("owner")
+    d = _manifest(shares, key, label="x").to_dict()
+    edit(d)
+    (tmp_path / "m.json").write_text(json.dumps(d))
+    with pytest.raises(ManifestError, match="altered"):
+        Manifest.load(tmp_path / "m.json").verify(key.public)
+    d.pop("signature")
+    (tmp_path / "m.json").write_text(json.dumps(d))
+    with pytest.raises(ManifestError, match="not signed"):
+        Manifest.load(tmp_path / "m.json").verify(key.public)
 
 
 @pytest.mark.parametrize(
     "edit, match",
     [
         (lambda d: d.update(format="x"), "not a sharecast manifest"),
-        (lambda d: d.update(version=9), "version"),
-        (lambda d: d["datacenters"].__setitem__(1, {"url": "http://a:1", "x": 1}), "repeat"),
-        (lambda d: d["datacenters"].__setitem__(0, {"url": "ftp://a", "x": 1}), "http://host"),
+        (lambda d: d.update(version=1), "version"),
+        (
+            lambda d: d["datacenters"].__setitem__(1, {"url": "http://a:1", "x": 1, "id": "dcx"}),
+            "repeat",
+        ),
+        (
+            lambda d: d["datacenters"].__setitem__(1, {"url": "http://a:1", "x": 9, "id": "dc1"}),
+            "repeat",
+        ),
+        (
+            lambda d: d["datacenters"].__setitem__(0, {"url": "ftp://a", "x": 1, "id": "dc1"}),
+            "https://host",
+        ),
         (lambda d: d.update(datacenters=d["datacenters"][:2]), "k = 3"),
         (lambda d: d["params"].update(q=2560000000015), "prime"),
         (lambda d: d.update(volume_id="../x"), "volume id"),
         (lambda d: d.pop("geometry"), "geometry"),
         (lambda d: d["geometry"].update(spacing=[1, 0, 1]), "spacing"),
+        (lambda d: d.update(sharing_nonce="xyz"), "sharing_nonce"),
     ],
 )
 def test_manifest_refuses(tmp_path, shares, edit, match):
-    urls = [f"http://127.0.0.1:{9000 + i}" for i in range(5)]
-    d = manifest_for(shares["mpvr"], urls).to_dict()
-    edit(d)
+    d = _manifest(shares, PrivateKey.generate()).to_dict()
+    top = match in ("not a sharecast manifest", "version")
+    edit(d if top else d["manifest"])
     (tmp_path / "m.json").write_text(json.dumps(d))
     with pytest.raises(ManifestError, match=match):
         Manifest.load(tmp_path / "m.json")
 
 
-def test_default_volume_id():
-    assert default_volume_id("/data/CT head.nii.gz") == "CT-head"
-    assert default_volume_id("bonsai_256x256x256_uint8.raw.gz") == "bonsai_256x256x256_uint8"
-    assert default_volume_id("...") == "volume"
+def test_volume_ids_are_random_and_carry_no_name():
+    ids = {new_volume_id() for _ in range(1000)}
+    assert len(ids) == 1000
+    assert all(len(i) == 32 and int(i, 16) >= 0 for i in ids)  # 128 bits, hex
 
 
 # -- tamper ----------------------------------------------------------------------------
@@ -289,9 +501,10 @@ def test_pool_bounds_and_queue_wait():
         await asyncio.sleep(0.05)
         second = asyncio.ensure_future(pool.run(lambda: 7))  # queued behind the first
         await asyncio.sleep(0.05)
-        with pytest.raises(Busy, match="already admitted"):
+        with pytest.raises(Refused, match="already admitted") as ei:
             await pool.run(lambda: 8)
-        with pytest.raises(Busy, match="without starting"):
+        assert ei.value.status == 503 and ei.value.headers["Retry-After"]
+        with pytest.raises(Refused, match="without starting"):
             await second  # waited 0.3 s without starting: withdrawn
         gate.set()
         assert await first is True

@@ -307,9 +307,14 @@ class Verifier:
         client_keys: str | os.PathLike[str],
         *,
         window: float = WINDOW_S,
+        max_nonces: int = MAX_NONCES,
     ) -> Verifier:
         return cls(
-            datacenter, KeyFile(owner_key, "owner"), KeyFile(client_keys, "client"), window=window
+            datacenter,
+            KeyFile(owner_key, "owner"),
+            KeyFile(client_keys, "client"),
+            window=window,
+            max_nonces=max_nonces,
         )
 
     def verify(self, method: str, path: str, headers: Mapping[str, str], role: Role) -> Principal:
