@@ -343,12 +343,17 @@ class AsyncClient:
                     launch(True)
                 if not inflight:
                     break
-                wait = hedge_after if (hedge_after and queue) else None
+                have_opacity = any(o.opacity for o in ok())
+                stuck = len(ok()) >= k and not have_opacity  # the opacity is still out
+                wait = hedge_after if (hedge_after and (queue or stuck)) else None
                 done, _ = await asyncio.wait(
                     inflight, timeout=wait, return_when=asyncio.FIRST_COMPLETED
                 )
-                if not done:
-                    launch(not opacity_covered())
+                if not done:  # hedge: the slow one may hold the opacity, so ask for it too
+                    if not queue:
+                        queue.append(ok()[0].entry)
+                        done_outs.remove(ok()[0])
+                    launch(not have_opacity)
                     continue
                 for t in done:
                     inflight.pop(t)

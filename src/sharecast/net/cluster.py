@@ -314,6 +314,7 @@ def start_datacenters(
     store_root: str | os.PathLike[str],
     *,
     tls: bool = True,
+    certs: LoopbackTLS | None = None,
     tamper: Mapping[int, str] | None = None,
     host: str = "127.0.0.1",
     extra_args: Sequence[str] = (),
@@ -327,6 +328,8 @@ def start_datacenters(
         store_root: folder for the stores ``dc<i>/``, logs ``dc<i>.log``, port files, the
             run's keys (``keys/``) and its throwaway CA (``tls/``).
         tls: serve HTTPS with a throwaway CA (default) or plain HTTP on loopback.
+        certs: serve HTTPS with these certificate files instead (``ca`` is what clients
+            trust).
         tamper: ``{i: mode}`` makes datacenter i a TEST/DEMO ADVERSARY (:mod:`.tamper`).
         extra_args: more ``sharecast datacenter`` options for every process (caps, ...).
         env: extra environment (e.g. ``NUMBA_NUM_THREADS``).
@@ -344,7 +347,8 @@ def start_datacenters(
     root = Path(store_root)
     root.mkdir(parents=True, exist_ok=True)
     keys = ClusterKeys.make(root / "keys")
-    certs = make_loopback_tls(root / "tls") if tls else None
+    if certs is None and tls:
+        certs = make_loopback_tls(root / "tls")
     procs = [
         DatacenterProcess(
             i,
