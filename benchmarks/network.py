@@ -100,7 +100,7 @@ def rss_mib(pid: int) -> float:
 
 async def load_test(
     manifest,
-    token: str,
+    client_kw: dict,
     views,
     *,
     clients: int,
@@ -114,7 +114,7 @@ async def load_test(
     if warmup_s > 0:  # the same load, untimed: connections, allocator working set
         await load_test(
             manifest,
-            token,
+            client_kw,
             views,
             clients=clients,
             seconds=warmup_s,
@@ -129,7 +129,7 @@ async def load_test(
 
     async def worker(i: int) -> int:
         frames = 0
-        async with AsyncClient(manifest, token=token, timeout=600.0) as c:
+        async with AsyncClient(manifest, timeout=600.0, **client_kw) as c:
             j = i
             while time.monotonic() < stop:
                 t0 = time.perf_counter()
@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     clients = args.clients or (2 if args.quick else 8)
     seconds = args.load_seconds or (5.0 if args.quick else 30.0)
 
-    from sharecast.net import Client, Tokens, manifest_for, start_datacenters, upload_shares
+    from sharecast.net import Client, manifest_for, start_datacenters, upload_shares
     from sharecast.render import Geometry, PreparedOpacity, orbit
     from sharecast.schemes import default_params, recover, render_share, share_volume
 
@@ -237,19 +237,26 @@ def main(argv: list[str] | None = None) -> int:
         "share_s": share_s,
     }
     with tempfile.TemporaryDirectory(prefix="sharecast-net-bench-") as tmp:
-        tokens = Tokens.generate()
         t0 = time.perf_counter()
         dcs = start_datacenters(
             n,
             tmp,
-            tokens,
             timeout=300.0,
-            extra_args=["--log-level", "warning", "--max-queue", "64", "--queue-wait", "600"],
+            extra_args=[
+                "--log-level",
+                "warning",
+                "--max-queue",
+                "64",
+                "--queue-wait",
+                "600",
+                "--per-client",
+                "64",
+            ],
         )
         out["start_s"] = time.perf_counter() - t0
         try:
             t0 = time.perf_counter()
-            ups = upload_shares(shares, dcs.urls, tokens.owner)
+            ups = upload_shares(shares, dcs.endpoints, dcs.owner_key, ca=dcs.ca)
             out["upload_s"] = time.perf_counter() - t0
             out["upload_mib"] = sum(u.nbytes for u in ups) / MiB
             print(
@@ -257,7 +264,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{out['upload_mib']:.0f} MiB in {out['upload_s']:.1f} s",
                 flush=True,
             )
-            manifest = manifest_for(shares, dcs.urls)
+            manifest = manifest_for(shares[0], params, shares[0].volume_id, ups, dcs.owner_key)
+            client_kw = {"key": dcs.client_key, "owner_key": dcs.owner_public, "ca": dcs.ca}
             state = {"i": -1}
             last: dict = {}
 
@@ -273,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
                 for sv in shares:
                     render_share(sv, view(), prepared=prep)
 
-            with Client(manifest, token=tokens.client, timeout=600.0) as client:
+            with Client(manifest, timeout=600.0, **client_kw) as client:
                 frames: dict[str, list] = {"fast": [], "verify": []}
 
                 def net(mode):
@@ -343,7 +351,7 @@ def main(argv: list[str] | None = None) -> int:
             load = asyncio.run(
                 load_test(
                     manifest,
-                    tokens.client,
+                    client_kw,
                     views,
                     clients=clients,
                     seconds=seconds,

@@ -16,6 +16,9 @@ def test_demo_small(tmp_path, capsys):
     assert len(list(out.glob("plain_az*_el*.png"))) == 3  # the three conventional views
     assert "SR-MPVR" in text and "SR-RSS" in text
     assert "datacenter 2 is stopped" in text
+    # over TLS with per-run keys; ids are random, never the label
+    assert "datacenters (TLS, signed requests): dc1=https://127.0.0.1:" in text
+    assert "demo-mpvr" not in text
     # the tampering datacenter is named by SR-MPVR and SR-MSSS, detected by SR-RSS
     lines = [
         ln
