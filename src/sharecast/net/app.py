@@ -30,6 +30,8 @@ match the manifest, 413 over a cap, 415 wrong content type, 422 invalid values (
 parameters, ids, cost), 429 this client has too many renders admitted, 503 render queue full
 (``Retry-After``) or a damaged stored volume (named), 507 the disk is full.
 
+The OpenAPI schema is served (unsigned, it is public) at ``GET /v1/openapi.json``.
+
 Every response carries ``Cache-Control: no-store`` and ``X-Content-Type-Options: nosniff``
 (and ``Strict-Transport-Security`` under TLS); uvicorn sends no ``server`` banner.
 
@@ -54,6 +56,7 @@ from typing import IO, Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse, Response
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -259,7 +262,7 @@ def create_app(
         lifespan=lifespan,
         docs_url=None,
         redoc_url=None,
-        openapi_url=None,
+        openapi_url="/v1/openapi.json",
     )
     upload_slots = asyncio.Semaphore(dc.limits.max_pending_uploads)
 
@@ -426,5 +429,29 @@ def create_app(
             headers["X-Sharecast-Sharing-Nonce"] = info.sharing_nonce
         return Response(data, media_type=MEDIA_TYPE, headers=headers)
 
+    def openapi() -> dict[str, Any]:
+        """FastAPI's schema plus the two request bodies the endpoints read themselves."""
+        if app.openapi_schema:
+            return app.openapi_schema
+        schema = get_openapi(title=app.title, version=app.version, routes=app.routes)
+        rr = RenderRequest.model_json_schema(ref_template="#/components/schemas/{model}")
+        comps = schema.setdefault("components", {}).setdefault("schemas", {})
+        comps.update(rr.pop("$defs", {}))
+        comps["RenderRequest"] = rr
+        paths = schema["paths"]
+        paths["/v1/volumes/{volume_id}/render"]["post"]["requestBody"] = {
+            "required": True,
+            "content": {
+                "application/json": {"schema": {"$ref": "#/components/schemas/RenderRequest"}}
+            },
+        }
+        paths["/v1/volumes/{volume_id}"]["put"]["requestBody"] = {
+            "required": True,
+            "content": {MEDIA_TYPE: {"schema": {"type": "string", "format": "binary"}}},
+        }
+        app.openapi_schema = schema
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
     app.add_middleware(SecurityHeaders, hsts=tls)
     return app
