@@ -562,3 +562,48 @@ def test_image_size_exact_and_nonce_echo(rgba, shares, scheme, opacity):
     back, h = decode_image(data)
     assert h.nonce == nonce and back.view_id == "f-1" and back.x == 3
     np.testing.assert_array_equal(back.values, im.values)
+
+
+# -- command line ------------------------------------------------------------------------
+
+
+def test_cli_keys_new_writes_private_0600_and_public(tmp_path, capsys):
+    from sharecast.cli import main
+
+    assert main(["keys", "new", "--owner", "-o", str(tmp_path)]) == 0
+    assert main(["keys", "new", "--client", "--name", "ward-7", "-o", str(tmp_path)]) == 0
+    for name in ("owner", "ward-7"):
+        assert ((tmp_path / f"{name}.key").stat().st_mode & 0o777) == 0o600
+        assert (
+            load_private_key(tmp_path / f"{name}.key").id
+            == load_public_key(tmp_path / f"{name}.pub").id
+        )
+    out = capsys.readouterr().out
+    assert "PRIVATE" not in out and "key id" in out
+    assert main(["keys", "new", "--owner", "-o", str(tmp_path)]) == 2  # never overwritten
+    assert "exists" in capsys.readouterr().err
+
+
+def test_cli_datacenter_refuses_plain_http_off_loopback(tmp_path, capsys):
+    from sharecast.cli import main
+
+    key = PrivateKey.generate()
+    (tmp_path / "o.pub").write_text(key.public.line() + "\n")
+    (tmp_path / "c.pub").write_text(PrivateKey.generate().public.line() + "\n")
+    args = [
+        "datacenter",
+        "--store",
+        str(tmp_path / "s"),
+        "--id",
+        "dc1",
+        "--owner-key",
+        str(tmp_path / "o.pub"),
+        "--client-keys",
+        str(tmp_path / "c.pub"),
+    ]
+    assert main([*args, "--host", "0.0.0.0", "--port", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "refusing to serve plain HTTP" in err and len(err.strip().splitlines()) == 1
+    with pytest.raises(SystemExit):
+        main([*args, "--max-image", "0"])  # numeric options are validated by argparse
+    assert "must be >= 1" in capsys.readouterr().err
