@@ -37,7 +37,7 @@ FRAMES = 3
 VIEWS = ((30.0, 15.0), (120.0, 30.0), (250.0, -20.0))
 
 
-def register(sub) -> None:
+def register(sub: Any) -> None:
     p = sub.add_parser("demo", help="the whole chain: 5 datacenters, 3 schemes, faults")
     p.add_argument("--volume", default=None, help="a volume file instead of the phantom")
     p.add_argument("--phantom-size", type=int, default=128, help="phantom size (default 128)")
@@ -72,7 +72,7 @@ def _figure(path: Path, title: str, panels: list[tuple[str, np.ndarray]]) -> Pat
     return path
 
 
-def _table(rows: list[dict]) -> None:
+def _table(rows: list[dict[str, Any]]) -> None:
     from rich.console import Console
     from rich.table import Table
 
