@@ -5,7 +5,7 @@ so the command line prints it as one line); the ones caused by what the caller p
 also ``ValueError``::
 
     NetError(RuntimeError)
-    ├── ConfigError(ValueError)        bad options: tokens, URLs, sizes, tamper mode
+    ├── ConfigError(ValueError)        bad options: keys, URLs, transport, sizes, tamper mode
     │   └── ManifestError              a manifest that cannot be read or does not validate
     ├── StoreError                     the datacenter's on-disk share store
     │   ├── InvalidVolumeId(ValueError) an id outside [A-Za-z0-9._-] (never touches the disk)
