@@ -19,11 +19,7 @@ from sharecast import IntegrityError, SharecastError
 #: The three HTTP-refusal exceptions of ``sharecast.net`` that issue 8 merges into one
 #: SharecastError (work of the net/ branch). Empty this set once that lands: the test
 #: then holds every exception class of the package to the root.
-_PENDING_NET_MERGE = {
-    "sharecast.net.auth.AuthFailure",
-    "sharecast.net.pool.Busy",
-    "sharecast.net.service.RequestError",
-}
+_PENDING_NET_MERGE: set[str] = set()  # every exception class is under the root now
 
 
 def _modules() -> list:
