@@ -18,6 +18,11 @@ def test_info_and_render_phantom(tmp_path, capsys):
     png = tmp_path / "r.png"
     assert main(["render", "--phantom-size", "32", "--size", "40", "30", "-o", str(png)]) == 0
     im = Image.open(png)
+    assert im.size == (40, 30) and im.mode == "RGB"  # over black: the one image convention
+    assert np.asarray(im).max() > 0 and (np.asarray(im)[0, 0] == 0).all()
+    argv = ["render", "--phantom-size", "32", "--size", "40", "30", "--transparent"]
+    assert main([*argv, "-o", str(png)]) == 0
+    im = Image.open(png)
     assert im.size == (40, 30) and im.mode == "RGBA"
     assert np.asarray(im)[..., 3].max() > 0
 

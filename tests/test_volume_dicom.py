@@ -14,6 +14,7 @@ import pytest
 
 from sharecast.volume import DicomSeriesError, load_volume
 from sharecast.volume.dicom_io import read_dicom
+from sharecast.volume.errors import NonUniformSpacingWarning
 from sharecast.volume.load import detect_format
 
 pydicom = pytest.importorskip("pydicom")
@@ -172,9 +173,17 @@ def test_missing_slice_and_duplicate_positions(tmp_path):
     _write_series(tmp_path / "gap", [(0.0, 0.0, z) for z in (0.0, 1.0, 2.0, 4.0, 5.0)])
     with pytest.raises(DicomSeriesError, match="non-uniform slice spacing"):
         read_dicom(tmp_path / "gap")
-    vol = read_dicom(tmp_path / "gap", allow_nonuniform=True)
-    assert vol.spacing[2] == pytest.approx(1.25)
+    with pytest.warns(NonUniformSpacingWarning, match="resampled linearly to 6 slices"):
+        vol = read_dicom(tmp_path / "gap", allow_nonuniform=True)
+    # resampled to the median step (1 mm) from z = 0 to 5: the missing z = 3 is the mean of
+    # its neighbours (slices k = 2 and 3, values 1000 k + ...), the others are the originals
+    assert vol.spacing[2] == pytest.approx(1.0)
+    assert vol.data.shape == (6, ROWS, COLS)
     assert vol.meta["slice_positions"] == [0.0, 1.0, 2.0, 4.0, 5.0]
+    assert vol.meta["resampled"]["slices_out"] == 6
+    for z, k in ((0, 0), (1, 1), (2, 2), (4, 3), (5, 4)):
+        assert np.array_equal(vol.data[z], _pixels(k))
+    assert np.array_equal(vol.data[3], _pixels(2) + 500)
     _write_series(tmp_path / "dup", [(0.0, 0.0, z) for z in (0.0, 1.0, 1.0)])
     with pytest.raises(DicomSeriesError, match="share one"):
         read_dicom(tmp_path / "dup")

@@ -110,7 +110,9 @@ def test_nifti_zooms_and_float_slope(tmp_path, name):
     _check_zyx(vol, a, scale=0.25, offset=-5.0)
     assert vol.data.dtype == np.float32
     assert vol.spacing == pytest.approx((0.5, 0.7, 2.0))
-    assert vol.origin == pytest.approx((-12.0, 3.0, 40.0))
+    # the RAS affine's translation (-12, 3, 40) in LPS (x, y negated)
+    assert vol.origin == pytest.approx((12.0, -3.0, 40.0))
+    assert np.allclose(vol.direction, np.diag([-1.0, -1.0, 1.0]))
     assert vol.meta["scl_slope"] == 0.25 and vol.meta["scl_inter"] == -5.0
 
 

@@ -19,6 +19,9 @@ Public API (``__all__``):
 * :class:`RGBAVolume` — the pre-classified volume;
 * :class:`TransferFunction` — piecewise-linear colour, opacity and gradient opacity;
 * :func:`get_preset`, :func:`list_presets` — the named transfer functions (``--preset``);
+* :class:`Highlight` — a value range painted in one colour (``--highlight LO:HI[:COLOUR]``);
+* :func:`value_mapping`, :class:`ValueMapping`, ``MAPPING_MODES`` — how a HU/MR preset is
+  mapped onto a volume's values (``--mapping``; printed by ``sharecast info``);
 * :class:`Phong` — the shading coefficients ``classify(..., phong=)`` takes;
 * the error tree, below :class:`sharecast.SharecastError`: :class:`ClassifyError`,
   :class:`TransferFunctionError`, :class:`UnknownPresetError`.
@@ -26,19 +29,26 @@ Public API (``__all__``):
 
 from ._classify import classify
 from ._errors import ClassifyError, TransferFunctionError, UnknownPresetError
+from ._highlight import Highlight
+from ._mapping import MODES as MAPPING_MODES
+from ._mapping import ValueMapping, value_mapping
 from ._presets import get_preset, list_presets
 from ._shading import Phong
 from ._transfer import TransferFunction
 from ._types import RGBAVolume
 
 __all__ = [
+    "MAPPING_MODES",
     "ClassifyError",
+    "Highlight",
     "Phong",
     "RGBAVolume",
     "TransferFunction",
     "TransferFunctionError",
     "UnknownPresetError",
     "classify",
+    "ValueMapping",
     "get_preset",
     "list_presets",
+    "value_mapping",
 ]

@@ -25,8 +25,9 @@ import numpy as np
 from ..volume import Volume
 from ._errors import ClassifyError
 from ._gradient import REL_EPS, gradient_block, gradient_magnitude
+from ._highlight import Highlight
 from ._mapping import value_mapping
-from ._presets import get_preset
+from ._presets import apply_highlights, get_preset
 from ._shading import Phong, quantize, shade, unit_light
 from ._transfer import TransferFunction, TransferFunctionError, _interp
 from ._types import RGBAVolume
@@ -39,10 +40,16 @@ _LUT_MAX = 1 << 20  # integer volumes spanning at most this many values use look
 
 
 def _resolve(
-    volume: Volume, tf: TransferFunction | str, mapping: str, lesion_range: Sequence[float] | None
+    volume: Volume,
+    tf: TransferFunction | str,
+    mapping: str,
+    lesion_range: Sequence[float] | None,
+    highlight: Sequence[Highlight],
 ) -> TransferFunction:
     if isinstance(tf, str):
-        return get_preset(tf, volume, mapping=mapping, lesion_range=lesion_range)
+        return get_preset(
+            tf, volume, mapping=mapping, lesion_range=lesion_range, highlight=highlight
+        )
     if not isinstance(tf, TransferFunction):
         raise TypeError(f"tf must be a TransferFunction or a preset name, got {type(tf).__name__}")
     if lesion_range is not None:
@@ -50,10 +57,10 @@ def _resolve(
             "lesion_range applies only to the preset 'colour-coded'; "
             "paint a TransferFunction with its with_range()"
         )
-    if tf.units == "data":
-        return tf
-    m = value_mapping(volume, tf.units, mapping)
-    return tf.remapped(m.scale, m.offset)
+    if tf.units != "data":
+        m = value_mapping(volume, tf.units, mapping)
+        tf = tf.remapped(m.scale, m.offset)
+    return apply_highlights(tf, highlight)
 
 
 def classify(
@@ -65,6 +72,7 @@ def classify(
     phong: Phong | None = None,
     mapping: str = "auto",
     lesion_range: Sequence[float] | None = None,
+    highlight: Sequence[Highlight] = (),
     progress: Callable[[float], None] | None = None,
     slab_voxels: int = 1 << 21,
 ) -> RGBAVolume:
@@ -80,6 +88,8 @@ def classify(
         mapping: how a HU/MR preset is mapped onto the values (:func:`value_mapping`).
         lesion_range: ``(lo, hi)`` in the volume's values for the ``colour-coded`` preset
             (default ``volume.meta["lesion_range"]``).
+        highlight: value ranges (volume values) painted in their colour over the transfer
+            function (:class:`Highlight`, ``--highlight LO:HI[:COLOUR]``).
         progress: called with the fraction done (0 < f <= 1) after each slab.
         slab_voxels: about how many voxels to process at a time.
 
@@ -99,7 +109,7 @@ def classify(
     if volume.data.dtype.kind == "b":
         volume = replace(volume, data=volume.data.view(np.uint8))
     data = volume.data
-    f = _resolve(volume, tf, mapping, lesion_range)
+    f = _resolve(volume, tf, mapping, lesion_range, tuple(highlight))
     nz, ny, nx = data.shape
     rgb = np.empty((nz, ny, nx, 3), dtype=np.uint8)
     alpha = np.empty((nz, ny, nx), dtype=np.float32)

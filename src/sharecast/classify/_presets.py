@@ -9,7 +9,14 @@ Slicer presets
     are in Hounsfield units, MR presets in Slicer's MR scale (0..1024). Every gradient
     opacity in that file is 1 everywhere, so none of these presets modulates by gradient.
     Slicer's material settings (ambient, diffuse, specular) are not taken over: shading is
-    :class:`sharecast.classify.Phong`'s.
+    :class:`sharecast.classify.Phong`'s. Slicer's ``CT-MIP`` and ``MR-MIP`` are **not**
+    offered (:data:`WITHDRAWN`): they are meant for a maximum-intensity projection, and a
+    MIP of secret colours cannot be computed from shares — the maximum along a ray is not
+    a linear function of the colour values, while the datacenters can only form linear
+    combinations (the compositing sum) of their Shamir shares, which reveal nothing about
+    which value is larger. Under sharecast's compositing those presets were ordinary
+    (and misleadingly named) opaque white compositing. ``--highlight`` paints a value
+    range instead.
 
 ``ct-skin`` (not in Slicer's file)
     An opaque skin surface: opacity ramps from 0 at −600 HU to 0.9 at −300 HU (the air/skin
@@ -39,10 +46,11 @@ from dataclasses import replace
 
 from ..volume import Volume
 from ._errors import TransferFunctionError, UnknownPresetError
+from ._highlight import Highlight
 from ._mapping import value_mapping
 from ._transfer import TransferFunction
 
-__all__ = ["get_preset", "list_presets", "LESION_RGB", "LESION_OPACITY"]
+__all__ = ["get_preset", "list_presets", "LESION_RGB", "LESION_OPACITY", "WITHDRAWN"]
 
 _SLICER = "3D Slicer presets.xml (Slicer/Slicer Modules/Loadable/VolumeRendering/Resources)"
 
@@ -89,12 +97,6 @@ _SLICER_PRESETS: dict[str, tuple[str, str, str, str]] = {
         "6 0 1 985.12 1 988 1",
         "HU",
     ),
-    "CT-MIP": (
-        "8 -3024 0 -637.62 0 700 1 3071 1",
-        "16 -3024 0 0 0 -637.62 1 1 1 700 1 1 1 3071 1 1 1",
-        "4 0 1 255 1",
-        "HU",
-    ),
     "CT-Muscle": (
         "10 -3024 0 -155.407 0 217.641 0.676471 419.736 0.833333 3071 0.803922",
         "20 -3024 0 0 0 -155.407 0.54902 0.25098 0.14902 217.641 0.882353 0.603922 0.290196"
@@ -119,12 +121,6 @@ _SLICER_PRESETS: dict[str, tuple[str, str, str, str]] = {
         "12 0 0 20 0 40 0.15 120 0.3 220 0.375 1024 0.5",
         "24 0 0 0 0 20 0.168627 0 0 40 0.403922 0.145098 0.0784314 120 0.780392 0.607843"
         " 0.380392 220 0.847059 0.835294 0.788235 1024 1 1 1",
-        "4 0 1 255 1",
-        "MR",
-    ),
-    "MR-MIP": (
-        "8 0 0 98.3725 0 416.637 1 2800 1",
-        "16 0 1 1 1 98.3725 1 1 1 416.637 1 1 1 2800 1 1 1",
         "4 0 1 255 1",
         "MR",
     ),
@@ -169,6 +165,17 @@ _HEAD = TransferFunction(
     description="sharecast's colour-coded head: faint skin surface and bone, lesion painted",
 )
 
+#: Preset names that are refused, with the reason (see the module docstring).
+WITHDRAWN = {
+    "ct-mip": "maximum-intensity projection",
+    "mr-mip": "maximum-intensity projection",
+}
+_MIP_WHY = (
+    "is a maximum-intensity-projection preset, and a MIP of secret colours cannot be "
+    "computed from shares (the maximum is not a linear function of Shamir shares); use a "
+    "compositing preset, e.g. ct-bone, and --highlight LO:HI[:COLOUR] to mark a value range"
+)
+
 _ALIASES = {"lesion": "colour-coded", "color-coded": "colour-coded", "colour_coded": "colour-coded"}
 
 
@@ -200,6 +207,7 @@ def get_preset(
     *,
     mapping: str = "auto",
     lesion_range: Sequence[float] | None = None,
+    highlight: Sequence[Highlight] = (),
 ) -> TransferFunction:
     """A preset by name (case-insensitive; Slicer's own names such as ``"CT-Bone"`` work).
 
@@ -211,11 +219,15 @@ def get_preset(
         mapping: ``"auto"``, ``"identity"``, ``"offset"`` or ``"linear"``.
         lesion_range: ``(lo, hi)`` for ``colour-coded``, in the volume's values (in the
             preset's HU when ``volume`` is None); default ``volume.meta["lesion_range"]``.
+        highlight: value ranges painted over the (mapped) preset, in the volume's values
+            (:class:`~sharecast.classify.Highlight`), in order (a later one wins).
     """
     if name.lower().endswith(".json") and os.path.isfile(name):
         tf = TransferFunction.load(name)
     else:
         key = _canonical(name)
+        if key in WITHDRAWN:
+            raise UnknownPresetError(f"preset {name!r} {_MIP_WHY}")
         if key not in _BUILTIN:
             raise UnknownPresetError(
                 f"unknown preset {name!r}; choose one of {list_presets()} "
@@ -230,7 +242,7 @@ def get_preset(
     if tf.name != "colour-coded":
         if lesion_range is not None:
             raise TransferFunctionError(f"lesion_range applies to 'colour-coded', not {name!r}")
-        return mapped
+        return apply_highlights(mapped, highlight)
     if lesion_range is None:
         meta = volume.meta if volume is not None else {}
         lesion_range = meta.get("lesion_range") if isinstance(meta, dict) else None
@@ -245,4 +257,11 @@ def get_preset(
         raise TransferFunctionError(
             f"lesion_range must be two numbers (lo, hi), got {lesion_range!r}"
         ) from None
-    return mapped.with_range(lo, hi, LESION_RGB, LESION_OPACITY)
+    return apply_highlights(mapped.with_range(lo, hi, LESION_RGB, LESION_OPACITY), highlight)
+
+
+def apply_highlights(tf: TransferFunction, highlight: Sequence[Highlight]) -> TransferFunction:
+    """``tf`` with each highlight's range painted (:meth:`TransferFunction.with_range`)."""
+    for h in highlight:
+        tf = tf.with_range(h.lo, h.hi, h.rgb, h.opacity)
+    return tf

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -22,20 +23,33 @@ if TYPE_CHECKING:
     from ..volume import Volume
 
 __all__ = [
+    "IMAGE_EXTENSIONS",
+    "NAMED_VIEWS",
     "Command",
     "Handler",
     "Timer",
     "UsageError",
+    "add_image_args",
     "add_view_args",
     "add_volume_args",
     "blame_options",
     "camera_from_args",
     "check_background",
+    "check_image_path",
     "image_size",
     "load_from_args",
     "positive_float",
     "progress_bar",
+    "refuse_image_extension",
+    "write_image",
 ]
+
+#: ``--view`` names (``sharecast.render.views.NAMED_VIEWS``; repeated here so that building
+#: the parser imports no renderer).
+NAMED_VIEWS = ("anterior", "posterior", "left", "right", "superior", "inferior")
+#: File extensions Pillow writes as pictures; a share image file must not use one.
+IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".gif", ".tif", ".tiff", ".webp")
+_NO_ALPHA = (".jpg", ".jpeg", ".bmp")
 
 #: A command's handler: the parsed arguments in, the exit status out.
 Handler = Callable[[argparse.Namespace], int]
@@ -86,8 +100,8 @@ def add_volume_args(p: argparse.ArgumentParser, *, optional: bool = True) -> Non
         "volume",
         nargs="?" if optional else None,
         default=None,
-        help="volume file (raw[.gz], .nrrd, .nii[.gz], .npy/.npz, .vtk) or DICOM folder; "
-        "omitted: the embedded Shepp-Logan head phantom",
+        help="volume file (raw[.gz], .nrrd/.nhdr, .nii[.gz], .mha/.mhd, .vti, .vtk, .npy/.npz) "
+        "or DICOM folder; omitted: the embedded Shepp-Logan head phantom",
     )
     g = p.add_argument_group("raw volumes (when neither a JSON sidecar nor the file name says)")
     g.add_argument("--dims", type=int, nargs=3, metavar=("NX", "NY", "NZ"))
@@ -103,7 +117,8 @@ def add_volume_args(p: argparse.ArgumentParser, *, optional: bool = True) -> Non
     g.add_argument(
         "--allow-nonuniform",
         action="store_true",
-        help="DICOM: accept uneven slice steps (uses their mean)",
+        help="DICOM: accept uneven slice steps (a missing slice) and resample the stack "
+        "linearly to uniform steps, with a warning",
     )
     p.add_argument(
         "--phantom-size", type=int, default=128, help="size of the embedded phantom (default 128)"
@@ -115,8 +130,15 @@ _READER_OPTIONS = ("dims", "dtype", "endian", "spacing", "header_bytes", "key", 
 
 
 def load_from_args(args: argparse.Namespace) -> Volume:
-    """The volume named on the command line, or the phantom."""
+    """The volume named on the command line, or the phantom, made right-handed
+    (:func:`sharecast.volume.orientation.right_handed`: the same patient geometry, index
+    axis x reversed when the file's direction is a reflection) so that patient-space views
+    are cameras. A resampled DICOM series prints its warning on stderr."""
+    import warnings
+
     from ..volume import load_volume, shepp_logan_phantom
+    from ..volume.errors import NonUniformSpacingWarning
+    from ..volume.orientation import right_handed
 
     if args.volume is None:
         return shepp_logan_phantom(args.phantom_size)
@@ -127,16 +149,57 @@ def load_from_args(args: argparse.Namespace) -> Volume:
             opts[key] = tuple(v) if isinstance(v, list) else v
     if getattr(args, "allow_nonuniform", False):
         opts["allow_nonuniform"] = True
-    return load_volume(args.volume, **opts)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NonUniformSpacingWarning)
+        vol = load_volume(args.volume, **opts)
+    for w in caught:
+        if issubclass(w.category, NonUniformSpacingWarning):
+            print(f"warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return right_handed(vol)
 
 
 def add_view_args(p: argparse.ArgumentParser) -> None:
-    """Orbit camera and image size."""
-    g = p.add_argument_group("view")
-    g.add_argument("--azimuth", type=float, default=30.0, help="degrees about +z (default 30)")
-    g.add_argument("--elevation", type=float, default=15.0, help="degrees (default 15)")
+    """Camera (a named patient view or an orbit), framing and image size."""
+    g = p.add_argument_group(
+        "view",
+        "A volume whose file states its orientation (NIfTI, DICOM, NRRD with a patient "
+        "space, MetaImage, VTI with Direction) is seen in patient space: --view names the "
+        "side the eye is on (default anterior, the patient's head up and left on the image's "
+        "right), --azimuth/--elevation turn it. Other volumes orbit the volume axes (--up).",
+    )
     g.add_argument(
-        "--zoom", type=positive_float, default=1.0, help="1 = whole volume fits (default)"
+        "--view",
+        choices=NAMED_VIEWS,
+        default=None,
+        help="patient side to look from (default: anterior for oriented volumes; for a volume "
+        "without orientation its index axes are taken as LPS)",
+    )
+    g.add_argument(
+        "--azimuth",
+        type=float,
+        default=None,
+        help="degrees about the view's up axis (default 0 with a view; 30 for the orbit)",
+    )
+    g.add_argument(
+        "--elevation",
+        type=float,
+        default=None,
+        help="degrees towards the view's up axis (default 0 with a view; 15 for the orbit)",
+    )
+    g.add_argument(
+        "--zoom",
+        type=positive_float,
+        default=1.0,
+        help="1 = what --fit frames fills 90%% of the image (default)",
+    )
+    g.add_argument(
+        "--fit",
+        choices=["opaque", "volume"],
+        default="opaque",
+        help="frame the bounds of the voxels with opacity > 0 (default; public data) or the "
+        "whole volume box",
     )
     g.add_argument(
         "--size",
@@ -150,10 +213,10 @@ def add_view_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--fov", type=float, default=30.0, help="vertical field of view, degrees")
     g.add_argument(
         "--up",
-        default="+z",
+        default=None,
         choices=["+x", "-x", "+y", "-y", "+z", "-z"],
-        help="volume axis shown upwards (default +z; -z for stacks that run "
-        "from the top of the head down, like the UNC CT head: write --up=-z)",
+        help="orbit about this volume axis, shown upwards, ignoring the file's orientation "
+        "(default +z for volumes without orientation; not with --view)",
     )
     g.add_argument(
         "--step",
@@ -161,6 +224,37 @@ def add_view_args(p: argparse.ArgumentParser) -> None:
         default=None,
         help="sampling step in world units (default: the smallest spacing)",
     )
+
+
+def add_image_args(p: argparse.ArgumentParser, *, default: str | None, marker: bool = True) -> None:
+    """``-o`` picture (PNG, JPEG ...), ``--background``, ``--transparent`` and (with
+    ``marker``) ``--orientation-marker``: the one image convention of every command that
+    writes a picture. ``default=None`` makes ``-o`` required."""
+    g = p.add_argument_group("picture")
+    g.add_argument(
+        "-o",
+        "--output",
+        default=default,
+        required=default is None,
+        help="picture to write: .png, .jpg, .tif, .webp ..."
+        + (f" (default {default})" if default else ""),
+    )
+    g.add_argument(
+        "--background",
+        default="black",
+        help="colour under the image: black (default), white, grey or #rrggbb",
+    )
+    g.add_argument(
+        "--transparent",
+        action="store_true",
+        help="write RGBA with a transparent background instead (PNG, TIFF, WebP)",
+    )
+    if marker:
+        g.add_argument(
+            "--orientation-marker",
+            action="store_true",
+            help="draw the patient letters (L/R, A/P, S/I) at the image edges",
+        )
 
 
 def image_size(args: argparse.Namespace) -> tuple[int, int]:
@@ -177,25 +271,139 @@ def image_size(args: argparse.Namespace) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def camera_from_args(args: argparse.Namespace, geom: Geometry) -> Camera:
-    """The orbit camera the view options describe."""
+def camera_from_args(
+    args: argparse.Namespace,
+    geom: Geometry,
+    *,
+    direction: Any = None,
+    alpha: Any = None,
+) -> Camera:
+    """The camera the view options describe (:mod:`sharecast.render.views`).
+
+    ``direction`` is the volume's ``D`` (``Volume.direction``, None when unknown) and
+    ``alpha`` its public opacity (for ``--fit opaque``; the whole box without it). A named
+    view is used with ``--view``, or by default when ``direction`` is known and ``--up`` is
+    not given; otherwise the orbit of :func:`sharecast.render.orbit` (default azimuth 30,
+    elevation 15, up +z), framed the same way.
+    """
     from ..render import orbit
+    from ..render.views import corners, fit_camera, named_view, opaque_bounds
 
     w, h = image_size(args)
-    with blame_options("view options (--azimuth, --elevation, --zoom, --fov, --up)"):
-        return orbit(
+    if args.view is not None and args.up is not None:
+        raise UsageError(
+            "--up orbits the volume's own axes and --view names a patient side: give one"
+        )
+    nz, ny, nx = geom.shape
+    bounds = None
+    if args.fit == "opaque" and alpha is not None:
+        bounds = opaque_bounds(alpha)
+    box = bounds or ((0, 0, 0), (nx - 1, ny - 1, nz - 1))
+    flags = "view options (--view, --azimuth, --elevation, --zoom, --fov, --up)"
+    with blame_options(flags):
+        if args.view is not None or (direction is not None and args.up is None):
+            return named_view(
+                geom.shape,
+                geom.spacing,
+                geom.origin,
+                direction,
+                view=args.view or "anterior",
+                azimuth=0.0 if args.azimuth is None else args.azimuth,
+                elevation=0.0 if args.elevation is None else args.elevation,
+                zoom=args.zoom,
+                width=w,
+                height=h,
+                projection=args.projection,
+                fov_y=args.fov,
+                bounds=box,
+            )
+        cam = orbit(
             geom.shape,
             geom.spacing,
             geom.origin,
-            azimuth=args.azimuth,
-            elevation=args.elevation,
+            azimuth=30.0 if args.azimuth is None else args.azimuth,
+            elevation=15.0 if args.elevation is None else args.elevation,
+            width=w,
+            height=h,
+            projection=args.projection,
+            fov_y=args.fov,
+            up=args.up or "+z",
+        )
+        fwd, _, up = cam.basis()
+        return fit_camera(
+            corners(box[0], box[1], geom.spacing, geom.origin),
+            -fwd,
+            up,
             zoom=args.zoom,
             width=w,
             height=h,
             projection=args.projection,
             fov_y=args.fov,
-            up=args.up,
         )
+
+
+def check_image_path(args: argparse.Namespace) -> None:
+    """Fail early (before any rendering) on ``-o``/``--background``/``--transparent`` that
+    cannot work: an extension Pillow cannot write, JPEG with ``--transparent``."""
+    from pathlib import Path
+
+    ext = Path(args.output).suffix.lower()
+    if ext not in IMAGE_EXTENSIONS:
+        raise UsageError(
+            f"-o {args.output}: not a picture file name; use one of {', '.join(IMAGE_EXTENSIONS)}"
+        )
+    if args.transparent and ext in _NO_ALPHA:
+        raise UsageError(f"--transparent: {ext} has no alpha channel; write .png instead")
+    if not args.transparent:
+        check_background(args.background)
+
+
+def refuse_image_extension(path: str, flag: str = "-o") -> None:
+    """A share image file named like a picture (``x.png``) is refused: it is not one."""
+    from pathlib import Path
+
+    ext = Path(path).suffix.lower()
+    if ext in IMAGE_EXTENSIONS:
+        raise UsageError(
+            f"{flag} {path}: a share image file is not a picture; name it e.g. "
+            f"{Path(path).with_suffix('.share').name} and use --png {Path(path).name} for a "
+            "picture of it"
+        )
+
+
+def write_image(
+    args: argparse.Namespace,
+    rgb: Any,
+    alpha: Any,
+    *,
+    camera: Camera | None = None,
+    direction: Any = None,
+) -> Any:
+    """Write the rendered image ``-o`` names: RGB ``C + (1 − A)·background`` (default black)
+    or straight RGBA with ``--transparent``; patient letters with ``--orientation-marker``
+    (the letters of ``direction``, or of the index axes taken as LPS when it is None)."""
+    from pathlib import Path
+
+    import numpy as np
+    from PIL import Image
+
+    from ..render import over_background, straight_rgba
+
+    check_image_path(args)
+    if args.transparent:
+        pixels = straight_rgba(rgb, alpha)
+    else:
+        pixels = over_background(rgb, alpha, args.background)
+    if getattr(args, "orientation_marker", False):
+        if camera is None:
+            raise UsageError("--orientation-marker needs the camera of the image")
+        from ..render.views import draw_orientation_labels, orientation_labels
+
+        pixels = draw_orientation_labels(pixels, orientation_labels(camera, direction))
+    path = Path(args.output)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(np.ascontiguousarray(pixels)).save(path)
+    return path
 
 
 def check_background(spec: str | None) -> None:

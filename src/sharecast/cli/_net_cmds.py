@@ -14,11 +14,13 @@ from pathlib import Path
 from ._common import (
     Command,
     UsageError,
+    add_image_args,
     add_view_args,
     add_volume_args,
     camera_from_args,
-    check_background,
+    check_image_path,
     load_from_args,
+    write_image,
 )
 from ._volume_cmds import add_classify_args
 
@@ -121,8 +123,7 @@ def _configure_view(p: argparse.ArgumentParser) -> None:
         help="verify (default): ask all, check, correct, name; fast: ask k",
     )
     p.add_argument("--timeout", type=float, default=30.0, help="per-datacenter seconds")
-    p.add_argument("--background", default=None, help="composite over this colour")
-    p.add_argument("-o", "--output", default="view.png", help="PNG to write")
+    add_image_args(p, default="view.png")
     _token_args(p, owner=False, client=True)
     add_view_args(p)
     p.set_defaults(func=cmd_view)
@@ -253,11 +254,11 @@ def cmd_publish(args: argparse.Namespace) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     from ..net.client import Client
 
-    check_background(args.background)
+    check_image_path(args)
     with Client(args.manifest, token=args.client_token, timeout=args.timeout) as c:
         cam = camera_from_args(args, c.manifest.geometry)
         res = c.view(cam, mode=args.mode, step=args.step)
-    out = res.save_png(args.output, background=args.background)
+    out = write_image(args, res.rgb, res.alpha, camera=cam)
     for r in res.reports:
         extra = f" ({r.detail})" if r.detail else ""
         ms = f"{r.elapsed_ms:.0f} ms" if r.elapsed_ms is not None else "-"

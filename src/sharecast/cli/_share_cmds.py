@@ -16,13 +16,16 @@ from typing import TYPE_CHECKING
 from ._common import (
     Command,
     Timer,
+    add_image_args,
     add_view_args,
     add_volume_args,
     blame_options,
     camera_from_args,
-    check_background,
+    check_image_path,
     load_from_args,
     progress_bar,
+    refuse_image_extension,
+    write_image,
 )
 from ._volume_cmds import add_classify_args, classify_from_args
 
@@ -46,15 +49,19 @@ def _configure_render_share(p: argparse.ArgumentParser) -> None:
     add_view_args(p)
     p.add_argument("--no-opacity", action="store_true", help="leave the opacity out")
     p.add_argument("--png", default=None, help="also write a picture of the share image")
-    p.add_argument("-o", "--output", required=True, help="share image file to write")
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        help="share image file to write (not a picture: e.g. img_1.share; see --png)",
+    )
     p.set_defaults(func=cmd_render_share)
 
 
 def _configure_recover(p: argparse.ArgumentParser) -> None:
     p.add_argument("images", nargs="+", help="share image files")
     p.add_argument("--no-verify", action="store_true", help="use k shares, check nothing")
-    p.add_argument("--background", default="black", help="background colour (default black)")
-    p.add_argument("-o", "--output", required=True, help="PNG to write")
+    add_image_args(p, default=None, marker=False)
     p.set_defaults(func=cmd_recover)
 
 
@@ -120,6 +127,7 @@ def cmd_share(args: argparse.Namespace) -> int:
         "shape_zyx": list(rgba.shape),
         "spacing": list(rgba.spacing),
         "origin": list(rgba.origin),
+        "direction": None if vol.direction is None else [list(r) for r in vol.direction],
         "source": vol.source,
         "note": "public parameters only: no colours, no randomness",
     }
@@ -137,13 +145,43 @@ def _share_path(arg: str) -> Path:
     return p / SHARE_FILE if p.is_dir() else p
 
 
+def refuse_share_png(path: str) -> None:
+    """``--png`` must name a PNG (the picture of a share image)."""
+    from ._common import UsageError
+
+    if Path(path).suffix.lower() != ".png":
+        raise UsageError(f"--png {path}: give a .png file name")
+
+
+def _public_direction(share_file: Path) -> list[list[float]] | None:
+    """The volume's orientation ``D`` from the ``params.json`` that ``share`` wrote beside
+    the share folders (public geometry), or None (orientation unknown)."""
+    meta = share_file.parent.parent / "params.json"
+    if not meta.is_file():
+        return None
+    try:
+        d = json.loads(meta.read_text()).get("direction")
+    except (ValueError, AttributeError):
+        return None
+    return d if isinstance(d, list) else None
+
+
 def cmd_render_share(args: argparse.Namespace) -> int:
     from ..render import Geometry
     from ..schemes import NAMES, render_share
     from ..schemes import files as share_files
 
-    sv = share_files.read_volume(_share_path(args.share))
-    cam = camera_from_args(args, Geometry(sv.shape, sv.spacing, sv.origin))
+    refuse_image_extension(args.output)
+    if args.png:
+        refuse_share_png(args.png)
+    path_in = _share_path(args.share)
+    sv = share_files.read_volume(path_in)
+    cam = camera_from_args(
+        args,
+        Geometry(sv.shape, sv.spacing, sv.origin),
+        direction=_public_direction(path_in),
+        alpha=sv.alpha,
+    )
     with Timer() as t:
         im = render_share(sv, cam, step=args.step, with_opacity=not args.no_opacity)
     path = share_files.write_image(args.output, im, with_opacity=not args.no_opacity)
@@ -160,15 +198,14 @@ def cmd_render_share(args: argparse.Namespace) -> int:
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
-    from ..render import save_png
     from ..schemes import files as share_files
     from ..schemes import recover
 
-    check_background(args.background)
+    check_image_path(args)
     images = [share_files.read_image(p) for p in args.images]
     with Timer() as t:
         res = recover(images, verify=not args.no_verify)
-    out = save_png(args.output, res.rgb, res.alpha, background=args.background)
+    out = write_image(args, res.rgb, res.alpha)
     print(f"recovered in {t.ms:.1f} ms -> {out}")
     print(res.summary())
     for x, c in res.wrong.items():

@@ -1,7 +1,7 @@
-"""``sharecast info`` and ``sharecast render``: volumes and the plain renderer.
+"""``sharecast info``, ``render`` and ``preset``: volumes, the plain renderer, presets.
 
-``info`` needs only :mod:`sharecast.volume` (numpy); ``render`` imports the classifier and
-the renderer (numba, Pillow) when it runs.
+``info`` needs only :mod:`sharecast.volume` and :mod:`sharecast.classify` (numpy);
+``render`` imports the renderer (numba, Pillow) when it runs.
 """
 
 from __future__ import annotations
@@ -13,12 +13,15 @@ from typing import TYPE_CHECKING
 from ._common import (
     Command,
     Timer,
+    add_image_args,
     add_view_args,
     add_volume_args,
+    blame_options,
     camera_from_args,
-    check_background,
+    check_image_path,
     load_from_args,
     progress_bar,
+    write_image,
 )
 
 if TYPE_CHECKING:
@@ -39,7 +42,20 @@ def _tau(text: str) -> float:
 
 def _configure_info(p: argparse.ArgumentParser) -> None:
     add_volume_args(p)
+    _add_mapping_arg(p)
     p.set_defaults(func=cmd_info)
+
+
+def _configure_preset(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="preset_action", metavar="ACTION", required=True)
+    sub.add_parser("list", help="the preset names").set_defaults(func=cmd_preset)
+    show = sub.add_parser(
+        "show",
+        help="print a preset as transfer-function JSON (docs/transfer-functions.md); "
+        "save it, edit it, pass it back as --preset FILE.json",
+    )
+    show.add_argument("name", help="preset name (or a .json file)")
+    show.set_defaults(func=cmd_preset)
 
 
 def _configure_render(p: argparse.ArgumentParser) -> None:
@@ -54,19 +70,25 @@ def _configure_render(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_TAU,
         help=f"early ray termination threshold on T (default {DEFAULT_TAU:g})",
     )
-    p.add_argument(
-        "--background",
-        default=None,
-        help="composite over this colour (black, white, #rrggbb) instead of RGBA",
-    )
-    p.add_argument("-o", "--output", default="render.png", help="PNG to write")
+    add_image_args(p, default="render.png")
     p.set_defaults(func=cmd_render)
 
 
 COMMANDS = (
     Command("info", "describe a volume: dims, dtype, spacing, value histogram", _configure_info),
     Command("render", "render a volume with the conventional (plain) renderer", _configure_render),
+    Command("preset", "list the transfer-function presets or show one as JSON", _configure_preset),
 )
+
+
+def _add_mapping_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--mapping",
+        choices=["auto", "identity", "offset", "linear"],
+        default="auto",
+        help="how a HU/MR preset is mapped onto the volume's values (default auto: "
+        "`sharecast info` prints the choice and why)",
+    )
 
 
 def add_classify_args(p: argparse.ArgumentParser) -> None:
@@ -79,6 +101,22 @@ def add_classify_args(p: argparse.ArgumentParser) -> None:
         default=None,
         help="transfer function preset or .json file (default: colour-coded for "
         f"the phantom, ct-bone otherwise); presets: {', '.join(list_presets())}",
+    )
+    g.add_argument(
+        "--highlight",
+        action="append",
+        default=[],
+        metavar="LO:HI[:COLOUR]",
+        help="draw the values LO..HI (the volume's own values) in a distinct colour "
+        "(magenta, red, green, blue, yellow, cyan, orange, white or #rrggbb; default "
+        "magenta) over the preset; repeatable; negative LO: --highlight=-100:50:red",
+    )
+    g.add_argument(
+        "--mapping",
+        choices=["auto", "identity", "offset", "linear"],
+        default="auto",
+        help="how a HU/MR preset is mapped onto the volume's values (default auto; "
+        "`sharecast info` prints the choice)",
     )
     g.add_argument(
         "--lesion-range",
@@ -95,38 +133,72 @@ def classify_from_args(
     args: argparse.Namespace, volume: Volume, *, quiet: bool = False
 ) -> RGBAVolume:
     """Pre-classify ``volume`` as the options say, with a progress bar."""
-    from ..classify import classify
+    from ..classify import Highlight, classify
 
     preset = args.preset or ("colour-coded" if "lesion_range" in volume.meta else "ct-bone")
     lesion = None if args.lesion_range is None else tuple(args.lesion_range)
+    highlight = [Highlight.parse(h) for h in getattr(args, "highlight", [])]
+    kw = dict(
+        shading=not args.no_shading,
+        lesion_range=lesion,
+        highlight=highlight,
+        mapping=getattr(args, "mapping", "auto"),
+    )
     if quiet:
-        return classify(volume, preset, shading=not args.no_shading, lesion_range=lesion)
+        return classify(volume, preset, **kw)  # type: ignore[arg-type]
     with progress_bar(f"classify ({preset})") as update:
-        return classify(
-            volume, preset, shading=not args.no_shading, lesion_range=lesion, progress=update
-        )
+        return classify(volume, preset, progress=update, **kw)  # type: ignore[arg-type]
 
 
 def cmd_info(args: argparse.Namespace) -> int:
+    from ..classify import value_mapping
     from ..volume import format_description
 
-    print(format_description(load_from_args(args)))
+    if args.volume is not None and Path(args.volume).is_dir() and args.series_uid is None:
+        from ..volume.dicom_io import list_series
+
+        series = list_series(args.volume)
+        if len(series) > 1:
+            print(f"{args.volume}: {len(series)} DICOM series; read one with --series-uid UID")
+            for s in series:
+                print("  " + s.line())
+            return 0
+    vol = load_from_args(args)
+    print(format_description(vol))
+    for units, what in (("HU", "HU presets"), ("MR", "MR presets")):
+        with blame_options("--mapping"):
+            m = value_mapping(vol, units, args.mapping)
+        print(
+            f"{'value map':<12}: {what}: v = {m.scale:.6g} * preset + {m.offset:.6g}  "
+            f"({m.mode}: {m.reason}; override with --mapping)"
+        )
+    return 0
+
+
+def cmd_preset(args: argparse.Namespace) -> int:
+    from ..classify import get_preset, list_presets
+
+    if args.preset_action == "list":
+        for name in list_presets():
+            print(name)
+        return 0
+    print(get_preset(args.name).to_json())
     return 0
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from ..render import Geometry, PreparedOpacity, render, save_png
+    from ..render import Geometry, PreparedOpacity, render
 
-    check_background(args.background)
+    check_image_path(args)
     vol = load_from_args(args)
     rgba = classify_from_args(args, vol)
     geom = Geometry.of(rgba)
-    cam = camera_from_args(args, geom)
+    cam = camera_from_args(args, geom, direction=vol.direction, alpha=rgba.alpha)
     prep = PreparedOpacity.build(rgba.alpha, geom)
     render(rgba, cam.with_size(8, 8), prepared=prep)  # compile / load the kernel
     with Timer() as t:
         img = render(rgba, cam, step=args.step, tau=args.tau, prepared=prep)
-    out = save_png(Path(args.output), img.rgb, img.alpha, background=args.background)
+    out = write_image(args, img.rgb, img.alpha, camera=cam, direction=vol.direction)
     print(
         f"rendered {cam.width}x{cam.height} in {t.ms:.1f} ms "
         f"({(img.alpha > 0).mean() * 100:.1f}% of pixels covered) -> {out}"

@@ -196,3 +196,26 @@ def dims3(value: Any, path: PathLike | None = None) -> tuple[int, int, int]:
             path, "invalid dims", expected="3 positive integers (nx, ny, nz)", found=repr(value)
         )
     return seq[0], seq[1], seq[2]
+
+
+#: ``diag(-1, -1, 1)``: RAS (NIfTI, nibabel) ↔ LPS (DICOM, ITK, the Volume) in both directions.
+RAS_TO_LPS = np.diag([-1.0, -1.0, 1.0])
+
+
+def split_linear(
+    lin: Any, path: PathLike | None = None
+) -> tuple[tuple[float, float, float], tuple[tuple[float, ...], ...]]:
+    """Split a 3x3 voxel-to-world matrix ``M = D · diag(s)`` into spacing ``s`` (the column
+    lengths) and the unit-column direction ``D`` (as rows, the form ``Volume.direction``
+    takes)."""
+    m = np.asarray(lin, dtype=np.float64)
+    if m.shape != (3, 3) or not np.all(np.isfinite(m)):
+        raise HeaderError(path, "invalid voxel-to-world matrix", expected="finite 3x3", found=m)
+    norms = np.linalg.norm(m, axis=0)
+    if not np.all(norms > 0) or abs(np.linalg.det(m / np.where(norms > 0, norms, 1))) < 1e-6:
+        raise HeaderError(
+            path, "singular voxel-to-world matrix", expected="independent axes", found=m.tolist()
+        )
+    d = m / norms
+    spacing = (float(norms[0]), float(norms[1]), float(norms[2]))
+    return spacing, tuple(tuple(float(v) for v in row) for row in d)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ._types import Volume
+from .orientation import axis_codes, orientation_text
 
 PERCENTILES = (1, 5, 25, 50, 75, 95, 99)
 HIST_BINS = 16
@@ -70,6 +71,9 @@ def describe(volume: Volume) -> dict[str, Any]:
         "extent": volume.extent,
         "bounds": [(o, o + e) for o, e in zip(volume.origin, volume.extent, strict=True)],
         "nonfinite": nonfinite,
+        "orientation": axis_codes(volume.direction),
+        "orientation_text": orientation_text(volume),
+        "direction": None if volume.direction is None else [list(r) for r in volume.direction],
         "meta": {k: volume.meta[k] for k in _META_KEYS if k in volume.meta},
     }
     if vals.size == 0:
@@ -131,7 +135,17 @@ def format_description(volume: Volume, *, bar_width: int = 30) -> str:
         f"spacing     : {_fmt(d['spacing'])}",
         f"origin      : {_fmt(d['origin'])}",
         f"extent      : {_fmt(d['extent'])}  (first to last voxel centre)",
+        f"orientation : {d['orientation_text']}",
     ]
+    if d["direction"] is not None:
+        lines.append(
+            "direction   : "
+            + "  ".join(
+                "(" + ", ".join(f"{v:.4g}" for v in col) + ")"
+                for col in zip(*d["direction"], strict=True)
+            )
+            + "  (index axes x, y, z in LPS)"
+        )
     for k, v in d["meta"].items():
         if isinstance(v, dict):
             v = ", ".join(f"{kk}: {vv}" for kk, vv in v.items())

@@ -8,8 +8,12 @@ InstanceNumber. Duplicate positions (several echoes / time points) are an error.
 Geometry (patient LPS frame, in mm): ``dx = PixelSpacing[1]`` (between columns),
 ``dy = PixelSpacing[0]`` (between rows), ``dz`` = the (uniform) step of ``s``; without
 positions SpacingBetweenSlices, then SliceThickness. ``origin`` = IPP of the first slice;
-``meta["direction"]`` holds the columns ``r, c, n`` (recorded, not applied). Non-uniform
-slice steps (a missing slice) raise :class:`DicomSeriesError` unless ``allow_nonuniform``.
+``direction`` (and ``meta["direction"]``) holds the columns ``r, c, n``: the patient
+orientation, LPS as DICOM defines it. Non-uniform slice steps (a missing slice) raise
+:class:`DicomSeriesError`; with ``allow_nonuniform`` the stack is resampled linearly along
+``n`` to the median step from the first to the last position (what 3D Slicer's
+acquisition-geometry regularisation does), with a :class:`NonUniformSpacingWarning` and
+``meta["resampled"]``.
 
 Values: ``v = RescaleSlope * stored + RescaleIntercept`` per slice (integers kept exact when
 both are integers, e.g. CT ``1, -1024`` gives int16 HU). Only technical tags go into
@@ -18,6 +22,7 @@ both are integers, e.g. CT ``1, -1024`` gives int16 HU). Only technical tags go 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,7 +31,7 @@ import numpy as np
 
 from ._common import PathLike, apply_rescale, read_head, to_native
 from ._types import Volume
-from .errors import DicomSeriesError, UnsupportedFormatError
+from .errors import DicomSeriesError, NonUniformSpacingWarning, UnsupportedFormatError
 
 _UNIFORM_RTOL = 0.01  # relative tolerance on slice steps and in-plane spacing
 
@@ -188,11 +193,12 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
     iop = _uniform([s.iop for s in slices], "ImageOrientationPatient", where)
     ps = _uniform([s.pixel_spacing for s in slices], "PixelSpacing", where)
     if iop is not None:
-        r, c = iop[:3], iop[3:]
+        r, c = iop[:3] / np.linalg.norm(iop[:3]), iop[3:] / np.linalg.norm(iop[3:])
         n = np.cross(r, c)
         n = n / np.linalg.norm(n)
     else:
         r, c, n = np.eye(3)
+    dmat = np.column_stack([r, c, n])
     meta: dict[str, Any] = {}
     if all(s.ipp is not None for s in slices):
         pos = np.array([float(np.dot(s.ipp, n)) for s in slices])
@@ -220,18 +226,33 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
             found=float(key[dup[0]]),
         )
     ordered = [slices[i] for i in order]
+    resample_to: np.ndarray | None = None
     if meta["ordered_by"] == "ImagePositionPatient" and len(ordered) > 1:
         steps = np.diff(key)
         dz = float(np.median(steps))
-        if not np.allclose(steps, dz, rtol=_UNIFORM_RTOL, atol=1e-3) and not allow_nonuniform:
-            raise DicomSeriesError(
-                where,
-                "non-uniform slice spacing (missing slice?); --allow-nonuniform "
-                "(allow_nonuniform=True in Python) uses the mean step",
-                expected=f"steps of {dz:.4g} mm",
-                found=f"{steps.min():.4g}..{steps.max():.4g} mm",
+        if not np.allclose(steps, dz, rtol=_UNIFORM_RTOL, atol=1e-3):
+            if not allow_nonuniform:
+                raise DicomSeriesError(
+                    where,
+                    "non-uniform slice spacing (missing slice?); --allow-nonuniform "
+                    "(allow_nonuniform=True in Python) resamples to uniform steps",
+                    expected=f"steps of {dz:.4g} mm",
+                    found=f"{steps.min():.4g}..{steps.max():.4g} mm",
+                )
+            n_out = int(round((key[-1] - key[0]) / dz)) + 1
+            resample_to = key[0] + dz * np.arange(n_out)
+            warnings.warn(
+                f"{where}: non-uniform slice steps {steps.min():.4g}..{steps.max():.4g} mm; "
+                f"resampled linearly to {n_out} slices {dz:.4g} mm apart",
+                NonUniformSpacingWarning,
+                stacklevel=3,
             )
-        dz = float(np.mean(steps)) if allow_nonuniform else dz
+            meta["resampled"] = {
+                "slices_in": len(ordered),
+                "slices_out": n_out,
+                "step_mm": dz,
+                "method": "linear along the slice normal",
+            }
         meta["slice_positions"] = [float(v) for v in key]
     else:
         dz_tag = ds0.get("SpacingBetweenSlices") or ds0.get("SliceThickness")
@@ -260,6 +281,8 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
             np.float32
         )
         meta["rescale_per_slice"] = True
+    if resample_to is not None:
+        data = _resample_slices(data, key, resample_to)
     modality = str(ds0.get("Modality", ""))
     rtype = ds0.get("RescaleType")
     units = str(rtype) if rtype else ("HU" if modality == "CT" else None)
@@ -273,7 +296,6 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
             "format": "dicom",
             "modality": modality,
             "units": units,
-            "space": "LPS",
             "direction": np.column_stack([r, c, n]).tolist(),
             "n_slices": len(ordered),
             "stored_dtype": stack.dtype.str,
@@ -291,7 +313,22 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
         origin=origin,  # type: ignore[arg-type]
         source=f"DICOM {modality} series {where.name} ({len(ordered)} slices)",
         meta=meta,
+        direction=None if iop is None else tuple(tuple(float(v) for v in row) for row in dmat),
     )
+
+
+def _resample_slices(data: np.ndarray, pos: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Linear interpolation of the slice stack ``data[k]`` at positions ``pos[k]`` (sorted)
+    onto ``target``: ``v = (1 − w)·data[k] + w·data[k+1]``, ``w = (t − pos[k]) /
+    (pos[k+1] − pos[k])``. Integer data are rounded back to their type, floats stay float32."""
+    k = np.clip(np.searchsorted(pos, target, side="right") - 1, 0, len(pos) - 2)
+    w = np.clip((target - pos[k]) / (pos[k + 1] - pos[k]), 0.0, 1.0)
+    out = np.empty((len(target),) + data.shape[1:], dtype=np.float64)
+    for i, (kk, ww) in enumerate(zip(k, w, strict=True)):
+        out[i] = (1.0 - ww) * data[kk] + ww * data[kk + 1]
+    if data.dtype.kind in "iu":
+        return np.round(out).astype(data.dtype)
+    return out.astype(np.float32)
 
 
 def read_dicom(
@@ -304,7 +341,8 @@ def read_dicom(
     Args:
         path: folder of slices, a multi-frame file, or one slice of a series.
         series_uid: SeriesInstanceUID to pick when the folder holds several series.
-        allow_nonuniform: accept uneven slice steps (uses their mean as ``dz``).
+        allow_nonuniform: accept uneven slice steps, resampled to the median step (with a
+            :class:`NonUniformSpacingWarning`).
     """
     import pydicom
 
@@ -333,3 +371,80 @@ def read_dicom(
             found=f"{len(multi)} multi-frame of {len(datasets)}",
         )
     return _assemble([s for d in datasets for s in _slices_of(d)], p, allow_nonuniform, skipped)
+
+
+@dataclass(frozen=True)
+class SeriesInfo:
+    """One series of a DICOM folder, as ``sharecast info DIR`` lists it (no patient data)."""
+
+    uid: str
+    modality: str
+    description: str
+    slices: int
+    rows: int
+    columns: int
+    pixel_spacing: tuple[float, float] | None
+    slice_step: float | None
+
+    def line(self) -> str:
+        """``UID  MODALITY  n slices  RxC  spacing  "description"``."""
+        ps = (
+            f"{self.pixel_spacing[1]:.4g} x {self.pixel_spacing[0]:.4g}"
+            if self.pixel_spacing
+            else "?"
+        )
+        dz = f"{self.slice_step:.4g}" if self.slice_step is not None else "?"
+        return (
+            f"{self.uid}  {self.modality or '?':<3} {self.slices:>4} slices  "
+            f"{self.columns}x{self.rows}  spacing {ps} x {dz} mm  {self.description!r}"
+        )
+
+
+def list_series(path: PathLike) -> list[SeriesInfo]:
+    """The image series in a DICOM folder (headers only, pixel data not read), by UID.
+
+    ``slice_step`` is the median step of ImagePositionPatient along the slice normal (None
+    with fewer than two positioned slices); spacing ``PixelSpacing`` (row, column).
+    """
+    import pydicom
+    from pydicom.errors import InvalidDicomError
+
+    p = Path(path)
+    if not p.is_dir():
+        raise DicomSeriesError(p, "not a folder", expected="a DICOM series folder", found="a file")
+    groups: dict[str, list[Any]] = {}
+    for f in sorted(x for x in p.iterdir() if x.is_file()):
+        if read_head(f, 132)[128:132] != b"DICM":
+            continue
+        try:
+            ds = pydicom.dcmread(f, stop_before_pixels=True)
+        except (InvalidDicomError, EOFError, OSError, ValueError):
+            continue
+        if "Rows" not in ds:
+            continue
+        groups.setdefault(str(ds.get("SeriesInstanceUID", "")), []).append(ds)
+    out = []
+    for uid, dss in groups.items():
+        d0 = dss[0]
+        nframes = sum(int(d.get("NumberOfFrames", 1) or 1) for d in dss)
+        ps = _floats(d0.get("PixelSpacing"), 2)
+        iop = _floats(d0.get("ImageOrientationPatient"), 6)
+        step = None
+        ipps = [_floats(d.get("ImagePositionPatient"), 3) for d in dss]
+        if iop is not None and len(dss) > 1 and all(v is not None for v in ipps):
+            n = np.cross(iop[:3], iop[3:])
+            pos = np.sort([float(np.dot(v, n)) for v in ipps if v is not None])
+            step = float(np.median(np.diff(pos)))
+        out.append(
+            SeriesInfo(
+                uid=uid,
+                modality=str(d0.get("Modality", "")),
+                description=str(d0.get("SeriesDescription", "")),
+                slices=nframes,
+                rows=int(d0.Rows),
+                columns=int(d0.Columns),
+                pixel_spacing=None if ps is None else (float(ps[0]), float(ps[1])),
+                slice_step=step,
+            )
+        )
+    return out

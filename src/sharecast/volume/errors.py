@@ -96,8 +96,13 @@ class UnsupportedOptionError(VolumeError, TypeError):
     """
 
 
+class NonUniformSpacingWarning(UserWarning):
+    """A DICOM series with uneven slice steps was resampled (``allow_nonuniform``)."""
+
+
 __all__ = [
     "DicomSeriesError",
+    "NonUniformSpacingWarning",
     "HeaderError",
     "MissingMetadataError",
     "SizeMismatchError",

@@ -4,12 +4,14 @@ Detection, first match wins:
 
 * a directory -> ``dicom`` (series folder);
 * magic bytes: ``\\x93NUMPY`` -> ``npy``; ``PK\\x03\\x04`` -> ``npz``; ``NRRD000`` -> ``nrrd``;
-  ``# vtk DataFile`` -> ``vtk``; ``DICM`` at byte 128 -> ``dicom`` (a multi-frame file, or
-  one slice standing for its series); ``n+1``/``ni1`` at byte 344 or ``n+2`` at byte 4 ->
-  ``nifti``;
+  ``# vtk DataFile`` -> ``vtk``; ``<VTKFile`` (after an optional ``<?xml ...?>``) ->
+  ``vti``; a first line ``ObjectType =`` or ``NDims =`` -> ``metaimage``; ``DICM`` at
+  byte 128 -> ``dicom`` (a multi-frame file, or one slice standing for its series);
+  ``n+1``/``ni1`` at byte 344 or ``n+2`` at byte 4 -> ``nifti``;
 * gzip (``1f 8b``): named ``*.nii.gz`` -> ``nifti``; else ``raw`` (gzip'd raw), except that a
   gzip'd NIfTI under another name is refused with a hint to rename it;
-* extension: ``.nii .hdr .img`` -> ``nifti``, ``.nrrd .nhdr`` -> ``nrrd``, ``.vtk``, ``.npy``,
+* extension: ``.nii .hdr .img`` -> ``nifti``, ``.nrrd .nhdr`` -> ``nrrd``, ``.mha .mhd`` ->
+  ``metaimage``, ``.vti`` -> ``vti``, ``.vtk``, ``.npy``,
   ``.npz``, ``.dcm .dicom .ima`` -> ``dicom``, ``.raw .bin`` (``.gz``) -> ``raw``; the reader
   then checks the header itself and says what is wrong with it.
 
@@ -30,10 +32,12 @@ from ._common import PathLike, read_head, vec3
 from ._types import Volume
 from .dicom_io import read_dicom
 from .errors import UnsupportedFormatError, UnsupportedOptionError
+from .metaimage_io import read_metaimage
 from .nifti_io import read_nifti
 from .nrrd_io import read_nrrd
 from .numpy_io import read_npy, read_npz
 from .raw import read_raw
+from .vti_io import read_vti
 from .vtk_io import read_vtk
 
 READERS: dict[str, Callable[..., Volume]] = {
@@ -44,6 +48,8 @@ READERS: dict[str, Callable[..., Volume]] = {
     "npy": read_npy,
     "npz": read_npz,
     "vtk": read_vtk,
+    "metaimage": read_metaimage,
+    "vti": read_vti,
 }
 
 _EXTENSIONS = {
@@ -54,6 +60,9 @@ _EXTENSIONS = {
     ".nrrd": "nrrd",
     ".nhdr": "nrrd",
     ".vtk": "vtk",
+    ".vti": "vti",
+    ".mha": "metaimage",
+    ".mhd": "metaimage",
     ".npy": "npy",
     ".npz": "npz",
     ".dcm": "dicom",
@@ -95,6 +104,14 @@ def detect_format(path: PathLike) -> str:
         return "nrrd"
     if head.startswith(b"# vtk DataFile"):
         return "vtk"
+    stripped = head.lstrip()
+    if stripped.startswith(b"<?xml"):
+        stripped = stripped[stripped.find(b"?>") + 2 :].lstrip()
+    if stripped.startswith(b"<VTKFile") and b'"ImageData"' in head:
+        return "vti"
+    first = stripped.split(b"\n", 1)[0].replace(b" ", b"").lower()
+    if first.startswith((b"objecttype=", b"ndims=")):
+        return "metaimage"
     if head[128:132] == b"DICM":
         return "dicom"
     if _is_nifti(head):
@@ -121,7 +138,8 @@ def detect_format(path: PathLike) -> str:
     raise UnsupportedFormatError(
         p,
         "unknown volume format",
-        expected="raw(.gz)/.bin, NRRD, NIfTI, DICOM folder or file, .npy/.npz, legacy .vtk",
+        expected="raw(.gz)/.bin, NRRD, NIfTI, MetaImage .mha/.mhd, VTK .vti or legacy .vtk, "
+        "DICOM folder or file, .npy/.npz",
         found=f"extension {ext or 'none'!r}, first bytes {head[:8]!r}",
     )
 
@@ -132,7 +150,7 @@ def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Vo
     Args:
         path: the file, or a DICOM series folder.
         format: force a reader (``"raw"``, ``"nrrd"``, ``"nifti"``, ``"dicom"``, ``"npy"``,
-            ``"npz"``, ``"vtk"``) instead of detecting it.
+            ``"npz"``, ``"vtk"``, ``"metaimage"``, ``"vti"``) instead of detecting it.
         **opts: passed to the reader (e.g. ``dims=``, ``dtype=``, ``endian=`` for raw,
             ``series_uid=`` for DICOM). ``spacing=`` and ``origin=`` are accepted for every
             format and override what the file states (recorded in ``meta``).

@@ -8,8 +8,13 @@
   (NIfTI-1 standard; exact integers kept when slope and intercept are integers, see
   :func:`~sharecast.volume._common.apply_rescale`). A 4-D file is accepted only with a
   single volume (t = 1).
-* Origin: the translation of the image affine (RAS+ world, nibabel's convention); the
-  affine and its unit direction columns are kept in ``meta`` (not applied).
+* Orientation: the image affine (sform if ``sform_code > 0``, else qform, as nibabel
+  picks) maps voxel ``(i, j, k)`` to RAS+ mm; the Volume's LPS transform is
+  ``diag(-1, -1, 1) · affine``: ``origin`` = its translation, ``direction`` = its unit
+  columns, ``spacing`` = its column lengths (the header zooms when both codes are 0).
+  With ``qform_code == sform_code == 0`` the file states no orientation: ``direction`` is
+  ``None`` and ``origin`` is the translation of nibabel's fallback affine, as before. The
+  RAS affine is kept in ``meta["affine"]``.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ._common import PathLike, apply_rescale, read_head, to_native
+from ._common import RAS_TO_LPS, PathLike, apply_rescale, read_head, split_linear, to_native
 from ._types import Volume
 from .errors import HeaderError, TruncatedFileError, UnsupportedFormatError
 
@@ -91,18 +96,21 @@ def read_nifti(path: PathLike) -> Volume:
     scale = _UNIT_TO_MM.get(space_unit, 1.0)
     zooms = [abs(float(z)) * scale for z in hdr.get_zooms()[:3]]
     affine = np.asarray(img.affine, dtype=float)
-    cols = affine[:3, :3]
-    norms = np.linalg.norm(cols, axis=0)
-    direction = (cols / np.where(norms > 0, norms, 1.0)).tolist()
-    origin = tuple(float(v) * scale for v in affine[:3, 3])
+    oriented = int(hdr["qform_code"]) > 0 or int(hdr["sform_code"]) > 0
+    direction = None
+    if oriented:
+        lps = RAS_TO_LPS @ affine[:3, :]
+        spacing, direction = split_linear(lps[:3, :3] * scale, p)
+        zooms = list(spacing)
+        origin = tuple(float(v) * scale for v in lps[:3, 3])
+    else:
+        origin = tuple(float(v) * scale for v in affine[:3, 3])
     meta: dict[str, Any] = {
         "format": "nifti",
         "stored_dtype": hdr.get_data_dtype().str,
         "scl_slope": slope,
         "scl_inter": inter,
-        "space": "RAS",
         "affine": affine.tolist(),
-        "direction": direction,
         "qform_code": int(hdr["qform_code"]),
         "sform_code": int(hdr["sform_code"]),
         "spatial_unit": space_unit,
@@ -114,6 +122,7 @@ def read_nifti(path: PathLike) -> Volume:
             origin=origin,  # type: ignore[arg-type]
             source=f"NIfTI {p.name}",
             meta=meta,
+            direction=direction,
         )
     except ValueError as exc:
         raise HeaderError(

@@ -3,9 +3,16 @@
 Geometry: NRRD lists axes fastest first (x, y, z); pynrrd is asked for C order so the
 array is ``data[z, y, x]`` directly. For each spatial axis ``a`` with direction vector
 ``v_a`` (``space directions``), ``spacing_a = |v_a|`` and the unit vector ``v_a / |v_a|``
-is recorded in ``meta["direction"]`` (columns = x, y, z axes; it is *not* applied: the
-Volume frame is the index frame). Without ``space directions`` the per-axis ``spacings``
-field is used, else 1 (recorded as assumed). ``origin`` is ``space origin`` (else 0).
+is recorded in ``meta["direction"]`` (columns = x, y, z axes, in the file's ``space``).
+Without ``space directions`` the per-axis ``spacings`` field is used, else 1 (recorded as
+assumed). ``origin`` is ``space origin`` (else 0).
+
+Orientation: when ``space`` names a patient frame — ``left-posterior-superior`` (LPS),
+``right-anterior-superior`` (RAS) or ``left-anterior-superior`` (LAS), also their
+``scanner-``/3-letter spellings — and ``space directions`` are given, the directions and
+the origin are converted to LPS (``x → −x`` for R…, ``y → −y`` for …A…) and become
+``Volume.direction`` / ``Volume.origin``. Any other ``space`` (``3D-right-handed``,
+``scanner-xyz``) or none: orientation unknown, the origin as written.
 Non-spatial axes of size 1 (``kinds: list ...``) are dropped; larger ones (vector or
 colour data) are not supported.
 """
@@ -30,6 +37,15 @@ from .errors import (
 
 NRRD_MAGIC = b"NRRD000"
 _SPATIAL_KINDS = {"domain", "space"}
+# NRRD patient spaces -> the sign flips that take their coordinates to LPS.
+_LPS_FLIP: dict[str, tuple[float, float, float]] = {}
+for _names, _flip in (
+    (("left-posterior-superior", "scanner-left-posterior-superior", "lps"), (1, 1, 1)),
+    (("right-anterior-superior", "scanner-right-anterior-superior", "ras"), (-1, -1, 1)),
+    (("left-anterior-superior", "scanner-left-anterior-superior", "las"), (1, -1, 1)),
+):
+    for _n in _names:
+        _LPS_FLIP[_n] = (float(_flip[0]), float(_flip[1]), float(_flip[2]))
 
 
 def _spatial_axes(header: dict[str, Any], ndim: int) -> list[bool]:
@@ -128,6 +144,8 @@ def read_nrrd(path: PathLike) -> Volume:
     }
     if "space" in header:
         meta["space"] = header["space"]
+    flip = _LPS_FLIP.get(str(header.get("space", "")).strip().lower())
+    direction = None
     dirs = header.get("space directions")
     if dirs is not None:
         vecs = np.asarray(dirs, dtype=float)[spatial_idx]
@@ -156,6 +174,11 @@ def read_nrrd(path: PathLike) -> Volume:
         origin = tuple(float(o) for o in org)
     else:
         origin = (0.0, 0.0, 0.0)
+    if flip is not None and dirs is not None:
+        f = np.asarray(flip, dtype=np.float64)
+        unit = np.asarray(meta["direction"], dtype=np.float64)  # columns, file space
+        direction = tuple(tuple(float(v) for v in row) for row in f[:, None] * unit)
+        origin = tuple(float(o) * float(fi) for o, fi in zip(origin, f, strict=True))
     try:
         return Volume(
             data=to_native(data),
@@ -163,6 +186,7 @@ def read_nrrd(path: PathLike) -> Volume:
             origin=origin,  # type: ignore[arg-type]
             source=f"NRRD {p.name}",
             meta=meta,
+            direction=direction,
         )
     except ValueError as exc:
         raise HeaderError(p, f"invalid NRRD geometry: {exc}") from None
