@@ -129,11 +129,12 @@ def add_volume_args(p: argparse.ArgumentParser, *, optional: bool = True) -> Non
 _READER_OPTIONS = ("dims", "dtype", "endian", "spacing", "header_bytes", "key", "series_uid")
 
 
-def load_from_args(args: argparse.Namespace) -> Volume:
-    """The volume named on the command line, or the phantom, made right-handed
-    (:func:`sharecast.volume.orientation.right_handed`: the same patient geometry, index
-    axis x reversed when the file's direction is a reflection) so that patient-space views
-    are cameras. A resampled DICOM series prints its warning on stderr."""
+def load_from_args(args: argparse.Namespace, *, for_rendering: bool = True) -> Volume:
+    """The volume named on the command line, or the phantom; ``for_rendering`` makes it
+    right-handed (:func:`sharecast.volume.orientation.right_handed`: the same patient
+    geometry, index axis x reversed when the file's direction is a reflection) so that
+    patient-space views are cameras. A resampled DICOM series prints its warning on
+    stderr."""
     import warnings
 
     from ..volume import load_volume, shepp_logan_phantom
@@ -157,7 +158,7 @@ def load_from_args(args: argparse.Namespace) -> Volume:
             print(f"warning: {w.message}", file=sys.stderr)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    return right_handed(vol)
+    return right_handed(vol) if for_rendering else vol
 
 
 def add_view_args(p: argparse.ArgumentParser) -> None:

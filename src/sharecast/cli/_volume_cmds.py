@@ -163,7 +163,7 @@ def cmd_info(args: argparse.Namespace) -> int:
             for s in series:
                 print("  " + s.line())
             return 0
-    vol = load_from_args(args)
+    vol = load_from_args(args, for_rendering=False)  # the file's own index frame
     print(format_description(vol))
     for units, what in (("HU", "HU presets"), ("MR", "MR presets")):
         with blame_options("--mapping"):

@@ -23,8 +23,8 @@ Named views (3D Slicer's view-controller buttons; the patient frame is LPS: +x L
     posterior   back                   (0, +1, 0)   S             R
     left        left side              (+1, 0, 0)   S             P
     right       right side             (−1, 0, 0)   S             A
-    superior    top of the head        (0, 0, +1)   A (0, −1, 0)  L
-    inferior    feet                   (0, 0, −1)   P (0, +1, 0)  L
+    superior    top of the head        (0, 0, +1)   A (0, −1, 0)  R
+    inferior    feet                   (0, 0, −1)   P (0, +1, 0)  R
 
 So in the anterior view the patient's left is on the image's right, as in Slicer's 3D view
 after "A" (Slicer's ``ctkVTKRenderView::lookFromAxis``: camera at the centre + A, view-up
@@ -41,7 +41,7 @@ Fit to bounds. :func:`opaque_bounds` is the index box of the voxels with public 
 (perspective) or sets ``parallel_scale`` (parallel) so that the eight box corners fill a
 fraction ``fill`` (default 0.9) of the tighter image side at ``zoom = 1``: for a corner with
 camera coordinates ``(x, y, z)`` (right, up, depth from the target), perspective needs
-``d ≥ |y|·zoom/(fill·t) − z`` and ``d ≥ |x|·zoom/(fill·t·aspect) − z`` with
+``d ≥ |y|/(zoom·fill·t) − z`` and ``d ≥ |x|/(zoom·fill·t·aspect) − z`` with
 ``t = tan(fov_y / 2)``; parallel needs ``s ≥ max(|y|, |x|/aspect)/(fill·zoom)``.
 """
 
@@ -186,7 +186,7 @@ def fit_camera(
     extent = max(float(np.abs(y).max()), float(np.abs(x).max()) / aspect, 1e-6 * radius)
     if projection == "perspective":
         t = math.tan(math.radians(fov_y) / 2.0)
-        need = np.maximum(np.abs(y) / t, np.abs(x) / (t * aspect)) * zoom / fill - z
+        need = np.maximum(np.abs(y) / t, np.abs(x) / (t * aspect)) / (zoom * fill) - z
         dist = max(float(need.max()), float((-z).max()) + 1e-6 * radius, 1e-6)
         scale = 1.0
     else:
