@@ -127,3 +127,16 @@ def test_share_chain_uses_the_orientation(tmp_path, nifti, capsys):
         imgs.append(str(out))
     assert main(["recover", *imgs, "-o", str(tmp_path / "rec.png")]) == 0
     _check(_marker_side(np.asarray(Image.open(tmp_path / "rec.png"))), (+1, +1), "recovered")
+
+
+def test_allow_nonuniform_resamples_with_a_warning(tmp_path, capsys):
+    arr = _marked_array(np.eye(3))
+    d = write_dicom(tmp_path, arr, SPACING, ORIGIN, np.eye(3), name="gap")
+    (d / "IM0006.dcm").unlink()  # a missing slice
+    assert main(["info", str(d)]) == 2
+    err = capsys.readouterr().err
+    assert "non-uniform slice spacing" in err and "--allow-nonuniform" in err
+    assert main(["info", str(d), "--allow-nonuniform"]) == 0
+    cap = capsys.readouterr()
+    assert "warning:" in cap.err and "resampled linearly to 14 slices" in cap.err
+    assert "22 x 18 x 14 (x, y, z)" in cap.out and "orientation : LPS" in cap.out

@@ -106,8 +106,20 @@ def test_view_table_and_letters():
     ras = np.diag([-1.0, -1.0, 1.0])
     cam_ras = named_view((NZ, NY, NX), SPACING, ORIGIN, ras, view="anterior")
     assert orientation_labels(cam_ras, ras) == orientation_labels(cam, np.eye(3))
-    sup = named_view((NZ, NY, NX), SPACING, ORIGIN, None, view="superior")
-    assert orientation_labels(sup, None) == {"right": "R", "left": "L", "top": "A", "bottom": "P"}
+    sup = named_view((NZ, NY, NX), SPACING, ORIGIN, np.eye(3), view="superior")
+    assert orientation_labels(sup, np.eye(3)) == {
+        "right": "R",
+        "left": "L",
+        "top": "A",
+        "bottom": "P",
+    }
+    # no orientation: the volume's axes are named, no patient side is claimed
+    assert orientation_labels(sup, None) == {
+        "right": "-x",
+        "left": "+x",
+        "top": "-y",
+        "bottom": "+y",
+    }
 
 
 def test_azimuth_and_elevation_are_relative_to_the_view():

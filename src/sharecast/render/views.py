@@ -244,15 +244,19 @@ def named_view(
     )
 
 
-def _letter(v: Vec) -> str:
+_AXIS_NAMES = (("+x", "-x"), ("+y", "-y"), ("+z", "-z"))
+
+
+def _letter(v: Vec, names: tuple[tuple[str, str], ...] = _LETTERS) -> str:
     """Letters of the patient direction ``v``: the dominant axis, and a second one when it
-    is off by more than 22.5 degrees (e.g. ``"LA"``)."""
+    is off by more than 22.5 degrees (e.g. ``"LA"``); with ``names`` = axis names, the
+    dominant one only (``"+x"``)."""
     order = np.argsort(-np.abs(v))
     out = ""
-    for k in order[:2]:
+    for k in order[: 2 if names is _LETTERS else 1]:
         if out and abs(v[k]) < math.sin(math.radians(22.5)):
             break
-        out += _LETTERS[k][0 if v[k] > 0 else 1]
+        out += names[k][0 if v[k] > 0 else 1]
     return out
 
 
@@ -260,11 +264,19 @@ def orientation_labels(
     camera: Camera, direction: Sequence[Sequence[float]] | NDArray[np.float64] | None
 ) -> dict[str, str]:
     """Patient letters at the image edges, ``{"left", "right", "top", "bottom"}``: the
-    patient direction of the camera's right and up vectors (``D·r``, ``D·u``)."""
+    patient direction of the camera's right and up vectors (``D·r``, ``D·u``). Without an
+    orientation (``direction`` None) the volume's axis names instead (``"+x"``, ``"-z"``):
+    no patient side is claimed."""
+    names = _LETTERS if direction is not None else _AXIS_NAMES
     rot = grid_rotation(direction)
     _, r, u = camera.basis()
     pr, pu = rot @ r, rot @ u
-    return {"right": _letter(pr), "left": _letter(-pr), "top": _letter(pu), "bottom": _letter(-pu)}
+    return {
+        "right": _letter(pr, names),
+        "left": _letter(-pr, names),
+        "top": _letter(pu, names),
+        "bottom": _letter(-pu, names),
+    }
 
 
 def draw_orientation_labels(rgb: NDArray[np.uint8], labels: dict[str, str]) -> NDArray[np.uint8]:

@@ -1,24 +1,28 @@
 """Volumes: the :class:`Volume` type, readers for real formats, phantoms, summaries.
 
 ``load_volume(path, **opts)`` reads raw / gzip'd raw (with sidecar or file-name
-geometry), NRRD, NIfTI, DICOM series and multi-frame files, ``.npy``/``.npz`` and legacy
-VTK STRUCTURED_POINTS into one :class:`Volume` (``data[z, y, x]``, spacing/origin in
-x, y, z order). Importing this package loads numpy only; each reader imports its
-third-party parser (pydicom, nibabel, pynrrd) when it is first used.
+geometry), NRRD, NIfTI, DICOM series and multi-frame files, MetaImage (``.mha``/``.mhd``),
+VTK XML ImageData (``.vti``), ``.npy``/``.npz`` and legacy VTK STRUCTURED_POINTS into one
+:class:`Volume` (``data[z, y, x]``, spacing/origin in x, y, z order, and the voxel-to-
+patient orientation ``direction`` in LPS when the file states one; see :mod:`._types`).
+Importing this package loads numpy only; each reader imports its third-party parser
+(pydicom, nibabel, pynrrd, SimpleITK) when it is first used.
 
 Public API (``__all__``):
 
 * :class:`Volume` — the one volume type;
 * :func:`load_volume` — read any supported file or DICOM folder (the per-format readers
   are in :mod:`.raw`, :mod:`.nrrd_io`, :mod:`.nifti_io`, :mod:`.dicom_io`,
-  :mod:`.numpy_io`, :mod:`.vtk_io`; format detection in :mod:`.load`);
+  :mod:`.metaimage_io`, :mod:`.vti_io`, :mod:`.numpy_io`, :mod:`.vtk_io`; format
+  detection in :mod:`.load`; the series of a DICOM folder: :func:`.dicom_io.list_series`);
+* :mod:`.orientation` — axis letters, the ``info`` orientation line, :func:`right_handed`;
 * :func:`shepp_logan_phantom` — the embedded 3-D head phantom (:mod:`.phantom`);
 * :func:`format_description` — the summary ``sharecast info`` prints (:mod:`.describe`);
 * the error tree of :mod:`sharecast.volume.errors`, below :class:`sharecast.SharecastError`:
   :class:`VolumeError`, :class:`VolumeFormatError`, :class:`UnsupportedFormatError`,
   :class:`UnknownDtypeError`, :class:`HeaderError`, :class:`MissingMetadataError`,
   :class:`SizeMismatchError`, :class:`TruncatedFileError`, :class:`DicomSeriesError`,
-  :class:`UnsupportedOptionError`.
+  :class:`UnsupportedOptionError`; and :class:`NonUniformSpacingWarning`.
 """
 
 from ._types import Volume
@@ -27,6 +31,7 @@ from .errors import (
     DicomSeriesError,
     HeaderError,
     MissingMetadataError,
+    NonUniformSpacingWarning,
     SizeMismatchError,
     TruncatedFileError,
     UnknownDtypeError,
@@ -42,6 +47,7 @@ __all__ = [
     "DicomSeriesError",
     "HeaderError",
     "MissingMetadataError",
+    "NonUniformSpacingWarning",
     "SizeMismatchError",
     "TruncatedFileError",
     "UnknownDtypeError",
