@@ -173,3 +173,34 @@ def test_right_handed_keeps_every_voxel_where_it_was(tmp_path, case):
     p_new = (rh.affine @ idx_new)[:3]
     np.testing.assert_allclose(p_old, p_new, atol=1e-9)
     assert np.array_equal(rh.data[k, j, NX - 1 - i], vol.data[k, j, i])
+
+
+def test_nifti_without_qform_or_sform_is_unknown(tmp_path):
+    import nibabel as nib
+
+    img = nib.Nifti1Image(_array().transpose(2, 1, 0), np.diag([*SPACING, 1.0]))
+    img.set_qform(None, code=0)
+    img.set_sform(None, code=0)
+    nib.save(img, str(tmp_path / "u.nii"))
+    vol = load_volume(tmp_path / "u.nii")
+    assert vol.direction is None and vol.spacing == pytest.approx(SPACING)
+    assert np.array_equal(vol.data, _array())
+
+
+def test_vti_extent_not_starting_at_zero_moves_the_origin(tmp_path):
+    """Index 0 of the Volume is the extent's first point: origin + D·(x0, y0, z0)·spacing."""
+    arr = _array()
+    vals = " ".join(str(v) for v in arr.ravel())
+    ext = f"2 {NX + 1} 0 {NY - 1} 1 {NZ}"
+    (tmp_path / "e.vti").write_text(
+        '<VTKFile type="ImageData" version="1.0" byte_order="LittleEndian">'
+        f'<ImageData WholeExtent="{ext}" Origin="1 1 1" Spacing="2 3 4" '
+        'Direction="0 -1 0 1 0 0 0 0 1">'
+        f'<Piece Extent="{ext}"><PointData><DataArray type="Int16" Name="a" format="ascii">'
+        f"{vals}</DataArray></PointData></Piece></ImageData></VTKFile>"
+    )
+    vol = load_volume(tmp_path / "e.vti")
+    assert np.array_equal(vol.data, arr)
+    # D (row-major) maps index x to +y and index y to -x: (2·2, 0, 1·4) -> (0, 4, 4)
+    assert vol.origin == pytest.approx((1.0, 5.0, 5.0))
+    np.testing.assert_allclose(vol.direction_matrix, [[0, -1, 0], [1, 0, 0], [0, 0, 1]])
