@@ -88,9 +88,10 @@ def test_info_lists_the_series_of_a_dicom_folder(tmp_path, capsys):
     for src in (a, b):
         for f in src.iterdir():
             f.rename(mixed / f"{src.name}_{f.name}")
-    assert main(["info", str(mixed)]) == 0
-    out = capsys.readouterr().out
-    assert "2 DICOM series" in out and "--series-uid" in out
+    assert main(["info", str(mixed)]) == 2  # listed, then: which one?
+    cap = capsys.readouterr()
+    out = cap.out
+    assert "2 DICOM series" in out and "--series-uid UID" in cap.err
     lines = [ln for ln in out.splitlines() if " CT " in ln]
     assert len(lines) == 2 and any(" 14 slices" in ln for ln in lines)
     assert any("  5 slices" in ln for ln in lines) and "spacing 1 x 1.2 x 1.5 mm" in out

@@ -155,14 +155,18 @@ def cmd_info(args: argparse.Namespace) -> int:
     from ..volume import format_description
 
     if args.volume is not None and Path(args.volume).is_dir() and args.series_uid is None:
+        from ..volume import DicomSeriesError
         from ..volume.dicom_io import list_series
 
         series = list_series(args.volume)
-        if len(series) > 1:
-            print(f"{args.volume}: {len(series)} DICOM series; read one with --series-uid UID")
+        if len(series) > 1:  # list them (stdout), then the usual error: which one?
+            print(f"{args.volume}: {len(series)} DICOM series")
             for s in series:
                 print("  " + s.line())
-            return 0
+            raise DicomSeriesError(
+                args.volume,
+                f"folder holds {len(series)} series; choose one with --series-uid UID",
+            )
     vol = load_from_args(args, for_rendering=False)  # the file's own index frame
     print(format_description(vol))
     for units, what in (("HU", "HU presets"), ("MR", "MR presets")):
