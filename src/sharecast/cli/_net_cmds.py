@@ -18,11 +18,13 @@ from pathlib import Path
 from ._common import (
     Command,
     UsageError,
+    add_image_args,
     add_view_args,
     add_volume_args,
     camera_from_args,
-    check_background,
+    check_image_path,
     load_from_args,
+    write_image,
 )
 from ._volume_cmds import add_classify_args
 
@@ -229,8 +231,7 @@ def _configure_view(p: argparse.ArgumentParser) -> None:
         help="fast mode: ask one more datacenter when k answers are not in after this many "
         "seconds (default 1)",
     )
-    p.add_argument("--background", default=None, help="composite over this colour")
-    p.add_argument("-o", "--output", default="view.png", help="PNG to write")
+    add_image_args(p, default="view.png")
     _key_arg(p, "client")
     _transport_args(p)
     add_view_args(p)
@@ -359,7 +360,8 @@ def cmd_publish(args: argparse.Namespace) -> int:
 def check_view_args(args: argparse.Namespace) -> None:
     """Refuse view options that cannot describe a camera (one line, no traceback)."""
     for name in ("azimuth", "elevation"):
-        if not math.isfinite(getattr(args, name)):
+        value = getattr(args, name)
+        if value is not None and not math.isfinite(value):
             raise UsageError(f"--{name} must be a finite number of degrees")
     if not (math.isfinite(args.fov) and 0.1 <= args.fov <= 170.0):
         raise UsageError(f"--fov must be in 0.1..170 degrees, got {args.fov:g}")
@@ -375,7 +377,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     from ..net.client import Client
 
     check_view_args(args)
-    check_background(args.background)
+    check_image_path(args)
     with Client(
         args.manifest,
         key=args.key,
@@ -387,7 +389,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         cam = camera_from_args(args, c.manifest.geometry)
         hedge = args.hedge_after if args.mode == "fast" else None
         res = c.view(cam, mode=args.mode, step=args.step, hedge_after=hedge)
-    out = res.save_png(args.output, background=args.background)
+    out = write_image(args, res.rgb, res.alpha, camera=cam)
     for r in res.reports:
         extra = f" ({r.detail})" if r.detail else ""
         ms = f"{r.elapsed_ms:.0f} ms" if r.elapsed_ms is not None else "-"
