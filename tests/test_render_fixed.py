@@ -1,13 +1,13 @@
-"""The SR-MPVR kernel's division-free reduction against Python integers."""
+"""The float-quotient reductions of ``sharecast.field`` (used by the SR-MPVR share renderer
+and the client's recovery) against Python integers."""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from sharecast.field import choose_q, next_prime
-from sharecast.render._fixed import reduce_fast
-from sharecast.schemes._fastrecover import mulmod_float
+from sharecast.field import choose_q, mulmod_float, reduce_float
+from sharecast.field._primes import next_prime
 
 
 @njit(cache=True)
@@ -15,11 +15,11 @@ def _reduce_all(xs, q):
     out = np.empty_like(xs)
     qinv = 1.0 / q
     for i in range(xs.size):
-        out[i] = reduce_fast(xs[i], q, qinv)
+        out[i] = reduce_float(xs[i], q, qinv)
     return out
 
 
-def test_reduce_fast_matches_python_mod():
+def test_reduce_float_matches_python_mod():
     rng = np.random.default_rng(7)
     for q in (choose_q(1, 1), choose_q(4, 6), next_prime(2**46), next_prime(2**52 - 2**40)):
         edge = np.array(

@@ -21,6 +21,7 @@ from ._bounds import (
     mpvr_max_scaled_colour,
     product_fits_int64,
 )
+from ._floatmod import FLOAT_MULMOD_LIMIT, FLOAT_REDUCE_LIMIT, mulmod_float, reduce_float
 from ._modarith import (
     MAX_MODULUS,
     addmod,
@@ -47,6 +48,8 @@ __all__ = [
     "DEFAULT_D",
     "DEFAULT_EPS_MAX",
     "DEFAULT_F",
+    "FLOAT_MULMOD_LIMIT",
+    "FLOAT_REDUCE_LIMIT",
     "INT64_MAX",
     "MAX_MODULUS",
     "MR_DETERMINISTIC_LIMIT",
@@ -66,12 +69,14 @@ __all__ = [
     "mulmod",
     "mulmod_array",
     "mulmod_const_array",
+    "mulmod_float",
     "mulmod_shoup",
     "negmod",
     "next_prime",
     "powmod",
     "powmod_array",
     "product_fits_int64",
+    "reduce_float",
     "sampling_plan",
     "shoup_precompute",
     "submod",

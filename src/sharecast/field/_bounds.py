@@ -70,7 +70,7 @@ def mpvr_fast_path_ok(q: int, d: int, f: int) -> bool:
     f = _nonneg_int("f", f)
     if q < 2:
         raise ValueError(f"q must be >= 2, got {q}")
-    return 8 * (q - 1) * 10**d <= INT64_MAX and (q - 1) * 10**f + (q - 1) <= INT64_MAX
+    return bool(8 * (q - 1) * 10**d <= INT64_MAX and (q - 1) * 10**f + (q - 1) <= INT64_MAX)
 
 
 def _eps_bound_exact(c: int, d: int, f: int) -> Fraction:
@@ -94,7 +94,7 @@ def max_samples_theorem1(d: int, f: int) -> int:
     f = _nonneg_int("f", f)
     if d < 4 or f < 3:
         return 0
-    return 7 * 10 ** (f - 3)
+    return int(7 * 10 ** (f - 3))
 
 
 def max_samples_eq15(d: int, f: int, eps: float | Rational = 1) -> int:
@@ -125,7 +125,7 @@ def mpvr_max_scaled_colour(d: int, f: int, eps_max: float | Rational | None = No
     e = Fraction(DEFAULT_EPS_MAX if eps_max is None else eps_max)
     if e < 0:
         raise ValueError(f"eps_max must be >= 0, got {eps_max}")
-    return math.floor((255 + e) * 10 ** (d + f))
+    return int(math.floor((255 + e) * 10 ** (d + f)))
 
 
 def choose_q(

@@ -27,6 +27,7 @@ intermediate values):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numba
 import numpy as np
@@ -118,7 +119,7 @@ def _mulmod_wide(a: int, b: int, q: int) -> int:
     for i in range(ndig - 1, -1, -1):
         digit = (ub >> (np.uint64(i) * s)) & mask
         r = ((r << s) + ua * digit) % uq
-    return np.int64(r)
+    return int(np.int64(r))
 
 
 @numba.njit(cache=True)
@@ -133,7 +134,7 @@ def mulmod(a: int, b: int, q: int) -> int:
     if b < 0 or b >= q:
         b = b % q
     if a == 0 or b == 0:
-        return np.int64(0)
+        return 0
     if a <= _INT64_MAX // b:
         return (a * b) % q
     return _mulmod_wide(a, b, q)
@@ -144,7 +145,7 @@ def powmod(a: int, e: int, q: int) -> int:
     """a^e mod q for e >= 0 by square-and-multiply (``mulmod`` at every step).  0^0 = 1."""
     if e < 0:
         raise ValueError("powmod: negative exponent (use invmod first)")
-    result = np.int64(1) % q
+    result = 1 % q
     base = a % q
     while e > 0:
         if e & 1:
@@ -162,8 +163,8 @@ def invmod(a: int, q: int) -> int:
     """
     r0 = q
     r1 = a % q
-    t0 = np.int64(0)
-    t1 = np.int64(1)
+    t0 = 0
+    t1 = 1
     while r1 != 0:
         quo = r0 // r1
         r0, r1 = r1, r0 - quo * r1
@@ -213,34 +214,43 @@ def mulmod_shoup(a: int, c: int, c_pre: np.uint64, q: int) -> int:
     r = ua * np.uint64(c) - h * uq
     if r >= uq:
         r -= uq
-    return np.int64(r)
+    return int(np.int64(r))
 
 
 # ---------------------------------------------------------------------------- array versions
 
 
-@numba.vectorize(["int64(int64, int64, int64)"], cache=True)
-def _addmod_u(a, b, q):
+_UfuncDecorator = Callable[[Callable[..., int]], Callable[..., np.ndarray]]
+
+
+def _ufunc(sig: str) -> _UfuncDecorator:
+    """``numba.vectorize`` with one signature, cached (typed for the callers)."""
+    deco: _UfuncDecorator = numba.vectorize([sig], cache=True)  # type: ignore[no-untyped-call]
+    return deco
+
+
+@_ufunc("int64(int64, int64, int64)")
+def _addmod_u(a: int, b: int, q: int) -> int:
     return addmod(a % q, b % q, q)
 
 
-@numba.vectorize(["int64(int64, int64, int64)"], cache=True)
-def _submod_u(a, b, q):
+@_ufunc("int64(int64, int64, int64)")
+def _submod_u(a: int, b: int, q: int) -> int:
     return submod(a % q, b % q, q)
 
 
-@numba.vectorize(["int64(int64, int64, int64)"], cache=True)
-def _mulmod_u(a, b, q):
+@_ufunc("int64(int64, int64, int64)")
+def _mulmod_u(a: int, b: int, q: int) -> int:
     return mulmod(a, b, q)
 
 
-@numba.vectorize(["int64(int64, int64, int64)"], cache=True)
-def _powmod_u(a, e, q):
+@_ufunc("int64(int64, int64, int64)")
+def _powmod_u(a: int, e: int, q: int) -> int:
     return powmod(a, e, q)
 
 
-@numba.vectorize(["int64(int64, int64)"], cache=True)
-def _invmod_u(a, q):
+@_ufunc("int64(int64, int64)")
+def _invmod_u(a: int, q: int) -> int:
     return invmod(a, q)
 
 
@@ -279,7 +289,7 @@ def invmod_array(a: object, q: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _mulmod_const_kernel(a, c, c_pre, q, out):
+def _mulmod_const_kernel(a: np.ndarray, c: int, c_pre: np.uint64, q: int, out: np.ndarray) -> int:
     bad = 0
     for i in range(a.size):
         v = a[i]
@@ -300,11 +310,7 @@ def mulmod_const_array(a: object, c: int, q: int) -> np.ndarray:
     cc = int(c) % q
     out = np.empty(arr.shape, dtype=np.int64)
     bad = _mulmod_const_kernel(
-        arr.reshape(-1),
-        np.int64(cc),
-        np.uint64(shoup_precompute(cc, q)),
-        np.int64(q),
-        out.reshape(-1),
+        arr.reshape(-1), cc, np.uint64(shoup_precompute(cc, q)), q, out.reshape(-1)
     )
     if bad:
         raise ValueError(f"{bad} element(s) outside [0, q) passed to mulmod_const_array")

@@ -42,7 +42,9 @@ def sampling_plan(m: int) -> tuple[int, int]:
 
 
 @numba.njit(cache=True)
-def _accept(buf, w, limit_m1, m, out, pos):
+def _accept(
+    buf: np.ndarray, w: int, limit_m1: np.uint64, m: np.uint64, out: np.ndarray, pos: int
+) -> int:
     """Assemble w-byte little-endian words from buf; store v % m for v <= limit_m1."""
     nwords = buf.size // w
     um = np.uint64(m)

@@ -1,10 +1,9 @@
-"""The shared ray traversal: clipping, sample positions, trilinear weights, skipping.
+"""The shared ray traversal: rays, clipping, sample positions, trilinear weights, skipping.
 
-Every renderer (plain float, share float, fixed-point mod q) is built from these
-inlined numba helpers, so all of them visit bit-identical sample positions with
-bit-identical trilinear weights D_v and opacities A_s (DESIGN §1). The kernels
-that use them live in :mod:`sharecast.render._kernels` and
-:mod:`sharecast.render._fixed`.
+Every renderer (plain float, share float, fixed-point mod q) runs the one per-ray loop of
+:mod:`sharecast.render._loop`, built from these inlined numba helpers, so all of them visit
+bit-identical sample positions with bit-identical trilinear weights D_v and opacities A_s
+(DESIGN §1).
 
 Sample i of a ray sits at ``t_i = i·step`` (world units) for every integer i with
 ``t_near ≤ t_i ≤ t_far``, the ray's interval inside the box of voxel centres
@@ -15,20 +14,113 @@ Sample i of a ray sits at ``t_i = i·step`` (world units) for every integer i wi
 Empty-space skipping uses grids of block-maximum opacity over cells: block
 ``(bz, by, bx)`` holds the maximum A_v over the voxels of the cells whose
 ``x0 >> shift == bx`` (etc.). Where that maximum is 0 every sample in the block has
-A_s = 0 exactly, hence O_i = 0 and a zero colour contribution in every scheme:
-skipping those samples leaves the image bit-identical. Two grids are used, a coarse
-one (32-cell blocks) for long jumps through empty space and a fine one (8-cell blocks)
-inside occupied coarse blocks.
+A_s = 0 exactly, hence O_i = 0 and a zero colour contribution in every compositing
+scheme: skipping those samples leaves the image bit-identical. Two grids are used, a
+coarse one (32-cell blocks) for long jumps through empty space and a fine one (8-cell
+blocks) inside occupied coarse blocks.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
 
+from .rays import RayCamera
+
 INF = math.inf
+
+#: Trilinear weights (or their fixed-point roundings) of the 8 corners, corner index
+#: c = 4·dz + 2·dy + dx for the corner ``(x0 + dx, y0 + dy, z0 + dz)``.
+Weights = tuple[float, float, float, float, float, float, float, float]
+FixedWeights = tuple[int, int, int, int, int, int, int, int]
+
+
+class Ray(NamedTuple):
+    """A ray ``p(t) = o + t·d`` in voxel-index space, with ``i = 1/d`` per axis (0 where
+    the ray does not move along the axis)."""
+
+    ox: float
+    oy: float
+    oz: float
+    dx: float
+    dy: float
+    dz: float
+    ix: float
+    iy: float
+    iz: float
+
+
+class OpacityGrids(NamedTuple):
+    """The public, view-independent arrays the loop reads: the opacity A_v and the two
+    block-maximum grids (blocks of 2^shift cells) for empty-space skipping."""
+
+    alpha: np.ndarray  # (nz, ny, nx) float32
+    coarse: np.ndarray
+    coarse_shift: int
+    fine: np.ndarray
+    fine_shift: int
+
+
+class Voxels(NamedTuple):
+    """What a sample arithmetic reads at a sample: the voxel values flattened to
+    (voxels, C), the flattened opacity, and the y and z strides (uint64)."""
+
+    values: np.ndarray
+    alpha: np.ndarray
+    sy: np.uint64
+    sz: np.uint64
+
+
+@njit(inline="always", cache=True)
+def inverse(d: float) -> float:
+    """1/d, or 0 for an axis the ray does not move along."""
+    return 1.0 / d if d != 0.0 else 0.0
+
+
+@njit(inline="always", cache=True)
+def ray_at(cam: RayCamera, r: int) -> Ray:
+    """Ray r (pixel row r // W, column r % W) in voxel-index space.
+
+    The same formulas as :func:`sharecast.render.rays.generate_rays` (numpy), evaluated
+    per ray inside the parallel kernels: u = (2(c + ½)/W − 1)·aspect, v = 1 − 2(row + ½)/H;
+    perspective: o = eye, d = normalize(f + tan(fov/2)(u·right + v·up)); parallel:
+    o = eye + scale·(u·right + v·up), d = f; then o ← (o − origin)/spacing, d ← d/spacing.
+    """
+    row = r // cam.width
+    col = r - row * cam.width
+    u = ((2.0 * (col + 0.5) / cam.width) - 1.0) * cam.aspect
+    v = 1.0 - 2.0 * (row + 0.5) / cam.height
+    e, f, rt, up = cam.eye, cam.forward, cam.right, cam.up
+    if cam.parallel:
+        s = cam.parallel_scale
+        ox = e[0] + s * (u * rt[0] + v * up[0])
+        oy = e[1] + s * (u * rt[1] + v * up[1])
+        oz = e[2] + s * (u * rt[2] + v * up[2])
+        dx, dy, dz = f[0], f[1], f[2]
+    else:
+        th = cam.tan_half_fov
+        ox, oy, oz = e[0], e[1], e[2]
+        dx = f[0] + th * (u * rt[0] + v * up[0])
+        dy = f[1] + th * (u * rt[1] + v * up[1])
+        dz = f[2] + th * (u * rt[2] + v * up[2])
+        nrm = np.sqrt(dx * dx + dy * dy + dz * dz)
+        dx, dy, dz = dx / nrm, dy / nrm, dz / nrm
+    org, sp = cam.origin, cam.spacing
+    dx, dy, dz = dx / sp[0], dy / sp[1], dz / sp[2]
+    return Ray(
+        (ox - org[0]) / sp[0],
+        (oy - org[1]) / sp[1],
+        (oz - org[2]) / sp[2],
+        dx,
+        dy,
+        dz,
+        inverse(dx),
+        inverse(dy),
+        inverse(dz),
+    )
 
 
 @njit(inline="always", cache=True)
@@ -50,19 +142,19 @@ def slab(o: float, d: float, hi: float, tn: float, tf: float) -> tuple[float, fl
 
 
 @njit(inline="always", cache=True)
-def sample_range(ox, oy, oz, dx, dy, dz, nx, ny, nz, step):
+def sample_range(ray: Ray, nx: int, ny: int, nz: int, step: float) -> tuple[int, int]:
     """First and last sample index ``(i0, i1)`` of a ray (``i1 < i0`` when it misses)."""
     tn, tf = 0.0, INF
-    tn, tf = slab(ox, dx, nx - 1.0, tn, tf)
-    tn, tf = slab(oy, dy, ny - 1.0, tn, tf)
-    tn, tf = slab(oz, dz, nz - 1.0, tn, tf)
+    tn, tf = slab(ray.ox, ray.dx, nx - 1.0, tn, tf)
+    tn, tf = slab(ray.oy, ray.dy, ny - 1.0, tn, tf)
+    tn, tf = slab(ray.oz, ray.dz, nz - 1.0, tn, tf)
     if not (tf >= tn):
         return 1, 0
     return int(math.ceil(tn / step)), int(math.floor(tf / step))
 
 
 @njit(inline="always", cache=True)
-def cell(o: float, d: float, t: float, n: int):
+def cell(o: float, d: float, t: float, n: int) -> tuple[np.uint64, float]:
     """Cell index x0 (uint64) and fraction f of coordinate ``o + t·d`` clamped to [0, n−1].
 
     Unsigned indices spare numba's negative-index wraparound checks in the hot loop.
@@ -75,51 +167,23 @@ def cell(o: float, d: float, t: float, n: int):
     i0 = np.uint64(p)
     if i0 > np.uint64(n - 2):
         i0 = np.uint64(n - 2)
-    return i0, p - np.float64(i0)
+    return i0, p - float(i0)
 
 
 @njit(inline="always", cache=True)
-def inverse(d: float) -> float:
-    """1/d, or 0 for an axis the ray does not move along."""
-    return 1.0 / d if d != 0.0 else 0.0
+def locate(
+    ray: Ray, t: float, nx: int, ny: int, nz: int
+) -> tuple[np.uint64, np.uint64, np.uint64, float, float, float]:
+    """Sample position at parameter t: cell corner (x0, y0, z0) and fractions."""
+    x0, fx = cell(ray.ox, ray.dx, t, nx)
+    y0, fy = cell(ray.oy, ray.dy, t, ny)
+    z0, fz = cell(ray.oz, ray.dz, t, nz)
+    return x0, y0, z0, fx, fy, fz
 
 
 @njit(inline="always", cache=True)
-def block_exit(o: float, inv: float, b: int, bsize: int) -> float:
-    """Ray parameter where it leaves block b's slab [b·B, (b+1)·B] along one axis
-    (``inv`` = 1/d, 0 when the ray does not move along the axis)."""
-    if inv > 0.0:
-        return ((b + 1) * bsize - o) * inv
-    if inv < 0.0:
-        return (b * bsize - o) * inv
-    return INF
-
-
-@njit(inline="always", cache=True)
-def skip_to(ox, oy, oz, ix, iy, iz, bx, by, bz, bsize, i, inv_step):
-    """Index of the first sample that may lie outside the current empty block (bx, by, bz).
-
-    Every sample strictly between ``i`` and the result lies inside the block's box
-    (the box is convex and ``(i_next − 1)·step ≤ t_exit − step``), so skipping them
-    is exact. Always returns at least ``i + 1``.
-    """
-    te = block_exit(ox, ix, np.int64(bx), bsize)
-    ty = block_exit(oy, iy, np.int64(by), bsize)
-    tz = block_exit(oz, iz, np.int64(bz), bsize)
-    if ty < te:
-        te = ty
-    if tz < te:
-        te = tz
-    nxt = int(math.floor(te * inv_step))
-    if nxt <= i:
-        nxt = i + 1
-    return nxt
-
-
-@njit(inline="always", cache=True)
-def weights(fx: float, fy: float, fz: float):
-    """Trilinear weights D_v of the 8 corners (paper eq. 1) as a tuple, corner index
-    c = 4·dz + 2·dy + dx for the corner ``(x0 + dx, y0 + dy, z0 + dz)``."""
+def weights(fx: float, fy: float, fz: float) -> Weights:
+    """Trilinear weights D_v of the 8 corners (paper eq. 1), corner order of :data:`Weights`."""
     gx = 1.0 - fx
     gy = 1.0 - fy
     gz = 1.0 - fz
@@ -136,14 +200,12 @@ def weights(fx: float, fy: float, fz: float):
 
 
 @njit(inline="always", cache=True)
-def interp_alpha(a, b, sy, sz, w) -> float:
-    """A_s = Σ_v D_v A_v over the 8 corners (paper eq. 2), float64, corners in order 0..7.
-
-    ``a`` is the flattened opacity, ``b`` the linear index of corner 0, ``sy``/``sz``
-    the strides of y and z (all uint64).
-    """
+def opacity_at(vox: Voxels, b: np.uint64, w: Weights) -> float:
+    """A_s = min(Σ_v D_v A_v, 1) over the 8 corners (paper eq. 2), float64, corners in
+    order 0..7; ``b`` is the linear index of corner 0."""
+    a, sy, sz = vox.alpha, vox.sy, vox.sz
     one = np.uint64(1)
-    return (
+    a_s = (
         w[0] * a[b]
         + w[1] * a[b + one]
         + w[2] * a[b + sy]
@@ -153,11 +215,15 @@ def interp_alpha(a, b, sy, sz, w) -> float:
         + w[6] * a[b + sz + sy]
         + w[7] * a[b + sz + sy + one]
     )
+    return 1.0 if a_s > 1.0 else float(a_s)
 
 
 @njit(inline="always", cache=True)
-def interp_channel(v, ch, b, sy, sz, w) -> float:
-    """C_s = Σ_v D_v C_v for one channel (paper eq. 1) of ``v`` flattened to (voxels, C)."""
+def channel_at(vox: Voxels, ch: int, b: np.uint64, w: Weights | FixedWeights) -> Any:
+    """C_s = Σ_v D_v C_v for one channel (paper eq. 1), corners in order 0..7: float64 for
+    float weights; int64 for integer weights D_v^(d) and int64 values (exact while it fits).
+    """
+    v, sy, sz = vox.values, vox.sy, vox.sz
     one = np.uint64(1)
     return (
         w[0] * v[b, ch]
@@ -172,93 +238,76 @@ def interp_channel(v, ch, b, sy, sz, w) -> float:
 
 
 @njit(inline="always", cache=True)
-def corner_index(b, sy, sz, c: int):
+def corner_index(vox: Voxels, b: np.uint64, c: int) -> np.uint64:
     """Linear index of corner c (= 4·dz + 2·dy + dx) of the cell whose corner 0 is b."""
     k = b
     if c & 1:
         k += np.uint64(1)
     if c & 2:
-        k += sy
+        k += vox.sy
     if c & 4:
-        k += sz
+        k += vox.sz
     return k
 
 
 @njit(inline="always", cache=True)
-def locate(ox, oy, oz, dx, dy, dz, t, nx, ny, nz):
-    """Sample position at parameter t: cell corner (x0, y0, z0) and fractions."""
-    x0, fx = cell(ox, dx, t, nx)
-    y0, fy = cell(oy, dy, t, ny)
-    z0, fz = cell(oz, dz, t, nz)
-    return x0, y0, z0, fx, fy, fz
+def block_exit(o: float, inv: float, b: int, bsize: int) -> float:
+    """Ray parameter where it leaves block b's slab [b·B, (b+1)·B] along one axis
+    (``inv`` = 1/d, 0 when the ray does not move along the axis)."""
+    if inv > 0.0:
+        return ((b + 1) * bsize - o) * inv
+    if inv < 0.0:
+        return (b * bsize - o) * inv
+    return INF
 
 
 @njit(inline="always", cache=True)
-def empty_skip(cmax, cshift, bmax, shift, ox, oy, oz, ix, iy, iz, x0, y0, z0, i, inv_step) -> int:
+def skip_to(
+    ray: Ray, bx: np.uint64, by: np.uint64, bz: np.uint64, bsize: int, i: int, inv_step: float
+) -> int:
+    """Index of the first sample that may lie outside the current empty block (bx, by, bz).
+
+    Every sample strictly between ``i`` and the result lies inside the block's box
+    (the box is convex and ``(i_next − 1)·step ≤ t_exit − step``), so skipping them
+    is exact. Always returns at least ``i + 1``.
+    """
+    te = block_exit(ray.ox, ray.ix, int(np.int64(bx)), bsize)
+    ty = block_exit(ray.oy, ray.iy, int(np.int64(by)), bsize)
+    tz = block_exit(ray.oz, ray.iz, int(np.int64(bz)), bsize)
+    if ty < te:
+        te = ty
+    if tz < te:
+        te = tz
+    nxt = int(math.floor(te * inv_step))
+    if nxt <= i:
+        nxt = i + 1
+    return nxt
+
+
+@njit(inline="always", cache=True)
+def empty_skip(
+    grids: OpacityGrids,
+    ray: Ray,
+    x0: np.uint64,
+    y0: np.uint64,
+    z0: np.uint64,
+    i: int,
+    inv_step: float,
+) -> int:
     """−1 if the sample's blocks may hold opacity, else the next sample index to visit.
 
-    Two levels: the coarse grid (2^cshift cells) skips large empty regions in one jump,
-    the fine grid (2^shift cells) the empty corners of occupied coarse blocks.
+    Two levels: the coarse grid (2^coarse_shift cells) skips large empty regions in one
+    jump, the fine grid (2^fine_shift cells) the empty corners of occupied coarse blocks.
     """
-    uc = np.uint64(cshift)
+    uc = np.uint64(grids.coarse_shift)
     bx, by, bz = x0 >> uc, y0 >> uc, z0 >> uc
-    if cmax[bz, by, bx] <= 0.0:
-        return skip_to(ox, oy, oz, ix, iy, iz, bx, by, bz, 1 << cshift, i, inv_step)
-    uf = np.uint64(shift)
+    if grids.coarse[bz, by, bx] <= 0.0:
+        return skip_to(ray, bx, by, bz, 1 << grids.coarse_shift, i, inv_step)
+    uf = np.uint64(grids.fine_shift)
     bx, by, bz = x0 >> uf, y0 >> uf, z0 >> uf
-    if bmax[bz, by, bx] <= 0.0:
-        return skip_to(ox, oy, oz, ix, iy, iz, bx, by, bz, 1 << shift, i, inv_step)
+    if grids.fine[bz, by, bx] <= 0.0:
+        return skip_to(ray, bx, by, bz, 1 << grids.fine_shift, i, inv_step)
     return -1
-
-
-#: Layout of the camera vector the kernels take (built by
-#: :func:`sharecast.render.rays.camera_vector`): eye 0:3, forward 3:6, right 6:9, up 9:12,
-#: tan(fov/2) 12, aspect 13, parallel scale 14, parallel flag 15, W 16, H 17,
-#: volume origin 18:21, spacing 21:24.
-CAM_LEN = 24
-
-
-@njit(inline="always", cache=True)
-def ray(cam, r: int):
-    """Ray r (pixel row r // W, column r % W) in voxel-index space, from the camera vector.
-
-    The same formulas as :func:`sharecast.render.rays.generate_rays` (numpy), evaluated
-    per ray inside the parallel kernels: u = (2(c + ½)/W − 1)·aspect, v = 1 − 2(row + ½)/H;
-    perspective: o = eye, d = normalize(f + tan(fov/2)(u·right + v·up)); parallel:
-    o = eye + scale·(u·right + v·up), d = f; then o ← (o − origin)/spacing, d ← d/spacing.
-    """
-    w = int(cam[16])
-    h = int(cam[17])
-    row = r // w
-    col = r - row * w
-    u = ((2.0 * (col + 0.5) / w) - 1.0) * cam[13]
-    v = 1.0 - 2.0 * (row + 0.5) / h
-    if cam[15] > 0.0:  # parallel
-        s = cam[14]
-        ox = cam[0] + s * (u * cam[6] + v * cam[9])
-        oy = cam[1] + s * (u * cam[7] + v * cam[10])
-        oz = cam[2] + s * (u * cam[8] + v * cam[11])
-        dx, dy, dz = cam[3], cam[4], cam[5]
-    else:
-        th = cam[12]
-        ox, oy, oz = cam[0], cam[1], cam[2]
-        dx = cam[3] + th * (u * cam[6] + v * cam[9])
-        dy = cam[4] + th * (u * cam[7] + v * cam[10])
-        dz = cam[5] + th * (u * cam[8] + v * cam[11])
-        nrm = np.sqrt(dx * dx + dy * dy + dz * dz)
-        dx, dy, dz = dx / nrm, dy / nrm, dz / nrm
-    return (
-        (ox - cam[18]) / cam[21],
-        (oy - cam[19]) / cam[22],
-        (oz - cam[20]) / cam[23],
-        dx / cam[21],
-        dy / cam[22],
-        dz / cam[23],
-    )
-
-
-#: Rays per work item of the parallel loops (per-item scratch is allocated once).
-RAYS_PER_ITEM = 64
 
 
 def block_max_opacity(alpha: np.ndarray, shift: int = 4) -> np.ndarray:
@@ -269,7 +318,7 @@ def block_max_opacity(alpha: np.ndarray, shift: int = 4) -> np.ndarray:
     """
     bsize = 1 << shift
     nz, ny, nx = alpha.shape
-    out = _block_max(np.ascontiguousarray(alpha, dtype=np.float32), bsize)
+    out: np.ndarray = _block_max(np.ascontiguousarray(alpha, dtype=np.float32), bsize)
     assert out.shape == tuple(-(-(n - 1) // bsize) for n in (nz, ny, nx))
     return out
 

@@ -15,15 +15,17 @@ starts at ``eye + parallel_scale·(u·right + v·up)`` with direction ``forward`
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 Projection = Literal["perspective", "parallel"]
 
 
-def _vec3(v, name: str) -> tuple[float, float, float]:
+def _vec3(v: ArrayLike, name: str) -> tuple[float, float, float]:
     a = np.asarray(v, dtype=np.float64).reshape(-1)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be three finite numbers, got {v!r}")
@@ -100,7 +102,7 @@ class Camera:
             self.parallel_scale,
         )
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form (used on the wire and in manifests)."""
         return {
             "eye": list(self.eye),
@@ -114,7 +116,7 @@ class Camera:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> Camera:
+    def from_dict(cls, d: Mapping[str, Any]) -> Camera:
         """Inverse of :meth:`to_dict`; validates every field."""
         return cls(
             eye=d["eye"],
@@ -129,9 +131,9 @@ class Camera:
 
 
 def look_at(
-    eye,
-    target,
-    up=(0.0, 0.0, 1.0),
+    eye: ArrayLike,
+    target: ArrayLike,
+    up: ArrayLike = (0.0, 0.0, 1.0),
     *,
     width: int = 512,
     height: int = 512,
@@ -140,7 +142,16 @@ def look_at(
     parallel_scale: float = 1.0,
 ) -> Camera:
     """A camera at ``eye`` looking at ``target``."""
-    return Camera(eye, target, up, width, height, projection, fov_y, parallel_scale)
+    return Camera(
+        _vec3(eye, "eye"),
+        _vec3(target, "target"),
+        _vec3(up, "up"),
+        width,
+        height,
+        projection,
+        fov_y,
+        parallel_scale,
+    )
 
 
 _AXES = {

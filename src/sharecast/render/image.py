@@ -7,13 +7,17 @@ colour b the visible colour is C + (1 − A)·b.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
 
+#: A colour: a name, ``#rrggbb``, or an (r, g, b) triple of 0..255.
+ColorSpec = str | Sequence[int]
 
-def parse_color(spec: str | tuple | list) -> tuple[int, int, int]:
+
+def parse_color(spec: ColorSpec) -> tuple[int, int, int]:
     """``"black"``, ``"white"``, ``"#rrggbb"`` or an (r, g, b) triple → uint8 triple."""
     named = {
         "black": (0, 0, 0),
@@ -27,17 +31,19 @@ def parse_color(spec: str | tuple | list) -> tuple[int, int, int]:
             return named[s]
         if s.startswith("#") and len(s) == 7:
             try:
-                return tuple(int(s[i : i + 2], 16) for i in (1, 3, 5))  # type: ignore[return-value]
+                return (int(s[1:3], 16), int(s[3:5], 16), int(s[5:7], 16))
             except ValueError:
                 pass
         raise ValueError(f"unknown colour {spec!r}: use a name (black, white, grey) or #rrggbb")
     rgb = tuple(int(v) for v in spec)
     if len(rgb) != 3 or not all(0 <= v <= 255 for v in rgb):
         raise ValueError(f"a colour needs three values 0..255, got {spec!r}")
-    return rgb  # type: ignore[return-value]
+    return rgb[0], rgb[1], rgb[2]
 
 
-def over_background(rgb: np.ndarray, alpha: np.ndarray, background=(0, 0, 0)) -> np.ndarray:
+def over_background(
+    rgb: np.ndarray, alpha: np.ndarray, background: ColorSpec = (0, 0, 0)
+) -> np.ndarray:
     """Visible colour ``C + (1 − A)·b`` as uint8 (H, W, 3)."""
     b = np.asarray(parse_color(background), dtype=np.float64)
     out = rgb.astype(np.float64) + (1.0 - np.asarray(alpha, dtype=np.float64))[..., None] * b
@@ -60,7 +66,7 @@ def save_png(
     rgb: np.ndarray,
     alpha: np.ndarray | None = None,
     *,
-    background=None,
+    background: ColorSpec | None = None,
 ) -> Path:
     """Write a rendered image: RGB over ``background`` if given, else straight RGBA
     (or plain RGB when no alpha is given)."""

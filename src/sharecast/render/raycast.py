@@ -9,15 +9,18 @@ so a datacenter computes it once per volume, not once per frame.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import numba
 import numpy as np
 
-from ._kernels import composite_float
-from ._lock import KERNEL_LOCK
-from ._traverse import block_max_opacity
+from . import _float
+from ._loop import cast_rays
+from ._traverse import OpacityGrids, block_max_opacity
 from .camera import Camera
-from .rays import Geometry, camera_vector
+from .rays import Geometry
+
+if TYPE_CHECKING:
+    from ..classify import RGBAVolume
 
 #: Default early-termination threshold τ: 0.5·10^−f for the default f = 6, so the
 #: plain renderer terminates exactly where SR-MPVR does (DESIGN §1).
@@ -27,9 +30,6 @@ DEFAULT_TAU = 0.5e-6
 #: unchanged).
 DEFAULT_BLOCK_SHIFT = 3
 DEFAULT_COARSE_SHIFT = 5
-#: Work items (of RAYS_PER_ITEM rays) handed to a worker thread at a time: small,
-#: because ray costs vary a lot across the image.
-ITEM_CHUNK = 4
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,11 @@ class PreparedOpacity:
         if coarse_shift <= shift:
             return cls(a, fine, shift, geometry, fine, shift)
         return cls(a, fine, shift, geometry, block_max_opacity(a, coarse_shift), coarse_shift)
+
+    @property
+    def grids(self) -> OpacityGrids:
+        """The arrays the ray loop reads."""
+        return OpacityGrids(self.alpha, self.cmax, self.cshift, self.bmax, self.shift)
 
 
 @dataclass(frozen=True)
@@ -99,44 +104,23 @@ def composite(
     Returns ``(C, A)``: float64 (H, W, C) composite colours Σ O_i C_{s_i} and float64
     (H, W) pixel opacity. Works on uint8 RGB (plain) and on share channels.
     """
-    geom = prepared.geometry
-    if colors.shape[:3] != geom.shape or colors.ndim != 4:
-        raise ValueError(f"colors must have shape {geom.shape} + (C,), got {colors.shape}")
     if not (np.isfinite(tau) and 0.0 <= tau < 1.0):
         raise ValueError(f"tau must be in [0, 1), got {tau!r}")
+    geom = prepared.geometry
     s = resolve_step(geom, step)
-    cam = camera_vector(camera, geom)
-    n = camera.width * camera.height
-    out_c = np.empty((n, colors.shape[3]), dtype=np.float64)
-    out_a = np.empty(n, dtype=np.float64)
-    cols = np.ascontiguousarray(colors)
-    with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
-        composite_float(
-            cols,
-            prepared.alpha,
-            prepared.cmax,
-            prepared.cshift,
-            prepared.bmax,
-            prepared.shift,
-            cam,
-            n,
-            s,
-            float(tau),
-            bool(skip),
-            out_c,
-            out_a,
-        )
-    h, w = camera.height, camera.width
-    return out_c.reshape(h, w, -1), out_a.reshape(h, w)
+    return cast_rays(
+        _float, _float.PARAMS, colors, prepared.grids, geom, camera, step=s, tau=tau, skip=skip
+    )
 
 
 def to_rgb8(color: np.ndarray) -> np.ndarray:
     """Rendered colour = ⌊C⌋ clamped to 0..255 (DESIGN §1), uint8."""
-    return np.clip(np.floor(color), 0, 255).astype(np.uint8)
+    rgb: np.ndarray = np.clip(np.floor(color), 0, 255).astype(np.uint8)
+    return rgb
 
 
 def render(
-    rgba,
+    rgba: RGBAVolume,
     camera: Camera,
     *,
     step: float | None = None,

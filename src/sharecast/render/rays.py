@@ -15,6 +15,7 @@ world step apart whatever the spacing.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -41,8 +42,9 @@ class Geometry:
         object.__setattr__(self, "origin", tuple(float(o) for o in self.origin))
 
     @classmethod
-    def of(cls, vol) -> Geometry:
-        """Geometry of anything with ``shape``/``alpha``, ``spacing`` and ``origin``."""
+    def of(cls, vol: Any) -> Geometry:
+        """Geometry of anything with ``shape``/``alpha``, ``spacing`` and ``origin`` (a
+        :class:`~sharecast.volume.Volume`, an RGBA or a share volume)."""
         shape = vol.alpha.shape if hasattr(vol, "alpha") else vol.shape
         return cls(tuple(shape[:3]), tuple(vol.spacing), tuple(vol.origin))
 
@@ -87,32 +89,46 @@ def generate_rays(camera: Camera, geom: Geometry) -> tuple[np.ndarray, np.ndarra
     return np.ascontiguousarray((o - org) / sp), np.ascontiguousarray(d / sp)
 
 
-def camera_vector(camera: Camera, geom: Geometry) -> np.ndarray:
-    """The camera and grid geometry as the float64 vector the kernels read
-    (layout: :data:`sharecast.render._traverse.CAM_LEN`); rays are built per pixel
-    inside the parallel kernels from it, with the formulas of :func:`generate_rays`."""
-    f, r, u = camera.basis()
-    parallel = camera.projection == "parallel"
-    vec = np.concatenate(
-        [
-            np.asarray(camera.eye, dtype=np.float64),
-            f,
-            r,
-            u,
-            [
-                np.tan(np.radians(camera.fov_y) / 2.0),
-                camera.width / camera.height,
-                camera.parallel_scale,
-                1.0 if parallel else 0.0,
-                camera.width,
-                camera.height,
-            ],
-            np.asarray(geom.origin, dtype=np.float64),
-            np.asarray(geom.spacing, dtype=np.float64),
-        ]
-    )
-    assert vec.shape == (24,)
-    return vec
+class RayCamera(NamedTuple):
+    """The camera and grid geometry as the kernels read them (world units; vectors are
+    float64 arrays of 3, x, y, z): rays are built per pixel inside the parallel kernels
+    (:func:`sharecast.render._traverse.ray_at`) with the formulas of :func:`generate_rays`."""
+
+    eye: np.ndarray
+    forward: np.ndarray
+    right: np.ndarray
+    up: np.ndarray
+    origin: np.ndarray
+    spacing: np.ndarray
+    tan_half_fov: float
+    aspect: float
+    parallel_scale: float
+    parallel: bool
+    width: int
+    height: int
+
+    @classmethod
+    def of(cls, camera: Camera, geom: Geometry) -> RayCamera:
+        """The kernel form of ``camera`` looking at a grid of geometry ``geom``."""
+        f, r, u = camera.basis()
+
+        def vec(v: object) -> np.ndarray:
+            return np.ascontiguousarray(v, dtype=np.float64)
+
+        return cls(
+            eye=vec(camera.eye),
+            forward=vec(f),
+            right=vec(r),
+            up=vec(u),
+            origin=vec(geom.origin),
+            spacing=vec(geom.spacing),
+            tan_half_fov=float(np.tan(np.radians(camera.fov_y) / 2.0)),
+            aspect=camera.width / camera.height,
+            parallel_scale=float(camera.parallel_scale),
+            parallel=camera.projection == "parallel",
+            width=int(camera.width),
+            height=int(camera.height),
+        )
 
 
 def max_samples_per_ray(geom: Geometry, step: float) -> int:

@@ -14,7 +14,9 @@ from .camera import Camera
 from .rays import Geometry, generate_rays
 
 
-def _interval(o: np.ndarray, d: np.ndarray, shape_zyx) -> tuple[np.ndarray, np.ndarray]:
+def _interval(
+    o: np.ndarray, d: np.ndarray, shape_zyx: tuple[int, int, int]
+) -> tuple[np.ndarray, np.ndarray]:
     hi = np.array([shape_zyx[2] - 1, shape_zyx[1] - 1, shape_zyx[0] - 1], dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         t1 = (0.0 - o) / d

@@ -10,15 +10,13 @@ sample positions, trilinear weights and opacities are bit-identical to R(V):
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from ..field import mpvr_fast_path_ok
-from ._fixed import composite_mod_q
-from ._lock import KERNEL_LOCK
+from ..field import FLOAT_REDUCE_LIMIT, mpvr_fast_path_ok
+from . import _fixed
+from ._loop import cast_rays
 from .camera import Camera
-from .raycast import DEFAULT_TAU, ITEM_CHUNK, PreparedOpacity, composite, resolve_step
-from .rays import camera_vector
+from .raycast import DEFAULT_TAU, PreparedOpacity, composite, resolve_step
 
 
 def render_float_shares(
@@ -51,41 +49,16 @@ def render_mod_q(
     :func:`sharecast.field.mpvr_fast_path_ok` proves it cannot overflow; otherwise
     every product is reduced by the checked ``mulmod``.
     """
-    geom = prepared.geometry
-    if shares.ndim != 4 or shares.shape[:3] != geom.shape:
-        raise ValueError(f"shares must have shape {geom.shape} + (C,), got {shares.shape}")
     if shares.dtype != np.int64:
         raise ValueError(f"SR-MPVR shares must be int64 values in [0, q), got {shares.dtype}")
     if not (1 <= d <= 9 and 1 <= f <= 12):
         raise ValueError(f"need 1 <= d <= 9 and 1 <= f <= 12, got d={d}, f={f}")
     t = 0.5 * 10.0 ** (-f) if tau is None else float(tau)
-    s = resolve_step(geom, step)
-    cam = camera_vector(camera, geom)
-    n = camera.width * camera.height
-    out_c = np.empty((n, shares.shape[3]), dtype=np.int64)
-    out_a = np.empty(n, dtype=np.float64)
+    s = resolve_step(prepared.geometry, step)
     # the fast path: int64 products proven not to overflow, and a q small enough for the
-    # division-free reduction (``_fixed.reduce_fast``: q < 2^53)
-    wide = not mpvr_fast_path_ok(q, d, f) or q >= 2**52
-    with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
-        composite_mod_q(
-            np.ascontiguousarray(shares),
-            prepared.alpha,
-            prepared.cmax,
-            prepared.cshift,
-            prepared.bmax,
-            prepared.shift,
-            cam,
-            n,
-            s,
-            t,
-            True,
-            np.int64(q),
-            float(10**d),
-            float(10**f),
-            wide,
-            out_c,
-            out_a,
-        )
-    h, w = camera.height, camera.width
-    return out_c.reshape(h, w, -1), out_a.reshape(h, w)
+    # division-free reduction (``sharecast.field.reduce_float``)
+    wide = not mpvr_fast_path_ok(q, d, f) or q >= FLOAT_REDUCE_LIMIT
+    params = _fixed.FixedParams.of(q, d, f, wide=wide)
+    return cast_rays(
+        _fixed, params, shares, prepared.grids, prepared.geometry, camera, step=s, tau=t, skip=True
+    )

@@ -1,0 +1,60 @@
+"""Division-free reductions mod q from a float64 quotient (for the hot loops of other kernels).
+
+An int64 division costs 20–40 cycles; a float64 multiplication by a precomputed 1/q (or c/q)
+gives the quotient to within ±1, and the exact remainder then needs at most two integer
+corrections. Both functions are ``njit(inline="always")``, to be called from other numba
+kernels with int64 operands (the SR-MPVR share renderer, the client's SR-MPVR recovery).
+
+* :func:`reduce_float` — x mod q for 0 <= x < 2^63 and 2^11 < q < 2^52
+  (:data:`FLOAT_REDUCE_LIMIT`), given qinv = 1/q.
+* :func:`mulmod_float` — a·c mod q for a, c in [0, q) and q < 2^50
+  (:data:`FLOAT_MULMOD_LIMIT`), given c/q.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["FLOAT_MULMOD_LIMIT", "FLOAT_REDUCE_LIMIT", "mulmod_float", "reduce_float"]
+
+#: :func:`reduce_float` is exact for moduli below this (exclusive): x/q < 2^52 for x < 2^63
+#: needs q > 2^11, and 1/q as a float64 is within 2^−53 relative error.
+FLOAT_REDUCE_LIMIT = 2**52
+#: :func:`mulmod_float` is exact for moduli below this (exclusive): quotients < 2^50.
+FLOAT_MULMOD_LIMIT = 2**50
+
+
+@njit(inline="always", cache=True)
+def reduce_float(x: int, q: int, qinv: float) -> int:
+    """x mod q for 0 ≤ x < 2^63 and 2^11 < q < 2^52, given qinv = 1/q, without a division.
+
+    The float quotient x·(1/q) is within ±1 of x/q (x/q < 2^52 and float64's relative
+    error ≤ 3·2^−53), so ``h = ⌊x·(1/q)⌋ − 1`` (at least 0) never exceeds ⌊x/q⌋: the
+    product h·q ≤ x cannot overflow, and r = x − h·q < 3q needs at most two
+    subtractions.
+    """
+    h = int(x * qinv) - 1
+    if h < 0:
+        h = 0
+    r = x - h * q
+    while r >= q:
+        r -= q
+    return int(r)
+
+
+@njit(inline="always", cache=True)
+def mulmod_float(a: int, c: int, c_over_q: float, q: int) -> int:
+    """a·c mod q for a, c in [0, q), q < 2^50, given c_over_q = c/q (float64).
+
+    h = ⌊a·(c/q)⌋ is within ±1 of ⌊a·c/q⌋ (a·c/q < 2^50, float64 relative error below
+    2^−51), so a·c − h·q lies in [−q, 2q): computed in wrapping 64-bit arithmetic it is
+    exact, and one correction brings it into [0, q).
+    """
+    h = np.int64(a * c_over_q)
+    r = np.int64(np.uint64(a) * np.uint64(c) - np.uint64(h) * np.uint64(q))
+    if r < 0:
+        r += q
+    elif r >= q:
+        r -= q
+    return int(r)

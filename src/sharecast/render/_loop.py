@@ -1,0 +1,207 @@
+"""The per-ray loop, written once and compiled once per sample arithmetic.
+
+Every renderer walks the same samples (:mod:`sharecast.render._traverse`): front to back
+over the samples s_1, s_2, … inside the ray's clipped interval, skipping samples that
+lie in blocks of zero opacity, stopping once the transmittance T drops below τ. What a
+renderer does *at* a sample — float compositing, fixed-point compositing mod q, or a
+future sum without opacity — is its **sample arithmetic**, a module (or any object with
+these attributes; see :class:`SampleArithmetic`) holding
+
+* ``ACC`` — the accumulator's numpy dtype (float64, int64 …): one accumulator per colour
+  channel, zeroed at the start of each ray, written to ``out_c[ray]`` at its end;
+* ``SKIPS_EMPTY`` — whether a sample with A_s = 0 adds nothing (then empty-space
+  skipping is exact and the loop may skip, when the caller asks it to);
+* ``sample(params, acc, vox, b, w, T) -> T'`` — an ``njit(inline="always")`` function
+  adding the sample's contribution to ``acc`` and returning the transmittance after it
+  (the corner-0 voxel index ``b`` and the trilinear weights ``w`` locate the sample in
+  ``vox``; ``params`` is the arithmetic's own NamedTuple of constants).
+
+:func:`traversal_kernel` closes the loop over the arithmetic module — the galois pattern
+of one algorithm compiled per field: numba sees ``arith.sample`` and ``arith.SKIPS_EMPTY``
+as compile-time constants, inlines the sample code into the loop and drops the skipping
+branch where it cannot apply. The closure holds the module, not the jitted functions, so
+numba's on-disk cache keys it by the module's name and survives processes; numba checks
+only this file's time stamp, so the closure also holds a hash of the sources the kernel
+inlines (the arithmetic's module, ``render/``, ``field/``), and an edit there recompiles.
+:func:`cast_rays` is the Python entry: it allocates the outputs and runs the kernel under
+the process-wide kernel lock.
+
+**Adding a specialisation** (e.g. a secret-shared X-ray sum Σ_i Σ_v D_v C_v·w^(f) mod q):
+write a module with ``ACC = np.int64``, ``SKIPS_EMPTY = False`` and a ``sample`` that
+reduces the 8-corner sum mod q into ``acc`` and returns T unchanged (T stays 1, so the
+loop never terminates), plus a NamedTuple for its constants; then call
+``cast_rays(module, params, shares, grids, geometry, camera, step=…, tau=0.0, skip=False)``.
+The loop itself is not copied or edited.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, NamedTuple, Protocol
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from ._lock import KERNEL_LOCK
+from ._traverse import (
+    OpacityGrids,
+    Voxels,
+    Weights,
+    empty_skip,
+    locate,
+    ray_at,
+    sample_range,
+    weights,
+)
+from .camera import Camera
+from .rays import Geometry, RayCamera
+
+#: Rays per work item of the parallel loop (per-item scratch is allocated once).
+RAYS_PER_ITEM = 64
+#: Work items handed to a worker thread at a time: small, because ray costs vary a lot
+#: across the image.
+ITEM_CHUNK = 4
+
+
+class March(NamedTuple):
+    """How a ray is walked: sample spacing (world units), termination threshold τ (stop
+    once T < τ), and whether to skip empty blocks."""
+
+    step: float
+    tau: float
+    skip: bool
+
+
+class SampleArithmetic(Protocol):
+    """What a sample arithmetic module provides (module docstring)."""
+
+    @property
+    def ACC(self) -> type[np.generic]:
+        """The accumulators' dtype (also ``out_c``'s)."""
+        ...
+
+    @property
+    def SKIPS_EMPTY(self) -> bool:
+        """True when a sample with A_s = 0 adds nothing (skipping is exact)."""
+        ...
+
+    @property
+    def sample(self) -> Callable[[Any, np.ndarray, Voxels, np.uint64, Weights, float], float]:
+        """``sample(params, acc, vox, b, w, trans) -> trans``, ``njit(inline="always")``."""
+        ...
+
+
+def _source_hash(arith: object) -> int:
+    """A 63-bit hash of the arithmetic's source file and of every module of ``render/``
+    and ``field/`` (what the kernel inlines or links)."""
+    here = Path(__file__).resolve().parent
+    files = [Path(inspect.getfile(arith)).resolve()]  # type: ignore[arg-type]
+    files += sorted(here.glob("*.py")) + sorted((here.parent / "field").glob("*.py"))
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f.read_bytes())
+    return int.from_bytes(h.digest()[:8], "little") >> 1
+
+
+_KERNELS: dict[SampleArithmetic, Any] = {}
+
+
+def traversal_kernel(arith: SampleArithmetic) -> Any:
+    """The parallel ray-casting kernel specialised to ``arith`` (compiled on first call;
+    one per arithmetic and process).
+
+    ``kernel(values, grids, cam, march, params, out_c, out_a)`` renders every ray of
+    ``cam`` through ``values`` (nz, ny, nx, C) into ``out_c`` (N, C) of dtype ``arith.ACC``
+    and ``out_a`` (N,) float64 = 1 − T.
+    """
+    if arith in _KERNELS:
+        return _KERNELS[arith]
+    sources = _source_hash(arith)
+
+    @njit(parallel=True, cache=True)
+    def kernel(
+        values: np.ndarray,
+        grids: OpacityGrids,
+        cam: RayCamera,
+        march: March,
+        params: Any,
+        out_c: np.ndarray,
+        out_a: np.ndarray,
+    ) -> None:
+        if sources < 0:  # never: it puts the source hash into numba's cache key
+            return
+        nz, ny, nx = grids.alpha.shape
+        nch = values.shape[3]
+        vox = Voxels(
+            values.reshape(-1, nch), grids.alpha.reshape(-1), np.uint64(nx), np.uint64(nx * ny)
+        )
+        nrays = out_a.size
+        step = march.step
+        inv_step = 1.0 / step
+        nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
+        for item in prange(nitems):
+            acc = np.zeros(nch, dtype=arith.ACC)
+            for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
+                acc[:] = 0
+                ray = ray_at(cam, r)
+                i0, i1 = sample_range(ray, nx, ny, nz, step)
+                trans = 1.0
+                i = i0
+                while i <= i1:
+                    x0, y0, z0, fx, fy, fz = locate(ray, i * step, nx, ny, nz)
+                    if arith.SKIPS_EMPTY and march.skip:
+                        nxt = empty_skip(grids, ray, x0, y0, z0, i, inv_step)
+                        if nxt >= 0:
+                            i = nxt
+                            continue
+                    b = z0 * vox.sz + y0 * vox.sy + x0
+                    trans = arith.sample(params, acc, vox, b, weights(fx, fy, fz), trans)
+                    if trans < march.tau:
+                        break
+                    i += 1
+                for ch in range(nch):
+                    out_c[r, ch] = acc[ch]
+                out_a[r] = 1.0 - trans
+
+    _KERNELS[arith] = kernel
+    return kernel
+
+
+def cast_rays(
+    arith: SampleArithmetic,
+    params: Any,
+    values: np.ndarray,
+    grids: OpacityGrids,
+    geometry: Geometry,
+    camera: Camera,
+    *,
+    step: float,
+    tau: float,
+    skip: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Run the loop with ``arith`` over ``values`` (nz, ny, nx, C): returns the per-pixel
+    accumulators (H, W, C) of dtype ``arith.ACC`` and the pixel opacity 1 − T (H, W)."""
+    if values.ndim != 4 or values.shape[:3] != geometry.shape:
+        raise ValueError(
+            f"colour or share values must have shape {geometry.shape} + (C,), got {values.shape}"
+        )
+    n = camera.width * camera.height
+    out_c = np.empty((n, values.shape[3]), dtype=arith.ACC)
+    out_a = np.empty(n, dtype=np.float64)
+    kernel = traversal_kernel(arith)
+    with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
+        kernel(
+            np.ascontiguousarray(values),
+            grids,
+            RayCamera.of(camera, geometry),
+            March(float(step), float(tau), bool(skip)),
+            params,
+            out_c,
+            out_a,
+        )
+    h, w = camera.height, camera.width
+    return out_c.reshape(h, w, -1), out_a.reshape(h, w)
