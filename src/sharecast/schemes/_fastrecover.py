@@ -22,27 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..field import mulmod_shoup
-
-#: below this modulus :func:`mulmod_float` is exact (quotients < 2^50)
-FLOAT_MULMOD_LIMIT = 2**50
-
-
-@njit(inline="always", cache=True)
-def mulmod_float(a, c, c_over_q, q):
-    """a·c mod q for a, c in [0, q), q < 2^50, given c_over_q = c/q (float64).
-
-    h = ⌊a·(c/q)⌋ is within ±1 of ⌊a·c/q⌋ (a·c/q < 2^50, float64 relative error below
-    2^−51), so a·c − h·q lies in [−q, 2q): computed in wrapping 64-bit arithmetic it is
-    exact, and one correction brings it into [0, q).
-    """
-    h = np.int64(a * c_over_q)
-    r = np.int64(np.uint64(a) * np.uint64(c) - np.uint64(h) * np.uint64(q))
-    if r < 0:
-        r += q
-    elif r >= q:
-        r -= q
-    return r
+from ..field import FLOAT_MULMOD_LIMIT, mulmod_float, mulmod_shoup
 
 
 @njit(cache=True)
