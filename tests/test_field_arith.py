@@ -13,26 +13,23 @@ import numba
 import numpy as np
 import pytest
 
-from sharecast.field import (
+from sharecast.field import addmod, mulmod, mulmod_shoup, shoup_precompute
+from sharecast.field._bounds import product_fits_int64
+from sharecast.field._modarith import (
     MAX_MODULUS,
-    addmod,
+    _mulmod_wide,
     addmod_array,
     invmod,
     invmod_array,
     mulhi64,
-    mulmod,
     mulmod_array,
     mulmod_const_array,
-    mulmod_shoup,
     negmod,
     powmod,
     powmod_array,
-    product_fits_int64,
-    shoup_precompute,
     submod,
     submod_array,
 )
-from sharecast.field._modarith import _mulmod_wide
 
 DEFAULT_Q = 2_560_000_000_013
 PRIMES = [2, 3, 257, 65537, 2**31 - 1, DEFAULT_Q, 2**61 - 1, 2**62 - 57]

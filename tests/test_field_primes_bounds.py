@@ -13,18 +13,19 @@ import numpy as np
 import pytest
 
 from sharecast.field import (
-    INT64_MAX,
-    MR_DETERMINISTIC_LIMIT,
     choose_q,
-    epsilon_bound,
     is_prime,
     max_samples_eq15,
-    max_samples_theorem1,
     mpvr_fast_path_ok,
     mpvr_max_scaled_colour,
-    next_prime,
+)
+from sharecast.field._bounds import (
+    INT64_MAX,
+    epsilon_bound,
+    max_samples_theorem1,
     product_fits_int64,
 )
+from sharecast.field._primes import MR_DETERMINISTIC_LIMIT, next_prime
 
 
 def sieve(n: int) -> np.ndarray:

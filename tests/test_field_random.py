@@ -12,7 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from sharecast.field import choose_q, sampling_plan, uniform_below, uniform_int_range, uniform_mod_q
+from sharecast.field import choose_q, uniform_below, uniform_int_range, uniform_mod_q
+from sharecast.field._random import sampling_plan
 
 Z_1E6 = 4.753424  # standard normal upper 1e-6 quantile
 

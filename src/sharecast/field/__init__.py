@@ -1,86 +1,71 @@
 """sharecast.field: prime-field arithmetic for Shamir sharing and the fixed-point renderer.
 
-* ``_modarith``: numba scalar ``addmod``/``submod``/``mulmod``/``powmod``/``invmod`` (any prime
-  q < 2^62, int64 fast path only where it provably fits, checked wide path otherwise), Shoup
-  constant multiplication, and array versions.
-* ``_bounds``: SR-MPVR error bound (eq. 15), Theorem 1, ``choose_q``, int64 fast-path checks.
-* ``_primes``: deterministic Miller–Rabin, ``next_prime``.
-* ``_random``: exactly uniform integers from ``os.urandom`` (rejection sampling).
+Elements of GF(q) are int64 in [0, q) for a prime q < 2^62; the numba functions below are
+``njit`` and may be called from other kernels (pass int64, not uint64). Public API:
+
+Scalar arithmetic in GF(q) (numba, ``_modarith``; int64 fast path only where it provably
+fits, a checked wide path otherwise):
+
+* :func:`addmod`, :func:`mulmod` — (a + b) mod q, a·b mod q;
+* :func:`shoup_precompute`, :func:`mulmod_shoup` — a·c mod q for a fixed constant c
+  (Shoup's precomputed quotient; Lagrange coefficients, share numbers);
+* :func:`check_modulus` — validate 2 ≤ q < 2^62.
+
+Division-free reductions from a float64 quotient (numba, inlined, ``_floatmod``):
+
+* :func:`reduce_float` — x mod q for 0 ≤ x < 2^63, q < :data:`FLOAT_REDUCE_LIMIT` (2^52);
+* :func:`mulmod_float` — a·c mod q given c/q, q < :data:`FLOAT_MULMOD_LIMIT` (2^50).
+
+SR-MPVR parameters and bounds (``_bounds``; paper §5, eqs. 13–15, Theorem 1):
+
+* :data:`DEFAULT_D`, :data:`DEFAULT_F`, :data:`DEFAULT_EPS_MAX` — d = 4, f = 6, ε_max = 1;
+* :func:`choose_q` — the smallest prime q > (255 + ε_max)·10^(d+f);
+* :func:`mpvr_max_scaled_colour` — ⌊(255 + ε_max)·10^(d+f)⌋, the largest honest C';
+* :func:`max_samples_eq15` — the largest sample count with eq. 15's |ε| below ε_max;
+* :func:`mpvr_fast_path_ok` — whether the share renderer's int64 products cannot overflow.
+
+Primes and randomness:
+
+* :func:`is_prime` — deterministic Miller–Rabin (``_primes``);
+* :func:`uniform_below`, :func:`uniform_mod_q`, :func:`uniform_int_range` — exactly uniform
+  integers from ``os.urandom`` by rejection sampling (``_random``).
+
+Further helpers (array versions ``*_array``, ``powmod``/``invmod``, ``next_prime``,
+``epsilon_bound``, ``max_samples_theorem1`` …) live in the private modules named above.
 """
 
 from ._bounds import (
     DEFAULT_D,
     DEFAULT_EPS_MAX,
     DEFAULT_F,
-    INT64_MAX,
     choose_q,
-    epsilon_bound,
     max_samples_eq15,
-    max_samples_theorem1,
     mpvr_fast_path_ok,
     mpvr_max_scaled_colour,
-    product_fits_int64,
 )
 from ._floatmod import FLOAT_MULMOD_LIMIT, FLOAT_REDUCE_LIMIT, mulmod_float, reduce_float
-from ._modarith import (
-    MAX_MODULUS,
-    addmod,
-    addmod_array,
-    check_modulus,
-    invmod,
-    invmod_array,
-    mulhi64,
-    mulmod,
-    mulmod_array,
-    mulmod_const_array,
-    mulmod_shoup,
-    negmod,
-    powmod,
-    powmod_array,
-    shoup_precompute,
-    submod,
-    submod_array,
-)
-from ._primes import MR_DETERMINISTIC_LIMIT, is_prime, next_prime
-from ._random import sampling_plan, uniform_below, uniform_int_range, uniform_mod_q
+from ._modarith import addmod, check_modulus, mulmod, mulmod_shoup, shoup_precompute
+from ._primes import is_prime
+from ._random import uniform_below, uniform_int_range, uniform_mod_q
 
 __all__ = [
+    "addmod",
+    "check_modulus",
+    "choose_q",
     "DEFAULT_D",
     "DEFAULT_EPS_MAX",
     "DEFAULT_F",
     "FLOAT_MULMOD_LIMIT",
     "FLOAT_REDUCE_LIMIT",
-    "INT64_MAX",
-    "MAX_MODULUS",
-    "MR_DETERMINISTIC_LIMIT",
-    "addmod",
-    "addmod_array",
-    "check_modulus",
-    "choose_q",
-    "epsilon_bound",
-    "invmod",
-    "invmod_array",
     "is_prime",
     "max_samples_eq15",
-    "max_samples_theorem1",
     "mpvr_fast_path_ok",
     "mpvr_max_scaled_colour",
-    "mulhi64",
     "mulmod",
-    "mulmod_array",
-    "mulmod_const_array",
     "mulmod_float",
     "mulmod_shoup",
-    "negmod",
-    "next_prime",
-    "powmod",
-    "powmod_array",
-    "product_fits_int64",
     "reduce_float",
-    "sampling_plan",
     "shoup_precompute",
-    "submod",
-    "submod_array",
     "uniform_below",
     "uniform_int_range",
     "uniform_mod_q",

@@ -1,12 +1,36 @@
-"""Rendering: cameras, the shared ray traversal, numba kernels, image output.
+"""Rendering: cameras, ray casting of plain and share volumes, image output.
 
-* :func:`render` — the plain renderer R(V) of an :class:`~sharecast.classify.RGBAVolume`.
-* :func:`composite` — float compositing of any channels (plain RGB or share values).
-* :mod:`.reference` — a slow numpy renderer used by tests only.
+Every renderer runs one ray traversal (``_loop``, ``_traverse``): the same sample
+positions, trilinear weights, empty-space skipping and termination, compiled once per
+sample arithmetic (float compositing ``_float``, fixed-point mod q ``_fixed``), so the
+plain render and every share render sample exactly the same points (DESIGN §1).
+Public API:
+
+Cameras and geometry:
+
+* :class:`Camera`, :func:`look_at`, :func:`orbit` — perspective or parallel views;
+* :class:`Geometry` — grid shape, spacing and origin;
+* :func:`generate_rays` — the rays of a camera in voxel-index space (numpy);
+* :func:`max_samples_per_ray` — an upper bound on the samples of any ray;
+* :func:`resolve_step` — the sampling step (default: the smallest spacing), validated.
+
+Rendering:
+
+* :class:`PreparedOpacity` — the public, view-independent opacity data of a volume
+  (contiguous alpha, block-maximum grids for skipping), built once per volume;
+* :func:`render` → :class:`RenderedImage` — the plain renderer R(V) of an RGBA volume;
+* :func:`composite` — float compositing of any channels (plain RGB or share values);
+* :func:`render_float_shares` — the SR-MSSS / SR-RSS share renderer (float);
+* :func:`render_mod_q` — the SR-MPVR share renderer (fixed point mod q);
+* :data:`DEFAULT_TAU` — the early-termination threshold 0.5·10^−6.
+
+Images: :func:`save_png`, :func:`over_background`.
+
+:mod:`.reference` holds a slow numpy renderer that tests check the kernels against.
 """
 
 from .camera import Camera, look_at, orbit
-from .image import over_background, save_png, straight_rgba
+from .image import over_background, save_png
 from .raycast import (
     DEFAULT_TAU,
     PreparedOpacity,
@@ -14,25 +38,25 @@ from .raycast import (
     composite,
     render,
     resolve_step,
-    to_rgb8,
 )
 from .rays import Geometry, generate_rays, max_samples_per_ray
+from .shares import render_float_shares, render_mod_q
 
 __all__ = [
     "Camera",
-    "look_at",
-    "orbit",
-    "Geometry",
-    "generate_rays",
-    "max_samples_per_ray",
-    "DEFAULT_TAU",
-    "PreparedOpacity",
-    "RenderedImage",
     "composite",
-    "render",
-    "resolve_step",
-    "to_rgb8",
-    "save_png",
+    "DEFAULT_TAU",
+    "generate_rays",
+    "Geometry",
+    "look_at",
+    "max_samples_per_ray",
+    "orbit",
     "over_background",
-    "straight_rgba",
+    "PreparedOpacity",
+    "render",
+    "render_float_shares",
+    "render_mod_q",
+    "RenderedImage",
+    "resolve_step",
+    "save_png",
 ]
