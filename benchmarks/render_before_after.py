@@ -1,0 +1,165 @@
+"""Render time of two source trees in one run: before/after a change to ``sharecast.render``.
+
+Two worker processes, one per tree (``PYTHONPATH=<tree>/src``, this interpreter), each load
+the same volumes, build the same :class:`PreparedOpacity` and the same (seeded, non-secret
+filler) share volumes, then wait. The parent asks them in turn to render one view and each
+worker times its own call; the order alternates per round (before, after; after, before; …)
+so slow drifts of a shared machine hit both alike. Reported: median, p10–p90 over the
+rounds, the minimum, and the ratios median(after) / median(before) and min / min.
+
+Cases per data set (bonsai 256³ and the CT head 256×256×113, ``ct-bone``, orbit azimuth
+30°, elevation 15°, ``--size``² pixels, default τ):
+
+* ``plain`` — ``render(rgba, cam, prepared=…)``, 3 uint8 channels;
+* ``mpvr`` — ``render_mod_q`` of int64 shares in [0, q) (3 channels, d = 4, f = 6);
+* ``float3`` — ``render_float_shares`` of 3 int32 channels (the SR-MSSS share render);
+* ``float1`` — ``render_float_shares`` of 1 uint16 channel (the SR-RSS share render).
+
+Only APIs present on both sides are used. Example::
+
+    .venv/bin/python benchmarks/render_before_after.py --before ../render-before/src --rounds 9
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve()
+DATASETS = {  # name: (file under --data, load_volume options, orbit up axis)
+    "bonsai": ("bonsai/bonsai_256x256x256_uint8.raw.gz", {}, "+y"),
+    "cthead": ("cthead/cthead_256x256x113_uint16_be.raw.gz", {"spacing": (1.0, 1.0, 2.0)}, "-z"),
+}
+CASES = ("plain", "mpvr", "float3", "float1")
+
+
+def worker(data: str, size: int) -> None:
+    """Set up every case, then answer one case name per stdin line with its seconds."""
+    import numpy as np
+
+    import sharecast
+    from sharecast.classify import classify
+    from sharecast.field import choose_q
+    from sharecast.render import Geometry, PreparedOpacity, orbit, render
+    from sharecast.render.shares import render_float_shares, render_mod_q
+    from sharecast.volume import load_volume
+
+    q = choose_q(4, 6)
+    rng = np.random.default_rng(1)  # benchmark filler values, not secrets
+    calls = {}
+    for name, (rel, opts, up) in DATASETS.items():
+        rgba = classify(load_volume(Path(data) / rel, **opts), "ct-bone")
+        shape = rgba.alpha.shape
+        cam = orbit(
+            shape, rgba.spacing, rgba.origin, azimuth=30.0, elevation=15.0,
+            width=size, height=size, up=up,
+        )  # fmt: skip
+        prep = PreparedOpacity.build(rgba.alpha, Geometry.of(rgba))
+        mpvr = rng.integers(0, q, size=shape + (3,), dtype=np.int64)
+        f3 = rng.integers(0, 2**20, size=shape + (3,), dtype=np.int32)
+        f1 = rng.integers(0, 2**16, size=shape + (1,), dtype=np.uint16)
+        calls[f"{name} plain"] = lambda r=rgba, c=cam, p=prep: render(r, c, prepared=p)
+        calls[f"{name} mpvr"] = lambda s=mpvr, c=cam, p=prep: render_mod_q(s, p, c, q=q, d=4, f=6)
+        calls[f"{name} float3"] = lambda s=f3, c=cam, p=prep: render_float_shares(s, p, c)
+        calls[f"{name} float1"] = lambda s=f1, c=cam, p=prep: render_float_shares(s, p, c)
+    for fn in calls.values():  # compile (or load the cache) and warm up
+        fn()
+    print(json.dumps({"ready": list(calls), "sharecast": sharecast.__file__}), flush=True)
+    for line in sys.stdin:
+        fn = calls[line.strip()]
+        t0 = time.perf_counter()
+        fn()
+        print(time.perf_counter() - t0, flush=True)
+
+
+def start(src: Path, args: argparse.Namespace) -> tuple[subprocess.Popen[str], list[str]]:
+    env = dict(os.environ, PYTHONPATH=str(src))
+    if args.threads:
+        env["NUMBA_NUM_THREADS"] = str(args.threads)
+    cmd = [sys.executable, str(HERE), "--worker", "--data", args.data, "--size", str(args.size)]
+    p = subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None
+    hello = json.loads(p.stdout.readline())
+    print(f"worker {src}: sharecast from {hello['sharecast']}", flush=True)
+    return p, hello["ready"]
+
+
+def ask(p: subprocess.Popen[str], case: str) -> float:
+    assert p.stdin is not None and p.stdout is not None
+    p.stdin.write(case + "\n")
+    p.stdin.flush()
+    return float(p.stdout.readline())
+
+
+def quantile(xs: list[float], p: float) -> float:
+    s = sorted(xs)
+    h = (len(s) - 1) * p
+    lo = int(h)
+    return s[lo] + (h - lo) * (s[min(lo + 1, len(s) - 1)] - s[lo])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--before", default=str(HERE.parents[2] / "render-before" / "src"))
+    ap.add_argument("--after", default=str(HERE.parents[1] / "src"))
+    ap.add_argument("--data", default=str(HERE.parents[1].parent / "shared" / "data"))
+    ap.add_argument("--size", type=int, default=512)
+    ap.add_argument("--rounds", type=int, default=9)
+    ap.add_argument("--threads", type=int, default=0, help="NUMBA_NUM_THREADS (0: numba's)")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        worker(args.data, args.size)
+        return
+    load0 = os.getloadavg()
+    t_start = time.perf_counter()
+    sides = {"before": Path(args.before), "after": Path(args.after)}
+    procs, cases = {}, []
+    for side, src in sides.items():
+        procs[side], cases = start(src, args)
+    times: dict[str, dict[str, list[float]]] = {c: {"before": [], "after": []} for c in cases}
+    for r in range(args.rounds):
+        order = ("before", "after") if r % 2 == 0 else ("after", "before")
+        for case in cases:
+            for side in order:
+                times[case][side].append(ask(procs[side], case))
+    for p in procs.values():
+        assert p.stdin is not None
+        p.stdin.close()
+        p.wait()
+    print(
+        f"\n{args.size}² px, {args.rounds} rounds alternating, numba threads "
+        f"{args.threads or 'default'}; load average at start {load0}, at end "
+        f"{os.getloadavg()}; {time.perf_counter() - t_start:.0f} s in all"
+    )
+    cols = [f"{s} ms: median (p10–p90) min" for s in ("before", "after")]
+    print(f"{'case':14} {cols[0]:>32} {cols[1]:>32} {'ratio':>6} {'min ratio':>9}")
+    out = {}
+    for case in cases:
+        row = {}
+        for side in ("before", "after"):
+            xs = times[case][side]
+            row[side] = {"median": statistics.median(xs), "p10": quantile(xs, 0.1),
+                         "p90": quantile(xs, 0.9), "min": min(xs), "runs": xs}  # fmt: skip
+        ratio = row["after"]["median"] / row["before"]["median"]
+        min_ratio = row["after"]["min"] / row["before"]["min"]
+        out[case] = {**row, "ratio": ratio, "min_ratio": min_ratio}
+        cells = [
+            f"{row[s]['median'] * 1e3:7.1f} ({row[s]['p10'] * 1e3:.0f}–{row[s]['p90'] * 1e3:.0f})"
+            f" {row[s]['min'] * 1e3:6.1f}"
+            for s in ("before", "after")
+        ]
+        print(f"{case:14} {cells[0]:>32} {cells[1]:>32} {ratio:6.3f} {min_ratio:9.3f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"load": load0, "cases": out}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
