@@ -1,7 +1,8 @@
 """Datacenter-side share renderers (the post ray-projection step on a share volume).
 
-Both reuse the plain renderer's traversal (:mod:`sharecast.render._traverse`), so
-sample positions, trilinear weights and opacities are bit-identical to R(V):
+Both run the plain renderer's ray loop (:mod:`sharecast.render._loop`) with their own
+sample arithmetic, so sample positions, trilinear weights and opacities are bit-identical
+to R(V):
 
 * :func:`render_float_shares` — float compositing of share channels (SR-MSSS: 3,
   SR-RSS: 1); the colour of a share pixel is C_p = Σ_i O_i Σ_v D_v C_{v,p}.
@@ -55,9 +56,9 @@ def render_mod_q(
         raise ValueError(f"need 1 <= d <= 9 and 1 <= f <= 12, got d={d}, f={f}")
     t = 0.5 * 10.0 ** (-f) if tau is None else float(tau)
     s = resolve_step(prepared.geometry, step)
-    # the fast path: int64 products proven not to overflow, and a q small enough for the
-    # division-free reduction (``sharecast.field.reduce_float``)
-    wide = not mpvr_fast_path_ok(q, d, f) or q >= FLOAT_REDUCE_LIMIT
+    # the fast path: int64 products proven not to overflow, and a q in the range of the
+    # division-free reduction (``sharecast.field.reduce_float``: 2^11 < q < 2^52)
+    wide = not mpvr_fast_path_ok(q, d, f) or not (2**11 < q < FLOAT_REDUCE_LIMIT)
     params = _fixed.FixedParams.of(q, d, f, wide=wide)
     return cast_rays(
         _fixed, params, shares, prepared.grids, prepared.geometry, camera, step=s, tau=t, skip=True
