@@ -122,7 +122,6 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
         return _KERNELS[arith]
     sources = _source_hash(arith)
 
-    @njit(parallel=True, cache=True)
     def kernel(
         values: np.ndarray,
         grids: OpacityGrids,
@@ -167,8 +166,12 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                     out_c[r, ch] = acc[ch]
                 out_a[r] = 1.0 - trans
 
-    _KERNELS[arith] = kernel
-    return kernel
+    # one cache index per arithmetic (numba names it after the qualname): an index holds
+    # the signatures, whose NamedTuple types another process could not always import
+    kernel.__qualname__ = "kernel_" + getattr(arith, "__name__", "arith").replace(".", "_")
+    compiled = njit(parallel=True, cache=True)(kernel)
+    _KERNELS[arith] = compiled
+    return compiled
 
 
 def cast_rays(
