@@ -5,7 +5,9 @@ the same volumes, build the same :class:`PreparedOpacity` and the same (seeded, 
 filler) share volumes, then wait. The parent asks them in turn to render one view and each
 worker times its own call; the order alternates per round (before, after; after, before; …)
 so slow drifts of a shared machine hit both alike. Reported: median, p10–p90 over the
-rounds, the minimum, and the ratios median(after) / median(before) and min / min.
+rounds, the minimum, and the ratios median(after) / median(before) and min / min, for the
+wall time and for the worker's CPU time (``time.process_time``: less sensitive to other
+processes on a loaded machine, and with ``--threads 1`` the work of the one thread).
 
 Cases per data set (bonsai 256³ and the CT head 256×256×113, ``ct-bone``, orbit azimuth
 30°, elevation 15°, ``--size``² pixels, default τ):
@@ -73,9 +75,9 @@ def worker(data: str, size: int) -> None:
     print(json.dumps({"ready": list(calls), "sharecast": sharecast.__file__}), flush=True)
     for line in sys.stdin:
         fn = calls[line.strip()]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        print(time.perf_counter() - t0, flush=True)
+        print(time.perf_counter() - t0, time.process_time() - c0, flush=True)
 
 
 def start(src: Path, args: argparse.Namespace) -> tuple[subprocess.Popen[str], list[str]]:
@@ -90,11 +92,13 @@ def start(src: Path, args: argparse.Namespace) -> tuple[subprocess.Popen[str], l
     return p, hello["ready"]
 
 
-def ask(p: subprocess.Popen[str], case: str) -> float:
+def ask(p: subprocess.Popen[str], case: str) -> tuple[float, float]:
+    """(wall seconds, CPU seconds of the worker process) of one call."""
     assert p.stdin is not None and p.stdout is not None
     p.stdin.write(case + "\n")
     p.stdin.flush()
-    return float(p.stdout.readline())
+    wall, cpu = p.stdout.readline().split()
+    return float(wall), float(cpu)
 
 
 def quantile(xs: list[float], p: float) -> float:
@@ -102,6 +106,28 @@ def quantile(xs: list[float], p: float) -> float:
     h = (len(s) - 1) * p
     lo = int(h)
     return s[lo] + (h - lo) * (s[min(lo + 1, len(s) - 1)] - s[lo])
+
+
+def table(metric: str, times: dict[str, dict[str, list[float]]]) -> dict[str, object]:
+    """Print and return median, p10, p90, min per side and the after/before ratios."""
+    cols = [f"{s} ms: median (p10–p90) min" for s in ("before", "after")]
+    print(f"\n{metric} time\n{'case':14} {cols[0]:>32} {cols[1]:>32} {'ratio':>6} {'min ratio':>9}")
+    out: dict[str, object] = {}
+    for case, sides in times.items():
+        row = {}
+        for side, xs in sides.items():
+            row[side] = {"median": statistics.median(xs), "p10": quantile(xs, 0.1),
+                         "p90": quantile(xs, 0.9), "min": min(xs), "runs": xs}  # fmt: skip
+        ratio = row["after"]["median"] / row["before"]["median"]
+        min_ratio = row["after"]["min"] / row["before"]["min"]
+        out[case] = {**row, "ratio": ratio, "min_ratio": min_ratio}
+        cells = [
+            f"{row[s]['median'] * 1e3:7.1f} ({row[s]['p10'] * 1e3:.0f}–{row[s]['p90'] * 1e3:.0f})"
+            f" {row[s]['min'] * 1e3:6.1f}"
+            for s in ("before", "after")
+        ]
+        print(f"{case:14} {cells[0]:>32} {cells[1]:>32} {ratio:6.3f} {min_ratio:9.3f}")
+    return out
 
 
 def main() -> None:
@@ -124,12 +150,14 @@ def main() -> None:
     procs, cases = {}, []
     for side, src in sides.items():
         procs[side], cases = start(src, args)
-    times: dict[str, dict[str, list[float]]] = {c: {"before": [], "after": []} for c in cases}
+    times = {m: {c: {"before": [], "after": []} for c in cases} for m in ("wall", "cpu")}
     for r in range(args.rounds):
         order = ("before", "after") if r % 2 == 0 else ("after", "before")
         for case in cases:
             for side in order:
-                times[case][side].append(ask(procs[side], case))
+                wall, cpu = ask(procs[side], case)
+                times["wall"][case][side].append(wall)
+                times["cpu"][case][side].append(cpu)
     for p in procs.values():
         assert p.stdin is not None
         p.stdin.close()
@@ -139,24 +167,7 @@ def main() -> None:
         f"{args.threads or 'default'}; load average at start {load0}, at end "
         f"{os.getloadavg()}; {time.perf_counter() - t_start:.0f} s in all"
     )
-    cols = [f"{s} ms: median (p10–p90) min" for s in ("before", "after")]
-    print(f"{'case':14} {cols[0]:>32} {cols[1]:>32} {'ratio':>6} {'min ratio':>9}")
-    out = {}
-    for case in cases:
-        row = {}
-        for side in ("before", "after"):
-            xs = times[case][side]
-            row[side] = {"median": statistics.median(xs), "p10": quantile(xs, 0.1),
-                         "p90": quantile(xs, 0.9), "min": min(xs), "runs": xs}  # fmt: skip
-        ratio = row["after"]["median"] / row["before"]["median"]
-        min_ratio = row["after"]["min"] / row["before"]["min"]
-        out[case] = {**row, "ratio": ratio, "min_ratio": min_ratio}
-        cells = [
-            f"{row[s]['median'] * 1e3:7.1f} ({row[s]['p10'] * 1e3:.0f}–{row[s]['p90'] * 1e3:.0f})"
-            f" {row[s]['min'] * 1e3:6.1f}"
-            for s in ("before", "after")
-        ]
-        print(f"{case:14} {cells[0]:>32} {cells[1]:>32} {ratio:6.3f} {min_ratio:9.3f}")
+    out = {m: table(m, times[m]) for m in times}
     if args.json:
         Path(args.json).write_text(json.dumps({"load": load0, "cases": out}, indent=1))
 

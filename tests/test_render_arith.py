@@ -1,8 +1,8 @@
 """A new sample arithmetic plugs into the one ray loop without touching it.
 
-This test module is itself a sample arithmetic (``ACC``, ``SKIPS_EMPTY``, ``sample``): an
+This test module is itself a sample arithmetic (``ACC``, ``COMPOSITES``, ``add``): an
 X-ray-style line integral Σ_i C_{s_i}·step over every sample of the ray, which ignores the
-opacity, never terminates and must not be skipped (``SKIPS_EMPTY = False``) — the shape of
+opacity, never terminates and must not be skipped (``COMPOSITES = False``) — the shape of
 the secret-shared X-ray scheme, in float.
 """
 
@@ -20,7 +20,7 @@ from sharecast.render._loop import cast_rays
 from sharecast.render._traverse import channel_at
 
 ACC = np.float64
-SKIPS_EMPTY = False
+COMPOSITES = False
 
 
 class LineParams(NamedTuple):
@@ -28,10 +28,9 @@ class LineParams(NamedTuple):
 
 
 @njit(inline="always", cache=True)
-def sample(p, acc, vox, b, w, trans):
+def add(p, acc, vox, b, w, weight):
     for ch in range(acc.size):
-        acc[ch] += channel_at(vox, ch, b, w) * p.step
-    return trans
+        acc[ch] += channel_at(vox, ch, b, w) * p.step * weight
 
 
 @pytest.mark.parametrize("step", [1.0, 0.5, 0.25])

@@ -1,7 +1,8 @@
 """Fixed-point compositing mod q, a sample arithmetic of :mod:`sharecast.render._loop`:
 the SR-MPVR datacenter renderer (paper §5, §6.2.3).
 
-Same traversal, weights and opacities as float compositing (bit-identical), then
+Same traversal, weights, opacities O_i and termination as float compositing
+(bit-identical), then
 
     D_v^(d) = round(D_v·10^d),   O_i^(f) = round(O_i·10^f)          (eqs. 7, 10)
     C'_{s,p} = Σ_v C_{v,p} D_v^(d)  mod q                           (eqs. 8, 17)
@@ -26,11 +27,12 @@ import numpy as np
 from numba import njit
 
 from ..field import addmod, mulmod, reduce_float
-from ._traverse import FixedWeights, Voxels, Weights, channel_at, corner_index, opacity_at
+from ._traverse import FixedWeights, Voxels, Weights, channel_at, corner_index
 
-#: int64 accumulators C' in [0, q); a sample with A_s = 0 adds nothing (skipping is exact)
+#: int64 accumulators C' in [0, q); compositing by opacity (skipping is exact: A_s = 0
+#: gives O_i^(f) = 0)
 ACC = np.int64
-SKIPS_EMPTY = True
+COMPOSITES = True
 
 
 class FixedParams(NamedTuple):
@@ -74,21 +76,15 @@ def channel_mod(vox: Voxels, ch: int, b: np.uint64, dv: FixedWeights, q: int) ->
 
 
 @njit(inline="always", cache=True)
-def sample(
-    p: FixedParams, acc: np.ndarray, vox: Voxels, b: np.uint64, w: Weights, trans: float
-) -> float:
-    """acc = acc + C'_s·O_i^(f) mod q with O_i^(f) = round(A_s·T·10^f); returns T·(1 − A_s)."""
-    a_s = opacity_at(vox, b, w)
-    if a_s > 0.0:
-        o_f = int(math.floor(a_s * trans * p.scale_f + 0.5))
-        if o_f > 0:
-            dv = fixed_weights(w, p.scale_d)
-            q = p.q
-            for ch in range(acc.size):
-                if p.wide:
-                    acc[ch] = addmod(acc[ch], mulmod(channel_mod(vox, ch, b, dv, q), o_f, q), q)
-                else:
-                    cs = reduce_float(channel_at(vox, ch, b, dv), q, p.qinv)
-                    acc[ch] = reduce_float(acc[ch] + cs * o_f, q, p.qinv)
-        trans = trans * (1.0 - a_s)
-    return trans
+def add(p: FixedParams, acc: np.ndarray, vox: Voxels, b: np.uint64, w: Weights, o_i: float) -> None:
+    """acc = acc + C'_s·O_i^(f) mod q with O_i^(f) = round(O_i·10^f) (nothing when it is 0)."""
+    o_f = int(math.floor(o_i * p.scale_f + 0.5))
+    if o_f > 0:
+        dv = fixed_weights(w, p.scale_d)
+        q = p.q
+        for ch in range(acc.size):
+            if p.wide:
+                acc[ch] = addmod(acc[ch], mulmod(channel_mod(vox, ch, b, dv, q), o_f, q), q)
+            else:
+                cs = reduce_float(channel_at(vox, ch, b, dv), q, p.qinv)
+                acc[ch] = reduce_float(acc[ch] + cs * o_f, q, p.qinv)

@@ -1,37 +1,43 @@
 """The per-ray loop, written once and compiled once per sample arithmetic.
 
-Every renderer walks the same samples (:mod:`sharecast.render._traverse`): front to back
-over the samples s_1, s_2, … inside the ray's clipped interval, skipping samples that
-lie in blocks of zero opacity, stopping once the transmittance T drops below τ. What a
-renderer does *at* a sample — float compositing, fixed-point compositing mod q, or a
-future sum without opacity — is its **sample arithmetic**, a module (or any object with
-these attributes; see :class:`SampleArithmetic`) holding
+Every renderer walks the same samples (:mod:`sharecast.render._traverse`) front to back
+over the ray's clipped interval and, when it composites by opacity (DESIGN §1; the
+paper's eq. 5 indexes back to front, it is the same sum),
 
-* ``ACC`` — the accumulator's numpy dtype (float64, int64 …): one accumulator per colour
-  channel, zeroed at the start of each ray, written to ``out_c[ray]`` at its end;
-* ``SKIPS_EMPTY`` — whether a sample with A_s = 0 adds nothing (then empty-space
-  skipping is exact and the loop may skip, when the caller asks it to);
-* ``sample(params, acc, vox, b, w, T) -> T'`` — an ``njit(inline="always")`` function
-  adding the sample's contribution to ``acc`` and returning the transmittance after it
-  (the corner-0 voxel index ``b`` and the trilinear weights ``w`` locate the sample in
-  ``vox``; ``params`` is the arithmetic's own NamedTuple of constants).
+    O_i = A_{s_i} · T_i,   T_{i+1} = T_i · (1 − A_{s_i}),   T_1 = 1,   A = 1 − T,
+
+skipping blocks of zero opacity (A_s = 0 there, so O_i = 0: exact) and stopping once
+T < τ. What a renderer adds per sample — O_i·C_s in float, the fixed-point O_i^(f)·C'_s
+mod q, or a future sum without opacity — is its **sample arithmetic**, a module (see
+:class:`SampleArithmetic`) holding
+
+* ``ACC`` — the accumulators' numpy dtype (float64, int64 …): one per channel, zeroed at
+  the start of each ray, written to ``out_c[ray]`` at its end;
+* ``COMPOSITES`` — True: the loop runs the recurrence above and calls ``add`` for the
+  samples with A_s > 0 with weight O_i; False: no opacity, no skipping, no termination,
+  ``add`` for every sample with weight 1 (``out_a`` is then 0);
+* ``add(params, acc, vox, b, w, weight)`` — an ``njit(inline="always")`` function adding
+  the sample's contribution to ``acc`` (the corner-0 voxel index ``b`` and the trilinear
+  weights ``w`` locate the sample in ``vox``; ``params`` is the arithmetic's own
+  NamedTuple of constants).
 
 :func:`traversal_kernel` closes the loop over the arithmetic module — the galois pattern
-of one algorithm compiled per field: numba sees ``arith.sample`` and ``arith.SKIPS_EMPTY``
-as compile-time constants, inlines the sample code into the loop and drops the skipping
-branch where it cannot apply. The closure holds the module, not the jitted functions, so
-numba's on-disk cache keys it by the module's name and survives processes; numba checks
-only this file's time stamp, so the closure also holds a hash of the sources the kernel
-inlines (the arithmetic's module, ``render/``, ``field/``), and an edit there recompiles.
+of one algorithm compiled per field: numba sees ``arith.add`` and ``arith.COMPOSITES`` as
+compile-time constants, inlines ``add`` into the loop and drops the branches that do not
+apply. The closure holds the module, not the jitted functions, so numba's on-disk cache
+keys it by the module's name and survives processes; numba checks only this file's time
+stamp, so the closure also holds a hash of the sources the kernel inlines (the
+arithmetic's module, ``render/``, ``field/``), and an edit there recompiles.
 :func:`cast_rays` is the Python entry: it allocates the outputs and runs the kernel under
 the process-wide kernel lock.
 
 **Adding a specialisation** (e.g. a secret-shared X-ray sum Σ_i Σ_v D_v C_v·w^(f) mod q):
-write a module with ``ACC = np.int64``, ``SKIPS_EMPTY = False`` and a ``sample`` that
-reduces the 8-corner sum mod q into ``acc`` and returns T unchanged (T stays 1, so the
-loop never terminates), plus a NamedTuple for its constants; then call
-``cast_rays(module, params, shares, grids, geometry, camera, step=…, tau=0.0, skip=False)``.
-The loop itself is not copied or edited.
+write a module with ``ACC = np.int64``, ``COMPOSITES = False``, a NamedTuple of its
+constants (q, the fixed-point step weight w^(f)) and an ``add`` that reduces the 8-corner
+sum mod q and adds its product with w^(f) into ``acc`` mod q (the ``_fixed`` helpers
+``fixed_weights``, ``channel_mod`` and :func:`sharecast.field.reduce_float` do the
+arithmetic); then call ``cast_rays(module, params, shares, grids, geometry, camera,
+step=…, tau=0.0, skip=False)``. The loop itself is not copied or edited.
 """
 
 from __future__ import annotations
@@ -53,6 +59,7 @@ from ._traverse import (
     Weights,
     empty_skip,
     locate,
+    opacity_at,
     ray_at,
     sample_range,
     weights,
@@ -85,13 +92,13 @@ class SampleArithmetic(Protocol):
         ...
 
     @property
-    def SKIPS_EMPTY(self) -> bool:
-        """True when a sample with A_s = 0 adds nothing (skipping is exact)."""
+    def COMPOSITES(self) -> bool:
+        """True: front-to-back compositing by opacity, with skipping and termination."""
         ...
 
     @property
-    def sample(self) -> Callable[[Any, np.ndarray, Voxels, np.uint64, Weights, float], float]:
-        """``sample(params, acc, vox, b, w, trans) -> trans``, ``njit(inline="always")``."""
+    def add(self) -> Callable[[Any, np.ndarray, Voxels, np.uint64, Weights, float], None]:
+        """``add(params, acc, vox, b, w, weight)``, ``njit(inline="always")``."""
         ...
 
 
@@ -152,15 +159,22 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                 i = i0
                 while i <= i1:
                     x0, y0, z0, fx, fy, fz = locate(ray, i * step, nx, ny, nz)
-                    if arith.SKIPS_EMPTY and march.skip:
+                    if arith.COMPOSITES and march.skip:
                         nxt = empty_skip(grids, ray, x0, y0, z0, i, inv_step)
                         if nxt >= 0:
                             i = nxt
                             continue
+                    w = weights(fx, fy, fz)
                     b = z0 * vox.sz + y0 * vox.sy + x0
-                    trans = arith.sample(params, acc, vox, b, weights(fx, fy, fz), trans)
-                    if trans < march.tau:
-                        break
+                    if arith.COMPOSITES:
+                        a_s = opacity_at(vox, b, w)
+                        if a_s > 0.0:
+                            arith.add(params, acc, vox, b, w, a_s * trans)
+                            trans = trans * (1.0 - a_s)
+                            if trans < march.tau:
+                                break
+                    else:
+                        arith.add(params, acc, vox, b, w, 1.0)
                     i += 1
                 for ch in range(nch):
                     out_c[r, ch] = acc[ch]
