@@ -19,7 +19,6 @@ from sharecast import IntegrityError, SharecastError
 #: The three HTTP-refusal exceptions of ``sharecast.net`` that issue 8 merges into one
 #: SharecastError (work of the net/ branch). Empty this set once that lands: the test
 #: then holds every exception class of the package to the root.
-_PENDING_NET_MERGE: set[str] = set()  # every exception class is under the root now
 
 
 def _modules() -> list:
@@ -39,7 +38,12 @@ def _exception_classes() -> dict[str, type[BaseException]]:
     found = {}
     for mod in _modules():
         for _, obj in inspect.getmembers(mod, inspect.isclass):
-            if issubclass(obj, BaseException) and obj.__module__ == mod.__name__:
+            # warnings (e.g. NonUniformSpacingWarning) are not errors: they are never raised
+            if (
+                issubclass(obj, BaseException)
+                and not issubclass(obj, Warning)
+                and obj.__module__ == mod.__name__
+            ):
                 found[f"{obj.__module__}.{obj.__qualname__}"] = obj
     return found
 
@@ -48,7 +52,7 @@ def test_every_exception_class_is_a_sharecast_error():
     classes = _exception_classes()
     assert len(classes) > 30  # the walk really found the trees
     outside = {name for name, cls in classes.items() if not issubclass(cls, SharecastError)}
-    assert outside <= _PENDING_NET_MERGE, sorted(outside - _PENDING_NET_MERGE)
+    assert not outside, sorted(outside)
 
 
 def test_public_exceptions_of_each_subpackage_are_sharecast_errors():
@@ -56,17 +60,17 @@ def test_public_exceptions_of_each_subpackage_are_sharecast_errors():
         mod = importlib.import_module(f"sharecast.{pkg}")
         for name in getattr(mod, "__all__", ()):
             obj = getattr(mod, name)
-            if inspect.isclass(obj) and issubclass(obj, BaseException):
-                qual = f"{obj.__module__}.{obj.__qualname__}"
-                if qual not in _PENDING_NET_MERGE:
-                    assert issubclass(obj, SharecastError), f"sharecast.{pkg}.{name}"
+            if (
+                inspect.isclass(obj)
+                and issubclass(obj, BaseException)
+                and not issubclass(obj, Warning)
+            ):
+                assert issubclass(obj, SharecastError), f"sharecast.{pkg}.{name}"
 
 
 def test_plain_exception_classes():
     """Not frozen dataclasses: attributes can be set (Starlette and tracebacks do)."""
     for name, cls in _exception_classes().items():
-        if name in _PENDING_NET_MERGE:
-            continue
         assert not hasattr(cls, "__dataclass_fields__"), name
 
 
