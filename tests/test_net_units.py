@@ -21,21 +21,19 @@ from sharecast.net import (
     ManifestError,
     PrivateKey,
     Refused,
-    ShareStore,
     Signer,
     StoreLocked,
     UploadResult,
     Verifier,
     VolumeExists,
     VolumeNotFound,
-    load_private_key,
-    load_public_key,
-    load_public_keys,
     manifest_for,
     new_volume_id,
     write_key_pair,
 )
 from sharecast.net.auth import EMPTY_SHA256, KeyFile, canonical
+from sharecast.net.keys import load_private_key, load_public_key, load_public_keys
+from sharecast.net.store import ShareStore
 from sharecast.net.pool import Admission, WorkerPool
 from sharecast.net.tamper import Tamperer
 from sharecast.net.transport import check_transport, is_loopback

@@ -12,6 +12,10 @@ Start-up stays light: building the parser imports only the command modules (stan
 library and :mod:`sharecast.errors`), and only the chosen command adds its arguments and,
 when it runs, imports its layers; ``sharecast --help`` and ``sharecast info`` load neither
 numba, zarr, FastAPI, uvicorn, httpx nor matplotlib.
+
+Public API: :func:`main` (the ``sharecast`` entry point), :func:`build_parser`,
+``COMMANDS`` (every sub-command as a :class:`Command`: name, one-line help and the
+function that adds its arguments) and :class:`UsageError` (options that cannot work).
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from ..errors import SharecastError
 from . import _demo, _evaluate, _net_cmds, _share_cmds, _volume_cmds
 from ._common import Command, UsageError
 
-__all__ = ["COMMANDS", "UsageError", "build_parser", "main"]
+__all__ = ["COMMANDS", "Command", "UsageError", "build_parser", "main"]
 
 #: Every sub-command, in the order ``sharecast --help`` lists them.
 COMMANDS: tuple[Command, ...] = (

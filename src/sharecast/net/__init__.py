@@ -20,11 +20,28 @@ HTTP), :mod:`.pool` (bounded render worker, admission), :mod:`.app` (FastAPI),
 (share images with nonce), :mod:`.tamper` (TEST/DEMO adversary), :mod:`.models` (request
 bodies), :mod:`.errors` (the exception tree).
 Nothing outside the CLI imports this package; it imports the math, never the reverse.
+
+Public API (``__all__``):
+
+* parties — :class:`Client`, :class:`AsyncClient` (the client: views and their recovery),
+  :func:`publish`, :func:`upload_shares`, :func:`aupload`, :func:`manifest_for`,
+  :func:`new_volume_id` (the owner), :class:`Datacenter` and :class:`Limits` (a datacenter
+  without HTTP), :func:`start_datacenters` → :class:`Datacenters` (local processes);
+* results — :class:`ViewResult`, :class:`DatacenterReport`, :class:`PublishResult`,
+  :class:`UploadResult`, :class:`VolumeInfo`;
+* manifests and keys — :class:`Manifest`, :class:`DatacenterEntry`, :class:`PrivateKey`,
+  :class:`PublicKey`, :func:`write_key_pair`, :class:`Signer`, :class:`Verifier`,
+  ``OWNER_KEY_ENV`` and ``CLIENT_KEY_ENV`` (environment variables naming key files);
+* errors — :class:`NetError` and its tree: :class:`ConfigError`, :class:`ManifestError`,
+  :class:`StoreError`, :class:`InvalidVolumeId`, :class:`VolumeNotFound`,
+  :class:`VolumeExists`, :class:`StoreLocked`, :class:`StoreFull`, :class:`CorruptVolume`,
+  :class:`DatacenterError`, :class:`AuthError`, :class:`UploadError`,
+  :class:`NotEnoughShares`, :class:`ServiceStartError`, :class:`Refused`.
 """
 
 from .auth import CLIENT_KEY_ENV, OWNER_KEY_ENV, Signer, Verifier
-from .client import MODES, AsyncClient, Client
-from .cluster import ClusterKeys, DatacenterProcess, Datacenters, start_datacenters
+from .client import AsyncClient, Client
+from .cluster import Datacenters, start_datacenters
 from .errors import (
     AuthError,
     ConfigError,
@@ -43,14 +60,7 @@ from .errors import (
     VolumeExists,
     VolumeNotFound,
 )
-from .keys import (
-    PrivateKey,
-    PublicKey,
-    load_private_key,
-    load_public_key,
-    load_public_keys,
-    write_key_pair,
-)
+from .keys import PrivateKey, PublicKey, write_key_pair
 from .manifest import DatacenterEntry, Manifest
 from .owner import (
     PublishResult,
@@ -58,32 +68,27 @@ from .owner import (
     aupload,
     manifest_for,
     new_volume_id,
-    prepare,
     publish,
     upload_shares,
 )
 from .results import DatacenterReport, ViewResult
 from .service import Datacenter, Limits
-from .store import ShareStore, VolumeInfo
-from .tamper import MODES as TAMPER_MODES
+from .store import VolumeInfo
 
 __all__ = [
     "AsyncClient",
     "AuthError",
     "CLIENT_KEY_ENV",
     "Client",
-    "ClusterKeys",
     "ConfigError",
     "CorruptVolume",
     "Datacenter",
     "DatacenterEntry",
     "DatacenterError",
-    "DatacenterProcess",
     "DatacenterReport",
     "Datacenters",
     "InvalidVolumeId",
     "Limits",
-    "MODES",
     "Manifest",
     "ManifestError",
     "NetError",
@@ -94,12 +99,10 @@ __all__ = [
     "PublishResult",
     "Refused",
     "ServiceStartError",
-    "ShareStore",
     "Signer",
     "StoreError",
     "StoreFull",
     "StoreLocked",
-    "TAMPER_MODES",
     "UploadError",
     "UploadResult",
     "Verifier",
@@ -108,12 +111,8 @@ __all__ = [
     "VolumeInfo",
     "VolumeNotFound",
     "aupload",
-    "load_private_key",
-    "load_public_key",
-    "load_public_keys",
     "manifest_for",
     "new_volume_id",
-    "prepare",
     "publish",
     "start_datacenters",
     "upload_shares",

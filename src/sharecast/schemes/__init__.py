@@ -29,16 +29,15 @@ Public API: :class:`Scheme`, :func:`register`, :func:`get_scheme`, :func:`scheme
 :class:`ShareVolume`, :class:`ShareImage`, :class:`Recovery`; :func:`default_params`,
 :func:`share_volume`, :func:`render_share`, :func:`recover`; the errors
 :class:`SchemeError`, :class:`InsufficientShares`, :class:`IncompatibleShares`,
-:class:`ParameterError`.
+:class:`ParameterError`; ``SCHEMES`` and ``NAMES``, the paper's three schemes and their
+display names.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..classify import RGBAVolume
-from ..render import Camera, PreparedOpacity
 from ._params import ParameterError, SchemeParams
 from ._registry import get_scheme, register, schemes
 from ._scheme import Scheme
@@ -54,7 +53,12 @@ from .mpvr import MPVRParams
 from .msss import MSSSParams
 from .rss import RSSParams
 
-#: compatibility: the names of the built-in schemes, and their display names
+if TYPE_CHECKING:
+    from ..classify import RGBAVolume
+    from ..render import Camera, PreparedOpacity
+
+#: the paper's three schemes, in its order (the evaluation reproduces them), and their
+#: display names; :func:`schemes` lists every registered scheme
 SCHEMES = ("mpvr", "msss", "rss")
 NAMES = {s: get_scheme(s).display_name for s in SCHEMES}
 
@@ -108,9 +112,11 @@ __all__ = [
     "InsufficientShares",
     "MPVRParams",
     "MSSSParams",
+    "NAMES",
     "ParameterError",
     "RSSParams",
     "Recovery",
+    "SCHEMES",
     "Scheme",
     "SchemeError",
     "SchemeParams",
