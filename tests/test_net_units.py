@@ -33,8 +33,8 @@ from sharecast.net import (
 )
 from sharecast.net.auth import EMPTY_SHA256, KeyFile, canonical
 from sharecast.net.keys import load_private_key, load_public_key, load_public_keys
-from sharecast.net.store import ShareStore
 from sharecast.net.pool import Admission, WorkerPool
+from sharecast.net.store import ShareStore
 from sharecast.net.tamper import Tamperer
 from sharecast.net.transport import check_transport, is_loopback
 from sharecast.net.wireio import decode_image, encode_image, image_size
