@@ -17,7 +17,7 @@ _MODULES = [_volume_cmds]
 def _optional_modules() -> list:
     """Command modules of the later layers (schemes, network, evaluation)."""
     mods = []
-    for name in ("_share_cmds", "_net_cmds", "_demo", "_evaluate"):
+    for name in ("_share_cmds", "_net_cmds", "_demo", "_viewer_cmds", "_evaluate"):
         try:
             mods.append(__import__(f"{__name__}.{name}", fromlist=[name]))
         except ModuleNotFoundError as exc:  # a layer that is not installed in this build

@@ -1,0 +1,337 @@
+"""The interactive loop: camera events in, frames out, latest request wins.
+
+One :class:`Session` per viewer, on one asyncio event loop. :meth:`Session.event` applies a
+camera event (orbit, pan, zoom, roll, reset, named view, fit, set camera) and wakes the
+worker; the worker renders
+
+* while the camera moves: a **fast** frame (k datacenters, hedged) at the size
+  :class:`~.quality.AdaptiveQuality` picks for the target frame rate. Only one frame is in
+  flight; the events that arrive meanwhile only move the state, so the next frame shows the
+  newest camera and no intermediate one is ever rendered (coalesced, not queued);
+* once the camera has settled (``end`` of a drag, or :attr:`settle_s` without events): a
+  full-resolution **verify** frame. A verify frame still in flight when the camera moves
+  again is cancelled and its result, if any, dropped: it is stale.
+
+Every frame goes to ``on_frame`` with its kind, guarantee, per-datacenter status and the
+PNG (RGB over the background, lossless). A liveness probe every :attr:`probe_s` seconds
+marks datacenters down between frames; a change of what it sees while the camera is still
+asks for a new verify frame, so a killed or restarted (tampering) datacenter shows up at once.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import math
+import time
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from ..net import NotEnoughShares, ViewResult
+from ..render import Camera, over_background
+from ._netclient import FrameClient, failed_reports
+from .camera import ViewState, initial_view, named_view
+from .quality import AdaptiveQuality
+from .status import Guarantee, StatusBoard, guarantee_of
+
+#: fast mode asks one more datacenter after max(FLOOR, FACTOR x the usual fast-frame time)
+HEDGE_FLOOR_S = 0.2
+HEDGE_FACTOR = 3.0
+
+FrameSink = Callable[["Frame"], Awaitable[None]]
+StatusSink = Callable[[dict[str, Any]], Awaitable[None]]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A frame as shown: ``rgb`` is the recovered colour over the background (uint8)."""
+
+    seq: int
+    kind: str  # "fast" | "verify"
+    version: int
+    eid: int  # the last client event id applied to the state this frame shows
+    camera: Camera
+    rgb: np.ndarray
+    opacity: np.ndarray
+    png: bytes
+    guarantee: Guarantee
+    status: list[dict[str, Any]]
+    elapsed_ms: float
+    summary: str
+    result: ViewResult = field(repr=False)
+
+    def header(self) -> dict[str, Any]:
+        """The JSON header sent with the PNG."""
+        return {
+            "t": "frame",
+            "seq": self.seq,
+            "kind": self.kind,
+            "version": self.version,
+            "eid": self.eid,
+            "width": self.camera.width,
+            "height": self.camera.height,
+            "camera": self.camera.to_dict(),
+            "guarantee": {"level": self.guarantee.level, "text": self.guarantee.text},
+            "status": self.status,
+            "elapsed_ms": round(self.elapsed_ms, 1),
+            "summary": self.summary,
+        }
+
+
+def encode_png(rgb: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgb), "RGB").save(buf, format="PNG", compress_level=1)
+    return buf.getvalue()
+
+
+@dataclass
+class Settings:
+    """Viewer options (CLI flags of ``sharecast viewer``)."""
+
+    width: int = 512
+    height: int = 512
+    target_fps: float = 12.0
+    min_size: int = 96
+    settle_s: float = 0.25
+    probe_s: float = 1.0
+    background: str = "black"
+    space: str = "LPS"
+    up: str = "+z"
+    azimuth: float = 30.0
+    elevation: float = 15.0
+    projection: str = "perspective"
+
+
+class Session:
+    """See the module docstring."""
+
+    def __init__(
+        self,
+        client: FrameClient,
+        settings: Settings,
+        on_frame: FrameSink,
+        on_status: StatusSink,
+    ) -> None:
+        self.client = client
+        self.settings = s = settings
+        m = client.manifest
+        self._home = initial_view(
+            m.shape,
+            m.spacing,
+            m.origin,
+            azimuth=s.azimuth,
+            elevation=s.elevation,
+            up=s.up,
+            projection=s.projection,
+        )
+        self.state = self._home
+        self.world_up = np.asarray(self._home.up, dtype=np.float64)
+        self.quality = AdaptiveQuality(
+            target_fps=s.target_fps,
+            min_size=min(s.min_size, max(s.width, s.height)),
+            max_size=max(s.width, s.height),
+            size=min(192, max(s.width, s.height)),
+        )
+        self.board = StatusBoard(m)
+        self.on_frame, self.on_status = on_frame, on_status
+        self.version = 0
+        self.eid = 0
+        self.settled = True
+        self.last: Frame | None = None
+        self.dropped = 0
+        self._seq = 0
+        self._done: tuple[int, str] | None = None
+        self._wake = asyncio.Event()
+        self._task: asyncio.Task[Frame | None] | None = None
+        self._task_kind = ""
+        self._settle: asyncio.TimerHandle | None = None
+        self._workers: list[asyncio.Task[None]] = []
+        self._probe_seen: dict[int, str] = {}
+        self._fast_ms = self.quality.budget_ms
+
+    # -- life cycle ---------------------------------------------------------------------
+
+    def start(self) -> None:
+        self._workers = [asyncio.create_task(self._worker()), asyncio.create_task(self._prober())]
+        self._wake.set()  # the first verify frame
+
+    async def stop(self) -> None:
+        for t in self._workers:
+            t.cancel()
+        if self._task:
+            self._task.cancel()
+        await asyncio.gather(*self._workers, return_exceptions=True)
+        await self.client.aclose()
+
+    # -- events -------------------------------------------------------------------------
+
+    def event(self, msg: dict[str, Any]) -> None:
+        """Apply one camera event (the WebSocket protocol; see :mod:`.app`)."""
+        t = msg.get("t")
+        st = self.state
+        moving = True
+        if t == "orbit":
+            st = st.orbit(-180.0 * _num(msg, "dx"), -180.0 * _num(msg, "dy"), self.world_up)
+        elif t == "pan":
+            st = st.pan(2.0 * _num(msg, "dx"), -2.0 * _num(msg, "dy"))
+        elif t == "zoom":
+            st = st.zoom(min(max(_num(msg, "f"), 0.2), 5.0))
+        elif t == "roll":
+            st = st.roll(_num(msg, "deg"))
+        elif t == "end":
+            self._settle_now()
+            return
+        elif t == "refresh":
+            self._done = None
+            self._settle_now()
+            return
+        else:
+            moving = False
+            if t == "reset":
+                st = self._home
+            elif t == "view":
+                st = named_view(self._home, str(msg.get("name")), self.settings.space)
+            elif t == "fit":
+                if self.last is not None:
+                    st = st.fit(self.last.opacity)
+            elif t == "projection":
+                p = "parallel" if msg.get("value") == "parallel" else "perspective"
+                st = replace(st, projection=p)
+            elif t == "camera":
+                st = ViewState.from_camera(Camera.from_dict(dict(msg["camera"])))
+            else:
+                raise ValueError(f"unknown event {t!r}")
+        self.state = st
+        self.version += 1
+        self.eid = int(msg.get("eid", self.eid))
+        if self._task is not None and self._task_kind == "verify" and not self._task.done():
+            self._task.cancel()  # stale: the camera moved on
+        if moving:
+            self.settled = False
+            if self._settle:
+                self._settle.cancel()
+            loop = asyncio.get_running_loop()
+            self._settle = loop.call_later(self.settings.settle_s, self._settle_now)
+        else:
+            self._settle_now()
+        self._wake.set()
+
+    def _settle_now(self) -> None:
+        if self._settle:
+            self._settle.cancel()
+            self._settle = None
+        self.settled = True
+        self._wake.set()
+
+    # -- frames -------------------------------------------------------------------------
+
+    def _fast_size(self) -> tuple[int, int]:
+        s, w, h = self.quality.size, self.settings.width, self.settings.height
+        scale = s / max(w, h)
+        return max(16, round(w * scale)), max(16, round(h * scale))
+
+    async def _worker(self) -> None:
+        while True:
+            await self._wake.wait()
+            self._wake.clear()
+            while True:
+                v, kind = self.version, "verify" if self.settled else "fast"
+                if (v, kind) == self._done or (kind == "fast" and self._done == (v, "verify")):
+                    break
+                self._task_kind = kind
+                self._task = asyncio.create_task(self._render(v, kind, self.eid))
+                await asyncio.wait({self._task})
+                if self._task.cancelled():
+                    self.dropped += 1
+                    continue
+                frame = self._task.result()
+                self._done = (v, kind)
+                if frame is None:
+                    break
+                if kind == "verify" and self.version != v:
+                    self.dropped += 1  # finished just as the camera moved: stale
+                    continue
+                self.last = frame
+                await self.on_frame(frame)
+
+    async def _render(self, version: int, kind: str, eid: int) -> Frame | None:
+        s = self.settings
+        w, h = (s.width, s.height) if kind == "verify" else self._fast_size()
+        cam = self.state.camera(w, h)
+        t0 = time.perf_counter()
+        hedge = None
+        if kind == "fast":  # ask one more datacenter when one lags far behind the usual time
+            hedge = max(HEDGE_FLOOR_S, HEDGE_FACTOR * self._fast_ms / 1e3)
+        self._seq += 1
+        seq = self._seq
+        try:
+            res = await self.client.view(cam, mode=kind, hedge_after=hedge)
+        except NotEnoughShares as exc:
+            self.board.update(failed_reports(exc), seq)
+            await self.on_status(self.status_message(f"no frame: {exc}"))
+            return None
+        ms = (time.perf_counter() - t0) * 1e3
+        if kind == "fast":
+            self.quality.observe(max(w, h), ms)
+            self._fast_ms = 0.7 * self._fast_ms + 0.3 * ms
+        self.board.update(res.reports, seq)
+        rgb, png = await asyncio.to_thread(self._encode, res)
+        return Frame(
+            seq,
+            kind,
+            version,
+            eid,
+            cam,
+            rgb,
+            res.recovery.opacity,
+            png,
+            guarantee_of(res),
+            self.board.to_json(),
+            ms,
+            res.summary(),
+            res,
+        )
+
+    def _encode(self, res: ViewResult) -> tuple[np.ndarray, bytes]:
+        rgb = over_background(res.rgb, res.alpha, self.settings.background)
+        return rgb, encode_png(rgb)
+
+    def status_message(self, error: str = "") -> dict[str, Any]:
+        return {"t": "status", "status": self.board.to_json(), "error": error[:2000]}
+
+    # -- liveness -----------------------------------------------------------------------
+
+    async def _prober(self) -> None:
+        while True:
+            await asyncio.sleep(self.settings.probe_s)
+            try:
+                seen = await self.client.probe()
+            except Exception as exc:  # noqa: BLE001 - the probe must never stop the viewer
+                await self.on_status(self.status_message(f"probe failed: {exc}"))
+                continue
+            changed = {x: why for x, why in seen.items() if self._probe_seen.get(x) != why}
+            first = not self._probe_seen
+            self._probe_seen = seen
+            if not changed or first and not any(seen.values()):
+                continue
+            rows = {r.x: r for r in self.board.rows()}
+            for x, why in changed.items():
+                if why:
+                    self.board.mark(x, "down", why, self._seq)
+                elif rows[x].state == "down":
+                    self.board.mark(x, "reachable", "health check answers again", self._seq)
+            await self.on_status(self.status_message())
+            if self.settled:  # re-check the image with the new set of datacenters
+                self._done = None
+                self._wake.set()
+
+
+def _num(msg: dict[str, Any], key: str) -> float:
+    v = float(msg.get(key, 0.0))
+    if not math.isfinite(v):
+        raise ValueError(f"{key} must be finite")
+    return v

@@ -1,0 +1,184 @@
+"""The viewer in a real browser: headless Chromium (Debian's ``chromium`` + ``chromium-driver``,
+installed by the setup as root when absent, else skipped) drives the page of a viewer on a
+phantom published on 5 real datacenter processes: drag, frames, pixel-exact comparison with
+the in-process recovery of the same camera, a killed datacenter and a tampering one named.
+
+Screenshots (drag frame, settled verified frame, datacenter down, tampering named) are written
+to ``tmp_path/screenshots`` and, when ``SHARECAST_VIEWER_SHOTS`` names a folder, there too
+(the copies in ``docs/viewer/`` come from ``SHARECAST_VIEWER_SHOTS=docs/viewer``).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sharecast.net import Client
+from sharecast.render import Camera, over_background
+from sharecast.viewer import Settings, ViewerServer
+from sharecast.viewer.browser import (
+    canvas_pixels,
+    ensure_browser,
+    page_state,
+    screenshot,
+    start_chromium,
+)
+from sharecast.viewer.demo import local_volume
+
+SIZE = 256
+
+
+@pytest.fixture(scope="module")
+def browser_paths():
+    found = ensure_browser(install=True)
+    if isinstance(found, str):
+        pytest.skip(f"no headless browser for the viewer test: {found}")
+    return found
+
+
+@pytest.fixture(scope="module")
+def published(tmp_path_factory):
+    root = tmp_path_factory.mktemp("viewer-dcs")
+    with local_volume(root, phantom_size=64, env={"NUMBA_NUM_THREADS": "1"}) as demo:
+        yield demo
+
+
+def _wait(drv, pred, timeout=30.0, what="condition"):
+    deadline = time.monotonic() + timeout
+    st = {}
+    while time.monotonic() < deadline:
+        st = page_state(drv)
+        if st and pred(st):
+            return st
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}; page state: {st}")
+
+
+def _row(st, dc_id):
+    return next(r for r in st["drawn"]["status"] if r["id"] == dc_id)
+
+
+def _save(drv, tmp_path, name):
+    p = screenshot(drv, tmp_path / "screenshots" / name)
+    extra = os.environ.get("SHARECAST_VIEWER_SHOTS")
+    if extra:
+        Path(extra).mkdir(parents=True, exist_ok=True)
+        shutil.copy(p, Path(extra) / name)
+    return p
+
+
+def _in_process(demo, header) -> np.ndarray:
+    """The same camera recovered here, composited as the viewer composites."""
+    cam = Camera.from_dict(header["camera"])
+    c = demo.creds
+    with Client(demo.manifest, key=c.key, owner_key=c.owner_key, ca=c.ca) as client:
+        res = client.view(cam, mode="verify")
+    return over_background(res.rgb, res.alpha, "black")
+
+
+def test_viewer_in_chromium(browser_paths, published, tmp_path):
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    demo = published
+    settings = Settings(width=SIZE, height=SIZE, target_fps=10.0, min_size=64, probe_s=0.5)
+    with ViewerServer(demo.manifest, demo.creds, settings) as v:
+        drv = start_chromium(*browser_paths)
+        try:
+            # no token, no page
+            drv.get(v.url.split("?")[0])
+            assert "refused" in drv.page_source
+            drv.get(v.url)
+            st = _wait(drv, lambda s: s["drawn"] and s["drawn"]["kind"] == "verify", 60, "frame")
+            assert st["drawn"]["guarantee"]["level"] == "verified"
+
+            # drag: fast frames at a reduced size while the button is held
+            canvas = drv.find_element(By.ID, "view")
+            seq0 = st["drawn"]["seq"]
+            chain = ActionChains(drv, duration=20).move_to_element(canvas).click_and_hold()
+            for _ in range(12):
+                chain.move_by_offset(12, 3).pause(0.06)
+            chain.perform()
+            st = _wait(
+                drv,
+                lambda s: s["drawn"]["kind"] == "fast" and s["drawn"]["seq"] > seq0,
+                30,
+                "a fast frame during the drag",
+            )
+            assert st["drawn"]["width"] < SIZE
+            assert st["drawn"]["guarantee"]["level"] == "not verified"
+            kind_text = drv.find_element(By.ID, "frame-kind").text
+            assert kind_text.startswith("FAST"), kind_text
+            _save(drv, tmp_path, "1-drag-fast-frame.png")
+            ActionChains(drv).release().perform()
+
+            # settle: a full-resolution verify frame, equal to the in-process recovery
+            seq1 = st["drawn"]["seq"]
+            st = _wait(
+                drv,
+                lambda s: s["drawn"]["kind"] == "verify" and s["drawn"]["seq"] > seq1,
+                30,
+                "the verify frame after release",
+            )
+            time.sleep(0.3)
+            st = page_state(drv)
+            header = st["drawn"]
+            assert header["kind"] == "verify" and header["width"] == SIZE
+            shown = canvas_pixels(drv)
+            expected = _in_process(demo, header)
+            assert shown.shape == expected.shape == (SIZE, SIZE, 3)
+            assert np.array_equal(shown, expected), int(np.abs(shown.astype(int) - expected).max())
+            assert expected.max() > 0  # not a blank frame
+            assert drv.find_element(By.ID, "frame-kind").text.startswith("VERIFY")
+            _save(drv, tmp_path, "2-settled-verified-frame.png")
+
+            # a datacenter killed while the viewer is open: named on the next frame
+            seq2 = header["seq"]
+            demo.datacenters[1].kill()
+            canvas.send_keys(Keys.ARROW_LEFT)
+            st = _wait(drv, lambda s: s["drawn"]["seq"] > seq2, 30, "a frame after the kill")
+            assert _row(st, "dc2")["state"] == "down", st["drawn"]["status"]
+            st = _wait(
+                drv,
+                lambda s: s["drawn"]["kind"] == "verify" and s["drawn"]["seq"] > seq2,
+                30,
+                "a verify frame after the kill",
+            )
+            assert _row(st, "dc2")["state"] == "down"
+            assert "down" in drv.find_element(By.CSS_SELECTOR, 'tr[data-id="dc2"]').text
+            _save(drv, tmp_path, "3-datacenter-down.png")
+
+            # back, and another one restarted as a tampering adversary: named, corrected
+            demo.datacenters[1].start()
+            demo.datacenters[3].restart(tamper="pixels")
+            seq3 = page_state(drv)["drawn"]["seq"]
+            st = _wait(
+                drv,
+                lambda s: s["drawn"]["kind"] == "verify"
+                and s["drawn"]["seq"] > seq3
+                and _row(s, "dc4")["state"] == "tampering",
+                30,
+                "dc4 named as tampering",
+            )
+            assert st["drawn"]["seq"] - seq3 <= 2  # the next frame(s), not eventually
+            assert st["drawn"]["guarantee"]["level"] == "corrected"
+            assert "share 4" in st["drawn"]["guarantee"]["text"]
+            assert _row(st, "dc2")["state"] in ("answered", "slow")
+            assert "tampering" in drv.find_element(By.CSS_SELECTOR, 'tr[data-id="dc4"]').text
+            _save(drv, tmp_path, "4-tampering-named.png")
+            # SR-MPVR (3, 5) corrects one wrong share: the shown image is the true one, equal
+            # to the recovery here once datacenter 4 is honest again
+            time.sleep(0.3)
+            header = page_state(drv)["drawn"]
+            assert _row({"drawn": header}, "dc4")["state"] == "tampering"
+            shown = canvas_pixels(drv)
+            demo.datacenters[3].restart(tamper=None)
+            assert np.array_equal(shown, _in_process(demo, header))
+        finally:
+            drv.quit()
