@@ -160,9 +160,11 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             seq3 = page_state(drv)["drawn"]["seq"]
             st = _wait(
                 drv,
-                lambda s: s["drawn"]["kind"] == "verify"
-                and s["drawn"]["seq"] > seq3
-                and _row(s, "dc4")["state"] == "tampering",
+                lambda s: (
+                    s["drawn"]["kind"] == "verify"
+                    and s["drawn"]["seq"] > seq3
+                    and _row(s, "dc4")["state"] == "tampering"
+                ),
                 30,
                 "dc4 named as tampering",
             )
@@ -182,3 +184,37 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             assert np.array_equal(shown, _in_process(demo, header))
         finally:
             drv.quit()
+
+
+def test_python_api_render_orbit_and_viewer(published):
+    from sharecast.viewer import RemoteVolume
+
+    demo = published
+    with RemoteVolume(demo.manifest, demo.creds) as vol:
+        v = vol.render(azimuth=40, elevation=10, size=48)
+        assert v.image.shape == (48, 48, 3) and v.image.dtype == np.uint8
+        assert v.guarantee.level == "verified"
+        assert all(r["state"] in ("answered", "slow") for r in v.status), v.status
+        assert np.array_equal(v.image, over_background(v.rgb, v.alpha, "black"))
+        again = _in_process(demo, {"camera": v.camera.to_dict()})
+        assert np.array_equal(v.image, again)
+        fast = list(vol.orbit(2, size=32, mode="fast"))
+        assert [f.guarantee.level for f in fast] == ["not verified"] * 2
+        assert not np.array_equal(fast[0].image, fast[1].image)  # two azimuths
+        viewer = vol.viewer(Settings(width=48, height=48))
+        f = viewer.wait_frame(kind="verify", timeout=60)
+        assert f.camera.width == 48 and f.guarantee.level == "verified"
+        viewer.send({"t": "view", "name": "superior", "eid": 1})
+        g = viewer.wait_frame(kind="verify", after=f.seq, timeout=60)
+        assert g.eid == 1 and g.camera.eye != f.camera.eye
+        if _has_ipython():  # the Jupyter view is an IFrame of the same page
+            assert viewer.show().src == viewer.url
+    assert viewer._thread is not None and not viewer._thread.is_alive()  # closed with the volume
+
+
+def _has_ipython() -> bool:
+    try:
+        import IPython  # noqa: F401
+    except ImportError:
+        return False
+    return True

@@ -65,21 +65,22 @@
     g.className = "guarantee " + head.guarantee.level.replace(" ", "-");
     g.textContent = head.guarantee.text;
     $("detail").textContent = head.summary;
-    showStatus(head.status);
+    showStatus(head.status, head.seq);
   }
 
-  function showStatus(rows) {
+  function showStatus(rows, seq) {
     state.status = rows;
     const body = $("dcs").querySelector("tbody");
     body.replaceChildren(...rows.map((r) => {
       const tr = document.createElement("tr");
       tr.dataset.id = r.id;
-      const cells = [r.id, String(r.x), r.state,
+      const old = seq !== undefined && r.frame !== seq ? ` (frame ${r.frame})` : "";
+      const cells = [r.id, String(r.x), r.state + old,
                      r.latency_ms == null ? "–" : r.latency_ms.toFixed(0)];
       for (const [i, text] of cells.entries()) {
         const td = document.createElement("td");
         td.textContent = text;
-        if (i === 2) { td.className = "st-" + r.state.replace(" ", "-"); td.title = r.detail; }
+        if (i === 2) { td.className = "st-" + r.state.replace(" ", "-"); td.title = r.detail || ""; }
         tr.appendChild(td);
       }
       return tr;
