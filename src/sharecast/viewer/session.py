@@ -174,6 +174,7 @@ class Session:
         t = msg.get("t")
         st = self.state
         moving = True
+        eid = int(msg.get("eid", self.eid))
         if t == "orbit":
             st = st.orbit(-180.0 * _num(msg, "dx"), -180.0 * _num(msg, "dy"), self.world_up)
         elif t == "pan":
@@ -182,11 +183,10 @@ class Session:
             st = st.zoom(min(max(_num(msg, "f"), 0.2), 5.0))
         elif t == "roll":
             st = st.roll(_num(msg, "deg"))
-        elif t == "end":
-            self._settle_now()
-            return
-        elif t == "refresh":
-            self._done = None
+        elif t in ("end", "refresh"):
+            self.eid = eid
+            if t == "refresh":
+                self._done = None
             self._settle_now()
             return
         else:
@@ -207,7 +207,7 @@ class Session:
                 raise ValueError(f"unknown event {t!r}")
         self.state = st
         self.version += 1
-        self.eid = int(msg.get("eid", self.eid))
+        self.eid = eid
         if self._task is not None and self._task_kind == "verify" and not self._task.done():
             self._task.cancel()  # stale: the camera moved on
         if moving:

@@ -1,0 +1,206 @@
+"""The interactive viewer under a scripted drag, driven through its WebSocket protocol as the
+page drives it (issue 10).
+
+For each data set — the Shepp-Logan phantom (128³, colour-coded) and the UNC CT head
+(``cthead``, ct-bone, from ``--data``) — the volume is published with SR-MPVR (3, 5) on 5
+local ``sharecast datacenter`` processes (TLS, signed requests: :mod:`sharecast.viewer.demo`),
+a viewer is started in this process (full size 512², target 12 frames/s), and a WebSocket
+client with the page's token and Origin
+
+1. waits for the first verify frame, drags for 1 s untimed (warm-up) and lets it settle;
+2. drags for ``--seconds`` (10): an ``orbit`` event every 1/60 s (the browser's animation
+   frame rate), 0.7° each, as the page sends them while the mouse button is held;
+3. releases (``end``) and waits for the verify frame of the final camera.
+
+Printed per data set: event-to-frame latency (for every event: from sending it to the arrival
+of the first frame that shows it, p50/p95; and for every frame: from the newest event it
+shows), frames per second during the drag, the interactive sizes chosen (the last and the
+spread), the time from release to the verified full-resolution frame, its guarantee.
+Targets (issue 10, this 2-core machine shared by the 5 datacenters and the viewer):
+≥ 10 frames/s at ≥ 192², p50 event-to-frame ≤ 100 ms, verified 512² ≤ 0.7 s after release
+on the CT head. ``--quick``: the 64³ phantom only, 256², 3 s.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import statistics
+import struct
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _harness import common_parser, dump_json, quantile  # noqa: E402
+
+RATE_HZ = 60.0
+STEP = 0.7 / 180.0  # orbit per event, in the viewer's units (180° per image height)
+
+
+def load(name: str, data: Path, quick: bool) -> tuple[Any, str, str]:
+    """(volume, description, up axis)."""
+    from sharecast.volume import load_volume, shepp_logan_phantom
+
+    if name == "phantom":
+        n = 64 if quick else 128
+        return shepp_logan_phantom(n), f"Shepp-Logan phantom {n}³", "+z"
+    path = data / "cthead" / "cthead_256x256x113_uint16_be.raw.gz"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} (the CT head; --data DIR)")
+    vol = load_volume(path, dims=(256, 256, 113), dtype=">u2", spacing=(1.0, 1.0, 2.0))
+    return vol, "UNC CT head 256×256×113", "-z"
+
+
+async def drive(viewer: Any, seconds: float) -> dict[str, Any]:
+    import websockets
+
+    url = viewer.url.replace("http://", "ws://").replace("/?", "/ws?")
+    origin = f"http://127.0.0.1:{viewer.port}"
+    sent: dict[int, float] = {}
+    frames: list[dict[str, Any]] = []
+    eid = 0
+    async with websockets.connect(url, origin=origin, max_size=1 << 24) as ws:  # type: ignore[arg-type]
+
+        async def reader() -> None:
+            async for m in ws:
+                if isinstance(m, bytes):
+                    n = struct.unpack(">I", m[:4])[0]
+                    h = json.loads(m[4 : 4 + n])
+                    h["arrived"] = time.perf_counter()
+                    frames.append(h)
+
+        task = asyncio.create_task(reader())
+
+        async def wait_verify(after_eid: int, timeout: float = 60.0) -> dict[str, Any]:
+            t_end = time.perf_counter() + timeout
+            while time.perf_counter() < t_end:
+                for f in reversed(frames):
+                    if f["kind"] == "verify" and f["eid"] >= after_eid:
+                        return f
+                await asyncio.sleep(0.002)
+            raise TimeoutError("no verify frame")
+
+        async def drag(duration: float) -> tuple[float, float]:
+            nonlocal eid
+            t0 = time.perf_counter()
+            i = 0
+            while (now := time.perf_counter()) - t0 < duration:
+                eid += 1
+                sent[eid] = now
+                await ws.send(json.dumps({"t": "orbit", "dx": STEP, "dy": 0.0, "eid": eid}))
+                i += 1
+                await asyncio.sleep(max(0.0, t0 + i / RATE_HZ - time.perf_counter()))
+            return t0, time.perf_counter()
+
+        await wait_verify(0)
+        await drag(1.0)  # warm-up
+        eid += 1
+        await ws.send(json.dumps({"t": "end", "eid": eid}))
+        await wait_verify(eid)
+        first_eid = eid + 1
+        n0 = len(frames)
+        t0, t1 = await drag(seconds)
+        eid += 1
+        t_release = time.perf_counter()
+        sent[eid] = t_release
+        await ws.send(json.dumps({"t": "end", "eid": eid}))
+        final = await wait_verify(eid)
+        task.cancel()
+    run = frames[n0:]
+    fast = [f for f in run if f["kind"] == "fast" and f["arrived"] <= t1 + 0.5]
+    in_drag = [f for f in fast if t0 <= f["arrived"] <= t1]
+    per_event = []
+    for e in range(first_eid, eid):
+        shown = next((f for f in run if f["eid"] >= e), None)
+        if shown is not None:
+            per_event.append((shown["arrived"] - sent[e]) * 1e3)
+    per_frame = [(f["arrived"] - sent[f["eid"]]) * 1e3 for f in fast if f["eid"] in sent]
+    sizes = [f["width"] for f in in_drag]
+    return {
+        "events": eid - first_eid,
+        "frames_in_drag": len(in_drag),
+        "fps": len(in_drag) / (t1 - t0),
+        "event_to_frame_ms": {
+            "p50": quantile(per_event, 0.5),
+            "p95": quantile(per_event, 0.95),
+        },
+        "newest_event_to_frame_ms": {
+            "p50": quantile(per_frame, 0.5),
+            "p95": quantile(per_frame, 0.95),
+        },
+        "size_last": sizes[-1] if sizes else None,
+        "size_median": statistics.median(sizes) if sizes else None,
+        "size_min": min(sizes, default=None),
+        "size_max": max(sizes, default=None),
+        "fast_frame_ms_median": statistics.median(f["elapsed_ms"] for f in in_drag)
+        if in_drag
+        else None,
+        "release_to_verified_s": final["arrived"] - t_release,
+        "verified_size": final["width"],
+        "verified_ms": final["elapsed_ms"],
+        "guarantee": final["guarantee"]["level"],
+    }
+
+
+def run_one(name: str, args: Any) -> dict[str, Any]:
+    from sharecast.viewer import Settings, ViewerServer
+    from sharecast.viewer.demo import local_volume
+
+    vol, desc, up = load(name, args.data, args.quick)
+    size = 256 if args.quick else 512
+    print(f"\n== {desc}: publishing on 5 local datacenters ...", flush=True)
+    with tempfile.TemporaryDirectory(prefix="sharecast-bench-viewer-") as tmp:
+        with local_volume(tmp, volume=vol, up=up) as demo:
+            settings = Settings(width=size, height=size, target_fps=args.fps, up=up)
+            with ViewerServer(demo.manifest, demo.creds, settings) as viewer:
+                seconds = 3.0 if args.quick else args.seconds
+                out = asyncio.run(drive(viewer, seconds))
+    out["dataset"] = desc
+    out["full_size"] = size
+    return out
+
+
+def report(r: dict[str, Any]) -> None:
+    e, n = r["event_to_frame_ms"], r["newest_event_to_frame_ms"]
+    print(f"{r['dataset']}: {r['events']} drag events, {r['frames_in_drag']} fast frames")
+    print(f"  frames/s during the drag        {r['fps']:.1f}")
+    print(
+        f"  interactive size chosen         last {r['size_last']}², median "
+        f"{r['size_median']}², range {r['size_min']}–{r['size_max']} "
+        f"(fast frame {r['fast_frame_ms_median']:.0f} ms median)"
+    )
+    print(f"  event-to-frame (every event)    p50 {e['p50']:.0f} ms, p95 {e['p95']:.0f} ms")
+    print(f"  newest event in frame → frame   p50 {n['p50']:.0f} ms, p95 {n['p95']:.0f} ms")
+    print(
+        f"  release → verified {r['verified_size']}²      {r['release_to_verified_s']:.2f} s "
+        f"({r['guarantee']}; verify frame {r['verified_ms']:.0f} ms)"
+    )
+
+
+def main() -> int:
+    p = common_parser(__doc__.split("\n\n")[0])
+    p.add_argument("--seconds", type=float, default=10.0, help="drag duration (default 10)")
+    p.add_argument("--fps", type=float, default=12.0, help="target frame rate (default 12)")
+    p.add_argument(
+        "--datasets", nargs="+", default=["phantom", "cthead"], choices=["phantom", "cthead"]
+    )
+    args = p.parse_args()
+    names = ["phantom"] if args.quick else args.datasets
+    results = {}
+    for name in names:
+        try:
+            results[name] = run_one(name, args)
+        except FileNotFoundError as exc:
+            print(f"{name}: skipped: {exc}")
+            continue
+        report(results[name])
+    if args.json:
+        dump_json(args.json, {"viewer": results})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
