@@ -138,7 +138,7 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             assert drv.find_element(By.ID, "frame-kind").text.startswith("VERIFY")
             _save(drv, tmp_path, "2-settled-verified-frame.png")
 
-            # a datacenter killed while the viewer is open: named on the next frame
+            # a datacenter killed while the viewer is open: shown on the next frame
             seq2 = header["seq"]
             demo.datacenters[1].kill()
             canvas.send_keys(Keys.ARROW_LEFT)
@@ -154,33 +154,41 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             assert "down" in drv.find_element(By.CSS_SELECTOR, 'tr[data-id="dc2"]').text
             _save(drv, tmp_path, "3-datacenter-down.png")
 
-            # back, and another one restarted as a tampering adversary: named, corrected
-            demo.datacenters[1].start()
-            demo.datacenters[3].restart(tamper="pixels")
+            # restarted as a tampering adversary (same port, same store): named, corrected
+            demo.datacenters[1].restart(tamper="pixels")
             seq3 = page_state(drv)["drawn"]["seq"]
             st = _wait(
                 drv,
                 lambda s: (
                     s["drawn"]["kind"] == "verify"
                     and s["drawn"]["seq"] > seq3
-                    and _row(s, "dc4")["state"] == "tampering"
+                    and _row(s, "dc2")["state"] == "tampering"
                 ),
                 30,
-                "dc4 named as tampering",
+                "dc2 named as tampering",
             )
             assert st["drawn"]["seq"] - seq3 <= 2  # the next frame(s), not eventually
             assert st["drawn"]["guarantee"]["level"] == "corrected"
-            assert "share 4" in st["drawn"]["guarantee"]["text"]
-            assert _row(st, "dc2")["state"] in ("answered", "slow")
-            assert "tampering" in drv.find_element(By.CSS_SELECTOR, 'tr[data-id="dc4"]').text
+            assert "share 2" in st["drawn"]["guarantee"]["text"]
+            assert all(_row(st, f"dc{i}")["state"] in ("answered", "slow") for i in (1, 3, 4, 5))
+            assert "tampering" in drv.find_element(By.CSS_SELECTOR, 'tr[data-id="dc2"]').text
             _save(drv, tmp_path, "4-tampering-named.png")
             # SR-MPVR (3, 5) corrects one wrong share: the shown image is the true one, equal
-            # to the recovery here once datacenter 4 is honest again
+            # to the recovery here once datacenter 2 is honest again
             time.sleep(0.3)
             header = page_state(drv)["drawn"]
-            assert _row({"drawn": header}, "dc4")["state"] == "tampering"
+            assert _row({"drawn": header}, "dc2")["state"] == "tampering"
             shown = canvas_pixels(drv)
-            demo.datacenters[3].restart(tamper=None)
+            # fast frames now leave the named datacenter out (they could not check it)
+            canvas.send_keys(Keys.ARROW_RIGHT)
+            st = _wait(
+                drv,
+                lambda s: s["drawn"]["kind"] == "fast" and s["drawn"]["seq"] > header["seq"],
+                30,
+                "a fast frame after the tampering was named",
+            )
+            assert "from [1, 3, 4]" in st["drawn"]["summary"], st["drawn"]["summary"]
+            demo.datacenters[1].restart(tamper=None)
             assert np.array_equal(shown, _in_process(demo, header))
         finally:
             drv.quit()

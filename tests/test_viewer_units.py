@@ -258,6 +258,9 @@ class ScriptedClient:
     async def probe(self):
         return {}
 
+    def avoid(self, xs):
+        self.avoided = set(xs)
+
     async def aclose(self):
         pass
 

@@ -6,6 +6,8 @@ top of its public API:
 
 * a liveness probe (``GET /v1/health``, unauthenticated, with the same CA as the client), so a
   datacenter that dies while the camera is still shows as down without waiting for a frame;
+* fast frames that avoid a datacenter the last verify frame named as tampering (or whose
+  answers failed a check): it is asked last;
 * cancelling a stale frame: cancelling the :meth:`AsyncClient.view` task closes its HTTP
   streams (the datacenter may still finish rendering the share image it was asked for).
 """
@@ -19,7 +21,14 @@ from typing import Any
 
 import httpx
 
-from ..net import AsyncClient, DatacenterReport, Manifest, NotEnoughShares, ViewResult
+from ..net import (
+    AsyncClient,
+    DatacenterEntry,
+    DatacenterReport,
+    Manifest,
+    NotEnoughShares,
+    ViewResult,
+)
 from ..net.transport import ssl_context
 from ..render import Camera
 
@@ -34,11 +43,22 @@ class Credentials:
     insecure_http: bool = False
 
 
+class _ViewerAsyncClient(AsyncClient):
+    """The client, asking datacenters in ``avoid`` last in fast mode (overrides the private
+    ``_order``: what net/ could offer as a public ``prefer``/``avoid`` argument)."""
+
+    avoid: frozenset[int] = frozenset()
+
+    def _order(self) -> list[DatacenterEntry]:
+        order = super()._order()
+        return [d for d in order if d.x not in self.avoid] + [d for d in order if d.x in self.avoid]
+
+
 class FrameClient:
     """An :class:`~sharecast.net.AsyncClient` for one event loop, plus the probe."""
 
     def __init__(self, manifest: Manifest | str | os.PathLike[str], creds: Credentials) -> None:
-        self._client = AsyncClient(
+        self._client = _ViewerAsyncClient(
             manifest,
             key=creds.key,
             owner_key=creds.owner_key,
@@ -52,6 +72,11 @@ class FrameClient:
 
     def camera(self, **kw: Any) -> Camera:
         return self._client.camera(**kw)
+
+    def avoid(self, xs: set[int]) -> None:
+        """Ask these datacenters last in fast mode (named as tampering or sending invalid
+        answers in the last verify frame: a fast frame cannot check them)."""
+        self._client.avoid = frozenset(xs)
 
     async def view(
         self, camera: Camera, *, mode: str, hedge_after: float | None = None

@@ -4,7 +4,8 @@ One :class:`Session` per viewer, on one asyncio event loop. :meth:`Session.event
 camera event (orbit, pan, zoom, roll, reset, named view, fit, set camera) and wakes the
 worker; the worker renders
 
-* while the camera moves: a **fast** frame (k datacenters, hedged) at the size
+* while the camera moves: a **fast** frame (k datacenters, hedged; those the last verify
+  frame named as tampering asked last) at the size
   :class:`~.quality.AdaptiveQuality` picks for the target frame rate. Only one frame is in
   flight; the events that arrive meanwhile only move the state, so the next frame shows the
   newest camera and no intermediate one is ever rendered (coalesced, not queued);
@@ -279,6 +280,11 @@ class Session:
             self.quality.observe(max(w, h), ms)
             self._fast_ms = 0.7 * self._fast_ms + 0.3 * ms
         self.board.update(res.reports, seq)
+        if kind == "verify":  # fast frames cannot check: keep them off the suspects
+            bad = {
+                r.x for r in res.reports if r.tampering or r.status in ("invalid", "wrong volume")
+            }
+            self.client.avoid(bad)
         rgb, png = await asyncio.to_thread(self._encode, res)
         return Frame(
             seq,
