@@ -138,11 +138,22 @@ async def drive(viewer: Any, seconds: float) -> dict[str, Any]:
         "fast_frame_ms_median": statistics.median(f["elapsed_ms"] for f in in_drag)
         if in_drag
         else None,
+        "datacenter_render_ms_median": _median(
+            r["render_ms"]
+            for f in in_drag
+            for r in f["status"]
+            if r["frame"] == f["seq"] and r["render_ms"] is not None
+        ),
         "release_to_verified_s": final["arrived"] - t_release,
         "verified_size": final["width"],
         "verified_ms": final["elapsed_ms"],
         "guarantee": final["guarantee"]["level"],
     }
+
+
+def _median(values: Any) -> float | None:
+    v = list(values)
+    return statistics.median(v) if v else None
 
 
 def run_one(name: str, args: Any) -> dict[str, Any]:
@@ -170,7 +181,8 @@ def report(r: dict[str, Any]) -> None:
     print(
         f"  interactive size chosen         last {r['size_last']}², median "
         f"{r['size_median']}², range {r['size_min']}–{r['size_max']} "
-        f"(fast frame {r['fast_frame_ms_median']:.0f} ms median)"
+        f"(fast frame {r['fast_frame_ms_median']:.0f} ms median, of which the datacenters' "
+        f"own render {r['datacenter_render_ms_median'] or 0:.0f} ms)"
     )
     print(f"  event-to-frame (every event)    p50 {e['p50']:.0f} ms, p95 {e['p95']:.0f} ms")
     print(f"  newest event in frame → frame   p50 {n['p50']:.0f} ms, p95 {n['p95']:.0f} ms")

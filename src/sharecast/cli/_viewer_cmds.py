@@ -17,6 +17,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from . import _common
+
 HELP = "interactive web viewer (the trusted client): orbit a shared volume in the browser"
 _AXES = ["+x", "-x", "+y", "-y", "+z", "-z"]
 
@@ -25,8 +27,21 @@ def register(sub: Any) -> None:
     configure(sub.add_parser("viewer", help=HELP, description=HELP))
 
 
+def _size(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 16 <= v <= 4096:
+        raise argparse.ArgumentTypeError(f"must be between 16 and 4096, got {v}")
+    return v
+
+
 def _positive(text: str) -> float:
-    v = float(text)
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not v > 0 or v != v or v == float("inf"):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return v
@@ -56,9 +71,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     g.add_argument("--preset", default=None, help="--demo: transfer function")
     g.add_argument("--scheme", default="mpvr", choices=["mpvr", "msss", "rss"])
     v = p.add_argument_group("view")
-    v.add_argument("--size", type=int, default=512, help="full (verify) image size (512)")
+    v.add_argument("--size", type=_size, default=512, help="full (verify) image size (512)")
     v.add_argument("--fps", type=_positive, default=12.0, help="target rate while dragging (12)")
-    v.add_argument("--min-size", type=int, default=96, help="smallest interactive size (96)")
+    v.add_argument("--min-size", type=_size, default=96, help="smallest interactive size (96)")
     v.add_argument("--up", default=None, choices=_AXES, help="volume axis shown upwards")
     v.add_argument("--space", default=None, choices=["LPS", "RAS"], help="patient frame")
     v.add_argument("--background", default="black", help="background colour (black)")
@@ -79,8 +94,6 @@ def cmd_viewer(args: argparse.Namespace) -> int:
     from ..viewer import ViewerServer
     from ..viewer._netclient import Credentials
 
-    if args.size < 16 or args.min_size < 16:
-        raise ValueError("--size and --min-size must be at least 16")
     if args.host not in ("127.0.0.1", "localhost", "::1"):
         print(
             f"warning: listening on {args.host}, not loopback: anyone who can reach it and "
@@ -92,7 +105,12 @@ def cmd_viewer(args: argparse.Namespace) -> int:
         if args.demo:
             return _demo(args)
         if args.owner_key is None:
-            raise ValueError("--manifest needs --owner-key FILE (the owner's public key)")
+            print(
+                "sharecast viewer: error: --manifest needs --owner-key FILE (the owner's "
+                "public key: the manifest's signature is checked with it)",
+                file=sys.stderr,
+            )
+            return 2
         creds = Credentials(args.key, args.owner_key, args.ca, args.insecure_http)
         settings = _settings(args, up=args.up or "+z", space=args.space or "LPS")
         with ViewerServer(args.manifest, creds, settings, host=args.host, port=args.port) as v:
@@ -153,3 +171,8 @@ def _serve(v: Any, args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("stopping the viewer and every process it started", flush=True)
     return 0
+
+
+# The lazy command table of the CLI (one entry: name, help, configure), where the CLI has it.
+_Command = getattr(_common, "Command", None)
+COMMANDS = (_Command("viewer", HELP, configure),) if _Command is not None else ()

@@ -45,6 +45,7 @@ class DatacenterState:
     latency_ms: float | None
     detail: str
     frame: int  # the frame number this state comes from
+    render_ms: float | None = None  # the datacenter's own render time (X-Render-Ms)
 
 
 @dataclass(frozen=True)
@@ -119,16 +120,20 @@ class StatusBoard:
             if state == "not asked":
                 continue  # keep what was last known
             old = self._rows[r.x]
-            latency = r.elapsed_ms if r.status == "ok" else old.latency_ms
+            good = r.status == "ok"
+            latency = r.elapsed_ms if good else old.latency_ms
+            render = r.render_ms if good else old.render_ms
             self._rows[r.x] = DatacenterState(
-                r.x, old.id, old.url, state, latency, r.detail[:200], frame
+                r.x, old.id, old.url, state, latency, r.detail[:200], frame, render
             )
         return self
 
     def mark(self, x: int, state: str, detail: str, frame: int) -> None:
         """Set one row from outside a frame (the liveness probe)."""
         old = self._rows[x]
-        self._rows[x] = DatacenterState(x, old.id, old.url, state, old.latency_ms, detail, frame)
+        self._rows[x] = DatacenterState(
+            x, old.id, old.url, state, old.latency_ms, detail, frame, old.render_ms
+        )
 
     def rows(self) -> list[DatacenterState]:
         return [self._rows[x] for x in sorted(self._rows)]
