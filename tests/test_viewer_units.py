@@ -76,6 +76,9 @@ def test_named_views_follow_the_patient_frame():
     assert _close(sup.forward, (0, 0, -1)) and _close(sup.up, (0, -1, 0))
     left = named_view(st, "left", "LPS")  # eye on the patient's left (+x in LPS)
     assert np.array(left.camera(8, 8).eye)[0] > left.target[0]
+    flipped = named_view(st, "superior", "LPS", up="-z")  # slices from the top down
+    assert _close(flipped.forward, (0, 0, 1))
+    assert _close(named_view(st, "anterior", "LPS", up="-z").up, (0, 0, -1))
     with pytest.raises(ValueError):
         named_view(st, "sideways")
 

@@ -82,6 +82,13 @@ def configure(p: argparse.ArgumentParser) -> None:
     n = p.add_argument_group("network")
     n.add_argument("--host", default="127.0.0.1", help="listen address (default loopback)")
     n.add_argument("--port", type=int, default=0, help="port (default: a free one)")
+    n.add_argument(
+        "--allow-host",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="another host name the page may be reached by (with --host; repeatable)",
+    )
     n.add_argument("--no-browser", action="store_true", help="print the URL, open no browser")
     p.set_defaults(func=cmd_viewer)
 
@@ -113,7 +120,10 @@ def cmd_viewer(args: argparse.Namespace) -> int:
             return 2
         creds = Credentials(args.key, args.owner_key, args.ca, args.insecure_http)
         settings = _settings(args, up=args.up or "+z", space=args.space or "LPS")
-        with ViewerServer(args.manifest, creds, settings, host=args.host, port=args.port) as v:
+        with ViewerServer(
+            args.manifest, creds, settings, host=args.host, port=args.port,
+            allow_hosts=tuple(args.allow_host),
+        ) as v:  # fmt: skip
             return _serve(v, args)
     finally:
         signal.signal(signal.SIGTERM, old)
@@ -155,7 +165,7 @@ def _demo(args: argparse.Namespace) -> int:
             settings = _settings(args, up=demo.up, space=args.space or demo.space)
             with ViewerServer(
                 demo.manifest, demo.creds, settings, host=args.host, port=args.port,
-                title=f"sharecast viewer: {demo.label}",
+                title=f"sharecast viewer: {demo.label}", allow_hosts=tuple(args.allow_host),
             ) as v:  # fmt: skip
                 return _serve(v, args)
 

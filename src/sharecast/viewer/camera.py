@@ -10,8 +10,9 @@ Orbit is a turntable about the volume's up axis (horizontal drag) and the camera
 Rodrigues' formula ``R(k, θ)v = v cos θ + (k × v) sin θ + k (k·v)(1 − cos θ)``.
 
 Named views follow the patient frame of the volume (``space``: ``"LPS"`` for DICOM, ``"RAS"``
-for NIfTI): *anterior* looks at the patient's face (eye on the anterior side), *superior* from
-above, and so on; superior/inferior views keep anterior at the top of the screen.
+for NIfTI; +z superior, or −z with ``up = "-z"``): *anterior* looks at the patient's face
+(eye on the anterior side), *superior* from above, and so on; superior/inferior views keep
+anterior at the top of the screen.
 """
 
 from __future__ import annotations
@@ -183,14 +184,20 @@ def initial_view(
     return ViewState.from_camera(cam)
 
 
-def named_view(base: ViewState, name: str, space: str = "LPS") -> ViewState:
-    """``base`` turned to the named view (``anterior`` … ``inferior``) about its target."""
+def named_view(base: ViewState, name: str, space: str = "LPS", up: str = "+z") -> ViewState:
+    """``base`` turned to the named view (``anterior`` … ``inferior``) about its target.
+
+    ``up = "-z"`` (a stack whose slices run from the top of the head down, shown with
+    ``--up=-z``) makes −z superior: the named views then agree with what is shown upwards.
+    """
     if name not in NAMED_VIEWS:
         raise ValueError(f"view must be one of {', '.join(NAMED_VIEWS)}, got {name!r}")
     if space not in _PATIENT:
         raise ValueError(f"space must be one of {', '.join(_PATIENT)}, got {space!r}")
     side, top = NAMED_VIEWS[name]
-    p = _PATIENT[space]
+    p = dict(_PATIENT[space])
+    if up == "-z":
+        p["S"], p["I"] = p["I"], p["S"]
     f = -np.asarray(p[side], dtype=np.float64)  # the eye is on ``side``, looking across
     u = np.asarray(p[top], dtype=np.float64)
     return base._frame(f, u)

@@ -40,12 +40,13 @@ class ViewerServer:
         host: str = "127.0.0.1",
         port: int = 0,
         title: str = "sharecast viewer",
+        allow_hosts: tuple[str, ...] = (),
     ) -> None:
         self.settings = settings or Settings()
         self._sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self._sock.bind((host, port))
-        self.access = Access(new_token(), host, self._sock.getsockname()[1])
+        self.access = Access(new_token(), host, self._sock.getsockname()[1], tuple(allow_hosts))
         app, self.hub = build_app(manifest, creds, self.settings, self.access, title=title)
         config = uvicorn.Config(
             app,

@@ -195,7 +195,9 @@ class Session:
             if t == "reset":
                 st = self._home
             elif t == "view":
-                st = named_view(self._home, str(msg.get("name")), self.settings.space)
+                st = named_view(
+                    self._home, str(msg.get("name")), self.settings.space, self.settings.up
+                )
             elif t == "fit":
                 if self.last is not None:
                     st = st.fit(self.last.opacity)
