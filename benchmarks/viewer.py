@@ -5,7 +5,7 @@ For each data set — the Shepp-Logan phantom (128³, colour-coded) and the UNC 
 (``cthead``, ct-bone, from ``--data``) — the volume is published with SR-MPVR (3, 5) on 5
 local ``sharecast datacenter`` processes (TLS, signed requests: :mod:`sharecast.viewer.demo`),
 a viewer is started in this process (full size 512², target 12 frames/s), and a WebSocket
-client with the page's token and Origin
+client in another process (as a browser is), with the page's token and Origin
 
 1. waits for the first verify frame, drags for 1 s untimed (warm-up) and lets it settle;
 2. drags for ``--seconds`` (10): an ``orbit`` event every 1/60 s (the browser's animation
@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import multiprocessing
 import statistics
 import struct
 import sys
@@ -54,11 +55,11 @@ def load(name: str, data: Path, quick: bool) -> tuple[Any, str, str]:
     return vol, "UNC CT head 256×256×113", "-z"
 
 
-async def drive(viewer: Any, seconds: float) -> dict[str, Any]:
+async def drive(page_url: str, seconds: float) -> dict[str, Any]:
     import websockets
 
-    url = viewer.url.replace("http://", "ws://").replace("/?", "/ws?")
-    origin = f"http://127.0.0.1:{viewer.port}"
+    url = page_url.replace("http://", "ws://").replace("/?", "/ws?")
+    origin = page_url.split("/?", 1)[0]
     sent: dict[int, float] = {}
     frames: list[dict[str, Any]] = []
     eid = 0
@@ -151,6 +152,10 @@ async def drive(viewer: Any, seconds: float) -> dict[str, Any]:
     }
 
 
+def _drive_in_child(page_url: str, seconds: float) -> dict[str, Any]:
+    return asyncio.run(drive(page_url, seconds))
+
+
 def _median(values: Any) -> float | None:
     v = list(values)
     return statistics.median(v) if v else None
@@ -168,7 +173,10 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
             settings = Settings(width=size, height=size, target_fps=args.fps, up=up)
             with ViewerServer(demo.manifest, demo.creds, settings) as viewer:
                 seconds = 3.0 if args.quick else args.seconds
-                out = asyncio.run(drive(viewer, seconds))
+                # the driver is another process, as a browser is (no shared interpreter lock)
+                ctx = multiprocessing.get_context("spawn")
+                with ctx.Pool(1) as pool:
+                    out = pool.apply(_drive_in_child, (viewer.url, seconds))
     out["dataset"] = desc
     out["full_size"] = size
     return out

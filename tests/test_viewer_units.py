@@ -100,7 +100,9 @@ def test_fit_centres_and_fills_the_opaque_region():
 
 
 def test_quality_converges_to_the_size_that_holds_the_rate():
-    q = AdaptiveQuality(target_fps=10.0, min_size=64, max_size=512, size=128)
+    q = AdaptiveQuality(
+        target_fps=10.0, target_latency_ms=None, min_size=64, max_size=512, size=128
+    )
     for _ in range(40):  # frames cost 20 ms + 0.002 ms per pixel: 100 ms at s = 200
         q.observe(q.size, 20.0 + 0.002 * q.size**2)
     assert q.size == 192
@@ -112,6 +114,11 @@ def test_quality_converges_to_the_size_that_holds_the_rate():
     for _ in range(40):
         fast.observe(fast.size, 1.0 + 1e-5 * fast.size**2)
     assert fast.size == 256
+    # a latency target of 90 ms: frames of at most 60 ms (20 + 0.002·s² ≤ 60 → s ≤ 141)
+    lat = AdaptiveQuality(target_fps=10.0, target_latency_ms=90.0, min_size=64, size=128)
+    for _ in range(40):
+        lat.observe(lat.size, 20.0 + 0.002 * lat.size**2)
+    assert lat.budget_ms == 60.0 and lat.size == 128
 
 
 # -- status and guarantee ---------------------------------------------------------------------

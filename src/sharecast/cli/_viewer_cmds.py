@@ -73,6 +73,12 @@ def configure(p: argparse.ArgumentParser) -> None:
     v = p.add_argument_group("view")
     v.add_argument("--size", type=_size, default=512, help="full (verify) image size (512)")
     v.add_argument("--fps", type=_positive, default=12.0, help="target rate while dragging (12)")
+    v.add_argument(
+        "--latency",
+        type=_positive,
+        default=100.0,
+        help="target event-to-frame latency while dragging, ms (100)",
+    )
     v.add_argument("--min-size", type=_size, default=96, help="smallest interactive size (96)")
     v.add_argument("--up", default=None, choices=_AXES, help="volume axis shown upwards")
     v.add_argument("--space", default=None, choices=["LPS", "RAS"], help="patient frame")
@@ -136,6 +142,7 @@ def _settings(args: argparse.Namespace, *, up: str, space: str) -> Any:
         width=args.size,
         height=args.size,
         target_fps=args.fps,
+        target_latency_ms=args.latency,
         min_size=min(args.min_size, args.size),
         background=args.background,
         up=up,

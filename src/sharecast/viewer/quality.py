@@ -4,9 +4,13 @@ A fast frame at ``s × s`` pixels takes about ``t(s) = a + b·s²`` ms (a: round
 recovery set-up, b: ray casting and recovery per pixel). The controller keeps exponential
 moving averages of both from the frames it sees (a from the smallest sizes it has measured,
 b from the excess over a) and picks the largest size on a :data:`STEP` grid with
-``a + b·s² ≤ 1000 / target_fps``, clamped to ``[min_size, max_size]``; between frames it
+``a + b·s² ≤ budget``, clamped to ``[min_size, max_size]``; between frames it
 moves at most one grid step per frame down (no oscillation) unless the budget is exceeded
 by more than half. The full-resolution verify frame on settle is independent of it.
+
+The budget is ``min(1000 / target_fps, target_latency_ms / 1.5)``: with one frame in flight
+an event waits on average half a frame for the frame in flight to finish, then one frame for
+its own, so its event-to-frame latency is about 1.5 frame times.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ class AdaptiveQuality:
     """Chooses the fast-frame size; feed it ``observe(size, ms)`` after every fast frame."""
 
     target_fps: float = 12.0
+    target_latency_ms: float | None = 100.0
     min_size: int = 96
     max_size: int = 512
     size: int = 192
@@ -41,7 +46,10 @@ class AdaptiveQuality:
 
     @property
     def budget_ms(self) -> float:
-        return 1000.0 / self.target_fps
+        frame = 1000.0 / self.target_fps
+        if self.target_latency_ms is None:
+            return frame
+        return min(frame, self.target_latency_ms / 1.5)
 
     def _clamp(self, s: float) -> int:
         s = int(s // STEP * STEP)

@@ -96,6 +96,7 @@ class Settings:
     width: int = 512
     height: int = 512
     target_fps: float = 12.0
+    target_latency_ms: float | None = 100.0
     min_size: int = 96
     settle_s: float = 0.25
     probe_s: float = 1.0
@@ -133,6 +134,7 @@ class Session:
         self.world_up = np.asarray(self._home.up, dtype=np.float64)
         self.quality = AdaptiveQuality(
             target_fps=s.target_fps,
+            target_latency_ms=s.target_latency_ms,
             min_size=min(s.min_size, max(s.width, s.height)),
             max_size=max(s.width, s.height),
             size=min(192, max(s.width, s.height)),
