@@ -279,6 +279,9 @@ class Session:
             self.board.update(failed_reports(exc), seq)
             await self.on_status(self.status_message(f"no frame: {exc}"))
             return None
+        except Exception as exc:  # the loop must survive any failed frame; say why
+            await self.on_status(self.status_message(f"frame failed: {type(exc).__name__}: {exc}"))
+            return None
         ms = (time.perf_counter() - t0) * 1e3
         if kind == "fast":
             self.quality.observe(max(w, h), ms)
