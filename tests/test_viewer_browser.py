@@ -83,6 +83,7 @@ def _in_process(demo, header) -> np.ndarray:
 
 def test_viewer_in_chromium(browser_paths, published, tmp_path):
     from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.actions.wheel_input import ScrollOrigin
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
 
@@ -97,6 +98,7 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             drv.get(v.url)
             st = _wait(drv, lambda s: s["drawn"] and s["drawn"]["kind"] == "verify", 60, "frame")
             assert st["drawn"]["guarantee"]["level"] == "verified"
+            home = st["drawn"]["camera"]
 
             # drag: fast frames at a reduced size while the button is held
             canvas = drv.find_element(By.ID, "view")
@@ -137,6 +139,42 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             assert expected.max() > 0  # not a blank frame
             assert drv.find_element(By.ID, "frame-kind").text.startswith("VERIFY")
             _save(drv, tmp_path, "2-settled-verified-frame.png")
+
+            # a named view (button), a wheel zoom, reset
+            def verify_after(seq):
+                return lambda s: s["drawn"]["kind"] == "verify" and s["drawn"]["seq"] > seq
+
+            def distance(cam):
+                return float(np.linalg.norm(np.subtract(cam["eye"], cam["target"])))
+
+            drv.find_element(By.XPATH, "//button[text()='Superior']").click()
+            st = _wait(drv, verify_after(header["seq"]), 30, "the superior view")
+            sup = st["drawn"]["camera"]
+            up_z = sup["eye"][2] - sup["target"][2]
+            assert up_z > 0.99 * distance(sup)  # looking down from +z (LPS superior)
+            ActionChains(drv).scroll_from_origin(
+                ScrollOrigin.from_element(canvas), 0, -300
+            ).perform()
+            st = _wait(
+                drv,
+                lambda s: (
+                    verify_after(st["drawn"]["seq"])(s)
+                    and distance(s["drawn"]["camera"]) < 0.9 * distance(sup)
+                ),
+                30,
+                "a zoomed-in verify frame after the wheel",
+            )
+            drv.find_element(By.XPATH, "//button[text()='Reset']").click()
+            st = _wait(
+                drv,
+                lambda s: (
+                    verify_after(st["drawn"]["seq"])(s)
+                    and np.allclose(s["drawn"]["camera"]["eye"], home["eye"])
+                ),
+                30,
+                "the reset view",
+            )
+            header = st["drawn"]
 
             # a datacenter killed while the viewer is open: shown on the next frame
             seq2 = header["seq"]

@@ -26,6 +26,7 @@
   state.send = send;
 
   let chain = Promise.resolve();
+  const shownAt = [];
   ws.onmessage = (ev) => {
     if (typeof ev.data === "string") {
       const msg = JSON.parse(ev.data);
@@ -56,10 +57,14 @@
     state.png = png;
     state.error = "";
     $("error").textContent = "";
+    const now = performance.now();
+    shownAt.push(now);
+    while (shownAt.length && shownAt[0] < now - 1000) shownAt.shift();
+    state.fps = shownAt.length;
     const k = $("frame-kind");
     k.className = "kind " + head.kind;
     k.textContent = head.kind === "fast"
-      ? `FAST frame ${head.width}×${head.height} (interactive, upscaled) · ${head.elapsed_ms} ms`
+      ? `FAST frame ${head.width}×${head.height} (interactive, upscaled) · ${head.elapsed_ms} ms · ${state.fps} frames/s`
       : `VERIFY frame ${head.width}×${head.height} (full resolution) · ${head.elapsed_ms} ms`;
     const g = $("guarantee");
     g.className = "guarantee " + head.guarantee.level.replace(" ", "-");
