@@ -200,14 +200,14 @@ def report(r: dict[str, Any]) -> None:
     )
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     p = common_parser(__doc__.split("\n\n")[0])
     p.add_argument("--seconds", type=float, default=10.0, help="drag duration (default 10)")
     p.add_argument("--fps", type=float, default=12.0, help="target frame rate (default 12)")
     p.add_argument(
         "--datasets", nargs="+", default=["phantom", "cthead"], choices=["phantom", "cthead"]
     )
-    args = p.parse_args()
+    args = p.parse_args(argv)
     names = ["phantom"] if args.quick else args.datasets
     results = {}
     for name in names:
@@ -223,4 +223,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())
