@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from sharecast.net import Client
 from sharecast.render import Camera, over_background
@@ -139,6 +140,21 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             assert expected.max() > 0  # not a blank frame
             assert drv.find_element(By.ID, "frame-kind").text.startswith("VERIFY")
             _save(drv, tmp_path, "2-settled-verified-frame.png")
+
+            # "s" saves the frame on screen as a PNG: the same pixels
+            downloads = tmp_path / "downloads"
+            downloads.mkdir()
+            drv.execute_cdp_cmd(
+                "Browser.setDownloadBehavior", {"behavior": "allow", "downloadPath": str(downloads)}
+            )
+            canvas.send_keys("s")
+            name = f"sharecast-verify-{header['seq']}.png"
+            deadline = time.monotonic() + 20
+            while not (downloads / name).exists() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(0.2)
+            saved = np.asarray(Image.open(downloads / name).convert("RGB"))
+            assert np.array_equal(saved, expected)
 
             # a named view (button), a wheel zoom, reset
             def verify_after(seq):
