@@ -16,6 +16,7 @@ Printed per data set: event-to-frame latency (for every event: from sending it t
 of the first frame that shows it, p50/p95; and for every frame: from the newest event it
 shows), frames per second during the drag, the interactive sizes chosen (the last and the
 spread), the time from release to the verified full-resolution frame, its guarantee.
+``--min-size 192`` holds the interactive size at 192² or more (the frame rate it gives).
 Targets (issue 10, this 2-core machine shared by the 5 datacenters and the viewer):
 ≥ 10 frames/s at ≥ 192², p50 event-to-frame ≤ 100 ms, verified 512² ≤ 0.7 s after release
 on the CT head. ``--quick``: the 64³ phantom only, 256², 3 s.
@@ -170,7 +171,14 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
     print(f"\n== {desc}: publishing on 5 local datacenters ...", flush=True)
     with tempfile.TemporaryDirectory(prefix="sharecast-bench-viewer-") as tmp:
         with local_volume(tmp, volume=vol, up=up) as demo:
-            settings = Settings(width=size, height=size, target_fps=args.fps, up=up)
+            settings = Settings(
+                width=size,
+                height=size,
+                target_fps=args.fps,
+                target_latency_ms=args.latency,
+                min_size=min(args.min_size, size),
+                up=up,
+            )
             with ViewerServer(demo.manifest, demo.creds, settings) as viewer:
                 seconds = 3.0 if args.quick else args.seconds
                 # the driver is another process, as a browser is (no shared interpreter lock)
@@ -204,6 +212,12 @@ def main(argv: list[str] | None = None) -> int:
     p = common_parser(__doc__.split("\n\n")[0])
     p.add_argument("--seconds", type=float, default=10.0, help="drag duration (default 10)")
     p.add_argument("--fps", type=float, default=12.0, help="target frame rate (default 12)")
+    p.add_argument(
+        "--latency", type=float, default=100.0, help="target event-to-frame ms (default 100)"
+    )
+    p.add_argument(
+        "--min-size", type=int, default=96, help="smallest interactive size (default 96)"
+    )
     p.add_argument(
         "--datasets", nargs="+", default=["phantom", "cthead"], choices=["phantom", "cthead"]
     )
