@@ -1,4 +1,4 @@
-"""Render time of two source trees in one run: before/after a change to ``sharecast.render``.
+"""Render (and scheme) time of two source trees in one run: before/after a change.
 
 Two worker processes, one per tree (``PYTHONPATH=<tree>/src``, this interpreter), each load
 the same volumes, build the same :class:`PreparedOpacity` and the same (seeded, non-secret
@@ -17,9 +17,16 @@ Cases per data set (bonsai 256³ and the CT head 256×256×113, ``ct-bone``, orb
 * ``float3`` — ``render_float_shares`` of 3 int32 channels (the SR-MSSS share render);
 * ``float1`` — ``render_float_shares`` of 1 uint16 channel (the SR-RSS share render).
 
+With ``--cases schemes`` the cases are the schemes' own costs instead, through the
+package-level API both sides have (``default_params``, ``share_volume``, ``render_share``,
+``recover``), on the embedded phantom (``--phantom``³, the colour-coded preset):
+``<scheme> share`` (share creation, CSPRNG included), ``<scheme> recover_k`` (recovery from
+k share images, ``--size``²) and ``<scheme> recover_n`` (verified recovery from all n).
+
 Only APIs present on both sides are used. Example::
 
     .venv/bin/python benchmarks/render_before_after.py --before ../render-before/src --rounds 9
+    .venv/bin/python benchmarks/render_before_after.py --cases schemes --rounds 7
 """
 
 from __future__ import annotations
@@ -41,7 +48,31 @@ DATASETS = {  # name: (file under --data, load_volume options, orbit up axis)
 CASES = ("plain", "mpvr", "float3", "float1")
 
 
-def worker(data: str, size: int) -> None:
+def scheme_calls(size: int, phantom: int) -> dict[str, object]:
+    """The ``--cases schemes`` calls: share creation and recovery of each paper scheme."""
+    from sharecast.classify import classify
+    from sharecast.render import orbit
+    from sharecast.schemes import default_params, recover, render_share, share_volume
+    from sharecast.volume import shepp_logan_phantom
+
+    rgba = classify(shepp_logan_phantom(phantom), "colour-coded")
+    cam = orbit(
+        rgba.alpha.shape, rgba.spacing, rgba.origin, azimuth=30.0, elevation=15.0,
+        width=size, height=size,
+    )  # fmt: skip
+    calls: dict[str, object] = {}
+    for s in ("mpvr", "msss", "rss"):
+        params = default_params(s)
+        shares = share_volume(rgba, params)
+        images = [render_share(sv, cam) for sv in shares]
+        k = params.k
+        calls[f"{s} share"] = lambda r=rgba, p=params: share_volume(r, p)
+        calls[f"{s} recover_k"] = lambda im=images[:k]: recover(im, verify=False)
+        calls[f"{s} recover_n"] = lambda im=images: recover(im, verify=True)
+    return calls
+
+
+def worker(data: str, size: int, cases: str = "render", phantom: int = 96) -> None:
     """Set up every case, then answer one case name per stdin line with its seconds."""
     import numpy as np
 
@@ -54,8 +85,8 @@ def worker(data: str, size: int) -> None:
 
     q = choose_q(4, 6)
     rng = np.random.default_rng(1)  # benchmark filler values, not secrets
-    calls = {}
-    for name, (rel, opts, up) in DATASETS.items():
+    calls = {} if cases == "render" else scheme_calls(size, phantom)
+    for name, (rel, opts, up) in DATASETS.items() if cases == "render" else ():
         rgba = classify(load_volume(Path(data) / rel, **opts), "ct-bone")
         shape = rgba.alpha.shape
         cam = orbit(
@@ -71,12 +102,12 @@ def worker(data: str, size: int) -> None:
         calls[f"{name} float3"] = lambda s=f3, c=cam, p=prep: render_float_shares(s, p, c)
         calls[f"{name} float1"] = lambda s=f1, c=cam, p=prep: render_float_shares(s, p, c)
     for fn in calls.values():  # compile (or load the cache) and warm up
-        fn()
+        fn()  # type: ignore[operator]
     print(json.dumps({"ready": list(calls), "sharecast": sharecast.__file__}), flush=True)
     for line in sys.stdin:
         fn = calls[line.strip()]
         t0, c0 = time.perf_counter(), time.process_time()
-        fn()
+        fn()  # type: ignore[operator]
         print(time.perf_counter() - t0, time.process_time() - c0, flush=True)
 
 
@@ -84,7 +115,8 @@ def start(src: Path, args: argparse.Namespace) -> tuple[subprocess.Popen[str], l
     env = dict(os.environ, PYTHONPATH=str(src))
     if args.threads:
         env["NUMBA_NUM_THREADS"] = str(args.threads)
-    cmd = [sys.executable, str(HERE), "--worker", "--data", args.data, "--size", str(args.size)]
+    cmd = [sys.executable, str(HERE), "--worker", "--data", args.data, "--size", str(args.size),
+           "--cases", args.cases, "--phantom", str(args.phantom)]  # fmt: skip
     p = subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert p.stdout is not None
     hello = json.loads(p.stdout.readline())
@@ -138,11 +170,13 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=512)
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--threads", type=int, default=0, help="NUMBA_NUM_THREADS (0: numba's)")
+    ap.add_argument("--cases", choices=["render", "schemes"], default="render")
+    ap.add_argument("--phantom", type=int, default=96, help="phantom size for --cases schemes")
     ap.add_argument("--json", default=None)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
-        worker(args.data, args.size)
+        worker(args.data, args.size, args.cases, args.phantom)
         return
     load0 = os.getloadavg()
     t_start = time.perf_counter()
