@@ -620,9 +620,14 @@ def test_cli_keys_publish_view_volumes(cluster, honest, tmp_path, monkeypatch, c
     capsys.readouterr()
     for bad in (["--fov", "0"], ["--zoom", "0"], ["--step", "-1"], ["--fov", "nan"]):
         out.unlink(missing_ok=True)
-        assert main([*view, "-o", str(out), *bad]) == 2, bad
+        try:  # refused by argparse (SystemExit 2) or by the command (return 2)
+            code = main([*view, "-o", str(out), *bad])
+        except SystemExit as exc:
+            code = exc.code
+        assert code == 2, bad
         err = capsys.readouterr().err
-        assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+        # one error line naming the option (argparse puts its usage line before it)
+        assert "Traceback" not in err and bad[0] in err.strip().splitlines()[-1], err
         assert not out.exists()
     with pytest.raises(SystemExit):
         main([*view, "--timeout", "0"])  # argparse refuses it (usage, exit 2)
