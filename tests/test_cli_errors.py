@@ -142,8 +142,8 @@ def test_header_bytes_and_key_reach_the_readers(tmp_path, capsys):
     npz = tmp_path / "two.npz"
     np.savez(npz, a=np.zeros((2, 3, 4), np.uint8), b=np.ones((4, 3, 2), np.uint8))
     assert main(["info", str(npz)]) == 2
-    assert "--key NAME" in _one_line_error(capsys, "info")
-    assert main(["info", str(npz), "--key", "b"]) == 0
+    assert "--npz-key NAME" in _one_line_error(capsys, "info")
+    assert main(["info", str(npz), "--npz-key", "b"]) == 0
     assert "2 x 3 x 4" in capsys.readouterr().out
 
 

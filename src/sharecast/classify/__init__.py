@@ -23,8 +23,11 @@ Public API (``__all__``):
 * :func:`value_mapping`, :class:`ValueMapping`, ``MAPPING_MODES`` — how a HU/MR preset is
   mapped onto a volume's values (``--mapping``; printed by ``sharecast info``);
 * :class:`Phong` — the shading coefficients ``classify(..., phong=)`` takes;
+* :func:`withhold`, :func:`apply_mask`, :func:`apply_crop`, :class:`CropBox` — share-time
+  withholding (``--mask``, ``--crop``): voxels given zero opacity and colour, or cut away,
+  before sharing (``_withhold``; SECURITY.md);
 * the error tree, below :class:`sharecast.SharecastError`: :class:`ClassifyError`,
-  :class:`TransferFunctionError`, :class:`UnknownPresetError`.
+  :class:`TransferFunctionError`, :class:`UnknownPresetError`, :class:`WithholdError`.
 """
 
 from ._classify import classify
@@ -36,19 +39,25 @@ from ._presets import get_preset, list_presets
 from ._shading import Phong
 from ._transfer import TransferFunction
 from ._types import RGBAVolume
+from ._withhold import CropBox, WithholdError, apply_crop, apply_mask, withhold
 
 __all__ = [
     "MAPPING_MODES",
     "ClassifyError",
+    "CropBox",
     "Highlight",
     "Phong",
     "RGBAVolume",
     "TransferFunction",
     "TransferFunctionError",
     "UnknownPresetError",
+    "WithholdError",
+    "apply_crop",
+    "apply_mask",
     "classify",
     "ValueMapping",
     "get_preset",
     "list_presets",
     "value_mapping",
+    "withhold",
 ]

@@ -110,7 +110,11 @@ def add_volume_args(p: argparse.ArgumentParser, *, optional: bool = True) -> Non
     g.add_argument("--spacing", type=float, nargs=3, metavar=("DX", "DY", "DZ"))
     g.add_argument("--header-bytes", type=int, metavar="N", help="bytes to skip before the data")
     g = p.add_argument_group("other formats")
-    g.add_argument("--key", metavar="NAME", help=".npz: the array that holds the volume")
+    g.add_argument(
+        "--npz-key",
+        metavar="NAME",
+        help=".npz: the array that holds the volume (not --key: that names a private key file)",
+    )
     g.add_argument(
         "--series-uid", metavar="UID", help="DICOM: the series to read from a folder of several"
     )
@@ -126,7 +130,15 @@ def add_volume_args(p: argparse.ArgumentParser, *, optional: bool = True) -> Non
 
 
 #: Reader options of :func:`sharecast.volume.load_volume`, by ``argparse`` destination.
-_READER_OPTIONS = ("dims", "dtype", "endian", "spacing", "header_bytes", "key", "series_uid")
+_READER_OPTIONS = {
+    "dims": "dims",
+    "dtype": "dtype",
+    "endian": "endian",
+    "spacing": "spacing",
+    "header_bytes": "header_bytes",
+    "npz_key": "key",
+    "series_uid": "series_uid",
+}
 
 
 def load_from_args(args: argparse.Namespace, *, for_rendering: bool = True) -> Volume:
@@ -144,8 +156,8 @@ def load_from_args(args: argparse.Namespace, *, for_rendering: bool = True) -> V
     if args.volume is None:
         return shepp_logan_phantom(args.phantom_size)
     opts: dict[str, Any] = {}
-    for key in _READER_OPTIONS:
-        v = getattr(args, key, None)
+    for dest, key in _READER_OPTIONS.items():
+        v = getattr(args, dest, None)
         if v is not None:
             opts[key] = tuple(v) if isinstance(v, list) else v
     if getattr(args, "allow_nonuniform", False):

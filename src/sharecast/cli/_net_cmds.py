@@ -27,6 +27,7 @@ from ._common import (
     write_image,
 )
 from ._volume_cmds import add_classify_args
+from ._withhold import add_withhold_args, withhold_from_args
 
 MiB = 1 << 20
 
@@ -171,6 +172,7 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
 
     add_volume_args(p)
     add_classify_args(p)
+    add_withhold_args(p)
     p.add_argument("--scheme", choices=[s.name for s in schemes()], default="mpvr")
     p.add_argument("-k", type=int, default=None, help="shares needed (default 3; 4 for rss)")
     p.add_argument("-n", type=int, default=None, help="shares (default: one per datacenter)")
@@ -329,7 +331,7 @@ def cmd_publish(args: argparse.Namespace) -> int:
 
     vol = load_from_args(args)
     vid = args.volume_id or new_volume_id()
-    rgba = classify_from_args(args, vol, quiet=args.quiet)
+    rgba = withhold_from_args(args, vol, classify_from_args(args, vol, quiet=args.quiet))
     res = publish(
         rgba,
         args.datacenter,

@@ -28,6 +28,7 @@ from ._common import (
     write_image,
 )
 from ._volume_cmds import add_classify_args, classify_from_args
+from ._withhold import add_withhold_args, withhold_from_args
 
 if TYPE_CHECKING:
     from ..schemes import SchemeParams
@@ -38,6 +39,7 @@ SHARE_FILE = "share.bin"
 def _configure_share(p: argparse.ArgumentParser) -> None:
     add_volume_args(p)
     add_classify_args(p)
+    add_withhold_args(p)
     add_scheme_args(p)
     p.add_argument("--volume-id", default="volume", help="id of the volume (default 'volume')")
     p.add_argument("-o", "--output", required=True, help="folder for the share folders")
@@ -116,7 +118,7 @@ def cmd_share(args: argparse.Namespace) -> int:
 
     params = params_from_args(args)
     vol = load_from_args(args)
-    rgba = classify_from_args(args, vol)
+    rgba = withhold_from_args(args, vol, classify_from_args(args, vol))
     out = Path(args.output)
     name = get_scheme(params.scheme).display_name
     with progress_bar(f"share ({name} {params.k}-of-{params.n})") as update:

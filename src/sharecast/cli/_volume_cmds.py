@@ -24,6 +24,8 @@ from ._common import (
     write_image,
 )
 
+from ._withhold import add_withhold_args, withhold_from_args
+
 if TYPE_CHECKING:
     from ..classify import RGBAVolume
     from ..volume import Volume
@@ -63,6 +65,7 @@ def _configure_render(p: argparse.ArgumentParser) -> None:
 
     add_volume_args(p)
     add_classify_args(p)
+    add_withhold_args(p)
     add_view_args(p)
     p.add_argument(
         "--tau",
@@ -195,7 +198,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     check_image_path(args)
     vol = load_from_args(args)
-    rgba = classify_from_args(args, vol)
+    rgba = withhold_from_args(args, vol, classify_from_args(args, vol))
     geom = Geometry.of(rgba)
     cam = camera_from_args(args, geom, direction=vol.direction, alpha=rgba.alpha)
     prep = PreparedOpacity.build(rgba.alpha, geom)

@@ -93,7 +93,7 @@ def read_npz(
                 if len(cands) != 1:
                     raise HeaderError(
                         p,
-                        "cannot tell which array is the volume; name it with --key NAME "
+                        "cannot tell which array is the volume; name it with --npz-key NAME "
                         "(key= in Python)",
                         expected="an array named 'data' or a single array",
                         found=names,
