@@ -21,7 +21,7 @@ import sys
 from collections.abc import Collection, Sequence
 
 from ..errors import SharecastError
-from . import _demo, _evaluate, _net_cmds, _share_cmds, _volume_cmds
+from . import _demo, _evaluate, _exposure, _net_cmds, _share_cmds, _volume_cmds
 from ._common import Command, UsageError
 
 __all__ = ["COMMANDS", "UsageError", "build_parser", "main"]
@@ -31,6 +31,7 @@ COMMANDS: tuple[Command, ...] = (
     *_volume_cmds.COMMANDS,
     *_share_cmds.COMMANDS,
     *_net_cmds.COMMANDS,
+    *_exposure.COMMANDS,
     *_demo.COMMANDS,
     *_evaluate.COMMANDS,
 )

@@ -23,7 +23,6 @@ from ._common import (
     progress_bar,
     write_image,
 )
-
 from ._withhold import add_withhold_args, withhold_from_args
 
 if TYPE_CHECKING:

@@ -88,7 +88,8 @@ def load_mask(path: Path, volume: Volume) -> np.ndarray:
         data = lab.data[:, :, ::-1]
     else:
         data = lab.data
-    return np.asarray(data) != 0
+    keep: np.ndarray = np.asarray(data) != 0
+    return keep
 
 
 def withhold_from_args(args: argparse.Namespace, volume: Volume, rgba: RGBAVolume) -> RGBAVolume:
