@@ -131,7 +131,6 @@ def cmd_share(args: argparse.Namespace) -> int:
         "spacing": list(rgba.spacing),
         "origin": list(rgba.origin),
         "direction": None if vol.direction is None else [list(r) for r in vol.direction],
-        "source": vol.source,
         "note": "public parameters only: no colours, no randomness",
     }
     (out / "params.json").write_text(json.dumps(public, indent=2) + "\n")
