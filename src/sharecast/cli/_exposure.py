@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -42,6 +43,19 @@ if TYPE_CHECKING:
     from ..render import Camera
 
 
+def _at_least(lo: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
+        return v
+
+    return parse
+
+
 def _configure(p: argparse.ArgumentParser) -> None:
     add_volume_args(p)
     add_classify_args(p)
@@ -50,13 +64,13 @@ def _configure(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("measurement")
     g.add_argument(
         "--max-voxels",
-        type=int,
+        type=_at_least(16),
         default=200_000,
         help="visible voxels drawn at random for the leakage estimates (default 200000)",
     )
     g.add_argument(
         "--permutations",
-        type=int,
+        type=_at_least(2),
         default=8,
         help="permutations of the MI baseline (default 8)",
     )
