@@ -110,7 +110,11 @@ def add_volume_args(p: argparse.ArgumentParser, *, optional: bool = True) -> Non
     g.add_argument("--spacing", type=float, nargs=3, metavar=("DX", "DY", "DZ"))
     g.add_argument("--header-bytes", type=int, metavar="N", help="bytes to skip before the data")
     g = p.add_argument_group("other formats")
-    g.add_argument("--npz-array", metavar="NAME", help=".npz: the array that holds the volume")
+    g.add_argument(
+        "--npz-key",
+        metavar="NAME",
+        help=".npz: the array that holds the volume (not --key: that names a private key file)",
+    )
     g.add_argument(
         "--series-uid", metavar="UID", help="DICOM: the series to read from a folder of several"
     )
@@ -132,7 +136,7 @@ _READER_OPTIONS = {
     "endian": "endian",
     "spacing": "spacing",
     "header_bytes": "header_bytes",
-    "npz_array": "key",
+    "npz_key": "key",
     "series_uid": "series_uid",
 }
 
