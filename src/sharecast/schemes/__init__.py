@@ -26,7 +26,8 @@ than a scheme.  :mod:`.files` converts to and from the wire format of
 
 Public API: :class:`Scheme`, :func:`register`, :func:`get_scheme`, :func:`schemes`;
 :class:`SchemeParams`, :class:`MPVRParams`, :class:`MSSSParams`, :class:`RSSParams`;
-:class:`ShareVolume`, :class:`ShareImage`, :class:`Recovery`; :func:`default_params`,
+:class:`ShareVolume`, :class:`ShareImage`, :class:`Recovery` (with its :class:`Guarantee`,
+:class:`Level`; policy :func:`safe_correction`), :func:`view_digest`; :func:`default_params`,
 :func:`share_volume`, :func:`render_share`, :func:`recover`; the errors
 :class:`SchemeError`, :class:`InsufficientShares`, :class:`IncompatibleShares`,
 :class:`ParameterError`.
@@ -40,6 +41,8 @@ from typing import Any
 from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
 from ._params import ParameterError, SchemeParams
+from ._common import view_digest
+from ._guarantee import Guarantee, Level, safe_correction
 from ._registry import get_scheme, register, schemes
 from ._scheme import Scheme
 from ._types import (
@@ -95,17 +98,31 @@ def render_share(
     )
 
 
-def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
-    """Client: the image from any >= k share images (H^-1), checked when more arrive."""
+def recover(
+    images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
+) -> Recovery:
+    """Client: the image from any >= k share images (H^-1), checked when more arrive.
+
+    ``correct``: correction radius t (default the coalition-safe max(0, r − 2k + 1) of
+    :mod:`._guarantee`; larger values are an explicit assumption that at most t
+    datacenters are faulty, and the result says so).  The result's ``guarantee`` states
+    what it guarantees.  Images of different volumes, sharings or views raise
+    :class:`IncompatibleShares`.
+    """
     imgs = [im for im in images if im is not None]
     if not imgs:
         raise InsufficientShares("no share images to recover from")
-    return get_scheme(imgs[0].params.scheme).recover(imgs, verify=verify)
+    scheme = get_scheme(imgs[0].params.scheme)
+    if correct is None:
+        return scheme.recover(imgs, verify=verify)
+    return scheme.recover(imgs, verify=verify, correct=correct)
 
 
 __all__ = [
+    "Guarantee",
     "IncompatibleShares",
     "InsufficientShares",
+    "Level",
     "MPVRParams",
     "MSSSParams",
     "ParameterError",
@@ -121,6 +138,8 @@ __all__ = [
     "recover",
     "register",
     "render_share",
+    "safe_correction",
     "schemes",
     "share_volume",
+    "view_digest",
 ]

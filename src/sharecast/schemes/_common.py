@@ -1,16 +1,44 @@
-"""What the schemes share: block-wise sharing, input checks, opacity consensus, results."""
+"""What the schemes share: block-wise sharing, input checks, binding, opacity consensus,
+and the result with its guarantee (policy: :mod:`._guarantee`)."""
 
 from __future__ import annotations
 
+import hashlib
+import secrets
+import struct
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
 from ..classify import RGBAVolume
-from ..render import Geometry, PreparedOpacity
+from ..render import Camera, Geometry, PreparedOpacity
+from ._guarantee import Guarantee, Level, resolve_correction
 from ._params import SchemeParams
 from ._types import IncompatibleShares, InsufficientShares, Recovery, ShareImage, ShareVolume
+
+
+def new_sharing_nonce() -> str:
+    """A fresh random sharing nonce: 32 hex digits (128 bits, CSPRNG)."""
+    return secrets.token_hex(16)
+
+
+def view_digest(camera: Camera, step: float | None = None) -> str:
+    """BLAKE2b-128 (32 hex digits) of the view a share image is rendered for.
+
+    Covers eye, target, up, width, height, projection, fov_y, parallel_scale and the
+    requested sampling step (``None``: the volume's default), packed as IEEE doubles and
+    integers — the same bytes on the client (the camera it asks for) and the datacenter
+    (the camera it parsed from the request), so a share image of another view is refused.
+    """
+    d = camera.to_dict()
+    h = hashlib.blake2b(digest_size=16, person=b"sharecast-view")
+    vec = [*d["eye"], *d["target"], *d["up"], d["fov_y"], d["parallel_scale"]]
+    h.update(struct.pack("<11d", *(float(v) for v in vec)))
+    h.update(struct.pack("<II", int(d["width"]), int(d["height"])))
+    h.update(str(d["projection"]).encode())
+    h.update(b"\x00" if step is None else b"\x01" + struct.pack("<d", float(step)))
+    return h.hexdigest()
 
 #: voxels shared per block, so share creation of a 256³ volume stays within memory
 BLOCK_VOXELS = 1 << 20
@@ -28,9 +56,10 @@ def split_blocks(
 ) -> list[ShareVolume]:
     """Share ``rgba.rgb`` block by block: ``split(rgb (m, 3) uint8) -> (n, m, channels)``.
 
-    Returns the n share volumes (share p at x = p, opacity copied into each); only one
-    block of random coefficients is in memory at a time.
+    Returns the n share volumes (share p at x = p, opacity copied into each, one fresh
+    sharing nonce in all); only one block of random coefficients is in memory at a time.
     """
+    nonce = new_sharing_nonce()
     nvox = rgba.alpha.size
     flat = rgba.rgb.reshape(nvox, 3)
     out = [np.empty((nvox, channels), dtype=dtype) for _ in range(params.n)]
@@ -51,6 +80,7 @@ def split_blocks(
             rgba.spacing,
             rgba.origin,
             volume_id,
+            nonce,
         )
         for p in range(params.n)
     ]
@@ -83,6 +113,7 @@ def check_images(
             raise IncompatibleShares(
                 f"share {im.x}: opacity shape {im.opacity.shape} != {shape[:2]}"
             )
+    check_binding(imgs)
     if len(imgs) < p.k:
         raise InsufficientShares(
             f"{len(imgs)} share image(s) ({sorted(xs)}) but k = {p.k} are needed to recover"
@@ -90,12 +121,46 @@ def check_images(
     return p, sorted(imgs, key=lambda im: im.x)
 
 
-def opacity_consensus(images: Sequence[ShareImage]) -> tuple[np.ndarray, dict[int, int], int]:
+def check_binding(images: Sequence[ShareImage]) -> None:
+    """Refuse share images bound to different volumes, sharings or views.
+
+    Not tampering: the images do not belong to one recovery (a user error), so nobody is
+    blamed.  Raises :class:`IncompatibleShares` naming the field and the shares.
+    """
+    if not images:
+        return
+    ref = images[0]
+    for what, attr in (
+        ("volume", "volume_id"),
+        ("sharing (sharing nonce)", "sharing_nonce"),
+        ("view (camera and step)", "view_hash"),
+    ):
+        groups: dict[str, list[int]] = {}
+        for im in images:
+            groups.setdefault(getattr(im, attr), []).append(im.x)
+        if len(groups) > 1:
+            desc = "; ".join(
+                f"share(s) {xs}: {val[:16] + ('…' if len(val) > 16 else '') if val else 'none'}"
+                for val, xs in groups.items()
+            )
+            raise IncompatibleShares(
+                f"share images of different {what.split(' ')[0]}s cannot be combined "
+                f"({attr} differs: {desc}); give share images rendered from one "
+                f"{what} (share {ref.x} sets the reference)"
+            )
+
+
+def opacity_consensus(
+    images: Sequence[ShareImage], t: int | None = None, k: int = 1
+) -> tuple[np.ndarray, dict[int, int], int]:
     """Pixel opacity from the images that carry one, compared across them.
 
-    Opacity is identical in every honest share image, so any difference is tampering.
-    With three or more opacity images the per-pixel majority wins and the outvoted
-    shares are counted as wrong; with two that differ, the pixels are unresolved.
+    Opacity is identical in every honest share image, so any difference is tampering:
+    a repetition code over the m images with an opacity.  At a pixel where at most ``t``
+    images disagree with the others (``t`` the recovery's correction radius, default
+    ⌊(m − 1)/2⌋, and at most m − k so that k − 1 colluders plus t never outvote the
+    honest images), the majority wins and the outvoted shares are counted as wrong; where
+    more disagree, the pixel is unresolved (detected).
     Returns ``(opacity uint8 (H, W), wrong counts by x, unresolved pixels)``.
     """
     with_op = [im for im in images if im.opacity is not None]
@@ -106,18 +171,17 @@ def opacity_consensus(images: Sequence[ShareImage]) -> tuple[np.ndarray, dict[in
     wrong: dict[int, int] = {}
     if len(with_op) == 1 or (stack == first).all():
         return first, wrong, 0
-    if len(with_op) == 2:
-        diff = int((stack[0] != stack[1]).sum())
-        return first, wrong, diff
-    # per-pixel majority (mode) over the opacity images
     m = len(with_op)
+    radius = (m - 1) // 2 if t is None else min(int(t), (m - 1) // 2, max(0, m - k))
+    # per-pixel majority (mode) over the opacity images
     votes = (stack[:, None] == stack[None, :]).sum(axis=1)  # (m, H, W)
     best = votes.argmax(axis=0)
     major = np.take_along_axis(stack, best[None], axis=0)[0]
     top = votes.max(axis=0)
-    unresolved = int((top * 2 <= m).sum())
+    bad = m - top > radius  # more than t images disagree with the most common value
+    unresolved = int((bad & (top < m)).sum())
     for im, row in zip(with_op, stack, strict=True):
-        c = int((row != major).sum())
+        c = int(((row != major) & ~bad).sum())
         if c:
             wrong[im.x] = c
     return major, wrong, unresolved
@@ -137,6 +201,17 @@ def opacity_u8(alpha: np.ndarray) -> np.ndarray:
     return np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
 
 
+def correction_for(r: int, k: int, correct: int | None, verify: bool) -> tuple[int, bool]:
+    """``(t, assumed)`` for a recovery from r images (:func:`._guarantee.resolve_correction`;
+    0 when nothing is checked)."""
+    if not verify or r <= k:
+        return 0, False
+    try:
+        return resolve_correction(r, k, correct)
+    except ValueError as exc:
+        raise IncompatibleShares(str(exc)) from None
+
+
 def finish_recovery(
     rgb: np.ndarray,
     opacity: np.ndarray,
@@ -147,33 +222,60 @@ def finish_recovery(
     *,
     checked: bool,
     verify: bool,
+    k: int,
+    t: int = 0,
+    assumed: bool = False,
+    corrected_values: int = 0,
     notes: Sequence[str] = (),
+    remarks: Sequence[str] = (),
 ) -> Recovery:
     """The :class:`Recovery` every scheme returns, from what its decoder found.
 
-    ``wrong``/``op_wrong``: per-share wrong counts from the colour and opacity checks;
-    ``unresolved``: inconsistent values that could not be corrected; ``notes``: the
-    scheme's own remarks, after the standard one for an unchecked recovery.
+    ``wrong``/``op_wrong``: per-share wrong counts from the colour and opacity checks
+    (values corrected around, with radius ``t``); ``unresolved``: inconsistent values that
+    could not be corrected; ``corrected_values``: values where some share was corrected;
+    ``notes``: the scheme's own remarks (in ``message``); ``remarks``: why values are
+    unresolved (in the guarantee's text).
     """
     wrong = merge_wrong(wrong, op_wrong)
     named = tuple(x for x, c in wrong.items() if c)
     tampered = bool(named) or unresolved > 0
-    msg = list(notes)
-    if not checked:
-        msg.insert(
-            0, "only k shares used: nothing could be checked" if verify else "verification off"
+    if checked:
+        g = Guarantee.checked(
+            len(used),
+            k,
+            t,
+            assumed=assumed,
+            named=named,
+            corrected_values=max(corrected_values, max(wrong.values(), default=0)),
+            unresolved=unresolved,
+            remarks=tuple(remarks),
         )
+    elif unresolved:  # nothing cross-checked, but a value no honest share gives (range)
+        why = "; ".join(remarks) or "inconsistent opacity"
+        g = Guarantee(
+            Level.DETECTED,
+            len(used),
+            k,
+            0,
+            0,
+            f"TAMPERING DETECTED: {unresolved} value(s) impossible for honest shares ({why}); "
+            "the image must not be trusted",
+        )
+    else:
+        g = Guarantee.unchecked(len(used), k, verify=verify)
     return Recovery(
         rgb,
         opacity,
         used,
         wrong,
         named,
-        bool(named) and unresolved == 0,
+        g.level == "corrected",
         tampered,
-        checked and unresolved == 0,
+        g.level == "verified",
         unresolved,
-        "; ".join(msg),
+        "; ".join(notes),
+        g,
     )
 
 

@@ -90,8 +90,16 @@ class Scheme(ABC, Generic[P]):
         """Datacenter: the share image of one view (R(H(V)))."""
 
     @abstractmethod
-    def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
-        """Client: the image from any >= k share images (H^-1), checked when more arrive."""
+    def recover(
+        self, images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
+    ) -> Recovery:
+        """Client: the image from any >= k share images (H^-1), checked when more arrive.
+
+        ``correct``: the correction radius t (default: the coalition-safe
+        max(0, r − 2k + 1), :mod:`._guarantee`; more is an explicit assumption).  A scheme
+        written before ``correct`` existed may omit the argument: :func:`recover` passes it
+        only when given.
+        """
 
     # -- values -------------------------------------------------------------------------
 

@@ -8,6 +8,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import SharecastError
+from ._guarantee import Guarantee, Level
 from ._params import SchemeParams
 
 
@@ -20,7 +21,8 @@ class InsufficientShares(SchemeError):
 
 
 class IncompatibleShares(SchemeError):
-    """Share images that cannot belong together (scheme, parameters, size, duplicates)."""
+    """Share images that cannot belong together (scheme, parameters, size, duplicates, or
+    bound to different volumes, sharings or views): a user error, not tampering."""
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,9 @@ class ShareVolume:
     values: (nz, ny, nx, C) in the scheme's ``volume_dtype`` — SR-MPVR int64 in [0, q),
         SR-MSSS int32/int64, SR-RSS uint16.
     alpha: float32 (nz, ny, nx), identical in every share (opacity is not hidden).
+    sharing_nonce: 32 hex digits, random per sharing (the same in its n share volumes;
+        "" for shares written before it existed); every share image rendered from it
+        carries it, so images of two sharings of one volume are never mixed.
     """
 
     params: SchemeParams
@@ -39,6 +44,7 @@ class ShareVolume:
     spacing: tuple[float, float, float] = (1.0, 1.0, 1.0)
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     volume_id: str = "volume"
+    sharing_nonce: str = ""
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -59,6 +65,9 @@ class ShareImage:
         SR-RSS int64 round(C_p·10^g).
     opacity: uint8 (H, W) = round(255·A), or None when this datacenter was not asked for it
         (the client needs it once, and from all only to compare them for integrity).
+    Binding (issue 9.5): ``volume_id``, ``sharing_nonce`` (of the share volume) and
+    ``view_hash`` (32 hex digits, :func:`~sharecast.schemes.view_digest` of the camera and
+    step) must be equal in all images a recovery combines ("" where unknown).
     """
 
     params: SchemeParams
@@ -67,6 +76,13 @@ class ShareImage:
     opacity: np.ndarray | None
     volume_id: str = "volume"
     view_id: str = ""
+    sharing_nonce: str = ""
+    view_hash: str = ""
+
+    @property
+    def binding(self) -> tuple[str, str, str]:
+        """(volume id, sharing nonce, view hash): equal in images that belong together."""
+        return (self.volume_id, self.sharing_nonce, self.view_hash)
 
     @property
     def size(self) -> tuple[int, int]:
@@ -82,11 +98,17 @@ class Recovery:
     ``alpha`` is the opacity as float64 in [0, 1] (computed on first use).
     used: share indices x the image was computed from.
     wrong: x → number of pixel values at which that share was found wrong (colour or opacity).
-    named: shares found tampering (could be attributed).
-    corrected: wrong values were corrected (the image is the true one where correctable).
+    named: shares found wrong and corrected around (attributed).
+    corrected: ``guarantee.level`` is ``corrected``: wrong values were corrected within the
+        radius t and none are left over (under the assumption that at most t datacenters
+        are faulty; coalition-safe for the default t).
     tampered: some inconsistency was found.
-    verified: there was redundancy to check and every value is consistent after correction.
+    verified: ``guarantee.level`` is ``verified``: more than k share images and all agree
+        (a corrected image is never called verified).
     unresolved: pixel values found inconsistent that could not be corrected.
+    guarantee: what the result guarantees (:class:`Guarantee`: level, r, k, t, the largest
+        coalition that would have been detected, and a sentence); built from the old
+        fields when not given.
     """
 
     rgb: np.ndarray
@@ -99,6 +121,24 @@ class Recovery:
     verified: bool = False
     unresolved: int = 0
     message: str = ""
+    guarantee: Guarantee = None  # type: ignore[assignment]  # filled in __post_init__
+
+    def __post_init__(self) -> None:
+        if self.guarantee is None:
+            g = Guarantee.legacy(
+                self.used,
+                verified=self.verified,
+                corrected=self.corrected,
+                tampered=self.tampered,
+                unresolved=self.unresolved,
+                named=self.named,
+            )
+            object.__setattr__(self, "guarantee", g)
+
+    @property
+    def level(self) -> Level:
+        """``guarantee.level``."""
+        return self.guarantee.level
 
     @cached_property
     def alpha(self) -> np.ndarray:
@@ -106,13 +146,6 @@ class Recovery:
         return np.asarray(self.opacity / 255.0)
 
     def summary(self) -> str:
-        """One line: shares used, integrity verdict."""
+        """One line: shares used and the guarantee in words."""
         used = ", ".join(str(x) for x in self.used)
-        if not self.tampered:
-            state = "verified" if self.verified else "NOT verified"
-        elif self.verified:
-            state = f"tampering by share(s) {list(self.named)} corrected"
-        else:
-            who = f" (share(s) {list(self.named)} named)" if self.named else ""
-            state = f"TAMPERING DETECTED{who}, {self.unresolved} value(s) unresolved"
-        return f"shares used: {used}; {state}. {self.message}".strip()
+        return f"shares used: {used}; {self.guarantee.text}. {self.message}".strip()

@@ -5,6 +5,11 @@ over the network: the header carries the scheme, k, n, the share index and the p
 parameters (the parameter class's :meth:`~sharecast.schemes.SchemeParams.to_wire`), so a
 decoded share is self-describing.  Decoding validates the parameters once, in the
 scheme's parameter class, through the wire format's scheme hook.
+
+Binding (issue 9.5): a share volume carries its sharing nonce, a share image the sharing
+nonce of the volume it was rendered from and the view hash of its camera and step (the
+wire's ``sharing_nonce`` / ``view_hash`` fields, 16 bytes each, here 32 hex digits).
+Files written before these fields existed decode with ``""`` (unbound).
 """
 
 from __future__ import annotations
@@ -24,6 +29,23 @@ if TYPE_CHECKING:
     from typing_extensions import Buffer
 
 StrPath = str | os.PathLike[str]
+
+
+def _hex_bytes(value: str, what: str) -> bytes | None:
+    """The 16 bytes of a 32-hex-digit binding field, or None for ``""``."""
+    if not value:
+        return None
+    try:
+        raw = bytes.fromhex(value)
+    except ValueError:
+        raw = b""
+    if len(raw) != 16:
+        raise wire.BadParameter(f"{what} must be 32 hex digits, got {value!r}")
+    return raw
+
+
+def _hex(value: bytes | None) -> str:
+    return value.hex() if value else ""
 
 
 def wire_params(p: SchemeParams) -> dict[str, int]:
@@ -60,6 +82,7 @@ def encode_volume(sv: ShareVolume) -> bytes:
         params=p.to_wire(),
         spacing=sv.spacing,
         origin=sv.origin,
+        sharing_nonce=_hex_bytes(sv.sharing_nonce, "sharing nonce"),
     )
 
 
@@ -84,6 +107,7 @@ def decode_volume(buf: Buffer, *, max_total_size: int | None = None) -> ShareVol
         _triple(h.spacing),
         _triple(h.origin),
         h.volume_id,
+        _hex(h.sharing_nonce),
     )
 
 
@@ -105,6 +129,8 @@ def encode_image(im: ShareImage, *, with_opacity: bool = True, nonce: bytes | No
         opacity=im.opacity if with_opacity else None,
         view_id=im.view_id or None,
         nonce=nonce,
+        sharing_nonce=_hex_bytes(im.sharing_nonce, "sharing nonce"),
+        view_hash=_hex_bytes(im.view_hash, "view hash"),
     )
 
 
@@ -116,7 +142,17 @@ def decode_image_with_header(
     h = f.header
     p = params_from_header(h)
     vals = f.shares.reshape(f.shares.shape[:2] + (p.channels,))
-    return ShareImage(p, h.x, vals, f.opacity, h.volume_id, h.view_id or ""), h
+    im = ShareImage(
+        p,
+        h.x,
+        vals,
+        f.opacity,
+        h.volume_id,
+        h.view_id or "",
+        _hex(h.sharing_nonce),
+        _hex(h.view_hash),
+    )
+    return im, h
 
 
 def decode_image(buf: Buffer, *, max_total_size: int | None = None) -> ShareImage:
@@ -134,8 +170,11 @@ def image_size(
     with_opacity: bool,
     view_id: str | None = None,
     nonce: bytes | None = None,
+    sharing_nonce: str = "",
+    view_hash: str = "",
 ) -> int:
-    """Exact bytes of the encoding of one share image (header, payload, trailer)."""
+    """Exact bytes of the encoding of one share image (header, payload, trailer); the
+    binding fields as hex (``""``: absent)."""
     return wire.encoded_size(
         "image",
         p.scheme,
@@ -148,6 +187,8 @@ def image_size(
         n=p.n,
         view_id=view_id,
         nonce=nonce,
+        sharing_nonce=_hex_bytes(sharing_nonce, "sharing nonce"),
+        view_hash=_hex_bytes(view_hash, "view hash"),
     )
 
 

@@ -5,8 +5,10 @@ Owner:       C_{v,p} = (C_v + Σ_{i=1}^{k−1} a_{v,i} p^i) mod q, a_{v,i} unifo
 Datacenter:  C'_p = Σ_i (Σ_v C_{v,p} D_v^(d) mod q) O_i^(f) mod q (eqs. 17, 18).
 Client:      C' = Σ_p λ_p C'_p mod q over any k shares, colour = ⌊C' / 10^(d+f)⌋ (§6.2.4).
              A C' above (255 + ε_max)·10^(d+f) cannot be a real colour: tampering.
-             With m > k shares the Reed–Solomon structure corrects ⌊(m−k)/2⌋ wrong shares
-             per value and names them (beyond the paper).
+             With m > k shares the Reed–Solomon structure detects m − k wrong shares per
+             value, or corrects t and names them (beyond the paper); by default t is the
+             coalition-safe max(0, m − 2k + 1) (:mod:`._guarantee`), more only with an
+             explicit ``correct=t``.
 """
 
 from __future__ import annotations
@@ -34,11 +36,13 @@ from ..sharing import lagrange_coefficients_at_zero, shamir_robust_decode, shami
 from ..wire import Kind, ValueEncoding, ValueLayout
 from ._common import (
     check_images,
+    correction_for,
     finish_recovery,
     opacity_consensus,
     opacity_u8,
     prepared_for,
     split_blocks,
+    view_digest,
 )
 from ._fastrecover import flat_views, mpvr_kernel
 from ._params import ParameterError, SchemeParams
@@ -202,12 +206,16 @@ class MPVR(Scheme[MPVRParams]):
         s = check_ray_length(p, Geometry(sv.shape, sv.spacing, sv.origin), step)
         c, a = render_mod_q(sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau)
         op = opacity_u8(a) if with_opacity else None
-        return ShareImage(p, sv.x, c, op, sv.volume_id, view_id)
+        return ShareImage(
+            p, sv.x, c, op, sv.volume_id, view_id, sv.sharing_nonce, view_digest(camera, step)
+        )
 
-    def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
-        """Recover the image from ≥ k share images; with more than k, detect, correct and
-        name wrong shares."""
-        return recover(images, verify=verify)
+    def recover(
+        self, images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
+    ) -> Recovery:
+        """Recover the image from ≥ k share images; with more than k, detect, and correct
+        within the radius t (default coalition-safe, :mod:`._guarantee`) and name."""
+        return recover(images, verify=verify, correct=correct)
 
     def add_colour_offset(self, im: ShareImage, delta: Sequence[np.ndarray]) -> np.ndarray:
         """C'_p + δ·10^(d+f) mod q per channel (a constant polynomial in each)."""
@@ -295,12 +303,17 @@ def _value_range_error(imgs: Sequence[ShareImage], q: int) -> ValueError:
     return ValueError(f"share image(s) {bad} hold values outside [0, q): not SR-MPVR shares")
 
 
-def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
-    """Recover the image from ≥ k share images; with more than k, detect, correct and name."""
+def recover(
+    images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
+) -> Recovery:
+    """Recover the image from ≥ k share images; with more than k, detect, correct within
+    the radius t (``correct``; default the coalition-safe max(0, m − 2k + 1)) and name."""
     p0, imgs = check_images(images)
     p = SCHEME.check(p0)
     xs = tuple(im.x for im in imgs)
-    opacity, op_wrong, op_unres = opacity_consensus(imgs)
+    t, assumed = correction_for(len(imgs), p.k, correct, verify)
+    opacity, op_wrong, op_unres = opacity_consensus(imgs, t, p.k)
+    corrected_values = 0
     limit = mpvr_max_scaled_colour(p.d, p.f)
     scale = 10 ** (p.d + p.f)
     shape = imgs[0].values.shape
@@ -310,8 +323,9 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         y = np.stack([im.values for im in imgs])  # (m, H, W, 3)
         if int(y.min()) < 0 or int(y.max()) >= p.q:
             raise _value_range_error(imgs, p.q)
-        res = shamir_robust_decode(y, xs, p.k, p.q)
+        res = shamir_robust_decode(y, xs, p.k, p.q, correct=t)
         value = res.values
+        corrected_values = int(res.corrected.sum())
         wrong = dict(zip(xs, (int(c) for c in res.wrong_counts), strict=True))
         unresolved = int(res.uncorrectable.sum())
         used = xs
@@ -332,6 +346,9 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         rgb = out.reshape(shape)
         checked = False
     notes = [f"{n_over} value(s) above (255 + ε_max)·10^(d+f): not a real colour"] if n_over else []
+    remarks = [f"{n_over} not a real colour"] if n_over else []
+    if op_unres:
+        remarks.append(f"{op_unres} opacity pixel(s) disagree")
     return finish_recovery(
         rgb,
         opacity,
@@ -341,7 +358,12 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         unresolved + op_unres + n_over,
         checked=checked,
         verify=verify,
+        k=p.k,
+        t=t,
+        assumed=assumed,
+        corrected_values=corrected_values,
         notes=notes,
+        remarks=remarks,
     )
 
 

@@ -5,8 +5,9 @@ Owner:       C_{v,p} = C_v + Σ_{i=1}^{k−1} a_{v,i} p^i over the integers, a_{
 Datacenter:  ordinary float compositing of the three share channels:
              C_p = Σ_i O_i Σ_v D_v C_{v,p} = C + K α_p; sent as float32 or float64.
 Client:      C = Σ_p λ_p C_p with real Lagrange coefficients at 0, colour ⌊C⌋.
-             Extra shares are checked by their residuals; with m ≥ k + 2 a single wrong
-             share is named and left out.
+             Extra shares are checked by their residuals (m − k wrong ones detected);
+             wrong shares are corrected around and named within the radius t, by default
+             the coalition-safe max(0, m − 2k + 1) (:mod:`._guarantee`).
 """
 
 from __future__ import annotations
@@ -29,11 +30,13 @@ from ..sharing import (
 )
 from ._common import (
     check_images,
+    correction_for,
     finish_recovery,
     opacity_consensus,
     opacity_u8,
     prepared_for,
     split_blocks,
+    view_digest,
 )
 from ._fastrecover import finite_count, flat_views, rational_kernel, rational_rows
 from ._params import ParameterError, SchemeParams
@@ -146,12 +149,16 @@ class MSSS(Scheme[MSSSParams]):
         c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau)
         vals = c.astype(np.float32) if p.precision == 32 else c
         op = opacity_u8(a) if with_opacity else None
-        return ShareImage(p, sv.x, vals, op, sv.volume_id, view_id)
+        return ShareImage(
+            p, sv.x, vals, op, sv.volume_id, view_id, sv.sharing_nonce, view_digest(camera, step)
+        )
 
-    def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
-        """Recover from ≥ k share images; extra shares are checked (a single wrong one
-        named and excluded when m ≥ k + 2)."""
-        return recover(images, verify=verify)
+    def recover(
+        self, images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
+    ) -> Recovery:
+        """Recover from ≥ k share images; extra shares are checked by their residuals and
+        corrected within the radius t (default coalition-safe, :mod:`._guarantee`)."""
+        return recover(images, verify=verify, correct=correct)
 
     def add_colour_offset(self, im: ShareImage, delta: Sequence[np.ndarray]) -> np.ndarray:
         """C_p + δ per channel (a constant polynomial over the integers)."""
@@ -172,13 +179,19 @@ def share_precision(values: np.ndarray, precision: int) -> np.ndarray:
     return np.abs(values.astype(np.float64)) * rel + 1e-9
 
 
-def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
-    """Recover from ≥ k share images; extra shares are checked (and a single wrong one
-    named and excluded when m ≥ k + 2)."""
+def recover(
+    images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
+) -> Recovery:
+    """Recover from ≥ k share images; extra shares are checked by their residuals and
+    corrected within the radius t (``correct``; default the coalition-safe
+    max(0, m − 2k + 1)): the same counting as SR-MPVR, with "agree" meaning "within the
+    share precision"."""
     p0, imgs = check_images(images)
     p = SCHEME.check(p0)
     xs = tuple(im.x for im in imgs)
-    opacity, op_wrong, op_unres = opacity_consensus(imgs)
+    t, assumed = correction_for(len(imgs), p.k, correct, verify)
+    opacity, op_wrong, op_unres = opacity_consensus(imgs, t, p.k)
+    corrected_values = 0
     shape = imgs[0].values.shape
     wrong: dict[int, int] = {}
     unresolved = 0
@@ -186,8 +199,11 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         y = np.stack([im.values.astype(np.float64) for im in imgs])  # (m, H, W, 3)
         if finite_count(tuple(y.reshape(len(imgs), -1))):
             raise _not_finite(imgs)
-        res = real_consistency_check(y, xs, p.k, precision=share_precision(y, p.precision))
+        res = real_consistency_check(
+            y, xs, p.k, precision=share_precision(y, p.precision), correct=t
+        )
         rgb = np.clip(np.floor(res.coefficients[0]), 0, 255).astype(np.uint8)
+        corrected_values = int(res.corrected.sum())
         counts = res.suspect_counts
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
@@ -204,7 +220,19 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         rgb = out.reshape(shape)
         checked = False
     return finish_recovery(
-        rgb, opacity, used, wrong, op_wrong, unresolved + op_unres, checked=checked, verify=verify
+        rgb,
+        opacity,
+        used,
+        wrong,
+        op_wrong,
+        unresolved + op_unres,
+        checked=checked,
+        verify=verify,
+        k=p.k,
+        t=t,
+        assumed=assumed,
+        corrected_values=corrected_values,
+        remarks=[f"{op_unres} opacity pixel(s) disagree"] if op_unres else [],
     )
 
 

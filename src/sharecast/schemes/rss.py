@@ -6,8 +6,13 @@ Owner:       F'(x) = Σ_{j<t} a_j x^j + R_v x^t + G_v x^(t+1) + B_v x^(t+2) (eq.
 Datacenter:  float compositing of the one share channel, C_p = K + R p + G p² + B p³
              (§6.4.2), sent as C_p^(g) = round(C_p·10^g) (g = 2 by default, see the errata).
 Client:      solve the Vandermonde system from any k = t + 3 shares for the coefficients,
-             drop the t random ones, R, G, B = ⌊coefficient / 10^g⌋ (§6.4.3). An extra share
-             is checked by its residual: tampering is detected (not attributed for m = k + 1).
+             drop the t random ones, R, G, B = ⌊coefficient / 10^g⌋ (§6.4.3). Extra shares
+             are checked by their residuals.  The shares are values of one polynomial with
+             k = t + 3 coefficients, so the counting of :mod:`._guarantee` holds with this
+             k: m − k wrong shares detected, t corrected within max(0, m − 2k + 1) by
+             default.  (3, 4, 5): m − k = 1 — one wrong share is detected, never named,
+             and two colluders (any coalition of r − k + 1 = 2 < k − 1 = 3) can forge a
+             consistent image: the result says so.
 """
 
 from __future__ import annotations
@@ -31,11 +36,13 @@ from ..sharing import (
 from ..wire import BadParameter, Kind, ValueEncoding, ValueLayout
 from ._common import (
     check_images,
+    correction_for,
     finish_recovery,
     opacity_consensus,
     opacity_u8,
     prepared_for,
     split_blocks,
+    view_digest,
 )
 from ._fastrecover import flat_views, rational_kernel, rational_rows
 from ._params import ParameterError, SchemeParams
@@ -197,11 +204,16 @@ class RSS(Scheme[RSSParams]):
         c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau)
         vals = np.floor(c * 10.0**p.g + 0.5).astype(np.int64)
         op = opacity_u8(a) if with_opacity else None
-        return ShareImage(p, sv.x, vals, op, sv.volume_id, view_id)
+        return ShareImage(
+            p, sv.x, vals, op, sv.volume_id, view_id, sv.sharing_nonce, view_digest(camera, step)
+        )
 
-    def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
-        """Recover R, G, B from ≥ k share images; extra shares are checked by residuals."""
-        return recover(images, verify=verify)
+    def recover(
+        self, images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
+    ) -> Recovery:
+        """Recover R, G, B from ≥ k share images; extra shares are checked by residuals
+        (correction radius as SR-MPVR's, with k = t + 3)."""
+        return recover(images, verify=verify, correct=correct)
 
     def add_colour_offset(self, im: ShareImage, delta: Sequence[np.ndarray]) -> np.ndarray:
         """C_p^(g) + 10^g·(δ_R x^t + δ_G x^(t+1) + δ_B x^(t+2)), kept in the share range."""
@@ -214,12 +226,18 @@ class RSS(Scheme[RSSParams]):
         return vals
 
 
-def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
-    """Recover R, G, B from ≥ k share images; extra shares are checked by residuals."""
+def recover(
+    images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
+) -> Recovery:
+    """Recover R, G, B from ≥ k share images; extra shares are checked by residuals and
+    corrected within the radius t (``correct``; default the coalition-safe
+    max(0, m − 2k + 1), k = t + 3)."""
     p0, imgs = check_images(images)
     p = SCHEME.check(p0)
     xs = tuple(im.x for im in imgs)
-    opacity, op_wrong, op_unres = opacity_consensus(imgs)
+    t, assumed = correction_for(len(imgs), p.k, correct, verify)
+    opacity, op_wrong, op_unres = opacity_consensus(imgs, t, p.k)
+    corrected_values = 0
     scale = 10.0**p.g
     wrong: dict[int, int] = {}
     unresolved = 0
@@ -227,7 +245,8 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         y = np.stack([im.values[..., 0].astype(np.float64) for im in imgs])
         # each value carries the rounding to g decimals (≤ 0.5) plus float compositing error
         prec = 0.5 + np.abs(y) * 1e-9
-        res = real_consistency_check(y, xs, p.k, precision=prec)
+        res = real_consistency_check(y, xs, p.k, precision=prec, correct=t)
+        corrected_values = int(res.corrected.sum())
         rgb = np.clip(np.floor(np.moveaxis(res.coefficients[p.t :], 0, -1) / scale), 0, 255).astype(
             np.uint8
         )
@@ -253,7 +272,20 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
             else "one extra share: tampering would be detected, not attributed"
         )
     return finish_recovery(
-        rgb, opacity, used, wrong, op_wrong, unresolved, checked=checked, verify=verify, notes=notes
+        rgb,
+        opacity,
+        used,
+        wrong,
+        op_wrong,
+        unresolved,
+        checked=checked,
+        verify=verify,
+        k=p.k,
+        t=t,
+        assumed=assumed,
+        corrected_values=corrected_values,
+        notes=notes,
+        remarks=[f"{op_unres} opacity pixel(s) disagree"] if op_unres else [],
     )
 
 

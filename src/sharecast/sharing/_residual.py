@@ -13,16 +13,23 @@ share is wrong by more than its stated precision.  δ is what the caller knows a
 images: 0.5·10^-g for SR-RSS shares rounded to g decimals, plus the renderer's own float error
 bound (about c·2^-24·max|C_p| for float32 compositing of c samples).
 
-Naming the wrong share (needs m >= r + 2): leave share i out, fit from r of the rest and test
-the remaining m - 1 - r; if exactly one i makes all residuals small, share i is the suspect.
-Attribution assumes a single wrong share: two errors that happen to fit a polynomial on r + 1
-of the points make an honest share the unique suspect (as for GF(q), see ``_robust``).
-With m = r + 1 (e.g. (3, 4, 5) SR-RSS) every leave-one-out fit is trivially consistent:
-tampering is detected but cannot be attributed.  With m = r nothing can be checked.
+Correcting (radius t, needs m >= r + 2t): the real-valued analogue of Reed–Solomon subset
+voting (``_robust``).  At an inconsistent value, a subset S of r shares whose polynomial
+predicts all but at most t of the other shares within tolerance is accepted; its
+disagreeing shares are marked wrong and the coefficients come from S.  Subsets are tried in
+order and the first accepted one wins; no accepted subset: the value stays inconsistent
+(detected).  ``correct=None`` keeps the single-share attribution of earlier versions
+(t = 1 when m >= r + 2, else 0).  Attribution assumes at most t wrong shares: errors on
+c shares that fit another polynomial on r + t of the points (c + t > m − r) make honest
+shares the suspects (as for GF(q)); the coalition-safe radius of
+:mod:`sharecast.schemes._guarantee` keeps c + t <= m − r for c <= k − 1.
+With m = r + 1 (e.g. (3, 4, 5) SR-RSS) nothing can be attributed: tampering is detected.
+With m = r nothing can be checked.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,11 +47,13 @@ class ResidualCheckResult:
     """Outcome of ``real_consistency_check``.
 
     coefficients: float64 (r, ...) polynomial coefficients (a_0 first) from the first r shares,
-        or, where a unique suspect was found, from r shares without it.
+        or, where the value was corrected, from the accepted r-subset.
     inconsistent: bool (...) some residual of the first-r fit exceeds its tolerance.
-    suspect: int64 (...) row index of the share whose removal alone restores consistency,
-        -1 where consistent or where no single share explains it.
+    suspect: int64 (...) row index of the one share corrected around at that value, -1 where
+        consistent, uncorrectable, or more than one share was corrected.
     max_ratio: float64 (...) max over predicted shares of |residual| / tolerance (first-r fit).
+    wrong_mask: bool (m, ...) share i was found wrong at that value and corrected around.
+    radius: the correction radius t used.
     """
 
     coefficients: np.ndarray
@@ -55,6 +64,8 @@ class ResidualCheckResult:
     r: int
     verified: bool
     reason: str
+    wrong_mask: np.ndarray | None = None
+    radius: int = 0
 
     @property
     def can_name(self) -> bool:
@@ -62,15 +73,26 @@ class ResidualCheckResult:
         return len(self.xs) >= self.r + 2
 
     @property
+    def corrected(self) -> np.ndarray:
+        """bool (...): inconsistent values explained by at most t wrong shares (corrected)."""
+        if self.wrong_mask is None:
+            return np.zeros(self.inconsistent.shape, dtype=bool)
+        return np.asarray(self.wrong_mask.any(axis=0))
+
+    @property
     def suspect_counts(self) -> np.ndarray:
-        """int64 (m,): number of values at which each share is the unique suspect."""
-        s = self.suspect.reshape(-1)
-        return np.bincount(s[s >= 0], minlength=len(self.xs)).astype(np.int64)
+        """int64 (m,): number of values at which each share was found wrong."""
+        if self.wrong_mask is None:
+            return np.zeros(len(self.xs), dtype=np.int64)
+        out: np.ndarray = (
+            self.wrong_mask.reshape(len(self.xs), -1).sum(axis=1).astype(np.int64)
+        )
+        return out
 
     @property
     def ambiguous(self) -> np.ndarray:
-        """bool (...): inconsistent, but no single share explains it."""
-        return self.inconsistent & (self.suspect < 0)
+        """bool (...): inconsistent and not corrected (more than t wrong shares: detected)."""
+        return self.inconsistent & ~self.corrected
 
     @property
     def clean(self) -> bool:
@@ -100,12 +122,18 @@ def _ratios(
 
 
 def real_consistency_check(
-    shares: object, xs: object, r: int, *, precision: float | np.ndarray
+    shares: object,
+    xs: object,
+    r: int,
+    *,
+    precision: float | np.ndarray,
+    correct: int | None = None,
 ) -> ResidualCheckResult:
     """Check m >= r real-valued shares (m, ...) at xs against a polynomial with r coefficients.
 
     ``precision``: bound δ on each share value's absolute error (>= 0), a scalar or an array
-    broadcastable to the shares' shape (m, ...).
+    broadcastable to the shares' shape (m, ...).  ``correct``: the correction radius t
+    (at most ⌊(m − r)/2⌋; ``None``: 1 when m >= r + 2, else 0; 0: detect only).
     """
     x = as_xs(xs)
     m = len(x)
@@ -121,6 +149,9 @@ def real_consistency_check(
     if (prec < 0).any() or not np.isfinite(prec).all():
         raise ValueError("precision must be finite and >= 0")
     shape = y.shape[1:]
+    if correct is not None and (isinstance(correct, bool) or int(correct) < 0):
+        raise ValueError(f"correct must be >= 0, got {correct!r}")
+    t = (1 if m >= r + 2 else 0) if correct is None else min(int(correct), (m - r) // 2)
     y = y.reshape(m, -1)
     prec = prec.reshape(m, -1)
     coeffs = real_interpolating_coefficients(y[:r], x[:r])
@@ -138,29 +169,37 @@ def real_consistency_check(
         )
     ratio = _ratios(y, prec, x, list(range(r)), list(range(r, m))).max(axis=0)
     bad = ratio > 1.0
-    if m >= r + 2 and bad.any():
-        yb = y[:, bad]
-        pb = prec[:, bad]
-        ok = np.zeros((m, yb.shape[1]), dtype=bool)
-        for i in range(m):
-            rest = [j for j in range(m) if j != i]
-            ok[i] = _ratios(yb, pb, x, rest[:r], rest[r:]).max(axis=0) <= 1.0
-        unique = ok.sum(axis=0) == 1
-        sus_b = np.where(unique, ok.argmax(axis=0), -1)
-        suspect[bad] = sus_b
-        cb = coeffs[:, bad]
-        for i in range(m):
-            sel = sus_b == i
-            if sel.any():
-                rest = [j for j in range(m) if j != i][:r]
-                cb[:, sel] = real_interpolating_coefficients(
-                    yb[rest][:, sel], tuple(x[j] for j in rest)
-                )
-        coeffs[:, bad] = cb
+    wrong = np.zeros(y.shape, dtype=bool)
+    if t >= 1 and bad.any():
+        cols = np.flatnonzero(bad)
+        yb, pb = y[:, cols], prec[:, cols]
+        done = np.zeros(cols.size, dtype=bool)
+        for sub in itertools.combinations(range(m), r):
+            pend = np.flatnonzero(~done)
+            if pend.size == 0:
+                break
+            others = [j for j in range(m) if j not in sub]
+            dis = _ratios(yb[:, pend], pb[:, pend], x, list(sub), others) > 1.0
+            acc = dis.sum(axis=0) <= t
+            if not acc.any():
+                continue
+            idx = pend[acc]
+            for o_i, o in enumerate(others):
+                wrong[o, cols[idx]] = dis[o_i, acc]
+            coeffs[:, cols[idx]] = real_interpolating_coefficients(
+                yb[list(sub)][:, idx], tuple(x[j] for j in sub)
+            )
+            done[idx] = True
+        one = wrong.sum(axis=0) == 1
+        suspect[one] = wrong[:, one].argmax(axis=0)
     reason = f"{m} shares, r = {r}: detects inconsistency" + (
-        "; names a single wrong share"
-        if m >= r + 2
-        else "; cannot name the wrong share (needs r + 2 shares)"
+        f"; corrects and names up to {t} wrong share(s)"
+        if t >= 1
+        else (
+            "; cannot name the wrong share (needs r + 2 shares)"
+            if m < r + 2
+            else "; detection only (correction radius 0)"
+        )
     )
     return ResidualCheckResult(
         coeffs.reshape((r,) + shape),
@@ -171,4 +210,6 @@ def real_consistency_check(
         r,
         True,
         reason,
+        wrong.reshape((m,) + shape),
+        t,
     )

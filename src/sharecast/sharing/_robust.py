@@ -50,6 +50,7 @@ class RobustDecodeResult:
     uncorrectable: bool (...) more than ``max_correctable`` wrong shares detected.
     xs: share numbers of the m rows, k: threshold.
     verified: True iff there was redundancy to check (m > k); ``reason`` says why not.
+    radius: the correction radius t the decoder used (``correct``, at most ⌊(m − k)/2⌋).
     """
 
     values: np.ndarray
@@ -59,11 +60,17 @@ class RobustDecodeResult:
     k: int
     verified: bool
     reason: str
+    radius: int = -1
 
     @property
     def max_correctable(self) -> int:
         """e = floor((m - k) / 2)."""
         return (len(self.xs) - self.k) // 2
+
+    @property
+    def detects_beyond(self) -> int:
+        """s = m − k − 2t: wrong shares detected on top of the t corrected (2t + s ≤ m − k)."""
+        return len(self.xs) - self.k - 2 * max(0, self.radius)
 
     @property
     def max_detectable(self) -> int:
@@ -231,10 +238,17 @@ def _tables(
     return sub_arr, oth_arr, pc, pp, zc, zp
 
 
-def shamir_robust_decode(shares: object, xs: object, k: int, q: int) -> RobustDecodeResult:
+def shamir_robust_decode(
+    shares: object, xs: object, k: int, q: int, *, correct: int | None = None
+) -> RobustDecodeResult:
     """Reconstruct GF(q) Shamir secrets from m >= k shares (m, ...) at share numbers xs,
-    correcting up to floor((m-k)/2) wrong shares per value and naming them.
+    correcting up to t wrong shares per value and naming them.
 
+    ``correct``: the radius t (default and at most ⌊(m − k)/2⌋); ``correct=0`` only
+    detects.  A value is accepted when some k-subset's polynomial disagrees with at most t
+    of the m shares; t wrong shares are corrected and m − k − 2t more still detected.
+    Against c colluding shares an accepted value is right whenever c + t ≤ m − k (the
+    coalition policy of :mod:`sharecast.schemes._guarantee`).
     m = k: nothing can be checked; the plain reconstruction is returned with verified False.
     Share values outside [0, q) raise ValueError (a malformed share, not a tampered value).
     """
@@ -244,6 +258,9 @@ def shamir_robust_decode(shares: object, xs: object, k: int, q: int) -> RobustDe
     k = int(k)
     if not 1 <= k <= m:
         raise ValueError(f"need 1 <= k <= number of shares ({m}), got k={k}")
+    if correct is not None and (isinstance(correct, bool) or int(correct) < 0):
+        raise ValueError(f"correct must be >= 0, got {correct!r}")
+    e = (m - k) // 2 if correct is None else min(int(correct), (m - k) // 2)
     y = _as_int_array(shares, "shares")
     if y.ndim < 1 or y.shape[0] != m:
         raise ValueError(f"shares must have shape ({m}, ...) for xs = {x}, got {y.shape}")
@@ -267,11 +284,10 @@ def shamir_robust_decode(shares: object, xs: object, k: int, q: int) -> RobustDe
         )
         verified = False
     else:
-        bad = _decode_kernel(
-            y2, *_tables(x, k, q), np.int64((m - k) // 2), np.int64(q), values, wrong, uncorr
+        bad = _decode_kernel(y2, *_tables(x, k, q), np.int64(e), np.int64(q), values, wrong, uncorr)
+        reason = (
+            f"{m} shares, k = {k}: corrects {e} and detects {m - k - e} wrong share(s) per value"
         )
-        e = (m - k) // 2
-        reason = f"{m} shares, k = {k}: corrects {e} and detects {m - k} wrong share(s) per value"
         verified = True
     if bad:
         raise ValueError(f"{bad} share value(s) outside [0, q): not shares of GF({q})")
@@ -283,4 +299,5 @@ def shamir_robust_decode(shares: object, xs: object, k: int, q: int) -> RobustDe
         k=k,
         verified=verified,
         reason=reason,
+        radius=e if m > k else 0,
     )

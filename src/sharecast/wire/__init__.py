@@ -14,6 +14,8 @@ parameter block length, the payload length and a CRC32 of the header (so
 :func:`peek_header` can trust a header before the payload arrives).  The parameter block
 (TLV, ``_params``) holds ``volume_id`` (1..64 of ``[A-Za-z0-9._-]``, first alphanumeric),
 ``spacing``/``origin`` (volumes, x-y-z order), optional ``view_id`` and ``nonce`` (images),
+the optional binding fields ``sharing_nonce`` (16 bytes, volumes and images) and
+``view_hash`` (16 bytes, images),
 the scheme's public parameters and any caller keys (``[a-z][a-z0-9_]*``; u64 / i64 / f64 /
 str / bytes / f64 array values), so new fields can join without a format change.
 

@@ -214,6 +214,7 @@ def volume_parts(
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
     bit_width: int | None = None,
     opacity: Opacity | str = "float32",
+    sharing_nonce: bytes | None = None,
 ) -> list[Part]:
     """The pieces of :func:`encode_share_volume`'s output, for streaming writes."""
     op = as_enum(Opacity, opacity, "volume opacity")
@@ -242,6 +243,7 @@ def volume_parts(
         params=norm,
         spacing=(float(spacing[0]), float(spacing[1]), float(spacing[2])),
         origin=(float(origin[0]), float(origin[1]), float(origin[2])),
+        sharing_nonce=None if sharing_nonce is None else bytes(sharing_nonce),
     )
     return _parts(header, shares, op_arr)
 
@@ -260,6 +262,7 @@ def encode_share_volume(
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
     bit_width: int | None = None,
     opacity: Opacity | str = "float32",
+    sharing_nonce: bytes | None = None,
 ) -> bytes:
     """Encode share volume ``x`` of a (k, n) scheme for datacenter ``x``.
 
@@ -275,6 +278,7 @@ def encode_share_volume(
         bit_width: default the scheme's (e.g. ceil(log2 q) for SR-MPVR).
         opacity: ``"float32"`` (default) or ``"uint8"`` when every alpha is k/255 exactly
             (refused otherwise).
+        sharing_nonce: the sharing's random 16-byte nonce (binds images to this sharing).
 
     Raises:
         BadParameter: a value does not fit the width or bound (e.g. ``>= q``), bad id/shape.
@@ -293,6 +297,7 @@ def encode_share_volume(
             origin=origin,
             bit_width=bit_width,
             opacity=opacity,
+            sharing_nonce=sharing_nonce,
         )
     )
 
@@ -310,6 +315,8 @@ def image_parts(
     view_id: str | None = None,
     nonce: bytes | None = None,
     bit_width: int | None = None,
+    sharing_nonce: bytes | None = None,
+    view_hash: bytes | None = None,
 ) -> list[Part]:
     """The pieces of :func:`encode_share_image`'s output, for streaming writes."""
     shares = np.asarray(shares)
@@ -361,6 +368,8 @@ def image_parts(
         params=norm,
         view_id=view_id,
         nonce=None if nonce is None else bytes(nonce),
+        sharing_nonce=None if sharing_nonce is None else bytes(sharing_nonce),
+        view_hash=None if view_hash is None else bytes(view_hash),
     )
     return _parts(header, shares, op_arr)
 
@@ -378,6 +387,8 @@ def encode_share_image(
     view_id: str | None = None,
     nonce: bytes | None = None,
     bit_width: int | None = None,
+    sharing_nonce: bytes | None = None,
+    view_hash: bytes | None = None,
 ) -> bytes:
     """Encode the share image rendered by datacenter ``x``.
 
@@ -390,6 +401,8 @@ def encode_share_image(
         view_id, nonce: optional request identification (id charset as volume ids,
             nonce <= 64 bytes).
         bit_width: default the scheme's (it follows from the parameters).
+        sharing_nonce, view_hash: the binding fields (16 bytes each): the sharing the image
+            was rendered from and the digest of its view.
     """
     return b"".join(
         image_parts(
@@ -404,6 +417,8 @@ def encode_share_image(
             view_id=view_id,
             nonce=nonce,
             bit_width=bit_width,
+            sharing_nonce=sharing_nonce,
+            view_hash=view_hash,
         )
     )
 

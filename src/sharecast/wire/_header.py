@@ -21,6 +21,16 @@ Fixed part (48 bytes, little-endian, ``struct`` format ``<6sHBBHHHBBBBH3IHQI``):
      44   4  header_crc     CRC32 of bytes 0..43, the parameter block and its padding
 
 then the parameter block (see ``_params``) and zero padding to a multiple of 8 bytes.
+
+Reserved keys of the parameter block (the rest are the scheme's public parameters):
+``volume_id`` (str, always), ``spacing``/``origin`` (volumes only), ``view_id`` and
+``nonce`` (images: the caller's label and the request's nonce), and the binding fields
+(issue 9.5) ``sharing_nonce`` (bytes, 16: the random nonce of one sharing, written by the
+owner into every share volume of that sharing and copied by the datacenter into every
+share image it renders from it) and ``view_hash`` (bytes, 16, images only: BLAKE2b-128 of
+the camera and step the image was rendered for, :func:`sharecast.schemes.view_digest`).
+They are optional TLV entries, so version 1 readers of older files still work; a client
+that recovers refuses share images whose binding fields differ (or are missing in some).
 """
 
 from __future__ import annotations
@@ -54,7 +64,10 @@ FIXED_SIZE = FIXED.size  # 48
 MAX_PARAM_LEN = 4096
 MAX_HEADER_SIZE = FIXED_SIZE + MAX_PARAM_LEN + 8
 DIGEST_SIZE = 16  # BLAKE2b-128 trailer
-RESERVED = ("volume_id", "view_id", "nonce", "spacing", "origin")
+RESERVED = ("volume_id", "view_id", "nonce", "spacing", "origin", "sharing_nonce", "view_hash")
+#: byte lengths of the binding fields
+SHARING_NONCE_SIZE = 16
+VIEW_HASH_SIZE = 16
 
 
 class Opacity(StrEnum):
@@ -118,6 +131,8 @@ class WireHeader:
     nonce: bytes | None = None
     spacing: tuple[float, float, float] | None = None
     origin: tuple[float, float, float] | None = None
+    sharing_nonce: bytes | None = None
+    view_hash: bytes | None = None
     version: int = VERSION
     header_size: int = 0
     layout: ValueLayout | None = field(default=None, compare=False, repr=False)
@@ -213,6 +228,15 @@ def validate(h: WireHeader) -> WireHeader:
         check_id(h.view_id, "view id")
     if h.nonce is not None and len(h.nonce) > 64:
         raise BadParameter(f"nonce must be at most 64 bytes, found {len(h.nonce)}")
+    if h.sharing_nonce is not None and len(h.sharing_nonce) != SHARING_NONCE_SIZE:
+        raise BadParameter(
+            f"sharing_nonce must be {SHARING_NONCE_SIZE} bytes, found {len(h.sharing_nonce)}"
+        )
+    if h.view_hash is not None and (h.kind is Kind.VOLUME or len(h.view_hash) != VIEW_HASH_SIZE):
+        raise BadParameter(
+            f"view_hash must be {VIEW_HASH_SIZE} bytes and only in a share image, found "
+            f"{len(h.view_hash)} bytes in a share {h.kind.value}"
+        )
     if (h.kind is Kind.VOLUME) != (h.spacing is not None and h.origin is not None):
         raise BadParameter(
             "spacing and origin are required for a share volume and "
@@ -231,6 +255,16 @@ class _Reserved:
     nonce: bytes | None
     spacing: tuple[float, float, float] | None
     origin: tuple[float, float, float] | None
+    sharing_nonce: bytes | None
+    view_hash: bytes | None
+
+
+def _opt_bytes(raw: dict[str, ParamValue], key: str) -> bytes | None:
+    if key not in raw:
+        return None
+    val = need(raw, key, bytes, "header")
+    assert isinstance(val, bytes)
+    return val
 
 
 def _split_params(raw: dict[str, ParamValue], kind: Kind) -> _Reserved:
@@ -247,7 +281,16 @@ def _split_params(raw: dict[str, ParamValue], kind: Kind) -> _Reserved:
         origin = _triple(raw, "origin", positive=False)
     elif "spacing" in raw or "origin" in raw:
         raise BadParameter("a share image carries no spacing/origin parameters")
-    return _Reserved(params, vid, view, nonce, spacing, origin)
+    return _Reserved(
+        params,
+        vid,
+        view,
+        nonce,
+        spacing,
+        origin,
+        _opt_bytes(raw, "sharing_nonce"),
+        _opt_bytes(raw, "view_hash"),
+    )
 
 
 def _with_block(
@@ -264,6 +307,8 @@ def _with_block(
             nonce=r.nonce,
             spacing=r.spacing,
             origin=r.origin,
+            sharing_nonce=r.sharing_nonce,
+            view_hash=r.view_hash,
             version=version,
             header_size=header_size,
         )
@@ -280,7 +325,7 @@ def build_header(h: WireHeader) -> tuple[WireHeader, bytes]:
     if clash:
         raise BadParameter(f"parameter names {clash} are reserved; pass them as arguments")
     raw: dict[str, object] = {**user, "volume_id": h.volume_id}
-    for key in ("view_id", "nonce", "spacing", "origin"):
+    for key in ("view_id", "nonce", "spacing", "origin", "sharing_nonce", "view_hash"):
         if getattr(h, key) is not None:
             raw[key] = getattr(h, key)
     block = encode_params(raw)

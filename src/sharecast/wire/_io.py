@@ -161,6 +161,8 @@ def plan_header(
     n: int = 2,
     view_id: str | None = None,
     nonce: bytes | None = None,
+    sharing_nonce: bytes | None = None,
+    view_hash: bytes | None = None,
 ) -> WireHeader:
     """The validated header an encoder would write for these parameters (no data needed).
 
@@ -193,6 +195,8 @@ def plan_header(
         params=norm,
         view_id=view_id,
         nonce=nonce,
+        sharing_nonce=sharing_nonce,
+        view_hash=view_hash,
         spacing=(1.0, 1.0, 1.0) if vol else None,
         origin=(0.0, 0.0, 0.0) if vol else None,
     )
