@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from itertools import combinations
 
 import numpy as np
@@ -201,20 +202,26 @@ def _tamper(im: ShareImage, mode: str, rng) -> ShareImage:
         v[mask] += 1000
     else:
         v[mask] += 50.0
-    return ShareImage(im.params, im.x, v, im.opacity, im.volume_id)
+    return dataclasses.replace(im, values=v)
 
 
 @pytest.mark.parametrize("mode", ["pixels", "whole"])
 def test_mpvr_corrects_and_names_one_cheater(mode):
+    """(3, 5): the coalition-safe default only detects (t = max(0, 5 − 6 + 1) = 0); with
+    the explicit assumption correct=1 the cheater is corrected and named, never verified."""
     rgba = classify(shepp_logan_phantom(40), "colour-coded")
     cam = _cam(rgba, size=(48, 48))
     p = default_params("mpvr")
     imgs = [render_share(s, cam) for s in share_volume(rgba, p)]
     honest = recover(imgs)
     imgs[3] = _tamper(imgs[3], mode, np.random.default_rng(1))
-    r = recover(imgs)
-    assert r.tampered and r.corrected and r.verified
-    assert r.named == (4,)
+    d = recover(imgs)
+    assert d.tampered and not d.corrected and not d.verified and d.named == ()
+    assert d.guarantee.level == "detected" and d.guarantee.t == 0
+    r = recover(imgs, correct=1)
+    assert r.tampered and r.corrected and not r.verified
+    assert r.named == (4,) and r.guarantee.assumed and r.guarantee.t == 1
+    assert "under the assumption that at most 1 datacenter is faulty" in r.summary()
     assert np.array_equal(r.rgb, honest.rgb)
 
 
@@ -227,10 +234,12 @@ def test_real_valued_schemes_report_tampering(scheme, mode):
     imgs = [render_share(s, cam) for s in share_volume(rgba, p)]
     imgs[1] = _tamper(imgs[1], mode, np.random.default_rng(2))
     r = recover(imgs)
-    assert r.tampered
-    if scheme == "msss":  # (3, 5): two extra shares name the single wrong one
-        assert r.named == (2,)
+    assert r.tampered and r.guarantee.level == "detected" and not r.named
+    if scheme == "msss":  # (3, 5): two extra shares name the single wrong one (if asked)
+        r = recover(imgs, correct=1)
+        assert r.named == (2,) and r.corrected and not r.verified
     else:  # (3, 4, 5): one extra share detects but cannot attribute
+        r = recover(imgs, correct=1)  # nothing to correct with: capped at ⌊(5 − 4)/2⌋ = 0
         assert not r.verified and r.unresolved > 0 and "TAMPERING DETECTED" in r.summary()
 
 
@@ -242,9 +251,12 @@ def test_tampered_opacity_is_reported():
         imgs = [render_share(s, cam) for s in share_volume(rgba, p)]
         op = imgs[2].opacity.copy()
         op[5:10, 5:10] = 255 - op[5:10, 5:10]
-        imgs[2] = ShareImage(p, imgs[2].x, imgs[2].values, op, imgs[2].volume_id)
+        imgs[2] = dataclasses.replace(imgs[2], opacity=op)
         r = recover(imgs)
-        assert r.tampered and 3 in r.named, scheme
+        assert r.tampered and r.guarantee.level == "detected" and not r.named, scheme
+        if scheme != "rss":  # a majority of 4 against 1, with the assumption t = 1
+            r = recover(imgs, correct=1)
+            assert r.tampered and 3 in r.named and r.corrected, scheme
 
 
 def test_mpvr_out_of_range_value_is_tampering_not_clamped():
@@ -260,7 +272,7 @@ def test_mpvr_out_of_range_value_is_tampering_not_clamped():
     delta = (p.q - 1 - c_prime) * pow(int(lam[0]), -1, p.q) % p.q
     v = imgs[0].values.copy()
     v[0, 0, 0] = (int(v[0, 0, 0]) + delta) % p.q  # only k shares: cannot be corrected
-    imgs[0] = ShareImage(p, 1, v, imgs[0].opacity, "volume")
+    imgs[0] = dataclasses.replace(imgs[0], values=v)
     r = recover(imgs)
     assert r.tampered and r.unresolved >= 1 and "not a real colour" in r.message
 

@@ -1,12 +1,21 @@
 """The ``sharecast`` command line: one sub-command per entry of the command modules.
 
 Exit status: 0 on success; 2 and a one-line message (no traceback) for a user error — any
-:class:`sharecast.SharecastError` (bad input, options, parameters, a refused request) or an
+:class:`sharecast.SharecastError` (bad input, options, parameters, a refused request,
+share images of different volumes, sharings or views given to ``recover``) or an
 ``OSError`` (missing file, permissions, network); 3 for an integrity failure — an
 :class:`sharecast.IntegrityError` (bytes that fail their checksum) or an image whose
-tampering was detected and not corrected (``recover``, ``view``); argparse's usage errors
-exit 2 as well. Any other exception is a bug in sharecast and propagates with its
-traceback. ``--debug`` shows the traceback of the one-line errors too.
+tampering was detected and not corrected (``recover``, ``view``: no image is written);
+argparse's usage errors exit 2 as well. Any other exception is a bug in sharecast and
+propagates with its traceback. ``--debug`` shows the traceback of the one-line errors too.
+
+``recover`` and ``view`` print the recovery's guarantee (:class:`sharecast.schemes.Guarantee`)
+and exit by its level: 0 ``verified`` (more than k share images, all agree; the coalition it
+rules out is printed); 0 ``unchecked`` too (only k share images, fast mode or
+``--no-verify``: printed "NOT verified"); 4 ``corrected`` (wrong shares corrected under the
+printed assumption that at most t datacenters are faulty — coalition-safe for the default
+t, an explicit assumption with ``--correct T``; never called verified); 3 ``detected``;
+2 failed (too few or incompatible share images).
 
 Start-up stays light: building the parser imports only the command modules (standard
 library and :mod:`sharecast.errors`), and only the chosen command adds its arguments and,

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 from ._common import (
@@ -26,6 +25,7 @@ from ._common import (
     load_from_args,
     write_image,
 )
+from ._share_cmds import add_correct_arg, report_guarantee
 from ._volume_cmds import add_classify_args
 
 MiB = 1 << 20
@@ -232,6 +232,7 @@ def _configure_view(p: argparse.ArgumentParser) -> None:
         "seconds (default 1)",
     )
     add_image_args(p, default="view.png")
+    add_correct_arg(p)
     _key_arg(p, "client")
     _transport_args(p)
     add_view_args(p)
@@ -388,22 +389,18 @@ def cmd_view(args: argparse.Namespace) -> int:
     ) as c:
         cam = camera_from_args(args, c.manifest.geometry)
         hedge = args.hedge_after if args.mode == "fast" else None
-        res = c.view(cam, mode=args.mode, step=args.step, hedge_after=hedge)
-    out = write_image(args, res.rgb, res.alpha, camera=cam)
+        res = c.view(cam, mode=args.mode, step=args.step, hedge_after=hedge, correct=args.correct)
+    detected = res.guarantee.level == "detected"
+    out = None if detected else write_image(args, res.rgb, res.alpha, camera=cam)
     for r in res.reports:
         extra = f" ({r.detail})" if r.detail else ""
         ms = f"{r.elapsed_ms:.0f} ms" if r.elapsed_ms is not None else "-"
         flag = "  TAMPERING" if r.tampering else ""
         print(f"  share {r.x}  {r.url:<28} {r.status:<12} {ms:>8} {r.nbytes:>10} B{flag}{extra}")
     print(res.summary())
-    print(f"wrote {out}")
-    if res.tampered and not res.verified:
-        print(
-            "warning: tampering detected and not corrected; the image is NOT verified",
-            file=sys.stderr,
-        )
-        return 3
-    return 0
+    if out is not None:
+        print(f"wrote {out}")
+    return report_guarantee(res)
 
 
 def cmd_volumes(args: argparse.Namespace) -> int:

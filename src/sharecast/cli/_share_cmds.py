@@ -11,7 +11,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ._common import (
     Command,
@@ -58,9 +58,59 @@ def _configure_render_share(p: argparse.ArgumentParser) -> None:
     p.set_defaults(func=cmd_render_share)
 
 
+def nonnegative_int(text: str) -> int:
+    """argparse type: an integer >= 0 (a one-line usage error otherwise)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def add_correct_arg(p: argparse.ArgumentParser) -> None:
+    """``--correct T``: the correction radius, an explicit assumption above the default."""
+    p.add_argument(
+        "--correct",
+        type=nonnegative_int,
+        default=None,
+        metavar="T",
+        help="correct up to T wrong share images per pixel, ASSUMING at most T datacenters "
+        "are faulty (default: the coalition-safe max(0, r - 2k + 1) for r share images: "
+        "no coalition of k - 1 can then make a wrong image look verified or corrected); the "
+        "result states the assumption and is never called verified",
+    )
+
+
+def report_guarantee(res: Any, *, wrote: Any = None) -> int:
+    """Print a recovery's guarantee (and warnings) and return the exit status it implies:
+    0 verified or unchecked (printed NOT verified), 4 corrected under an assumption,
+    3 tampering detected (no image was written)."""
+    g = res.guarantee
+    if g.level == "detected":
+        print(
+            "error: tampering detected and not corrected; the image is NOT verified and "
+            "was not written",
+            file=sys.stderr,
+        )
+        return 3
+    if g.level == "corrected":
+        print(
+            f"warning: the image was corrected under the assumption that at most {g.t} "
+            "datacenter(s) are faulty; it is NOT verified (exit status 4)",
+            file=sys.stderr,
+        )
+        return 4
+    if g.level == "unchecked":
+        print("note: the image is NOT verified (nothing could be cross-checked)", file=sys.stderr)
+    return 0
+
+
 def _configure_recover(p: argparse.ArgumentParser) -> None:
     p.add_argument("images", nargs="+", help="share image files")
     p.add_argument("--no-verify", action="store_true", help="use k shares, check nothing")
+    add_correct_arg(p)
     add_image_args(p, default=None, marker=False)
     p.set_defaults(func=cmd_recover)
 
@@ -205,17 +255,14 @@ def cmd_recover(args: argparse.Namespace) -> int:
 
     check_image_path(args)
     images = [share_files.read_image(p) for p in args.images]
-    with Timer() as t:
-        res = recover(images, verify=not args.no_verify)
-    out = write_image(args, res.rgb, res.alpha)
-    print(f"recovered in {t.ms:.1f} ms -> {out}")
+    with Timer() as t:  # IncompatibleShares (other volume, sharing or view): exit 2, no PNG
+        res = recover(images, verify=not args.no_verify, correct=args.correct)
+    if res.guarantee.level == "detected":
+        print(f"recovered in {t.ms:.1f} ms (not written)")
+    else:
+        out = write_image(args, res.rgb, res.alpha)
+        print(f"recovered in {t.ms:.1f} ms -> {out}")
     print(res.summary())
     for x, c in res.wrong.items():
         print(f"  share {x}: {c} wrong value(s)")
-    if res.tampered and not res.verified:
-        print(
-            "warning: tampering detected and not corrected; the image is NOT verified",
-            file=sys.stderr,
-        )
-        return 3
-    return 0
+    return report_guarantee(res)

@@ -28,10 +28,18 @@ datacenter id it goes to (:mod:`.auth`). Transport: :mod:`.transport` (``ca``,
 
 Every answer is checked before it is used: HTTP status, size (never more bytes are read than
 the exact expected size), that the datacenter says it rendered from the volume digest (and
-sharing nonce) the signed manifest lists (else ``wrong volume``, left out), wire checksum,
-and that its header matches the request (share index, scheme parameters, volume, image size,
-opacity, and the random nonce the request carried). A datacenter that fails any check is
-reported as ``invalid`` and not used.
+sharing nonce) the signed manifest lists and that the share image's own header carries that
+sharing nonce (else ``wrong volume``, left out), wire checksum, and that its header matches
+the request (share index, scheme parameters, volume, image size, opacity, the random nonce
+the request carried, and the view hash of the camera and step asked for). A datacenter that
+fails any check is reported as ``invalid`` and not used.
+
+Every result carries the recovery's :class:`~sharecast.schemes.Guarantee` (``res.guarantee``:
+verified / corrected / detected / unchecked, with the coalition it covers, in words): by
+default the correction radius is the coalition-safe one for the share images received
+(:mod:`sharecast.schemes._guarantee`), so no coalition of up to k − 1 datacenters can make a
+wrong image come back verified or corrected where r ≥ 2k − 1; ``correct=t`` asks for more,
+as a stated assumption.
 :class:`ViewResult` says which datacenters answered, timed out, errored, sent invalid
 answers or were named as tampering, and whether the image is verified; fewer than k
 valid share images raise :class:`~.errors.NotEnoughShares`.
@@ -52,7 +60,7 @@ from typing import Any, TypeVar
 import httpx
 
 from ..render import Camera, orbit
-from ..schemes import ShareImage, recover
+from ..schemes import IncompatibleShares, ShareImage, recover, view_digest
 from ..wire import WireFormatError
 from .auth import CLIENT_KEY_ENV, Signer
 from .errors import ConfigError, NotEnoughShares
@@ -174,6 +182,7 @@ class AsyncClient:
     ) -> _Outcome:
         m = self.manifest
         nonce = os.urandom(16)
+        view_hash = view_digest(camera, step)
         body = {
             "camera": camera.to_dict(),
             "step": step,
@@ -191,6 +200,8 @@ class AsyncClient:
             with_opacity=opacity,
             view_id=view_id,
             nonce=nonce,
+            sharing_nonce=m.sharing_nonce,
+            view_hash=view_hash,
         )
         url = f"{entry.url}/v1/volumes/{m.volume_id}/render"
         content = json.dumps(body).encode()
@@ -239,7 +250,19 @@ class AsyncClient:
         except (WireFormatError, ValueError) as exc:
             out.status, out.detail = "invalid", f"not a valid share image: {exc}"
             return out
+        if m.sharing_nonce and im.sharing_nonce != m.sharing_nonce:
+            out.status = "wrong volume"
+            out.detail = (
+                "the share image is bound to another sharing (its header's sharing nonce "
+                f"{im.sharing_nonce[:16] or 'none'}... is not the signed manifest's)"
+            )
+            return out
         problem = _mismatch(im, h.nonce, entry, m, camera, opacity, nonce)
+        if not problem and im.view_hash != view_hash:
+            problem = (
+                f"the share image is bound to another view (view hash "
+                f"{im.view_hash[:16] or 'none'}..., this request's {view_hash[:16]}...)"
+            )
         if problem:
             out.status, out.detail = "invalid", problem
             return out
@@ -270,6 +293,7 @@ class AsyncClient:
         deadline: float | None = None,
         view_id: str | None = None,
         hedge_after: float | None = None,
+        correct: int | None = None,
     ) -> ViewResult:
         """Recover one view; see the module docstring for the modes.
 
@@ -282,6 +306,9 @@ class AsyncClient:
             view_id: optional id echoed in the share image headers.
             hedge_after: fast mode: also ask one more datacenter when fewer than k answers
                 are in after this many seconds.
+            correct: correction radius t (default: coalition-safe for the r share images
+                that arrive, :func:`sharecast.schemes.safe_correction`); more is an explicit
+                assumption that at most t datacenters are faulty, stated in the result.
 
         Raises:
             NotEnoughShares: fewer than k valid share images arrived.
@@ -296,7 +323,7 @@ class AsyncClient:
             )
         else:
             outs = await self._fast(camera, step, view_id, hedge_after)
-        return await self._finish(outs, mode, camera, t0)
+        return await self._finish(outs, mode, camera, t0, correct)
 
     async def _gather(
         self,
@@ -372,7 +399,12 @@ class AsyncClient:
         return done_outs + [_Outcome(e, "not asked") for e in queue if e.x not in asked]
 
     async def _finish(
-        self, outs: list[_Outcome], mode: str, camera: Camera, t0: float
+        self,
+        outs: list[_Outcome],
+        mode: str,
+        camera: Camera,
+        t0: float,
+        correct: int | None = None,
     ) -> ViewResult:
         order = {d.x: i for i, d in enumerate(self.manifest.datacenters)}
         outs = sorted(outs, key=lambda o: order[o.entry.x])
@@ -389,7 +421,13 @@ class AsyncClient:
                 f"opacity from at least one): {lines}",
                 reports=[o.report() for o in outs],
             )
-        rec = await asyncio.to_thread(recover, good, verify=True)
+        try:
+            rec = await asyncio.to_thread(recover, good, verify=True, correct=correct)
+        except IncompatibleShares as exc:  # pragma: no cover - each answer was checked
+            raise NotEnoughShares(
+                f"the valid share images do not belong together: {exc}",
+                reports=[o.report() for o in outs],
+            ) from None
         reports = tuple(o.report(rec.named) for o in outs)
         return ViewResult(
             rec,

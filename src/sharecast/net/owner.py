@@ -22,6 +22,7 @@ encoded). The manifest lists each upload's SHA-256 and is signed by the owner's 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import hashlib
 import os
 import secrets
@@ -132,6 +133,8 @@ async def _upload_one(
     sv = shares[i]
     assert sv is not None
     vid, x = sv.volume_id, sv.x
+    if sv.sharing_nonce != sharing_nonce:  # the header carries the nonce (issue 9.5)
+        sv = dataclasses.replace(sv, sharing_nonce=sharing_nonce)
     async with encoding:  # one encoding at a time: each share is dropped before the next
         data = await asyncio.to_thread(encode_volume, sv)
         shares[i] = None
@@ -190,8 +193,9 @@ async def aupload(
     owner's ``key`` for that datacenter's id; raise :class:`UploadError` if any fails.
 
     ``datacenters``: ``"ID=URL"`` strings or ``(id, url)`` pairs. ``sharing_nonce``: 32 hex
-    digits stored with every share (default: fresh random). ``release=True`` replaces each
-    entry of ``shares`` (a list) by None once it is encoded (memory).
+    digits stored with every share and written into its header (default: the one the
+    share volumes carry from :func:`share_volume`, else fresh random). ``release=True``
+    replaces each entry of ``shares`` (a list) by None once it is encoded (memory).
     """
     eps = [parse_endpoint(d) for d in datacenters]
     for _dc, u in eps:
@@ -199,7 +203,13 @@ async def aupload(
     if len(eps) != len(shares):
         raise ConfigError(f"{len(shares)} share volumes for {len(eps)} datacenters")
     signer = Signer(resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key"))
-    nonce = sharing_nonce or secrets.token_hex(16)
+    carried = {sv.sharing_nonce for sv in shares if sv is not None and sv.sharing_nonce}
+    if len(carried) > 1 or (sharing_nonce and carried and carried != {sharing_nonce}):
+        raise ConfigError(
+            "the share volumes belong to different sharings (their sharing nonces differ"
+            + (" from the one given)" if sharing_nonce else ")")
+        )
+    nonce = sharing_nonce or (carried.pop() if carried else secrets.token_hex(16))
     work: list[ShareVolume | None] = (
         shares if (release and isinstance(shares, list)) else list(shares)
     )

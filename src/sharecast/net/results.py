@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..render import Camera, save_png
-from ..schemes import Recovery, ShareImage
+from ..schemes import Guarantee, Recovery, ShareImage
 
 
 @dataclass(frozen=True)
@@ -37,6 +37,9 @@ class ViewResult:
     """A recovered view and what happened on the way.
 
     ``images``: the valid share images the recovery used (by share index), as received.
+    ``guarantee``: the recovery's :class:`~sharecast.schemes.Guarantee` (level, r, k, t,
+    the coalition that would have been detected, and its sentence); ``verified`` is true
+    only for level ``verified`` (a corrected image never is).
     """
 
     recovery: Recovery
@@ -50,6 +53,12 @@ class ViewResult:
     alpha = property(lambda self: self.recovery.alpha)
     verified = property(lambda self: self.recovery.verified)
     tampered = property(lambda self: self.recovery.tampered)
+    corrected = property(lambda self: self.recovery.corrected)
+
+    @property
+    def guarantee(self) -> Guarantee:
+        """What this frame's recovery guarantees."""
+        return self.recovery.guarantee
 
     def _xs(self, status: str) -> tuple[int, ...]:
         return tuple(r.x for r in self.reports if r.status == status)
@@ -93,7 +102,15 @@ class ViewResult:
             parts.append(f"timed out {list(self.timed_out)}")
         if self.errored:
             parts.append("errors " + ", ".join(f"{x}: {m}" for x, m in self.errored.items()))
-        parts.append(self.recovery.summary().rstrip(". ").replace(". ", ": "))
+        g = self.guarantee
+        if g.level == "unchecked" and self.mode == "fast":
+            parts.append(
+                f"NOT verified (fast mode: only k = {g.k} share images, nothing cross-checked)"
+            )
+        else:
+            parts.append(g.text)
+        if self.recovery.message and g.level != "unchecked":
+            parts.append(self.recovery.message)
         parts.append(f"{self.bytes_received} bytes, {self.elapsed_ms:.1f} ms")
         return "; ".join(parts)
 

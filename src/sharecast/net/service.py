@@ -9,6 +9,7 @@ caps) run on the event loop before a request is queued; the heavy work
 
 from __future__ import annotations
 
+import dataclasses
 import mmap
 import threading
 import time
@@ -138,7 +139,7 @@ class VolumeCache:
             if item is not None and item.info == info:
                 self._items.move_to_end(volume_id)
                 return item
-        sv = self.store.load(volume_id)
+        sv = _bound(self.store.load(volume_id), info)
         item = Loaded(sv, PreparedOpacity.build(sv.alpha, _geometry(info)), info)
         self.put(item)
         return item
@@ -148,19 +149,19 @@ def _geometry(info: VolumeInfo) -> Geometry:
     return Geometry(info.shape, info.spacing, info.origin)
 
 
+def _bound(sv: ShareVolume, info: VolumeInfo) -> ShareVolume:
+    """``sv`` with the sharing nonce the store recorded for it (binding of issue 9.5: every
+    share image rendered from it carries the nonce)."""
+    if info.sharing_nonce and sv.sharing_nonce != info.sharing_nonce:
+        return dataclasses.replace(sv, sharing_nonce=info.sharing_nonce)
+    return sv
+
+
 def _normalise(sv: ShareVolume) -> ShareVolume:
     """Shares in the scheme's own dtype, as :func:`share_volume` makes them."""
     dtype = get_scheme(sv.params.scheme).volume_dtype(sv.params)
     if sv.values.dtype != dtype:
-        return ShareVolume(
-            sv.params,
-            sv.x,
-            sv.values.astype(dtype),
-            sv.alpha,
-            sv.spacing,
-            sv.origin,
-            sv.volume_id,
-        )
+        return dataclasses.replace(sv, values=sv.values.astype(dtype))
     return sv
 
 
@@ -396,7 +397,14 @@ class Datacenter:
             raise Refused(
                 422, f"the URL names volume {volume_id!r}, the share volume {sv.volume_id!r}"
             )
-        sv = _normalise(sv)
+        if sharing_nonce and sv.sharing_nonce and sv.sharing_nonce != sharing_nonce:
+            raise Refused(
+                422,
+                "the URL's sharing_nonce is not the one in the share volume's header "
+                "(a share of another sharing?)",
+            )
+        sharing_nonce = sharing_nonce or sv.sharing_nonce
+        sv = _normalise(dataclasses.replace(sv, sharing_nonce=sharing_nonce))
         info = self.store.commit(
             sv,
             upload_sha256=sha256,

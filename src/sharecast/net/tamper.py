@@ -13,21 +13,35 @@ datacenter is trusted to compute, and every altered value stays encodable on the
 ``shift``   every value is shifted by one constant, the same for every frame (mod the
             image's value range + 1 for integer share images: q for SR-MPVR,
             share_max·10^g + 1 for SR-RSS; an added float for float share images, SR-MSSS).
+``collude`` the coordinated forgery of issue 9 (datacenters started with this mode act as
+            ONE coalition, without talking to each other): share x is shifted by
+            Q(x)·c with Q(x) = Π_{j∈R} (x − j) over the k − 1 "spared" indices
+            R = {1, 3, 5, …, 2k − 3} (the first k − 1 odd ones), so every share at an index
+            in R or in the coalition lies on P(x) + c·Q(x): a polynomial of degree k − 1
+            that recovers every colour shifted by :data:`COLLUDE_LEVELS` levels.  SR-MPVR:
+            c = 60·10^(d+f)·Q(0)⁻¹ mod q; SR-MSSS: c = 60 / Q(0) (floats); SR-RSS: the monic
+            Q scaled by 10^g·20 (its top coefficients move G and B; clipped to the share range,
+            which can make it detectable).  For SR-MPVR (3, 5)
+            with datacenters 2 and 4 colluding: shifts −c and +3c, shares 1–4 on
+            P + c(x − 1)(x − 3), only share 5 disagrees.
 
 Randomness comes from ``os.urandom`` (:mod:`sharecast.field`), like everything in ``src``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..field import uniform_below
-from ..schemes import SchemeParams, ShareImage
+from ..schemes import MPVRParams, SchemeParams, ShareImage
 from .errors import ConfigError
 
-MODES = ("pixels", "image", "shift")
+MODES = ("pixels", "image", "shift", "collude")
+#: colour levels the ``collude`` forgery adds to every recovered colour (SR-MPVR, SR-MSSS)
+COLLUDE_LEVELS = 60
 _UNIT = float(2**53)
 
 
@@ -80,6 +94,8 @@ class Tamperer:
         return self._shift[key]
 
     def __call__(self, im: ShareImage) -> ShareImage:
+        if self.mode == "collude":
+            return replace(im, values=np.ascontiguousarray(collude(im)))
         vals = np.array(im.values, copy=True)
         h, w, c = vals.shape
         top = float(np.abs(vals).max()) + 1.0 if _is_float(im) else 0.0
@@ -97,3 +113,27 @@ class Tamperer:
             else:
                 vals = (vals + s) % (_bound(im) + 1)
         return replace(im, values=np.ascontiguousarray(vals))
+
+
+def _spared(k: int) -> list[int]:
+    """R = {1, 3, …, 2k − 3}: the k − 1 share indices the coalition's polynomial keeps."""
+    return [2 * j + 1 for j in range(k - 1)]
+
+
+def collude(im: ShareImage) -> np.ndarray:
+    """``im``'s values after the ``collude`` shift (module docstring): P(x) + c·Q(x)."""
+    p = im.params
+    spared = _spared(p.k)
+    qx = math.prod(im.x - j for j in spared)
+    q0 = math.prod(-j for j in spared)
+    vals = im.values
+    if isinstance(p, MPVRParams):
+        mod = p.q
+        scale = 10 ** (p.d + p.f)
+        c = COLLUDE_LEVELS * scale * pow(q0 % mod, -1, mod) % mod
+        return np.asarray((vals + (qx * c) % mod) % mod, dtype=vals.dtype)
+    if _is_float(im):
+        return np.asarray(vals + COLLUDE_LEVELS * qx / q0, dtype=vals.dtype)
+    # integer real-valued shares (SR-RSS): the monic Q, scaled, in the share range
+    shift = 20 * 10 ** int(getattr(p, "g", 0)) * qx
+    return np.asarray(np.clip(vals + shift, 0, _bound(im)), dtype=vals.dtype)

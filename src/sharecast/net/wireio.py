@@ -37,6 +37,8 @@ def image_size(
     with_opacity: bool,
     view_id: str | None = None,
     nonce: bytes | None = None,
+    sharing_nonce: str = "",
+    view_hash: str = "",
 ) -> int:
     """Exact bytes of the share image a datacenter must answer (header, payload, trailer)."""
     return files.image_size(
@@ -48,4 +50,6 @@ def image_size(
         with_opacity=with_opacity,
         view_id=view_id,
         nonce=nonce,
+        sharing_nonce=sharing_nonce,
+        view_hash=view_hash,
     )

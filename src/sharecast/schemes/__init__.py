@@ -40,9 +40,9 @@ from typing import Any
 
 from ..classify import RGBAVolume
 from ..render import Camera, PreparedOpacity
-from ._params import ParameterError, SchemeParams
 from ._common import view_digest
 from ._guarantee import Guarantee, Level, safe_correction
+from ._params import ParameterError, SchemeParams
 from ._registry import get_scheme, register, schemes
 from ._scheme import Scheme
 from ._types import (

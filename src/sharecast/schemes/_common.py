@@ -40,6 +40,7 @@ def view_digest(camera: Camera, step: float | None = None) -> str:
     h.update(b"\x00" if step is None else b"\x01" + struct.pack("<d", float(step)))
     return h.hexdigest()
 
+
 #: voxels shared per block, so share creation of a 256³ volume stays within memory
 BLOCK_VOXELS = 1 << 20
 
@@ -240,6 +241,11 @@ def finish_recovery(
     wrong = merge_wrong(wrong, op_wrong)
     named = tuple(x for x, c in wrong.items() if c)
     tampered = bool(named) or unresolved > 0
+    msg = list(notes)
+    if not checked:
+        msg.insert(
+            0, "only k shares used: nothing could be checked" if verify else "verification off"
+        )
     if checked:
         g = Guarantee.checked(
             len(used),
@@ -274,7 +280,7 @@ def finish_recovery(
         tampered,
         g.level == "verified",
         unresolved,
-        "; ".join(notes),
+        "; ".join(msg),
         g,
     )
 

@@ -156,9 +156,7 @@ class Guarantee:
     def unchecked(cls, r: int, k: int, *, verify: bool = True) -> Guarantee:
         """Nothing could be cross-checked."""
         why = (
-            f"only k = {k} share images: nothing could be checked"
-            if verify
-            else "verification off"
+            f"only k = {k} share images: nothing could be checked" if verify else "verification off"
         )
         return cls(Level.UNCHECKED, r, k, 0, 0, f"NOT verified ({why})")
 

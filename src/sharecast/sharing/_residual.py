@@ -84,15 +84,14 @@ class ResidualCheckResult:
         """int64 (m,): number of values at which each share was found wrong."""
         if self.wrong_mask is None:
             return np.zeros(len(self.xs), dtype=np.int64)
-        out: np.ndarray = (
-            self.wrong_mask.reshape(len(self.xs), -1).sum(axis=1).astype(np.int64)
-        )
+        out: np.ndarray = self.wrong_mask.reshape(len(self.xs), -1).sum(axis=1).astype(np.int64)
         return out
 
     @property
     def ambiguous(self) -> np.ndarray:
         """bool (...): inconsistent and not corrected (more than t wrong shares: detected)."""
-        return self.inconsistent & ~self.corrected
+        out: np.ndarray = self.inconsistent & ~self.corrected
+        return out
 
     @property
     def clean(self) -> bool:
