@@ -436,7 +436,7 @@ def test_malformed_requests_table(server, creds, rgba, shares):
 
 
 def test_upload_replace_and_delete(server, creds, rgba, shares):
-    sv = replace(shares[2], volume_id="ph3")
+    sv = replace(shares[2], volume_id="ph3", sharing_nonce="ab" * 16)
     data = encode_volume(sv)
     r = server.request("PUT", "/v1/volumes/ph3?sharing_nonce=" + "ab" * 16, creds.owner, data)
     assert r.status_code == 201 and r.json()["x"] == 3

@@ -2,7 +2,8 @@
 
 One module-wide cluster over TLS (a throwaway CA) with per-run Ed25519 keys: datacenters
 1..5 honest, datacenter 6 a TEST/DEMO ADVERSARY (``--tamper shift``) that stands in for
-share 2 in the tampering tests. Every wait is bounded; the processes are stopped (SIGTERM,
+share 2 in the tampering tests, datacenters 7 and 8 TEST/DEMO ADVERSARIES of one coalition
+(``--tamper collude``) that stand in for shares 2 and 4 in the coordinated-forgery tests. Every wait is bounded; the processes are stopped (SIGTERM,
 then SIGKILL) in the fixture's finally.
 """
 
@@ -47,9 +48,9 @@ SCHEMES = ["mpvr", "msss", "rss"]
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     dcs = start_datacenters(
-        6,
+        8,
         tmp_path_factory.mktemp("dcs"),
-        tamper={6: "shift"},
+        tamper={6: "shift", 7: "collude", 8: "collude"},
         extra_args=["--log-level", "warning"],
         timeout=180,
     )
@@ -289,17 +290,67 @@ def test_tampering_datacenter(cluster, rgba, scheme):
     cam = _cam(rgba)
     honest_ref = recover([render_share(sv, cam) for sv in shares])
     with _client(cluster, m) as c:
-        v = c.view(cam, mode="verify")
-        assert v.tampered
+        v = c.view(cam, mode="verify")  # the coalition-safe default: (3, 5) only detects
+        assert v.tampered and v.guarantee.level == "detected" and v.tampering == ()
+        assert not v.verified and not v.corrected
+        assert "tamper" in v.summary().lower() or "TAMPERING" in v.summary()
+        v = c.view(cam, mode="verify", correct=1)  # the explicit assumption: one is faulty
         if scheme == "mpvr":  # (3, 5): corrected and named
-            assert v.tampering == (2,) and v.verified and v.recovery.corrected
+            assert v.tampering == (2,) and v.recovery.corrected and not v.verified
+            assert v.guarantee.assumed and "assumption" in v.summary()
             assert [r.x for r in v.reports if r.tampering] == [2]
             np.testing.assert_array_equal(v.rgb, honest_ref.rgb)
         elif scheme == "msss":  # m = 5 >= k + 2: the wrong share is named and left out
-            assert v.tampering == (2,)
-        else:  # (3, 4, 5): detected, not attributable
-            assert not v.verified and v.tampering == ()
-        assert "tamper" in v.summary().lower() or "TAMPERING" in v.summary()
+            assert v.tampering == (2,) and v.recovery.corrected
+        else:  # (3, 4, 5): detected, not attributable (nothing to correct with)
+            assert not v.verified and v.tampering == () and v.guarantee.level == "detected"
+
+
+@pytest.mark.parametrize("scheme", ["mpvr", "msss"])
+def test_coordinated_forgery_is_detected_through_the_network(cluster, rgba, scheme):
+    """Issue 9.3: datacenters 2 and 4 of a (3, 5) sharing collude (``--tamper collude``:
+    shares 1–4 lie on P + c(x − 1)(x − 3)).  The default never says verified or corrected;
+    the old radius ⌊(r − k)/2⌋ = 1, now only as an explicit assumption, is fooled and
+    blames the honest datacenter 5 — which is why it is not the default."""
+    eps = cluster.endpoints
+    urls = [eps[0], eps[6], eps[2], eps[7], eps[4]]
+    shares = _shares(rgba, scheme, f"collude-{scheme}")
+    m = _publish(cluster, shares, urls)
+    cam = _cam(rgba)
+    honest_ref = recover([render_share(sv, cam) for sv in shares])
+    with _client(cluster, m) as c:
+        v = c.view(cam, mode="verify")
+        assert v.guarantee.level == "detected" and not v.verified and not v.corrected
+        assert v.tampering == () and v.guarantee.detects == 2
+        fooled = c.view(cam, mode="verify", correct=1)
+        assert fooled.guarantee.assumed and fooled.tampering == (5,)  # the honest one
+        assert "could have made a wrong image look corrected" in fooled.summary()
+        four = [im for im in v.images if im.x != 5]  # without share 5 the forgery is whole
+    sub = recover(four)
+    assert sub.verified and int(np.abs(sub.rgb.astype(int) - honest_ref.rgb.astype(int)).max())
+    assert sub.guarantee.detects == 1 and "could go undetected" in sub.summary()
+
+
+@pytest.mark.parametrize("scheme", ["mpvr", "msss"])
+def test_n6_corrects_one_and_detects_two_colluders(cluster, rgba, scheme):
+    """(3, 6): the safe radius is 6 − 6 + 1 = 1: one tamperer is corrected and named, two
+    colluders are detected (1 + 2 = 3 = r − k), never corrected."""
+    eps = cluster.endpoints
+    p = default_params(scheme, 3, 6)
+    cam = _cam(rgba)
+    one = share_volume(rgba, p, volume_id=f"n6-one-{scheme}")
+    ref = recover([render_share(sv, cam) for sv in one])
+    m1 = _publish(cluster, one, [eps[0], eps[1], eps[2], eps[5], eps[4], eps[3]])
+    two = share_volume(rgba, p, volume_id=f"n6-two-{scheme}")
+    m2 = _publish(cluster, two, [eps[0], eps[6], eps[2], eps[7], eps[4], eps[1]])
+    with _client(cluster, m1) as c:
+        v = c.view(cam, mode="verify")
+    assert v.guarantee.level == "corrected" and v.tampering == (4,) and not v.guarantee.assumed
+    assert v.guarantee.t == 1 and v.guarantee.coalition_safe
+    np.testing.assert_array_equal(v.rgb, ref.rgb)
+    with _client(cluster, m2) as c:
+        v = c.view(cam, mode="verify")
+    assert v.guarantee.level == "detected" and not v.corrected and v.tampering == ()
 
 
 def _signed(cluster, i, method, path, body=b"", key=None, dc=None):

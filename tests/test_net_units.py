@@ -483,9 +483,10 @@ def test_tamper_alters_encodably_and_is_caught(rgba, shares, scheme, mode):
         again = t(ims[1])
         np.testing.assert_array_equal(again.values, bad.values)
     res = recover([ims[0], bad, *ims[2:]])
-    assert res.tampered
-    if scheme == "mpvr":
-        assert res.named == (2,) and res.verified
+    assert res.tampered and res.guarantee.level == "detected"  # (3, 5): t = 0 by default
+    if scheme == "mpvr":  # with the explicit assumption of one faulty datacenter
+        res = recover([ims[0], bad, *ims[2:]], correct=1)
+        assert res.named == (2,) and res.corrected and not res.verified
         np.testing.assert_array_equal(res.rgb, recover(ims).rgb)
 
 
@@ -558,9 +559,12 @@ def test_image_size_exact_and_nonce_echo(rgba, shares, scheme, opacity):
         with_opacity=opacity,
         view_id="f-1",
         nonce=nonce,
+        sharing_nonce=im.sharing_nonce,
+        view_hash=im.view_hash,
     )
     back, h = decode_image(data)
     assert h.nonce == nonce and back.view_id == "f-1" and back.x == 3
+    assert back.binding == im.binding and len(im.view_hash) == len(im.sharing_nonce) == 32
     np.testing.assert_array_equal(back.values, im.values)
 
 

@@ -155,9 +155,10 @@ def _configure_datacenter(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preload", action="store_true", help="load every stored volume at start")
     p.add_argument(
         "--tamper",
-        choices=["pixels", "image", "shift"],
+        choices=["pixels", "image", "shift", "collude"],
         default=None,
-        help="TEST/DEMO ADVERSARY: alter the share images this datacenter sends",
+        help="TEST/DEMO ADVERSARY: alter the share images this datacenter sends (collude: "
+        "act as one coalition with every other datacenter started so, see net/tamper.py)",
     )
     p.add_argument(
         "--log-level", default="info", choices=["critical", "error", "warning", "info", "debug"]
