@@ -19,12 +19,30 @@ def test_demo_small(tmp_path, capsys):
     # over TLS with per-run keys; ids are random, never the label
     assert "datacenters (TLS, signed requests): dc1=https://127.0.0.1:" in text
     assert "demo-mpvr" not in text
-    # the tampering datacenter is named by SR-MPVR and SR-MSSS, detected by SR-RSS
-    lines = [
-        ln
-        for ln in text.splitlines()
-        if ln.startswith(("SR-MPVR  named", "SR-MSSS  named", "SR-RSS   named"))
-    ]
-    assert len(lines) == 3
-    assert "named [4]" in lines[0] and "named [4]" in lines[1]
-    assert "TAMPERING DETECTED" in lines[2]
+    # every recovery prints its guarantee
+    assert "verified: all 5 share images agree; any 2 colluding datacenters" in text
+    pixels, _, collude = text.partition("ONE COALITION")
+    rows = {
+        ln[:26].strip(): ln[27:]
+        for ln in pixels.splitlines()
+        if ln.startswith(("SR-MPVR 3-of", "SR-MSSS 3-of", "SR-RSS 4-of"))
+    }
+    # one tamperer (datacenter 4): with n = 5 the coalition-safe default detects it
+    for label in ("SR-MPVR 3-of-5", "SR-MSSS 3-of-5", "SR-RSS 4-of-5"):
+        assert rows[label].startswith("detected  named -; TAMPERING DETECTED"), label
+    # correcting it at n = 5 is a printed assumption; at n = 6 it is corrected by default
+    assert rows["SR-MPVR 3-of-5 --correct 1"].startswith("corrected named [4]")
+    assert "beyond the coalition-safe radius 0" in rows["SR-MPVR 3-of-5 --correct 1"]
+    assert rows["SR-MPVR 3-of-6"].startswith("corrected named [4]; corrected 1 share [4]")
+    assert "any 2 colluding datacenters would have been detected" in rows["SR-MPVR 3-of-6"]
+    # two colluders (datacenters 2 and 4): detected at n = 5 and n = 6, never corrected
+    rows = {
+        ln[:26].strip(): ln[27:]
+        for ln in collude.splitlines()
+        if ln.startswith(("SR-MPVR 3-of", "SR-MSSS 3-of"))
+    }
+    for label in ("SR-MPVR 3-of-5", "SR-MSSS 3-of-5", "SR-MPVR 3-of-6"):
+        assert rows[label].startswith("detected  named -; TAMPERING DETECTED"), label
+    # the old radius, as an assumption, is fooled and blames the honest datacenter 5
+    assert rows["SR-MPVR 3-of-5 --correct 1"].startswith("corrected named [5]")
+    assert (out / "mpvr_recovered_with_tampering_dc4.png").stat().st_size > 0

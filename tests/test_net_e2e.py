@@ -3,8 +3,9 @@
 One module-wide cluster over TLS (a throwaway CA) with per-run Ed25519 keys: datacenters
 1..5 honest, datacenter 6 a TEST/DEMO ADVERSARY (``--tamper shift``) that stands in for
 share 2 in the tampering tests, datacenters 7 and 8 TEST/DEMO ADVERSARIES of one coalition
-(``--tamper collude``) that stand in for shares 2 and 4 in the coordinated-forgery tests. Every wait is bounded; the processes are stopped (SIGTERM,
-then SIGKILL) in the fixture's finally.
+(``--tamper collude``) that stand in for shares 2 and 4 in the coordinated-forgery tests.
+Every wait is bounded; the processes are stopped (SIGTERM, then SIGKILL) in the fixture's
+finally.
 """
 
 from __future__ import annotations

@@ -1,14 +1,25 @@
 """``sharecast demo``: the whole chain through real networked services.
 
 On the embedded phantom (or ``--volume FILE``): render the volume conventionally from three
-viewpoints; start 5 datacenter processes on free loopback ports (HTTPS with a throwaway CA
+viewpoints; start 6 datacenter processes on free loopback ports (HTTPS with a throwaway CA
 made at start, a fresh owner and client Ed25519 key pair; the datacenters get the public keys
-only), publish the volume with each of SR-MPVR, SR-MSSS and SR-RSS (random volume ids, signed
-manifests), render one view through the network, write for each scheme the plain image, one
-share image, the recovered image and a side-by-side figure to ``--out``, print a table
-(quality, bytes, overhead, time per frame), then stop one datacenter (the image is still
-recovered) and make one tamper (SR-MPVR corrects and names it; the others detect it), and
-shut every process down.
+only), publish the volume with each of SR-MPVR, SR-MSSS and SR-RSS to datacenters 1–5 and
+once more as SR-MPVR (3, 6) to all six (random volume ids, signed manifests), render one view
+through the network, write for each scheme the plain image, one share image, the recovered
+image and a side-by-side figure to ``--out``, print a table (quality, bytes, overhead, time
+per frame) and every recovery's guarantee, then
+
+* stop one datacenter (the image is still recovered);
+* restart datacenter 4 as a TEST/DEMO ADVERSARY (``--tamper pixels``): with n = 5 every
+  scheme *detects* it under the coalition-safe default (t = max(0, r − 2k + 1) = 0);
+  correcting it needs the printed assumption ``correct=1``; with n = 6 (k = 3) the safe
+  radius is 1, so SR-MPVR corrects and names it by default;
+* restart datacenters 2 and 4 as one colluding coalition (``--tamper collude``, the
+  coordinated forgery of issue 9: shares 1–4 on P(x) + c(x − 1)(x − 3)): detected with
+  n = 5 and with n = 6, never verified or corrected (with ``correct=1`` at n = 5 the
+  decoder would blame the honest datacenter 5 — why that radius is not the default);
+
+and shut every process down.
 """
 
 from __future__ import annotations
@@ -46,7 +57,7 @@ def _configure(p: argparse.ArgumentParser) -> None:
     p.set_defaults(func=cmd_demo)
 
 
-COMMANDS = (Command("demo", "the whole chain: 5 datacenters, 3 schemes, faults", _configure),)
+COMMANDS = (Command("demo", "the whole chain: 6 datacenters, 3 schemes, faults", _configure),)
 
 
 def _figure(path: Path, title: str, panels: list[tuple[str, np.ndarray]]) -> Path:
@@ -102,6 +113,15 @@ def _table(rows: list[dict[str, Any]]) -> None:
         con.print(f"  {r['scheme']}: {r['integrity']}")
 
 
+def _relaunch(*procs: Any) -> None:
+    """Stop (if running) and start datacenter processes, waiting for all at once."""
+    for p in procs:
+        p.stop()
+        p.launch()
+    for p in procs:
+        p.wait_ready(90.0)
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -154,7 +174,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"plain renders from {len(VIEWS)} viewpoints written")
     with (
         tempfile.TemporaryDirectory(prefix="sharecast-demo-") as tmp,
-        start_datacenters(5, tmp, tls=True) as dcs,
+        start_datacenters(6, tmp, tls=True) as dcs,
     ):
         print("datacenters (TLS, signed requests): " + ", ".join(dcs.endpoints))
         print(f"owner key {dcs.owner_key.id}, client key {dcs.client_key.id}, CA {dcs.ca}")
@@ -162,12 +182,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
         def client(manifest: Any, **kw: Any) -> Client:
             return Client(manifest, key=dcs.client_key, owner_key=dcs.owner_public, ca=dcs.ca, **kw)
 
+        five = dcs.endpoints[:5]
         manifests, plains = {}, {}
         for sch in schemes():
             scheme, params = sch.name, sch.params()
             res = publish(
                 rgba,
-                dcs.endpoints,
+                five,
                 key=dcs.owner_key,
                 ca=dcs.ca,
                 params=params,
@@ -219,6 +240,28 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 }
             )
         _table(rows)
+        mpvr = get_scheme("mpvr")
+        m6 = publish(
+            rgba,
+            dcs.endpoints,
+            key=dcs.owner_key,
+            ca=dcs.ca,
+            params=mpvr.params(3, 6),
+            label="demo mpvr (3, 6)",
+            progress=sys.stdout.isatty(),
+        ).manifest
+        print(f"\nalso published as {m6.params.describe()} to all 6 datacenters")
+
+        def show(label: str, manifest: Any, scheme: str, **kw: Any) -> Any:
+            with client(manifest) as cl:
+                v = cl.view(cam, mode="verify", **kw)
+            g = v.guarantee
+            err = int(np.abs(v.rgb.astype(int) - plains[scheme].rgb.astype(int)).max())
+            print(
+                f"{label:<26} {g.level.value:<9} named {list(v.tampering) or '-'}; {g.text} "
+                f"(max error vs plain: {err})"
+            )
+            return v
 
         print("\n-- availability: datacenter 2 is stopped (killed) --")
         dcs[1].kill()
@@ -226,29 +269,38 @@ def cmd_demo(args: argparse.Namespace) -> int:
             with client(manifests[scheme], timeout=10.0) as cl:
                 v = cl.view(cam, mode="verify")
             print(f"{get_scheme(scheme).display_name:8s} {v.summary()}")
-        dcs[1].start()
+        dcs[3].tamper = "pixels"  # restarted together with datacenter 2 (honest again)
+        _relaunch(dcs[1], dcs[3])
 
         print(
             "\n-- integrity: datacenter 4 is restarted as a TAMPERING adversary "
-            "(--tamper pixels) --"
+            "(--tamper pixels, TEST/DEMO ADVERSARY) --\n"
+            "   coalition-safe default t = max(0, r - 2k + 1): never a wrong image labelled "
+            "verified or corrected while at most k - 1 datacenters collude"
         )
-        dcs[3].tamper = "pixels"
-        dcs[3].restart()
-        for scheme in manifests:
-            with client(manifests[scheme]) as cl:
-                v = cl.view(cam, mode="verify")
-            err = int(np.abs(v.rgb.astype(int) - plains[scheme].rgb.astype(int)).max())
-            print(
-                f"{get_scheme(scheme).display_name:8s} named {list(v.tampering) or '-'}; "
-                f"{v.recovery.summary()} (max error vs plain: {err})"
+        for scheme, m in manifests.items():
+            sch = get_scheme(scheme)
+            show(f"{sch.display_name} {m.params.k}-of-{m.params.n}", m, scheme)
+        show("SR-MPVR 3-of-5 --correct 1", manifests["mpvr"], "mpvr", correct=1)
+        v6 = show("SR-MPVR 3-of-6", m6, "mpvr")
+        written.append(
+            save_png(
+                out / "mpvr_recovered_with_tampering_dc4.png",
+                over_background(v6.rgb, v6.alpha, "black"),
             )
-            if get_scheme(scheme).corrects:  # the picture shows the correction
-                written.append(
-                    save_png(
-                        out / f"{scheme}_recovered_with_tampering_dc4.png",
-                        over_background(v.rgb, v.alpha, "black"),
-                    )
-                )
+        )
+
+        print(
+            "\n-- integrity: datacenters 2 and 4 are restarted as ONE COALITION "
+            "(--tamper collude: shares 1-4 on P(x) + c(x-1)(x-3), TEST/DEMO ADVERSARY) --"
+        )
+        dcs[1].tamper = dcs[3].tamper = "collude"
+        _relaunch(dcs[1], dcs[3])
+        for scheme in ("mpvr", "msss"):
+            m = manifests[scheme]
+            show(f"{get_scheme(scheme).display_name} {m.params.k}-of-{m.params.n}", m, scheme)
+        show("SR-MPVR 3-of-5 --correct 1", manifests["mpvr"], "mpvr", correct=1)
+        show("SR-MPVR 3-of-6", m6, "mpvr")
         print("\nshutting the datacenters down")
     print("wrote:")
     for p in written:
