@@ -200,7 +200,9 @@ def test_tampering_verdicts(report):
         assert t[s]["one"]["sharecast"]["tampered"] and t[s]["two"]["sharecast"]["tampered"]
     for s in ("mpvr", "msss"):  # exact schemes: untouched subsets agree; one liar is named
         assert t[s]["none"]["distinct_images"] == 1
-        assert t[s]["one"]["sharecast"]["named"] == [1] and t[s]["one"]["sharecast"]["verified"]
+        one = t[s]["one"]["sharecast"]  # corrected (under the stated assumption), not verified
+        assert one["named"] == [1] and one["corrected"] and not one["verified"]
+        assert "under the assumption that at most 1 datacenter is faulty" in one["summary"]
         assert t[s]["one"]["sharecast_quality"]["max_error"] <= 1
         assert t[s]["all"]["distinct_images"] == 1  # the homomorphic shift fools subsets
         assert t[s]["all"]["detected_by_subsets"] is False

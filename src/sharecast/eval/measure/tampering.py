@@ -1,5 +1,12 @@
 """Section 3 — tampering (paper Fig. 9): one, two and all share images altered, and none;
-the paper's k-subset comparison beside sharecast's verified recovery from all n."""
+the paper's k-subset comparison beside sharecast's verified recovery from all n.
+
+sharecast's recovery here uses the largest correction radius ⌊(n − k)/2⌋ (``correct=``),
+an explicit assumption that at most that many datacenters are faulty, to show what the
+Reed–Solomon / residual structure can correct; its summary states the assumption.  The
+client's default is the coalition-safe radius (:func:`sharecast.schemes.safe_correction`),
+which for (3, 5) only detects.
+"""
 
 from __future__ import annotations
 
@@ -45,7 +52,7 @@ def _verdict(r: Recovery) -> Verdict:
         named=named,
         unresolved=int(r.unresolved),
         summary=r.summary(),
-        verdict=verdict_text(r.tampered, r.verified, named),
+        verdict=verdict_text(r.tampered, r.verified or r.corrected, named),
     )
 
 
@@ -60,7 +67,8 @@ def tampering(ctx: Context, ds: Dataset) -> Tampering:
             per = out.setdefault(s, {})
             for case, case_imgs in _cases(ctx.share_images[s], region).items():
                 cmp = subset_recoveries(case_imgs)
-                r = recover(case_imgs, verify=True)
+                k = case_imgs[0].params.k
+                r = recover(case_imgs, verify=True, correct=(len(case_imgs) - k) // 2)
                 per[case] = TamperCase(
                     subsets=len(cmp.subsets),
                     distinct_images=cmp.distinct,
