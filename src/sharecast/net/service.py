@@ -5,6 +5,11 @@
 caps) run on the event loop before a request is queued; the heavy work
 (:meth:`Datacenter.render_bytes`, :meth:`Datacenter.ingest`) runs in the bounded pools of
 :mod:`.pool`. Refusals are :class:`~.errors.Refused` with an HTTP status and a message.
+
+Binding (issue 9.5): an upload's sharing nonce (the share volume header's, which must equal
+the URL's ``sharing_nonce`` when both are given) is stored with the volume; every share
+image rendered from it carries that nonce and the view hash of the request's camera and
+step in its wire header, so a client can refuse images of another sharing or view.
 """
 
 from __future__ import annotations
