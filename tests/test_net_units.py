@@ -611,3 +611,50 @@ def test_cli_datacenter_refuses_plain_http_off_loopback(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main([*args, "--max-image", "0"])  # numeric options are validated by argparse
     assert "must be >= 1" in capsys.readouterr().err
+
+
+def test_client_refuses_share_images_bound_to_another_view_or_sharing(rgba, shares):
+    """Issue 9.5: the share image's own header must carry the manifest's sharing nonce and
+    the view hash of the camera and step asked for (a datacenter rendering another view, or
+    from another sharing, is left out, not blamed as tampering)."""
+    import dataclasses
+
+    import httpx
+
+    from sharecast.net import Client
+    from sharecast.render import Camera
+
+    owner, client_key = PrivateKey.generate("owner"), PrivateKey.generate("client")
+    m = _manifest(shares, owner)
+    by_port = {9000 + i: (d, shares["mpvr"][i]) for i, d in enumerate(m.datacenters)}
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        entry, sv = by_port[request.url.port]
+        body = json.loads(request.content)
+        cam = Camera.from_dict(body["camera"])
+        nonce = "ab" * 16 if entry.x != 4 else "cd" * 16  # share 4: another sharing
+        if entry.x == 3:  # another view, same size
+            cam = dataclasses.replace(cam, eye=tuple(v + 0.5 for v in cam.eye))
+        im = render_share(
+            dataclasses.replace(sv, sharing_nonce=nonce),
+            cam,
+            step=body["step"],
+            with_opacity=body["opacity"],
+        )
+        data = encode_image(im, with_opacity=body["opacity"], nonce=bytes.fromhex(body["nonce"]))
+        headers = {
+            "x-sharecast-volume-digest": entry.volume_sha256,
+            "x-sharecast-sharing-nonce": "ab" * 16,
+            "x-sharecast-datacenter": entry.id,
+        }
+        return httpx.Response(200, content=data, headers=headers)
+
+    with Client(
+        m, key=client_key, owner_key=owner.public, transport=httpx.MockTransport(handler)
+    ) as c:
+        v = c.view(_cam(rgba, 16), mode="verify")
+    st = {r.x: (r.status, r.detail) for r in v.reports}
+    assert st[3][0] == "invalid" and "another view" in st[3][1]
+    assert st[4][0] == "wrong volume" and "another sharing" in st[4][1]
+    assert v.answered == (1, 2, 5) and v.tampering == ()
+    assert v.guarantee.level == "unchecked"  # three valid images of a (3, 5) sharing
