@@ -89,7 +89,11 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
     from selenium.webdriver.common.keys import Keys
 
     demo = published
-    settings = Settings(width=SIZE, height=SIZE, target_fps=10.0, min_size=64, probe_s=0.5)
+    # SR-MPVR (3, 5): the coalition-safe radius is 0 (detect only); naming and correcting the
+    # one tamperer below is the explicit assumption a user makes with `viewer --correct 1`
+    settings = Settings(
+        width=SIZE, height=SIZE, target_fps=10.0, min_size=64, probe_s=0.5, correct=1
+    )
     with ViewerServer(demo.manifest, demo.creds, settings) as v:
         drv = start_chromium(*browser_paths)
         try:
@@ -223,7 +227,8 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             )
             assert st["drawn"]["seq"] - seq3 <= 2  # the next frame(s), not eventually
             assert st["drawn"]["guarantee"]["level"] == "corrected"
-            assert "share 2" in st["drawn"]["guarantee"]["text"]
+            text = st["drawn"]["guarantee"]["text"]
+            assert "2" in text and "assum" in text, text  # share 2 named, under the assumption
             assert all(_row(st, f"dc{i}")["state"] in ("answered", "slow") for i in (1, 3, 4, 5))
             assert "tampering" in drv.find_element(By.CSS_SELECTOR, 'tr[data-id="dc2"]').text
             _save(drv, tmp_path, "4-tampering-named.png")

@@ -23,6 +23,16 @@ HELP = "interactive web viewer (the trusted client): orbit a shared volume in th
 _AXES = ["+x", "-x", "+y", "-y", "+z", "-z"]
 
 
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
 def _size(text: str) -> int:
     try:
         v = int(text)
@@ -76,6 +86,14 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="target event-to-frame latency while dragging, ms (100)",
     )
     v.add_argument("--min-size", type=_size, default=96, help="smallest interactive size (96)")
+    v.add_argument(
+        "--correct",
+        type=_count,
+        default=None,
+        metavar="T",
+        help="verify frames: correct up to T wrong share images per pixel, an explicit "
+        "assumption shown with every frame (default: the coalition-safe radius)",
+    )
     v.add_argument("--up", default=None, choices=_AXES, help="volume axis shown upwards")
     v.add_argument("--space", default=None, choices=["LPS", "RAS"], help="patient frame")
     v.add_argument("--background", default="black", help="background colour (black)")
@@ -145,6 +163,7 @@ def _settings(args: argparse.Namespace, *, up: str, space: str) -> Any:
         space=space,
         azimuth=args.azimuth,
         elevation=args.elevation,
+        correct=args.correct,
     )
 
 

@@ -79,10 +79,16 @@ class FrameClient:
         self._client.avoid = frozenset(xs)
 
     async def view(
-        self, camera: Camera, *, mode: str, hedge_after: float | None = None
+        self,
+        camera: Camera,
+        *,
+        mode: str,
+        hedge_after: float | None = None,
+        correct: int | None = None,
     ) -> ViewResult:
-        """One frame (raises :class:`~sharecast.net.NotEnoughShares` with reports)."""
-        return await self._client.view(camera, mode=mode, hedge_after=hedge_after)
+        """One frame (raises :class:`~sharecast.net.NotEnoughShares` with reports);
+        ``correct``: the correction radius, an explicit assumption (None: the safe one)."""
+        return await self._client.view(camera, mode=mode, hedge_after=hedge_after, correct=correct)
 
     async def probe(self) -> dict[int, str]:
         """Share index -> ``""`` if the datacenter's health endpoint answers, else why not."""

@@ -106,6 +106,9 @@ class Settings:
     azimuth: float = 30.0
     elevation: float = 15.0
     projection: str = "perspective"
+    #: verify frames: correct up to this many wrong share images per pixel, an explicit
+    #: assumption (None: the coalition-safe default radius, max(0, r - 2k + 1))
+    correct: int | None = None
 
 
 class Session:
@@ -274,7 +277,8 @@ class Session:
         self._seq += 1
         seq = self._seq
         try:
-            res = await self.client.view(cam, mode=kind, hedge_after=hedge)
+            correct = s.correct if kind == "verify" else None
+            res = await self.client.view(cam, mode=kind, hedge_after=hedge, correct=correct)
         except NotEnoughShares as exc:
             self.board.update(failed_reports(exc), seq)
             await self.on_status(self.status_message(f"no frame: {exc}"))

@@ -52,33 +52,21 @@ class DatacenterState:
 class Guarantee:
     """What may be said of the image on screen: ``level`` and a one-line ``text``."""
 
-    level: str  # verified | corrected | detected | not verified
+    level: str  # verified | corrected | detected | failed | not verified
     text: str
 
 
 def guarantee_of(res: ViewResult) -> Guarantee:
-    """The guarantee of a recovered frame (see the module docstring)."""
-    rec = res.recovery
-    named = ", ".join(f"share {x}" for x in rec.named)
-    if rec.tampered and rec.verified:
-        k = res.images[0].params.k if res.images else len(rec.used)
-        t = max((len(rec.used) - k) // 2, 1)
-        return Guarantee(
-            "corrected",
-            f"corrected, assuming at most {t} wrong share(s) per pixel: wrong values from "
-            f"{named or 'some share'} replaced",
-        )
-    if rec.tampered:
-        who = f" ({named} named)" if named else ""
-        return Guarantee(
-            "detected",
-            f"TAMPERING DETECTED{who}: {rec.unresolved} value(s) not corrected; do not trust",
-        )
-    if res.mode == "fast":
-        return Guarantee("not verified", "not verified: fast mode (k shares, nothing to check)")
-    if rec.verified:
-        return Guarantee("verified", f"verified: shares {list(rec.used)} consistent")
-    return Guarantee("not verified", f"not verified: only {len(rec.used)} shares answered")
+    """The guarantee of a recovered frame: the recovery's own
+    (:class:`sharecast.schemes.Guarantee`, coalition-safe policy), its ``unchecked`` level
+    shown as ``not verified``."""
+    g = res.recovery.guarantee
+    level = str(g.level)
+    if level == "unchecked":
+        if res.mode == "fast":
+            return Guarantee("not verified", "not verified: fast mode (k shares, nothing to check)")
+        return Guarantee("not verified", f"not verified: {g.text}")
+    return Guarantee(level, g.text)
 
 
 def _state(r: DatacenterReport, median: float | None) -> str:
