@@ -148,23 +148,34 @@ def _ok(x, ms=20.0, **kw):
 
 
 def test_guarantee_levels():
+    """The panel shows the recovery's own guarantee (coalition-safe policy), 'unchecked'
+    as 'not verified'."""
+    from sharecast.schemes import Guarantee as Promise
+
     ok = [_ok(x) for x in range(1, 6)]
-    assert (
-        guarantee_of(_result("verify", _rec(used=(1, 2, 3, 4, 5), verified=True), ok)).level
-        == "verified"
-    )
-    g = guarantee_of(_result("fast", _rec(used=(1, 2, 3)), ok[:3]))
+    five = (1, 2, 3, 4, 5)
+
+    def checked(r, t, **kw):
+        kw = {"assumed": False, "named": (), "corrected_values": 0, "unresolved": 0} | kw
+        return Promise.checked(r, 3, t, **kw)
+
+    g = guarantee_of(_result("verify", _rec(used=five, guarantee=checked(5, 0)), ok))
+    assert g.level == "verified" and "any 2 colluding" in g.text
+    g = guarantee_of(_result("fast", _rec(used=(1, 2, 3), guarantee=Promise.unchecked(3, 3)), ok))
     assert g.level == "not verified" and "fast mode" in g.text
-    g = guarantee_of(_result("verify", _rec(used=(1, 2, 3)), ok[:3]))
-    assert g.level == "not verified" and "only 3" in g.text
-    rec = _rec(
-        used=(1, 2, 3, 4, 5), named=(4,), wrong={4: 7}, corrected=True, tampered=True, verified=True
+    g = guarantee_of(
+        _result("verify", _rec(used=(1, 2, 3), guarantee=Promise.unchecked(3, 3)), ok[:3])
     )
+    assert g.level == "not verified" and "only k = 3" in g.text
+    promise = checked(5, 1, assumed=True, named=(4,), corrected_values=7)
+    rec = _rec(used=five, named=(4,), wrong={4: 7}, tampered=True, guarantee=promise)
     g = guarantee_of(_result("verify", rec, ok))
-    assert g.level == "corrected" and "share 4" in g.text and "at most 1" in g.text
-    rec = _rec(used=(1, 2, 3, 4), tampered=True, unresolved=12)
+    assert g.level == "corrected" and "[4]" in g.text and "at most 1 datacenter" in g.text
+    rec = _rec(
+        used=(1, 2, 3, 4), tampered=True, unresolved=12, guarantee=checked(4, 0, unresolved=12)
+    )
     g = guarantee_of(_result("verify", rec, ok[:4]))
-    assert g.level == "detected" and "12" in g.text
+    assert g.level == "detected" and "12 values" in g.text
 
 
 def test_status_board_states():
@@ -254,7 +265,7 @@ class ScriptedClient:
         self.gate = asyncio.Event()
         self.cancelled = 0
 
-    async def view(self, camera, *, mode, hedge_after=None):
+    async def view(self, camera, *, mode, hedge_after=None, correct=None):
         self.asked.append((mode, camera.width, camera.eye))
         try:
             await self.gate.wait()
