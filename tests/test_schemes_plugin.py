@@ -179,7 +179,7 @@ def _camera(rgba: RGBAVolume) -> Camera:
 
 def test_registered_scheme_is_found_everywhere(additive: Additive) -> None:
     assert get_scheme("additive") is additive
-    assert [s.name for s in schemes()] == ["mpvr", "msss", "rss", "additive"]
+    assert [s.name for s in schemes()] == ["mpvr", "msss", "rss", "xray", "additive"]
     p = default_params("additive")
     assert isinstance(p, AdditiveParams) and (p.k, p.n) == (3, 3)
     assert SchemeParams.from_dict(p.to_dict()) == p  # the manifests' JSON form

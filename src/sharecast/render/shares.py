@@ -7,6 +7,9 @@ to R(V):
 * :func:`render_float_shares` — float compositing of share channels (SR-MSSS: 3,
   SR-RSS: 1); the colour of a share pixel is C_p = Σ_i O_i Σ_v D_v C_{v,p}.
 * :func:`render_mod_q` — SR-MPVR fixed point mod q (paper eqs. 8, 11, 17, 18).
+* :func:`render_raysum_mod_q` / :func:`ray_sum` — the ``xray`` scheme's ray sum of shares
+  mod q (:mod:`._xray`) and its plain float reference (:mod:`._raysum`): no opacity, every
+  sample of the ray's interval in the box.
 """
 
 from __future__ import annotations
@@ -14,10 +17,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..field import FLOAT_REDUCE_LIMIT, mpvr_fast_path_ok
-from . import _fixed
+from . import _fixed, _raysum, _xray
 from ._loop import cast_rays
+from ._traverse import OpacityGrids
 from .camera import Camera
 from .raycast import DEFAULT_TAU, PreparedOpacity, composite, resolve_step
+from .rays import Geometry, max_samples_per_ray
 
 
 def render_float_shares(
@@ -63,3 +68,57 @@ def render_mod_q(
     return cast_rays(
         _fixed, params, shares, prepared.grids, prepared.geometry, camera, step=s, tau=t, skip=True
     )
+
+
+def _no_opacity(shape: tuple[int, int, int]) -> OpacityGrids:
+    """Grids for a loop that reads no opacity (``COMPOSITES = False``): the loop takes the
+    grid shape from ``alpha``; ``np.zeros`` pages that are never read are never touched."""
+    tiny = np.zeros((1, 1, 1), dtype=np.float32)
+    return OpacityGrids(np.zeros(shape, dtype=np.float32), tiny, 5, tiny, 3)
+
+
+def raysum_overflow_free(q: int, f: int, step: float, samples: int) -> bool:
+    """Whether :func:`render_raysum_mod_q`'s int64 arithmetic is proven exact: 2^11 < q <
+    2^52, (q − 1)(Δ·10^f + 4) < 2^63 and c·(q − 1) < 2^63 (see :mod:`._xray`)."""
+    wsum = int(np.floor(step * 10**f)) + 5
+    return 2**11 < q < FLOAT_REDUCE_LIMIT and (q - 1) * wsum < 2**63 and samples * q < 2**63
+
+
+def render_raysum_mod_q(
+    shares: np.ndarray,
+    geometry: Geometry,
+    camera: Camera,
+    *,
+    q: int,
+    f: int,
+    step: float | None = None,
+) -> np.ndarray:
+    """X-ray share image S'_p = Σ_i Σ_v round(D_v·Δ·10^f)·s_{v,p} mod q, int64 (H, W, C).
+
+    Refuses (ValueError) a (q, f, step) whose int64 arithmetic is not proven exact.
+    """
+    if shares.dtype != np.int64:
+        raise ValueError(f"ray-sum shares must be int64 values in [0, q), got {shares.dtype}")
+    s = resolve_step(geometry, step)
+    if not raysum_overflow_free(q, f, s, max_samples_per_ray(geometry, s)):
+        raise ValueError(f"q = {q}, f = {f}, step {s:g}: the int64 ray sum could overflow")
+    params = _xray.XRayParams(int(q), 1.0 / q, float(s * 10**f))
+    acc, _ = cast_rays(
+        _xray, params, shares, _no_opacity(geometry.shape), geometry, camera,
+        step=s, tau=0.0, skip=False,
+    )  # fmt: skip
+    out: np.ndarray = acc % np.int64(q)
+    return out
+
+
+def ray_sum(
+    values: np.ndarray, geometry: Geometry, camera: Camera, *, step: float | None = None
+) -> np.ndarray:
+    """Plain float ray sum S = Σ_i Δ·Σ_v D_v μ_v, float64 (H, W, C) (``values`` (nz, ny,
+    nx, C) of any numeric dtype; Δ and S in world units × μ's unit)."""
+    s = resolve_step(geometry, step)
+    acc, _ = cast_rays(
+        _raysum, _raysum.RaySumParams(float(s)), values, _no_opacity(geometry.shape),
+        geometry, camera, step=s, tau=0.0, skip=False,
+    )  # fmt: skip
+    return acc

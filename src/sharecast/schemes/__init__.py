@@ -25,7 +25,8 @@ than a scheme.  :mod:`.files` converts to and from the wire format of
 :mod:`sharecast.wire`; :mod:`.preview` draws share images.
 
 Public API: :class:`Scheme`, :func:`register`, :func:`get_scheme`, :func:`schemes`;
-:class:`SchemeParams`, :class:`MPVRParams`, :class:`MSSSParams`, :class:`RSSParams`;
+:class:`SchemeParams`, :class:`MPVRParams`, :class:`MSSSParams`, :class:`RSSParams`,
+:class:`XRayParams` (the fully hidden ray-sum mode, :mod:`.xray`);
 :class:`ShareVolume`, :class:`ShareImage`, :class:`Recovery`; :func:`default_params`,
 :func:`share_volume`, :func:`render_share`, :func:`recover`; the errors
 :class:`SchemeError`, :class:`InsufficientShares`, :class:`IncompatibleShares`,
@@ -53,6 +54,7 @@ from ._types import (
 from .mpvr import MPVRParams
 from .msss import MSSSParams
 from .rss import RSSParams
+from .xray import XRayParams, XRayRecovery
 
 #: compatibility: the names of the built-in schemes, and their display names
 SCHEMES = ("mpvr", "msss", "rss")
@@ -116,6 +118,8 @@ __all__ = [
     "SchemeParams",
     "ShareImage",
     "ShareVolume",
+    "XRayParams",
+    "XRayRecovery",
     "default_params",
     "get_scheme",
     "recover",

@@ -42,6 +42,9 @@ class Scheme(ABC, Generic[P]):
     corrects: ClassVar[bool] = False
     default_k: ClassVar[int] = 3
     default_n: ClassVar[int] = 5
+    #: True: the owner shares a pre-classified RGBA volume (public opacity); False: the
+    #: scheme maps the scalar volume itself and has no opacity (``xray``)
+    pre_classified: ClassVar[bool] = True
 
     def __repr__(self) -> str:
         return f"<Scheme {self.name} ({self.display_name})>"
