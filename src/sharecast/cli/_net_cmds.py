@@ -168,9 +168,11 @@ def _configure_datacenter(p: argparse.ArgumentParser) -> None:
 
 def _configure_publish(p: argparse.ArgumentParser) -> None:
     from ..schemes import schemes
+    from ._xray_args import add_attenuation_args
 
     add_volume_args(p)
     add_classify_args(p)
+    add_attenuation_args(p)
     p.add_argument("--scheme", choices=[s.name for s in schemes()], default="mpvr")
     p.add_argument("-k", type=int, default=None, help="shares needed (default 3; 4 for rss)")
     p.add_argument("-n", type=int, default=None, help="shares (default: one per datacenter)")
@@ -179,7 +181,7 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="KEY=INT",
-        help="another public scheme parameter, e.g. d=4, f=6, g=2, precision=64",
+        help="another public scheme parameter, e.g. d=4, f=6, g=2, precision=64, mu_max=10000",
     )
     p.add_argument(
         "--datacenter",
@@ -329,7 +331,15 @@ def cmd_publish(args: argparse.Namespace) -> int:
 
     vol = load_from_args(args)
     vid = args.volume_id or new_volume_id()
-    rgba = classify_from_args(args, vol, quiet=args.quiet)
+    from ..schemes import get_scheme
+
+    scheme = get_scheme(args.scheme)
+    if scheme.pre_classified:
+        rgba = classify_from_args(args, vol, quiet=args.quiet)
+    else:
+        from ._xray_args import owner_input
+
+        rgba = owner_input(args, vol, scheme.params(**_int_params(args.param)))
     res = publish(
         rgba,
         args.datacenter,

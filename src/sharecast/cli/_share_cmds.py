@@ -28,6 +28,7 @@ from ._common import (
     write_image,
 )
 from ._volume_cmds import add_classify_args, classify_from_args
+from ._xray_args import add_attenuation_args, add_xray_view_args, owner_input, xray_picture
 
 if TYPE_CHECKING:
     from ..schemes import SchemeParams
@@ -38,6 +39,7 @@ SHARE_FILE = "share.bin"
 def _configure_share(p: argparse.ArgumentParser) -> None:
     add_volume_args(p)
     add_classify_args(p)
+    add_attenuation_args(p)
     add_scheme_args(p)
     p.add_argument("--volume-id", default="volume", help="id of the volume (default 'volume')")
     p.add_argument("-o", "--output", required=True, help="folder for the share folders")
@@ -62,6 +64,7 @@ def _configure_recover(p: argparse.ArgumentParser) -> None:
     p.add_argument("images", nargs="+", help="share image files")
     p.add_argument("--no-verify", action="store_true", help="use k shares, check nothing")
     add_image_args(p, default=None, marker=False)
+    add_xray_view_args(p)
     p.set_defaults(func=cmd_recover)
 
 
@@ -81,12 +84,20 @@ def add_scheme_args(p: argparse.ArgumentParser) -> None:
         "--scheme",
         choices=[s.name for s in schemes()],
         default="mpvr",
-        help="mpvr (perfect secrecy), msss (lossless), rss (smallest)",
+        help="mpvr (perfect secrecy), msss (lossless), rss (smallest), xray (ray sums, "
+        "nothing but the box public)",
     )
     g.add_argument("-k", type=int, default=None, help="shares needed (default 3; 4 for rss)")
     g.add_argument("-n", type=int, default=5, help="shares made (default 5)")
-    g.add_argument("-d", type=int, default=None, help="SR-MPVR: decimals of D_v (default 4)")
-    g.add_argument("-f", type=int, default=None, help="SR-MPVR: decimals of O_i (default 6)")
+    g.add_argument(
+        "-d", type=int, default=None, help="SR-MPVR: decimals of D_v (default 4); xray: of μ (5)"
+    )
+    g.add_argument(
+        "-f",
+        type=int,
+        default=None,
+        help="SR-MPVR: decimals of O_i (default 6); xray: of the step weights (5)",
+    )
     g.add_argument("-g", type=int, default=None, help="SR-RSS: decimals of C_p (default 2)")
     g.add_argument(
         "--precision",
@@ -116,9 +127,12 @@ def cmd_share(args: argparse.Namespace) -> int:
 
     params = params_from_args(args)
     vol = load_from_args(args)
-    rgba = classify_from_args(args, vol)
+    scheme = get_scheme(params.scheme)
+    rgba = (
+        classify_from_args(args, vol) if scheme.pre_classified else owner_input(args, vol, params)
+    )
     out = Path(args.output)
-    name = get_scheme(params.scheme).display_name
+    name = scheme.display_name
     with progress_bar(f"share ({name} {params.k}-of-{params.n})") as update:
         shares = share_volume(rgba, params, volume_id=args.volume_id, progress=update)
     out.mkdir(parents=True, exist_ok=True)
@@ -181,7 +195,7 @@ def cmd_render_share(args: argparse.Namespace) -> int:
         args,
         Geometry(sv.shape, sv.spacing, sv.origin),
         direction=_public_direction(path_in),
-        alpha=sv.alpha,
+        alpha=sv.alpha if get_scheme(sv.params.scheme).pre_classified else None,
     )
     with Timer() as t:
         im = render_share(sv, cam, step=args.step, with_opacity=not args.no_opacity)
@@ -200,14 +214,17 @@ def cmd_render_share(args: argparse.Namespace) -> int:
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
+    from ..schemes import XRayRecovery, recover
     from ..schemes import files as share_files
-    from ..schemes import recover
 
     check_image_path(args)
     images = [share_files.read_image(p) for p in args.images]
     with Timer() as t:
         res = recover(images, verify=not args.no_verify)
-    out = write_image(args, res.rgb, res.alpha)
+    rgb = res.rgb
+    if isinstance(res, XRayRecovery):
+        rgb = xray_picture(args, res.ray_sum)
+    out = write_image(args, rgb, res.alpha)
     print(f"recovered in {t.ms:.1f} ms -> {out}")
     print(res.summary())
     for x, c in res.wrong.items():

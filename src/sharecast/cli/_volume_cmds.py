@@ -70,6 +70,17 @@ def _configure_render(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_TAU,
         help=f"early ray termination threshold on T (default {DEFAULT_TAU:g})",
     )
+    p.add_argument(
+        "--mode",
+        choices=["composite", "xray"],
+        default="composite",
+        help="composite (pre-classified, default) or xray: the plain ray sum ∫μ ds of the "
+        "volume's attenuation (the xray scheme's reference; --window/--level/--transmission)",
+    )
+    from ._xray_args import add_attenuation_args, add_xray_view_args
+
+    add_attenuation_args(p)
+    add_xray_view_args(p)
     add_image_args(p, default="render.png")
     p.set_defaults(func=cmd_render)
 
@@ -195,6 +206,8 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     check_image_path(args)
     vol = load_from_args(args)
+    if args.mode == "xray":
+        return _render_xray(args, vol)
     rgba = classify_from_args(args, vol)
     geom = Geometry.of(rgba)
     cam = camera_from_args(args, geom, direction=vol.direction, alpha=rgba.alpha)
@@ -206,5 +219,30 @@ def cmd_render(args: argparse.Namespace) -> int:
     print(
         f"rendered {cam.width}x{cam.height} in {t.ms:.1f} ms "
         f"({(img.alpha > 0).mean() * 100:.1f}% of pixels covered) -> {out}"
+    )
+    return 0
+
+
+def _render_xray(args: argparse.Namespace, vol: Volume) -> int:
+    """``render --mode xray``: the plain float ray sum of the owner's μ (no sharing)."""
+    import numpy as np
+
+    from ..render import Geometry
+    from ..render.shares import ray_sum
+    from ..schemes import get_scheme
+    from ._xray_args import owner_input, xray_picture
+
+    mv = owner_input(args, vol, get_scheme("xray").params())
+    geom = Geometry(mv.shape, mv.spacing, mv.origin)
+    cam = camera_from_args(args, geom, direction=vol.direction)
+    mu = np.ascontiguousarray(mv.mu[..., None], dtype=np.float32)
+    ray_sum(mu, geom, cam.with_size(8, 8))  # compile / load the kernel
+    with Timer() as t:
+        s = ray_sum(mu, geom, cam, step=args.step)[..., 0]
+    rgb = xray_picture(args, s)
+    out = write_image(args, rgb, np.ones(s.shape), camera=cam, direction=vol.direction)
+    print(
+        f"ray sum {cam.width}x{cam.height} in {t.ms:.1f} ms ({mv.mapping}; "
+        f"max ∫μ ds = {float(s.max()):.3f}) -> {out}"
     )
     return 0

@@ -38,6 +38,7 @@ import httpx
 from ..classify import RGBAVolume, classify
 from ..schemes import SchemeParams, ShareVolume, default_params, share_volume
 from ..schemes.files import encode_volume
+from ..schemes.xray import MuVolume
 from ..volume import Volume, load_volume
 from .auth import OWNER_KEY_ENV, Signer, check_datacenter_id
 from .client import KeyArg, resolve_private_key
@@ -96,14 +97,15 @@ def parse_endpoint(item: Endpoint) -> tuple[str, str]:
 
 
 def prepare(
-    volume: Volume | RGBAVolume | str | Path,
+    volume: Volume | RGBAVolume | MuVolume | str | Path,
     *,
     preset: str | None = None,
     shading: bool = True,
     progress: Callable[[float], None] | None = None,
-) -> RGBAVolume:
-    """The pre-classified volume: an RGBAVolume as is; a Volume or file classified."""
-    if isinstance(volume, RGBAVolume):
+) -> RGBAVolume | MuVolume:
+    """The pre-classified volume: an RGBAVolume (or the xray scheme's MuVolume) as is; a
+    Volume or file classified."""
+    if isinstance(volume, RGBAVolume | MuVolume):
         return volume
     if isinstance(volume, str | Path):
         volume = load_volume(volume)
@@ -241,7 +243,7 @@ async def aupload(
 
 
 def manifest_for(
-    share: ShareVolume | RGBAVolume,
+    share: ShareVolume | RGBAVolume | MuVolume,
     params: SchemeParams,
     volume_id: str,
     uploads: Sequence[UploadResult],
@@ -258,7 +260,7 @@ def manifest_for(
     nonces = {u.sharing_nonce for u in uploads}
     if len(nonces) != 1:
         raise ConfigError("the uploads belong to different sharings")
-    shape = share.alpha.shape
+    shape = share.shape
     m = Manifest(
         volume_id,
         params,
@@ -321,7 +323,7 @@ class _RichProgress:
 
 
 def publish(
-    volume: Volume | RGBAVolume | str | Path,
+    volume: Volume | RGBAVolume | MuVolume | str | Path,
     datacenters: Sequence[Endpoint],
     *,
     key: KeyArg = None,

@@ -54,7 +54,7 @@ from ._types import (
 from .mpvr import MPVRParams
 from .msss import MSSSParams
 from .rss import RSSParams
-from .xray import XRayParams, XRayRecovery
+from .xray import MuVolume, XRayParams, XRayRecovery
 
 #: compatibility: the names of the built-in schemes, and their display names
 SCHEMES = ("mpvr", "msss", "rss")
@@ -71,15 +71,16 @@ def default_params(
 
 
 def share_volume(
-    rgba: RGBAVolume,
+    rgba: RGBAVolume | MuVolume,
     params: SchemeParams,
     *,
     volume_id: str = "volume",
     progress: Callable[[float], None] | None = None,
 ) -> list[ShareVolume]:
-    """Owner: the n share volumes of a pre-classified volume (H(V) of the paper)."""
+    """Owner: the n share volumes of a pre-classified volume (H(V) of the paper), or of
+    a :class:`~sharecast.schemes.xray.MuVolume` for the ``xray`` scheme."""
     s: Scheme[Any] = get_scheme(params.scheme)
-    return s.share_volume(rgba, params, volume_id=volume_id, progress=progress)
+    return s.share_volume(rgba, params, volume_id=volume_id, progress=progress)  # type: ignore[arg-type]
 
 
 def render_share(
