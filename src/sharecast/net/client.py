@@ -52,7 +52,7 @@ from typing import Any, TypeVar
 import httpx
 
 from ..render import Camera, orbit
-from ..schemes import ShareImage, recover
+from ..schemes import ShareImage, get_scheme, recover
 from ..wire import WireFormatError
 from .auth import CLIENT_KEY_ENV, Signer
 from .errors import ConfigError, NotEnoughShares
@@ -173,6 +173,8 @@ class AsyncClient:
         timeout: float,
     ) -> _Outcome:
         m = self.manifest
+        # a scheme without opacity (xray) answers every request without one
+        expect_op = opacity and get_scheme(m.params.scheme).pre_classified
         nonce = os.urandom(16)
         body = {
             "camera": camera.to_dict(),
@@ -188,7 +190,7 @@ class AsyncClient:
             camera.height,
             x=entry.x,
             volume_id=m.volume_id,
-            with_opacity=opacity,
+            with_opacity=expect_op,
             view_id=view_id,
             nonce=nonce,
         )
@@ -239,7 +241,7 @@ class AsyncClient:
         except (WireFormatError, ValueError) as exc:
             out.status, out.detail = "invalid", f"not a valid share image: {exc}"
             return out
-        problem = _mismatch(im, h.nonce, entry, m, camera, opacity, nonce)
+        problem = _mismatch(im, h.nonce, entry, m, camera, expect_op, nonce)
         if problem:
             out.status, out.detail = "invalid", problem
             return out

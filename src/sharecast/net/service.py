@@ -204,7 +204,8 @@ class Datacenter:
         rgba = RGBAVolume(rng, np.full((4, 4, 4), 0.25, np.float32))
         cam = Camera((1.5, -20.0, 1.5), (1.5, 1.5, 1.5), width=4, height=4)
         for scheme in schemes():
-            sv = share_volume(rgba, scheme.params())[0]
+            p = scheme.params()
+            sv = share_volume(scheme.warm_up_input(rgba, p), p)[0]
             sv = _normalise(decode_volume(encode_volume(sv)))
             encode_image(render_share(sv, cam))
         self.ready = True

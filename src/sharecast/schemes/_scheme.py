@@ -96,6 +96,12 @@ class Scheme(ABC, Generic[P]):
     def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         """Client: the image from any >= k share images (H^-1), checked when more arrive."""
 
+    def warm_up_input(self, rgba: RGBAVolume, params: P) -> Any:
+        """What :meth:`share_volume` takes, for a tiny pre-classified ``rgba`` (datacenters
+        warm their kernels with it): ``rgba`` itself unless the scheme shares something
+        else (``xray``: an attenuation volume of the same box)."""
+        return rgba
+
     # -- values -------------------------------------------------------------------------
 
     @abstractmethod

@@ -49,9 +49,12 @@ def encode_volume(sv: ShareVolume) -> bytes:
     """Bytes of a share volume (values at their bit width, opacity float32 exact)."""
     p = sv.params
     vals = sv.values[..., 0] if p.channels == 1 else sv.values
+    # a scheme without opacity (xray) sends its all-zero alpha as one byte per voxel
+    no_opacity = not get_scheme(p.scheme).pre_classified
     return wire.encode_share_volume(
         np.ascontiguousarray(vals),
         np.ascontiguousarray(sv.alpha, dtype=np.float32),
+        opacity="uint8" if no_opacity else "float32",
         scheme=p.scheme,
         x=sv.x,
         k=p.k,

@@ -226,6 +226,10 @@ class XRay(Scheme[XRayParams]):
     #: the owner shares attenuation from the scalar volume, not a pre-classified RGBA
     pre_classified = False
 
+    def warm_up_input(self, rgba: RGBAVolume, params: XRayParams) -> MuVolume:
+        """μ^(d) = 0 over ``rgba``'s box."""
+        return MuVolume(np.zeros(rgba.shape, dtype=np.int64), params.d, rgba.spacing, rgba.origin)
+
     def volume_dtype(self, params: XRayParams) -> np.dtype[Any]:
         return np.dtype(np.int64)
 
