@@ -164,6 +164,22 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
         manifests, plains = {}, {}
         for sch in schemes():
+            if not sch.pre_classified:  # the xray row: μ, not colours (cli/_demo_xray.py)
+                from ._demo_xray import xray_row
+
+                def publish_to(data: Any, params: Any, label: str) -> Any:
+                    tty = sys.stdout.isatty()
+                    return publish(
+                        data, dcs.endpoints, key=dcs.owner_key, ca=dcs.ca, params=params,
+                        label=label, progress=tty,
+                    )  # fmt: skip
+
+                row, files, manifests[sch.name], plains[sch.name] = xray_row(
+                    vol, cam, out, publish_to, client, _figure, FRAMES
+                )
+                rows.append(row)
+                written += files
+                continue
             scheme, params = sch.name, sch.params()
             res = publish(
                 rgba,
