@@ -43,16 +43,16 @@ def _cam(rgba: RGBAVolume):
 
 
 def test_registry_and_identity():
-    assert [s.name for s in schemes()] == ["mpvr", "msss", "rss"]
+    assert [s.name for s in schemes()] == ["mpvr", "msss", "rss", "xray"]
     for s in schemes():
         assert isinstance(s, Scheme) and get_scheme(s.name) is s
-        assert s.display_name == NAMES[s.name] and s.reveals
+        assert s.display_name == NAMES.get(s.name, "X-ray") and s.reveals
         p = s.params()
         assert isinstance(p, s.params_type) and p.scheme == s.name
         assert s.check(p) is p
         assert SchemeParams.from_dict(p.to_dict()) == p
     assert get_scheme("mpvr").corrects and not get_scheme("rss").corrects
-    assert [s.wire_code for s in schemes()] == [1, 2, 3]
+    assert [s.wire_code for s in schemes()] == [1, 2, 3, 4]
     with pytest.raises(ParameterError, match="unknown scheme 'aes'"):
         get_scheme("aes")
     with pytest.raises(ParameterError, match="needs MSSSParams"):
@@ -94,7 +94,9 @@ def test_each_params_class_has_only_its_fields_and_validates_once():
 
 def test_bits_per_pixel_and_overhead_formulas():
     """3bk + 8 (SR-MPVR, SR-MSSS), 4b + 8 (SR-RSS); overhead bits/32 − 1 (paper 7.2.2)."""
-    mp, ms, rs = (s.params() for s in schemes())
+    mp, ms, rs = (s.params() for s in schemes()[:3])
+    xr = get_scheme("xray").params()  # k·b: one value per pixel, no opacity byte
+    assert (xr.image_value_bits, xr.bits_per_pixel) == (43, 3 * 43)
     assert (mp.image_value_bits, mp.bits_per_pixel) == (42, 3 * 42 * 3 + 8)
     assert round(mp.overhead, 2) == 11.06
     assert (ms.image_value_bits, ms.bits_per_pixel) == (64, 3 * 64 * 3 + 8)
@@ -103,7 +105,7 @@ def test_bits_per_pixel_and_overhead_formulas():
 
 
 def test_wire_layouts_come_from_the_parameters():
-    mp, ms, rs = (s.params() for s in schemes())
+    mp, ms, rs = (s.params() for s in schemes()[:3])
     lay = get_scheme("mpvr").layout(wire.Kind.IMAGE, mp)
     assert (lay.channels, lay.bit_width, lay.max_value) == (3, 42, mp.q - 1)
     lay = get_scheme("msss").layout(wire.Kind.IMAGE, ms)
