@@ -212,6 +212,9 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
 
 
 def _configure_view(p: argparse.ArgumentParser) -> None:
+    from ._xray_args import add_xray_view_args
+
+    add_xray_view_args(p)
     p.add_argument("--manifest", required=True, type=Path)
     p.add_argument(
         "--owner-key",
@@ -399,7 +402,14 @@ def cmd_view(args: argparse.Namespace) -> int:
         cam = camera_from_args(args, c.manifest.geometry)
         hedge = args.hedge_after if args.mode == "fast" else None
         res = c.view(cam, mode=args.mode, step=args.step, hedge_after=hedge)
-    out = write_image(args, res.rgb, res.alpha, camera=cam)
+    from ..schemes import XRayRecovery
+
+    rgb = res.rgb
+    if isinstance(res.recovery, XRayRecovery):  # the xray scheme: window/level at view time
+        from ._xray_args import xray_picture
+
+        rgb = xray_picture(args, res.recovery.ray_sum)
+    out = write_image(args, rgb, res.alpha, camera=cam)
     for r in res.reports:
         extra = f" ({r.detail})" if r.detail else ""
         ms = f"{r.elapsed_ms:.0f} ms" if r.elapsed_ms is not None else "-"
