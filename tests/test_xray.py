@@ -277,3 +277,19 @@ def test_wire_round_trip_without_opacity(tmp_path):
     dec = [share_files.decode_image(b) for b in data]
     assert all(im.opacity is None for im in dec)
     assert np.array_equal(recover(dec).ray_sum_fixed, recover(ims).ray_sum_fixed)
+
+
+def test_two_colluding_datacenters_see_jointly_uniform_pairs():
+    """k = 3: any two shares of a voxel are jointly uniform on [0, q)², whatever μ is —
+    chi-square of the 16×16 histogram of (s_1, s_4) pairs for a constant and a ramp μ."""
+    for mu in (np.full((40, 40, 40), 10_000), np.indices((40, 40, 40)).sum(0) * 80):
+        sv = XRAY.share_volume(MuVolume(mu.astype(np.int64), 5), P)
+        a = (sv[0].values.reshape(-1) * 16 // P.q).astype(np.int64)
+        b = (sv[3].values.reshape(-1) * 16 // P.q).astype(np.int64)
+        counts = np.bincount(a * 16 + b, minlength=256)
+        exp = a.size / 256
+        chi2 = float(((counts - exp) ** 2 / exp).sum())
+        assert chi2 < 350  # 255 degrees of freedom: P(chi2 > 350) < 1e-4
+        if mu.std() > 0:  # and neither share correlates with μ
+            for s in (sv[0], sv[3]):
+                assert abs(np.corrcoef(s.values.reshape(-1), mu.reshape(-1))[0, 1]) < 0.02
