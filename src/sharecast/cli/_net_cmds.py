@@ -170,10 +170,12 @@ def _configure_datacenter(p: argparse.ArgumentParser) -> None:
 
 def _configure_publish(p: argparse.ArgumentParser) -> None:
     from ..schemes import schemes
+    from ._xray_args import add_attenuation_args
 
     add_volume_args(p)
     add_classify_args(p)
     add_withhold_args(p)
+    add_attenuation_args(p)
     p.add_argument("--scheme", choices=[s.name for s in schemes()], default="mpvr")
     p.add_argument("-k", type=int, default=None, help="shares needed (default 3; 4 for rss)")
     p.add_argument("-n", type=int, default=None, help="shares (default: one per datacenter)")
@@ -182,7 +184,7 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="KEY=INT",
-        help="another public scheme parameter, e.g. d=4, f=6, g=2, precision=64",
+        help="another public scheme parameter, e.g. d=4, f=6, g=2, precision=64, mu_max=10000",
     )
     p.add_argument(
         "--datacenter",
@@ -213,6 +215,9 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
 
 
 def _configure_view(p: argparse.ArgumentParser) -> None:
+    from ._xray_args import add_xray_view_args
+
+    add_xray_view_args(p)
     p.add_argument("--manifest", required=True, type=Path)
     p.add_argument(
         "--owner-key",
@@ -333,7 +338,15 @@ def cmd_publish(args: argparse.Namespace) -> int:
 
     vol = load_from_args(args)
     vid = args.volume_id or new_volume_id()
-    rgba = withhold_from_args(args, vol, classify_from_args(args, vol, quiet=args.quiet))
+    from ..schemes import get_scheme
+
+    scheme = get_scheme(args.scheme)
+    if scheme.pre_classified:
+        rgba = withhold_from_args(args, vol, classify_from_args(args, vol, quiet=args.quiet))
+    else:
+        from ._xray_args import owner_input
+
+        rgba = owner_input(args, vol, scheme.params(**_int_params(args.param)))
     res = publish(
         rgba,
         args.datacenter,
@@ -393,8 +406,17 @@ def cmd_view(args: argparse.Namespace) -> int:
         cam = camera_from_args(args, c.manifest.geometry)
         hedge = args.hedge_after if args.mode == "fast" else None
         res = c.view(cam, mode=args.mode, step=args.step, hedge_after=hedge, correct=args.correct)
+    from ..schemes import XRayRecovery
+
     detected = res.guarantee.level == "detected"
-    out = None if detected else write_image(args, res.rgb, res.alpha, camera=cam)
+    out = None
+    if not detected:
+        rgb = res.rgb
+        if isinstance(res.recovery, XRayRecovery):  # the xray scheme: window/level at view time
+            from ._xray_args import xray_picture
+
+            rgb = xray_picture(args, res.recovery.ray_sum)
+        out = write_image(args, rgb, res.alpha, camera=cam)
     for r in res.reports:
         extra = f" ({r.detail})" if r.detail else ""
         ms = f"{r.elapsed_ms:.0f} ms" if r.elapsed_ms is not None else "-"

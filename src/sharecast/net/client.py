@@ -60,7 +60,7 @@ from typing import Any, TypeVar
 import httpx
 
 from ..render import Camera, orbit
-from ..schemes import IncompatibleShares, ShareImage, recover, view_digest
+from ..schemes import IncompatibleShares, ShareImage, get_scheme, recover, view_digest
 from ..wire import WireFormatError
 from .auth import CLIENT_KEY_ENV, Signer
 from .errors import ConfigError, NotEnoughShares
@@ -181,6 +181,8 @@ class AsyncClient:
         timeout: float,
     ) -> _Outcome:
         m = self.manifest
+        # a scheme without opacity (xray) answers every request without one
+        expect_op = opacity and get_scheme(m.params.scheme).pre_classified
         nonce = os.urandom(16)
         view_hash = view_digest(camera, step)
         body = {
@@ -197,7 +199,7 @@ class AsyncClient:
             camera.height,
             x=entry.x,
             volume_id=m.volume_id,
-            with_opacity=opacity,
+            with_opacity=expect_op,
             view_id=view_id,
             nonce=nonce,
             sharing_nonce=m.sharing_nonce,
@@ -257,7 +259,7 @@ class AsyncClient:
                 f"{im.sharing_nonce[:16] or 'none'}... is not the signed manifest's)"
             )
             return out
-        problem = _mismatch(im, h.nonce, entry, m, camera, opacity, nonce)
+        problem = _mismatch(im, h.nonce, entry, m, camera, expect_op, nonce)
         if not problem and im.view_hash != view_hash:
             problem = (
                 f"the share image is bound to another view (view hash "

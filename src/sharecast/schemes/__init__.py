@@ -25,7 +25,8 @@ than a scheme.  :mod:`.files` converts to and from the wire format of
 :mod:`sharecast.wire`; :mod:`.preview` draws share images.
 
 Public API: :class:`Scheme`, :func:`register`, :func:`get_scheme`, :func:`schemes`;
-:class:`SchemeParams`, :class:`MPVRParams`, :class:`MSSSParams`, :class:`RSSParams`;
+:class:`SchemeParams`, :class:`MPVRParams`, :class:`MSSSParams`, :class:`RSSParams`,
+:class:`XRayParams` (the fully hidden ray-sum mode, :mod:`.xray`);
 :class:`ShareVolume`, :class:`ShareImage`, :class:`Recovery` (with its :class:`Guarantee`,
 :class:`Level`; policy :func:`safe_correction`), :func:`view_digest`; :func:`default_params`,
 :func:`share_volume`, :func:`render_share`, :func:`recover`; the errors
@@ -55,6 +56,7 @@ from ._types import (
 from .mpvr import MPVRParams
 from .msss import MSSSParams
 from .rss import RSSParams
+from .xray import MuVolume, XRayParams, XRayRecovery
 
 if TYPE_CHECKING:
     from ..classify import RGBAVolume
@@ -76,15 +78,16 @@ def default_params(
 
 
 def share_volume(
-    rgba: RGBAVolume,
+    rgba: RGBAVolume | MuVolume,
     params: SchemeParams,
     *,
     volume_id: str = "volume",
     progress: Callable[[float], None] | None = None,
 ) -> list[ShareVolume]:
-    """Owner: the n share volumes of a pre-classified volume (H(V) of the paper)."""
+    """Owner: the n share volumes of a pre-classified volume (H(V) of the paper), or of
+    a :class:`~sharecast.schemes.xray.MuVolume` for the ``xray`` scheme."""
     s: Scheme[Any] = get_scheme(params.scheme)
-    return s.share_volume(rgba, params, volume_id=volume_id, progress=progress)
+    return s.share_volume(rgba, params, volume_id=volume_id, progress=progress)  # type: ignore[arg-type]
 
 
 def render_share(
@@ -139,6 +142,8 @@ __all__ = [
     "SchemeParams",
     "ShareImage",
     "ShareVolume",
+    "XRayParams",
+    "XRayRecovery",
     "default_params",
     "get_scheme",
     "recover",

@@ -42,6 +42,9 @@ class Scheme(ABC, Generic[P]):
     corrects: ClassVar[bool] = False
     default_k: ClassVar[int] = 3
     default_n: ClassVar[int] = 5
+    #: True: the owner shares a pre-classified RGBA volume (public opacity); False: the
+    #: scheme maps the scalar volume itself and has no opacity (``xray``)
+    pre_classified: ClassVar[bool] = True
 
     def __repr__(self) -> str:
         return f"<Scheme {self.name} ({self.display_name})>"
@@ -100,6 +103,12 @@ class Scheme(ABC, Generic[P]):
         written before ``correct`` existed may omit the argument: :func:`recover` passes it
         only when given.
         """
+
+    def warm_up_input(self, rgba: RGBAVolume, params: P) -> Any:
+        """What :meth:`share_volume` takes, for a tiny pre-classified ``rgba`` (datacenters
+        warm their kernels with it): ``rgba`` itself unless the scheme shares something
+        else (``xray``: an attenuation volume of the same box)."""
+        return rgba
 
     # -- values -------------------------------------------------------------------------
 
