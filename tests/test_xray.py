@@ -7,6 +7,7 @@ set), uniform shares, the robust recovery and the wire format of SR-MPVR.
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import math
 
@@ -251,9 +252,15 @@ def test_robust_recovery_names_and_corrects_a_tampered_share():
     assert not clean.verified and "nothing could be checked" in clean.message
     bad = images[2].values.copy()
     bad[3:6, 4:8] = (bad[3:6, 4:8] + 12345) % P.q
-    tampered = [*images[:2], type(images[2])(P, 3, bad, None), *images[3:]]
+    tampered = [*images[:2], dataclasses.replace(images[2], values=bad), *images[3:]]
+    # (3, 5): the coalition-safe radius is 0, so the default detects (names nobody) ...
     res = recover(tampered)
-    assert res.named == (3,) and res.corrected and res.verified
+    assert res.tampered and not res.verified and not res.corrected and res.named == ()
+    assert str(res.guarantee.level) == "detected"
+    # ... and correcting one is an explicit assumption, never "verified"
+    res = recover(tampered, correct=1)
+    assert res.named == (3,) and res.corrected and not res.verified
+    assert res.guarantee.assumed and "assumption" in res.guarantee.text
     assert np.array_equal(res.ray_sum_fixed, clean.ray_sum_fixed)
     four = recover(tampered[:4])  # m − k = 1: detected, not corrected
     assert four.tampered and not four.verified
@@ -272,7 +279,14 @@ def test_wire_round_trip_without_opacity(tmp_path):
            for s in shares[:3]]  # fmt: skip
     data = [share_files.encode_image(im) for im in ims]
     assert len(data[0]) == share_files.image_size(
-        P, 8, 6, x=1, volume_id="xr-1", with_opacity=False
+        P,
+        8,
+        6,
+        x=1,
+        volume_id="xr-1",
+        with_opacity=False,
+        sharing_nonce=ims[0].sharing_nonce,
+        view_hash=ims[0].view_hash,
     )
     dec = [share_files.decode_image(b) for b in data]
     assert all(im.opacity is None for im in dec)

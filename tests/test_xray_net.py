@@ -105,8 +105,10 @@ def test_kill_n_minus_k_and_a_tampering_datacenter(cluster, mu, tmp_path):
     # share 2 -> the adversary (datacenter 6, constant shift)
     res = _publish(cluster, mu, [eps[0], eps[5], *eps[2:5]], tmp_path, "tamper")
     with _client(cluster, res.manifest) as c:
-        v = c.view(cam, mode="verify")
-    assert v.tampered and v.tampering == (2,) and v.verified and v.recovery.corrected
+        d = c.view(cam, mode="verify")  # coalition-safe default at (3, 5): detected only
+        v = c.view(cam, mode="verify", correct=1)  # the explicit assumption: at most 1 faulty
+    assert d.tampered and not d.verified and str(d.guarantee.level) == "detected"
+    assert v.tampered and v.tampering == (2,) and v.recovery.corrected and not v.verified
     honest = _publish(cluster, mu, eps[:5], tmp_path, "honest")
     with _client(cluster, honest.manifest) as c:
         ref = c.view(cam, mode="verify")

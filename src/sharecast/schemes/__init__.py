@@ -26,7 +26,8 @@ than a scheme.  :mod:`.files` converts to and from the wire format of
 
 Public API: :class:`Scheme`, :func:`register`, :func:`get_scheme`, :func:`schemes`;
 :class:`SchemeParams`, :class:`MPVRParams`, :class:`MSSSParams`, :class:`RSSParams`,
-:class:`XRayParams` (the fully hidden ray-sum mode, :mod:`.xray`);
+:class:`XRayParams` (the fully hidden ray-sum mode, :mod:`.xray`: the owner's
+:class:`MuVolume` of attenuations in, an :class:`XRayRecovery` with the linear ray sum out);
 :class:`ShareVolume`, :class:`ShareImage`, :class:`Recovery` (with its :class:`Guarantee`,
 :class:`Level`; policy :func:`safe_correction`), :func:`view_digest`; :func:`default_params`,
 :func:`share_volume`, :func:`render_share`, :func:`recover`; the errors
@@ -142,6 +143,7 @@ __all__ = [
     "SchemeParams",
     "ShareImage",
     "ShareVolume",
+    "MuVolume",
     "XRayParams",
     "XRayRecovery",
     "default_params",

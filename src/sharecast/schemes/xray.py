@@ -68,7 +68,14 @@ from ..render.shares import raysum_overflow_free, render_raysum_mod_q
 from ..sharing import shamir_robust_decode, shamir_split
 from ..wire import Kind, ValueEncoding, ValueLayout
 from ._attenuation import MU_WATER_60KEV, MuVolume, attenuation, hu_to_mu, linear_to_mu
-from ._common import BLOCK_VOXELS, check_images, correction_for, finish_recovery
+from ._common import (
+    BLOCK_VOXELS,
+    check_images,
+    correction_for,
+    finish_recovery,
+    new_sharing_nonce,
+    view_digest,
+)
 from ._params import ParameterError, SchemeParams
 from ._registry import register
 from ._scheme import Scheme, _to_rgb
@@ -266,9 +273,17 @@ class XRay(Scheme[XRayParams]):
                 progress(b1 / nvox)
         shape = rgba.shape
         zero = np.zeros(shape, dtype=np.float32)  # no opacity: a constant, public nothing
+        nonce = new_sharing_nonce()  # binds every share image to this one sharing
         return [
             ShareVolume(
-                p, i + 1, out[i].reshape(shape + (1,)), zero, rgba.spacing, rgba.origin, volume_id
+                p,
+                i + 1,
+                out[i].reshape(shape + (1,)),
+                zero,
+                rgba.spacing,
+                rgba.origin,
+                volume_id,
+                sharing_nonce=nonce,
             )
             for i in range(p.n)
         ]
@@ -288,7 +303,9 @@ class XRay(Scheme[XRayParams]):
         geom = Geometry(sv.shape, sv.spacing, sv.origin)
         s = check_view(p, geom, step)
         vals = render_raysum_mod_q(sv.values, geom, camera, q=p.q, f=p.f, step=s)
-        return ShareImage(p, sv.x, vals, None, sv.volume_id, view_id)
+        return ShareImage(
+            p, sv.x, vals, None, sv.volume_id, view_id, sv.sharing_nonce, view_digest(camera, step)
+        )
 
     def recover(
         self, images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
