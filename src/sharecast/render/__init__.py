@@ -24,6 +24,12 @@ Rendering:
 * :func:`render_mod_q` — the SR-MPVR share renderer (fixed point mod q);
 * :data:`DEFAULT_TAU` — the early-termination threshold 0.5·10^−6.
 
+View-time controls (public, identical in every renderer, no re-sharing):
+
+* :class:`ViewOptions` — crop box, up to six :class:`ClipPlane` s, opacity scale / curve,
+  per-pixel jitter (on by default), τ, preset name; ``to_dict`` / ``digest`` canonical;
+* :data:`DEFAULT_OPTIONS`, :data:`INTERACTIVE_TAU` (VTK's 255/32768).
+
 Images: :func:`save_png`, :func:`over_background`, :func:`straight_rgba`.
 
 :mod:`.reference` holds a slow numpy renderer that tests check the kernels against.
@@ -31,6 +37,7 @@ Images: :func:`save_png`, :func:`over_background`, :func:`straight_rgba`.
 
 from .camera import Camera, look_at, orbit
 from .image import over_background, save_png, straight_rgba
+from .options import DEFAULT_OPTIONS, INTERACTIVE_TAU, ClipPlane, ViewOptions
 from .raycast import (
     DEFAULT_TAU,
     PreparedOpacity,
@@ -44,6 +51,10 @@ from .shares import render_float_shares, render_mod_q
 
 __all__ = [
     "Camera",
+    "ClipPlane",
+    "DEFAULT_OPTIONS",
+    "INTERACTIVE_TAU",
+    "ViewOptions",
     "composite",
     "DEFAULT_TAU",
     "generate_rays",

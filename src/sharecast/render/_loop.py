@@ -37,7 +37,13 @@ constants (q, the fixed-point step weight w^(f)) and an ``add`` that reduces the
 sum mod q and adds its product with w^(f) into ``acc`` mod q (the ``_fixed`` helpers
 ``fixed_weights``, ``channel_mod`` and :func:`sharecast.field.reduce_float` do the
 arithmetic); then call ``cast_rays(module, params, shares, grids, geometry, camera,
-step=…, tau=0.0, skip=False)``. The loop itself is not copied or edited.
+step=…, tau=0.0, skip=False, options=…)``. The loop itself is not copied or edited.
+
+**View-time controls** (:class:`~sharecast.render.options.ViewOptions`, all public): the
+ray's sample range is clipped to the crop box and clip half-spaces (every arithmetic:
+public geometry), sample i sits at ``(i + j)·step`` with the pixel's jitter offset j, and
+for compositing arithmetics the sample opacity is adjusted, A' = min(1, s·g(A_s)), before
+O_i and T are formed; all of it inside this one loop, so every arithmetic sees the same.
 """
 
 from __future__ import annotations
@@ -46,7 +52,7 @@ import hashlib
 import inspect
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NamedTuple, Protocol
+from typing import Any, Protocol
 
 import numba
 import numpy as np
@@ -54,17 +60,22 @@ from numba import njit, prange
 
 from ._lock import KERNEL_LOCK
 from ._traverse import (
+    March,
     OpacityGrids,
     Voxels,
     Weights,
+    adjust_opacity,
     empty_skip,
+    jitter_offset,
     locate,
+    march_of,
     opacity_at,
     ray_at,
     sample_range,
     weights,
 )
 from .camera import Camera
+from .options import ViewOptions
 from .rays import Geometry, RayCamera
 
 #: Rays per work item of the parallel loop (per-item scratch is allocated once).
@@ -72,15 +83,6 @@ RAYS_PER_ITEM = 64
 #: Work items handed to a worker thread at a time: small, because ray costs vary a lot
 #: across the image.
 ITEM_CHUNK = 4
-
-
-class March(NamedTuple):
-    """How a ray is walked: sample spacing (world units), termination threshold τ (stop
-    once T < τ), and whether to skip empty blocks."""
-
-    step: float
-    tau: float
-    skip: bool
 
 
 class SampleArithmetic(Protocol):
@@ -146,6 +148,7 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
             values.reshape(-1, nch), grids.alpha.reshape(-1), np.uint64(nx), np.uint64(nx * ny)
         )
         nrays = out_a.size
+        adjust = march.opacity_scale != 1.0 or march.curve_a.size > 0
         step = march.step
         inv_step = 1.0 / step
         nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
@@ -154,13 +157,17 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
             for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
                 acc[:] = 0
                 ray = ray_at(cam, r)
-                i0, i1 = sample_range(ray, nx, ny, nz, step)
+                jit = 0.0
+                if march.jitter:
+                    row = r // cam.width
+                    jit = jitter_offset(r - row * cam.width, row)
+                i0, i1 = sample_range(ray, march, jit)
                 trans = 1.0
                 i = i0
                 while i <= i1:
-                    x0, y0, z0, fx, fy, fz = locate(ray, i * step, nx, ny, nz)
+                    x0, y0, z0, fx, fy, fz = locate(ray, (i + jit) * step, nx, ny, nz)
                     if arith.COMPOSITES and march.skip:
-                        nxt = empty_skip(grids, ray, x0, y0, z0, i, inv_step)
+                        nxt = empty_skip(grids, ray, x0, y0, z0, i, inv_step, jit)
                         if nxt >= 0:
                             i = nxt
                             continue
@@ -168,6 +175,8 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                     b = z0 * vox.sz + y0 * vox.sy + x0
                     if arith.COMPOSITES:
                         a_s = opacity_at(vox, b, w)
+                        if adjust and a_s > 0.0:
+                            a_s = adjust_opacity(march, a_s)
                         if a_s > 0.0:
                             arith.add(params, acc, vox, b, w, a_s * trans)
                             trans = trans * (1.0 - a_s)
@@ -199,9 +208,16 @@ def cast_rays(
     step: float,
     tau: float,
     skip: bool,
+    options: ViewOptions | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Run the loop with ``arith`` over ``values`` (nz, ny, nx, C): returns the per-pixel
-    accumulators (H, W, C) of dtype ``arith.ACC`` and the pixel opacity 1 − T (H, W)."""
+    accumulators (H, W, C) of dtype ``arith.ACC`` and the pixel opacity 1 − T (H, W).
+
+    ``options`` (:class:`~sharecast.render.options.ViewOptions`) adds the view-time
+    controls: crop box and clip planes (every arithmetic), jitter (every arithmetic), the
+    opacity adjustment (compositing arithmetics only) and ``options.tau`` (overrides
+    ``tau`` when set). ``None``: none of them (fixed ray start, ``tau`` as given).
+    """
     if values.ndim != 4 or values.shape[:3] != geometry.shape:
         raise ValueError(
             f"colour or share values must have shape {geometry.shape} + (C,), got {values.shape}"
@@ -215,7 +231,7 @@ def cast_rays(
             np.ascontiguousarray(values),
             grids,
             RayCamera.of(camera, geometry),
-            March(float(step), float(tau), bool(skip)),
+            march_of(step, tau, skip, geometry.shape, geometry.spacing, geometry.origin, options),
             params,
             out_c,
             out_a,

@@ -5,9 +5,11 @@ Every renderer (plain float, share float, fixed-point mod q) runs the one per-ra
 bit-identical sample positions with bit-identical trilinear weights D_v and opacities A_s
 (DESIGN §1).
 
-Sample i of a ray sits at ``t_i = i·step`` (world units) for every integer i with
+Sample i of a ray sits at ``t_i = (i + j)·step`` (world units) for every integer i with
 ``t_near ≤ t_i ≤ t_far``, the ray's interval inside the box of voxel centres
-``[0, n_x−1] × [0, n_y−1] × [0, n_z−1]`` (index space). A sample's cell is
+``[0, n_x−1] × [0, n_y−1] × [0, n_z−1]`` (index space) intersected with the view's crop
+box and clip half-spaces (:class:`sharecast.render.options.ViewOptions`); ``j ∈ [0, 1)`` is
+the pixel's ray-start offset (:func:`jitter_offset`, 0 with jitter off). A sample's cell is
 ``x0 = min(⌊p_x⌋, n_x−2)`` (likewise y, z) and its weights are the products of
 ``f_x = p_x − x0`` and ``1 − f_x`` (paper eq. 1–2).
 
@@ -62,6 +64,55 @@ class OpacityGrids(NamedTuple):
     coarse_shift: int
     fine: np.ndarray
     fine_shift: int
+
+
+class March(NamedTuple):
+    """How a ray is walked: sample spacing (world units), termination threshold τ (stop
+    once T < τ), whether to skip empty blocks, and the view-time controls in index space
+    (:class:`sharecast.render.options.ViewOptions`): per-pixel jitter on/off, the crop box
+    ``box`` (2, 3) = [lo, hi] (already inside the grid's box), clip ``planes`` (m, 4) rows
+    (a, b) keeping a·idx + b ≥ 0, and the opacity adjustment A' = min(1, s·g(A)) with g
+    piecewise linear through (curve_a, curve_g) (identity when empty)."""
+
+    step: float
+    tau: float
+    skip: bool
+    jitter: bool
+    box: np.ndarray
+    planes: np.ndarray
+    opacity_scale: float
+    curve_a: np.ndarray
+    curve_g: np.ndarray
+    curve_slope: np.ndarray
+
+
+def march_of(
+    step: float,
+    tau: float,
+    skip: bool,
+    shape: tuple[int, int, int],
+    spacing: Any,
+    origin: Any,
+    options: Any = None,
+) -> March:
+    """The :class:`March` of a view: ``options`` a ``ViewOptions`` or ``None`` (no jitter,
+    no clipping, no opacity change; ``tau`` as given)."""
+    from .options import PLAIN_OPTIONS
+
+    o = PLAIN_OPTIONS if options is None else options
+    ca, cg, cs = o.curve_arrays()
+    return March(
+        float(step),
+        float(o.resolve_tau(tau)),
+        bool(skip),
+        bool(o.jitter),
+        o.index_box(shape, spacing, origin),
+        np.ascontiguousarray(o.index_planes(spacing, origin), dtype=np.float64),
+        float(o.opacity_scale),
+        ca,
+        cg,
+        cs,
+    )
 
 
 class Voxels(NamedTuple):
@@ -142,15 +193,78 @@ def slab(o: float, d: float, hi: float, tn: float, tf: float) -> tuple[float, fl
 
 
 @njit(inline="always", cache=True)
-def sample_range(ray: Ray, nx: int, ny: int, nz: int, step: float) -> tuple[int, int]:
-    """First and last sample index ``(i0, i1)`` of a ray (``i1 < i0`` when it misses)."""
+def slab_range(
+    o: float, d: float, lo: float, hi: float, tn: float, tf: float
+) -> tuple[float, float]:
+    """Intersect the running interval [tn, tf] with the slab lo ≤ o + t·d ≤ hi."""
+    return slab(o - lo, d, hi - lo, tn, tf)
+
+
+@njit(inline="always", cache=True)
+def half_space(ray: Ray, pl: np.ndarray, k: int, tn: float, tf: float) -> tuple[float, float]:
+    """Intersect [tn, tf] with the half-space a·p(t) + b ≥ 0 of plane row k."""
+    g0 = pl[k, 0] * ray.ox + pl[k, 1] * ray.oy + pl[k, 2] * ray.oz + pl[k, 3]
+    g1 = pl[k, 0] * ray.dx + pl[k, 1] * ray.dy + pl[k, 2] * ray.dz
+    if g1 == 0.0:
+        if g0 < 0.0:
+            return 1.0, 0.0
+        return tn, tf
+    t = -g0 / g1
+    if g1 > 0.0:
+        if t > tn:
+            tn = t
+    elif t < tf:
+        tf = t
+    return tn, tf
+
+
+@njit(inline="always", cache=True)
+def jitter_offset(col: int, row: int) -> float:
+    """The pixel's ray-start offset j ∈ [0, 1): MurmurHash3's 32-bit finaliser of
+    (c·0x9E3779B1 + r·0x85EBCA77) mod 2^32, divided by 2^32 (public: pixel index only)."""
+    m = np.uint64(0xFFFFFFFF)
+    h = (np.uint64(col) * np.uint64(0x9E3779B1) + np.uint64(row) * np.uint64(0x85EBCA77)) & m
+    h = h ^ (h >> np.uint64(16))
+    h = (h * np.uint64(0x85EBCA6B)) & m
+    h = h ^ (h >> np.uint64(13))
+    h = (h * np.uint64(0xC2B2AE35)) & m
+    h = h ^ (h >> np.uint64(16))
+    return float(h) * (1.0 / 4294967296.0)
+
+
+@njit(inline="always", cache=True)
+def sample_range(ray: Ray, march: March, jit: float) -> tuple[int, int]:
+    """First and last sample index ``(i0, i1)`` of a ray (``i1 < i0`` when it misses):
+    the ray's interval inside the (cropped) box and the clip half-spaces, then
+    ``i0 = ⌈tn/step − j⌉``, ``i1 = ⌊tf/step − j⌋``."""
+    bx = march.box
+    if bx[0, 0] > bx[1, 0] or bx[0, 1] > bx[1, 1] or bx[0, 2] > bx[1, 2]:
+        return 1, 0  # the crop box misses the volume
     tn, tf = 0.0, INF
-    tn, tf = slab(ray.ox, ray.dx, nx - 1.0, tn, tf)
-    tn, tf = slab(ray.oy, ray.dy, ny - 1.0, tn, tf)
-    tn, tf = slab(ray.oz, ray.dz, nz - 1.0, tn, tf)
+    tn, tf = slab_range(ray.ox, ray.dx, bx[0, 0], bx[1, 0], tn, tf)
+    tn, tf = slab_range(ray.oy, ray.dy, bx[0, 1], bx[1, 1], tn, tf)
+    tn, tf = slab_range(ray.oz, ray.dz, bx[0, 2], bx[1, 2], tn, tf)
+    for k in range(march.planes.shape[0]):
+        tn, tf = half_space(ray, march.planes, k, tn, tf)
     if not (tf >= tn):
         return 1, 0
-    return int(math.ceil(tn / step)), int(math.floor(tf / step))
+    return int(math.ceil(tn / march.step - jit)), int(math.floor(tf / march.step - jit))
+
+
+@njit(inline="always", cache=True)
+def adjust_opacity(march: March, a: float) -> float:
+    """A' = min(1, s·g(A)): g piecewise linear through (curve_a, curve_g), segment k the
+    first with A ≤ a_{k+1} (identity when there is no curve)."""
+    m = march.curve_a.size
+    if m > 0:
+        k = 0
+        while k < m - 2 and a > march.curve_a[k + 1]:
+            k += 1
+        a = march.curve_g[k] + (a - march.curve_a[k]) * march.curve_slope[k]
+        if a < 0.0:
+            a = 0.0
+    a = a * march.opacity_scale
+    return 1.0 if a > 1.0 else a
 
 
 @njit(inline="always", cache=True)
@@ -263,13 +377,20 @@ def block_exit(o: float, inv: float, b: int, bsize: int) -> float:
 
 @njit(inline="always", cache=True)
 def skip_to(
-    ray: Ray, bx: np.uint64, by: np.uint64, bz: np.uint64, bsize: int, i: int, inv_step: float
+    ray: Ray,
+    bx: np.uint64,
+    by: np.uint64,
+    bz: np.uint64,
+    bsize: int,
+    i: int,
+    inv_step: float,
+    jit: float,
 ) -> int:
     """Index of the first sample that may lie outside the current empty block (bx, by, bz).
 
-    Every sample strictly between ``i`` and the result lies inside the block's box
-    (the box is convex and ``(i_next − 1)·step ≤ t_exit − step``), so skipping them
-    is exact. Always returns at least ``i + 1``.
+    ``i_next = ⌊t_exit/step − j⌋``: every sample strictly between ``i`` and the result
+    lies inside the block's box (the box is convex and ``(i_next − 1 + j)·step ≤
+    t_exit − step``), so skipping them is exact. Always returns at least ``i + 1``.
     """
     te = block_exit(ray.ox, ray.ix, int(np.int64(bx)), bsize)
     ty = block_exit(ray.oy, ray.iy, int(np.int64(by)), bsize)
@@ -278,7 +399,7 @@ def skip_to(
         te = ty
     if tz < te:
         te = tz
-    nxt = int(math.floor(te * inv_step))
+    nxt = int(math.floor(te * inv_step - jit))
     if nxt <= i:
         nxt = i + 1
     return nxt
@@ -293,6 +414,7 @@ def empty_skip(
     z0: np.uint64,
     i: int,
     inv_step: float,
+    jit: float,
 ) -> int:
     """−1 if the sample's blocks may hold opacity, else the next sample index to visit.
 
@@ -302,11 +424,11 @@ def empty_skip(
     uc = np.uint64(grids.coarse_shift)
     bx, by, bz = x0 >> uc, y0 >> uc, z0 >> uc
     if grids.coarse[bz, by, bx] <= 0.0:
-        return skip_to(ray, bx, by, bz, 1 << grids.coarse_shift, i, inv_step)
+        return skip_to(ray, bx, by, bz, 1 << grids.coarse_shift, i, inv_step, jit)
     uf = np.uint64(grids.fine_shift)
     bx, by, bz = x0 >> uf, y0 >> uf, z0 >> uf
     if grids.fine[bz, by, bx] <= 0.0:
-        return skip_to(ray, bx, by, bz, 1 << grids.fine_shift, i, inv_step)
+        return skip_to(ray, bx, by, bz, 1 << grids.fine_shift, i, inv_step, jit)
     return -1
 
 

@@ -17,6 +17,7 @@ from . import _float
 from ._loop import cast_rays
 from ._traverse import OpacityGrids, block_max_opacity
 from .camera import Camera
+from .options import DEFAULT_OPTIONS, ViewOptions
 from .rays import Geometry
 
 if TYPE_CHECKING:
@@ -98,18 +99,31 @@ def composite(
     step: float | None = None,
     tau: float = DEFAULT_TAU,
     skip: bool = True,
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Composite ``colors`` (nz, ny, nx, C) along the camera's rays.
 
     Returns ``(C, A)``: float64 (H, W, C) composite colours Σ O_i C_{s_i} and float64
-    (H, W) pixel opacity. Works on uint8 RGB (plain) and on share channels.
+    (H, W) pixel opacity. Works on uint8 RGB (plain) and on share channels. ``options``:
+    the view-time controls (crop, clip, opacity, jitter — on by default —, τ overriding
+    ``tau`` when set).
     """
+    tau = options.resolve_tau(tau)
     if not (np.isfinite(tau) and 0.0 <= tau < 1.0):
         raise ValueError(f"tau must be in [0, 1), got {tau!r}")
     geom = prepared.geometry
     s = resolve_step(geom, step)
     return cast_rays(
-        _float, _float.PARAMS, colors, prepared.grids, geom, camera, step=s, tau=tau, skip=skip
+        _float,
+        _float.PARAMS,
+        colors,
+        prepared.grids,
+        geom,
+        camera,
+        step=s,
+        tau=tau,
+        skip=skip,
+        options=options,
     )
 
 
@@ -127,8 +141,10 @@ def render(
     tau: float = DEFAULT_TAU,
     skip: bool = True,
     prepared: PreparedOpacity | None = None,
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> RenderedImage:
-    """Conventional pre-classification ray-casting R(V) of an :class:`RGBAVolume`."""
+    """Conventional pre-classification ray-casting R(V) of an :class:`RGBAVolume`, with
+    the view-time controls ``options`` (:class:`~sharecast.render.options.ViewOptions`)."""
     prep = prepared or PreparedOpacity.build(rgba.alpha, Geometry.of(rgba))
-    c, a = composite(rgba.rgb, prep, camera, step=step, tau=tau, skip=skip)
+    c, a = composite(rgba.rgb, prep, camera, step=step, tau=tau, skip=skip, options=options)
     return RenderedImage(to_rgb8(c), a, c)

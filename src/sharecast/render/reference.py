@@ -1,9 +1,12 @@
 """Slow pure-numpy reference renderer, used only by tests to check the kernels.
 
 Written independently of the numba traversal (no shared helpers) from the same
-specification: samples at ``t_i = i·step`` inside the ray's clipped interval,
-trilinear weights, front-to-back compositing (paper eqs. 1–5), termination once
-T < τ. Vectorised over rays, one loop iteration per sample index.
+specification: samples at ``t_i = (i + j)·step`` inside the ray's interval clipped to
+the volume box, the crop box and the clip half-spaces (j the pixel's jitter offset),
+trilinear weights, the opacity adjustment A' = min(1, s·g(A_s)), front-to-back
+compositing (paper eqs. 1–5), termination once T < τ
+(:class:`sharecast.render.options.ViewOptions`). Vectorised over rays, one loop
+iteration per sample index.
 """
 
 from __future__ import annotations
@@ -11,21 +14,74 @@ from __future__ import annotations
 import numpy as np
 
 from .camera import Camera
+from .options import DEFAULT_OPTIONS, ViewOptions
 from .rays import Geometry, generate_rays
 
 
+def jitter_offsets(width: int, height: int) -> np.ndarray:
+    """j per ray (row-major), float64: MurmurHash3's fmix32 of c·0x9E3779B1 + r·0x85EBCA77
+    mod 2^32, over 2^32 (:class:`~sharecast.render.options.ViewOptions`)."""
+    m = np.uint64(0xFFFFFFFF)
+    r, c = np.divmod(np.arange(width * height, dtype=np.uint64), np.uint64(width))
+    h = (c * np.uint64(0x9E3779B1) + r * np.uint64(0x85EBCA77)) & m
+    h ^= h >> np.uint64(16)
+    h = (h * np.uint64(0x85EBCA6B)) & m
+    h ^= h >> np.uint64(13)
+    h = (h * np.uint64(0xC2B2AE35)) & m
+    h ^= h >> np.uint64(16)
+    out: np.ndarray = h.astype(np.float64) / 4294967296.0
+    return out
+
+
 def _interval(
-    o: np.ndarray, d: np.ndarray, shape_zyx: tuple[int, int, int]
+    o: np.ndarray, d: np.ndarray, geometry: Geometry, options: ViewOptions
 ) -> tuple[np.ndarray, np.ndarray]:
-    hi = np.array([shape_zyx[2] - 1, shape_zyx[1] - 1, shape_zyx[0] - 1], dtype=np.float64)
+    box = options.index_box(geometry.shape, geometry.spacing, geometry.origin)
+    lo, hi = box[0], box[1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        t1 = (0.0 - o) / d
+        t1 = (lo - o) / d
         t2 = (hi - o) / d
-    lo_t = np.where(d == 0, np.where((o < 0) | (o > hi), np.inf, -np.inf), np.minimum(t1, t2))
-    hi_t = np.where(d == 0, np.where((o < 0) | (o > hi), -np.inf, np.inf), np.maximum(t1, t2))
+    out = (o < lo) | (o > hi)
+    lo_t = np.where(d == 0, np.where(out, np.inf, -np.inf), np.minimum(t1, t2))
+    hi_t = np.where(d == 0, np.where(out, -np.inf, np.inf), np.maximum(t1, t2))
     tn = np.maximum(lo_t.max(axis=1), 0.0)
     tf = hi_t.min(axis=1)
+    if (lo > hi).any():
+        tf = np.full_like(tf, -np.inf)
+    for a0, a1, a2, b in options.index_planes(geometry.spacing, geometry.origin):
+        g0 = o[:, 0] * a0 + o[:, 1] * a1 + o[:, 2] * a2 + b
+        g1 = d[:, 0] * a0 + d[:, 1] * a1 + d[:, 2] * a2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = -g0 / g1
+        tn = np.where(g1 > 0, np.maximum(tn, t), tn)
+        tf = np.where(g1 < 0, np.minimum(tf, t), tf)
+        tf = np.where((g1 == 0) & (g0 < 0), -np.inf, tf)
     return tn, tf
+
+
+def _sample_indices(
+    tn: np.ndarray, tf: np.ndarray, s: float, jit: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    hit = tf >= tn
+    with np.errstate(invalid="ignore"):
+        i0 = np.where(hit, np.ceil(tn / s - jit), 1).astype(np.int64)
+        i1 = np.where(hit, np.floor(tf / s - jit), 0).astype(np.int64)
+    return i0, i1
+
+
+def adjusted_opacity(a: np.ndarray, options: ViewOptions) -> np.ndarray:
+    """A' = min(1, s·g(A)) (A > 0 only; g piecewise linear, identity without a curve)."""
+    if not options.adjusts_opacity:
+        return a
+    ca, cg, cs = options.curve_arrays()
+    out = a.copy()
+    pos = a > 0
+    v = a[pos]
+    if ca.size:
+        k = np.searchsorted(ca[1:-1], v, side="left")
+        v = np.maximum(cg[k] + (v - ca[k]) * cs[k], 0.0)
+    out[pos] = np.minimum(v * options.opacity_scale, 1.0)
+    return out
 
 
 def reference_composite(
@@ -36,15 +92,16 @@ def reference_composite(
     *,
     step: float | None = None,
     tau: float = 0.0,
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(C, A)`` float64 (H, W, C) and (H, W), as the kernels define them."""
     s = geometry.default_step() if step is None else float(step)
+    tau = options.resolve_tau(tau)
     o, d = generate_rays(camera, geometry)
     nz, ny, nx = geometry.shape
-    tn, tf = _interval(o, d, geometry.shape)
-    hit = tf >= tn
-    i0 = np.where(hit, np.ceil(tn / s), 1).astype(np.int64)
-    i1 = np.where(hit, np.floor(tf / s), 0).astype(np.int64)
+    tn, tf = _interval(o, d, geometry, options)
+    jit = jitter_offsets(camera.width, camera.height) if options.jitter else np.zeros(o.shape[0])
+    i0, i1 = _sample_indices(tn, tf, s, jit)
     nrays = o.shape[0]
     nch = colors.shape[3]
     col = colors.astype(np.float64)
@@ -60,7 +117,7 @@ def reference_composite(
         if not act.any():
             break
         idx = np.nonzero(act)[0]
-        t = i[idx].astype(np.float64) * s
+        t = (i[idx].astype(np.float64) + jit[idx]) * s
         p = o[idx] + t[:, None] * d[idx]
         p = np.clip(p, 0.0, lim)
         c0 = np.minimum(np.floor(p).astype(np.int64), (lim - 1).astype(np.int64))
@@ -77,7 +134,7 @@ def reference_composite(
                     zz, yy, xx = c0[:, 2] + dz, c0[:, 1] + dy, c0[:, 0] + dx
                     a_s += wgt * alp[zz, yy, xx]
                     c_s += wgt[:, None] * col[zz, yy, xx]
-        a_s = np.minimum(a_s, 1.0)
+        a_s = adjusted_opacity(np.minimum(a_s, 1.0), options)
         o_i = a_s * trans[idx]
         acc[idx] += o_i[:, None] * c_s
         trans[idx] = trans[idx] * (1.0 - a_s)
@@ -97,6 +154,7 @@ def reference_mod_q(
     f: int,
     step: float | None = None,
     tau: float = 0.0,
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """SR-MPVR share rendering in Python integers, one ray and one sample at a time.
 
@@ -105,9 +163,12 @@ def reference_mod_q(
     17, 18), no int64 anywhere. Returns ``(C' (H, W, C) int64, A (H, W) float64)``.
     """
     s = geometry.default_step() if step is None else float(step)
+    tau = options.resolve_tau(tau)
     o, dr = generate_rays(camera, geometry)
     nz, ny, nx = geometry.shape
-    tn, tf = _interval(o, dr, geometry.shape)
+    tn, tf = _interval(o, dr, geometry, options)
+    jit = jitter_offsets(camera.width, camera.height) if options.jitter else np.zeros(o.shape[0])
+    i0s, i1s = _sample_indices(tn, tf, s, jit)
     lim = np.array([nx - 1, ny - 1, nz - 1], dtype=np.float64)
     nch = shares.shape[3]
     out = np.zeros((o.shape[0], nch), dtype=np.int64)
@@ -118,8 +179,8 @@ def reference_mod_q(
             continue
         trans = 1.0
         acc = [0] * nch
-        for i in range(int(np.ceil(tn[r] / s)), int(np.floor(tf[r] / s)) + 1):
-            p = np.clip(o[r] + (i * s) * dr[r], 0.0, lim)
+        for i in range(int(i0s[r]), int(i1s[r]) + 1):
+            p = np.clip(o[r] + ((i + jit[r]) * s) * dr[r], 0.0, lim)
             c0 = np.minimum(np.floor(p).astype(np.int64), (lim - 1).astype(np.int64))
             fr = p - c0
             corners = []
@@ -135,7 +196,7 @@ def reference_mod_q(
                         zz, yy, xx = c0[2] + dz, c0[1] + dy, c0[0] + dx
                         a_s += w * float(alpha[zz, yy, xx])
                         corners.append((w, zz, yy, xx))
-            a_s = min(a_s, 1.0)
+            a_s = float(adjusted_opacity(np.array([min(a_s, 1.0)]), options)[0])
             if a_s <= 0.0:
                 continue
             o_f = int(np.floor(a_s * trans * sf + 0.5))

@@ -17,6 +17,7 @@ from ..field import FLOAT_REDUCE_LIMIT, mpvr_fast_path_ok
 from . import _fixed
 from ._loop import cast_rays
 from .camera import Camera
+from .options import DEFAULT_OPTIONS, ViewOptions
 from .raycast import DEFAULT_TAU, PreparedOpacity, composite, resolve_step
 
 
@@ -27,9 +28,10 @@ def render_float_shares(
     *,
     step: float | None = None,
     tau: float = DEFAULT_TAU,
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Float share image ``(C_p (H, W, C) float64, A (H, W) float64)``."""
-    return composite(shares, prepared, camera, step=step, tau=tau, skip=True)
+    return composite(shares, prepared, camera, step=step, tau=tau, skip=True, options=options)
 
 
 def render_mod_q(
@@ -42,11 +44,15 @@ def render_mod_q(
     f: int,
     step: float | None = None,
     tau: float | None = None,
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """SR-MPVR share image ``(C'_p (H, W, C) int64 in [0, q), A (H, W) float64)``.
 
     ``tau`` defaults to 0.5·10^−f, where termination is exact (every later O_i^(f)
-    rounds to 0). The int64 fast path is used only when
+    rounds to 0); ``options.tau`` overrides it. A larger τ (e.g. VTK's 255/32768 for
+    interactive frames) is decided from the same float transmittance as the plain
+    renderer, so both stop at the same sample and the recovered image equals the plain
+    render at the same τ within Theorem 1's error. The int64 fast path is used only when
     :func:`sharecast.field.mpvr_fast_path_ok` proves it cannot overflow; otherwise
     every product is reduced by the checked ``mulmod``.
     """
@@ -54,12 +60,23 @@ def render_mod_q(
         raise ValueError(f"SR-MPVR shares must be int64 values in [0, q), got {shares.dtype}")
     if not (1 <= d <= 9 and 1 <= f <= 12):
         raise ValueError(f"need 1 <= d <= 9 and 1 <= f <= 12, got d={d}, f={f}")
-    t = 0.5 * 10.0 ** (-f) if tau is None else float(tau)
+    t = options.resolve_tau(0.5 * 10.0 ** (-f) if tau is None else float(tau))
+    if not (np.isfinite(t) and 0.0 <= t < 1.0):
+        raise ValueError(f"tau must be in [0, 1), got {t!r}")
     s = resolve_step(prepared.geometry, step)
     # the fast path: int64 products proven not to overflow, and a q in the range of the
     # division-free reduction (``sharecast.field.reduce_float``: 2^11 < q < 2^52)
     wide = not mpvr_fast_path_ok(q, d, f) or not (2**11 < q < FLOAT_REDUCE_LIMIT)
     params = _fixed.FixedParams.of(q, d, f, wide=wide)
     return cast_rays(
-        _fixed, params, shares, prepared.grids, prepared.geometry, camera, step=s, tau=t, skip=True
+        _fixed,
+        params,
+        shares,
+        prepared.grids,
+        prepared.geometry,
+        camera,
+        step=s,
+        tau=t,
+        skip=True,
+        options=options,
     )

@@ -38,7 +38,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..classify import RGBAVolume
-from ..render import Camera, PreparedOpacity
+from ..render import DEFAULT_OPTIONS, Camera, PreparedOpacity, ViewOptions
 from ._params import ParameterError, SchemeParams
 from ._registry import get_scheme, register, schemes
 from ._scheme import Scheme
@@ -88,10 +88,19 @@ def render_share(
     prepared: PreparedOpacity | None = None,
     with_opacity: bool = True,
     view_id: str = "",
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> ShareImage:
-    """Datacenter: the share image of one view (R(H(V)))."""
+    """Datacenter: the share image of one view (R(H(V))) with the view-time controls
+    ``options`` (crop, clip, opacity, jitter, τ: public, so identical to the plain
+    render's; :class:`sharecast.render.ViewOptions`)."""
     return get_scheme(sv.params.scheme).render_share(
-        sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
+        sv,
+        camera,
+        step=step,
+        prepared=prepared,
+        with_opacity=with_opacity,
+        view_id=view_id,
+        options=options,
     )
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..classify import RGBAVolume
 from ..field import uniform_below
-from ..render import Camera, PreparedOpacity
+from ..render import DEFAULT_OPTIONS, Camera, PreparedOpacity, ViewOptions
 from ..wire import Kind, ValueEncoding, ValueLayout
 from ._params import P, ParameterError, SchemeParams
 from ._types import Recovery, ShareImage, ShareVolume
@@ -86,8 +86,11 @@ class Scheme(ABC, Generic[P]):
         prepared: PreparedOpacity | None = None,
         with_opacity: bool = True,
         view_id: str = "",
+        options: ViewOptions = DEFAULT_OPTIONS,
     ) -> ShareImage:
-        """Datacenter: the share image of one view (R(H(V)))."""
+        """Datacenter: the share image of one view (R(H(V))) with the view-time controls
+        ``options`` (crop, clip, opacity, jitter, τ: public, so identical to the plain
+        render's; :class:`sharecast.render.ViewOptions`)."""
 
     @abstractmethod
     def recover(self, images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:

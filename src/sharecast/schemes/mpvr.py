@@ -28,7 +28,15 @@ from ..field import (
     mpvr_max_scaled_colour,
     shoup_precompute,
 )
-from ..render import Camera, Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
+from ..render import (
+    DEFAULT_OPTIONS,
+    Camera,
+    Geometry,
+    PreparedOpacity,
+    ViewOptions,
+    max_samples_per_ray,
+    resolve_step,
+)
 from ..render.shares import render_mod_q
 from ..sharing import lagrange_coefficients_at_zero, shamir_robust_decode, shamir_split
 from ..wire import Kind, ValueEncoding, ValueLayout
@@ -195,12 +203,15 @@ class MPVR(Scheme[MPVRParams]):
         prepared: PreparedOpacity | None = None,
         with_opacity: bool = True,
         view_id: str = "",
+        options: ViewOptions = DEFAULT_OPTIONS,
     ) -> ShareImage:
         """Datacenter p's share image C'_p of one view (refuses rays beyond Theorem 1)."""
         p = self.check(sv.params)
         prep = prepared_for(sv, prepared)
         s = check_ray_length(p, Geometry(sv.shape, sv.spacing, sv.origin), step)
-        c, a = render_mod_q(sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau)
+        c, a = render_mod_q(
+            sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau, options=options
+        )
         op = opacity_u8(a) if with_opacity else None
         return ShareImage(p, sv.x, c, op, sv.volume_id, view_id)
 

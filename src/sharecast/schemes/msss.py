@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..classify import RGBAVolume
-from ..render import Camera, PreparedOpacity
+from ..render import DEFAULT_OPTIONS, Camera, PreparedOpacity, ViewOptions
 from ..render.shares import render_float_shares
 from ..sharing import (
     DEFAULT_COEFF_RANGE,
@@ -139,11 +139,12 @@ class MSSS(Scheme[MSSSParams]):
         prepared: PreparedOpacity | None = None,
         with_opacity: bool = True,
         view_id: str = "",
+        options: ViewOptions = DEFAULT_OPTIONS,
     ) -> ShareImage:
         """Datacenter p's float share image, at the scheme's precision (float32/float64)."""
         p = self.check(sv.params)
         prep = prepared_for(sv, prepared)
-        c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau)
+        c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau, options=options)
         vals = c.astype(np.float32) if p.precision == 32 else c
         op = opacity_u8(a) if with_opacity else None
         return ShareImage(p, sv.x, vals, op, sv.volume_id, view_id)

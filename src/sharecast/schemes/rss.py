@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..classify import RGBAVolume
-from ..render import Camera, PreparedOpacity
+from ..render import DEFAULT_OPTIONS, Camera, PreparedOpacity, ViewOptions
 from ..render.shares import render_float_shares
 from ..sharing import (
     exact_vandermonde_inverse,
@@ -190,11 +190,12 @@ class RSS(Scheme[RSSParams]):
         prepared: PreparedOpacity | None = None,
         with_opacity: bool = True,
         view_id: str = "",
+        options: ViewOptions = DEFAULT_OPTIONS,
     ) -> ShareImage:
         """Datacenter p's share image C_p^(g) = round(C_p·10^g), int64 (H, W, 1)."""
         p = self.check(sv.params)
         prep = prepared_for(sv, prepared)
-        c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau)
+        c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau, options=options)
         vals = np.floor(c * 10.0**p.g + 0.5).astype(np.int64)
         op = opacity_u8(a) if with_opacity else None
         return ShareImage(p, sv.x, vals, op, sv.volume_id, view_id)
