@@ -73,7 +73,7 @@ class PreparedOpacity:
 
 @dataclass(frozen=True)
 class RenderedImage:
-    """A rendered image: ``rgb`` uint8 (H, W, 3) = ⌊C⌋ clamped to 0..255, ``alpha``
+    """A rendered image: ``rgb`` uint8 (H, W, 3) = ⌊C + ε⌋ clamped to 0..255, ``alpha``
     float64 (H, W) = Σ O_i = 1 − T, and ``color`` float64 (H, W, 3) = C unfloored."""
 
     rgb: np.ndarray
@@ -127,9 +127,19 @@ def composite(
     )
 
 
+#: The colour floor's tolerance ε: rendered colour = ⌊C + ε⌋. A colour that is an integer
+#: in exact arithmetic (a fully opaque region of one colour: C = Σ_v D_v C_v with Σ D_v = 1)
+#: comes out of float64 a few ulps either side of it, and float renderers that sum in a
+#: different order (the plain one, SR-MSSS's Lagrange recombination, whose error is
+#: ≈ 5·10^−10 measured) would floor it to different levels. ε moves the decision to
+#: n − 2^−10, where no natural cluster lies (and above the termination cluster
+#: C = n·(1 − T), T < τ: 255·τ ≈ 1.3·10^−4 for the default τ). A 1/1024 of a level, invisible.
+FLOOR_EPSILON = 2.0**-10
+
+
 def to_rgb8(color: np.ndarray) -> np.ndarray:
-    """Rendered colour = ⌊C⌋ clamped to 0..255 (DESIGN §1), uint8."""
-    rgb: np.ndarray = np.clip(np.floor(color), 0, 255).astype(np.uint8)
+    """Rendered colour = ⌊C + ε⌋ clamped to 0..255 (DESIGN §1, :data:`FLOOR_EPSILON`), uint8."""
+    rgb: np.ndarray = np.clip(np.floor(color + FLOOR_EPSILON), 0, 255).astype(np.uint8)
     return rgb
 
 

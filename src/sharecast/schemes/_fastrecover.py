@@ -178,15 +178,18 @@ def _mpvr_fused(
 
 @njit(cache=True)
 def _rational_fused(
-    ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, out: np.ndarray
+    ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, offset: float, out: np.ndarray
 ) -> None:
-    """Five shares in one pass per row: out[r] = clip(⌊Σ_j nums[r, j]·y_j / (den_r·scale)⌋)."""
+    """Five shares in one pass per row:
+    out[r] = clip(⌊Σ_j nums[r, j]·y_j / (den_r·scale) + offset⌋)."""
     y0, y1, y2, y3, y4 = ys
     for r in range(nums.shape[0]):
         c0, c1, c2, c3, c4 = nums[r, 0], nums[r, 1], nums[r, 2], nums[r, 3], nums[r, 4]
         d = den[r] * scale
         for i in range(out.shape[1]):
-            v = math.floor((((c0 * y0[i] + c1 * y1[i]) + c2 * y2[i]) + c3 * y3[i] + c4 * y4[i]) / d)
+            v = math.floor(
+                (((c0 * y0[i] + c1 * y1[i]) + c2 * y2[i]) + c3 * y3[i] + c4 * y4[i]) / d + offset
+            )
             out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
 
 
@@ -225,7 +228,7 @@ def mpvr_kernel(
 
 @njit(cache=True)
 def _rational_loop(
-    ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, out: np.ndarray
+    ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, offset: float, out: np.ndarray
 ) -> None:
     """ys a tuple of m flat arrays (float64 or int64), nums (r, m) float64 numerators,
     den (r,) -> out (r, N) uint8 = clip(⌊(Σ_j nums[r, j]·ys_j) / (den_r·scale)⌋, 0, 255);
@@ -242,20 +245,25 @@ def _rational_loop(
                 acc[i] += c * yj[i]
         d = den[r] * scale
         for i in range(n):
-            v = math.floor(acc[i] / d)
+            v = math.floor(acc[i] / d + offset)
             out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
 
 
 def rational_kernel(
-    ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, out: np.ndarray
+    ys: Arrays,
+    nums: np.ndarray,
+    den: np.ndarray,
+    scale: float,
+    out: np.ndarray,
+    offset: float = 0.0,
 ) -> None:
-    """out (r, N) uint8 = clip(⌊(Σ_j nums[r, j]·ys_j) / (den_r·scale)⌋, 0, 255) for a tuple
-    of m flat share arrays (one fused pass for m ≤ 5, else one pass per share)."""
+    """out (r, N) uint8 = clip(⌊(Σ_j nums[r, j]·ys_j) / (den_r·scale) + offset⌋, 0, 255) for
+    a tuple of m flat share arrays (one fused pass for m ≤ 5, else one pass per share)."""
     if len(ys) <= FUSED and len({a.dtype for a in ys}) == 1:
         pys, pnums = _pad(ys, nums)
-        _rational_fused(pys, pnums, den, float(scale), out)
+        _rational_fused(pys, pnums, den, float(scale), float(offset), out)
     else:
-        _rational_loop(ys, nums, den, float(scale), out)
+        _rational_loop(ys, nums, den, float(scale), float(offset), out)
 
 
 def rational_rows(rows: Iterable[Sequence[Fraction]]) -> tuple[np.ndarray, np.ndarray]:

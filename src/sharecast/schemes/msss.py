@@ -19,6 +19,7 @@ import numpy as np
 
 from ..classify import RGBAVolume
 from ..render import DEFAULT_OPTIONS, Camera, PreparedOpacity, ViewOptions
+from ..render.raycast import FLOOR_EPSILON
 from ..render.shares import render_float_shares
 from ..sharing import (
     DEFAULT_COEFF_RANGE,
@@ -188,7 +189,7 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
         if finite_count(tuple(y.reshape(len(imgs), -1))):
             raise _not_finite(imgs)
         res = real_consistency_check(y, xs, p.k, precision=share_precision(y, p.precision))
-        rgb = np.clip(np.floor(res.coefficients[0]), 0, 255).astype(np.uint8)
+        rgb = np.clip(np.floor(res.coefficients[0] + FLOOR_EPSILON), 0, 255).astype(np.uint8)
         counts = res.suspect_counts
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
@@ -201,7 +202,7 @@ def recover(images: Sequence[ShareImage], *, verify: bool = True) -> Recovery:
             raise _not_finite(use)
         nums, dens = rational_rows([exact_lagrange_coefficients(used, 0)])
         out = np.empty((1, ys[0].size), dtype=np.uint8)
-        rational_kernel(ys, nums, dens, 1.0, out)
+        rational_kernel(ys, nums, dens, 1.0, out, offset=FLOOR_EPSILON)
         rgb = out.reshape(shape)
         checked = False
     return finish_recovery(
