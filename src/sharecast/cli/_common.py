@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 from ..errors import SharecastError
 
 if TYPE_CHECKING:
-    from ..render import Camera, Geometry
+    from ..render import Camera, Geometry, ViewOptions
     from ..volume import Volume
 
 __all__ = [
@@ -34,6 +34,7 @@ __all__ = [
     "add_volume_args",
     "blame_options",
     "camera_from_args",
+    "options_from_args",
     "check_background",
     "check_image_path",
     "image_size",
@@ -225,6 +226,48 @@ def add_view_args(p: argparse.ArgumentParser) -> None:
         default=None,
         help="sampling step in world units (default: the smallest spacing)",
     )
+    c = p.add_argument_group(
+        "view-time controls",
+        "Public, applied identically by the plain and every share renderer: a change needs "
+        "no re-sharing and no upload. Coordinates are the grid frame in world units "
+        "(origin + spacing x index, as `sharecast info` prints the box).",
+    )
+    c.add_argument(
+        "--crop",
+        default=None,
+        metavar="X0:X1,Y0:Y1,Z0:Z1",
+        help="render only inside this box",
+    )
+    c.add_argument(
+        "--clip",
+        action="append",
+        default=[],
+        metavar="PX,PY,PZ:NX,NY,NZ",
+        help="keep the half-space (p - point).normal >= 0; up to six",
+    )
+    c.add_argument(
+        "--opacity-scale",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="multiply the sample opacity by S (more or less transparent; default 1)",
+    )
+    c.add_argument(
+        "--opacity-curve",
+        default=None,
+        metavar="A:G,...",
+        help="map sample opacity A to G, piecewise linear from 0:0 to 1:G (e.g. 0:0,0.3:0,1:1)",
+    )
+    c.add_argument(
+        "--no-jitter",
+        action="store_true",
+        help="fixed ray start (the per-pixel start offset that removes rings is on by default)",
+    )
+    c.add_argument(
+        "--interactive",
+        action="store_true",
+        help="VTK's early termination (remaining transparency < 255/32768): faster frames",
+    )
 
 
 def add_image_args(p: argparse.ArgumentParser, *, default: str | None, marker: bool = True) -> None:
@@ -270,6 +313,27 @@ def image_size(args: argparse.Namespace) -> tuple[int, int]:
     if not (1 <= w <= 8192 and 1 <= h <= 8192):
         raise UsageError(f"--size: image size must be 1..8192 pixels per side, got {w}x{h}")
     return int(w), int(h)
+
+
+def options_from_args(args: argparse.Namespace, *, preset: str = "") -> ViewOptions:
+    """The :class:`~sharecast.render.ViewOptions` the view-time controls describe."""
+    from ..render import INTERACTIVE_TAU, ClipPlane, ViewOptions
+    from ..render.options import parse_crop, parse_curve
+
+    flags = "view-time controls (--crop, --clip, --opacity-scale, --opacity-curve)"
+    with blame_options(flags):
+        try:
+            return ViewOptions(
+                crop=parse_crop(args.crop) if args.crop else None,
+                clip=tuple(ClipPlane.parse(t) for t in args.clip),
+                opacity_scale=args.opacity_scale,
+                opacity_curve=parse_curve(args.opacity_curve) if args.opacity_curve else (),
+                jitter=not args.no_jitter,
+                tau=INTERACTIVE_TAU if args.interactive else None,
+                preset=preset,
+            )
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
 
 
 def camera_from_args(

@@ -23,6 +23,7 @@ from ._common import (
     camera_from_args,
     check_image_path,
     load_from_args,
+    options_from_args,
     progress_bar,
     refuse_image_extension,
     write_image,
@@ -183,8 +184,9 @@ def cmd_render_share(args: argparse.Namespace) -> int:
         direction=_public_direction(path_in),
         alpha=sv.alpha,
     )
+    opts = options_from_args(args)
     with Timer() as t:
-        im = render_share(sv, cam, step=args.step, with_opacity=not args.no_opacity)
+        im = render_share(sv, cam, step=args.step, with_opacity=not args.no_opacity, options=opts)
     path = share_files.write_image(args.output, im, with_opacity=not args.no_opacity)
     if args.png:
         from ..render import save_png

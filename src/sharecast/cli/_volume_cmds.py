@@ -20,6 +20,7 @@ from ._common import (
     camera_from_args,
     check_image_path,
     load_from_args,
+    options_from_args,
     progress_bar,
     write_image,
 )
@@ -198,10 +199,11 @@ def cmd_render(args: argparse.Namespace) -> int:
     rgba = classify_from_args(args, vol)
     geom = Geometry.of(rgba)
     cam = camera_from_args(args, geom, direction=vol.direction, alpha=rgba.alpha)
+    opts = options_from_args(args)
     prep = PreparedOpacity.build(rgba.alpha, geom)
     render(rgba, cam.with_size(8, 8), prepared=prep)  # compile / load the kernel
     with Timer() as t:
-        img = render(rgba, cam, step=args.step, tau=args.tau, prepared=prep)
+        img = render(rgba, cam, step=args.step, tau=args.tau, prepared=prep, options=opts)
     out = write_image(args, img.rgb, img.alpha, camera=cam, direction=vol.direction)
     print(
         f"rendered {cam.width}x{cam.height} in {t.ms:.1f} ms "

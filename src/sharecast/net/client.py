@@ -51,7 +51,7 @@ from typing import Any, TypeVar
 
 import httpx
 
-from ..render import Camera, orbit
+from ..render import Camera, ViewOptions, orbit
 from ..schemes import ShareImage, recover
 from ..wire import WireFormatError
 from .auth import CLIENT_KEY_ENV, Signer
@@ -171,10 +171,11 @@ class AsyncClient:
         opacity: bool,
         view_id: str | None,
         timeout: float,
+        options: ViewOptions | None = None,
     ) -> _Outcome:
         m = self.manifest
         nonce = os.urandom(16)
-        body = {
+        body: dict[str, Any] = {
             "camera": camera.to_dict(),
             "step": step,
             "opacity": opacity,
@@ -182,6 +183,8 @@ class AsyncClient:
             "nonce": nonce.hex(),
             "expect": {"x": entry.x, "params": m.params.to_dict()},
         }
+        if options is not None:
+            body["options"] = options.to_dict()
         expected = image_size(
             m.params,
             camera.width,
@@ -270,6 +273,7 @@ class AsyncClient:
         deadline: float | None = None,
         view_id: str | None = None,
         hedge_after: float | None = None,
+        options: ViewOptions | None = None,
     ) -> ViewResult:
         """Recover one view; see the module docstring for the modes.
 
@@ -282,6 +286,9 @@ class AsyncClient:
             view_id: optional id echoed in the share image headers.
             hedge_after: fast mode: also ask one more datacenter when fewer than k answers
                 are in after this many seconds.
+            options: view-time controls (:class:`sharecast.render.ViewOptions`: crop box,
+                clip planes, opacity scale / curve, jitter, τ, preset), all public, sent
+                with every render request; no re-sharing or upload.
 
         Raises:
             NotEnoughShares: fewer than k valid share images arrived.
@@ -292,10 +299,15 @@ class AsyncClient:
         t0 = time.perf_counter()
         if mode == "verify":
             outs = await self._gather(
-                self._order(), camera, step, view_id, min(self.timeout, deadline or self.timeout)
+                self._order(),
+                camera,
+                step,
+                view_id,
+                min(self.timeout, deadline or self.timeout),
+                options=options,
             )
         else:
-            outs = await self._fast(camera, step, view_id, hedge_after)
+            outs = await self._fast(camera, step, view_id, hedge_after, options=options)
         return await self._finish(outs, mode, camera, t0)
 
     async def _gather(
@@ -305,16 +317,24 @@ class AsyncClient:
         step: float | None,
         view_id: str | None,
         timeout: float,
+        *,
+        options: ViewOptions | None = None,
     ) -> list[_Outcome]:
         outs = await asyncio.gather(
-            *(self._fetch(e, camera, step, True, view_id, timeout) for e in entries)
+            *(self._fetch(e, camera, step, True, view_id, timeout, options) for e in entries)
         )
         for o in outs:
             self._note(o)
         return list(outs)
 
     async def _fast(
-        self, camera: Camera, step: float | None, view_id: str | None, hedge_after: float | None
+        self,
+        camera: Camera,
+        step: float | None,
+        view_id: str | None,
+        hedge_after: float | None,
+        *,
+        options: ViewOptions | None = None,
     ) -> list[_Outcome]:
         k = self.manifest.params.k
         queue = self._order()
@@ -323,7 +343,9 @@ class AsyncClient:
 
         def launch(opacity: bool) -> None:
             e = queue.pop(0)
-            t = asyncio.create_task(self._fetch(e, camera, step, opacity, view_id, self.timeout))
+            t = asyncio.create_task(
+                self._fetch(e, camera, step, opacity, view_id, self.timeout, options)
+            )
             inflight[t] = _Outcome(e, "cancelled", "not needed: k shares were in", opacity=opacity)
 
         def ok() -> list[_Outcome]:

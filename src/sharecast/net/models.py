@@ -9,7 +9,12 @@ Render request (``POST /v1/volumes/{id}/render``, JSON)::
      "opacity": true,           # include the uint8 opacity (needed once per frame)
      "view_id": "frame-17",     # optional, echoed in the share image header
      "nonce": "9f86d081...",    # optional hex (<= 64 bytes), echoed in the header
-     "expect": {"x": 2, "params": {...SchemeParams.to_dict()...}}}   # optional
+     "expect": {"x": 2, "params": {...SchemeParams.to_dict()...}},   # optional
+     "options": {...ViewOptions.to_dict()...}}   # optional view-time controls: crop,
+                                                 # clip, opacity, jitter, tau, preset
+
+``options`` is parsed by :meth:`sharecast.render.ViewOptions.from_dict` (422 on bad
+planes, curves, unknown keys ...); missing keys take the defaults (jitter on).
 
 Every number must be finite (no NaN / Infinity); the camera is further checked by
 :class:`sharecast.render.Camera` (degenerate views) and against the datacenter's caps.
@@ -18,7 +23,7 @@ Every number must be finite (no NaN / Infinity); the camera is further checked b
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -75,6 +80,7 @@ class RenderRequest(_Strict):
     view_id: Annotated[str, Field(pattern=_ID)] | None = None
     nonce: Annotated[str, Field(pattern=r"^(?:[0-9a-f]{2}){1,64}$")] | None = None
     expect: ExpectModel | None = None
+    options: dict[str, Any] | None = None
 
 
 def describe_validation(exc: ValidationError) -> tuple[bool, str]:

@@ -21,7 +21,15 @@ import numpy as np
 
 from .. import wire
 from ..classify import RGBAVolume
-from ..render import Camera, Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
+from ..render import (
+    DEFAULT_OPTIONS,
+    Camera,
+    Geometry,
+    PreparedOpacity,
+    ViewOptions,
+    max_samples_per_ray,
+    resolve_step,
+)
 from ..schemes import (
     ParameterError,
     SchemeParams,
@@ -98,6 +106,7 @@ class RenderPlan:
     view_id: str | None
     nonce: bytes | None
     cost: int = 0
+    options: ViewOptions = DEFAULT_OPTIONS
 
 
 class VolumeCache:
@@ -248,6 +257,11 @@ class Datacenter:
             raise Refused(422, f"invalid camera: {exc}") from None
         if req.expect is not None:
             self._check_expect(info, req.expect)
+        try:
+            options = ViewOptions.from_dict(req.options)
+        except ValueError as exc:
+            raise Refused(422, f"invalid view options: {exc}") from None
+
         geom = _geometry(info)
         try:
             step = resolve_step(geom, req.step)
@@ -285,6 +299,7 @@ class Datacenter:
             req.view_id,
             bytes.fromhex(req.nonce) if req.nonce else None,
             cost,
+            options,
         )
 
     @staticmethod
@@ -324,6 +339,7 @@ class Datacenter:
                 prepared=item.prepared,
                 with_opacity=plan.opacity,
                 view_id=plan.view_id or "",
+                options=plan.options,
             )
         except ParameterError as exc:
             raise Refused(422, str(exc)) from None

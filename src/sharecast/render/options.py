@@ -98,7 +98,7 @@ class ClipPlane:
                 raise ValueError(f"a clip plane has keys point and normal, got {sorted(d)}")
             return cls(d["point"], d["normal"])
         if isinstance(d, Sequence) and not isinstance(d, str | bytes) and len(d) == 6:
-            return cls(tuple(d[:3]), tuple(d[3:]))  # type: ignore[arg-type]
+            return cls(tuple(d[:3]), tuple(d[3:]))
         raise ValueError(f"a clip plane is {{point, normal}} or six numbers, got {d!r}")
 
     @classmethod

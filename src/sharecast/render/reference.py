@@ -22,7 +22,9 @@ def jitter_offsets(width: int, height: int) -> np.ndarray:
     """j per ray (row-major), float64: MurmurHash3's fmix32 of c·0x9E3779B1 + r·0x85EBCA77
     mod 2^32, over 2^32 (:class:`~sharecast.render.options.ViewOptions`)."""
     m = np.uint64(0xFFFFFFFF)
-    r, c = np.divmod(np.arange(width * height, dtype=np.uint64), np.uint64(width))
+    idx = np.arange(width * height, dtype=np.uint64)
+    r = idx // np.uint64(width)
+    c = idx - r * np.uint64(width)
     h = (c * np.uint64(0x9E3779B1) + r * np.uint64(0x85EBCA77)) & m
     h ^= h >> np.uint64(16)
     h = (h * np.uint64(0x85EBCA6B)) & m

@@ -1,0 +1,135 @@
+"""View-time controls through real datacenter processes: a crop / clip / opacity / τ change
+is one more render request, never an upload; the recovered image equals the in-process
+plain render with the same controls; bad controls are refused with 422."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+
+import httpx
+import numpy as np
+import pytest
+
+from sharecast.classify import classify
+from sharecast.net import Client, Signer, publish, start_datacenters
+from sharecast.net.transport import ssl_context
+from sharecast.render import INTERACTIVE_TAU, ClipPlane, ViewOptions, orbit, render
+from sharecast.volume import shepp_logan_phantom
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    dcs = start_datacenters(
+        3,
+        tmp_path_factory.mktemp("dcs"),
+        extra_args=["--log-level", "info", "--access-log"],
+        timeout=180,
+    )
+    try:
+        yield dcs
+    finally:
+        dcs.stop()
+
+
+def _requests(cluster) -> tuple[int, int]:
+    """(uploads, render requests) the datacenters logged so far (uvicorn access log)."""
+    ups = renders = 0
+    for p in cluster:
+        text = p.log_path.read_text(errors="replace")
+        ups += len(re.findall(r'"PUT /v1/volumes/[^ ]+ HTTP', text))
+        renders += len(re.findall(r'"POST /v1/volumes/[^ ]+/render HTTP', text))
+    return ups, renders
+
+
+def _stored(cluster) -> list[tuple[str, str]]:
+    """(volume id, upload digest) of every stored share, from the datacenters' own lists."""
+    out = []
+    signer = Signer(cluster.owner_key)
+    with httpx.Client(timeout=30, verify=ssl_context(cluster.ca)) as http:
+        for dc, url in zip(cluster.ids, cluster.urls, strict=True):
+            target = f"{url}/v1/volumes"
+            h = signer.headers("GET", target, dc, hashlib.sha256(b"").digest())
+            for v in http.get(target, headers=h).json()["volumes"]:
+                out.append((v["volume_id"], v.get("upload_sha256", "")))
+    return sorted(out)
+
+
+@pytest.mark.parametrize("scheme", ["mpvr", "msss"])
+def test_view_time_controls_need_no_upload(cluster, tmp_path, scheme):
+    rgba = classify(shepp_logan_phantom(32), "colour-coded")
+    res = publish(
+        rgba,
+        cluster.endpoints,
+        key=cluster.owner_key,
+        ca=cluster.ca,
+        scheme=scheme,
+        k=2,
+        manifest_path=tmp_path / "m.json",
+        progress=False,
+    )
+    p = res.manifest.params
+    cam = orbit(rgba.alpha.shape, rgba.spacing, rgba.origin, azimuth=30, elevation=15,
+                width=40, height=40)  # fmt: skip
+    ups0, renders0 = _requests(cluster)
+    stored0 = _stored(cluster)
+    assert ups0 >= 3  # the publication itself was uploaded (and logged)
+    controls = [
+        ViewOptions(),
+        ViewOptions(crop=(4.0, 24.0, 2.0, 28.0, 0.0, 31.0)),
+        ViewOptions(clip=(ClipPlane((15.5, 15.5, 15.5), (1.0, -0.5, 0.2)),)),
+        ViewOptions(opacity_scale=0.4, opacity_curve=((0, 0), (0.2, 0.0), (1, 1))),
+        ViewOptions(tau=INTERACTIVE_TAU, jitter=False),
+    ]
+    seen = []
+    with Client(
+        tmp_path / "m.json", key=cluster.client_key, owner_key=cluster.owner_public, ca=cluster.ca
+    ) as c:
+        for opts in controls:
+            v = c.view(cam, options=opts)
+            plain = render(rgba, cam, tau=p.tau, options=opts)
+            assert v.verified
+            diff = np.abs(v.rgb.astype(int) - plain.rgb.astype(int))
+            assert diff.max() <= (0 if scheme == "msss" else 1)
+            np.testing.assert_array_equal(v.alpha, np.floor(plain.alpha * 255 + 0.5) / 255)
+            seen.append(plain.rgb)
+    # every control changed the image, none uploaded anything
+    for img in seen[1:]:
+        assert not np.array_equal(img, seen[0])
+    ups1, renders1 = _requests(cluster)
+    assert ups1 == ups0
+    assert renders1 - renders0 >= len(controls) * p.k
+    assert _stored(cluster) == stored0
+
+
+def test_bad_view_options_are_refused_with_422(cluster, tmp_path):
+    rgba = classify(shepp_logan_phantom(16), "colour-coded")
+    publish(
+        rgba,
+        cluster.endpoints,
+        key=cluster.owner_key,
+        ca=cluster.ca,
+        scheme="mpvr",
+        k=2,
+        volume_id="badopts",
+        manifest_path=tmp_path / "m.json",
+        progress=False,
+    )
+    cam = orbit(rgba.alpha.shape, width=8, height=8)
+    url = f"{cluster.urls[0]}/v1/volumes/badopts/render"
+    signer = Signer(cluster.client_key)
+    with httpx.Client(timeout=30, verify=ssl_context(cluster.ca)) as http:
+        for bad in (
+            {"clip": [{"point": [0, 0, 0], "normal": [0, 0, 0]}]},
+            {"clip": [[0, 0, 0, 1, 0, 0]] * 7},
+            {"opacity_curve": [[0, 0.5], [1, 1]]},
+            {"crop": [3, 1, 0, 1, 0, 1]},
+            {"tau": 2},
+            {"sparkle": True},
+        ):
+            body = json.dumps({"camera": cam.to_dict(), "options": bad}).encode()
+            h = signer.headers("POST", url, cluster.ids[0], hashlib.sha256(body).digest())
+            r = http.post(url, content=body, headers={**h, "Content-Type": "application/json"})
+            assert r.status_code == 422, (bad, r.status_code, r.text)
+            assert "view options" in r.text
