@@ -32,6 +32,14 @@ The RGBA volume comes from ``sharecast.volume.load_volume`` + ``sharecast.classi
 (bonsai: a data-unit transfer function defined here, CT head: the ``ct-bone`` preset, both
 Phong-shaded with the default light).
 
+SR-MPVR: the datacenter's share renderer (``render_mod_q`` on one real share volume of a
+(2, 2) sharing, the same loop and opacity data as the plain renderer) at sharecast's exact
+termination T < 0.5·10^−6 and at VTK's T < 255/32768 (``mpvr-share`` / ``mpvr-tau=vtk``):
+the interactive-frame target is ``mpvr-tau=vtk`` ≤ 1.0× VTK. Termination is decided from
+the same float transmittance in both (``sharecast.render.ViewOptions.tau``), so a share
+rendered at VTK's τ recovers to the plain render at that τ (within Theorem 1's 1 level).
+Both sharecast renderers use the default per-pixel jitter (``ViewOptions.jitter``).
+
 ``--profile`` adds sharecast variants to the same alternation (no skipping, VTK's
 termination threshold 255/32768, half the samples, one thread, and ray generation alone) to show
 where the time goes.
@@ -209,6 +217,34 @@ class SharecastRenderer:
         return self.last.rgb
 
 
+class MPVRShareRenderer:
+    """One datacenter's SR-MPVR share render (``render_mod_q``) of a real share volume."""
+
+    def __init__(self, rgba, camera, step: float, *, tau: float | None = None, prepared=None):
+        from sharecast.schemes import get_scheme
+
+        mpvr = get_scheme("mpvr")
+        self.params = mpvr.params(2, 2)
+        self.sv = mpvr.share_volume(rgba, self.params)[0]
+        self.camera, self.step, self.prepared = camera, step, prepared
+        self.tau = self.params.tau if tau is None else tau
+
+    def __call__(self) -> None:
+        from sharecast.render.shares import render_mod_q
+
+        p = self.params
+        render_mod_q(
+            self.sv.values,
+            self.prepared,
+            self.camera,
+            q=p.q,
+            d=p.d,
+            f=p.f,
+            step=self.step,
+            tau=self.tau,
+        )
+
+
 # ----------------------------------------------------------------------------- images
 
 
@@ -269,6 +305,8 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         "vtk": vt,
         "sharecast": sc,
         "sc-tau=vtk": SharecastRenderer(rgba, camera, step, tau=VTK_TAU, prepared=sc.prepared),
+        "mpvr-share": MPVRShareRenderer(rgba, camera, step, prepared=sc.prepared),
+        "mpvr-tau=vtk": MPVRShareRenderer(rgba, camera, step, tau=VTK_TAU, prepared=sc.prepared),
     }
     if args.profile:
         prep = sc.prepared
@@ -319,6 +357,13 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         OUT_DIR / f"render_vs_vtk_{ds.name}.png", {"sharecast": sc.image(), "vtk": vt.image()}
     )
     same = cmp["sc-tau=vtk"].ratio
+    share = cmp["mpvr-tau=vtk"].ratio
+    print(
+        f"[{ds.name}] SR-MPVR share render {cmp['mpvr-share'].median * 1e3:.1f} ms/frame at "
+        f"T < 5e-07, {cmp['mpvr-tau=vtk'].median * 1e3:.1f} ms/frame at VTK's T < "
+        f"{VTK_TAU:.2e}: ratio share/VTK {share:.3f} at the same threshold "
+        f"({'meets' if share <= 1.0 else 'misses'} the target <= 1.0)"
+    )
     print(
         f"[{ds.name}] sharecast {cmp['sharecast'].median * 1e3:.1f} ms/frame, "
         f"VTK {cmp['vtk'].median * 1e3:.1f} ms/frame, ratio sharecast/VTK {ratio:.3f} "
@@ -335,6 +380,7 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         "comparison": cmp,
         "ratio_sharecast_vtk": ratio,
         "ratio_sharecast_vtk_same_termination": same,
+        "ratio_mpvr_share_vtk_same_termination": share,
         "image": diff,
         "volume": how,
         "vtk_window": window_kind(),

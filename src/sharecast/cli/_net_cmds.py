@@ -232,12 +232,6 @@ def _configure_view(p: argparse.ArgumentParser) -> None:
         help="fast mode: ask one more datacenter when k answers are not in after this many "
         "seconds (default 1)",
     )
-    p.add_argument(
-        "--preset",
-        default=None,
-        help="which of the publication's presets to view (publish --preset A --preset B; "
-        "default: the first)",
-    )
     add_image_args(p, default="view.png")
     _key_arg(p, "client")
     _transport_args(p)
@@ -395,7 +389,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     ) as c:
         cam = camera_from_args(args, c.manifest.geometry)
         hedge = args.hedge_after if args.mode == "fast" else None
-        opts = options_from_args(args, preset=args.preset or "")
+        opts = options_from_args(args)
         res = c.view(cam, mode=args.mode, step=args.step, hedge_after=hedge, options=opts)
     out = write_image(args, res.rgb, res.alpha, camera=cam)
     for r in res.reports:

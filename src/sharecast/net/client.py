@@ -295,6 +295,11 @@ class AsyncClient:
         """
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        if options is not None and options.preset:
+            raise ConfigError(
+                f"preset {options.preset!r}: this manifest publishes one preset sharing "
+                "(several presets per publication are not built yet)"
+            )
         self.manifest.verify(self.owner_key)  # before every view
         t0 = time.perf_counter()
         if mode == "verify":
