@@ -6,8 +6,9 @@ wood-grain rings and moiré. The default jitter starts the ray of pixel (c, r) a
 j(c, r)·step, j a hash of the pixel index (public), so the same points are sampled by the
 plain renderer and every share renderer and recovery stays exact.
 
-Rendered per data set at ``--size``² with the default step (the smallest spacing; ``--step``
-to change): jitter off | jitter on | a 3× zoom of the centre of each. Written to
+Rendered per row at ``--size``² (MR head and CT head at the default step, the smallest
+spacing; the CT head again at step 3, a coarse interactive step; ``--step`` overrides all):
+jitter off | jitter on | a 3× zoom of the centre of each. Written to
 ``docs/figures/jitter_before_after.png``. Example (about a minute on 2 cores)::
 
     .venv/bin/python benchmarks/jitter_before_after.py
@@ -39,6 +40,9 @@ CASES = {  # name: (file under --data, load options, preset, azimuth, elevation,
         "-z",
     ),
 }
+#: the step of each row (world units; None: the smallest spacing): the CT head also at a
+#: coarse step of 3, as a fast interactive frame would use, where the rings are plain
+ROWS = (("headmrvolume", None), ("cthead", None), ("cthead", 3.0))
 
 
 def render_pair(name: str, data: Path, size: int, step: float | None):
@@ -79,10 +83,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--datasets", nargs="+", default=list(CASES), choices=list(CASES))
     args = p.parse_args(argv)
     rows = []
-    for name in args.datasets:
-        off, on = render_pair(name, args.data, args.size, args.step)
+    for name, row_step in ROWS:
+        if name not in args.datasets:
+            continue
+        step = args.step if args.step is not None else row_step
+        off, on = render_pair(name, args.data, args.size, step)
         tiles = [off, on, zoom(off), zoom(on)]
-        labels = [f"{name}: fixed start", "jitter (default)", "fixed start, 3x", "jitter, 3x"]
+        what = f"{name}, step {step:g}" if step else f"{name}, default step"
+        labels = [f"{what}: fixed start", "jitter (default)", "fixed start, 3x", "jitter, 3x"]
         rows.append((tiles, labels))
     s, pad = args.size, 18
     canvas = Image.new("RGB", (4 * s, len(rows) * (s + pad)), (40, 40, 40))

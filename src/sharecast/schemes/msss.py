@@ -4,9 +4,22 @@ Owner:       C_{v,p} = C_v + Σ_{i=1}^{k−1} a_{v,i} p^i over the integers, a_{
              [coef_min, coef_max] from the CSPRNG (paper 7.1.1: a_i > 256).
 Datacenter:  ordinary float compositing of the three share channels:
              C_p = Σ_i O_i Σ_v D_v C_{v,p} = C + K α_p; sent as float32 or float64.
-Client:      C = Σ_p λ_p C_p with real Lagrange coefficients at 0, colour ⌊C⌋.
+Client:      C = Σ_p λ_p C_p with real Lagrange coefficients at 0, colour ⌊C + ε⌋.
              Extra shares are checked by their residuals; with m ≥ k + 2 a single wrong
              share is named and left out.
+
+Exactness (what "lossless" means). The recovered C differs from the plain renderer's by
+float rounding only (measured ≤ 5·10^−10 on the shared data, float64 share images). Both
+floor ⌊C + ε⌋ with ε = 2^−10 (:data:`sharecast.render.raycast.FLOOR_EPSILON`): colours that
+are integers in exact arithmetic — a fully opaque region of one colour, C = Σ_v D_v C_v
+with Σ D_v = 1, the chest-CT case of 1 level at 2 pixels — are then floored alike, which a
+plain ⌊C⌋ did not (8 % of such values flipped). The guarantee: the recovered colour equals
+the plain render's wherever the plain C is not within the recovery error (≈ 10^−9) of
+n − 2^−10 for an integer n — no natural cluster of colours lies there; measured: 0
+mismatches in every k-subset and the all-n recovery of every data set in
+``../shared/data`` (``benchmarks/msss_exactness.py``). Not a proof for every volume: float
+compositing in a different summation order cannot give one (only exact integer arithmetic
+in both renderers could).
 """
 
 from __future__ import annotations
