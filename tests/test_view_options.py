@@ -252,3 +252,33 @@ def test_command_line_forms():
             parse_crop(bad)
     with pytest.raises(ValueError):
         ClipPlane.parse("1,2,3")
+
+
+# -- the command line ---------------------------------------------------------------------
+
+
+def test_cli_render_takes_the_view_time_controls(tmp_path, capsys):
+    from PIL import Image
+
+    from sharecast.cli import main
+
+    base = ["render", "--phantom-size", "32", "--size", "40"]
+    pics = {}
+    for name, extra in {
+        "plain": [],
+        "crop": ["--view-crop", "0:15,0:31,0:31"],
+        "clip": ["--clip", "15,15,15:0,0,1", "--clip", "15,15,15:1,0,0"],
+        "opacity": ["--opacity-scale", "0.3", "--opacity-curve", "0:0,0.5:0.2,1:1"],
+        "nojitter": ["--no-jitter"],
+        "interactive": ["--interactive"],
+    }.items():
+        png = tmp_path / f"{name}.png"
+        assert main([*base, *extra, "-o", str(png)]) == 0
+        pics[name] = np.asarray(Image.open(png))
+    for name, img in pics.items():
+        if name not in ("plain", "interactive"):  # the phantom is not opaque enough for τ
+            assert not np.array_equal(img, pics["plain"]), name
+    capsys.readouterr()
+    for bad in (["--clip", "1,2,3:0,0,0"], ["--view-crop", "1:2"], ["--opacity-curve", "0:1,1:1"]):
+        assert main([*base, *bad, "-o", str(tmp_path / "x.png")]) == 2
+        assert "error" in capsys.readouterr().err.lower()

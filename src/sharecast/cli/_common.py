@@ -233,10 +233,11 @@ def add_view_args(p: argparse.ArgumentParser) -> None:
         "(origin + spacing x index, as `sharecast info` prints the box).",
     )
     c.add_argument(
-        "--crop",
+        "--view-crop",
         default=None,
         metavar="X0:X1,Y0:Y1,Z0:Z1",
-        help="render only inside this box",
+        help="render only inside this box (world units; unlike the share-time --crop, "
+        "nothing is withheld: the datacenters hold the whole volume)",
     )
     c.add_argument(
         "--clip",
@@ -320,11 +321,11 @@ def options_from_args(args: argparse.Namespace, *, preset: str = "") -> ViewOpti
     from ..render import INTERACTIVE_TAU, ClipPlane, ViewOptions
     from ..render.options import parse_crop, parse_curve
 
-    flags = "view-time controls (--crop, --clip, --opacity-scale, --opacity-curve)"
+    flags = "view-time controls (--view-crop, --clip, --opacity-scale, --opacity-curve)"
     with blame_options(flags):
         try:
             return ViewOptions(
-                crop=parse_crop(args.crop) if args.crop else None,
+                crop=parse_crop(args.view_crop) if args.view_crop else None,
                 clip=tuple(ClipPlane.parse(t) for t in args.clip),
                 opacity_scale=args.opacity_scale,
                 opacity_curve=parse_curve(args.opacity_curve) if args.opacity_curve else (),
