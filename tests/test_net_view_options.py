@@ -133,3 +133,53 @@ def test_bad_view_options_are_refused_with_422(cluster, tmp_path):
             r = http.post(url, content=body, headers={**h, "Content-Type": "application/json"})
             assert r.status_code == 422, (bad, r.status_code, r.text)
             assert "view options" in r.text
+
+
+def test_several_presets_in_one_publication(cluster, tmp_path):
+    """``publish --preset A --preset B`` (what its loop does): one sharing per preset under
+    one signed manifest, switched per view by ``ViewOptions.preset`` (no upload on a
+    switch); an altered preset list fails the signature."""
+    from sharecast.net import ConfigError
+    from sharecast.net.manifest import Manifest
+    from sharecast.net.owner import merge_presets
+    from sharecast.volume import shepp_logan_phantom as phantom
+
+    vol = phantom(24)
+    man = tmp_path / "two.manifest.json"
+    published = []
+    for name, vid in (("colour-coded", "two"), ("ct-bone", "two.ct-bone")):
+        r = publish(
+            classify(vol, name),
+            cluster.endpoints,
+            key=cluster.owner_key,
+            ca=cluster.ca,
+            scheme="mpvr",
+            k=2,
+            volume_id=vid,
+            progress=False,
+        )
+        published.append((name, r))
+    merge_presets(published, key=cluster.owner_key, manifest_path=man)
+    m = Manifest.load(man).verify(cluster.owner_public)
+    assert m.preset_names == ("colour-coded", "ct-bone")
+    assert [ps.volume_id for ps in m.presets] == ["two", "two.ct-bone"]
+    cam = orbit(m.shape, m.spacing, m.origin, width=32, height=32, azimuth=30, elevation=15)
+    ups0, _ = _requests(cluster)
+    images = {}
+    with Client(man, key=cluster.client_key, owner_key=cluster.owner_public, ca=cluster.ca) as c:
+        for name in ("colour-coded", "ct-bone", ""):
+            v = c.view(cam, options=ViewOptions(preset=name))
+            plain = render(classify(vol, name or "colour-coded"), cam, tau=m.params.tau)
+            assert v.verified
+            assert np.abs(v.rgb.astype(int) - plain.rgb.astype(int)).max() <= 1
+            images[name] = v.rgb
+        with pytest.raises(ConfigError, match="no preset"):
+            c.view(cam, options=ViewOptions(preset="ct-lung"))
+    assert not np.array_equal(images["colour-coded"], images["ct-bone"])
+    np.testing.assert_array_equal(images[""], images["colour-coded"])
+    assert _requests(cluster)[0] == ups0
+    forged = json.loads(man.read_text())
+    forged["manifest"]["presets"][1]["volume_id"] = "two"
+    man.write_text(json.dumps(forged))
+    with pytest.raises(ConfigError, match="signature"):
+        Client(man, key=cluster.client_key, owner_key=cluster.owner_public, ca=cluster.ca)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -171,7 +172,7 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
     from ..schemes import schemes
 
     add_volume_args(p)
-    add_classify_args(p)
+    add_classify_args(p, several=True)
     p.add_argument("--scheme", choices=[s.name for s in schemes()], default="mpvr")
     p.add_argument("-k", type=int, default=None, help="shares needed (default 3; 4 for rss)")
     p.add_argument("-n", type=int, default=None, help="shares (default: one per datacenter)")
@@ -231,6 +232,12 @@ def _configure_view(p: argparse.ArgumentParser) -> None:
         default=1.0,
         help="fast mode: ask one more datacenter when k answers are not in after this many "
         "seconds (default 1)",
+    )
+    p.add_argument(
+        "--preset",
+        default="",
+        help="which preset of a publication of several (publish --preset A --preset B) to "
+        "view; default the first",
     )
     add_image_args(p, default="view.png")
     _key_arg(p, "client")
@@ -324,37 +331,65 @@ def _int_params(items: list[str]) -> dict[str, int]:
     return out
 
 
+def _preset_slug(name: str) -> str:
+    """A preset name (or .json file) as a volume-id suffix."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "-", Path(name).stem if name.endswith(".json") else name)
+
+
 def cmd_publish(args: argparse.Namespace) -> int:
-    from ..net.owner import new_volume_id, publish
+    """Publish one preset, or several (one sharing each, under one signed manifest whose
+    ``presets`` list names each sharing's volume id, nonce and upload digests)."""
+    import copy
+
+    from ..net.owner import merge_presets, new_volume_id, publish
     from ._volume_cmds import classify_from_args
 
     vol = load_from_args(args)
     vid = args.volume_id or new_volume_id()
-    rgba = classify_from_args(args, vol, quiet=args.quiet)
-    res = publish(
-        rgba,
-        args.datacenter,
-        key=args.key,
-        scheme=args.scheme,
-        k=args.k,
-        n=args.n,
-        params=_int_params(args.param),
-        volume_id=vid,
-        label=args.label,
-        manifest_path=args.manifest or Path(f"{vid}.manifest.json"),
-        replace=args.replace,
-        ca=args.ca,
-        insecure_http=args.insecure_http,
-        progress=not args.quiet,
-    )
-    m = res.manifest
-    t = res.timings
-    print(
-        f"published volume {m.volume_id} as {m.params.describe()} to {len(m.datacenters)} "
-        f"datacenters (share {t['share_s']:.1f} s, upload {t['upload_s']:.1f} s, "
-        f"{sum(u.nbytes for u in res.uploads) / MiB:.1f} MiB)"
-    )
-    print(f"signed manifest: {res.manifest_path}")
+    presets: list[str | None] = list(args.preset or [None])
+    if len(set(presets)) != len(presets):
+        raise UsageError(f"--preset repeats a name: {presets}")
+    path = args.manifest or Path(f"{vid}.manifest.json")
+    results = []
+    for i, name in enumerate(presets):
+        one = copy.copy(args)
+        one.preset = name
+        rgba = classify_from_args(one, vol, quiet=args.quiet)
+        res = publish(
+            rgba,
+            args.datacenter,
+            key=args.key,
+            scheme=args.scheme,
+            k=args.k,
+            n=args.n,
+            params=_int_params(args.param),
+            volume_id=vid if i == 0 else f"{vid}.{_preset_slug(str(name))}",
+            label=args.label,
+            manifest_path=path if len(presets) == 1 else None,
+            replace=args.replace,
+            ca=args.ca,
+            insecure_http=args.insecure_http,
+            progress=not args.quiet,
+        )
+        results.append(res)
+        m = res.manifest
+        t = res.timings
+        what = f" (preset {name})" if len(presets) > 1 else ""
+        print(
+            f"published volume {m.volume_id}{what} as {m.params.describe()} to "
+            f"{len(m.datacenters)} datacenters (share {t['share_s']:.1f} s, upload "
+            f"{t['upload_s']:.1f} s, {sum(u.nbytes for u in res.uploads) / MiB:.1f} MiB)"
+        )
+    if len(presets) > 1:
+        merged = merge_presets(
+            [(str(n), r) for n, r in zip(presets, results, strict=True)],
+            key=args.key,
+            manifest_path=path,
+        )
+        names = ", ".join(merged.preset_names)
+        print(f"signed manifest: {path} (presets: {names}; view --preset NAME)")
+    else:
+        print(f"signed manifest: {results[0].manifest_path}")
     return 0
 
 
@@ -389,7 +424,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     ) as c:
         cam = camera_from_args(args, c.manifest.geometry)
         hedge = args.hedge_after if args.mode == "fast" else None
-        opts = options_from_args(args)
+        opts = options_from_args(args, preset=args.preset)
         res = c.view(cam, mode=args.mode, step=args.step, hedge_after=hedge, options=opts)
     out = write_image(args, res.rgb, res.alpha, camera=cam)
     for r in res.reports:

@@ -92,16 +92,23 @@ def _add_mapping_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
-def add_classify_args(p: argparse.ArgumentParser) -> None:
-    """Transfer function and shading options."""
+def add_classify_args(p: argparse.ArgumentParser, *, several: bool = False) -> None:
+    """Transfer function and shading options (``several``: ``--preset`` repeatable, a list)."""
     from ..classify import list_presets
 
     g = p.add_argument_group("classification")
     g.add_argument(
         "--preset",
         default=None,
+        action="append" if several else "store",
         help="transfer function preset or .json file (default: colour-coded for "
-        f"the phantom, ct-bone otherwise); presets: {', '.join(list_presets())}",
+        f"the phantom, ct-bone otherwise); presets: {', '.join(list_presets())}"
+        + (
+            "; repeat it to publish several presets, one sharing each, switched per view "
+            "(view --preset NAME)"
+            if several
+            else ""
+        ),
     )
     g.add_argument(
         "--highlight",

@@ -55,7 +55,7 @@ from ..render import Camera, ViewOptions, orbit
 from ..schemes import ShareImage, recover
 from ..wire import WireFormatError
 from .auth import CLIENT_KEY_ENV, Signer
-from .errors import ConfigError, NotEnoughShares
+from .errors import ConfigError, ManifestError, NotEnoughShares
 from .keys import PrivateKey, PublicKey, load_private_key, load_public_key
 from .manifest import DatacenterEntry, Manifest
 from .results import DatacenterReport, ViewResult
@@ -173,7 +173,10 @@ class AsyncClient:
         timeout: float,
         options: ViewOptions | None = None,
     ) -> _Outcome:
-        m = self.manifest
+        # a publication of several presets: the chosen preset's sharing (its volume id,
+        # sharing nonce and upload digests, from the verified manifest)
+        m = self.manifest.for_preset(options.preset if options is not None else "")
+        entry = next(d for d in m.datacenters if d.x == entry.x)
         nonce = os.urandom(16)
         body: dict[str, Any] = {
             "camera": camera.to_dict(),
@@ -295,12 +298,12 @@ class AsyncClient:
         """
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
-        if options is not None and options.preset:
-            raise ConfigError(
-                f"preset {options.preset!r}: this manifest publishes one preset sharing "
-                "(several presets per publication are not built yet)"
-            )
         self.manifest.verify(self.owner_key)  # before every view
+        if options is not None and options.preset:
+            try:
+                self.manifest.for_preset(options.preset)
+            except ManifestError as exc:
+                raise ConfigError(str(exc)) from None
         t0 = time.perf_counter()
         if mode == "verify":
             outs = await self._gather(

@@ -91,6 +91,40 @@ class DatacenterEntry:
             raise ConfigError(f"volume_sha256 must be 64 hex digits, got {self.volume_sha256!r}")
 
 
+@dataclass(frozen=True)
+class PresetSharing:
+    """One preset's sharing in a publication of several presets (``publish --preset A
+    --preset B``): its volume id on the datacenters, its sharing nonce and the upload digest
+    of each datacenter's share, in the manifest's datacenter order."""
+
+    name: str
+    volume_id: str
+    sharing_nonce: str = ""
+    volume_sha256: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not 0 < len(self.name) <= 200:
+            raise ManifestError(f"preset name must be a short string, got {self.name!r}")
+        try:
+            check_volume_id(self.volume_id)
+        except ValueError as exc:
+            raise ManifestError(str(exc)) from None
+        if self.sharing_nonce and not _HEX32.fullmatch(self.sharing_nonce):
+            raise ManifestError("preset sharing_nonce must be 32 hex digits")
+        digests = tuple(self.volume_sha256)
+        if any(d and not _HEX64.fullmatch(d) for d in digests):
+            raise ManifestError("preset volume_sha256 must be 64 hex digits each")
+        object.__setattr__(self, "volume_sha256", digests)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "volume_id": self.volume_id,
+            "sharing_nonce": self.sharing_nonce,
+            "volume_sha256": list(self.volume_sha256),
+        }
+
+
 def _now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
@@ -110,6 +144,9 @@ class Manifest:
     created: str = field(default_factory=_now)
     owner_key: str = ""
     signature: bytes | None = None
+    #: several presets in one publication (empty: one); the first is this manifest's own
+    #: volume (``volume_id``, ``sharing_nonce``, the datacenters' digests)
+    presets: tuple[PresetSharing, ...] = ()
 
     def __post_init__(self) -> None:
         try:
@@ -131,6 +168,15 @@ class Manifest:
             raise ManifestError(f"{len(dcs)} datacenter(s) listed but k = {p.k} are needed")
         if self.sharing_nonce and not _HEX32.fullmatch(self.sharing_nonce):
             raise ManifestError("sharing_nonce must be 32 hex digits")
+        presets = tuple(self.presets)
+        object.__setattr__(self, "presets", presets)
+        names = [ps.name for ps in presets]
+        if len(set(names)) != len(names):
+            raise ManifestError(f"preset names repeat: {names}")
+        if any(len(ps.volume_sha256) not in (0, len(dcs)) for ps in presets):
+            raise ManifestError("a preset lists upload digests for another set of datacenters")
+        if presets and presets[0].volume_id != self.volume_id:
+            raise ManifestError("the first preset must be the manifest's own volume")
         if self.label is not None and (not isinstance(self.label, str) or len(self.label) > 256):
             raise ManifestError("label must be a string of at most 256 characters")
         try:
@@ -182,7 +228,36 @@ class Manifest:
         }
         if self.label is not None:
             out["label"] = self.label
+        if self.presets:
+            out["presets"] = [ps.to_dict() for ps in self.presets]
         return out
+
+    @property
+    def preset_names(self) -> tuple[str, ...]:
+        """The publication's presets (empty for a one-preset manifest)."""
+        return tuple(ps.name for ps in self.presets)
+
+    def for_preset(self, name: str) -> Manifest:
+        """The manifest of preset ``name``'s sharing (``""``: this one), derived from this
+        (verified) manifest: its volume id, sharing nonce and upload digests; unsigned."""
+        if not name:
+            return self
+        for ps in self.presets:
+            if ps.name == name:
+                dcs = tuple(
+                    replace(d, volume_sha256=ps.volume_sha256[i] if ps.volume_sha256 else "")
+                    for i, d in enumerate(self.datacenters)
+                )
+                return replace(
+                    self,
+                    volume_id=ps.volume_id,
+                    sharing_nonce=ps.sharing_nonce,
+                    datacenters=dcs,
+                    presets=(),
+                    signature=None,
+                )
+        have = ", ".join(self.preset_names) or "none (one preset)"
+        raise ManifestError(f"this publication has no preset {name!r}; presets: {have}")
 
     def signed_bytes(self) -> bytes:
         return SIGNING_TAG + canonical_json(self.body())
@@ -252,6 +327,15 @@ class Manifest:
                 str(b.get("created", "")),
                 str(b.get("owner_key", "")),
                 value,
+                tuple(
+                    PresetSharing(
+                        str(ps["name"]),
+                        str(ps["volume_id"]),
+                        str(ps.get("sharing_nonce", "")),
+                        tuple(str(v) for v in ps.get("volume_sha256", ())),
+                    )
+                    for ps in b.get("presets", ())
+                ),
             )
         except ManifestError:
             raise

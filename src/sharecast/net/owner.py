@@ -422,6 +422,45 @@ def publish(
     return PublishResult(manifest, path, tuple(uploads), timings)
 
 
+def merge_presets(
+    published: Sequence[tuple[str, PublishResult]],
+    *,
+    key: KeyArg = None,
+    manifest_path: str | Path | None = None,
+) -> Manifest:
+    """One signed manifest for several presets of one volume, each published by
+    :func:`publish` to the same datacenters (one sharing per preset): the first preset's
+    manifest with ``presets`` naming every sharing's volume id, sharing nonce and upload
+    digests; a client picks one per view (``ViewOptions.preset``) without any upload."""
+    from dataclasses import replace
+
+    from .manifest import PresetSharing
+
+    if not published:
+        raise ConfigError("no presets to merge")
+    first = published[0][1].manifest
+    for name, r in published:
+        m = r.manifest
+        if m.params != first.params or [d.id for d in m.datacenters] != [
+            d.id for d in first.datacenters
+        ]:
+            raise ConfigError(f"preset {name!r} was shared differently or to other datacenters")
+    sharings = tuple(
+        PresetSharing(
+            name,
+            r.manifest.volume_id,
+            r.manifest.sharing_nonce,
+            tuple(d.volume_sha256 for d in r.manifest.datacenters),
+        )
+        for name, r in published
+    )
+    owner = resolve_private_key(key, OWNER_KEY_ENV, "owner", "key=")
+    merged = replace(first, presets=sharings).sign(owner)
+    if manifest_path is not None:
+        merged.save(manifest_path)
+    return merged
+
+
 class _Null:
     def __enter__(self) -> _Null:
         return self

@@ -25,10 +25,10 @@ apply it identically and recovery stays exact (DESIGN §1). Nothing needs re-sha
   scheme's default (0.5·10^−f, where SR-MPVR's termination is exact). Any τ is decided
   from the same float transmittance in every renderer, so the recovered image equals the
   plain render *at the same τ*; :data:`INTERACTIVE_TAU` is VTK's 255/32768;
-* ``preset`` — which of a publication's preset sharings to view (``""``: the one it has).
-  The renderers ignore it; it is part of the canonical form so a share image bound to
-  its view names the preset. Publications of several presets (one sharing per preset,
-  picked by this name) are not built yet: ``Client.view`` refuses a non-empty preset.
+* ``preset`` — which of a publication's preset sharings to view (``""``: the first; one
+  sharing per preset, listed in the signed manifest, ``Manifest.for_preset``). The
+  renderers ignore it; it is part of the canonical form so a share image bound to its view
+  names the preset.
 
 :meth:`ViewOptions.to_dict` is the canonical form (JSON types only, defaults included,
 floats as Python floats) and :meth:`ViewOptions.digest` its SHA-256 over
