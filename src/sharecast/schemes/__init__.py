@@ -92,7 +92,11 @@ def render_share(
 ) -> ShareImage:
     """Datacenter: the share image of one view (R(H(V))) with the view-time controls
     ``options`` (crop, clip, opacity, jitter, τ: public, so identical to the plain
-    render's; :class:`sharecast.render.ViewOptions`)."""
+    render's; :class:`sharecast.render.ViewOptions`).
+
+    A plug-in scheme written before view-time controls (no ``options`` parameter) still
+    works with the default options; given other options, it fails loudly (TypeError)."""
+    kw: dict[str, Any] = {} if options == DEFAULT_OPTIONS else {"options": options}
     return get_scheme(sv.params.scheme).render_share(
         sv,
         camera,
@@ -100,7 +104,7 @@ def render_share(
         prepared=prepared,
         with_opacity=with_opacity,
         view_id=view_id,
-        options=options,
+        **kw,
     )
 
 
