@@ -20,6 +20,7 @@ from ._common import (
     camera_from_args,
     check_image_path,
     load_from_args,
+    options_from_args,
     progress_bar,
     write_image,
 )
@@ -104,16 +105,23 @@ def _add_mapping_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
-def add_classify_args(p: argparse.ArgumentParser) -> None:
-    """Transfer function and shading options."""
+def add_classify_args(p: argparse.ArgumentParser, *, several: bool = False) -> None:
+    """Transfer function and shading options (``several``: ``--preset`` repeatable, a list)."""
     from ..classify import list_presets
 
     g = p.add_argument_group("classification")
     g.add_argument(
         "--preset",
         default=None,
+        action="append" if several else "store",
         help="transfer function preset or .json file (default: colour-coded for "
-        f"the phantom, ct-bone otherwise); presets: {', '.join(list_presets())}",
+        f"the phantom, ct-bone otherwise); presets: {', '.join(list_presets())}"
+        + (
+            "; repeat it to publish several presets, one sharing each, switched per view "
+            "(view --preset NAME)"
+            if several
+            else ""
+        ),
     )
     g.add_argument(
         "--highlight",
@@ -213,10 +221,11 @@ def cmd_render(args: argparse.Namespace) -> int:
     rgba = withhold_from_args(args, vol, classify_from_args(args, vol))
     geom = Geometry.of(rgba)
     cam = camera_from_args(args, geom, direction=vol.direction, alpha=rgba.alpha)
+    opts = options_from_args(args)
     prep = PreparedOpacity.build(rgba.alpha, geom)
     render(rgba, cam.with_size(8, 8), prepared=prep)  # compile / load the kernel
     with Timer() as t:
-        img = render(rgba, cam, step=args.step, tau=args.tau, prepared=prep)
+        img = render(rgba, cam, step=args.step, tau=args.tau, prepared=prep, options=opts)
     out = write_image(args, img.rgb, img.alpha, camera=cam, direction=vol.direction)
     print(
         f"rendered {cam.width}x{cam.height} in {t.ms:.1f} ms "

@@ -59,11 +59,11 @@ from typing import Any, TypeVar
 
 import httpx
 
-from ..render import Camera, orbit
+from ..render import Camera, ViewOptions, orbit
 from ..schemes import IncompatibleShares, ShareImage, get_scheme, recover, view_digest
 from ..wire import WireFormatError
 from .auth import CLIENT_KEY_ENV, Signer
-from .errors import ConfigError, NotEnoughShares
+from .errors import ConfigError, ManifestError, NotEnoughShares
 from .keys import PrivateKey, PublicKey, load_private_key, load_public_key
 from .manifest import DatacenterEntry, Manifest
 from .results import DatacenterReport, ViewResult
@@ -179,13 +179,17 @@ class AsyncClient:
         opacity: bool,
         view_id: str | None,
         timeout: float,
+        options: ViewOptions | None = None,
     ) -> _Outcome:
-        m = self.manifest
+        # a publication of several presets: the chosen preset's sharing (its volume id,
+        # sharing nonce and upload digests, from the verified manifest)
+        m = self.manifest.for_preset(options.preset if options is not None else "")
+        entry = next(d for d in m.datacenters if d.x == entry.x)
         # a scheme without opacity (xray) answers every request without one
         expect_op = opacity and get_scheme(m.params.scheme).pre_classified
         nonce = os.urandom(16)
-        view_hash = view_digest(camera, step)
-        body = {
+        view_hash = view_digest(camera, step, options)
+        body: dict[str, Any] = {
             "camera": camera.to_dict(),
             "step": step,
             "opacity": opacity,
@@ -193,6 +197,8 @@ class AsyncClient:
             "nonce": nonce.hex(),
             "expect": {"x": entry.x, "params": m.params.to_dict()},
         }
+        if options is not None:
+            body["options"] = options.to_dict()
         expected = image_size(
             m.params,
             camera.width,
@@ -296,6 +302,7 @@ class AsyncClient:
         view_id: str | None = None,
         hedge_after: float | None = None,
         correct: int | None = None,
+        options: ViewOptions | None = None,
     ) -> ViewResult:
         """Recover one view; see the module docstring for the modes.
 
@@ -311,6 +318,9 @@ class AsyncClient:
             correct: correction radius t (default: coalition-safe for the r share images
                 that arrive, :func:`sharecast.schemes.safe_correction`); more is an explicit
                 assumption that at most t datacenters are faulty, stated in the result.
+            options: view-time controls (:class:`sharecast.render.ViewOptions`: crop box,
+                clip planes, opacity scale / curve, jitter, τ, preset), all public, sent
+                with every render request; no re-sharing or upload.
 
         Raises:
             NotEnoughShares: fewer than k valid share images arrived.
@@ -318,13 +328,23 @@ class AsyncClient:
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         self.manifest.verify(self.owner_key)  # before every view
+        if options is not None and options.preset:
+            try:
+                self.manifest.for_preset(options.preset)
+            except ManifestError as exc:
+                raise ConfigError(str(exc)) from None
         t0 = time.perf_counter()
         if mode == "verify":
             outs = await self._gather(
-                self._order(), camera, step, view_id, min(self.timeout, deadline or self.timeout)
+                self._order(),
+                camera,
+                step,
+                view_id,
+                min(self.timeout, deadline or self.timeout),
+                options=options,
             )
         else:
-            outs = await self._fast(camera, step, view_id, hedge_after)
+            outs = await self._fast(camera, step, view_id, hedge_after, options=options)
         return await self._finish(outs, mode, camera, t0, correct)
 
     async def _gather(
@@ -334,16 +354,24 @@ class AsyncClient:
         step: float | None,
         view_id: str | None,
         timeout: float,
+        *,
+        options: ViewOptions | None = None,
     ) -> list[_Outcome]:
         outs = await asyncio.gather(
-            *(self._fetch(e, camera, step, True, view_id, timeout) for e in entries)
+            *(self._fetch(e, camera, step, True, view_id, timeout, options) for e in entries)
         )
         for o in outs:
             self._note(o)
         return list(outs)
 
     async def _fast(
-        self, camera: Camera, step: float | None, view_id: str | None, hedge_after: float | None
+        self,
+        camera: Camera,
+        step: float | None,
+        view_id: str | None,
+        hedge_after: float | None,
+        *,
+        options: ViewOptions | None = None,
     ) -> list[_Outcome]:
         k = self.manifest.params.k
         queue = self._order()
@@ -352,7 +380,9 @@ class AsyncClient:
 
         def launch(opacity: bool) -> None:
             e = queue.pop(0)
-            t = asyncio.create_task(self._fetch(e, camera, step, opacity, view_id, self.timeout))
+            t = asyncio.create_task(
+                self._fetch(e, camera, step, opacity, view_id, self.timeout, options)
+            )
             inflight[t] = _Outcome(e, "cancelled", "not needed: k shares were in", opacity=opacity)
 
         def ok() -> list[_Outcome]:

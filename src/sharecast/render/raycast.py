@@ -17,6 +17,7 @@ from . import _float
 from ._loop import cast_rays
 from ._traverse import OpacityGrids, block_max_opacity
 from .camera import Camera
+from .options import DEFAULT_OPTIONS, ViewOptions
 from .rays import Geometry
 
 if TYPE_CHECKING:
@@ -72,7 +73,7 @@ class PreparedOpacity:
 
 @dataclass(frozen=True)
 class RenderedImage:
-    """A rendered image: ``rgb`` uint8 (H, W, 3) = ⌊C⌋ clamped to 0..255, ``alpha``
+    """A rendered image: ``rgb`` uint8 (H, W, 3) = ⌊C + ε⌋ clamped to 0..255, ``alpha``
     float64 (H, W) = Σ O_i = 1 − T, and ``color`` float64 (H, W, 3) = C unfloored."""
 
     rgb: np.ndarray
@@ -98,24 +99,47 @@ def composite(
     step: float | None = None,
     tau: float = DEFAULT_TAU,
     skip: bool = True,
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Composite ``colors`` (nz, ny, nx, C) along the camera's rays.
 
     Returns ``(C, A)``: float64 (H, W, C) composite colours Σ O_i C_{s_i} and float64
-    (H, W) pixel opacity. Works on uint8 RGB (plain) and on share channels.
+    (H, W) pixel opacity. Works on uint8 RGB (plain) and on share channels. ``options``:
+    the view-time controls (crop, clip, opacity, jitter — on by default —, τ overriding
+    ``tau`` when set).
     """
+    tau = options.resolve_tau(tau)
     if not (np.isfinite(tau) and 0.0 <= tau < 1.0):
         raise ValueError(f"tau must be in [0, 1), got {tau!r}")
     geom = prepared.geometry
     s = resolve_step(geom, step)
     return cast_rays(
-        _float, _float.PARAMS, colors, prepared.grids, geom, camera, step=s, tau=tau, skip=skip
+        _float,
+        _float.PARAMS,
+        colors,
+        prepared.grids,
+        geom,
+        camera,
+        step=s,
+        tau=tau,
+        skip=skip,
+        options=options,
     )
 
 
+#: The colour floor's tolerance ε: rendered colour = ⌊C + ε⌋. A colour that is an integer
+#: in exact arithmetic (a fully opaque region of one colour: C = Σ_v D_v C_v with Σ D_v = 1)
+#: comes out of float64 a few ulps either side of it, and float renderers that sum in a
+#: different order (the plain one, SR-MSSS's Lagrange recombination, whose error is
+#: ≈ 5·10^−10 measured) would floor it to different levels. ε moves the decision to
+#: n − 2^−10, where no natural cluster lies (and above the termination cluster
+#: C = n·(1 − T), T < τ: 255·τ ≈ 1.3·10^−4 for the default τ). A 1/1024 of a level, invisible.
+FLOOR_EPSILON = 2.0**-10
+
+
 def to_rgb8(color: np.ndarray) -> np.ndarray:
-    """Rendered colour = ⌊C⌋ clamped to 0..255 (DESIGN §1), uint8."""
-    rgb: np.ndarray = np.clip(np.floor(color), 0, 255).astype(np.uint8)
+    """Rendered colour = ⌊C + ε⌋ clamped to 0..255 (DESIGN §1, :data:`FLOOR_EPSILON`), uint8."""
+    rgb: np.ndarray = np.clip(np.floor(color + FLOOR_EPSILON), 0, 255).astype(np.uint8)
     return rgb
 
 
@@ -127,8 +151,10 @@ def render(
     tau: float = DEFAULT_TAU,
     skip: bool = True,
     prepared: PreparedOpacity | None = None,
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> RenderedImage:
-    """Conventional pre-classification ray-casting R(V) of an :class:`RGBAVolume`."""
+    """Conventional pre-classification ray-casting R(V) of an :class:`RGBAVolume`, with
+    the view-time controls ``options`` (:class:`~sharecast.render.options.ViewOptions`)."""
     prep = prepared or PreparedOpacity.build(rgba.alpha, Geometry.of(rgba))
-    c, a = composite(rgba.rgb, prep, camera, step=step, tau=tau, skip=skip)
+    c, a = composite(rgba.rgb, prep, camera, step=step, tau=tau, skip=skip, options=options)
     return RenderedImage(to_rgb8(c), a, c)

@@ -41,6 +41,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
+from ..render import DEFAULT_OPTIONS, ViewOptions
 from ._common import view_digest
 from ._guarantee import Guarantee, Level, safe_correction
 from ._params import ParameterError, SchemeParams
@@ -99,10 +100,23 @@ def render_share(
     prepared: PreparedOpacity | None = None,
     with_opacity: bool = True,
     view_id: str = "",
+    options: ViewOptions = DEFAULT_OPTIONS,
 ) -> ShareImage:
-    """Datacenter: the share image of one view (R(H(V)))."""
+    """Datacenter: the share image of one view (R(H(V))) with the view-time controls
+    ``options`` (crop, clip, opacity, jitter, τ: public, so identical to the plain
+    render's; :class:`sharecast.render.ViewOptions`).
+
+    A plug-in scheme written before view-time controls (no ``options`` parameter) still
+    works with the default options; given other options, it fails loudly (TypeError)."""
+    kw: dict[str, Any] = {} if options == DEFAULT_OPTIONS else {"options": options}
     return get_scheme(sv.params.scheme).render_share(
-        sv, camera, step=step, prepared=prepared, with_opacity=with_opacity, view_id=view_id
+        sv,
+        camera,
+        step=step,
+        prepared=prepared,
+        with_opacity=with_opacity,
+        view_id=view_id,
+        **kw,
     )
 
 

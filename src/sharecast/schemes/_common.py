@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..classify import RGBAVolume
-from ..render import Camera, Geometry, PreparedOpacity
+from ..render import DEFAULT_OPTIONS, Camera, Geometry, PreparedOpacity, ViewOptions
 from ._guarantee import Guarantee, Level, resolve_correction
 from ._params import SchemeParams
 from ._types import IncompatibleShares, InsufficientShares, Recovery, ShareImage, ShareVolume
@@ -23,11 +23,14 @@ def new_sharing_nonce() -> str:
     return secrets.token_hex(16)
 
 
-def view_digest(camera: Camera, step: float | None = None) -> str:
+def view_digest(
+    camera: Camera, step: float | None = None, options: ViewOptions | None = None
+) -> str:
     """BLAKE2b-128 (32 hex digits) of the view a share image is rendered for.
 
-    Covers eye, target, up, width, height, projection, fov_y, parallel_scale and the
-    requested sampling step (``None``: the volume's default), packed as IEEE doubles and
+    Covers eye, target, up, width, height, projection, fov_y, parallel_scale, the
+    requested sampling step (``None``: the volume's default) and the view-time controls
+    (:meth:`ViewOptions.digest`; ``None`` means the defaults), packed as IEEE doubles and
     integers — the same bytes on the client (the camera it asks for) and the datacenter
     (the camera it parsed from the request), so a share image of another view is refused.
     """
@@ -38,6 +41,7 @@ def view_digest(camera: Camera, step: float | None = None) -> str:
     h.update(struct.pack("<II", int(d["width"]), int(d["height"])))
     h.update(str(d["projection"]).encode())
     h.update(b"\x00" if step is None else b"\x01" + struct.pack("<d", float(step)))
+    h.update((options if options is not None else DEFAULT_OPTIONS).digest().encode())
     return h.hexdigest()
 
 

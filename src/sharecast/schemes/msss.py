@@ -4,10 +4,23 @@ Owner:       C_{v,p} = C_v + Σ_{i=1}^{k−1} a_{v,i} p^i over the integers, a_{
              [coef_min, coef_max] from the CSPRNG (paper 7.1.1: a_i > 256).
 Datacenter:  ordinary float compositing of the three share channels:
              C_p = Σ_i O_i Σ_v D_v C_{v,p} = C + K α_p; sent as float32 or float64.
-Client:      C = Σ_p λ_p C_p with real Lagrange coefficients at 0, colour ⌊C⌋.
+Client:      C = Σ_p λ_p C_p with real Lagrange coefficients at 0, colour ⌊C + ε⌋.
              Extra shares are checked by their residuals (m − k wrong ones detected);
              wrong shares are corrected around and named within the radius t, by default
              the coalition-safe max(0, m − 2k + 1) (:mod:`._guarantee`).
+
+Exactness (what "lossless" means). The recovered C differs from the plain renderer's by
+float rounding only (measured ≤ 5·10^−10 on the shared data, float64 share images). Both
+floor ⌊C + ε⌋ with ε = 2^−10 (:data:`sharecast.render.raycast.FLOOR_EPSILON`): colours that
+are integers in exact arithmetic — a fully opaque region of one colour, C = Σ_v D_v C_v
+with Σ D_v = 1, the chest-CT case of 1 level at 2 pixels — are then floored alike, which a
+plain ⌊C⌋ did not (8 % of such values flipped). The guarantee: the recovered colour equals
+the plain render's wherever the plain C is not within the recovery error (≈ 10^−9) of
+n − 2^−10 for an integer n — no natural cluster of colours lies there; measured: 0
+mismatches in every k-subset and the all-n recovery of every data set in
+``../shared/data`` (``benchmarks/msss_exactness.py``). Not a proof for every volume: float
+compositing in a different summation order cannot give one (only exact integer arithmetic
+in both renderers could).
 """
 
 from __future__ import annotations
@@ -19,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from ..classify import RGBAVolume
-from ..render import Camera, PreparedOpacity
+from ..render import DEFAULT_OPTIONS, Camera, PreparedOpacity, ViewOptions
+from ..render.raycast import FLOOR_EPSILON
 from ..render.shares import render_float_shares
 from ..sharing import (
     DEFAULT_COEFF_RANGE,
@@ -142,15 +156,23 @@ class MSSS(Scheme[MSSSParams]):
         prepared: PreparedOpacity | None = None,
         with_opacity: bool = True,
         view_id: str = "",
+        options: ViewOptions = DEFAULT_OPTIONS,
     ) -> ShareImage:
         """Datacenter p's float share image, at the scheme's precision (float32/float64)."""
         p = self.check(sv.params)
         prep = prepared_for(sv, prepared)
-        c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau)
+        c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau, options=options)
         vals = c.astype(np.float32) if p.precision == 32 else c
         op = opacity_u8(a) if with_opacity else None
         return ShareImage(
-            p, sv.x, vals, op, sv.volume_id, view_id, sv.sharing_nonce, view_digest(camera, step)
+            p,
+            sv.x,
+            vals,
+            op,
+            sv.volume_id,
+            view_id,
+            sv.sharing_nonce,
+            view_digest(camera, step, options),
         )
 
     def recover(
@@ -202,7 +224,7 @@ def recover(
         res = real_consistency_check(
             y, xs, p.k, precision=share_precision(y, p.precision), correct=t
         )
-        rgb = np.clip(np.floor(res.coefficients[0]), 0, 255).astype(np.uint8)
+        rgb = np.clip(np.floor(res.coefficients[0] + FLOOR_EPSILON), 0, 255).astype(np.uint8)
         corrected_values = int(res.corrected.sum())
         counts = res.suspect_counts
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
@@ -216,7 +238,7 @@ def recover(
             raise _not_finite(use)
         nums, dens = rational_rows([exact_lagrange_coefficients(used, 0)])
         out = np.empty((1, ys[0].size), dtype=np.uint8)
-        rational_kernel(ys, nums, dens, 1.0, out)
+        rational_kernel(ys, nums, dens, 1.0, out, offset=FLOOR_EPSILON)
         rgb = out.reshape(shape)
         checked = False
     return finish_recovery(

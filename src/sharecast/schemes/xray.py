@@ -63,7 +63,15 @@ import numpy as np
 
 from ..classify import RGBAVolume
 from ..field import is_prime
-from ..render import Camera, Geometry, PreparedOpacity, max_samples_per_ray, resolve_step
+from ..render import (
+    DEFAULT_OPTIONS,
+    Camera,
+    Geometry,
+    PreparedOpacity,
+    ViewOptions,
+    max_samples_per_ray,
+    resolve_step,
+)
 from ..render.shares import raysum_overflow_free, render_raysum_mod_q
 from ..sharing import shamir_robust_decode, shamir_split
 from ..wire import Kind, ValueEncoding, ValueLayout
@@ -297,14 +305,33 @@ class XRay(Scheme[XRayParams]):
         prepared: PreparedOpacity | None = None,
         with_opacity: bool = True,
         view_id: str = "",
+        options: ViewOptions = DEFAULT_OPTIONS,
     ) -> ShareImage:
-        """Datacenter p's share image S'_p (H, W, 1); never an opacity (there is none)."""
+        """Datacenter p's share image S'_p (H, W, 1); never an opacity (there is none).
+
+        View-time controls: jitter and τ do not apply (every sample of every ray is summed
+        at fixed steps); crop boxes, clip planes, opacity changes and presets are refused
+        (:class:`ParameterError`) — not available for the ray sum yet."""
         p = self.check(sv.params)
+        if options.crop is not None or options.clip or options.preset:
+            raise ParameterError(
+                "the xray scheme takes no crop box, clip planes or presets (not available "
+                "for the ray sum yet)"
+            )
+        if options.opacity_scale != 1.0 or options.opacity_curve:
+            raise ParameterError("the xray scheme has no opacity to adjust")
         geom = Geometry(sv.shape, sv.spacing, sv.origin)
         s = check_view(p, geom, step)
         vals = render_raysum_mod_q(sv.values, geom, camera, q=p.q, f=p.f, step=s)
         return ShareImage(
-            p, sv.x, vals, None, sv.volume_id, view_id, sv.sharing_nonce, view_digest(camera, step)
+            p,
+            sv.x,
+            vals,
+            None,
+            sv.volume_id,
+            view_id,
+            sv.sharing_nonce,
+            view_digest(camera, step, options),
         )
 
     def recover(
