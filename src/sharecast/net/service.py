@@ -179,6 +179,19 @@ def _normalise(sv: ShareVolume) -> ShareVolume:
     return sv
 
 
+def warm_kernels() -> None:
+    """Run every registered scheme's share → wire → render path once on a tiny volume, so
+    that its numba kernels are compiled (or loaded from numba's on-disk cache)."""
+    rng = np.arange(4 * 4 * 4 * 3, dtype=np.uint8).reshape(4, 4, 4, 3)
+    rgba = RGBAVolume(rng, np.full((4, 4, 4), 0.25, np.float32))
+    cam = Camera((1.5, -20.0, 1.5), (1.5, 1.5, 1.5), width=4, height=4)
+    for scheme in schemes():
+        p = scheme.params()
+        sv = share_volume(scheme.warm_up_input(rgba, p), p)[0]
+        sv = _normalise(decode_volume(encode_volume(sv)))
+        encode_image(render_share(sv, cam))
+
+
 class Datacenter:
     """One datacenter: a share store, its loaded volumes, a render pool and an upload pool."""
 
@@ -214,15 +227,8 @@ class Datacenter:
     # -- start-up -----------------------------------------------------------------------
 
     def warm_up(self) -> None:
-        """Load every kernel once (numba's on-disk cache) on a tiny volume, then be ready."""
-        rng = np.arange(4 * 4 * 4 * 3, dtype=np.uint8).reshape(4, 4, 4, 3)
-        rgba = RGBAVolume(rng, np.full((4, 4, 4), 0.25, np.float32))
-        cam = Camera((1.5, -20.0, 1.5), (1.5, 1.5, 1.5), width=4, height=4)
-        for scheme in schemes():
-            p = scheme.params()
-            sv = share_volume(scheme.warm_up_input(rgba, p), p)[0]
-            sv = _normalise(decode_volume(encode_volume(sv)))
-            encode_image(render_share(sv, cam))
+        """Load every kernel once (numba's on-disk cache), then be ready."""
+        warm_kernels()
         self.ready = True
 
     def preload(self) -> None:
