@@ -105,7 +105,8 @@ def _tolerance(scheme_name: str) -> int:
     return 0 if scheme_name == "msss" else 1
 
 
-@pytest.mark.parametrize("scheme", schemes(), ids=lambda s: s.name)
+# the schemes of pre-classified colours (xray has no opacity to adjust and no crop yet)
+@pytest.mark.parametrize("scheme", [s for s in schemes() if s.pre_classified], ids=lambda s: s.name)
 @pytest.mark.parametrize(
     "opts",
     [CONTROLS, ViewOptions(tau=INTERACTIVE_TAU), ViewOptions(opacity_scale=0.3, jitter=False)],

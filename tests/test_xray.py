@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import DATA_DIR
 
-from sharecast.render import Geometry, look_at, max_samples_per_ray, orbit
+from sharecast.render import Geometry, ViewOptions, look_at, max_samples_per_ray, orbit
 from sharecast.render.rays import generate_rays
 from sharecast.render.reference import _interval
 from sharecast.render.shares import ray_sum, render_raysum_mod_q
@@ -46,7 +46,7 @@ def reference_raysum_mod_q(shares, geometry, camera, *, q, f, step):
     """S'_p in Python integers, one ray and one sample at a time (no int64 arithmetic)."""
     o, dr = generate_rays(camera, geometry)
     nz, ny, nx = geometry.shape
-    tn, tf = _interval(o, dr, geometry.shape)
+    tn, tf = _interval(o, dr, geometry, ViewOptions(jitter=False))  # the box only
     lim = np.array([nx - 1, ny - 1, nz - 1], dtype=np.float64)
     scale = float(step * 10**f)
     out = np.zeros(o.shape[0], dtype=np.int64)

@@ -191,7 +191,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 def publish_to(data: Any, params: Any, label: str) -> Any:
                     tty = sys.stdout.isatty()
                     return publish(
-                        data, dcs.endpoints, key=dcs.owner_key, ca=dcs.ca, params=params,
+                        data, five, key=dcs.owner_key, ca=dcs.ca, params=params,
                         label=label, progress=tty,
                     )  # fmt: skip
 

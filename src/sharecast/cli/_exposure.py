@@ -126,6 +126,8 @@ def share_image_correlation(rgba: RGBAVolume, cam: Camera) -> dict[str, float]:
     cov = plain.alpha > 0
     out: dict[str, float] = {}
     for sch in schemes():
+        if not sch.pre_classified:  # xray shares attenuation, not these colours
+            continue
         p = default_params(sch.name)
         im = render_share(share_volume(rgba, p)[0], cam, with_opacity=False)
         vals = np.asarray(im.values, dtype=np.float64)
