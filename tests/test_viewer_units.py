@@ -264,9 +264,11 @@ class ScriptedClient:
         self.asked: list[tuple[str, int, tuple]] = []
         self.gate = asyncio.Event()
         self.cancelled = 0
+        self.options: list = []
 
-    async def view(self, camera, *, mode, hedge_after=None, correct=None):
+    async def view(self, camera, *, mode, hedge_after=None, correct=None, options=None):
         self.asked.append((mode, camera.width, camera.eye))
+        self.options.append(options)
         try:
             await self.gate.wait()
         except asyncio.CancelledError:

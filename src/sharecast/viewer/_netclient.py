@@ -30,7 +30,7 @@ from ..net import (
     ViewResult,
 )
 from ..net.transport import ssl_context
-from ..render import Camera
+from ..render import Camera, ViewOptions
 
 
 @dataclass(frozen=True)
@@ -85,10 +85,16 @@ class FrameClient:
         mode: str,
         hedge_after: float | None = None,
         correct: int | None = None,
+        options: ViewOptions | None = None,
     ) -> ViewResult:
         """One frame (raises :class:`~sharecast.net.NotEnoughShares` with reports);
-        ``correct``: the correction radius, an explicit assumption (None: the safe one)."""
-        return await self._client.view(camera, mode=mode, hedge_after=hedge_after, correct=correct)
+        ``correct``: the correction radius, an explicit assumption (None: the safe one);
+        ``options``: the view-time controls, sent with the request (default: none)."""
+        if options is not None and options == ViewOptions():
+            options = None  # the defaults: a request as before (any scheme accepts it)
+        return await self._client.view(
+            camera, mode=mode, hedge_after=hedge_after, correct=correct, options=options
+        )
 
     async def probe(self) -> dict[int, str]:
         """Share index -> ``""`` if the datacenter's health endpoint answers, else why not."""

@@ -11,7 +11,11 @@ browser's event counter), TYPE one of ``orbit`` (``dx``, ``dy``: drag in fractio
 image height), ``pan`` (the same), ``zoom`` (``f``: factor, > 1 closer), ``roll`` (``deg``),
 ``end`` (the drag ended: settle now), ``reset``, ``view`` (``name``: anterior … inferior),
 ``fit``, ``projection`` (``value``), ``camera`` (``camera``: a
-:meth:`~sharecast.render.Camera.to_dict`), ``refresh``.
+:meth:`~sharecast.render.Camera.to_dict`), ``refresh``; ``options`` (view-time controls,
+:func:`~.session.options_from_controls`: ``opacity_scale``, ``crop``, ``clip``, ``jitter``,
+``preset``; ``live``: a slider still moving — fast frames, verify on ``end``), ``xray``
+(``window``, ``level``, ``transmission``, ``colormap``, ``auto``: re-rendered here from the
+last ray sum, no datacenter request).
 Viewer → browser: a frame is one binary message ``[u32 big-endian n][n bytes of JSON header]
 [PNG]`` (header: :meth:`~.session.Frame.header`); status-only updates (liveness probe, a
 frame that failed) are JSON text ``{"t": "status", "status": [...], "error": "..."}``.
@@ -122,6 +126,12 @@ def build_app(
             "label": title,
             "views": ["anterior", "posterior", "left", "right", "superior", "inferior"],
         }
+        if hub.session is not None:
+            cfg |= {
+                "scheme": hub.session.scheme,
+                "presets": list(hub.session.presets),
+                "box": list(hub.session.box),
+            }
         html = (
             _asset("index.html")
             .replace("{{TOKEN}}", access.token)

@@ -17,6 +17,14 @@ Every frame goes to ``on_frame`` with its kind, guarantee, per-datacenter status
 PNG (RGB over the background, lossless). A liveness probe every :attr:`probe_s` seconds
 marks datacenters down between frames; a change of what it sees while the camera is still
 asks for a new verify frame, so a killed or restarted (tampering) datacenter shows up at once.
+
+View-time controls (:class:`sharecast.render.ViewOptions`: opacity scale, crop box, clip
+plane, jitter, preset) are session state like the camera: an ``options`` event changes them
+and asks for a new frame (fast while a slider moves, ``live``; verify once it settles); every
+frame is asked with the options current when it was asked. For the xray scheme the picture's
+window/level, transmission and colour map (:meth:`sharecast.schemes.XRayRecovery.picture`)
+are applied here, on the client: an ``xray`` event re-renders the last frame from its
+recovered ray sum and asks the datacenters for nothing.
 """
 
 from __future__ import annotations
@@ -33,7 +41,9 @@ import numpy as np
 from PIL import Image
 
 from ..net import NotEnoughShares, ViewResult
-from ..render import Camera, over_background
+from ..render import Camera, ClipPlane, ViewOptions, over_background
+from ..schemes import XRayRecovery
+from ..schemes._xray_view import COLORMAPS, auto_window
 from ._netclient import FrameClient, failed_reports
 from .camera import ViewState, initial_view, named_view
 from .quality import AdaptiveQuality
@@ -64,6 +74,9 @@ class Frame:
     elapsed_ms: float
     summary: str
     result: ViewResult = field(repr=False)
+    options: ViewOptions = field(default_factory=ViewOptions)
+    #: xray only: the display settings this picture was made with (window/level resolved)
+    xray: dict[str, Any] | None = None
 
     def header(self) -> dict[str, Any]:
         """The JSON header sent with the PNG."""
@@ -80,7 +93,117 @@ class Frame:
             "status": self.status,
             "elapsed_ms": round(self.elapsed_ms, 1),
             "summary": self.summary,
+            "options": self.options.to_dict(),
+            "active": describe_options(self.options),
+            "xray": self.xray,
         }
+
+
+def describe_options(opts: ViewOptions) -> str:
+    """The status line's view-options part: only what differs from the defaults."""
+    parts = []
+    if opts.preset:
+        parts.append(f"preset {opts.preset}")
+    if opts.opacity_scale != 1.0:
+        parts.append(f"opacity x{opts.opacity_scale:g}")
+    if opts.opacity_curve:
+        parts.append("opacity curve")
+    if opts.crop is not None:
+        parts.append("crop " + ",".join(f"{v:g}" for v in opts.crop))
+    for p in opts.clip:
+        parts.append(
+            "clip ("
+            + ",".join(f"{v:g}" for v in p.point)
+            + ")·("
+            + ",".join(f"{v:g}" for v in p.normal)
+            + ")"
+        )
+    if not opts.jitter:
+        parts.append("no jitter")
+    if opts.tau is not None:
+        parts.append(f"tau {opts.tau:g}")
+    return "; ".join(parts) or "default view options"
+
+
+def grid_box(
+    shape: tuple[int, ...], spacing: Any, origin: Any
+) -> tuple[float, float, float, float, float, float]:
+    """The volume's box of voxel centres in the grid frame (world units): x0, x1, y0, y1,
+    z0, z1 with ``x = origin_x + spacing_x·i`` (shape is (nz, ny, nx))."""
+    nz, ny, nx = shape[:3]
+    sp = [float(v) for v in spacing]
+    org = [float(v) for v in origin]
+    out: list[float] = []
+    for a, n in enumerate((nx, ny, nz)):
+        ends = (org[a], org[a] + sp[a] * (n - 1))
+        out += [min(ends), max(ends)]
+    return (out[0], out[1], out[2], out[3], out[4], out[5])
+
+
+def options_from_controls(msg: dict[str, Any], current: ViewOptions) -> ViewOptions:
+    """The page's ``options`` event → :class:`ViewOptions` (``ValueError`` if invalid).
+
+    Keys (each optional; a missing key keeps the current value): ``opacity_scale``,
+    ``jitter``, ``preset``, ``crop`` (six numbers x0, x1, y0, y1, z0, z1 in world units, or
+    null), ``clip`` (``null`` or ``{"axis": "x"|"y"|"z", "pos": P, "flip": bool}``: keep
+    ``coord ≥ P``, or ``≤ P`` when flipped — the half-space ``(p − point)·normal ≥ 0`` with
+    ``normal = ±e_axis``), or ``clip_planes`` (the canonical list of planes)."""
+    d = current.to_dict()
+    for key in ("opacity_scale", "jitter", "preset", "crop", "tau"):
+        if key in msg:
+            d[key] = msg[key]
+    if "clip" in msg:
+        c = msg["clip"]
+        if c is None:
+            d["clip"] = []
+        else:
+            if not isinstance(c, dict):
+                raise ValueError("clip is null or {axis, pos, flip}")
+            axis = "xyz".index(str(c.get("axis", "x")))
+            pos = _num(c, "pos")
+            point = [0.0, 0.0, 0.0]
+            normal = [0.0, 0.0, 0.0]
+            point[axis] = pos
+            normal[axis] = -1.0 if c.get("flip") else 1.0
+            d["clip"] = [ClipPlane(tuple(point), tuple(normal)).to_dict()]  # type: ignore[arg-type]
+    elif "clip_planes" in msg:
+        d["clip"] = msg["clip_planes"]
+    return ViewOptions.from_dict(d)
+
+
+@dataclass(frozen=True)
+class XRayDisplay:
+    """How the client shows a recovered X-ray ray sum (None window/level: auto)."""
+
+    window: float | None = None
+    level: float | None = None
+    transmission: bool = False
+    colormap: str = "grey"
+
+    def resolve(self, ray_sum: np.ndarray) -> tuple[float, float]:
+        """(window, level), the 1st–99th percentile where not set (``auto_window``)."""
+        if self.window is not None and self.level is not None:
+            return self.window, self.level
+        s = np.asarray(ray_sum, dtype=np.float64)
+        v = np.exp(-s) if self.transmission else s
+        w0, l0 = auto_window(v, s > 0)
+        return (w0 if self.window is None else self.window), (
+            l0 if self.level is None else self.level
+        )
+
+    def apply(self, rec: XRayRecovery) -> tuple[np.ndarray, dict[str, Any]]:
+        """The picture (uint8 RGB) and the settings used, window/level resolved."""
+        assert rec.ray_sum is not None
+        w, lv = self.resolve(rec.ray_sum)
+        rgb = rec.picture(w, lv, transmission=self.transmission, colormap=self.colormap)
+        info = {
+            "window": w,
+            "level": lv,
+            "transmission": self.transmission,
+            "colormap": self.colormap,
+            "auto": self.window is None or self.level is None,
+        }
+        return rgb, info
 
 
 def encode_png(rgb: np.ndarray) -> bytes:
@@ -158,6 +281,12 @@ class Session:
         self._workers: list[asyncio.Task[None]] = []
         self._probe_seen: dict[int, str] = {}
         self._fast_ms = self.quality.budget_ms
+        self.options = ViewOptions()
+        self.xray = XRayDisplay()
+        self._sends: set[asyncio.Future[None]] = set()
+        self.scheme = str(getattr(m, "scheme_name", ""))
+        self.presets: tuple[str, ...] = tuple(getattr(m, "preset_names", ()) or ())
+        self.box = grid_box(m.shape, m.spacing, m.origin)
 
     # -- life cycle ---------------------------------------------------------------------
 
@@ -189,6 +318,9 @@ class Session:
             st = st.zoom(min(max(_num(msg, "f"), 0.2), 5.0))
         elif t == "roll":
             st = st.roll(_num(msg, "deg"))
+        elif t == "xray":
+            self._xray_event(msg)
+            return
         elif t in ("end", "refresh"):
             self.eid = eid
             if t == "refresh":
@@ -211,6 +343,12 @@ class Session:
                 st = replace(st, projection=p)
             elif t == "camera":
                 st = ViewState.from_camera(Camera.from_dict(dict(msg["camera"])))
+            elif t == "options":
+                opts = options_from_controls(msg, self.options)
+                if opts.preset and opts.preset not in self.presets:
+                    raise ValueError(f"no preset {opts.preset!r}; presets: {self.presets}")
+                self.options = opts
+                moving = bool(msg.get("live"))
             else:
                 raise ValueError(f"unknown event {t!r}")
         self.state = st
@@ -278,7 +416,10 @@ class Session:
         seq = self._seq
         try:
             correct = s.correct if kind == "verify" else None
-            res = await self.client.view(cam, mode=kind, hedge_after=hedge, correct=correct)
+            opts = self.options
+            res = await self.client.view(
+                cam, mode=kind, hedge_after=hedge, correct=correct, options=opts
+            )
         except NotEnoughShares as exc:
             self.board.update(failed_reports(exc), seq)
             await self.on_status(self.status_message(f"no frame: {exc}"))
@@ -296,7 +437,7 @@ class Session:
                 r.x for r in res.reports if r.tampering or r.status in ("invalid", "wrong volume")
             }
             self.client.avoid(bad)
-        rgb, png = await asyncio.to_thread(self._encode, res)
+        rgb, png, xinfo = await asyncio.to_thread(self._encode, res)
         return Frame(
             seq,
             kind,
@@ -311,11 +452,47 @@ class Session:
             ms,
             res.summary(),
             res,
+            opts,
+            xinfo,
         )
 
-    def _encode(self, res: ViewResult) -> tuple[np.ndarray, bytes]:
+    def _encode(self, res: ViewResult) -> tuple[np.ndarray, bytes, dict[str, Any] | None]:
+        rec = res.recovery
+        if isinstance(rec, XRayRecovery) and rec.ray_sum is not None:
+            rgb, info = self.xray.apply(rec)
+            return rgb, encode_png(rgb), info
         rgb = over_background(res.rgb, res.alpha, self.settings.background)
-        return rgb, encode_png(rgb)
+        return rgb, encode_png(rgb), None
+
+    def _xray_event(self, msg: dict[str, Any]) -> None:
+        """New window/level/transmission/colour map: re-render the last frame's picture
+        here, from its recovered ray sum — no request to any datacenter."""
+        x = self.xray
+        window, level = x.window, x.level
+        if msg.get("auto"):
+            window = level = None
+        if "window" in msg:
+            window = _num(msg, "window")
+            if not window > 0:
+                raise ValueError("window must be positive")
+        if "level" in msg:
+            level = _num(msg, "level")
+        cmap = str(msg.get("colormap", x.colormap))
+        if cmap not in COLORMAPS:
+            raise ValueError(f"colour map must be one of {COLORMAPS}")
+        transmission = bool(msg.get("transmission", x.transmission))
+        if transmission != x.transmission and "window" not in msg:
+            window = level = None  # another quantity: back to its auto window
+        self.xray = XRayDisplay(window, level, transmission, cmap)
+        last = self.last
+        if last is None or not isinstance(last.result.recovery, XRayRecovery):
+            return
+        rgb, png, info = self._encode(last.result)
+        self.eid = int(msg.get("eid", self.eid))
+        self.last = frame = replace(last, rgb=rgb, png=png, xray=info, eid=self.eid)
+        task: asyncio.Future[None] = asyncio.ensure_future(self.on_frame(frame))
+        self._sends.add(task)
+        task.add_done_callback(self._sends.discard)
 
     def status_message(self, error: str = "") -> dict[str, Any]:
         return {"t": "status", "status": self.board.to_json(), "error": error[:2000]}
