@@ -70,6 +70,8 @@
     g.className = "guarantee " + head.guarantee.level.replace(" ", "-");
     g.textContent = head.guarantee.text;
     $("detail").textContent = head.summary;
+    $("active").textContent = head.active || "default view options";
+    if (head.xray) showXray(head.xray);
     showStatus(head.status, head.seq);
   }
 
@@ -176,9 +178,97 @@
     b.onclick = () => send({ t: "view", name: v });
     $("views").appendChild(b);
   }
+  // -- view-time controls: each change is the session's ViewOptions and a new frame -----
+  // (fast frames while a slider moves, "live"; a verify frame when it is let go)
+  const box = cfg.box || [0, 1, 0, 1, 0, 1];
+  const xray = cfg.scheme === "xray";
+  function opt(msg, live) { msg.t = "options"; msg.live = live; send(msg); }
+  function slider(el, onChange) {
+    el.addEventListener("input", () => onChange(true));
+    el.addEventListener("change", () => onChange(false));
+  }
+  const presets = cfg.presets || [];
+  if (presets.length > 1 && !xray) {
+    $("preset-row").hidden = false;
+    for (const [i, name] of presets.entries()) {
+      const o = document.createElement("option");
+      o.value = i === 0 ? "" : name;
+      o.textContent = name;
+      $("preset").appendChild(o);
+    }
+    $("preset").onchange = () => opt({ preset: $("preset").value }, false);
+  }
+  slider($("opacity"), (live) => {
+    const s = Math.round(Math.pow(2, Number($("opacity").value)) * 1000) / 1000;
+    $("opacity-v").textContent = "×" + s;
+    opt({ opacity_scale: s }, live);
+  });
+  $("jitter").onchange = () => opt({ jitter: $("jitter").checked }, false);
+  const crop = [];
+  for (const [i, name] of ["x0", "x1", "y0", "y1", "z0", "z1"].entries()) {
+    const lab = document.createElement("label");
+    const inp = document.createElement("input");
+    Object.assign(inp, { type: "range", min: String(box[i - (i % 2)]), max: String(box[i - (i % 2) + 1]),
+                         step: String((box[i - (i % 2) + 1] - box[i - (i % 2)]) / 200 || 1), value: String(box[i]) });
+    inp.id = "crop-" + name;
+    const out = document.createElement("output");
+    out.textContent = box[i].toFixed(1);
+    lab.append(name + " ", inp, out);
+    $("crop-sliders").appendChild(lab);
+    crop.push([inp, out]);
+  }
+  function cropValue() {
+    if (!$("crop-on").checked) return null;
+    const v = crop.map(([inp]) => Number(inp.value));
+    for (let a = 0; a < 6; a += 2) if (v[a] > v[a + 1]) [v[a], v[a + 1]] = [v[a + 1], v[a]];
+    return v;
+  }
+  for (const [inp, out] of crop) {
+    slider(inp, (live) => { out.textContent = Number(inp.value).toFixed(1);
+                            if ($("crop-on").checked) opt({ crop: cropValue() }, live); });
+  }
+  $("crop-on").onchange = () => opt({ crop: cropValue() }, false);
+  function clipValue() {
+    if (!$("clip-on").checked) return null;
+    const a = "xyz".indexOf($("clip-axis").value);
+    const pos = box[2 * a] + Number($("clip-pos").value) * (box[2 * a + 1] - box[2 * a]);
+    $("clip-v").textContent = `${$("clip-axis").value} ${$("clip-flip").checked ? "≤" : "≥"} ${pos.toFixed(1)}`;
+    return { axis: $("clip-axis").value, pos, flip: $("clip-flip").checked };
+  }
+  slider($("clip-pos"), (live) => { const c = clipValue(); if (c) opt({ clip: c }, live); });
+  for (const id of ["clip-on", "clip-axis", "clip-flip"]) $(id).onchange = () => opt({ clip: clipValue() }, false);
+  if (xray) {  // the X-ray scheme has no opacity, crop or clip: window/level instead
+    for (const id of ["opacity-row", "crop-box", "clip-box"]) $(id).hidden = true;
+    $("xray-controls").hidden = false;
+  }
+  // window/level: re-rendered by the viewer process from the last ray sum, no new frame
+  let xrRange = null;  // [lo, hi] of the auto window, to scale the sliders
+  function showXray(x) {
+    if (x.auto || !xrRange) {
+      xrRange = [x.level - x.window, x.level + x.window];
+      $("xr-window").value = "0";
+      $("xr-level").value = "0.5";
+    }
+    $("xr-window-v").textContent = x.window.toPrecision(3);
+    $("xr-level-v").textContent = x.level.toPrecision(3);
+    $("xr-trans").checked = x.transmission;
+    $("xr-cmap").value = x.colormap;
+  }
+  function xrSend() {
+    if (!xrRange) return;
+    const span = (xrRange[1] - xrRange[0]) / 2;
+    const window_ = span * Math.pow(10, Number($("xr-window").value));
+    const level = xrRange[0] + Number($("xr-level").value) * (xrRange[1] - xrRange[0]);
+    send({ t: "xray", window: window_, level });
+  }
+  for (const id of ["xr-window", "xr-level"]) $(id).addEventListener("input", xrSend);
+  $("xr-trans").onchange = () => { xrRange = null; send({ t: "xray", transmission: $("xr-trans").checked, auto: true }); };
+  $("xr-cmap").onchange = () => send({ t: "xray", colormap: $("xr-cmap").value });
+  $("xr-auto").onclick = () => { xrRange = null; send({ t: "xray", auto: true }); };
+
   const step = 5 / 180;
   document.addEventListener("keydown", (e) => {
-    if (e.target instanceof HTMLInputElement) return;
+    if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
     const k = e.key;
     const arrows = { ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, -step], ArrowDown: [0, step] };
     if (k in arrows) {
