@@ -16,8 +16,9 @@ from starlette.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from sharecast.net import DatacenterReport, ViewResult
-from sharecast.render import orbit
-from sharecast.schemes import Recovery
+from sharecast.render import ClipPlane, ViewOptions, orbit
+from sharecast.schemes import Recovery, XRayRecovery
+from sharecast.schemes._xray_view import auto_window
 from sharecast.viewer.access import Access, AccessMiddleware
 from sharecast.viewer.camera import ViewState, named_view
 from sharecast.viewer.quality import AdaptiveQuality
@@ -354,3 +355,177 @@ def test_session_latest_request_wins_and_stale_verify_is_dropped():
         await s.stop()
 
     asyncio.run(scenario())
+
+
+# -- view-time controls and the X-ray picture -------------------------------------------------
+
+
+class AnsweringClient(ScriptedClient):
+    """Answers every view at once (gate open); ``ray_sum`` set: an X-ray recovery."""
+
+    def __init__(self, presets=(), ray_sum=None) -> None:
+        super().__init__()
+        self.manifest.preset_names = tuple(presets)
+        self.manifest.scheme_name = "xray" if ray_sum is not None else "mpvr"
+        self.ray_sum = ray_sum
+        self.gate.set()
+
+    async def view(self, camera, *, mode, hedge_after=None, correct=None, options=None):
+        res = await super().view(
+            camera, mode=mode, hedge_after=hedge_after, correct=correct, options=options
+        )
+        if self.ray_sum is None:
+            return res
+        h, w = camera.height, camera.width
+        s = self.ray_sum(h, w)
+        rec = XRayRecovery(
+            np.zeros((h, w, 3), np.uint8), np.full((h, w), 255, np.uint8), used=(1, 2, 3), ray_sum=s
+        )
+        return _result(mode, rec, list(res.reports), camera)
+
+
+def _session(client, frames, **kw):
+    async def on_frame(f):
+        frames.append(f)
+
+    async def on_status(msg):
+        pass
+
+    settings = Settings(width=64, height=48, settle_s=30.0, probe_s=30.0, **kw)
+    return Session(client, settings, on_frame, on_status)
+
+
+def test_view_options_reach_every_request_and_verify_on_settle():
+    async def scenario():
+        client, frames = AnsweringClient(presets=("soft", "bone")), []
+        s = _session(client, frames)
+        s.start()
+        await _until(lambda: frames)
+        assert client.options[-1] == ViewOptions()  # the defaults to begin with
+        x0, x1, y0, y1, z0, z1 = s.box  # the box of voxel centres, world units
+        assert (x0, x1) == (ORIGIN[0], ORIGIN[0] + SPACING[0] * (SHAPE[2] - 1))
+        assert (z0, z1) == (ORIGIN[2], ORIGIN[2] + SPACING[2] * (SHAPE[0] - 1))
+
+        s.event({"t": "options", "opacity_scale": 2.5, "live": True, "eid": 1})
+        await _until(lambda: len(frames) == 2)
+        assert client.asked[-1][0] == "fast" and client.options[-1].opacity_scale == 2.5
+        s.event({"t": "end", "eid": 2})  # the slider is let go: a verify frame, same options
+        await _until(lambda: len(frames) == 3)
+        assert client.asked[-1][0] == "verify" and client.options[-1].opacity_scale == 2.5
+        assert (
+            frames[-1].options.opacity_scale == 2.5
+            and "opacity x2.5" in frames[-1].summary + (frames[-1].header()["active"])
+        )
+
+        crop = [x0, (x0 + x1) / 2, y0, y1, z0, z1]
+        s.event({"t": "options", "crop": crop, "jitter": False, "eid": 3})  # discrete: verify
+        await _until(lambda: len(frames) == 4)
+        o = client.options[-1]
+        assert client.asked[-1][0] == "verify"
+        assert o.crop == tuple(crop) and o.jitter is False and o.opacity_scale == 2.5
+        s.event({"t": "options", "clip": {"axis": "y", "pos": 7.5, "flip": True}, "eid": 4})
+        await _until(lambda: len(frames) == 5)
+        (plane,) = client.options[-1].clip
+        assert plane == ClipPlane((0.0, 7.5, 0.0), (0.0, -1.0, 0.0))  # keep y <= 7.5
+        s.event({"t": "options", "preset": "bone", "clip": None, "crop": None, "eid": 5})
+        await _until(lambda: len(frames) == 6)
+        o = client.options[-1]
+        assert o.preset == "bone" and o.clip == () and o.crop is None
+        head = frames[-1].header()
+        assert head["options"] == o.to_dict()
+        assert head["active"] == "preset bone; opacity x2.5; no jitter"
+        n = len(client.asked)
+        for bad in (
+            {"preset": "lung"},  # not published
+            {"opacity_scale": -1},
+            {"crop": [1, 0, 0, 1, 0, 1]},
+            {"clip": {"axis": "w", "pos": 0}},
+        ):
+            with pytest.raises(ValueError):
+                s.event({"t": "options", **bad})
+        assert client.options[-1] == o and len(client.asked) == n  # nothing changed or asked
+        await s.stop()
+
+    asyncio.run(scenario())
+
+
+def _ray_sum(h, w):
+    yy, xx = np.mgrid[0:h, 0:w]
+    s = 0.05 * xx + 0.02 * yy
+    s[:, :3] = 0.0  # rays that miss the volume
+    return s
+
+
+def test_xray_window_level_re_renders_locally_without_a_request():
+    async def scenario():
+        client, frames = AnsweringClient(ray_sum=_ray_sum), []
+        s = _session(client, frames)
+        s.start()
+        await _until(lambda: frames)
+        first = frames[-1]
+        rec = first.result.recovery
+        x = first.header()["xray"]
+        assert x["auto"] and x["colormap"] == "grey" and not x["transmission"]
+        assert np.array_equal(first.rgb, rec.picture())  # the auto window: the 1st–99th pct
+        assert (x["window"], x["level"]) == pytest.approx(auto_window(rec.ray_sum, rec.ray_sum > 0))
+        asked = len(client.asked)
+
+        s.event({"t": "xray", "window": 0.8, "level": 1.1, "eid": 1})
+        await _until(lambda: len(frames) == 2)
+        assert len(client.asked) == asked  # no new request to any datacenter
+        assert np.array_equal(frames[-1].rgb, rec.picture(0.8, 1.1))
+        assert not np.array_equal(frames[-1].rgb, first.rgb)
+        assert frames[-1].header()["xray"] == {
+            "window": 0.8,
+            "level": 1.1,
+            "transmission": False,
+            "colormap": "grey",
+            "auto": False,
+        }
+        s.event({"t": "xray", "colormap": "hot", "eid": 2})
+        await _until(lambda: len(frames) == 3)
+        assert np.array_equal(frames[-1].rgb, rec.picture(0.8, 1.1, colormap="hot"))
+        s.event({"t": "xray", "transmission": True, "colormap": "inverted", "eid": 3})
+        await _until(lambda: len(frames) == 4)
+        want = rec.picture(transmission=True, colormap="inverted")  # its own auto window
+        assert np.array_equal(frames[-1].rgb, want)
+        s.event({"t": "xray", "window": 0.3, "level": 0.6, "eid": 4})
+        await _until(lambda: len(frames) == 5)
+        want = rec.picture(0.3, 0.6, transmission=True, colormap="inverted")
+        assert np.array_equal(frames[-1].rgb, want)
+        assert len(client.asked) == asked and frames[-1].eid == 4
+        with pytest.raises(ValueError):
+            s.event({"t": "xray", "window": 0.0})
+        with pytest.raises(ValueError):
+            s.event({"t": "xray", "colormap": "rainbow"})
+
+        # a new frame (the camera moved) keeps the display settings
+        s.event({"t": "view", "name": "anterior", "eid": 5})
+        await _until(lambda: len(frames) == 6)
+        assert len(client.asked) == asked + 1
+        rec2 = frames[-1].result.recovery
+        want = rec2.picture(0.3, 0.6, transmission=True, colormap="inverted")
+        assert np.array_equal(frames[-1].rgb, want)
+        await s.stop()
+
+    asyncio.run(scenario())
+
+
+def test_frame_client_forwards_the_options():
+    from sharecast.viewer._netclient import FrameClient
+
+    seen = []
+
+    class Inner:
+        async def view(self, camera, **kw):
+            seen.append(kw)
+            return "result"
+
+    fc = object.__new__(FrameClient)
+    fc._client = Inner()
+    cam = orbit(SHAPE, width=8, height=8)
+    opts = ViewOptions(opacity_scale=0.5, jitter=False)
+    assert asyncio.run(fc.view(cam, mode="verify", correct=1, options=opts)) == "result"
+    assert seen[-1] == {"mode": "verify", "hedge_after": None, "correct": 1, "options": opts}
+    asyncio.run(fc.view(cam, mode="fast", options=ViewOptions()))  # defaults: none sent
+    assert seen[-1]["options"] is None
