@@ -20,7 +20,7 @@ import pytest
 from PIL import Image
 
 from sharecast.net import Client
-from sharecast.render import Camera, over_background
+from sharecast.render import Camera, ViewOptions, over_background
 from sharecast.viewer import Settings, ViewerServer
 from sharecast.viewer.browser import (
     canvas_pixels,
@@ -73,12 +73,12 @@ def _save(drv, tmp_path, name):
     return p
 
 
-def _in_process(demo, header) -> np.ndarray:
-    """The same camera recovered here, composited as the viewer composites."""
+def _in_process(demo, header, options=None) -> np.ndarray:
+    """The same camera (and view options) recovered here, composited as the viewer does."""
     cam = Camera.from_dict(header["camera"])
     c = demo.creds
     with Client(demo.manifest, key=c.key, owner_key=c.owner_key, ca=c.ca) as client:
-        res = client.view(cam, mode="verify")
+        res = client.view(cam, mode="verify", options=options)
     return over_background(res.rgb, res.alpha, "black")
 
 
@@ -193,6 +193,31 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
                 ),
                 30,
                 "the reset view",
+            )
+            header = st["drawn"]
+
+            # a view-time control: jitter off → a verify frame with those options, equal to
+            # the recovery here with the same ViewOptions; the status line says so
+            drv.find_element(By.ID, "jitter").click()
+            st = _wait(
+                drv,
+                lambda s: verify_after(header["seq"])(s) and not s["drawn"]["options"]["jitter"],
+                30,
+                "a verify frame without jitter",
+            )
+            time.sleep(0.3)
+            header = page_state(drv)["drawn"]
+            assert header["active"] == "no jitter"
+            assert drv.find_element(By.ID, "active").text == "no jitter"
+            nojit = _in_process(demo, header, ViewOptions(jitter=False))
+            assert np.array_equal(canvas_pixels(drv), nojit)
+            assert not np.array_equal(nojit, _in_process(demo, header))
+            drv.find_element(By.ID, "jitter").click()
+            st = _wait(
+                drv,
+                lambda s: verify_after(header["seq"])(s) and s["drawn"]["options"]["jitter"],
+                30,
+                "a verify frame with jitter again",
             )
             header = st["drawn"]
 
