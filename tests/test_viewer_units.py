@@ -366,7 +366,7 @@ class AnsweringClient(ScriptedClient):
     def __init__(self, presets=(), ray_sum=None) -> None:
         super().__init__()
         self.manifest.preset_names = tuple(presets)
-        self.manifest.scheme_name = "xray" if ray_sum is not None else "mpvr"
+        self.manifest.params.scheme = "xray" if ray_sum is not None else "mpvr"
         self.ray_sum = ray_sum
         self.gate.set()
 
@@ -498,6 +498,10 @@ def test_xray_window_level_re_renders_locally_without_a_request():
             s.event({"t": "xray", "window": 0.0})
         with pytest.raises(ValueError):
             s.event({"t": "xray", "colormap": "rainbow"})
+        for bad in ({"opacity_scale": 2.0}, {"crop": list(s.box)}):  # not for a ray sum
+            with pytest.raises(ValueError, match="xray"):
+                s.event({"t": "options", **bad})
+        assert len(client.asked) == asked and s.options == ViewOptions()
 
         # a new frame (the camera moved) keeps the display settings
         s.event({"t": "view", "name": "anterior", "eid": 5})

@@ -284,7 +284,7 @@ class Session:
         self.options = ViewOptions()
         self.xray = XRayDisplay()
         self._sends: set[asyncio.Future[None]] = set()
-        self.scheme = str(getattr(m, "scheme_name", ""))
+        self.scheme = str(getattr(m.params, "scheme", ""))  # the registry name: "xray", …
         self.presets: tuple[str, ...] = tuple(getattr(m, "preset_names", ()) or ())
         self.box = grid_box(m.shape, m.spacing, m.origin)
 
@@ -347,6 +347,11 @@ class Session:
                 opts = options_from_controls(msg, self.options)
                 if opts.preset and opts.preset not in self.presets:
                     raise ValueError(f"no preset {opts.preset!r}; presets: {self.presets}")
+                if self.scheme == "xray" and replace(opts, jitter=True, tau=None) != ViewOptions():
+                    raise ValueError(
+                        "the xray scheme takes no crop box, clip plane, opacity or preset "
+                        "(window/level instead)"
+                    )
                 self.options = opts
                 moving = bool(msg.get("live"))
             else:

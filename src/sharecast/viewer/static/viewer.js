@@ -237,8 +237,8 @@
   }
   slider($("clip-pos"), (live) => { const c = clipValue(); if (c) opt({ clip: c }, live); });
   for (const id of ["clip-on", "clip-axis", "clip-flip"]) $(id).onchange = () => opt({ clip: clipValue() }, false);
-  if (xray) {  // the X-ray scheme has no opacity, crop or clip: window/level instead
-    for (const id of ["opacity-row", "crop-box", "clip-box"]) $(id).hidden = true;
+  if (xray) {  // the X-ray scheme has no opacity, crop, clip or jitter: window/level instead
+    $("vt-controls").hidden = true;  // (jitter and tau do not apply to a ray sum either)
     $("xray-controls").hidden = false;
   }
   // window/level: re-rendered by the viewer process from the last ray sum, no new frame
