@@ -109,11 +109,11 @@ def describe_options(opts: ViewOptions) -> str:
     if opts.opacity_curve:
         parts.append("opacity curve")
     if opts.crop is not None:
-        parts.append("crop " + ",".join(f"{v:g}" for v in opts.crop))
+        parts.append("crop " + ",".join(f"{v:.4g}" for v in opts.crop))
     for p in opts.clip:
         parts.append(
             "clip ("
-            + ",".join(f"{v:g}" for v in p.point)
+            + ",".join(f"{v:.4g}" for v in p.point)
             + ")·("
             + ",".join(f"{v:g}" for v in p.normal)
             + ")"
