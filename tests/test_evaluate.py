@@ -91,8 +91,13 @@ def test_report_and_every_figure_written(report):
         "## 5. Cost",
         "## 6. Security",
         "## 7. Table 2, measured",
+        "## 8. Fully hidden mode",
+        "## 9. Every data set",
     ):
         assert heading in md, heading
+    # tiny: the phantom stands in, so the sections on the real files say they were not run
+    assert "Not measured: the phantom stands in for every data set" in md
+    assert res["xray"] is None and res["gallery"] is None and res["jitter"] is None
     linked = set(re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", md))
     written = {p.name for p in out.glob("*.png")}
     expected = {
@@ -272,4 +277,52 @@ def test_single_dataset_without_vtk_says_so(tmp_path, monkeypatch):
     path = evaluate(tmp_path / "rep", cfg, progress=True, console=Console(file=buf, width=120))
     md = path.read_text()
     assert "VTK not installed" in md and "data file not found" in md
+    assert "Not measured: cthead, bonsai not found in" in md
+    assert "The gallery was not measured" in md
     assert "cthead: share creation" in buf.getvalue()
+
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+SMALL = ("bucky/bucky_32x32x32_uint8.raw", "headmrvolume/headmrvolume_48x62x42_uint8.raw")
+
+
+@pytest.mark.skipif(
+    not all((DATA / f).is_file() for f in SMALL), reason="../shared/data is not available"
+)
+def test_gallery_and_jitter_on_the_small_real_files(tmp_path):
+    """The gallery and the jitter before/after on a folder holding two small real files:
+    they render those, name the absent ones, and draw their figures."""
+    from sharecast.eval.measure import gallery, jitter
+    from sharecast.eval.report import gallery as gallery_report
+
+    for f in SMALL:
+        (tmp_path / f).parent.mkdir(parents=True)
+        (tmp_path / f).write_bytes((DATA / f).read_bytes())
+    gal, gimgs = gallery.gallery(tmp_path, 48)
+    assert gal is not None and [e.name for e in gal.entries] == ["bucky", "headmrvolume"]
+    assert len(gal.missing) == len(gallery.GALLERY) - 2 and "cthead" in gal.missing
+    assert gal.entries[1].dims == (48, 62, 42) and gal.entries[1].spacing == (4.0, 4.0, 4.0)
+    for e in gal.entries:
+        img = gimgs[gallery.image_key(e.name)]
+        assert img.shape == (48, 48, 3) and img.std() > 5, e.name  # the volume is in view
+    jit, jimgs = jitter.jitter(tmp_path, 48)
+    assert jit is not None and [r.name for r in jit.rows] == ["headmrvolume"]
+    assert jit.missing == ("cthead",)
+    row = jit.rows[0]
+    off = jimgs[jitter.image_key(row.name, row.step, "off")]
+    on = jimgs[jitter.image_key(row.name, row.step, "on")]
+    changed = float(np.any(off != on, axis=-1).mean())
+    assert row.changed_pixels == pytest.approx(changed) and changed > 0  # the jitter acts
+    from sharecast.eval.config import EvalConfig as Cfg
+    from sharecast.eval.results import Cost, Results
+
+    r = Results(Cfg.tiny(), None, "cthead", {}, {}, None, None, {}, Cost(), None, 0.0, None,
+                gallery=gal, jitter=jit)  # type: ignore[arg-type]  # fmt: skip
+    figs = gallery_report.figures(r, {**gimgs, **jimgs}, tmp_path)
+    with Image.open(figs["gallery"]) as im:
+        assert im.size == (4 * 48, 48 + 16)
+    with Image.open(figs["jitter"]) as im:
+        assert im.size == (4 * 48, 48 + 18)
+    md = gallery_report.write(r, figs, tmp_path)
+    assert "2 of the 12 data sets" in md and "fig9a_gallery.png" in md
+    assert "headmrvolume, default step:" in md and "fig9b_jitter_before_after.png" in md

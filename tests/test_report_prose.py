@@ -24,6 +24,10 @@ from sharecast.eval.results import (
     Cost,
     DatasetInfo,
     FrameBytesOfView,
+    Gallery,
+    GalleryEntry,
+    JitterComparison,
+    JitterRow,
     LeakageRow,
     OpacityStats,
     PicturesOfDataset,
@@ -44,6 +48,7 @@ from sharecast.eval.results import (
 )
 from sharecast.eval.sweep import SweepPoint
 from sharecast.eval.timing import Timing
+from sharecast.eval.xray import XRayMeasurement
 
 # -- builders ---------------------------------------------------------------------------------
 
@@ -435,3 +440,81 @@ def test_nothing_measured_leaves_only_the_errata():
 @pytest.mark.parametrize("value, text", [(math.inf, "∞ (identical)"), (41.234, "41.23 dB")])
 def test_psnr_text(value, text):
     assert prose.psnr_text(value) == text
+
+
+# -- sections 8 and 9: the X-ray mode, the gallery, the jitter ---------------------------------
+
+
+def xray_m(
+    name: str = "cthead",
+    *,
+    max_error: float = 3e-6,
+    bound: float = 4e-3,
+    p: float = 0.5,
+    xray_ms: float = 120.0,
+    plain_ms: float = 100.0,
+    mpvr_ms: float = 60.0,
+) -> XRayMeasurement:
+    return XRayMeasurement(
+        name, 64, max_error, bound, 60.0, p, 129.1, 129,
+        {"xray": xray_ms / 1e3, "plain ray sum": plain_ms / 1e3, "mpvr": mpvr_ms / 1e3},
+    )  # fmt: skip
+
+
+def test_xray_within_the_bound_and_meets_the_target():
+    text = prose.xray_verdict(xray_m(xray_ms=120.0, plain_ms=100.0))
+    assert "is within the proven bound" in text and "NOT" not in text
+    assert "passes the χ² uniformity test" in text
+    assert "1.20× the plain float ray sum, which meets the 1.5× target" in text
+    assert "2.00× the SR-MPVR share render" in text
+
+
+def test_xray_outside_the_bound_and_misses_the_target():
+    text = prose.xray_verdict(xray_m(max_error=5e-3, p=0.001, xray_ms=160.0, plain_ms=100.0))
+    assert "is NOT within the proven bound" in text and "a defect" in text
+    assert "FAILS the χ² uniformity test" in text
+    assert "1.60× the plain float ray sum, which misses the 1.5× target" in text
+
+
+def test_xray_section_rendered_from_hand_built_measurements(tmp_path):
+    r = results(xray=(xray_m("cthead"), xray_m("bonsai", max_error=1.0, bound=0.5)))
+    md = render_report(r, {}, tmp_path, [])
+    sec = md[md.index("## 8. Fully hidden mode") :]
+    assert "**cthead** (64²): the recovered ray sum is within the proven bound" in sec
+    assert "**bonsai** (64²): the recovered ray sum is NOT within the proven bound" in sec
+    assert "| cthead | 64² | 3.00e-06 | 4.00e-03 |" in sec
+    doc = json.loads(json.dumps(to_jsonable(r)))
+    assert doc["xray"][0]["within_bound"] is True and doc["xray"][1]["within_bound"] is False
+    assert doc["xray"][0]["ratio_plain"] == pytest.approx(1.2)
+    assert "pictures" not in doc["xray"][0]
+
+
+def test_xray_gallery_jitter_not_measured(tmp_path):
+    md = render_report(results(xray_missing="bonsai not found in /nowhere"), {}, tmp_path, [])
+    assert "## 8. Fully hidden mode" in md and "Not measured: bonsai not found in /nowhere." in md
+    assert "The gallery was not measured" in md and "jitter before/after was not measured" in md
+
+
+def gallery_of(missing: tuple[str, ...] = ()) -> Gallery:
+    e = GalleryEntry("bucky", "bucky/b.raw", (32, 32, 32), "uint8", (1, 1, 1), "ct-cardiac",
+                     "+z", 0.2, 0.5)  # fmt: skip
+    f = GalleryEntry("cthead", "cthead/c.raw.gz", (256, 256, 113), "uint16", (1, 1, 2),
+                     "ct-bone", "-z", 0.3, 1.5)  # fmt: skip
+    return Gallery(160, 30.0, 15.0, (e, f), missing)
+
+
+def test_gallery_sentence_all_or_some():
+    assert prose.gallery_sentence(gallery_of()).startswith("All 2 data sets of the shared")
+    some = prose.gallery_sentence(gallery_of(("fuel",)))
+    assert some.startswith("2 of the 3 data sets") and "(absent: fuel)" in some
+    assert "longest: cthead, 1.5 s" in some and "2.0 s in all" in some
+
+
+def test_jitter_sentence_changed_or_not():
+    rows = (
+        JitterRow("cthead", None, "cthead, default step", 0.25, 0.5, 40),
+        JitterRow("bucky", 3.0, "bucky, step 3", 0.0, 0.0, 0),
+    )
+    text = prose.jitter_sentence(JitterComparison(96, rows, ()))
+    assert "cthead, default step: 25.0 % of the pixels change (mean |Δ| 0.50, max 40" in text
+    assert "bucky, step 3: no pixel changes" in text and "at 96²" in text

@@ -64,6 +64,12 @@ class EvalConfig:
     security_voxels: int = 1 << 18  # leakage sample (visible voxels drawn at random)
     security_permutations: int = 20  # permutation baseline of the MI estimates
     dpi: int = 140  # figure resolution (a 512² picture panel is shown at about 400 pixels)
+    xray_datasets: tuple[str, ...] = ("cthead", "bonsai")  # the X-ray section, when present
+    xray_size: int = 256  # its images
+    xray_runs: int = 2  # its alternating timed runs
+    gallery: bool = True  # the figure of every data set in the data folder
+    gallery_size: int = 160
+    jitter_size: int = 192  # the jitter before/after figure (MR head, CT head)
 
     @classmethod
     def full(cls, **kw: Any) -> EvalConfig:
@@ -88,6 +94,10 @@ class EvalConfig:
             dpi=72,
             security_voxels=1 << 12,
             security_permutations=5,
+            xray_size=32,
+            xray_runs=1,
+            gallery_size=32,
+            jitter_size=32,
         )
         return replace(base, **kw)
 

@@ -24,6 +24,7 @@ from .metrics import ImageQuality
 from .overhead import FrameBytes
 from .sweep import SweepPoint
 from .timing import Timing
+from .xray import XRayMeasurement
 
 Json = None | bool | int | float | str | list["Json"] | dict[str, "Json"]
 
@@ -399,6 +400,56 @@ class Security:
     opacity_equals_plain: bool
 
 
+# -- section 8: the fully hidden mode (X-ray) ---------------------------------------------
+# XRayMeasurement (sharecast.eval.xray): one data set's error, bound, uniformity, bits per
+# pixel and render times.
+
+# -- section 9: the gallery and the jitter before/after -------------------------------------
+
+
+@dataclass(frozen=True)
+class GalleryEntry:
+    """One data set of the shared folder rendered with the default view."""
+
+    name: str
+    file: str
+    dims: tuple[int, int, int]  # x, y, z
+    dtype: str
+    spacing: tuple[float, float, float]  # x, y, z
+    preset: str
+    up: str
+    opaque_voxels: float  # fraction with opacity > 0
+    seconds: float  # load, classify and render
+
+
+@dataclass(frozen=True)
+class Gallery:
+    size: int
+    azimuth: float
+    elevation: float
+    entries: tuple[GalleryEntry, ...]
+    missing: tuple[str, ...]  # data sets of the README whose file is absent
+
+
+@dataclass(frozen=True)
+class JitterRow:
+    """One data set and step rendered with a fixed ray start and with the jitter."""
+
+    name: str
+    step: float | None  # None: the default step
+    label: str
+    changed_pixels: float  # fraction of pixels whose colour differs
+    mean_abs_diff: float  # per channel, 0–255
+    max_abs_diff: int
+
+
+@dataclass(frozen=True)
+class JitterComparison:
+    size: int
+    rows: tuple[JitterRow, ...]
+    missing: tuple[str, ...]
+
+
 # -- the whole run --------------------------------------------------------------------------
 
 
@@ -418,3 +469,7 @@ class Results:
     security: Security | None
     elapsed_s: float
     load_at_end: tuple[float, float, float] | None
+    xray: tuple[XRayMeasurement, ...] | None = None  # None: not measured
+    xray_missing: str | None = None  # why not, or which data sets were absent
+    gallery: Gallery | None = None
+    jitter: JitterComparison | None = None

@@ -5,7 +5,9 @@ Order per data set (the share volumes of one data set are made once and reused, 
 dropped before the next, so peak memory stays one data set's shares): load and classify →
 share creation (timed) → share images and recovery at the main view → [head: viewpoints,
 tampering, recovery timing and bytes, security] → quality-vs-overhead sweep → [render
-timing against the plain renderer and VTK].
+timing against the plain renderer and VTK]. Then, on the real files only (not with
+``force_phantom``): the X-ray section on ``xray_datasets``, the gallery of every data set
+in the data folder and the jitter before/after.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numba
+import numpy as np
 
 from ..classify import classify
 from ..render import Geometry, orbit
@@ -25,7 +28,7 @@ from .config import EvalConfig
 from .context import Context
 from .datasets import DATASETS, load_dataset
 from .environment import environment, load_average
-from .measure import cost, datasets, pictures, quality, security, tampering
+from .measure import cost, datasets, gallery, jitter, pictures, quality, security, tampering
 from .progress import Reporter
 from .report import draw_figures, write_report
 from .results import (
@@ -43,6 +46,7 @@ from .results import (
     Views,
 )
 from .vtk_reference import vtk_version
+from .xray import XRayMeasurement, measure_xray
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -75,7 +79,33 @@ def plan(cfg: EvalConfig) -> int:
             n += 3 + security.STEPS  # views, tampering, recovery timing
         if name in cfg.render_timing_datasets:
             n += 1 + (1 if vtk else 0)
+    n += len(cfg.xray_datasets) + (1 if cfg.gallery else 0) + 1  # X-ray, gallery, jitter
     return n
+
+
+def xray_section(
+    cfg: EvalConfig, rep: Reporter
+) -> tuple[tuple[XRayMeasurement, ...] | None, str | None]:
+    """The X-ray measurements of ``cfg.xray_datasets`` whose files are present, and why
+    some or all were not measured (None when all were)."""
+    if cfg.force_phantom:
+        for name in cfg.xray_datasets:
+            with rep.step(f"{name}: X-ray (skipped: phantom run)"):
+                pass
+        return None, "the phantom stands in for every data set in this run (force_phantom)"
+    got: list[XRayMeasurement] = []
+    absent: list[str] = []
+    for name in cfg.xray_datasets:
+        with rep.step(f"{name}: X-ray share, render, recover, timing"):
+            if not (Path(cfg.data_dir) / DATASETS[name].file).is_file():
+                absent.append(name)
+                continue
+            got.append(measure_xray(name, cfg.data_dir, size=cfg.xray_size, runs=cfg.xray_runs))
+            gc.collect()
+    why = f"{', '.join(absent)} not found in {cfg.data_dir}" if absent else None
+    if not cfg.xray_datasets:
+        why = "no data set configured (xray_datasets)"
+    return (tuple(got) or None), why
 
 
 def evaluate(
@@ -135,6 +165,19 @@ def evaluate(
             ds.release()
             del ds
             gc.collect()
+        xr, xray_missing = xray_section(cfg, rep)
+        extra: dict[str, np.ndarray] = {}
+        gal = None
+        jit = None
+        if cfg.gallery:
+            with rep.step("gallery: every data set of the data folder, default view"):
+                if not cfg.force_phantom:
+                    gal, imgs = gallery.gallery(cfg.data_dir, cfg.gallery_size)
+                    extra.update(imgs)
+        with rep.step("jitter before/after: MR head, CT head"):
+            if not cfg.force_phantom:
+                jit, imgs = jitter.jitter(cfg.data_dir, cfg.jitter_size)
+                extra.update(imgs)
         partial = Results(
             config=cfg,
             environment=env,
@@ -148,9 +191,13 @@ def evaluate(
             security=sec,
             elapsed_s=0.0,
             load_at_end=None,
+            xray=xr,
+            xray_missing=xray_missing,
+            gallery=gal,
+            jitter=jit,
         )
         with rep.step("figures"):
-            figures = draw_figures(partial, ctx.images, out)
+            figures = draw_figures(partial, {**ctx.images, **extra}, out)
         results = replace(partial, elapsed_s=rep.elapsed_s, load_at_end=load_average())
         with rep.step("REPORT.md"):
             write_report(results, figures, out, rep.lines)

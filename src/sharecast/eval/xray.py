@@ -51,6 +51,27 @@ class XRayMeasurement:
     times: dict[str, float]
     pictures: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
+    def to_dict(self) -> dict[str, object]:
+        """``results.json``: the numbers and the ratios, not the pictures."""
+        return {
+            "name": self.name,
+            "size": self.size,
+            "max_error": self.max_error,
+            "bound": self.bound,
+            "within_bound": self.within_bound,
+            "chi2": self.chi2,
+            "chi2_p": self.chi2_p,
+            "bits_per_pixel": self.bits_per_pixel,
+            "kb": self.kb,
+            "times": self.times,
+            "ratio_plain": self.ratio_plain,
+            "ratio_mpvr": self.ratio_mpvr,
+        }
+
+    @property
+    def within_bound(self) -> bool:
+        return self.max_error <= self.bound
+
     @property
     def ratio_plain(self) -> float:
         """X-ray share render / plain float ray sum."""
@@ -110,7 +131,9 @@ def measure_xray(name: str, data_dir: Path, *, size: int = 256, runs: int = 3) -
     )  # fmt: skip
 
 
-def xray_figure(results: list[XRayMeasurement], path: Path) -> Path:
+def xray_figure(
+    results: list[XRayMeasurement] | tuple[XRayMeasurement, ...], path: Path, *, dpi: int = 110
+) -> Path:
     """One row per data set: plain, share, recovered, transmission, |error|."""
     import matplotlib
 
@@ -135,16 +158,21 @@ def xray_figure(results: list[XRayMeasurement], path: Path) -> Path:
             ax.axis("off")
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return Path(path)
 
 
 def xray_markdown(results: list[XRayMeasurement], figure: str) -> str:
     """The report's X-ray section as Markdown (table + figure)."""
+    lines = ["## Fully hidden mode: secret-shared X-ray (ray sums)", "", xray_table(results)]
+    lines += ["", f"![X-ray: plain, one share, recovered, transmission, error]({figure})", ""]
+    return "\n".join(lines)
+
+
+def xray_table(results: list[XRayMeasurement] | tuple[XRayMeasurement, ...]) -> str:
+    """One row per data set: error and bound, uniformity, bits per pixel, render times."""
     lines = [
-        "## Fully hidden mode: secret-shared X-ray (ray sums)",
-        "",
         "| data set | size | max error | bound | χ² (p) one share | bits/px (k·b) | "
         "X-ray ms | plain ray sum ms | SR-MPVR ms | × plain | × SR-MPVR |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
@@ -157,5 +185,4 @@ def xray_markdown(results: list[XRayMeasurement], figure: str) -> str:
             f"{t['xray'] * 1e3:.0f} | {t['plain ray sum'] * 1e3:.0f} | {t['mpvr'] * 1e3:.0f} | "
             f"{r.ratio_plain:.2f} | {r.ratio_mpvr:.2f} |"
         )
-    lines += ["", f"![X-ray: plain, one share, recovered, transmission, error]({figure})", ""]
     return "\n".join(lines)

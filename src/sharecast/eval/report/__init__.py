@@ -15,7 +15,18 @@ from pathlib import Path
 import numpy as np
 
 from ..results import Results, to_jsonable
-from . import cost, datasets, header, pictures, quality, security, table2, tampering
+from . import (
+    cost,
+    datasets,
+    gallery,
+    header,
+    pictures,
+    quality,
+    security,
+    table2,
+    tampering,
+    xray,
+)
 from .figures import Figures
 
 
@@ -37,6 +48,8 @@ def render_report(results: Results, figures: Figures, out: Path, log: Sequence[s
         cost.write(results, figures, out),
         security.write(results, figures, out),
         table2.write(results),
+        xray.write(results, figures, out),
+        gallery.write(results, figures, out),
         "## Run log\n\nSteps and their wall times:\n\n```\n" + "\n".join(log) + "\n```\n",
     ]
     return "\n".join(parts)
@@ -53,6 +66,6 @@ def write_report(results: Results, figures: Figures, out: Path, log: Sequence[st
 def draw_figures(results: Results, images: Mapping[str, np.ndarray], out: Path) -> Figures:
     """Every figure of the report, from the results and the measured images."""
     figs: Figures = {}
-    for mod in (pictures, tampering, quality, cost, security):
+    for mod in (pictures, tampering, quality, cost, security, xray, gallery):
         figs.update(mod.figures(results, images, out))
     return figs

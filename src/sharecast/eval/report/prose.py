@@ -26,6 +26,8 @@ from ..paper import (
 from ..paper import TABLE1 as PAPER_TABLE1
 from ..results import (
     FrameBytesOfView,
+    Gallery,
+    JitterComparison,
     QualitySweep,
     RecoveryTiming,
     RenderTiming,
@@ -34,6 +36,7 @@ from ..results import (
     Tampering,
 )
 from ..timing import Timing
+from ..xray import XRayMeasurement
 from .markdown import ms, pct, times
 
 #: p90/p10 above this: the timings of a table are flagged as noisy
@@ -552,3 +555,77 @@ def disagreements(r: Results) -> list[str]:
         datasets_paragraph(r),
     ]
     return [p for p in paragraphs if p]
+
+
+#: the X-ray share render against the plain float ray sum (issue 14, performance target)
+XRAY_TARGET = 1.5
+#: a χ² p-value below this: the share volume fails the uniformity test
+UNIFORM_P = 0.01
+
+
+def xray_verdict(m: XRayMeasurement) -> str:
+    """One data set's X-ray paragraph: the error against the proven bound, the uniformity
+    of one share volume, bits per pixel and the render time against the 1.5× target."""
+    if m.within_bound:
+        err = (
+            f"the recovered ray sum is within the proven bound (max error {m.max_error:.2e} "
+            f"≤ {m.bound:.2e})"
+        )
+    else:
+        err = (
+            f"the recovered ray sum is NOT within the proven bound (max error "
+            f"{m.max_error:.2e} > {m.bound:.2e}): a defect"
+        )
+    if m.chi2_p >= UNIFORM_P:
+        uni = f"one share volume passes the χ² uniformity test on [0, q) (p = {m.chi2_p:.2f})"
+    else:
+        uni = (
+            f"one share volume FAILS the χ² uniformity test on [0, q) (p = {m.chi2_p:.2g} "
+            f"< {UNIFORM_P:g})"
+        )
+    meets = "meets" if m.ratio_plain <= XRAY_TARGET else "misses"
+    return (
+        f"**{m.name}** ({m.size}²): {err}; {uni}; k share images cost "
+        f"{m.bits_per_pixel:.1f} bits per pixel (k·b = {m.kb}). The X-ray share render takes "
+        f"{times(m.ratio_plain)} the plain float ray sum, which {meets} the "
+        f"{XRAY_TARGET:g}× target (stated at 512²), and {times(m.ratio_mpvr)} the SR-MPVR "
+        "share render of the same view."
+    )
+
+
+def gallery_sentence(g: Gallery) -> str:
+    """How many of the shared folder's data sets the gallery shows, and which are absent."""
+    n = len(g.entries)
+    if not g.missing:
+        head = f"All {n} data sets of the shared data folder"
+    else:
+        head = (
+            f"{n} of the {n + len(g.missing)} data sets of the shared data folder (absent: "
+            f"{', '.join(g.missing)})"
+        )
+    slow = max(g.entries, key=lambda e: e.seconds)
+    return (
+        f"{head}, rendered at {g.size}² with the default view (azimuth {g.azimuth:g}°, "
+        f"elevation {g.elevation:g}°, the whole box framed), each upright; loading, "
+        f"classifying and rendering took {sum(e.seconds for e in g.entries):.1f} s in all "
+        f"(longest: {slow.name}, {slow.seconds:.1f} s)."
+    )
+
+
+def jitter_sentence(j: JitterComparison) -> str:
+    """What the per-pixel ray-start offset changed, row by row."""
+    parts = []
+    for row in j.rows:
+        if row.changed_pixels == 0:
+            parts.append(f"{row.label}: no pixel changes")
+        else:
+            parts.append(
+                f"{row.label}: {pct(row.changed_pixels, 1)} of the pixels change (mean "
+                f"|Δ| {row.mean_abs_diff:.2f}, max {row.max_abs_diff} levels)"
+            )
+    return (
+        f"Jitter off against on at {j.size}² — "
+        + "; ".join(parts)
+        + ". The offset moves where each ray samples, not what it can see: rings and moiré "
+        "of a fixed start become fine noise."
+    )
