@@ -7,7 +7,8 @@ elevation 15°, framed by :func:`sharecast.render.views.fit_camera` (the whole b
 the data set's own up axis where it is known (the CT head's slices run top to bottom: −z;
 the bonsai stands along +y), +z otherwise. Spacing as the README states it; the transfer
 function is the evaluation's where the data set is one of its four, else a CT/MR preset
-(uint8 data units read as HU by the CT presets, as for Bucky and IronProt).
+(uint8 data units read as HU by the CT presets, as for Bucky and IronProt; the tooth takes
+``ct-aaa``, whose ramp starts above its background of about 75–80).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ GALLERY: tuple[GallerySet, ...] = (
     GallerySet("cthead", "cthead/cthead_256x256x113_uint16_be.raw.gz", (1, 1, 2), "ct-bone", "-z"),
     GallerySet("bonsai", "bonsai/bonsai_256x256x256_uint8.raw.gz", (1, 1, 1), "bonsai", "+y"),
     GallerySet("engine", "engine/engine_256x256x128_uint8.raw.gz", (1, 1, 1), "ct-cardiac", "+z"),
-    GallerySet("tooth", "tooth/tooth_103x94x161_uint8.raw", (1, 1, 1), "ct-cardiac", "+z"),
+    GallerySet("tooth", "tooth/tooth_103x94x161_uint8.raw", (1, 1, 1), "ct-aaa", "+z"),
     GallerySet(
         "headsq", "headsq/headsq_quarter_64x64x93_int16_le.raw", (3.2, 3.2, 1.5), "ct-bone", "+z"
     ),
