@@ -581,7 +581,7 @@ def xray_verdict(m: XRayMeasurement) -> str:
     else:
         uni = (
             f"one share volume FAILS the χ² uniformity test on [0, q) (p = {m.chi2_p:.2g} "
-            f"< {UNIFORM_P:g})"
+            f"< {UNIFORM_P:g}, which a uniform share gives in {100 * UNIFORM_P:g} % of runs)"
         )
     meets = "meets" if m.ratio_plain <= XRAY_TARGET else "misses"
     return (
