@@ -206,6 +206,32 @@ def opacity_u8(alpha: np.ndarray) -> np.ndarray:
     return np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
 
 
+def bound_share_image(
+    params: SchemeParams,
+    sv: ShareVolume,
+    values: np.ndarray,
+    opacity: np.ndarray | None,
+    *,
+    camera: Camera,
+    step: float | None,
+    options: ViewOptions | None,
+    view_id: str,
+) -> ShareImage:
+    """Datacenter p's share image of ``sv`` for one view, bound (issue 9.5) to its volume
+    id, its sharing (the share volume's sharing nonce) and its view
+    (:func:`view_digest` of camera, step and view options); ``opacity`` uint8 or None."""
+    return ShareImage(
+        params,
+        sv.x,
+        values,
+        opacity,
+        sv.volume_id,
+        view_id,
+        sv.sharing_nonce,
+        view_digest(camera, step, options),
+    )
+
+
 def correction_for(r: int, k: int, correct: int | None, verify: bool) -> tuple[int, bool]:
     """``(t, assumed)`` for a recovery from r images (:func:`._guarantee.resolve_correction`;
     0 when nothing is checked)."""

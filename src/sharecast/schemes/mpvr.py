@@ -43,6 +43,7 @@ from ..render.shares import render_mod_q
 from ..sharing import lagrange_coefficients_at_zero, shamir_robust_decode, shamir_split
 from ..wire import Kind, ValueEncoding, ValueLayout
 from ._common import (
+    bound_share_image,
     check_images,
     correction_for,
     finish_recovery,
@@ -50,7 +51,6 @@ from ._common import (
     opacity_u8,
     prepared_for,
     split_blocks,
-    view_digest,
 )
 from ._fastrecover import flat_views, mpvr_kernel
 from ._params import ParameterError, SchemeParams
@@ -217,15 +217,8 @@ class MPVR(Scheme[MPVRParams]):
             sv.values, prep, camera, q=p.q, d=p.d, f=p.f, step=s, tau=p.tau, options=options
         )
         op = opacity_u8(a) if with_opacity else None
-        return ShareImage(
-            p,
-            sv.x,
-            c,
-            op,
-            sv.volume_id,
-            view_id,
-            sv.sharing_nonce,
-            view_digest(camera, step, options),
+        return bound_share_image(
+            p, sv, c, op, camera=camera, step=step, options=options, view_id=view_id
         )
 
     def recover(

@@ -43,6 +43,7 @@ from ..sharing import (
     real_consistency_check,
 )
 from ._common import (
+    bound_share_image,
     check_images,
     correction_for,
     finish_recovery,
@@ -50,7 +51,6 @@ from ._common import (
     opacity_u8,
     prepared_for,
     split_blocks,
-    view_digest,
 )
 from ._fastrecover import finite_count, flat_views, rational_kernel, rational_rows
 from ._params import ParameterError, SchemeParams
@@ -164,15 +164,8 @@ class MSSS(Scheme[MSSSParams]):
         c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau, options=options)
         vals = c.astype(np.float32) if p.precision == 32 else c
         op = opacity_u8(a) if with_opacity else None
-        return ShareImage(
-            p,
-            sv.x,
-            vals,
-            op,
-            sv.volume_id,
-            view_id,
-            sv.sharing_nonce,
-            view_digest(camera, step, options),
+        return bound_share_image(
+            p, sv, vals, op, camera=camera, step=step, options=options, view_id=view_id
         )
 
     def recover(

@@ -35,6 +35,7 @@ from ..sharing import (
 )
 from ..wire import BadParameter, Kind, ValueEncoding, ValueLayout
 from ._common import (
+    bound_share_image,
     check_images,
     correction_for,
     finish_recovery,
@@ -42,7 +43,6 @@ from ._common import (
     opacity_u8,
     prepared_for,
     split_blocks,
-    view_digest,
 )
 from ._fastrecover import flat_views, rational_kernel, rational_rows
 from ._params import ParameterError, SchemeParams
@@ -205,15 +205,8 @@ class RSS(Scheme[RSSParams]):
         c, a = render_float_shares(sv.values, prep, camera, step=step, tau=p.tau, options=options)
         vals = np.floor(c * 10.0**p.g + 0.5).astype(np.int64)
         op = opacity_u8(a) if with_opacity else None
-        return ShareImage(
-            p,
-            sv.x,
-            vals,
-            op,
-            sv.volume_id,
-            view_id,
-            sv.sharing_nonce,
-            view_digest(camera, step, options),
+        return bound_share_image(
+            p, sv, vals, op, camera=camera, step=step, options=options, view_id=view_id
         )
 
     def recover(

@@ -78,11 +78,11 @@ from ..wire import Kind, ValueEncoding, ValueLayout
 from ._attenuation import MU_WATER_60KEV, MuVolume, attenuation, hu_to_mu, linear_to_mu
 from ._common import (
     BLOCK_VOXELS,
+    bound_share_image,
     check_images,
     correction_for,
     finish_recovery,
     new_sharing_nonce,
-    view_digest,
 )
 from ._params import ParameterError, SchemeParams
 from ._registry import register
@@ -323,15 +323,8 @@ class XRay(Scheme[XRayParams]):
         geom = Geometry(sv.shape, sv.spacing, sv.origin)
         s = check_view(p, geom, step)
         vals = render_raysum_mod_q(sv.values, geom, camera, q=p.q, f=p.f, step=s)
-        return ShareImage(
-            p,
-            sv.x,
-            vals,
-            None,
-            sv.volume_id,
-            view_id,
-            sv.sharing_nonce,
-            view_digest(camera, step, options),
+        return bound_share_image(
+            p, sv, vals, None, camera=camera, step=step, options=options, view_id=view_id
         )
 
     def recover(
