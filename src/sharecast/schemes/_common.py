@@ -206,6 +206,15 @@ def opacity_u8(alpha: np.ndarray) -> np.ndarray:
     return np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
 
 
+def values_outside_field(images: Sequence[ShareImage], q: int, scheme: str) -> IncompatibleShares:
+    """The error for share images holding values outside [0, q): they cannot be shares of
+    this GF(q) sharing (a user error, e.g. another scheme's files, not tampering)."""
+    bad = [im.x for im in images if int(im.values.min()) < 0 or int(im.values.max()) >= q]
+    return IncompatibleShares(
+        f"share image(s) {bad} hold values outside [0, q): not {scheme} shares"
+    )
+
+
 def bound_share_image(
     params: SchemeParams,
     sv: ShareVolume,

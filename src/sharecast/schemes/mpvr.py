@@ -51,6 +51,7 @@ from ._common import (
     opacity_u8,
     prepared_for,
     split_blocks,
+    values_outside_field,
 )
 from ._fastrecover import flat_views, mpvr_kernel
 from ._params import ParameterError, SchemeParams
@@ -309,11 +310,6 @@ def fixed_point_render(
     return out, opacity_u8(a), over
 
 
-def _value_range_error(imgs: Sequence[ShareImage], q: int) -> ValueError:
-    bad = [im.x for im in imgs if int(im.values.min()) < 0 or int(im.values.max()) >= q]
-    return ValueError(f"share image(s) {bad} hold values outside [0, q): not SR-MPVR shares")
-
-
 def recover(
     images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
 ) -> Recovery:
@@ -333,7 +329,7 @@ def recover(
     if verify and len(imgs) > p.k:
         y = np.stack([im.values for im in imgs])  # (m, H, W, 3)
         if int(y.min()) < 0 or int(y.max()) >= p.q:
-            raise _value_range_error(imgs, p.q)
+            raise values_outside_field(imgs, p.q, "SR-MPVR")
         res = shamir_robust_decode(y, xs, p.k, p.q, correct=t)
         value = res.values
         corrected_values = int(res.corrected.sum())
@@ -353,7 +349,7 @@ def recover(
             flat_views([im.values for im in use], np.int64), lam, pre, p.q, scale, limit, out
         )
         if bad:
-            raise _value_range_error(use, p.q)
+            raise values_outside_field(use, p.q, "SR-MPVR")
         rgb = out.reshape(shape)
         checked = False
     notes = [f"{n_over} value(s) above (255 + ε_max)·10^(d+f): not a real colour"] if n_over else []

@@ -83,6 +83,7 @@ from ._common import (
     correction_for,
     finish_recovery,
     new_sharing_nonce,
+    values_outside_field,
 )
 from ._params import ParameterError, SchemeParams
 from ._registry import register
@@ -365,8 +366,7 @@ def recover(
     xs = tuple(im.x for im in use)
     y = np.stack([im.values[..., 0] for im in use])  # (m, H, W)
     if int(y.min()) < 0 or int(y.max()) >= p.q:
-        bad = [im.x for im in use if int(im.values.min()) < 0 or int(im.values.max()) >= p.q]
-        raise ValueError(f"share image(s) {bad} hold values outside [0, q): not X-ray shares")
+        raise values_outside_field(use, p.q, "X-ray")
     res = shamir_robust_decode(y, xs, p.k, p.q, correct=t)
     checked = len(use) > p.k
     wrong = dict(zip(xs, (int(c) for c in res.wrong_counts), strict=True)) if checked else {}
