@@ -17,6 +17,8 @@ Public API (``__all__``):
   detection in :mod:`.load`; the series of a DICOM folder: :func:`.dicom_io.list_series`);
 * :mod:`.orientation` — axis letters, the ``info`` orientation line, :func:`right_handed`;
 * :func:`shepp_logan_phantom` — the embedded 3-D head phantom (:mod:`.phantom`);
+* :mod:`.bricks` — :class:`~.bricks.BrickGrid`, how volumes are cut into bricks and which
+  bricks are present (public: from the opacity);
 * :func:`format_description` — the summary ``sharecast info`` prints (:mod:`.describe`);
 * the error tree of :mod:`sharecast.volume.errors`, below :class:`sharecast.SharecastError`:
   :class:`VolumeError`, :class:`VolumeFormatError`, :class:`UnsupportedFormatError`,
