@@ -221,7 +221,9 @@ def test_uncorrected_tampering_exits_3(tmp_path, capsys):
         imgs.append(str(out))
     im = share_files.read_image(imgs[1])
     values = im.values.copy()
-    values[values > 0] += 1  # an adversary's datacenter, with a valid checksum
+    # an adversary's datacenter, with a valid checksum; by far more than SR-RSS's rounding
+    # envelope (0.5 per fixed-point value): a +1 change can hide inside it (~1 run in 10)
+    values[values > 0] += 1000
     share_files.write_image(imgs[1], dataclasses.replace(im, values=values))
     capsys.readouterr()
     png = str(tmp_path / "rec.png")
