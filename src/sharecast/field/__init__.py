@@ -14,7 +14,9 @@ fits, a checked wide path otherwise):
 Division-free reductions from a float64 quotient (numba, inlined, ``_floatmod``):
 
 * :func:`reduce_float` — x mod q for 0 ≤ x < 2^63, q < :data:`FLOAT_REDUCE_LIMIT` (2^52);
-* :func:`mulmod_float` — a·c mod q given c/q, q < :data:`FLOAT_MULMOD_LIMIT` (2^50).
+* :func:`mulmod_float` — a·c mod q given c/q, q < :data:`FLOAT_MULMOD_LIMIT` (2^50);
+* :func:`mulred_float` — x·c mod q for an unreduced x < 2^63 given c/q, while x·c/q <
+  :data:`FLOAT_QUOTIENT_LIMIT` (2^50).
 
 SR-MPVR parameters and bounds (``_bounds``; paper §5, eqs. 13–15, Theorem 1):
 
@@ -22,7 +24,9 @@ SR-MPVR parameters and bounds (``_bounds``; paper §5, eqs. 13–15, Theorem 1):
 * :func:`choose_q` — the smallest prime q > (255 + ε_max)·10^(d+f);
 * :func:`mpvr_max_scaled_colour` — ⌊(255 + ε_max)·10^(d+f)⌋, the largest honest C';
 * :func:`max_samples_eq15` — the largest sample count with eq. 15's |ε| below ε_max;
-* :func:`mpvr_fast_path_ok` — whether the share renderer's int64 products cannot overflow.
+* :func:`mpvr_fast_path_ok` — whether the share renderer's int64 products cannot overflow;
+* :func:`mpvr_fused_ok` — whether its one-reduction sample step (:func:`mulred_float`) is
+  exact.
 
 Primes and randomness:
 
@@ -41,9 +45,17 @@ from ._bounds import (
     choose_q,
     max_samples_eq15,
     mpvr_fast_path_ok,
+    mpvr_fused_ok,
     mpvr_max_scaled_colour,
 )
-from ._floatmod import FLOAT_MULMOD_LIMIT, FLOAT_REDUCE_LIMIT, mulmod_float, reduce_float
+from ._floatmod import (
+    FLOAT_MULMOD_LIMIT,
+    FLOAT_QUOTIENT_LIMIT,
+    FLOAT_REDUCE_LIMIT,
+    mulmod_float,
+    mulred_float,
+    reduce_float,
+)
 from ._modarith import addmod, check_modulus, mulmod, mulmod_shoup, shoup_precompute
 from ._primes import is_prime
 from ._random import uniform_below, uniform_int_range, uniform_mod_q
@@ -56,14 +68,17 @@ __all__ = [
     "DEFAULT_EPS_MAX",
     "DEFAULT_F",
     "FLOAT_MULMOD_LIMIT",
+    "FLOAT_QUOTIENT_LIMIT",
     "FLOAT_REDUCE_LIMIT",
     "is_prime",
     "max_samples_eq15",
     "mpvr_fast_path_ok",
+    "mpvr_fused_ok",
     "mpvr_max_scaled_colour",
     "mulmod",
     "mulmod_float",
     "mulmod_shoup",
+    "mulred_float",
     "reduce_float",
     "shoup_precompute",
     "uniform_below",

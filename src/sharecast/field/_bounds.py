@@ -22,6 +22,7 @@ import operator
 from fractions import Fraction
 from numbers import Rational
 
+from ._floatmod import FLOAT_QUOTIENT_LIMIT, FLOAT_REDUCE_LIMIT
 from ._modarith import MAX_MODULUS
 from ._primes import next_prime
 
@@ -32,6 +33,7 @@ __all__ = [
     "INT64_MAX",
     "product_fits_int64",
     "mpvr_fast_path_ok",
+    "mpvr_fused_ok",
     "epsilon_bound",
     "max_samples_theorem1",
     "max_samples_eq15",
@@ -71,6 +73,30 @@ def mpvr_fast_path_ok(q: int, d: int, f: int) -> bool:
     if q < 2:
         raise ValueError(f"q must be >= 2, got {q}")
     return bool(8 * (q - 1) * 10**d <= INT64_MAX and (q - 1) * 10**f + (q - 1) <= INT64_MAX)
+
+
+def mpvr_fused_ok(q: int, d: int, f: int) -> bool:
+    """True iff the SR-MPVR share renderer's one-reduction sample step is exact:
+    C'_s,p·O^(f) mod q by :func:`sharecast.field.mulred_float` straight from the
+    unreduced 8-corner sum x = Σ_v C_{v,p}·D_v^(d) (no reduction of x first).
+
+    Needs x < 2^63 (x ≤ 8·(q−1)·10^d, as in :func:`mpvr_fast_path_ok`), O^(f) ≤ 10^f <
+    2^53, 2^11 < q < 2^52 (the fast path's range) and the quotient x·O^(f)/q <
+    2^50 (``FLOAT_QUOTIENT_LIMIT``): 8·(q−1)·10^(d+f) < 2^50·q. d = 4, f = 6: 8·10^10 ≪
+    2^50 ≈ 1.1·10^15. The accumulator acc + (x·O^(f) mod q) < 2q < 2^63 then needs one
+    conditional subtraction.
+    """
+    q = operator.index(q)
+    d = _nonneg_int("d", d)
+    f = _nonneg_int("f", f)
+    if q < 2:
+        raise ValueError(f"q must be >= 2, got {q}")
+    return bool(
+        2**11 < q < FLOAT_REDUCE_LIMIT
+        and 8 * (q - 1) * 10**d <= INT64_MAX
+        and 10**f < 2**53
+        and 8 * (q - 1) * 10 ** (d + f) < FLOAT_QUOTIENT_LIMIT * q
+    )
 
 
 def _eps_bound_exact(c: int, d: int, f: int) -> Fraction:

@@ -9,6 +9,9 @@ kernels with int64 operands (the SR-MPVR share renderer, the client's SR-MPVR re
   (:data:`FLOAT_REDUCE_LIMIT`), given qinv = 1/q.
 * :func:`mulmod_float` — a·c mod q for a, c in [0, q) and q < 2^50
   (:data:`FLOAT_MULMOD_LIMIT`), given c/q.
+* :func:`mulred_float` — x·c mod q for an *unreduced* 0 ≤ x < 2^63, 0 ≤ c < 2^53 and
+  q < 2^62 whenever x·c/q < 2^50 (:data:`FLOAT_QUOTIENT_LIMIT`), given c/q: one
+  reduction instead of ``reduce_float`` followed by a product and a second reduction.
 """
 
 from __future__ import annotations
@@ -16,13 +19,22 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["FLOAT_MULMOD_LIMIT", "FLOAT_REDUCE_LIMIT", "mulmod_float", "reduce_float"]
+__all__ = [
+    "FLOAT_MULMOD_LIMIT",
+    "FLOAT_QUOTIENT_LIMIT",
+    "FLOAT_REDUCE_LIMIT",
+    "mulmod_float",
+    "mulred_float",
+    "reduce_float",
+]
 
 #: :func:`reduce_float` is exact for moduli below this (exclusive): x/q < 2^52 for x < 2^63
 #: needs q > 2^11, and 1/q as a float64 is within 2^−53 relative error.
 FLOAT_REDUCE_LIMIT = 2**52
 #: :func:`mulmod_float` is exact for moduli below this (exclusive): quotients < 2^50.
 FLOAT_MULMOD_LIMIT = 2**50
+#: :func:`mulred_float` is exact while the true quotient x·c/q is below this (exclusive).
+FLOAT_QUOTIENT_LIMIT = 2**50
 
 
 @njit(inline="always", cache=True)
@@ -53,6 +65,28 @@ def mulmod_float(a: int, c: int, c_over_q: float, q: int) -> int:
     """
     h = np.int64(a * c_over_q)
     r = np.int64(np.uint64(a) * np.uint64(c) - np.uint64(h) * np.uint64(q))
+    if r < 0:
+        r += q
+    elif r >= q:
+        r -= q
+    return int(r)
+
+
+@njit(inline="always", cache=True)
+def mulred_float(x: int, c: int, c_over_q: float, q: int) -> int:
+    """x·c mod q for 0 ≤ x < 2^63, 0 ≤ c < 2^53 and 2 ≤ q < 2^62 with x·c/q < 2^50
+    (:data:`FLOAT_QUOTIENT_LIMIT`, the caller's proof), given c_over_q = fl(c·fl(1/q))
+    or fl(c/q); x need not be reduced.
+
+    Let Q = x·c/q. float(x), fl(1/q), the product c·(1/q) and the final product each
+    add a relative error of at most u = 2^−53 (c < 2^53 converts exactly), so
+    t = fl(float(x)·c_over_q) = Q(1 + δ) with |δ| ≤ (1 + u)^4 − 1 < 4.0001·u, and
+    |t − Q| < 2^50·4.0001·2^−53 < 0.51: h = ⌊t⌋ (t ≥ 0, so truncation) is ⌊Q⌋ − 1, ⌊Q⌋
+    or ⌊Q⌋ + 1, and x·c − h·q lies in [−q, 2q) ⊂ (−2^63, 2^63). Computed in wrapping
+    64-bit arithmetic it is therefore exact, and one correction brings it into [0, q).
+    """
+    h = np.int64(x * c_over_q)
+    r = np.int64(np.uint64(x) * np.uint64(c) - np.uint64(h) * np.uint64(q))
     if r < 0:
         r += q
     elif r >= q:
