@@ -169,10 +169,13 @@ def test_kernel_matches_reference_ironprot(projection):
 
 
 def test_skipping_is_bit_identical():
+    """The two-grid skipping (no distance grid; the distance grid: test_render_skip.py)."""
     vol = _random_rgba((24, 20, 28), seed=3, empty_fraction=0.7)
     g = Geometry.of(vol)
     for shift, coarse in ((0, 0), (1, 3), (2, 2), (3, 5), (4, 4), (2, 4)):
-        prep = PreparedOpacity.build(vol.alpha, g, shift=shift, coarse_shift=coarse)
+        prep = PreparedOpacity.build(
+            vol.alpha, g, shift=shift, coarse_shift=coarse, dist_shift=None
+        )
         for az in (0, 45, 170, 290):
             cam = orbit(g.shape, g.spacing, azimuth=az, elevation=az / 10 - 10, width=32, height=32)
             c1, a1 = composite(vol.rgb, prep, cam, skip=True)

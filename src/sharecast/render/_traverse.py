@@ -20,6 +20,15 @@ A_s = 0 exactly, hence O_i = 0 and a zero colour contribution in every compositi
 scheme: skipping those samples leaves the image bit-identical. Two grids are used, a
 coarse one (32-cell blocks) for long jumps through empty space and a fine one (8-cell
 blocks) inside occupied coarse blocks.
+
+Where the grids carry an **empty-space distance** grid (:func:`empty_distance`, built by
+:class:`sharecast.render.PreparedOpacity`), it replaces both: over blocks of 2^s cells
+(s = 2 by default) it holds the chessboard distance r from the block to the nearest
+block of opacity > 0 (0: the block itself may hold opacity; saturated at 255). The
+r − 1 rings of blocks around an empty block are empty, so the ray jumps in one step to
+where it leaves that cube of (2r − 1)^3 blocks (:func:`skip_cube`): through large empty
+regions and along thin structures alike, with one lookup per step. Exact for the same
+reason: every skipped sample lies in an empty block.
 """
 
 from __future__ import annotations
@@ -55,15 +64,27 @@ class Ray(NamedTuple):
     iz: float
 
 
+#: "No distance grid": one block that may hold opacity, addressed with a shift that maps
+#: every cell to it (the loop then uses the coarse and fine grids).
+NO_DIST = np.zeros((1, 1, 1), dtype=np.uint8)
+NO_DIST_SHIFT = 63
+#: Distances are stored as uint8; a smaller r only shortens a jump, so saturating is exact.
+MAX_DIST = 255
+
+
 class OpacityGrids(NamedTuple):
-    """The public, view-independent arrays the loop reads: the opacity A_v and the two
-    block-maximum grids (blocks of 2^shift cells) for empty-space skipping."""
+    """The public, view-independent arrays the loop reads: the opacity A_v, the two
+    block-maximum grids (blocks of 2^shift cells) for empty-space skipping and, optionally,
+    the empty-space distance grid over blocks of 2^dist_shift cells (:func:`empty_distance`;
+    :data:`NO_DIST` / :data:`NO_DIST_SHIFT`: none)."""
 
     alpha: np.ndarray  # (nz, ny, nx) float32
     coarse: np.ndarray
     coarse_shift: int
     fine: np.ndarray
     fine_shift: int
+    dist: np.ndarray = NO_DIST  # uint8
+    dist_shift: int = NO_DIST_SHIFT
 
 
 class March(NamedTuple):
@@ -406,6 +427,47 @@ def skip_to(
 
 
 @njit(inline="always", cache=True)
+def cube_exit(o: float, inv: float, b: int, r: int, bsize: int) -> float:
+    """Ray parameter where it leaves the slab of blocks b − r + 1 … b + r − 1, i.e.
+    [(b − r + 1)·B, (b + r)·B], along one axis (``inv`` = 1/d, 0: the ray does not move
+    along the axis). r = 1 is :func:`block_exit`."""
+    if inv > 0.0:
+        return ((b + r) * bsize - o) * inv
+    if inv < 0.0:
+        return ((b - r + 1) * bsize - o) * inv
+    return INF
+
+
+@njit(inline="always", cache=True)
+def skip_cube(
+    ray: Ray,
+    bx: np.uint64,
+    by: np.uint64,
+    bz: np.uint64,
+    r: int,
+    bsize: int,
+    i: int,
+    inv_step: float,
+    jit: float,
+) -> int:
+    """Index of the first sample that may lie outside the empty cube of blocks within
+    chessboard distance r − 1 of block (bx, by, bz): :func:`skip_to` for that cube (the
+    same argument: the cube is a convex box of empty blocks, and every sample strictly
+    between ``i`` and ``⌊t_exit/step − j⌋`` lies inside it). At least ``i + 1``."""
+    te = cube_exit(ray.ox, ray.ix, int(np.int64(bx)), r, bsize)
+    ty = cube_exit(ray.oy, ray.iy, int(np.int64(by)), r, bsize)
+    tz = cube_exit(ray.oz, ray.iz, int(np.int64(bz)), r, bsize)
+    if ty < te:
+        te = ty
+    if tz < te:
+        te = tz
+    nxt = int(math.floor(te * inv_step - jit))
+    if nxt <= i:
+        nxt = i + 1
+    return nxt
+
+
+@njit(inline="always", cache=True)
 def empty_skip(
     grids: OpacityGrids,
     ray: Ray,
@@ -418,9 +480,18 @@ def empty_skip(
 ) -> int:
     """−1 if the sample's blocks may hold opacity, else the next sample index to visit.
 
-    Two levels: the coarse grid (2^coarse_shift cells) skips large empty regions in one
-    jump, the fine grid (2^fine_shift cells) the empty corners of occupied coarse blocks.
+    With a distance grid: one lookup, and a jump out of the empty cube around the block
+    (:func:`skip_cube`). Without: two levels, the coarse grid (2^coarse_shift cells)
+    skips large empty regions in one jump, the fine grid (2^fine_shift cells) the empty
+    corners of occupied coarse blocks.
     """
+    if grids.dist_shift < NO_DIST_SHIFT:
+        ud = np.uint64(grids.dist_shift)
+        bx, by, bz = x0 >> ud, y0 >> ud, z0 >> ud
+        r = grids.dist[bz, by, bx]
+        if r > 0:
+            return skip_cube(ray, bx, by, bz, int(r), 1 << grids.dist_shift, i, inv_step, jit)
+        return -1
     uc = np.uint64(grids.coarse_shift)
     bx, by, bz = x0 >> uc, y0 >> uc, z0 >> uc
     if grids.coarse[bz, by, bx] <= 0.0:
@@ -469,3 +540,53 @@ def _block_max(alpha: np.ndarray, bsize: int) -> np.ndarray:
                             if a > out[kz, ky, kx]:
                                 out[kz, ky, kx] = a
     return out
+
+
+def empty_distance(bmax: np.ndarray) -> np.ndarray:
+    """Chessboard distance from every block of a block-maximum grid
+    (:func:`block_max_opacity`) to the nearest block with opacity > 0, uint8 of the same
+    shape: 0 for a block that may hold opacity, r ≥ 1 when every block within chessboard
+    distance r − 1 is empty (blocks outside the grid count as empty: no sample lies
+    there), saturated at :data:`MAX_DIST`; all :data:`MAX_DIST` when no block holds
+    opacity.
+
+    The two raster passes of the 3×3×3 chamfer transform with unit weights (forward over
+    the 13 neighbours before a block in raster order, backward over the 13 after it),
+    which is exact for the chessboard metric.
+    """
+    occ = np.ascontiguousarray(bmax, dtype=np.float32)
+    out: np.ndarray = _chessboard(occ, MAX_DIST)
+    return out
+
+
+@njit(cache=True)
+def _chessboard(occ: np.ndarray, cap: int) -> np.ndarray:
+    nz, ny, nx = occ.shape
+    d = np.empty((nz, ny, nx), dtype=np.int32)
+    for z in range(nz):
+        for y in range(ny):
+            for x in range(nx):
+                d[z, y, x] = 0 if occ[z, y, x] > 0.0 else cap
+    for sweep in range(2):
+        sign = 1 if sweep == 0 else -1
+        for zi in range(nz):
+            z = zi if sweep == 0 else nz - 1 - zi
+            for yi in range(ny):
+                y = yi if sweep == 0 else ny - 1 - yi
+                for xi in range(nx):
+                    x = xi if sweep == 0 else nx - 1 - xi
+                    v = d[z, y, x]
+                    if v == 0:
+                        continue
+                    # the 13 neighbours that precede (z, y, x) in this sweep's order
+                    for k in range(13):
+                        dz = k // 9 - 1
+                        dy = (k // 3) % 3 - 1
+                        dx = k % 3 - 1
+                        zz, yy, xx = z + sign * dz, y + sign * dy, x + sign * dx
+                        if 0 <= zz < nz and 0 <= yy < ny and 0 <= xx < nx:
+                            w = d[zz, yy, xx] + 1
+                            if w < v:
+                                v = w
+                    d[z, y, x] = v
+    return d.astype(np.uint8)

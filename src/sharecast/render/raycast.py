@@ -8,14 +8,14 @@ so a datacenter computes it once per volume, not once per frame.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _float
 from ._loop import cast_rays
-from ._traverse import OpacityGrids, block_max_opacity
+from ._traverse import NO_DIST, NO_DIST_SHIFT, OpacityGrids, block_max_opacity, empty_distance
 from .camera import Camera
 from .options import DEFAULT_OPTIONS, ViewOptions
 from .rays import Geometry
@@ -31,6 +31,10 @@ DEFAULT_TAU = 0.5e-6
 #: unchanged).
 DEFAULT_BLOCK_SHIFT = 3
 DEFAULT_COARSE_SHIFT = 5
+#: Blocks of the empty-space distance grid (2^shift cells), which the loop uses instead of
+#: the two grids above: chosen by measurement (4-cell blocks; bonsai and CT head 512²,
+#: −15..20 % CPU time against the two grids, bit-identical).
+DEFAULT_DIST_SHIFT = 2
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,8 @@ class PreparedOpacity:
     geometry: Geometry
     cmax: np.ndarray
     cshift: int
+    dist: np.ndarray = field(default_factory=lambda: NO_DIST)
+    dist_shift: int = NO_DIST_SHIFT
 
     @classmethod
     def build(
@@ -51,24 +57,35 @@ class PreparedOpacity:
         geometry: Geometry,
         shift: int = DEFAULT_BLOCK_SHIFT,
         coarse_shift: int = DEFAULT_COARSE_SHIFT,
+        dist_shift: int | None = DEFAULT_DIST_SHIFT,
     ) -> PreparedOpacity:
-        """Contiguous alpha and the block-maximum grids (fine 2^shift, coarse
-        2^coarse_shift cells; a coarse shift ≤ the fine one means one level)."""
+        """Contiguous alpha, the block-maximum grids (fine 2^shift, coarse 2^coarse_shift
+        cells; a coarse shift ≤ the fine one means one level) and the empty-space distance
+        grid over blocks of 2^dist_shift cells (``None``: none, the loop then skips with
+        the two grids)."""
         a = np.ascontiguousarray(alpha, dtype=np.float32)
         if a.shape != geometry.shape:
             raise ValueError(f"alpha shape {a.shape} does not match geometry {geometry.shape}")
-        for name, v in (("block shift", shift), ("coarse block shift", coarse_shift)):
+        shifts = [("block shift", shift), ("coarse block shift", coarse_shift)]
+        if dist_shift is not None:
+            shifts.append(("distance block shift", dist_shift))
+        for name, v in shifts:
             if not (0 <= v <= 8):
                 raise ValueError(f"{name} must be in 0..8, got {v}")
+        dist, ds = NO_DIST, NO_DIST_SHIFT
+        if dist_shift is not None:
+            dist, ds = empty_distance(block_max_opacity(a, dist_shift)), int(dist_shift)
         fine = block_max_opacity(a, shift)
-        if coarse_shift <= shift:
-            return cls(a, fine, shift, geometry, fine, shift)
-        return cls(a, fine, shift, geometry, block_max_opacity(a, coarse_shift), coarse_shift)
+        coarse = fine if coarse_shift <= shift else block_max_opacity(a, coarse_shift)
+        cshift = shift if coarse_shift <= shift else coarse_shift
+        return cls(a, fine, shift, geometry, coarse, cshift, dist, ds)
 
     @property
     def grids(self) -> OpacityGrids:
         """The arrays the ray loop reads."""
-        return OpacityGrids(self.alpha, self.cmax, self.cshift, self.bmax, self.shift)
+        return OpacityGrids(
+            self.alpha, self.cmax, self.cshift, self.bmax, self.shift, self.dist, self.dist_shift
+        )
 
 
 @dataclass(frozen=True)
