@@ -40,6 +40,10 @@ the same float transmittance in both (``sharecast.render.ViewOptions.tau``), so 
 rendered at VTK's τ recovers to the plain render at that τ (within Theorem 1's 1 level).
 Both sharecast renderers use the default per-pixel jitter (``ViewOptions.jitter``).
 
+Beside the wall-time table, every candidate's **CPU time** (``time.process_time``: all
+threads of the process, so VTK's and numba's workers alike) is printed as medians and
+ratios to VTK: on a loaded shared machine the CPU-time ratio is the steadier figure.
+
 ``--profile`` adds sharecast variants to the same alternation (no skipping, VTK's
 termination threshold 255/32768, half the samples, one thread, and ray generation alone) to show
 where the time goes.
@@ -48,7 +52,9 @@ where the time goes.
 from __future__ import annotations
 
 import os
+import statistics
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -245,6 +251,19 @@ class MPVRShareRenderer:
         )
 
 
+class CpuTimed:
+    """A candidate that also records the process CPU time of each call (all threads)."""
+
+    def __init__(self, fn: Callable[[], None]) -> None:
+        self.fn = fn
+        self.cpu: list[float] = []
+
+    def __call__(self) -> None:
+        c0 = time.process_time()
+        self.fn()
+        self.cpu.append(time.process_time() - c0)
+
+
 # ----------------------------------------------------------------------------- images
 
 
@@ -338,13 +357,17 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         f"[{ds.name}] VTK: vtkFixedPointVolumeRayCastMapper, {window_kind()}, "
         f"dependent 4-component uchar RGBA (pre-classified), shading off"
     )
+    timed = {name: CpuTimed(fn) for name, fn in cands.items()}
+    warmup = max(1, args.warmup)
     cmp = compare(
-        cands,
-        runs=runs,
-        warmup=max(1, args.warmup),
-        meta={"dataset": ds.name, "step": step, "size": size},
+        timed, runs=runs, warmup=warmup, meta={"dataset": ds.name, "step": step, "size": size}
     )
     print_table(cmp, title)
+    cpu = {name: statistics.median(t.cpu[warmup:]) for name, t in timed.items()}
+    print(
+        f"[{ds.name}] CPU time (process, all threads), median ms and ratio to VTK: "
+        + ", ".join(f"{n} {1e3 * c:.1f} ({c / cpu['vtk']:.3f})" for n, c in cpu.items())
+    )
     ratio = cmp["sharecast"].ratio
     vtk_drift = image_difference(vtk_setup_image, vt.image())["max_abs_diff"]
     if vtk_drift > 0:
@@ -358,11 +381,13 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
     )
     same = cmp["sc-tau=vtk"].ratio
     share = cmp["mpvr-tau=vtk"].ratio
+    share_cpu = cpu["mpvr-tau=vtk"] / cpu["vtk"]
     print(
         f"[{ds.name}] SR-MPVR share render {cmp['mpvr-share'].median * 1e3:.1f} ms/frame at "
         f"T < 5e-07, {cmp['mpvr-tau=vtk'].median * 1e3:.1f} ms/frame at VTK's T < "
         f"{VTK_TAU:.2e}: ratio share/VTK {share:.3f} at the same threshold "
-        f"({'meets' if share <= 1.0 else 'misses'} the target <= 1.0)"
+        f"({'meets' if share <= 1.0 else 'misses'} the target <= 1.0); CPU-time ratio "
+        f"{share_cpu:.3f} ({'meets' if share_cpu <= 1.0 else 'misses'})"
     )
     print(
         f"[{ds.name}] sharecast {cmp['sharecast'].median * 1e3:.1f} ms/frame, "
@@ -381,6 +406,9 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         "ratio_sharecast_vtk": ratio,
         "ratio_sharecast_vtk_same_termination": same,
         "ratio_mpvr_share_vtk_same_termination": share,
+        "cpu_seconds_median": cpu,
+        "cpu_ratio_mpvr_share_vtk_same_termination": share_cpu,
+        "cpu_ratio_sharecast_vtk_same_termination": cpu["sc-tau=vtk"] / cpu["vtk"],
         "image": diff,
         "volume": how,
         "vtk_window": window_kind(),
