@@ -78,9 +78,14 @@ class ServerConfig:
 
 
 def bind_socket(host: str, port: int) -> socket.socket:
-    """A listening TCP socket on ``host:port`` (IPv6 when ``host`` contains ':')."""
+    """A listening TCP socket on ``host:port`` (IPv6 when ``host`` contains ':').
+
+    Made with ``proto=IPPROTO_TCP``: asyncio sets ``TCP_NODELAY`` on an accepted connection
+    only when its socket says so (``proto 0`` left Nagle on, and an answer written as headers
+    then body waited ~40 ms for the client's delayed ACK).
+    """
     fam = socket.AF_INET6 if ":" in host else socket.AF_INET
-    sock = socket.socket(fam, socket.SOCK_STREAM)
+    sock = socket.socket(fam, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         sock.bind((host, port))

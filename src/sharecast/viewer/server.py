@@ -43,7 +43,10 @@ class ViewerServer:
         allow_hosts: tuple[str, ...] = (),
     ) -> None:
         self.settings = settings or Settings()
-        self._sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+        # proto=IPPROTO_TCP: asyncio sets TCP_NODELAY on accepted connections only then
+        # (else Nagle holds a frame's last segment until the page's delayed ACK, ~40 ms)
+        fam = socket.AF_INET6 if ":" in host else socket.AF_INET
+        self._sock = socket.socket(fam, socket.SOCK_STREAM, socket.IPPROTO_TCP)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self._sock.bind((host, port))
         self.access = Access(new_token(), host, self._sock.getsockname()[1], tuple(allow_hosts))
