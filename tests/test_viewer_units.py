@@ -267,7 +267,9 @@ class ScriptedClient:
         self.cancelled = 0
         self.options: list = []
 
-    async def view(self, camera, *, mode, hedge_after=None, correct=None, options=None):
+    async def view(
+        self, camera, *, mode, hedge_after=None, correct=None, options=None, on_report=None
+    ):
         self.asked.append((mode, camera.width, camera.eye))
         self.options.append(options)
         try:
@@ -370,7 +372,9 @@ class AnsweringClient(ScriptedClient):
         self.ray_sum = ray_sum
         self.gate.set()
 
-    async def view(self, camera, *, mode, hedge_after=None, correct=None, options=None):
+    async def view(
+        self, camera, *, mode, hedge_after=None, correct=None, options=None, on_report=None
+    ):
         res = await super().view(
             camera, mode=mode, hedge_after=hedge_after, correct=correct, options=options
         )
@@ -530,6 +534,16 @@ def test_frame_client_forwards_the_options():
     cam = orbit(SHAPE, width=8, height=8)
     opts = ViewOptions(opacity_scale=0.5, jitter=False)
     assert asyncio.run(fc.view(cam, mode="verify", correct=1, options=opts)) == "result"
-    assert seen[-1] == {"mode": "verify", "hedge_after": None, "correct": 1, "options": opts}
+    assert seen[-1] == {
+        "mode": "verify",
+        "hedge_after": None,
+        "correct": 1,
+        "options": opts,
+        "avoid": frozenset(),
+        "on_report": None,
+    }
     asyncio.run(fc.view(cam, mode="fast", options=ViewOptions()))  # defaults: none sent
     assert seen[-1]["options"] is None
+    fc.avoid({2})  # named as tampering by a verify frame: asked last (the client's avoid=)
+    asyncio.run(fc.view(cam, mode="fast"))
+    assert seen[-1]["avoid"] == frozenset({2})

@@ -36,7 +36,8 @@ Public API (``__all__``):
   :class:`StoreError`, :class:`InvalidVolumeId`, :class:`VolumeNotFound`,
   :class:`VolumeExists`, :class:`StoreLocked`, :class:`StoreFull`, :class:`CorruptVolume`,
   :class:`DatacenterError`, :class:`AuthError`, :class:`UploadError`,
-  :class:`NotEnoughShares`, :class:`ServiceStartError`, :class:`Refused`.
+  :class:`NotEnoughShares`, :class:`Superseded`, :class:`ServiceStartError`,
+  :class:`Refused`.
 """
 
 from .auth import CLIENT_KEY_ENV, OWNER_KEY_ENV, Signer, Verifier
@@ -56,6 +57,7 @@ from .errors import (
     StoreError,
     StoreFull,
     StoreLocked,
+    Superseded,
     UploadError,
     VolumeExists,
     VolumeNotFound,
@@ -103,6 +105,7 @@ __all__ = [
     "StoreError",
     "StoreFull",
     "StoreLocked",
+    "Superseded",
     "UploadError",
     "UploadResult",
     "Verifier",

@@ -44,6 +44,7 @@ upload leaves nothing visible.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import errno
 import hashlib
 import logging
@@ -52,7 +53,7 @@ import time
 from collections.abc import AsyncIterator, Awaitable, Callable, MutableMapping
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, TypeVar
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -87,6 +88,7 @@ Message = MutableMapping[str, Any]
 Receive = Callable[[], Awaitable[Message]]
 Send = Callable[[Message], Awaitable[None]]
 ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
+T = TypeVar("T")
 
 
 def _detail(status: int, detail: str, headers: dict[str, str] | None = None) -> JSONResponse:
@@ -208,6 +210,35 @@ async def _receive_upload(
             "its header declares (interrupted upload?)",
         )
     return header, total, digest.hexdigest()
+
+
+async def _disconnected(receive: Receive) -> None:
+    """Return once the client has gone away (its ``http.disconnect``; the body is read)."""
+    while True:
+        if (await receive())["type"] == "http.disconnect":
+            return
+        await asyncio.sleep(0.05)  # not a disconnect: never spin
+
+
+async def _unless_gone(request: Request, work: Awaitable[T]) -> T | None:
+    """``await work``, or cancel it and return None if the client disconnects first: a
+    render still queued in the pool is withdrawn (:meth:`~.pool.WorkerPool.run`); one
+    already running finishes in its thread, its answer unsent."""
+    job = asyncio.ensure_future(work)
+    gone = asyncio.ensure_future(_disconnected(request.receive))
+    try:
+        await asyncio.wait({job, gone}, return_when=asyncio.FIRST_COMPLETED)
+    except BaseException:  # this handler was cancelled itself
+        job.cancel()
+        gone.cancel()
+        raise
+    gone.cancel()
+    if job.done():
+        return job.result()
+    job.cancel()
+    with contextlib.suppress(asyncio.CancelledError):
+        await job
+    return None
 
 
 async def _read_limited(request: Request, cap: int) -> bytes:
@@ -417,7 +448,11 @@ def create_app(
         plan = dc.plan_render(volume_id, req)
         t0 = time.perf_counter()
         with dc.admission.admit(who.key_id, plan.cost):
-            data, ms, info = await dc.renders.run(dc.render_bytes, plan)
+            done = await _unless_gone(request, dc.renders.run(dc.render_bytes, plan))
+        if done is None:
+            log.info("render of %s withdrawn: the client went away", volume_id)
+            return Response(status_code=499)  # nobody reads it
+        data, ms, info = done
         waited = (time.perf_counter() - t0) * 1e3 - ms
         headers = {
             "X-Render-Ms": f"{ms:.3f}",

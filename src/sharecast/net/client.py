@@ -20,6 +20,16 @@ Modes (DESIGN §1, "Integrity and availability"):
     shares nothing can be cross-checked: the image is not verified (and SR-MPVR's range
     check is no help: the default q is the first prime above the largest real colour).
 
+Interactive use (the viewer): ``prefer=`` / ``avoid=`` (share indices) order the datacenters
+a view asks — in fast mode the first k are asked; ``avoid`` ones last (e.g. those a verify
+frame named as tampering), after the ones that failed in the last :data:`PENALTY_S` seconds
+(:meth:`AsyncClient.order`). ``on_report=`` is called with each datacenter's
+:class:`~.results.DatacenterReport` as its answer arrives (before the recovery, so
+``tampering`` is not known yet). ``channel=`` makes views latest-request-wins: a view on a
+channel cancels the one still in flight on it, which raises :class:`~.errors.Superseded`
+(its HTTP streams are closed, and a datacenter withdraws a render still queued for a
+request whose connection went away).
+
 Before every view the manifest's signature is verified with the owner's public key
 (``owner_key``); an unsigned or altered manifest is refused. Every request is signed with the
 client's private key (``key``, or the file ``$SHARECAST_CLIENT_KEY`` names) for the one
@@ -53,7 +63,7 @@ import json
 import os
 import threading
 import time
-from collections.abc import Coroutine, Sequence
+from collections.abc import Callable, Collection, Coroutine, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -63,7 +73,7 @@ from ..render import Camera, ViewOptions, orbit
 from ..schemes import IncompatibleShares, ShareImage, get_scheme, recover, view_digest
 from ..wire import WireFormatError
 from .auth import CLIENT_KEY_ENV, Signer
-from .errors import ConfigError, ManifestError, NotEnoughShares
+from .errors import ConfigError, ManifestError, NotEnoughShares, Superseded
 from .keys import PrivateKey, PublicKey, load_private_key, load_public_key
 from .manifest import DatacenterEntry, Manifest
 from .results import DatacenterReport, ViewResult
@@ -76,6 +86,11 @@ KeyArg = PrivateKey | str | os.PathLike[str] | None
 MODES = ("verify", "fast")
 #: seconds a datacenter that failed is asked last in fast mode
 PENALTY_S = 30.0
+#: answers up to this many bytes are decoded and recovered on the event loop (a thread hop
+#: costs more than the work); larger ones in a worker thread
+INLINE_BYTES = 1 << 18
+
+ReportSink = Callable[[DatacenterReport], None]
 
 
 @dataclass
@@ -154,6 +169,8 @@ class AsyncClient:
             limits=httpx.Limits(max_connections=64, max_keepalive_connections=32),
         )
         self._failed_at: dict[int, float] = {}
+        self._channels: dict[str, asyncio.Task[Any]] = {}
+        self._superseded: set[asyncio.Task[Any]] = set()
 
     async def aclose(self) -> None:
         await self._http.aclose()
@@ -254,7 +271,10 @@ class AsyncClient:
         except ValueError:
             out.render_ms = None
         try:
-            im, h = await asyncio.to_thread(decode_image, bytes(buf), max_total_size=expected)
+            if len(buf) <= INLINE_BYTES:
+                im, h = decode_image(buf, max_total_size=expected)
+            else:
+                im, h = await asyncio.to_thread(decode_image, buf, max_total_size=expected)
         except (WireFormatError, ValueError) as exc:
             out.status, out.detail = "invalid", f"not a valid share image: {exc}"
             return out
@@ -283,12 +303,23 @@ class AsyncClient:
         else:
             self._failed_at[o.entry.x] = time.monotonic()
 
-    def _order(self) -> list[DatacenterEntry]:
-        """Manifest order, datacenters that failed in the last PENALTY_S seconds last."""
+    def order(
+        self, *, prefer: Sequence[int] = (), avoid: Collection[int] = ()
+    ) -> list[DatacenterEntry]:
+        """The order a view asks the datacenters in (fast mode: the first k, then the next
+        as a hedge or when one fails): ``prefer`` (share indices, in that order), then the
+        manifest order; datacenters that failed in the last :data:`PENALTY_S` seconds after
+        those, and ``avoid`` last of all."""
         now = time.monotonic()
         fresh = {x for x, t in self._failed_at.items() if now - t < PENALTY_S}
-        dcs = list(self.manifest.datacenters)
-        return [d for d in dcs if d.x not in fresh] + [d for d in dcs if d.x in fresh]
+        rank = {x: i for i, x in enumerate(prefer)}
+        dcs = sorted(self.manifest.datacenters, key=lambda d: rank.get(d.x, len(rank)))
+        avoid = set(avoid)
+
+        def tier(d: DatacenterEntry) -> int:
+            return 2 if d.x in avoid else 1 if d.x in fresh else 0
+
+        return sorted(dcs, key=tier)  # stable: the preference holds within each tier
 
     # -- a frame ------------------------------------------------------------------------
 
@@ -303,6 +334,10 @@ class AsyncClient:
         hedge_after: float | None = None,
         correct: int | None = None,
         options: ViewOptions | None = None,
+        prefer: Sequence[int] = (),
+        avoid: Collection[int] = (),
+        on_report: ReportSink | None = None,
+        channel: str | None = None,
     ) -> ViewResult:
         """Recover one view; see the module docstring for the modes.
 
@@ -321,12 +356,76 @@ class AsyncClient:
             options: view-time controls (:class:`sharecast.render.ViewOptions`: crop box,
                 clip planes, opacity scale / curve, jitter, τ, preset), all public, sent
                 with every render request; no re-sharing or upload.
+            prefer: share indices to ask first, in this order (:meth:`order`).
+            avoid: share indices to ask last (:meth:`order`).
+            on_report: called with each datacenter's report as its answer arrives (on the
+                client's event loop; it must not block or raise).
+            channel: latest request wins: a newer view on the same channel cancels this
+                one while it is in flight (it then raises :class:`Superseded`).
 
         Raises:
             NotEnoughShares: fewer than k valid share images arrived.
+            Superseded: a newer view on ``channel`` began before this one finished.
         """
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        if channel is None:
+            return await self._view(
+                camera,
+                mode,
+                step,
+                deadline,
+                view_id,
+                hedge_after,
+                correct,
+                options,
+                self.order(prefer=prefer, avoid=avoid),
+                on_report,
+            )
+        me = asyncio.current_task()
+        assert me is not None
+        old = self._channels.get(channel)
+        if old is not None and old is not me and not old.done():
+            self._superseded.add(old)
+            old.cancel()
+        self._channels[channel] = me
+        try:
+            return await self._view(
+                camera,
+                mode,
+                step,
+                deadline,
+                view_id,
+                hedge_after,
+                correct,
+                options,
+                self.order(prefer=prefer, avoid=avoid),
+                on_report,
+            )
+        except asyncio.CancelledError:
+            if me not in self._superseded:
+                raise
+            self._superseded.discard(me)
+            me.uncancel()
+            raise Superseded(f"a newer view on channel {channel!r} began") from None
+        finally:
+            self._superseded.discard(me)
+            if self._channels.get(channel) is me:
+                del self._channels[channel]
+
+    async def _view(
+        self,
+        camera: Camera,
+        mode: str,
+        step: float | None,
+        deadline: float | None,
+        view_id: str | None,
+        hedge_after: float | None,
+        correct: int | None,
+        options: ViewOptions | None,
+        order: list[DatacenterEntry],
+        on_report: ReportSink | None,
+    ) -> ViewResult:
         self.manifest.verify(self.owner_key)  # before every view
         if options is not None and options.preset:
             try:
@@ -336,16 +435,37 @@ class AsyncClient:
         t0 = time.perf_counter()
         if mode == "verify":
             outs = await self._gather(
-                self._order(),
+                order,
                 camera,
                 step,
                 view_id,
                 min(self.timeout, deadline or self.timeout),
                 options=options,
+                on_report=on_report,
             )
         else:
-            outs = await self._fast(camera, step, view_id, hedge_after, options=options)
+            outs = await self._fast(
+                order, camera, step, view_id, hedge_after, options=options, on_report=on_report
+            )
         return await self._finish(outs, mode, camera, t0, correct)
+
+    async def _fetch_noted(
+        self,
+        entry: DatacenterEntry,
+        camera: Camera,
+        step: float | None,
+        opacity: bool,
+        view_id: str | None,
+        timeout: float,
+        options: ViewOptions | None,
+        on_report: ReportSink | None,
+    ) -> _Outcome:
+        """:meth:`_fetch`, then remember a failure and tell ``on_report``."""
+        o = await self._fetch(entry, camera, step, opacity, view_id, timeout, options)
+        self._note(o)
+        if on_report is not None:
+            on_report(o.report())
+        return o
 
     async def _gather(
         self,
@@ -356,32 +476,38 @@ class AsyncClient:
         timeout: float,
         *,
         options: ViewOptions | None = None,
+        on_report: ReportSink | None = None,
     ) -> list[_Outcome]:
         outs = await asyncio.gather(
-            *(self._fetch(e, camera, step, True, view_id, timeout, options) for e in entries)
+            *(
+                self._fetch_noted(e, camera, step, True, view_id, timeout, options, on_report)
+                for e in entries
+            )
         )
-        for o in outs:
-            self._note(o)
         return list(outs)
 
     async def _fast(
         self,
+        order: list[DatacenterEntry],
         camera: Camera,
         step: float | None,
         view_id: str | None,
         hedge_after: float | None,
         *,
         options: ViewOptions | None = None,
+        on_report: ReportSink | None = None,
     ) -> list[_Outcome]:
         k = self.manifest.params.k
-        queue = self._order()
+        queue = list(order)
         inflight: dict[asyncio.Task[_Outcome], _Outcome] = {}
         done_outs: list[_Outcome] = []
 
         def launch(opacity: bool) -> None:
             e = queue.pop(0)
             t = asyncio.create_task(
-                self._fetch(e, camera, step, opacity, view_id, self.timeout, options)
+                self._fetch_noted(
+                    e, camera, step, opacity, view_id, self.timeout, options, on_report
+                )
             )
             inflight[t] = _Outcome(e, "cancelled", "not needed: k shares were in", opacity=opacity)
 
@@ -417,7 +543,6 @@ class AsyncClient:
                 for t in done:
                     inflight.pop(t)
                     o = t.result()
-                    self._note(o)
                     done_outs.append(o)
                     if o.status != "ok" and queue and len(ok()) + len(inflight) < k:
                         launch(not opacity_covered())
@@ -454,7 +579,10 @@ class AsyncClient:
                 reports=[o.report() for o in outs],
             )
         try:
-            rec = await asyncio.to_thread(recover, good, verify=True, correct=correct)
+            if sum(o.nbytes for o in outs) <= INLINE_BYTES:
+                rec = recover(good, verify=True, correct=correct)
+            else:
+                rec = await asyncio.to_thread(recover, good, verify=True, correct=correct)
         except IncompatibleShares as exc:  # pragma: no cover - each answer was checked
             raise NotEnoughShares(
                 f"the valid share images do not belong together: {exc}",

@@ -24,6 +24,8 @@ also ``ValueError``::
     ├── NotEnoughShares(InsufficientShares)
     │                                  fewer than k valid share images arrived
     │                                  (``reports``: what each datacenter did)
+    ├── Superseded                     a view asked on a ``channel`` was cancelled by a
+    │                                  newer view on the same channel (latest request wins)
     ├── ServiceStartError              a datacenter process exited or never became healthy
     └── Refused                        the datacenter's one HTTP refusal: ``status`` (4xx, 503,
                                        507), ``detail`` and extra ``headers``
@@ -111,6 +113,11 @@ class NotEnoughShares(NetError, InsufficientShares):
     def __init__(self, message: str, *, reports: Sequence[object] = ()) -> None:
         super().__init__(message)
         self.reports = tuple(reports)
+
+
+class Superseded(NetError):
+    """A view on a ``channel`` was cancelled because a newer view on that channel began
+    (latest request wins: a stale frame is dropped, not queued)."""
 
 
 class ServiceStartError(NetError):

@@ -8,7 +8,9 @@ core, so a pool of **one** thread runs them, one at a time, in arrival order. Ar
   (:class:`~.errors.Refused` 503 with ``Retry-After``);
 * an admitted job that has not *started* within ``wait_s`` seconds is withdrawn from the
   queue and refused the same way (a started one always runs to the end: the kernels
-  cannot be interrupted, and their work is bounded by the request caps).
+  cannot be interrupted, and their work is bounded by the request caps);
+* cancelling the awaiting coroutine (the render's client went away) withdraws a job that
+  has not started; a started one runs to its end and still counts as pending until then.
 
 :class:`Admission` comes before the pool for renders: each request is admitted against a
 cost estimate (pixels × samples per ray) so the queued work stays bounded, and each client
@@ -94,6 +96,7 @@ class WorkerPool:
         self._pending = 0
         self.completed = 0
         self.refused = 0
+        self.withdrawn = 0
 
     @property
     def pending(self) -> int:
@@ -126,6 +129,11 @@ class WorkerPool:
         afut = asyncio.wrap_future(fut)
         try:
             return await asyncio.wait_for(asyncio.shield(afut), self.wait_s)
+        except asyncio.CancelledError:
+            if fut.cancel():  # not started: nobody waits for it any more
+                with self._lock:
+                    self.withdrawn += 1
+            raise
         except TimeoutError:
             if fut.cancel():  # still queued: withdraw it
                 with self._lock:

@@ -7,15 +7,17 @@ top of its public API:
 * a liveness probe (``GET /v1/health``, unauthenticated, with the same CA as the client), so a
   datacenter that dies while the camera is still shows as down without waiting for a frame;
 * fast frames that avoid a datacenter the last verify frame named as tampering (or whose
-  answers failed a check): it is asked last;
+  answers failed a check): it is asked last (the client's ``avoid=``);
 * cancelling a stale frame: cancelling the :meth:`AsyncClient.view` task closes its HTTP
-  streams (the datacenter may still finish rendering the share image it was asked for).
+  streams; a datacenter withdraws a render still queued for it (one already running
+  finishes, its answer unread).
 """
 
 from __future__ import annotations
 
 import asyncio
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +25,6 @@ import httpx
 
 from ..net import (
     AsyncClient,
-    DatacenterEntry,
     DatacenterReport,
     Manifest,
     NotEnoughShares,
@@ -43,22 +44,21 @@ class Credentials:
     insecure_http: bool = False
 
 
-class _ViewerAsyncClient(AsyncClient):
-    """The client, asking datacenters in ``avoid`` last in fast mode (overrides the private
-    ``_order``: what net/ could offer as a public ``prefer``/``avoid`` argument)."""
-
-    avoid: frozenset[int] = frozenset()
-
-    def _order(self) -> list[DatacenterEntry]:
-        order = super()._order()
-        return [d for d in order if d.x not in self.avoid] + [d for d in order if d.x in self.avoid]
-
-
 class FrameClient:
     """An :class:`~sharecast.net.AsyncClient` for one event loop, plus the probe."""
 
-    def __init__(self, manifest: Manifest | str | os.PathLike[str], creds: Credentials) -> None:
-        self._client = _ViewerAsyncClient(
+    #: share indices asked last in fast mode (:meth:`avoid`)
+    _avoid: frozenset[int] = frozenset()
+
+    def __init__(
+        self,
+        manifest: Manifest | str | os.PathLike[str],
+        creds: Credentials,
+        *,
+        transport: httpx.AsyncBaseTransport | None = None,
+    ) -> None:
+        """``transport``: an httpx transport for the datacenter requests (tests)."""
+        self._client = AsyncClient(
             manifest,
             key=creds.key,
             owner_key=creds.owner_key,
@@ -66,6 +66,7 @@ class FrameClient:
             insecure_http=creds.insecure_http,
             timeout=10.0,
             connect_timeout=2.0,
+            transport=transport,
         )
         self.manifest: Manifest = self._client.manifest
         self._probe = httpx.AsyncClient(timeout=httpx.Timeout(1.5), verify=ssl_context(creds.ca))
@@ -76,7 +77,7 @@ class FrameClient:
     def avoid(self, xs: set[int]) -> None:
         """Ask these datacenters last in fast mode (named as tampering or sending invalid
         answers in the last verify frame: a fast frame cannot check them)."""
-        self._client.avoid = frozenset(xs)
+        self._avoid = frozenset(xs)
 
     async def view(
         self,
@@ -86,14 +87,22 @@ class FrameClient:
         hedge_after: float | None = None,
         correct: int | None = None,
         options: ViewOptions | None = None,
+        on_report: Callable[[DatacenterReport], None] | None = None,
     ) -> ViewResult:
         """One frame (raises :class:`~sharecast.net.NotEnoughShares` with reports);
         ``correct``: the correction radius, an explicit assumption (None: the safe one);
-        ``options``: the view-time controls, sent with the request (default: none)."""
+        ``options``: the view-time controls, sent with the request (default: none);
+        ``on_report``: each datacenter's report as its answer arrives."""
         if options is not None and options == ViewOptions():
             options = None  # the defaults: a request as before (any scheme accepts it)
         return await self._client.view(
-            camera, mode=mode, hedge_after=hedge_after, correct=correct, options=options
+            camera,
+            mode=mode,
+            hedge_after=hedge_after,
+            correct=correct,
+            options=options,
+            avoid=self._avoid,
+            on_report=on_report,
         )
 
     async def probe(self) -> dict[int, str]:

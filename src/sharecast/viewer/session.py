@@ -6,17 +6,27 @@ worker; the worker renders
 
 * while the camera moves: a **fast** frame (k datacenters, hedged; those the last verify
   frame named as tampering asked last) at the size
-  :class:`~.quality.AdaptiveQuality` picks for the target frame rate. Only one frame is in
-  flight; the events that arrive meanwhile only move the state, so the next frame shows the
-  newest camera and no intermediate one is ever rendered (coalesced, not queued);
+  :class:`~.quality.AdaptiveQuality` picks for the target frame rate, with VTK's
+  interactive termination threshold (``tau`` = :data:`~sharecast.render.INTERACTIVE_TAU`,
+  remaining transparency < 255/32768; the recovery equals the plain render at that τ).
+  Only one fast frame is in flight; the events that arrive meanwhile only move the state,
+  so the next frame shows the newest camera and no intermediate one is ever rendered
+  (coalesced, not queued);
 * once the camera has settled (``end`` of a drag, or :attr:`settle_s` without events): a
-  full-resolution **verify** frame. A verify frame still in flight when the camera moves
-  again is cancelled and its result, if any, dropped: it is stale.
+  full-resolution **verify** frame at the default τ, asked at once — beside a fast frame
+  of the same camera still in flight (shown if it comes first), while one of an older
+  camera is cancelled (stale: its HTTP streams close, so a datacenter withdraws it if its
+  render has not started). A verify frame still in flight when the camera moves again is
+  cancelled and its result, if any, dropped: it is stale. A fast frame never replaces a
+  verify frame of the same or a newer camera.
 
 Every frame goes to ``on_frame`` with its kind, guarantee, per-datacenter status and the
-PNG (RGB over the background, lossless). A liveness probe every :attr:`probe_s` seconds
-marks datacenters down between frames; a change of what it sees while the camera is still
-asks for a new verify frame, so a killed or restarted (tampering) datacenter shows up at once.
+PNG (RGB over the background, lossless). Each datacenter's answer updates the status board
+as it arrives (:meth:`sharecast.net.AsyncClient.view`'s ``on_report``); one that fails
+(down, invalid) is pushed to the page at once, before its frame. A liveness probe every
+:attr:`probe_s` seconds marks datacenters down between frames; a change of what it sees
+while the camera is still asks for a new verify frame, so a killed or restarted (tampering)
+datacenter shows up at once.
 
 View-time controls (:class:`sharecast.render.ViewOptions`: opacity scale, crop box, clip
 plane, jitter, preset) are session state like the camera: an ``options`` event changes them
@@ -40,9 +50,9 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
-from ..net import NotEnoughShares, ViewResult
-from ..render import Camera, ClipPlane, ViewOptions, over_background
-from ..schemes import XRayRecovery
+from ..net import DatacenterReport, NotEnoughShares, ViewResult
+from ..render import INTERACTIVE_TAU, Camera, ClipPlane, ViewOptions, over_background
+from ..schemes import XRayRecovery, get_scheme
 from ..schemes._xray_view import COLORMAPS, auto_window
 from ._netclient import FrameClient, failed_reports
 from .camera import ViewState, initial_view, named_view
@@ -95,6 +105,7 @@ class Frame:
             "summary": self.summary,
             "options": self.options.to_dict(),
             "active": describe_options(self.options),
+            "termination": describe_termination(self.options),
             "xray": self.xray,
         }
 
@@ -120,9 +131,28 @@ def describe_options(opts: ViewOptions) -> str:
         )
     if not opts.jitter:
         parts.append("no jitter")
-    if opts.tau is not None:
+    if opts.tau is not None and opts.tau != INTERACTIVE_TAU:
         parts.append(f"tau {opts.tau:g}")
     return "; ".join(parts) or "default view options"
+
+
+def describe_termination(opts: ViewOptions) -> str:
+    """The status line's termination part: which early-ray-termination threshold τ the
+    frame was rendered with (the same in every renderer, so recovery is exact at it)."""
+    if opts.tau is None:
+        return "default termination threshold"
+    if opts.tau == INTERACTIVE_TAU:
+        return "interactive termination threshold (τ = 255/32768, as VTK)"
+    return f"termination threshold τ = {opts.tau:g}"
+
+
+def fast_options(opts: ViewOptions, interactive: bool = True) -> ViewOptions:
+    """The options of a fast (moving) frame: the interactive threshold
+    :data:`~sharecast.render.INTERACTIVE_TAU` unless a τ was chosen (or ``interactive`` is
+    off: the xray scheme terminates nothing)."""
+    if not interactive or opts.tau is not None:
+        return opts
+    return replace(opts, tau=INTERACTIVE_TAU)
 
 
 def grid_box(
@@ -273,10 +303,11 @@ class Session:
         self.last: Frame | None = None
         self.dropped = 0
         self._seq = 0
-        self._done: tuple[int, str] | None = None
+        #: kind -> the last version a frame of that kind was rendered (or failed) for
+        self._done: dict[str, int] = {}
         self._wake = asyncio.Event()
-        self._task: asyncio.Task[Frame | None] | None = None
-        self._task_kind = ""
+        #: kind -> (version, task) of the frame of that kind in flight (at most one each)
+        self._tasks: dict[str, tuple[int, asyncio.Task[Frame | None]]] = {}
         self._settle: asyncio.TimerHandle | None = None
         self._workers: list[asyncio.Task[None]] = []
         self._probe_seen: dict[int, str] = {}
@@ -287,6 +318,10 @@ class Session:
         self.scheme = str(getattr(m.params, "scheme", ""))  # the registry name: "xray", …
         self.presets: tuple[str, ...] = tuple(getattr(m, "preset_names", ()) or ())
         self.box = grid_box(m.shape, m.spacing, m.origin)
+        try:
+            self.interactive_tau = get_scheme(self.scheme).pre_classified
+        except Exception:  # noqa: BLE001 - an unknown name: a colour scheme
+            self.interactive_tau = True
 
     # -- life cycle ---------------------------------------------------------------------
 
@@ -297,8 +332,8 @@ class Session:
     async def stop(self) -> None:
         for t in self._workers:
             t.cancel()
-        if self._task:
-            self._task.cancel()
+        for _, task in self._tasks.values():
+            task.cancel()
         await asyncio.gather(*self._workers, return_exceptions=True)
         await self.client.aclose()
 
@@ -324,7 +359,7 @@ class Session:
         elif t in ("end", "refresh"):
             self.eid = eid
             if t == "refresh":
-                self._done = None
+                self._done.pop("verify", None)
             self._settle_now()
             return
         else:
@@ -359,8 +394,9 @@ class Session:
         self.state = st
         self.version += 1
         self.eid = eid
-        if self._task is not None and self._task_kind == "verify" and not self._task.done():
-            self._task.cancel()  # stale: the camera moved on
+        verify = self._tasks.get("verify")
+        if verify is not None and not verify[1].done():
+            verify[1].cancel()  # stale: the camera moved on
         if moving:
             self.settled = False
             if self._settle:
@@ -389,25 +425,55 @@ class Session:
         while True:
             await self._wake.wait()
             self._wake.clear()
-            while True:
-                v, kind = self.version, "verify" if self.settled else "fast"
-                if (v, kind) == self._done or (kind == "fast" and self._done == (v, "verify")):
-                    break
-                self._task_kind = kind
-                self._task = asyncio.create_task(self._render(v, kind, self.eid))
-                await asyncio.wait({self._task})
-                if self._task.cancelled():
-                    self.dropped += 1
-                    continue
-                frame = self._task.result()
-                self._done = (v, kind)
-                if frame is None:
-                    break
-                if kind == "verify" and self.version != v:
-                    self.dropped += 1  # finished just as the camera moved: stale
-                    continue
-                self.last = frame
-                await self.on_frame(frame)
+            await self._collect()
+            self._launch()
+
+    async def _collect(self) -> None:
+        """Show (or drop) the frames that finished; verify first, so that a fast frame of
+        the same camera finishing at the same time is dropped, not shown after it."""
+        for kind in ("verify", "fast"):
+            entry = self._tasks.get(kind)
+            if entry is None or not entry[1].done():
+                continue
+            del self._tasks[kind]
+            v, task = entry
+            if task.cancelled():
+                self.dropped += 1
+                continue
+            frame = task.result()
+            self._done[kind] = v
+            if frame is None:
+                continue
+            last = self.last
+            stale = (kind == "verify" and self.version != v) or (
+                kind == "fast" and last is not None and last.kind == "verify" and last.version >= v
+            )
+            if stale:  # a verify frame finished just as the camera moved, or a fast frame
+                self.dropped += 1  # came after the verify frame of its camera
+                continue
+            self.last = frame
+            await self.on_frame(frame)
+
+    def _launch(self) -> None:
+        """Ask for the frame the state needs, if it is not in flight or done already."""
+        v = self.version
+        if self.settled:
+            if "verify" in self._tasks or self._done.get("verify") == v:
+                return
+            fast = self._tasks.get("fast")
+            if fast is not None and fast[0] != v:
+                fast[1].cancel()  # an older camera: stale (latest request wins)
+            self._start("verify", v)
+        elif "fast" not in self._tasks and v not in (
+            self._done.get("fast"),
+            self._done.get("verify"),
+        ):
+            self._start("fast", v)
+
+    def _start(self, kind: str, version: int) -> None:
+        task = asyncio.create_task(self._render(version, kind, self.eid))
+        task.add_done_callback(lambda _t: self._wake.set())
+        self._tasks[kind] = (version, task)
 
     async def _render(self, version: int, kind: str, eid: int) -> Frame | None:
         s = self.settings
@@ -422,8 +488,15 @@ class Session:
         try:
             correct = s.correct if kind == "verify" else None
             opts = self.options
+            if kind == "fast":
+                opts = fast_options(opts, self.interactive_tau)
             res = await self.client.view(
-                cam, mode=kind, hedge_after=hedge, correct=correct, options=opts
+                cam,
+                mode=kind,
+                hedge_after=hedge,
+                correct=correct,
+                options=opts,
+                on_report=self._reporter(seq),
             )
         except NotEnoughShares as exc:
             self.board.update(failed_reports(exc), seq)
@@ -460,6 +533,22 @@ class Session:
             opts,
             xinfo,
         )
+
+    def _reporter(self, seq: int) -> Callable[[DatacenterReport], None]:
+        """``on_report`` for frame ``seq``: a datacenter that failed shows at once."""
+
+        def on_report(r: DatacenterReport) -> None:
+            if r.status in ("ok", "cancelled", "not asked"):
+                return  # the frame's own update says these, with slow/answered
+            before = {row.x: row.state for row in self.board.rows()}.get(r.x)
+            self.board.update([r], seq)
+            after = {row.x: row.state for row in self.board.rows()}.get(r.x)
+            if after != before:
+                fut = asyncio.ensure_future(self.on_status(self.status_message()))
+                self._sends.add(fut)
+                fut.add_done_callback(self._sends.discard)
+
+        return on_report
 
     def _encode(self, res: ViewResult) -> tuple[np.ndarray, bytes, dict[str, Any] | None]:
         rec = res.recovery
@@ -525,7 +614,7 @@ class Session:
                     self.board.mark(x, "reachable", "health check answers again", self._seq)
             await self.on_status(self.status_message())
             if self.settled:  # re-check the image with the new set of datacenters
-                self._done = None
+                self._done.pop("verify", None)
                 self._wake.set()
 
 
