@@ -16,7 +16,14 @@ Printed per data set: event-to-frame latency (for every event: from sending it t
 of the first frame that shows it, p50/p95; and for every frame: from the newest event it
 shows), frames per second during the drag, the interactive sizes chosen (the last and the
 spread), the time from release to the verified full-resolution frame, its guarantee.
-``--min-size 192`` holds the interactive size at 192² or more (the frame rate it gives).
+``--min-size 192`` holds the interactive size at 192² or more (the frame rate it gives);
+``--latency MS`` also caps the fast-frame time at MS / 1.5 (off: the frame rate decides).
+
+``--overhead``: the per-request overhead of the fast-mode path instead — the 64³ phantom on
+5 local datacenters, ``--runs`` fast frames at 32² (tiny renders) through the viewer's
+client: the frame's time minus the slowest asked datacenter's own render time (X-Render-Ms:
+render and encode), i.e. signing, TLS, HTTP, request validation, queueing, decoding,
+checking and recovery, end to end.
 Targets (issue 10, this 2-core machine shared by the 5 datacenters and the viewer):
 ≥ 10 frames/s at ≥ 192², p50 event-to-frame ≤ 100 ms, verified 512² ≤ 0.7 s after release
 on the CT head. ``--quick``: the 64³ phantom only, 256², 3 s.
@@ -190,6 +197,53 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
     return out
 
 
+async def _overhead(demo: Any, runs: int, size: int) -> dict[str, Any]:
+    from sharecast.viewer._netclient import FrameClient
+
+    fc = await asyncio.to_thread(FrameClient, demo.manifest, demo.creds)
+    cam = fc.camera(azimuth=30, elevation=15, width=size, height=size)
+    total, render, per_dc = [], [], []
+    try:
+        for i in range(runs + 5):
+            t0 = time.perf_counter()
+            res = await fc.view(cam, mode="fast")
+            ms = (time.perf_counter() - t0) * 1e3
+            ok = [r for r in res.reports if r.status == "ok" and r.render_ms is not None]
+            if i < 5 or not ok:  # warm-up: connections, caches
+                continue
+            total.append(ms)
+            render.append(max(r.render_ms for r in ok))  # type: ignore[type-var]
+            per_dc += [r.elapsed_ms - r.render_ms for r in ok if r.elapsed_ms is not None]  # type: ignore[operator]
+    finally:
+        await fc.aclose()
+    med = statistics.median
+    return {
+        "size": size,
+        "frames": len(total),
+        "frame_ms_median": med(total),
+        "slowest_render_ms_median": med(render),
+        "overhead_ms_median": med(t - r for t, r in zip(total, render, strict=True)),
+        "per_request_elapsed_minus_render_ms_median": med(per_dc),
+    }
+
+
+def overhead(runs: int, size: int = 32) -> dict[str, Any]:
+    from sharecast.viewer.demo import local_volume
+    from sharecast.volume import shepp_logan_phantom
+
+    with tempfile.TemporaryDirectory(prefix="sharecast-bench-overhead-") as tmp:
+        with local_volume(tmp, volume=shepp_logan_phantom(64)) as demo:
+            out = asyncio.run(_overhead(demo, runs, size))
+    print(
+        f"fast frame {size}² through 5 local datacenters (TLS), {out['frames']} frames: "
+        f"{out['frame_ms_median']:.1f} ms median, of which the slowest asked datacenter's "
+        f"own render {out['slowest_render_ms_median']:.1f} ms -> overhead "
+        f"{out['overhead_ms_median']:.1f} ms per frame; per request (elapsed - render) "
+        f"{out['per_request_elapsed_minus_render_ms_median']:.1f} ms"
+    )
+    return out
+
+
 def report(r: dict[str, Any]) -> None:
     e, n = r["event_to_frame_ms"], r["newest_event_to_frame_ms"]
     print(f"{r['dataset']}: {r['events']} drag events, {r['frames_in_drag']} fast frames")
@@ -213,7 +267,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=10.0, help="drag duration (default 10)")
     p.add_argument("--fps", type=float, default=12.0, help="target frame rate (default 12)")
     p.add_argument(
-        "--latency", type=float, default=100.0, help="target event-to-frame ms (default 100)"
+        "--latency",
+        type=float,
+        default=None,
+        help="also cap the event-to-frame latency at MS (default: off, the frame rate decides)",
+    )
+    p.add_argument(
+        "--overhead", action="store_true", help="measure the per-request overhead instead"
     )
     p.add_argument(
         "--min-size", type=int, default=96, help="smallest interactive size (default 96)"
@@ -222,6 +282,11 @@ def main(argv: list[str] | None = None) -> int:
         "--datasets", nargs="+", default=["phantom", "cthead"], choices=["phantom", "cthead"]
     )
     args = p.parse_args(argv)
+    if args.overhead:
+        out = overhead(args.runs if args.runs else 60)
+        if args.json:
+            dump_json(args.json, {"viewer_overhead": out})
+        return 0
     names = ["phantom"] if args.quick else args.datasets
     results = {}
     for name in names:

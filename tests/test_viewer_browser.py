@@ -122,6 +122,7 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             assert st["drawn"]["guarantee"]["level"] == "not verified"
             kind_text = drv.find_element(By.ID, "frame-kind").text
             assert kind_text.startswith("FAST"), kind_text
+            assert "interactive termination threshold" in kind_text, kind_text
             _save(drv, tmp_path, "1-drag-fast-frame.png")
             ActionChains(drv).release().perform()
 

@@ -82,8 +82,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     v.add_argument(
         "--latency",
         type=_positive,
-        default=100.0,
-        help="target event-to-frame latency while dragging, ms (100)",
+        default=None,
+        help="also cap the drag's event-to-frame latency at MS (about 1.5 frame times; "
+        "off: the largest size that holds --fps)",
     )
     v.add_argument("--min-size", type=_size, default=96, help="smallest interactive size (96)")
     v.add_argument(

@@ -249,7 +249,8 @@ class Settings:
     width: int = 512
     height: int = 512
     target_fps: float = 12.0
-    target_latency_ms: float | None = 100.0
+    #: also cap the fast-frame time at this / 1.5 (off: the frame rate decides the size)
+    target_latency_ms: float | None = None
     min_size: int = 96
     settle_s: float = 0.25
     probe_s: float = 1.0
@@ -507,7 +508,6 @@ class Session:
             return None
         ms = (time.perf_counter() - t0) * 1e3
         if kind == "fast":
-            self.quality.observe(max(w, h), ms)
             self._fast_ms = 0.7 * self._fast_ms + 0.3 * ms
         self.board.update(res.reports, seq)
         if kind == "verify":  # fast frames cannot check: keep them off the suspects
@@ -515,7 +515,12 @@ class Session:
                 r.x for r in res.reports if r.tampering or r.status in ("invalid", "wrong volume")
             }
             self.client.avoid(bad)
-        rgb, png, xinfo = await asyncio.to_thread(self._encode, res)
+        if kind == "fast" and w * h <= 160 * 160:  # small: a thread hop costs more
+            rgb, png, xinfo = self._encode(res)
+        else:
+            rgb, png, xinfo = await asyncio.to_thread(self._encode, res)
+        if kind == "fast":  # the whole frame as the rate sees it: request, recovery, PNG
+            self.quality.observe(max(w, h), (time.perf_counter() - t0) * 1e3)
         return Frame(
             seq,
             kind,

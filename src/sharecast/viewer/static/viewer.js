@@ -63,9 +63,10 @@
     state.fps = shownAt.length;
     const k = $("frame-kind");
     k.className = "kind " + head.kind;
+    const term = head.termination ? ` · ${head.termination}` : "";
     k.textContent = head.kind === "fast"
-      ? `FAST frame ${head.width}×${head.height} (interactive, upscaled) · ${head.elapsed_ms} ms · ${state.fps} frames/s`
-      : `VERIFY frame ${head.width}×${head.height} (full resolution) · ${head.elapsed_ms} ms`;
+      ? `FAST frame ${head.width}×${head.height} (interactive, upscaled) · ${head.elapsed_ms} ms · ${state.fps} frames/s${term}`
+      : `VERIFY frame ${head.width}×${head.height} (full resolution) · ${head.elapsed_ms} ms${term}`;
     const g = $("guarantee");
     g.className = "guarantee " + head.guarantee.level.replace(" ", "-");
     g.textContent = head.guarantee.text;
