@@ -192,6 +192,11 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
                 ctx = multiprocessing.get_context("spawn")
                 with ctx.Pool(1) as pool:
                     out = pool.apply(_drive_in_child, (viewer.url, seconds))
+            # renders the datacenters withdrew: queued for a request whose client went away
+            out["renders_withdrawn"] = sum(
+                p.log_path.read_text(errors="replace").count("withdrawn: the client went away")
+                for p in demo.datacenters
+            )
     out["dataset"] = desc
     out["full_size"] = size
     return out
@@ -260,6 +265,7 @@ def report(r: dict[str, Any]) -> None:
         f"  release → verified {r['verified_size']}²      {r['release_to_verified_s']:.2f} s "
         f"({r['guarantee']}; verify frame {r['verified_ms']:.0f} ms)"
     )
+    print(f"  renders withdrawn (client gone)  {r['renders_withdrawn']}")
 
 
 def main(argv: list[str] | None = None) -> int:
