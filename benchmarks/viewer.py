@@ -18,6 +18,9 @@ shows), frames per second during the drag, the interactive sizes chosen (the las
 spread), the time from release to the verified full-resolution frame, its guarantee.
 ``--min-size 192`` holds the interactive size at 192² or more (the frame rate it gives);
 ``--latency MS`` also caps the fast-frame time at MS / 1.5 (off: the frame rate decides).
+``--dc-threads N`` (default 1) sets each datacenter's render threads (``NUMBA_NUM_THREADS``;
+0: numba's default, one per core): five datacenters on two cores, so more than one thread
+each only oversubscribes the cores, and a parallel kernel waits for its slowest thread.
 
 ``--overhead``: the per-request overhead of the fast-mode path instead — the 64³ phantom on
 5 local datacenters, ``--runs`` fast frames at 32² (tiny renders) through the viewer's
@@ -177,7 +180,8 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
     size = 256 if args.quick else 512
     print(f"\n== {desc}: publishing on 5 local datacenters ...", flush=True)
     with tempfile.TemporaryDirectory(prefix="sharecast-bench-viewer-") as tmp:
-        with local_volume(tmp, volume=vol, up=up) as demo:
+        env = {"NUMBA_NUM_THREADS": str(args.dc_threads)} if args.dc_threads else None
+        with local_volume(tmp, volume=vol, up=up, env=env) as demo:
             settings = Settings(
                 width=size,
                 height=size,
@@ -198,6 +202,7 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
                 for p in demo.datacenters
             )
     out["dataset"] = desc
+    out["dc_threads"] = args.dc_threads
     out["full_size"] = size
     return out
 
@@ -217,8 +222,8 @@ async def _overhead(demo: Any, runs: int, size: int) -> dict[str, Any]:
             if i < 5 or not ok:  # warm-up: connections, caches
                 continue
             total.append(ms)
-            render.append(max(r.render_ms for r in ok))  # type: ignore[type-var]
-            per_dc += [r.elapsed_ms - r.render_ms for r in ok if r.elapsed_ms is not None]  # type: ignore[operator]
+            render.append(max(float(r.render_ms or 0.0) for r in ok))
+            per_dc += [(r.elapsed_ms or 0.0) - (r.render_ms or 0.0) for r in ok]
     finally:
         await fc.aclose()
     med = statistics.median
@@ -251,7 +256,10 @@ def overhead(runs: int, size: int = 32) -> dict[str, Any]:
 
 def report(r: dict[str, Any]) -> None:
     e, n = r["event_to_frame_ms"], r["newest_event_to_frame_ms"]
-    print(f"{r['dataset']}: {r['events']} drag events, {r['frames_in_drag']} fast frames")
+    print(
+        f"{r['dataset']}: {r['events']} drag events, {r['frames_in_drag']} fast frames "
+        f"(render threads per datacenter: {r['dc_threads'] or 'numba default'})"
+    )
     print(f"  frames/s during the drag        {r['fps']:.1f}")
     print(
         f"  interactive size chosen         last {r['size_last']}², median "
@@ -280,6 +288,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument(
         "--overhead", action="store_true", help="measure the per-request overhead instead"
+    )
+    p.add_argument(
+        "--dc-threads",
+        type=int,
+        default=1,
+        help="render threads per datacenter (NUMBA_NUM_THREADS; default 1: five datacenters "
+        "share the cores, more threads only oversubscribe them; 0: numba's default)",
     )
     p.add_argument(
         "--min-size", type=int, default=96, help="smallest interactive size (default 96)"
