@@ -195,3 +195,58 @@ def test_pool_withdraws_a_queued_job_whose_caller_went_away():
     asyncio.run(asyncio.wait_for(go(), 10))
     assert ran == [3] and pool.withdrawn == 1 and pool.pending == 0
     pool.shutdown()
+
+
+def test_datacenter_withdraws_a_queued_render_whose_client_went_away(tmp_path, rgba, shares):
+    """A render request waits behind a busy render thread; its client goes away (the
+    connection closes, as when a stale fast frame is cancelled): the datacenter withdraws
+    it from the queue instead of rendering it for nobody."""
+    from _netkit import Creds, ThreadServer, sign
+
+    from sharecast.schemes.files import encode_volume
+
+    creds = Creds.make(tmp_path)
+    s = ThreadServer(tmp_path / "dc", creds)
+    try:
+        r = s.request("PUT", "/v1/volumes/interactive", creds.owner, encode_volume(shares[0]))
+        assert r.status_code == 201, r.text
+        pool = s.dc.renders
+        gate = threading.Event()
+        blocker = pool._executor.submit(gate.wait, 30)  # occupy the one render thread
+        body = json.dumps({"camera": _cam(rgba, 24).to_dict()}).encode()
+        url = f"{s.url}/v1/volumes/interactive/render"
+
+        async def go():
+            async with httpx.AsyncClient(timeout=30) as c:
+                headers = {
+                    **sign(creds.client, "POST", url, s.id, body),
+                    "content-type": "application/json",
+                }
+                t = asyncio.ensure_future(c.post(url, headers=headers, content=body))
+                for _ in range(1000):
+                    if pool.pending == 1:  # admitted, queued behind the blocker
+                        break
+                    await asyncio.sleep(0.01)
+                assert pool.pending == 1 and pool.withdrawn == 0
+                t.cancel()  # the client goes away
+                for _ in range(1000):
+                    if pool.withdrawn == 1:
+                        break
+                    await asyncio.sleep(0.01)
+
+        asyncio.run(asyncio.wait_for(go(), 30))
+        assert pool.withdrawn == 1 and pool.pending == 0  # withdrawn, never rendered
+        completed = pool.completed
+        gate.set()
+        blocker.result(30)
+        r = s.request(
+            "POST",
+            "/v1/volumes/interactive/render",
+            creds.client,
+            body,
+            headers={"content-type": "application/json"},
+        )
+        assert r.status_code == 200
+        assert pool.completed == completed + 1  # only the new one ran
+    finally:
+        s.stop()
