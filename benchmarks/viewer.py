@@ -18,9 +18,9 @@ shows), frames per second during the drag, the interactive sizes chosen (the las
 spread), the time from release to the verified full-resolution frame, its guarantee.
 ``--min-size 192`` holds the interactive size at 192² or more (the frame rate it gives);
 ``--latency MS`` also caps the fast-frame time at MS / 1.5 (off: the frame rate decides).
-``--dc-threads N`` (default 1) sets each datacenter's render threads (``NUMBA_NUM_THREADS``;
-0: numba's default, one per core): five datacenters on two cores, so more than one thread
-each only oversubscribes the cores, and a parallel kernel waits for its slowest thread.
+``--dc-threads N`` sets each datacenter's render threads (``NUMBA_NUM_THREADS``; default 0:
+numba's, one per core; five datacenters on two cores oversubscribe them, and 1 avoids that —
+within the noise of a loaded machine in the runs so far).
 
 ``--overhead``: the per-request overhead of the fast-mode path instead — the 64³ phantom on
 5 local datacenters, ``--runs`` fast frames at 32² (tiny renders) through the viewer's
@@ -292,9 +292,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--dc-threads",
         type=int,
-        default=1,
-        help="render threads per datacenter (NUMBA_NUM_THREADS; default 1: five datacenters "
-        "share the cores, more threads only oversubscribe them; 0: numba's default)",
+        default=0,
+        help="render threads per datacenter (NUMBA_NUM_THREADS; default 0: numba's, one per "
+        "core; 1: five datacenters share the cores without oversubscribing them)",
     )
     p.add_argument(
         "--min-size", type=int, default=96, help="smallest interactive size (default 96)"
