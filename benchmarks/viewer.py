@@ -16,7 +16,17 @@ Printed per data set: event-to-frame latency (for every event: from sending it t
 of the first frame that shows it, p50/p95; and for every frame: from the newest event it
 shows), frames per second during the drag, the interactive sizes chosen (the last and the
 spread), the time from release to the verified full-resolution frame, its guarantee.
-``--min-size 192`` holds the interactive size at 192² or more (the frame rate it gives).
+``--min-size 192`` holds the interactive size at 192² or more (the frame rate it gives);
+``--latency MS`` also caps the fast-frame time at MS / 1.5 (off: the frame rate decides).
+``--dc-threads N`` sets each datacenter's render threads (``NUMBA_NUM_THREADS``; default 0:
+numba's, one per core; five datacenters on two cores oversubscribe them, and 1 avoids that —
+within the noise of a loaded machine in the runs so far).
+
+``--overhead``: the per-request overhead of the fast-mode path instead — the 64³ phantom on
+5 local datacenters, ``--runs`` fast frames at 32² (tiny renders) through the viewer's
+client: the frame's time minus the slowest asked datacenter's own render time (X-Render-Ms:
+render and encode), i.e. signing, TLS, HTTP, request validation, queueing, decoding,
+checking and recovery, end to end.
 Targets (issue 10, this 2-core machine shared by the 5 datacenters and the viewer):
 ≥ 10 frames/s at ≥ 192², p50 event-to-frame ≤ 100 ms, verified 512² ≤ 0.7 s after release
 on the CT head. ``--quick``: the 64³ phantom only, 256², 3 s.
@@ -170,7 +180,8 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
     size = 256 if args.quick else 512
     print(f"\n== {desc}: publishing on 5 local datacenters ...", flush=True)
     with tempfile.TemporaryDirectory(prefix="sharecast-bench-viewer-") as tmp:
-        with local_volume(tmp, volume=vol, up=up) as demo:
+        env = {"NUMBA_NUM_THREADS": str(args.dc_threads)} if args.dc_threads else None
+        with local_volume(tmp, volume=vol, up=up, env=env) as demo:
             settings = Settings(
                 width=size,
                 height=size,
@@ -185,14 +196,70 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
                 ctx = multiprocessing.get_context("spawn")
                 with ctx.Pool(1) as pool:
                     out = pool.apply(_drive_in_child, (viewer.url, seconds))
+            # renders the datacenters withdrew: queued for a request whose client went away
+            out["renders_withdrawn"] = sum(
+                p.log_path.read_text(errors="replace").count("withdrawn: the client went away")
+                for p in demo.datacenters
+            )
     out["dataset"] = desc
+    out["dc_threads"] = args.dc_threads
     out["full_size"] = size
+    return out
+
+
+async def _overhead(demo: Any, runs: int, size: int) -> dict[str, Any]:
+    from sharecast.viewer._netclient import FrameClient
+
+    fc = await asyncio.to_thread(FrameClient, demo.manifest, demo.creds)
+    cam = fc.camera(azimuth=30, elevation=15, width=size, height=size)
+    total, render, per_dc = [], [], []
+    try:
+        for i in range(runs + 5):
+            t0 = time.perf_counter()
+            res = await fc.view(cam, mode="fast")
+            ms = (time.perf_counter() - t0) * 1e3
+            ok = [r for r in res.reports if r.status == "ok" and r.render_ms is not None]
+            if i < 5 or not ok:  # warm-up: connections, caches
+                continue
+            total.append(ms)
+            render.append(max(float(r.render_ms or 0.0) for r in ok))
+            per_dc += [(r.elapsed_ms or 0.0) - (r.render_ms or 0.0) for r in ok]
+    finally:
+        await fc.aclose()
+    med = statistics.median
+    return {
+        "size": size,
+        "frames": len(total),
+        "frame_ms_median": med(total),
+        "slowest_render_ms_median": med(render),
+        "overhead_ms_median": med(t - r for t, r in zip(total, render, strict=True)),
+        "per_request_elapsed_minus_render_ms_median": med(per_dc),
+    }
+
+
+def overhead(runs: int, size: int = 32) -> dict[str, Any]:
+    from sharecast.viewer.demo import local_volume
+    from sharecast.volume import shepp_logan_phantom
+
+    with tempfile.TemporaryDirectory(prefix="sharecast-bench-overhead-") as tmp:
+        with local_volume(tmp, volume=shepp_logan_phantom(64)) as demo:
+            out = asyncio.run(_overhead(demo, runs, size))
+    print(
+        f"fast frame {size}² through 5 local datacenters (TLS), {out['frames']} frames: "
+        f"{out['frame_ms_median']:.1f} ms median, of which the slowest asked datacenter's "
+        f"own render {out['slowest_render_ms_median']:.1f} ms -> overhead "
+        f"{out['overhead_ms_median']:.1f} ms per frame; per request (elapsed - render) "
+        f"{out['per_request_elapsed_minus_render_ms_median']:.1f} ms"
+    )
     return out
 
 
 def report(r: dict[str, Any]) -> None:
     e, n = r["event_to_frame_ms"], r["newest_event_to_frame_ms"]
-    print(f"{r['dataset']}: {r['events']} drag events, {r['frames_in_drag']} fast frames")
+    print(
+        f"{r['dataset']}: {r['events']} drag events, {r['frames_in_drag']} fast frames "
+        f"(render threads per datacenter: {r['dc_threads'] or 'numba default'})"
+    )
     print(f"  frames/s during the drag        {r['fps']:.1f}")
     print(
         f"  interactive size chosen         last {r['size_last']}², median "
@@ -206,6 +273,7 @@ def report(r: dict[str, Any]) -> None:
         f"  release → verified {r['verified_size']}²      {r['release_to_verified_s']:.2f} s "
         f"({r['guarantee']}; verify frame {r['verified_ms']:.0f} ms)"
     )
+    print(f"  renders withdrawn (client gone)  {r['renders_withdrawn']}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -213,7 +281,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=10.0, help="drag duration (default 10)")
     p.add_argument("--fps", type=float, default=12.0, help="target frame rate (default 12)")
     p.add_argument(
-        "--latency", type=float, default=100.0, help="target event-to-frame ms (default 100)"
+        "--latency",
+        type=float,
+        default=None,
+        help="also cap the event-to-frame latency at MS (default: off, the frame rate decides)",
+    )
+    p.add_argument(
+        "--overhead", action="store_true", help="measure the per-request overhead instead"
+    )
+    p.add_argument(
+        "--dc-threads",
+        type=int,
+        default=0,
+        help="render threads per datacenter (NUMBA_NUM_THREADS; default 0: numba's, one per "
+        "core; 1: five datacenters share the cores without oversubscribing them)",
     )
     p.add_argument(
         "--min-size", type=int, default=96, help="smallest interactive size (default 96)"
@@ -222,6 +303,11 @@ def main(argv: list[str] | None = None) -> int:
         "--datasets", nargs="+", default=["phantom", "cthead"], choices=["phantom", "cthead"]
     )
     args = p.parse_args(argv)
+    if args.overhead:
+        out = overhead(args.runs if args.runs else 60)
+        if args.json:
+            dump_json(args.json, {"viewer_overhead": out})
+        return 0
     names = ["phantom"] if args.quick else args.datasets
     results = {}
     for name in names:
