@@ -88,3 +88,12 @@ def add(p: FixedParams, acc: np.ndarray, vox: Voxels, b: np.uint64, w: Weights, 
             else:
                 cs = reduce_float(channel_at(vox, ch, b, dv), q, p.qinv)
                 acc[ch] = reduce_float(acc[ch] + cs * o_f, q, p.qinv)
+
+
+@njit(inline="always", cache=True)
+def merge(p: FixedParams, total: int, part: int) -> int:
+    """Two consecutive stretches of a ray combined: C' = C'_front + C'_back mod q (both in
+    [0, q), so the sum is below 2q: exact on either path)."""
+    if p.wide:
+        return int(addmod(total, part, p.q))
+    return int(reduce_float(total + part, p.q, p.qinv))

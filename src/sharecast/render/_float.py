@@ -37,3 +37,10 @@ def add(
     """acc += O_i·C_s for every channel."""
     for ch in range(acc.size):
         acc[ch] += o_i * channel_at(vox, ch, b, w)
+
+
+@njit(inline="always", cache=True)
+def merge(params: FloatParams, total: float, part: float) -> float:
+    """Two consecutive stretches of a ray combined: C = C_front + C_back (the colour shares
+    of the back stretch are already weighted by the front's transmittance)."""
+    return total + part

@@ -39,6 +39,18 @@ sum mod q and adds its product with w^(f) into ``acc`` mod q (the ``_fixed`` hel
 arithmetic); then call ``cast_rays(module, params, shares, grids, geometry, camera,
 step=…, tau=0.0, skip=False, options=…)``. The loop itself is not copied or edited.
 
+**Brick segments** (sort-last compositing, :mod:`sharecast.render.bricked`): a
+compositing arithmetic that defines ``merge(params, total, part)`` (how the accumulators of
+two consecutive stretches of a ray combine: ``total + part`` in float, mod q for SR-MPVR)
+accumulates each ray **per brick segment**: the bricks of :class:`~sharecast.volume.bricks.
+BrickGrid` (edge ``segment``, default 64; a sample belongs to the brick of its cell
+``(x0, y0, z0) >> log2 segment``), ``acc`` restarting at 0 where the brick changes and the
+closed segments merged front to back, ``total = merge(… merge(P_1, P_2) …, P_m)``. A ray
+in one brick gives ``P_1`` itself, bit-identical to an unsegmented loop; a brick renderer
+that computes the same ``P_b`` elsewhere and merges them in the same order gives the
+same bits (float) or the same value mod q. An arithmetic without ``merge`` is not
+segmented.
+
 **View-time controls** (:class:`~sharecast.render.options.ViewOptions`, all public): the
 ray's sample range is clipped to the crop box and clip half-spaces (every arithmetic:
 public geometry), sample i sits at ``(i + j)·step`` with the pixel's jitter offset j, and
@@ -50,7 +62,9 @@ from __future__ import annotations
 
 import hashlib
 import inspect
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -58,6 +72,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from ..volume.bricks import BRICK, BrickGrid
 from ._lock import KERNEL_LOCK
 from ._traverse import (
     March,
@@ -83,6 +98,25 @@ RAYS_PER_ITEM = 64
 #: Work items handed to a worker thread at a time: small, because ray costs vary a lot
 #: across the image.
 ITEM_CHUNK = 4
+#: Segment (brick) edge of every compositing loop, unless :func:`segment_size` says otherwise.
+_SEGMENT: ContextVar[int] = ContextVar("sharecast_render_segment", default=BRICK)
+
+
+@contextmanager
+def segment_size(size: int) -> Iterator[None]:
+    """Render with brick segments of edge ``size`` (a power of two ≥ 2) inside the block
+    (module doc): a bricked render with ``BrickGrid(shape, size)`` matches it bit for bit."""
+    BrickGrid((2, 2, 2), size)  # validates
+    token = _SEGMENT.set(int(size))
+    try:
+        yield
+    finally:
+        _SEGMENT.reset(token)
+
+
+def current_segment() -> int:
+    """The brick segment edge renders use now (default :data:`~sharecast.volume.bricks.BRICK`)."""
+    return _SEGMENT.get()
 
 
 class SampleArithmetic(Protocol):
@@ -130,6 +164,9 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
     if arith in _KERNELS:
         return _KERNELS[arith]
     sources = _source_hash(arith)
+    segmented = bool(getattr(arith, "merge", None)) and arith.COMPOSITES
+    merge = getattr(arith, "merge", _no_merge)
+    none = np.uint64(0xFFFFFFFFFFFFFFFF)
 
     def kernel(
         values: np.ndarray,
@@ -137,11 +174,13 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
         cam: RayCamera,
         march: March,
         params: Any,
+        seg_shift: int,
         out_c: np.ndarray,
         out_a: np.ndarray,
     ) -> None:
         if sources < 0:  # never: it puts the source hash into numba's cache key
             return
+        us = np.uint64(seg_shift)
         nz, ny, nx = grids.alpha.shape
         nch = values.shape[3]
         vox = Voxels(
@@ -154,8 +193,11 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
         nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
         for item in prange(nitems):
             acc = np.zeros(nch, dtype=arith.ACC)
+            tot = np.zeros(nch, dtype=arith.ACC)
             for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
                 acc[:] = 0
+                cur = none  # the brick of the open segment (none yet)
+                closed = 0  # segments merged into tot
                 ray = ray_at(cam, r)
                 jit = 0.0
                 if march.jitter:
@@ -178,6 +220,20 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                         if adjust and a_s > 0.0:
                             a_s = adjust_opacity(march, a_s)
                         if a_s > 0.0:
+                            if segmented:
+                                key = ((z0 >> us) << np.uint64(42)) | ((y0 >> us) << np.uint64(21))
+                                key |= x0 >> us
+                                if key != cur:
+                                    if cur != none:
+                                        for ch in range(nch):
+                                            tot[ch] = (
+                                                acc[ch]
+                                                if closed == 0
+                                                else merge(params, tot[ch], acc[ch])
+                                            )
+                                            acc[ch] = 0
+                                        closed += 1
+                                    cur = key
                             arith.add(params, acc, vox, b, w, a_s * trans)
                             trans = trans * (1.0 - a_s)
                             if trans < march.tau:
@@ -186,7 +242,7 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                         arith.add(params, acc, vox, b, w, 1.0)
                     i += 1
                 for ch in range(nch):
-                    out_c[r, ch] = acc[ch]
+                    out_c[r, ch] = acc[ch] if closed == 0 else merge(params, tot[ch], acc[ch])
                 out_a[r] = 1.0 - trans
 
     # one cache index per arithmetic (numba names it after the qualname): an index holds
@@ -195,6 +251,12 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
     compiled = njit(parallel=True, cache=True)(kernel)
     _KERNELS[arith] = compiled
     return compiled
+
+
+@njit(inline="always", cache=True)
+def _no_merge(params: Any, total: Any, part: Any) -> Any:
+    """Stand-in for arithmetics without ``merge`` (never segmented, never called)."""
+    return total + part
 
 
 def cast_rays(
@@ -222,17 +284,24 @@ def cast_rays(
         raise ValueError(
             f"colour or share values must have shape {geometry.shape} + (C,), got {values.shape}"
         )
+    march = march_of(step, tau, skip, geometry.shape, geometry.spacing, geometry.origin, options)
+    bricked = getattr(values, "cast_bricked", None)
+    if bricked is not None:  # a brick source (sharecast.render.bricked): sort-last
+        out: tuple[np.ndarray, np.ndarray] = bricked(arith, params, grids, geometry, camera, march)
+        return out
     n = camera.width * camera.height
     out_c = np.empty((n, values.shape[3]), dtype=arith.ACC)
     out_a = np.empty(n, dtype=np.float64)
     kernel = traversal_kernel(arith)
+    seg_shift = current_segment().bit_length() - 1
     with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         kernel(
             np.ascontiguousarray(values),
             grids,
             RayCamera.of(camera, geometry),
-            march_of(step, tau, skip, geometry.shape, geometry.spacing, geometry.origin, options),
+            march,
             params,
+            seg_shift,
             out_c,
             out_a,
         )

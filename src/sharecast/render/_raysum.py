@@ -35,3 +35,9 @@ def add(
     """acc += Δ·Σ_v D_v μ_v for every channel (``weight`` is 1)."""
     for ch in range(acc.size):
         acc[ch] += p.step * channel_at(vox, ch, b, w)
+
+
+@njit(inline="always", cache=True)
+def merge(p: RaySumParams, total: float, part: float) -> float:
+    """Two stretches of a ray combined: S = S_front + S_back."""
+    return total + part

@@ -49,3 +49,10 @@ def add(
     dv = fixed_weights(w, p.scale)
     for ch in range(acc.size):
         acc[ch] += reduce_float(channel_at(vox, ch, b, dv), p.q, p.qinv)
+
+
+@njit(inline="always", cache=True)
+def merge(p: XRayParams, total: int, part: int) -> int:
+    """Two stretches of a ray combined: their sums of reduced terms added (reduced mod q
+    after the ray, as one unsegmented sum; the bound c·(q − 1) < 2^63 covers the total)."""
+    return total + part
