@@ -157,6 +157,14 @@ def _configure_datacenter(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--preload", action="store_true", help="load every stored volume at start")
     p.add_argument(
+        "--dask",
+        metavar="SCHEDULER_ADDRESS",
+        default=None,
+        help="render on a Dask cluster: a scheduler address (tcp://host:8786) or local:N "
+        "(N worker processes here); the workers must see --store under the same path "
+        "(needs the [dask] extra)",
+    )
+    p.add_argument(
         "--tamper",
         choices=["pixels", "image", "shift", "collude"],
         default=None,
@@ -323,6 +331,7 @@ def cmd_datacenter(args: argparse.Namespace) -> int:
         tls_cert=args.tls_cert,
         tls_key=args.tls_key,
         insecure_http=args.insecure_http,
+        dask=args.dask,
     )
     return serve(cfg)
 

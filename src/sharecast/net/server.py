@@ -49,6 +49,7 @@ class ServerConfig:
     tls_key: Path | None = None
     insecure_http: bool = False
     window_s: float = WINDOW_S
+    dask: str | None = None  # scheduler address or local:N (net.dask_backend)
 
     def __post_init__(self) -> None:
         if not 0 <= int(self.port) <= 65535:
@@ -114,7 +115,15 @@ def serve(config: ServerConfig) -> int:
         log.warning(
             "serving plain HTTP%s", "" if is_loopback(config.host) else " (--insecure-http)"
         )
-    dc = Datacenter(config.store, limits=config.limits, tamper=config.tamper)
+    if config.dask:
+        from .dask_backend import DaskDatacenter
+
+        dc: Datacenter = DaskDatacenter(
+            config.store, dask=config.dask, limits=config.limits, tamper=config.tamper
+        )
+        log.info("rendering on the Dask cluster at %s", dc.backend.address)  # type: ignore[attr-defined]
+    else:
+        dc = Datacenter(config.store, limits=config.limits, tamper=config.tamper)
     if config.tamper:
         log.warning(
             "TEST/DEMO ADVERSARY: this datacenter tampers with its share images (mode %r)",

@@ -375,7 +375,7 @@ def brick_kernel(arith: SampleArithmetic) -> Any:
 
 def arithmetic(name: str) -> SampleArithmetic:
     """A sample arithmetic module by its import name (what travels to a remote worker)."""
-    mod: SampleArithmetic = importlib.import_module(name)  # type: ignore[assignment]
+    mod: SampleArithmetic = importlib.import_module(name)
     return mod
 
 
@@ -386,7 +386,7 @@ class BrickTask(NamedTuple):
     params: Any
     shape: tuple[int, int, int]
     size: int
-    index: BrickIndex
+    brick: BrickIndex
     cam: RayCamera
     march: March
     segments: Segments
@@ -400,18 +400,18 @@ def render_brick(task: BrickTask, values: np.ndarray, alpha: np.ndarray | None) 
     """
     arith = arithmetic(task.arith)
     grid = BrickGrid(task.shape, task.size)
-    box = brick_box(grid, task.index)
+    box = brick_box(grid, task.brick)
     want = tuple(s.stop - s.start for s in box)
     if values.ndim != 4 or values.shape[:3] != want:
         raise ValueError(
-            f"brick {task.index} needs values of shape {want} + (C,), got {values.shape}"
+            f"brick {task.brick} needs values of shape {want} + (C,), got {values.shape}"
         )
     if alpha is None:
         alpha = np.zeros((1, 1, 1), dtype=np.float32)
         if arith.COMPOSITES:
             raise ValueError("a compositing arithmetic needs the brick's opacity")
     elif alpha.shape != want:
-        raise ValueError(f"brick {task.index} needs opacity of shape {want}, got {alpha.shape}")
+        raise ValueError(f"brick {task.brick} needs opacity of shape {want}, got {alpha.shape}")
     seg = task.segments
     out = np.empty((seg.pix.size, values.shape[3]), dtype=arith.ACC)
     err = np.zeros(1, dtype=np.int64)
@@ -420,12 +420,12 @@ def render_brick(task: BrickTask, values: np.ndarray, alpha: np.ndarray | None) 
         kernel(
             np.ascontiguousarray(values), np.ascontiguousarray(alpha, dtype=np.float32),
             np.asarray([s.start for s in box], dtype=np.int64),
-            np.asarray(task.shape, dtype=np.int64), np.asarray(task.index, dtype=np.int64),
+            np.asarray(task.shape, dtype=np.int64), np.asarray(task.brick, dtype=np.int64),
             grid.shift, task.cam, task.march, task.params,
             seg.pix, seg.t_entry, seg.i0, seg.i1, out, err,
         )  # fmt: skip
     if err[0]:
-        raise ValueError(f"segments given to brick {task.index} leave the brick (another grid?)")
+        raise ValueError(f"segments given to brick {task.brick} leave the brick (another grid?)")
     return out
 
 
@@ -594,7 +594,7 @@ class LocalBricks:
     ) -> dict[int, np.ndarray]:  # fmt: skip
         out = {}
         for f, t in tasks.items():
-            box = brick_box(self.grid, t.index)
+            box = brick_box(self.grid, t.brick)
             a = alpha[box] if arith.COMPOSITES else None
             out[f] = render_brick(t, self.values[box], a)
         self.rendered = sorted(out)
