@@ -50,8 +50,8 @@ def _views(g: Geometry, size=(40, 32)):
     sp = np.array(g.spacing)
     centre = np.array(g.origin) + (np.array(g.shape[::-1], dtype=float) - 1) / 2.0 * sp
     ext = np.array(g.shape[::-1]) * sp
-    out.append(look_at(tuple(centre + [0.01 * ext[0], -0.56 * ext[1], 0.02 * ext[2]]), tuple(centre),
-                       width=size[0], height=size[1], fov_y=100.0))  # fmt: skip
+    eye = centre + [0.01 * ext[0], -0.56 * ext[1], 0.02 * ext[2]]
+    out.append(look_at(tuple(eye), tuple(centre), width=size[0], height=size[1], fov_y=100.0))
     return out
 
 
