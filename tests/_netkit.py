@@ -69,8 +69,9 @@ class ThreadServer:
         *,
         tls=None,
         host: str = "127.0.0.1",
+        datacenter: Datacenter | None = None,
     ) -> None:
-        self.dc = Datacenter(store, limits=limits, fsync=False)
+        self.dc = datacenter or Datacenter(store, limits=limits, fsync=False)
         self.id = dc_id
         self.creds = creds
         self.sock = bind_socket("127.0.0.1", 0)

@@ -89,8 +89,10 @@ def test_plain_bricked_is_bit_identical(size):
                 assert len(src.rendered) > 4  # several bricks took part
     # and the segmented single pass differs from the unsegmented one by rounding only
     cam = _views(g)[0]
-    c64, _ = composite(rgba.rgb, prep, cam)
-    assert np.abs(c64 - c0).max() < 1e-9
+    with segment_size(size):
+        c_seg, _ = composite(rgba.rgb, prep, cam)
+    c_one, _ = composite(rgba.rgb, prep, cam)  # 40³: one 64-brick, no segments
+    assert np.abs(c_one - c_seg).max() < 1e-9 and c_one.max() > 10
 
 
 def test_brick_order_differs_per_pixel_in_the_close_up():

@@ -217,6 +217,7 @@ class RemoteBricks:
         self._tag = f"{info.volume_id}-{info.upload_sha256[:12]}-{secrets.token_hex(4)}"
         self._lock = threading.Lock()
         self._bricks: dict[int, Any] = {}
+        self.last_timings: dict[str, float] = {}  # of the last frame (cast_sort_last)
         if self.composites:
             present = list(self.grid.present_indices(self.grid.occupancy(alpha)))
         else:
@@ -315,10 +316,13 @@ class RemoteBricks:
     ) -> tuple[np.ndarray, np.ndarray]:
         if geometry.shape != self.info.shape:
             raise ValueError(f"volume {self.info.shape} rendered as {geometry.shape}")
-        return cast_sort_last(
+        timings: dict[str, float] = {}
+        out = cast_sort_last(
             arith, params, grids, geometry, camera, march, self.grid,
-            self.info.params.channels, self._parts,
+            self.info.params.channels, self._parts, timings,
         )  # fmt: skip
+        self.last_timings = timings
+        return out
 
 
 def get_composites(info: VolumeInfo) -> bool:

@@ -32,6 +32,10 @@ View-time controls (public, identical in every renderer, no re-sharing):
 
 Images: :func:`save_png`, :func:`over_background`, :func:`straight_rgba`.
 
+Brick rendering (sort-last, :mod:`.bricked`): the public opacity pass, partial images of
+bricks and their front-to-back compositing, bit-identical to the one loop, which itself
+accumulates per brick segment (``_loop.segment_size``, default 64).
+
 :mod:`.reference` holds a slow numpy renderer that tests check the kernels against.
 """
 

@@ -57,6 +57,7 @@ array of any renderer: ``cast_rays`` hands it the view (``cast_bricked``), so ev
 from __future__ import annotations
 
 import importlib
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
@@ -522,15 +523,28 @@ def cast_sort_last(
     grid: BrickGrid,
     channels: int,
     render_parts: BrickPass,
+    timings: dict[str, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Opacity pass, brick passes (``render_parts``), compositing: what ``cast_rays``
-    returns for the same view, ``(C (H, W, channels), A (H, W))`` (module doc)."""
+    returns for the same view, ``(C (H, W, channels), A (H, W))`` (module doc).
+
+    ``timings``: filled with the seconds of each step (``plan_s``, ``bricks_s``,
+    ``composite_s``) and the counts ``bricks`` and ``segments``."""
     if arith.COMPOSITES and not hasattr(arith, "merge"):
         raise ValueError(f"{arith!r} has no merge: it cannot be rendered in bricks")
+    t0 = time.perf_counter()
     plan = plan_bricks(grids, geometry, camera, march, grid, composites=arith.COMPOSITES)
     tasks = brick_tasks(arith, params, plan, geometry, camera, march)
+    t1 = time.perf_counter()
     parts = render_parts(arith, params, plan, tasks)
-    return composite_partials(arith, params, plan, parts, channels)
+    t2 = time.perf_counter()
+    out = composite_partials(arith, params, plan, parts, channels)
+    if timings is not None:
+        timings.update(
+            plan_s=t1 - t0, bricks_s=t2 - t1, composite_s=time.perf_counter() - t2,
+            bricks=float(len(tasks)), segments=float(plan.nsegments),
+        )  # fmt: skip
+    return out
 
 
 class BrickSource(Protocol):
