@@ -132,7 +132,7 @@ def test_dask_datacenter_equals_single_node(servers, creds, rgba, shares, client
     # the bricks are spread over both workers, each brick on one
     where = a.dc.volumes.remote("mp").where()
     assert len(where) == len(a.dc.volumes.remote("mp").present) > 8
-    assert {w for ws in where.values() for w in ws} == set(client.scheduler_info()["workers"])
+    assert {w for ws in where.values() for w in ws} == set(a.dc.backend.workers())
 
 
 def test_worker_killed_during_a_frame(servers, creds, rgba, shares, client):

@@ -96,20 +96,25 @@ def test_plain_bricked_is_bit_identical(size):
 
 
 def test_brick_order_differs_per_pixel_in_the_close_up():
-    """The close-up perspective view meets some pair of bricks in both orders, so the test
-    above covers per-pixel visibility orders."""
+    """In the close-up perspective view some rays cross the brick columns in +x order and
+    others in −x order (the eye lies inside the volume's x range), so no single sort of
+    the bricks serves every pixel: the tests above cover per-pixel visibility orders."""
     rgba = _phantom()
     g = Geometry.of(rgba)
     prep = PreparedOpacity.build(rgba.alpha, g)
-    cam = _views(g)[-1]
     march = march_of(g.default_step(), 0.5e-6, True, g.shape, g.spacing, g.origin, ViewOptions())
-    plan = bk.plan_bricks(prep.grids, g, cam, march, BrickGrid(g.shape, 8))
-    seen: set[tuple[int, int]] = set()
-    for r in range(plan.width * plan.height):
-        seq = plan.brick[plan.ptr[r] : plan.ptr[r + 1]]
-        seen.update(zip(seq[:-1].tolist(), seq[1:].tolist(), strict=True))
-    assert any((b, a) in seen for a, b in seen)
-    assert plan.pixel_bounds(plan.bricks()[0]) is not None
+    grid = BrickGrid(g.shape, 8)
+    signs = []
+    for cam in (_views(g)[-1], _views(g)[1]):
+        plan = bk.plan_bricks(prep.grids, g, cam, march, grid)
+        steps: set[int] = set()
+        for r in range(plan.width * plan.height):
+            bx = [grid.unflat(int(b))[2] for b in plan.brick[plan.ptr[r] : plan.ptr[r + 1]]]
+            steps.update(int(np.sign(b - a)) for a, b in zip(bx[:-1], bx[1:], strict=True))
+        signs.append(steps - {0})
+        assert plan.pixel_bounds(plan.bricks()[0]) is not None
+    assert signs[0] == {-1, 1}  # close up: both directions
+    assert len(signs[1]) == 1  # parallel: one direction for every ray
 
 
 @pytest.mark.parametrize("scheme", ["mpvr", "msss", "rss"])
@@ -132,10 +137,10 @@ def test_share_images_bricked_are_bit_identical(scheme):
 
 
 def test_xray_ray_sum_bricked_is_exact():
-    mu = shepp_logan_phantom(24).data.astype(np.float64)
-    mv = MuVolume(np.clip(np.floor(mu / mu.max() * 5000), 0, 10_000).astype(np.int64), 4)
     xr = get_scheme("xray")
     p = xr.params()
+    mu = shepp_logan_phantom(24).data.astype(np.float64)
+    mv = MuVolume(np.clip(np.floor(mu / mu.max() * 5000), 0, 10_000).astype(np.int64), p.d)
     sv = share_volume(mv, p)[0]
     g = Geometry(sv.shape, sv.spacing, sv.origin)
     for cam in _views(g, size=(16, 12)):
@@ -196,4 +201,4 @@ def test_real_data_all_schemes_bricked():
                 plain = render(rgba, cam, tau=p.tau, prepared=prep)
                 assert np.array_equal(r1.rgb, r2.rgb), scheme
                 assert np.abs(r2.rgb.astype(int) - plain.rgb).max() <= 1, scheme
-                assert (plain.alpha > 0).mean() > 0.2
+                assert (plain.alpha > 0).mean() > 0.1

@@ -180,7 +180,11 @@ class DaskBackend:
 
     def workers(self) -> list[str]:
         """Addresses of the workers now connected, sorted."""
-        return sorted(self.client.scheduler_info(n_workers=-1)["workers"])
+        try:  # distributed >= 2025 lists 5 workers unless told otherwise
+            info = self.client.scheduler_info(n_workers=-1)
+        except TypeError:
+            info = self.client.scheduler_info()
+        return sorted(info["workers"])
 
     def warm(self) -> None:
         """Compile the brick kernels on every worker (numba's cache makes it quick later)."""
