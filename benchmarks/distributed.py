@@ -4,7 +4,8 @@
 
 Volume: the CT head (256×256×113, ``ct-bone``) classified, then resampled (trilinear, the
 pre-classified RGBA) to ``--size``³ (default 512³, a CT-like volume), shared with SR-MPVR
-(d = 4, f = 6; only share 1 is built and stored: 24 bytes + 4 of opacity per voxel), and
+(d = 4, f = 6; only share 1 is drawn — exactly distributed as share 1 of a (3, 5)
+sharing — and stored: 24 bytes + 4 of opacity per voxel), and
 written into a share store with 64³ chunks (the bricked layout of issue 12) in a temp dir.
 
 Per configuration (LocalCluster, processes, one thread per worker, ``--memory-limit`` per
@@ -44,10 +45,10 @@ from _harness import common_parser, dump_json  # noqa: E402
 
 from sharecast.classify import classify  # noqa: E402
 from sharecast.eval.datasets import DATASETS  # noqa: E402
+from sharecast.field import uniform_mod_q  # noqa: E402
 from sharecast.render import orbit  # noqa: E402
 from sharecast.render.bricked import brick_box  # noqa: E402
 from sharecast.schemes import ShareVolume, default_params, render_share  # noqa: E402
-from sharecast.sharing import shamir_split  # noqa: E402
 from sharecast.volume import load_volume  # noqa: E402
 from sharecast.volume.bricks import BrickGrid  # noqa: E402
 
@@ -75,10 +76,12 @@ def build_volume(data: Path, size: int) -> tuple[Any, np.ndarray, np.ndarray, tu
     flat = rgb.reshape(-1, 3)
     values = np.empty((flat.shape[0], 3), dtype=np.int64)
     block = 1 << 21
-    for b0 in range(0, flat.shape[0], block):  # share 1 of a fresh CSPRNG sharing
-        values[b0 : b0 + block] = shamir_split(
-            flat[b0 : b0 + block].astype(np.int64), p.k, p.n, p.q
-        )[0]
+    for b0 in range(0, flat.shape[0], block):
+        # share 1 of a fresh (3, 5) sharing: F(1) = C + a_1 + a_2 mod q with a_i uniform
+        # (CSPRNG), distributed exactly as C + u mod q, u uniform; one datacenter needs no
+        # other share, so only this one is drawn (5x faster than shamir_split here)
+        u = uniform_mod_q((min(block, flat.shape[0] - b0), 3), p.q)
+        values[b0 : b0 + block] = (flat[b0 : b0 + block].astype(np.int64) + u) % p.q
     return p, values.reshape(size, size, size, 3), alpha, spacing, tuple(vol.origin)
 
 

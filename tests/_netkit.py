@@ -105,7 +105,8 @@ class ThreadServer:
         headers = dict(kw.pop("headers", {}))
         if key is not None:
             headers = {**sign(key, method, url, self.id, body), **headers}
-        return httpx.request(method, url, content=body, headers=headers, timeout=30, **kw)
+        kw.setdefault("timeout", 30)
+        return httpx.request(method, url, content=body, headers=headers, **kw)
 
     def stop(self) -> None:
         self.server.should_exit = True
