@@ -40,8 +40,12 @@ from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+_HERE = str(Path(__file__).resolve().parent)
+sys.path.insert(0, _HERE)
 from _harness import common_parser, dump_json  # noqa: E402
+
+# this file is named like the ``distributed`` package: keep its folder off the path
+sys.path[:] = [d for d in sys.path if str(Path(d or ".").resolve()) != _HERE]
 
 from sharecast.classify import classify  # noqa: E402
 from sharecast.eval.datasets import DATASETS  # noqa: E402
@@ -55,20 +59,34 @@ from sharecast.volume.bricks import BrickGrid  # noqa: E402
 GiB = float(1 << 30)
 
 
+def resample(a: np.ndarray, size: int) -> np.ndarray:
+    """Trilinear resampling of a (nz, ny, nx) array to size³ (cell-centred, edge-clamped),
+    one axis at a time, float32."""
+    out = np.asarray(a, dtype=np.float32)
+    for axis in range(3):
+        n = out.shape[axis]
+        x = np.clip((np.arange(size) + 0.5) * (n / size) - 0.5, 0.0, n - 1.0)
+        i0 = np.minimum(np.floor(x).astype(np.int64), n - 2)
+        f = (x - i0).astype(np.float32)
+        shape = [1, 1, 1]
+        shape[axis] = size
+        f = f.reshape(shape)
+        out = np.take(out, i0, axis=axis) * (1 - f) + np.take(out, i0 + 1, axis=axis) * f
+    return out
+
+
 def build_volume(data: Path, size: int) -> tuple[Any, np.ndarray, np.ndarray, tuple, tuple]:
     """(params, share-1 values (S,S,S,3) int64, alpha float32, spacing, origin)."""
-    from scipy.ndimage import zoom
-
     spec = DATASETS["cthead"]
     vol = load_volume(data / spec.file, spacing=spec.spacing)
     rgba = classify(vol, "ct-bone")
     nz, ny, nx = rgba.alpha.shape
     fz, fy, fx = size / nz, size / ny, size / nx
-    alpha = np.clip(zoom(rgba.alpha, (fz, fy, fx), order=1), 0.0, 1.0).astype(np.float32)
+    alpha = np.clip(resample(rgba.alpha, size), 0.0, 1.0).astype(np.float32)
     alpha[alpha < 1e-4] = 0.0  # keep empty space empty after interpolation
     rgb = np.empty((size, size, size, 3), dtype=np.uint8)
     for c in range(3):
-        ch = zoom(rgba.rgb[..., c].astype(np.float32), (fz, fy, fx), order=1)
+        ch = resample(rgba.rgb[..., c].astype(np.float32), size)
         rgb[..., c] = np.clip(np.rint(ch), 0, 255).astype(np.uint8)
     del rgba
     spacing = (vol.spacing[0] / fx, vol.spacing[1] / fy, vol.spacing[2] / fz)
@@ -129,11 +147,18 @@ def _worker_memory(dask_worker: Any) -> dict[str, float]:
     """Peak RSS, managed bytes, and what the worker keeps on disk (spilled) now."""
     import resource
 
+    hwm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+    try:  # VmHWM: this process's own high-water mark (ru_maxrss survives exec on Linux)
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                hwm = float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
     data = dask_worker.data
     spilled = getattr(data, "spilled_total", None)
     slow = getattr(data, "slow", None)
     return {
-        "peak_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0,
+        "peak_rss": hwm,
         "managed": float(dask_worker.state.nbytes),
         "spilled_bytes": float(getattr(spilled, "memory", 0) if spilled is not None else 0),
         "spilled_keys": float(len(slow) if slow is not None else 0),
