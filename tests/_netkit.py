@@ -69,8 +69,9 @@ class ThreadServer:
         *,
         tls=None,
         host: str = "127.0.0.1",
+        datacenter: Datacenter | None = None,
     ) -> None:
-        self.dc = Datacenter(store, limits=limits, fsync=False)
+        self.dc = datacenter or Datacenter(store, limits=limits, fsync=False)
         self.id = dc_id
         self.creds = creds
         self.sock = bind_socket("127.0.0.1", 0)
@@ -104,7 +105,8 @@ class ThreadServer:
         headers = dict(kw.pop("headers", {}))
         if key is not None:
             headers = {**sign(key, method, url, self.id, body), **headers}
-        return httpx.request(method, url, content=body, headers=headers, timeout=30, **kw)
+        kw.setdefault("timeout", 30)
+        return httpx.request(method, url, content=body, headers=headers, **kw)
 
     def stop(self) -> None:
         self.server.should_exit = True

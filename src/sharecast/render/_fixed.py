@@ -104,3 +104,13 @@ def add(p: FixedParams, acc: np.ndarray, vox: Voxels, b: np.uint64, w: Weights, 
                 if r >= q:
                     r -= q
                 acc[ch] = r
+
+
+@njit(inline="always", cache=True)
+def merge(p: FixedParams, total: int, part: int) -> int:
+    """Two consecutive stretches of a ray combined: C' = C'_front + C'_back mod q (both in
+    [0, q), so the sum is below 2q: exact on either path)."""
+    if p.wide:
+        return int(addmod(total, part, p.q))
+    r = total + part
+    return r - p.q if r >= p.q else r
