@@ -649,7 +649,7 @@ def test_disk_full_is_507_and_leaves_nothing(tmp_path, creds, shares, monkeypatc
     try:
         monkeypatch.setattr(
             app_mod if where == "upload" else store_mod,
-            "_write_batch" if where == "upload" else "write_volume",
+            "_write_batch" if where == "upload" else "write_brick",
             full,
         )
         data = encode_volume(replace(shares[0], volume_id="full"))

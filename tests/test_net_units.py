@@ -339,13 +339,13 @@ def test_store_disk_full_leaves_nothing(tmp_path, shares, monkeypatch):
     import sharecast.net.store as store_mod
     from sharecast.net import StoreFull
 
-    real = store_mod.write_volume
+    real = store_mod.write_brick
 
-    def half_then_full(path, *a):
-        real(path, *a)  # something was written ...
+    def half_then_full(*a):
+        real(*a)  # something was written ...
         raise OSError(errno.ENOSPC, "No space left on device")  # ... then the disk filled
 
-    monkeypatch.setattr(store_mod, "write_volume", half_then_full)
+    monkeypatch.setattr(store_mod, "write_brick", half_then_full)
     with ShareStore(tmp_path, fsync=False) as st:
         with pytest.raises(StoreFull, match="nothing was stored"):
             st.commit(shares["mpvr"][0])

@@ -36,6 +36,7 @@ from ..render import (
     max_samples_per_ray,
     resolve_step,
 )
+from ..render.bricks import BrickPool
 from ..schemes import (
     ParameterError,
     SchemeParams,
@@ -46,10 +47,10 @@ from ..schemes import (
     share_volume,
 )
 from ..schemes.files import decode_volume, encode_volume, params_from_header
-from .errors import Refused
+from .errors import CorruptVolume, Refused
 from .models import RenderRequest
 from .pool import Admission, WorkerPool
-from .store import ShareStore, VolumeInfo
+from .store import BrickReader, ShareStore, VolumeInfo
 from .tamper import Tamperer
 from .wireio import encode_image
 
@@ -94,7 +95,8 @@ class Limits:
 
 @dataclass(frozen=True)
 class Loaded:
-    """A share volume ready to render: values, opacity prepared once, metadata."""
+    """A share volume ready to render: its brick pool (``sv.values`` / ``sv.alpha``, with
+    ``sv.grid_shape``), the prepared opacity reading that pool, and the metadata."""
 
     sv: ShareVolume
     prepared: PreparedOpacity
@@ -115,60 +117,179 @@ class RenderPlan:
     options: ViewOptions = DEFAULT_OPTIONS
 
 
+class CacheTooSmall(Refused):
+    """A frame needs more present bricks loaded than ``--cache-mb`` allows (507)."""
+
+
+class Resident:
+    """The loaded part of one stored volume: a brick pool of at most ``slots`` bricks
+    (least recently used reused first) read lazily through the store's
+    :class:`~.store.BrickReader`, and the skip grids of the whole volume."""
+
+    def __init__(self, reader: BrickReader, slots: int) -> None:
+        info = reader.info
+        self.info = info
+        self.reader = reader
+        self.grid = reader.grid
+        self.present = np.flatnonzero(reader.occupancy.reshape(-1))
+        self.pool = BrickPool(
+            reader.geometry,
+            slots=max(1, min(int(slots), len(self.present))),
+            channels=info.params.channels,
+            dtype=np.dtype(info.dtype),
+            alpha_dtype=np.dtype(info.alpha_dtype),
+            size=info.brick_size,
+            fine=reader.fine,
+            coarse=reader.coarse,
+        )
+        self.lru: OrderedDict[int, int] = OrderedDict()  # flat brick -> slot, oldest first
+        self.free = list(range(self.pool.slots - 1, -1, -1))
+        self.lock = threading.Lock()
+
+    @property
+    def loaded_bytes(self) -> int:
+        return len(self.lru) * self.pool.brick_bytes
+
+    def needed(self, options: ViewOptions) -> np.ndarray:
+        """Present bricks (flat numbers) a view can touch: those meeting the crop box
+        grown to whole cells (a sample at p reads voxels ⌊p⌋ … ⌊p⌋ + 1)."""
+        info = self.info
+        box = options.index_box(info.shape, info.spacing, info.origin)
+        if (box[0] > box[1]).any():
+            return self.present[:0]
+        b = info.brick_size
+        lo = np.floor(box[0]).astype(np.int64) // b  # x, y, z
+        hi = (np.floor(box[1]).astype(np.int64) + 1) // b
+        bz, by, bx = np.unravel_index(self.present, self.grid.counts)
+        keep = (
+            (bx >= lo[0]) & (bx <= hi[0]) & (by >= lo[1]) & (by <= hi[1])
+            & (bz >= lo[2]) & (bz <= hi[2])
+        )  # fmt: skip
+        out: np.ndarray = self.present[keep]
+        return out
+
+    def ensure(self, flats: np.ndarray) -> int:
+        """Hold every brick of ``flats`` (they must fit the pool); returns how many were
+        read from the store. Bricks not in ``flats`` are evicted oldest first."""
+        want = {int(f) for f in flats}
+        if len(want) > self.pool.slots:
+            raise AssertionError("ensure() beyond the pool")  # pragma: no cover - caller checks
+        for f in want & self.lru.keys():
+            self.lru.move_to_end(f)
+        missing = sorted(want - self.lru.keys())
+        for f in missing:
+            if not self.free:
+                old = next(k for k in self.lru if k not in want)
+                self.free.append(self.lru.pop(old))
+                self.pool.table[old] = -1
+            slot = self.free.pop()
+            idx = self.grid.unflat(f)
+            v, a = self.reader.read(idx)
+            self.pool.put(slot, idx, v, a)
+            self.lru[f] = slot
+        return len(missing)
+
+    def loaded(self, sharing_nonce: str) -> Loaded:
+        info = self.info
+        sv = ShareVolume(
+            info.params,
+            info.x,
+            self.pool.values,
+            self.pool.alpha,
+            info.spacing,
+            info.origin,
+            info.volume_id,
+            sharing_nonce,
+            info.shape,
+        )
+        return Loaded(sv, self.pool.prepared, info)
+
+
 class VolumeCache:
-    """Loaded share volumes, least recently used dropped first above ``max_bytes``."""
+    """Bricks of stored volumes in memory, at most ``max_bytes`` (``--cache-mb``).
+
+    Bricks are loaded on demand: a frame loads the present bricks its view can touch
+    (:meth:`Resident.needed`: those meeting the crop box, by default all present bricks)
+    that are not held yet, each read and SHA-256-checked from the store. The least
+    recently used bricks of that volume make room first, then whole volumes that were
+    used least recently. A frame that needs more bricks than ``max_bytes`` holds is
+    refused with 507 naming the size it needs (:class:`CacheTooSmall`) — never rendered
+    with bricks missing. Memory: ``max_bytes`` plus the skip grids and brick tables of
+    the held volumes (4 bytes per 8³ cells, 8 bytes per brick).
+    """
 
     def __init__(self, store: ShareStore, max_bytes: int) -> None:
         self.store = store
         self.max_bytes = max_bytes
-        self._items: OrderedDict[str, Loaded] = OrderedDict()
+        self._items: OrderedDict[str, Resident] = OrderedDict()
         self._lock = threading.Lock()
-
-    def _fit(self, extra: int) -> None:
-        total = sum(v.info.nbytes for v in self._items.values())
-        while self._items and total + extra > self.max_bytes:
-            _, old = self._items.popitem(last=False)
-            total -= old.info.nbytes
-
-    def put(self, item: Loaded) -> None:
-        with self._lock:
-            self._items.pop(item.info.volume_id, None)
-            self._fit(item.info.nbytes)
-            self._items[item.info.volume_id] = item
+        self.reads = 0  # bricks read from the store (tests, health)
 
     def drop(self, volume_id: str) -> None:
         with self._lock:
             self._items.pop(volume_id, None)
 
-    def get(self, volume_id: str) -> Loaded:
-        """The loaded volume, read from the store (checksums verified) when not in memory.
-
-        The store is checked first (every chunk present and whole), so a damaged volume is
-        refused even while a good copy is still in memory.
-        """
+    def _resident(self, volume_id: str) -> Resident:
         info = self.store.info(volume_id)
         self.store.check(volume_id)
         with self._lock:
             item = self._items.get(volume_id)
-            if item is not None and item.info == info:
+            if item is not None and item.info == self.store.info(volume_id):
                 self._items.move_to_end(volume_id)
                 return item
-        sv = _bound(self.store.load(volume_id), info)
-        item = Loaded(sv, PreparedOpacity.build(sv.alpha, _geometry(info)), info)
-        self.put(item)
+        reader = self.store.reader(volume_id)
+        info = reader.info
+        slots = self.max_bytes // max(1, info.brick_bytes)
+        item = Resident(reader, slots)
+        with self._lock:
+            self._items[volume_id] = item
+            self._items.move_to_end(volume_id)
         return item
+
+    def frame(
+        self, volume_id: str, options: ViewOptions = DEFAULT_OPTIONS
+    ) -> tuple[Loaded, threading.Lock]:
+        """The volume with every brick of this view loaded, and the lock to hold while
+        rendering it (so no other frame evicts them meanwhile)."""
+        item = self._resident(volume_id)
+        need = item.needed(options)
+        nbytes = len(need) * item.pool.brick_bytes
+        if nbytes > self.max_bytes:
+            raise CacheTooSmall(
+                507,
+                f"this view of volume {volume_id!r} needs {len(need)} bricks = "
+                f"{-(-nbytes // (1 << 20))} MiB loaded, over this datacenter's cache of "
+                f"{self.max_bytes >> 20} MiB (--cache-mb); crop the view or raise --cache-mb",
+            )
+        item.lock.acquire()
+        try:
+            self._make_room(item, nbytes)
+            try:
+                self.reads += item.ensure(need)
+            except CorruptVolume as exc:
+                self.store._mark(volume_id, str(exc))
+                raise
+        except BaseException:
+            item.lock.release()
+            raise
+        return item.loaded(item.info.sharing_nonce), item.lock
+
+    def _make_room(self, item: Resident, nbytes: int) -> None:
+        """Drop least recently used other volumes until ``item`` can hold ``nbytes``
+        more than it does."""
+        with self._lock:
+            total = sum(v.loaded_bytes for v in self._items.values())
+            for vid in list(self._items):
+                if total + nbytes - item.loaded_bytes <= self.max_bytes:
+                    break
+                other = self._items[vid]
+                if other is not item:
+                    total -= other.loaded_bytes
+                    del self._items[vid]
 
 
 def _geometry(info: VolumeInfo) -> Geometry:
     return Geometry(info.shape, info.spacing, info.origin)
-
-
-def _bound(sv: ShareVolume, info: VolumeInfo) -> ShareVolume:
-    """``sv`` with the sharing nonce the store recorded for it (binding of issue 9.5: every
-    share image rendered from it carries the nonce)."""
-    if info.sharing_nonce and sv.sharing_nonce != info.sharing_nonce:
-        return dataclasses.replace(sv, sharing_nonce=info.sharing_nonce)
-    return sv
 
 
 def _normalise(sv: ShareVolume) -> ShareVolume:
@@ -232,8 +353,13 @@ class Datacenter:
         self.ready = True
 
     def preload(self) -> None:
+        """Load the present bricks of every stored volume, as far as the cache holds."""
         for vid in self.store.ids():
-            self.cache.get(vid)
+            try:
+                _item, lock = self.cache.frame(vid)
+                lock.release()
+            except Refused:
+                pass
 
     def health(self) -> dict[str, Any]:
         """Open status: ``degraded`` (and the ids) when a stored volume cannot be served."""
@@ -342,8 +468,8 @@ class Datacenter:
         ``(bytes, render ms, the stored volume's info)``: the info names the upload digest
         the image was rendered from.
         """
-        item = self.cache.get(plan.volume_id)
         t0 = time.perf_counter()
+        item, lock = self.cache.frame(plan.volume_id, plan.options)
         try:
             im = render_share(
                 item.sv,
@@ -356,6 +482,8 @@ class Datacenter:
             )
         except ParameterError as exc:
             raise Refused(422, str(exc)) from None
+        finally:
+            lock.release()
         if self.tamper is not None:
             im = self.tamper(im)  # TEST/DEMO ADVERSARY (--tamper)
         data = encode_image(im, with_opacity=plan.opacity, nonce=plan.nonce)
@@ -402,7 +530,7 @@ class Datacenter:
         replace: bool,
         sharing_nonce: str = "",
     ) -> VolumeInfo:
-        """Decode a received upload (checksum verified), commit it, keep it loaded."""
+        """Decode a received upload (checksum verified) and commit its present bricks."""
         failure: Refused | None = None
         with open(path, "rb") as f:
             mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
@@ -440,7 +568,7 @@ class Datacenter:
             replace=replace,
             sharing_nonce=sharing_nonce,
         )
-        self.cache.put(Loaded(sv, PreparedOpacity.build(sv.alpha, _geometry(info)), info))
+        self.cache.drop(volume_id)  # loaded lazily by the first frame
         return info
 
     def delete(self, volume_id: str) -> VolumeInfo:

@@ -65,6 +65,7 @@ from ._traverse import (
     Voxels,
     Weights,
     adjust_opacity,
+    cell_voxels,
     empty_skip,
     jitter_offset,
     locate,
@@ -72,6 +73,8 @@ from ._traverse import (
     opacity_at,
     ray_at,
     sample_range,
+    scratch_of,
+    voxels_of,
     weights,
 )
 from .camera import Camera
@@ -124,8 +127,8 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
     one per arithmetic and process).
 
     ``kernel(values, grids, cam, march, params, out_c, out_a)`` renders every ray of
-    ``cam`` through ``values`` (nz, ny, nx, C) into ``out_c`` (N, C) of dtype ``arith.ACC``
-    and ``out_a`` (N,) float64 = 1 − T.
+    ``cam`` through the pool ``values`` (rows, C) addressed by ``grids`` into ``out_c``
+    (N, C) of dtype ``arith.ACC`` and ``out_a`` (N,) float64 = 1 − T.
     """
     if arith in _KERNELS:
         return _KERNELS[arith]
@@ -142,11 +145,9 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
     ) -> None:
         if sources < 0:  # never: it puts the source hash into numba's cache key
             return
-        nz, ny, nx = grids.alpha.shape
-        nch = values.shape[3]
-        vox = Voxels(
-            values.reshape(-1, nch), grids.alpha.reshape(-1), np.uint64(nx), np.uint64(nx * ny)
-        )
+        nz, ny, nx = grids.nz, grids.ny, grids.nx
+        nch = values.shape[1]
+        vox = voxels_of(values, grids)
         nrays = out_a.size
         adjust = march.opacity_scale != 1.0 or march.curve_a.size > 0
         step = march.step
@@ -154,6 +155,7 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
         nitems = (nrays + RAYS_PER_ITEM - 1) // RAYS_PER_ITEM
         for item in prange(nitems):
             acc = np.zeros(nch, dtype=arith.ACC)
+            cell8 = scratch_of(vox)
             for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
                 acc[:] = 0
                 ray = ray_at(cam, r)
@@ -171,19 +173,22 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                         if nxt >= 0:
                             i = nxt
                             continue
+                    vx, b, here = cell_voxels(vox, cell8, x0, y0, z0)
+                    if not here:  # corner 0's brick is absent: A_s = 0 (exact skip)
+                        i += 1
+                        continue
                     w = weights(fx, fy, fz)
-                    b = z0 * vox.sz + y0 * vox.sy + x0
                     if arith.COMPOSITES:
-                        a_s = opacity_at(vox, b, w)
+                        a_s = opacity_at(vx, b, w)
                         if adjust and a_s > 0.0:
                             a_s = adjust_opacity(march, a_s)
                         if a_s > 0.0:
-                            arith.add(params, acc, vox, b, w, a_s * trans)
+                            arith.add(params, acc, vx, b, w, a_s * trans)
                             trans = trans * (1.0 - a_s)
                             if trans < march.tau:
                                 break
                     else:
-                        arith.add(params, acc, vox, b, w, 1.0)
+                        arith.add(params, acc, vx, b, w, 1.0)
                     i += 1
                 for ch in range(nch):
                     out_c[r, ch] = acc[ch]
@@ -210,25 +215,42 @@ def cast_rays(
     skip: bool,
     options: ViewOptions | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Run the loop with ``arith`` over ``values`` (nz, ny, nx, C): returns the per-pixel
-    accumulators (H, W, C) of dtype ``arith.ACC`` and the pixel opacity 1 − T (H, W).
+    """Run the loop with ``arith`` over ``values``: returns the per-pixel accumulators
+    (H, W, C) of dtype ``arith.ACC`` and the pixel opacity 1 − T (H, W).
 
-    ``options`` (:class:`~sharecast.render.options.ViewOptions`) adds the view-time
-    controls: crop box and clip planes (every arithmetic), jitter (every arithmetic), the
-    opacity adjustment (compositing arithmetics only) and ``options.tau`` (overrides
-    ``tau`` when set). ``None``: none of them (fixed ray start, ``tau`` as given).
+    ``values``: the dense volume (nz, ny, nx, C) when ``grids`` is dense (one brick), or
+    the brick pool (rows, C) that ``grids`` addresses (:mod:`._traverse`). ``options``
+    (:class:`~sharecast.render.options.ViewOptions`) adds the view-time controls: crop box
+    and clip planes (every arithmetic), jitter (every arithmetic), the opacity adjustment
+    (compositing arithmetics only) and ``options.tau`` (overrides ``tau`` when set).
+    ``None``: none of them (fixed ray start, ``tau`` as given).
     """
-    if values.ndim != 4 or values.shape[:3] != geometry.shape:
+    rows = int(grids.alpha.shape[0])
+    if (grids.nz, grids.ny, grids.nx) != tuple(geometry.shape):
+        raise ValueError(f"opacity grids of another grid than {geometry.shape}")
+    if values.ndim == 4:
+        if values.shape[:3] != geometry.shape or rows != int(np.prod(geometry.shape)):
+            raise ValueError(
+                f"colour or share values must have shape {geometry.shape} + (C,) "
+                f"(or be the brick pool of a bricked volume), got {values.shape}"
+            )
+        pool = np.ascontiguousarray(values).reshape(rows, values.shape[3])
+    elif values.ndim == 2 and values.shape[0] == rows:
+        pool = np.ascontiguousarray(values)
+    else:
         raise ValueError(
-            f"colour or share values must have shape {geometry.shape} + (C,), got {values.shape}"
+            f"values of shape {values.shape} are neither the volume {geometry.shape} + (C,) "
+            f"nor the brick pool ({rows}, C) of its opacity grids"
         )
+    if not arith.COMPOSITES and bool((grids.table < 0).any()):
+        raise ValueError("a sum without opacity reads every voxel: it needs a dense volume")
     n = camera.width * camera.height
-    out_c = np.empty((n, values.shape[3]), dtype=arith.ACC)
+    out_c = np.empty((n, pool.shape[1]), dtype=arith.ACC)
     out_a = np.empty(n, dtype=np.float64)
     kernel = traversal_kernel(arith)
     with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         kernel(
-            np.ascontiguousarray(values),
+            pool,
             grids,
             RayCamera.of(camera, geometry),
             march_of(step, tau, skip, geometry.shape, geometry.spacing, geometry.origin, options),

@@ -13,6 +13,22 @@ the pixel's ray-start offset (:func:`jitter_offset`, 0 with jitter off). A sampl
 ``x0 = min(⌊p_x⌋, n_x−2)`` (likewise y, z) and its weights are the products of
 ``f_x = p_x − x0`` and ``1 − f_x`` (paper eq. 1–2).
 
+**Voxel storage (bricks).** The voxels are read through a brick table: the volume is cut
+into bricks of 2^s voxels per side (:class:`sharecast.volume.BrickGrid`), the *pool* holds
+the present bricks only, each as a contiguous B³ block (edge bricks padded) of values
+(rows, C) and opacity (rows,), and the *table* gives each brick's slot in the pool or −1.
+Voxel (x, y, z) of a present brick is pool row ``slot·B³ + (z & m)·B² + (y & m)·B + (x & m)``
+(m = B − 1). A cell whose 8 corners lie in one brick (local x, y, z < m: all but about
+3 of every 64 cells along an axis) is read in place with the strides B and B²; a cell on
+a brick's far face is first gathered into an 8-voxel scratch cell (strides 2 and 4) with
+absent corners read as 0. A cell whose corner-0 brick is absent has A_v = 0 at all its
+corners (every corner lies within one voxel of that brick: :mod:`sharecast.volume.bricks`)
+and so A_s = 0: the loop skips it, which is exact for every compositing scheme. The dense
+volume is the special case of one brick holding the whole grid (shift 62, mask 2^62 − 1,
+strides n_x and n_x·n_y, table [0]), so there is one code path. Opacity is float32, or
+uint8 u with the exact float32 lookup ``lut[u] = float32(u)/255`` (what the wire's uint8
+opacity decodes to), chosen at compile time from the pool's dtype (:func:`alpha_value`).
+
 Empty-space skipping uses grids of block-maximum opacity over cells: block
 ``(bz, by, bx)`` holds the maximum A_v over the voxels of the cells whose
 ``x0 >> shift == bx`` (etc.). Where that maximum is 0 every sample in the block has
@@ -28,7 +44,8 @@ import math
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from .rays import RayCamera
 
@@ -56,10 +73,22 @@ class Ray(NamedTuple):
 
 
 class OpacityGrids(NamedTuple):
-    """The public, view-independent arrays the loop reads: the opacity A_v and the two
-    block-maximum grids (blocks of 2^shift cells) for empty-space skipping."""
+    """The public, view-independent arrays the loop reads: the opacity pool and brick
+    table of the voxel storage (module doc) and the two block-maximum grids (blocks of
+    2^shift cells) for empty-space skipping."""
 
-    alpha: np.ndarray  # (nz, ny, nx) float32
+    alpha: np.ndarray  # (rows,) float32, or uint8 read through lut
+    lut: np.ndarray  # (256,) float32: lut[u] = float32(u) / 255
+    table: np.ndarray  # (bricks,) int64: slot of each brick in the pool, −1 = absent
+    shift: np.uint64  # log2 of the brick edge (62: one brick, the dense volume)
+    tby: np.uint64  # table strides: bricks per row (nbx) and per plane (nbx·nby)
+    tbz: np.uint64
+    sy: np.uint64  # voxel strides inside a brick (B and B², dense: n_x and n_x·n_y)
+    sz: np.uint64
+    bvol: np.uint64  # pool rows per slot
+    nz: int  # the whole grid's size
+    ny: int
+    nx: int
     coarse: np.ndarray
     coarse_shift: int
     fine: np.ndarray
@@ -116,13 +145,68 @@ def march_of(
 
 
 class Voxels(NamedTuple):
-    """What a sample arithmetic reads at a sample: the voxel values flattened to
-    (voxels, C), the flattened opacity, and the y and z strides (uint64)."""
+    """What a sample arithmetic reads at a sample: the voxel values (rows, C) and opacity
+    (rows,) of the brick pool (the whole volume flattened when dense), the y and z strides
+    inside a brick (uint64), and the brick addressing of :class:`OpacityGrids` (module
+    doc). ``channel_at(vox, ch, b, w)`` and ``opacity_at(vox, b, w)`` read the 8 corners of
+    the cell whose corner 0 is row ``b`` at ``b``, ``b + 1``, ``b + sy``, … ``b + sz + sy + 1``
+    (:func:`cell_voxels` makes that true for every cell)."""
 
     values: np.ndarray
     alpha: np.ndarray
     sy: np.uint64
     sz: np.uint64
+    lut: np.ndarray
+    table: np.ndarray
+    shift: np.uint64
+    mask: np.uint64
+    tby: np.uint64
+    tbz: np.uint64
+    bvol: np.uint64
+
+
+@njit(inline="always", cache=True)
+def voxels_of(values: np.ndarray, grids: OpacityGrids) -> Voxels:
+    """The :class:`Voxels` of pool ``values`` (rows, C) read through ``grids``."""
+    return Voxels(
+        values,
+        grids.alpha,
+        grids.sy,
+        grids.sz,
+        grids.lut,
+        grids.table,
+        grids.shift,
+        (np.uint64(1) << grids.shift) - np.uint64(1),
+        grids.tby,
+        grids.tbz,
+        grids.bvol,
+    )
+
+
+#: float32(u) / 255 for every uint8 opacity u: exactly what the wire's uint8 opacity
+#: decodes to (``u8.astype(float32) / float32(255)``)
+ALPHA_LUT = np.arange(256, dtype=np.float32) / np.float32(255)
+
+
+def alpha_value(a: np.ndarray, lut: np.ndarray, k: Any) -> Any:
+    """Opacity A_v at pool row ``k``: ``lut[a[k]]`` for uint8 ``a``, else ``a[k]`` (numba
+    picks the branch at compile time from ``a``'s dtype)."""
+    return lut[a[k]] if a.dtype == np.uint8 else a[k]
+
+
+@overload(alpha_value, inline="always")
+def _alpha_value(a: Any, lut: Any, k: Any) -> Any:
+    if isinstance(a.dtype, types.Integer):
+
+        def by_lut(a: Any, lut: Any, k: Any) -> Any:
+            return lut[a[k]]
+
+        return by_lut
+
+    def direct(a: Any, lut: Any, k: Any) -> Any:
+        return a[k]
+
+    return direct
 
 
 @njit(inline="always", cache=True)
@@ -317,17 +401,17 @@ def weights(fx: float, fy: float, fz: float) -> Weights:
 def opacity_at(vox: Voxels, b: np.uint64, w: Weights) -> float:
     """A_s = min(Σ_v D_v A_v, 1) over the 8 corners (paper eq. 2), float64, corners in
     order 0..7; ``b`` is the linear index of corner 0."""
-    a, sy, sz = vox.alpha, vox.sy, vox.sz
+    a, lut, sy, sz = vox.alpha, vox.lut, vox.sy, vox.sz
     one = np.uint64(1)
     a_s = (
-        w[0] * a[b]
-        + w[1] * a[b + one]
-        + w[2] * a[b + sy]
-        + w[3] * a[b + sy + one]
-        + w[4] * a[b + sz]
-        + w[5] * a[b + sz + one]
-        + w[6] * a[b + sz + sy]
-        + w[7] * a[b + sz + sy + one]
+        w[0] * alpha_value(a, lut, b)
+        + w[1] * alpha_value(a, lut, b + one)
+        + w[2] * alpha_value(a, lut, b + sy)
+        + w[3] * alpha_value(a, lut, b + sy + one)
+        + w[4] * alpha_value(a, lut, b + sz)
+        + w[5] * alpha_value(a, lut, b + sz + one)
+        + w[6] * alpha_value(a, lut, b + sz + sy)
+        + w[7] * alpha_value(a, lut, b + sz + sy + one)
     )
     return 1.0 if a_s > 1.0 else float(a_s)
 
@@ -362,6 +446,71 @@ def corner_index(vox: Voxels, b: np.uint64, c: int) -> np.uint64:
     if c & 4:
         k += vox.sz
     return k
+
+
+@njit(inline="always", cache=True)
+def scratch_of(vox: Voxels) -> Voxels:
+    """An 8-voxel scratch cell with :func:`cell_voxels`'s strides 2 and 4 (one per worker
+    item; never read before :func:`gather_cell` fills it)."""
+    return Voxels(
+        np.empty((8, vox.values.shape[1]), dtype=vox.values.dtype),
+        np.empty(8, dtype=vox.alpha.dtype),
+        np.uint64(2),
+        np.uint64(4),
+        vox.lut,
+        vox.table,
+        vox.shift,
+        vox.mask,
+        vox.tby,
+        vox.tbz,
+        vox.bvol,
+    )
+
+
+@njit(cache=True)
+def gather_cell(vox: Voxels, cell8: Voxels, x0: np.uint64, y0: np.uint64, z0: np.uint64) -> None:
+    """Copy the 8 corners of the cell at (x0, y0, z0) into ``cell8`` (corner c at row c),
+    reading a corner in an absent brick as value 0 and opacity 0 (a compiled call, not
+    inlined: see :func:`cell_voxels`)."""
+    s, m = vox.shift, vox.mask
+    one = np.uint64(1)
+    for c in range(8):
+        x = x0 + one if c & 1 else x0
+        y = y0 + one if c & 2 else y0
+        z = z0 + one if c & 4 else z0
+        slot = vox.table[(z >> s) * vox.tbz + (y >> s) * vox.tby + (x >> s)]
+        if slot < 0:
+            cell8.alpha[c] = 0
+            for ch in range(vox.values.shape[1]):
+                cell8.values[c, ch] = 0
+        else:
+            k = np.uint64(slot) * vox.bvol + (z & m) * vox.sz + (y & m) * vox.sy + (x & m)
+            cell8.alpha[c] = vox.alpha[k]
+            for ch in range(vox.values.shape[1]):
+                cell8.values[c, ch] = vox.values[k, ch]
+
+
+@njit(inline="always", cache=True)
+def cell_voxels(
+    vox: Voxels, cell8: Voxels, x0: np.uint64, y0: np.uint64, z0: np.uint64
+) -> tuple[Voxels, np.uint64, bool]:
+    """Where the cell at (x0, y0, z0) is read: ``(voxels, b, present)`` with ``b`` the row
+    of its corner 0 in ``voxels`` (the pool, or ``cell8`` gathered for a cell on a brick's
+    far face); ``present`` False when corner 0's brick is absent (then A_s = 0)."""
+    # gather_cell is a real call, not inlined: numba 0.68's inliner loses its writes to
+    # cell8 when it is inlined inside this inlined function (the gathered cell read garbage)
+    s, m = vox.shift, vox.mask
+    slot = vox.table[(z0 >> s) * vox.tbz + (y0 >> s) * vox.tby + (x0 >> s)]
+    lx, ly, lz = x0 & m, y0 & m, z0 & m
+    vx = vox
+    b = np.uint64(0)
+    if slot >= 0:
+        if (lx == m) | (ly == m) | (lz == m):
+            gather_cell(vox, cell8, x0, y0, z0)
+            vx = cell8
+        else:
+            b = np.uint64(slot) * vox.bvol + lz * vox.sz + ly * vox.sy + lx
+    return vx, b, slot >= 0
 
 
 @njit(inline="always", cache=True)
@@ -432,34 +581,74 @@ def empty_skip(
     return -1
 
 
+def block_grid_shape(shape: tuple[int, int, int], shift: int) -> tuple[int, int, int]:
+    """Shape of the block-maximum grid of 2^shift-cell blocks: ⌈(n − 1)/B⌉ per axis."""
+    bsize = 1 << shift
+    nz, ny, nx = shape
+    return ((nz - 2) // bsize + 1, (ny - 2) // bsize + 1, (nx - 2) // bsize + 1)
+
+
 def block_max_opacity(alpha: np.ndarray, shift: int = 4) -> np.ndarray:
     """Block-maximum opacity over cells, float32 ``(⌈(nz−1)/B⌉, ⌈(ny−1)/B⌉, ⌈(nx−1)/B⌉)``.
 
     Block b along an axis covers cells ``b·B … b·B+B−1`` and therefore voxels
     ``b·B … min(b·B+B, n−1)`` (one voxel of overlap with the next block).
     """
-    bsize = 1 << shift
-    nz, ny, nx = alpha.shape
-    out: np.ndarray = _block_max(np.ascontiguousarray(alpha, dtype=np.float32), bsize)
-    assert out.shape == tuple(-(-(n - 1) // bsize) for n in (nz, ny, nx))
+    a = np.ascontiguousarray(alpha)
+    if a.dtype != np.uint8:
+        a = np.ascontiguousarray(a, dtype=np.float32)
+    out = np.zeros(block_grid_shape(a.shape, shift), dtype=np.float32)
+    block_max_into(out, a, (0, 0, 0), a.shape, shift)
     return out
 
 
+def block_max_into(
+    out: np.ndarray,
+    alpha: np.ndarray,
+    origin: tuple[int, int, int],
+    shape: tuple[int, int, int],
+    shift: int,
+) -> None:
+    """Raise ``out`` (the block-maximum grid of a volume of ``shape``) to the block maxima
+    of the voxels of one brick ``alpha`` (float32 or uint8, possibly padded) whose first
+    voxel is ``origin`` (z, y, x). The maximum is associative, so the grid of the whole
+    volume is the same whether it is built at once or brick by brick, and absent bricks
+    (opacity 0) add nothing."""
+    z0, y0, x0 = (int(v) for v in origin)
+    nz, ny, nx = (int(v) for v in shape)
+    _block_max(out, alpha, ALPHA_LUT, z0, y0, x0, nz, ny, nx, 1 << shift)
+
+
 @njit(cache=True)
-def _block_max(alpha: np.ndarray, bsize: int) -> np.ndarray:
-    nz, ny, nx = alpha.shape
-    bz, by, bx = (nz - 2) // bsize + 1, (ny - 2) // bsize + 1, (nx - 2) // bsize + 1
-    out = np.zeros((bz, by, bx), dtype=np.float32)
-    for z in range(nz):
+def _block_max(
+    out: np.ndarray,
+    alpha: np.ndarray,
+    lut: np.ndarray,
+    oz: int,
+    oy: int,
+    ox: int,
+    nz: int,
+    ny: int,
+    nx: int,
+    bsize: int,
+) -> None:
+    bz, by, bx = out.shape
+    ez = min(alpha.shape[0], nz - oz)
+    ey = min(alpha.shape[1], ny - oy)
+    ex = min(alpha.shape[2], nx - ox)
+    for lz in range(ez):
+        z = oz + lz
         zl = min(z // bsize, bz - 1)
         zh = (z - 1) // bsize if z > 0 else 0
-        for y in range(ny):
+        for ly in range(ey):
+            y = oy + ly
             yl = min(y // bsize, by - 1)
             yh = (y - 1) // bsize if y > 0 else 0
-            for x in range(nx):
-                a = alpha[z, y, x]
+            for lx in range(ex):
+                a = alpha_value(alpha, lut, (lz, ly, lx))
                 if a <= 0.0:
                     continue
+                x = ox + lx
                 xl = min(x // bsize, bx - 1)
                 xh = (x - 1) // bsize if x > 0 else 0
                 # a voxel belongs to the block of its own cell and of the cell before it
@@ -468,4 +657,3 @@ def _block_max(alpha: np.ndarray, bsize: int) -> np.ndarray:
                         for kx in (xl, min(xh, bx - 1)):
                             if a > out[kz, ky, kx]:
                                 out[kz, ky, kx] = a
-    return out

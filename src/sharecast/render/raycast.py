@@ -8,14 +8,14 @@ so a datacenter computes it once per volume, not once per frame.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _float
 from ._loop import cast_rays
-from ._traverse import OpacityGrids, block_max_opacity
+from ._traverse import ALPHA_LUT, OpacityGrids, block_grid_shape, block_max_opacity
 from .camera import Camera
 from .options import DEFAULT_OPTIONS, ViewOptions
 from .rays import Geometry
@@ -33,9 +33,21 @@ DEFAULT_BLOCK_SHIFT = 3
 DEFAULT_COARSE_SHIFT = 5
 
 
+#: brick shift of the dense layout: one brick holds the whole grid (x >> 62 = 0)
+DENSE_SHIFT = 62
+_DENSE_TABLE = np.zeros(1, dtype=np.int64)
+_DENSE_TABLE.flags.writeable = False
+
+
 @dataclass(frozen=True)
 class PreparedOpacity:
-    """Public, view-independent rendering data of one volume."""
+    """Public, view-independent rendering data of one volume: the opacity in the voxel
+    storage the loop reads (:mod:`._traverse`: a brick pool and its table; the dense
+    volume is one brick) and the block-maximum grids for empty-space skipping.
+
+    ``alpha``: opacity pool (rows,), float32 or uint8 (read as float32(u)/255);
+    ``table``: int64 slot per brick (C order, −1 = absent); ``brick_shift``: log2 of the
+    brick edge, :data:`DENSE_SHIFT` for the dense layout (rows = voxels, table [0])."""
 
     alpha: np.ndarray
     bmax: np.ndarray
@@ -43,6 +55,8 @@ class PreparedOpacity:
     geometry: Geometry
     cmax: np.ndarray
     cshift: int
+    table: np.ndarray = field(default_factory=lambda: _DENSE_TABLE)
+    brick_shift: int = DENSE_SHIFT
 
     @classmethod
     def build(
@@ -52,23 +66,92 @@ class PreparedOpacity:
         shift: int = DEFAULT_BLOCK_SHIFT,
         coarse_shift: int = DEFAULT_COARSE_SHIFT,
     ) -> PreparedOpacity:
-        """Contiguous alpha and the block-maximum grids (fine 2^shift, coarse
-        2^coarse_shift cells; a coarse shift ≤ the fine one means one level)."""
-        a = np.ascontiguousarray(alpha, dtype=np.float32)
+        """The dense layout of ``alpha`` (nz, ny, nx) — float32, or uint8 u read as
+        float32(u)/255 — and its block-maximum grids (fine 2^shift, coarse 2^coarse_shift
+        cells; a coarse shift ≤ the fine one means one level)."""
+        a = np.asarray(alpha)
+        a = np.ascontiguousarray(a, dtype=np.uint8 if a.dtype == np.uint8 else np.float32)
         if a.shape != geometry.shape:
             raise ValueError(f"alpha shape {a.shape} does not match geometry {geometry.shape}")
-        for name, v in (("block shift", shift), ("coarse block shift", coarse_shift)):
-            if not (0 <= v <= 8):
-                raise ValueError(f"{name} must be in 0..8, got {v}")
+        _check_shifts(shift, coarse_shift)
         fine = block_max_opacity(a, shift)
-        if coarse_shift <= shift:
-            return cls(a, fine, shift, geometry, fine, shift)
-        return cls(a, fine, shift, geometry, block_max_opacity(a, coarse_shift), coarse_shift)
+        coarse = fine if coarse_shift <= shift else block_max_opacity(a, coarse_shift)
+        cs = shift if coarse_shift <= shift else coarse_shift
+        return cls(a.reshape(-1), fine, shift, geometry, coarse, cs)
+
+    @classmethod
+    def of_pool(
+        cls,
+        alpha: np.ndarray,
+        table: np.ndarray,
+        brick_size: int,
+        geometry: Geometry,
+        fine: np.ndarray,
+        coarse: np.ndarray,
+        shift: int = DEFAULT_BLOCK_SHIFT,
+        coarse_shift: int = DEFAULT_COARSE_SHIFT,
+    ) -> PreparedOpacity:
+        """The bricked layout: opacity pool ``alpha`` (slots·B³,) of bricks of edge
+        ``brick_size`` = B, ``table`` (one int64 per brick of the grid, C order: slot or
+        −1) and the block-maximum grids of the whole volume (:func:`block_max_into`)."""
+        b = int(brick_size)
+        if b < 2 or b & (b - 1):
+            raise ValueError(f"brick size must be a power of two >= 2, got {brick_size}")
+        _check_shifts(shift, coarse_shift)
+        t = np.ascontiguousarray(table, dtype=np.int64).reshape(-1)
+        counts = tuple(-(-n // b) for n in geometry.shape)
+        if t.size != int(np.prod(counts)):
+            raise ValueError(f"brick table of {t.size} entries for a grid of {counts} bricks")
+        if alpha.ndim != 1 or alpha.size % (b**3) or alpha.dtype not in (np.uint8, np.float32):
+            raise ValueError("the opacity pool must be float32 or uint8 (slots·B³,)")
+        if t.size and int(t.max()) >= alpha.size // b**3:
+            raise ValueError("brick table names a slot beyond the pool")
+        cs = shift if coarse_shift <= shift else coarse_shift
+        for g, sh in ((fine, shift), (coarse, cs)):
+            if g.shape != block_grid_shape(geometry.shape, sh) or g.dtype != np.float32:
+                raise ValueError(f"block-maximum grid {g.dtype}{g.shape} does not fit the volume")
+        return cls(alpha, fine, shift, geometry, coarse, cs, t, b.bit_length() - 1)
+
+    @property
+    def dense(self) -> bool:
+        """True for the dense layout (one brick: the whole grid)."""
+        return self.brick_shift == DENSE_SHIFT
 
     @property
     def grids(self) -> OpacityGrids:
         """The arrays the ray loop reads."""
-        return OpacityGrids(self.alpha, self.cmax, self.cshift, self.bmax, self.shift)
+        nz, ny, nx = self.geometry.shape
+        u = np.uint64
+        if self.dense:
+            sy, sz, bvol, tby, tbz = nx, nx * ny, nx * ny * nz, 1, 1
+        else:
+            b = 1 << self.brick_shift
+            nby, nbx = -(-ny // b), -(-nx // b)
+            sy, sz, bvol, tby, tbz = b, b * b, b**3, nbx, nbx * nby
+        return OpacityGrids(
+            self.alpha,
+            ALPHA_LUT,
+            self.table,
+            u(self.brick_shift),
+            u(tby),
+            u(tbz),
+            u(sy),
+            u(sz),
+            u(bvol),
+            int(nz),
+            int(ny),
+            int(nx),
+            self.cmax,
+            self.cshift,
+            self.bmax,
+            self.shift,
+        )
+
+
+def _check_shifts(shift: int, coarse_shift: int) -> None:
+    for name, v in (("block shift", shift), ("coarse block shift", coarse_shift)):
+        if not (0 <= v <= 8):
+            raise ValueError(f"{name} must be in 0..8, got {v}")
 
 
 @dataclass(frozen=True)

@@ -88,10 +88,18 @@ def render_mod_q(
 
 
 def _no_opacity(shape: tuple[int, int, int]) -> OpacityGrids:
-    """Grids for a loop that reads no opacity (``COMPOSITES = False``): the loop takes the
-    grid shape from ``alpha``; ``np.zeros`` pages that are never read are never touched."""
+    """Grids for a loop that reads no opacity (``COMPOSITES = False``): the dense layout
+    of an opacity that is never read (``np.zeros`` pages that are never read are never
+    touched)."""
+    alpha = np.zeros(shape, dtype=np.uint8)
     tiny = np.zeros((1, 1, 1), dtype=np.float32)
-    return OpacityGrids(np.zeros(shape, dtype=np.float32), tiny, 5, tiny, 3)
+    g = PreparedOpacity.build(alpha[:2, :2, :2], Geometry((2, 2, 2))).grids
+    nz, ny, nx = shape
+    u = np.uint64
+    return g._replace(
+        alpha=alpha.reshape(-1), sy=u(nx), sz=u(nx * ny), bvol=u(nx * ny * nz),
+        nz=int(nz), ny=int(ny), nx=int(nx), coarse=tiny, coarse_shift=5, fine=tiny, fine_shift=3,
+    )  # fmt: skip
 
 
 def raysum_overflow_free(q: int, f: int, step: float, samples: int) -> bool:

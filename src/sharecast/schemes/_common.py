@@ -198,6 +198,8 @@ def prepared_for(sv: ShareVolume, prepared: PreparedOpacity | None) -> PreparedO
         if prepared.geometry.shape != sv.shape:
             raise ValueError("prepared opacity belongs to another volume")
         return prepared
+    if sv.grid_shape is not None:
+        raise ValueError("a bricked share volume renders only with its prepared opacity")
     return PreparedOpacity.build(sv.alpha, Geometry(sv.shape, sv.spacing, sv.origin))
 
 

@@ -45,9 +45,15 @@ class ShareVolume:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     volume_id: str = "volume"
     sharing_nonce: str = ""
+    #: the grid (nz, ny, nx) when ``values`` (rows, C) and ``alpha`` (rows,) are a brick
+    #: pool (:mod:`sharecast.render.bricks`: a datacenter's lazily loaded volume), which
+    #: renders only with its bricked ``PreparedOpacity``; None for a dense volume
+    grid_shape: tuple[int, int, int] | None = None
 
     @property
     def shape(self) -> tuple[int, int, int]:
+        if self.grid_shape is not None:
+            return self.grid_shape
         nz, ny, nx = self.alpha.shape
         return (int(nz), int(ny), int(nx))
 
