@@ -21,7 +21,7 @@ from sharecast.classify import RGBAVolume, classify
 from sharecast.net import CorruptVolume
 from sharecast.net.errors import Refused
 from sharecast.net.service import Datacenter, Limits
-from sharecast.net.store import VolumeInfo, ShareStore, write_index, write_volume
+from sharecast.net.store import ShareStore, VolumeInfo, write_index, write_volume
 from sharecast.render import ViewOptions, orbit
 from sharecast.schemes import default_params, render_share, share_volume
 from sharecast.volume import shepp_logan_phantom

@@ -152,8 +152,10 @@ def _configure_datacenter(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--cache-mb",
         type=_positive_int,
-        default=8192,
-        help="memory for loaded share volumes (default 8192)",
+        default=4096,
+        help="memory for loaded bricks of share volumes, least recently used dropped first "
+        "(default 4096: the present bricks of a 512x512x2000 CT with 40%% of its bricks "
+        "present under SR-MPVR, 25 bytes per voxel); a view needing more is refused (507)",
     )
     p.add_argument("--preload", action="store_true", help="load every stored volume at start")
     p.add_argument(
@@ -191,9 +193,34 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--datacenter",
         action="append",
-        required=True,
+        default=None,
         metavar="ID=URL",
         help="datacenter id and base URL, once per share (share p goes to the p-th)",
+    )
+    p.add_argument(
+        "--spool",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="folder for the share files until every datacenter stored its share "
+        "(default MANIFEST.publish/; removed after success, kept for --resume)",
+    )
+    again = p.add_mutually_exclusive_group()
+    again.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="finish an interrupted publish from its folder: each datacenter continues "
+        "where its upload stopped (nothing else is read or shared again)",
+    )
+    again.add_argument(
+        "--rollback",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="undo an interrupted publish: delete its shares and partial uploads on every "
+        "datacenter, then its folder",
     )
     p.add_argument(
         "--volume-id", default=None, help="id on the datacenters (default: random, 128 bits)"
@@ -353,6 +380,10 @@ def cmd_publish(args: argparse.Namespace) -> int:
     from ..net.owner import merge_presets, new_volume_id, publish
     from ._volume_cmds import classify_from_args
 
+    if args.resume is not None or args.rollback is not None:
+        return _publish_again(args)
+    if not args.datacenter:
+        raise UsageError("give --datacenter ID=URL once per share (or --resume/--rollback DIR)")
     vol = load_from_args(args)
     vid = args.volume_id or new_volume_id()
     from ..schemes import get_scheme
@@ -389,6 +420,7 @@ def cmd_publish(args: argparse.Namespace) -> int:
             ca=args.ca,
             insecure_http=args.insecure_http,
             progress=not args.quiet,
+            spool=args.spool if len(presets) == 1 or args.spool is None else args.spool / str(i),
         )
         results.append(res)
         m = res.manifest
@@ -409,6 +441,34 @@ def cmd_publish(args: argparse.Namespace) -> int:
         print(f"signed manifest: {path} (presets: {names}; view --preset NAME)")
     else:
         print(f"signed manifest: {results[0].manifest_path}")
+    return 0
+
+
+def _publish_again(args: argparse.Namespace) -> int:
+    """``publish --resume DIR`` / ``--rollback DIR``."""
+    from ..net.owner import resume, rollback
+
+    if args.resume is not None:
+        res = resume(
+            args.resume, key=args.key, ca=args.ca, insecure_http=args.insecure_http,
+            progress=not args.quiet,
+        )  # fmt: skip
+        m = res.manifest
+        sent = sum(u.nbytes for u in res.uploads if u.seconds > 0)
+        print(
+            f"published volume {m.volume_id} as {m.params.describe()} to "
+            f"{len(m.datacenters)} datacenters (resumed: {sent / MiB:.1f} MiB sent)"
+        )
+        print(f"signed manifest: {res.manifest_path}")
+        return 0
+    done = rollback(args.rollback, key=args.key, ca=args.ca, insecure_http=args.insecure_http)
+    for url, what in done.items():
+        print(f"{url}: {what}")
+    left = [u for u, w in done.items() if w.startswith("unreachable")]
+    if left:
+        print(f"{len(left)} datacenter(s) unreachable: run --rollback {args.rollback} again")
+        return 1
+    print(f"rolled back on every datacenter; removed {args.rollback}")
     return 0
 
 

@@ -81,6 +81,7 @@ from .wireio import MEDIA_TYPE
 log = logging.getLogger("sharecast.datacenter")
 WRITE_BATCH = 4 << 20
 _NONCE_RE = re.compile(r"[0-9a-f]{32}")
+_SHA_RE = re.compile(r"[0-9a-f]{64}")
 
 Scope = MutableMapping[str, Any]
 Message = MutableMapping[str, Any]
@@ -125,16 +126,18 @@ def _signed_path(request: Request) -> str:
     return f"{path}?{qs.decode('latin-1')}" if qs else path
 
 
-def _write_batch(f: IO[bytes], parts: list[bytes], digest: Any) -> None:
+def _write_batch(f: IO[bytes], parts: list[bytes], *digests: Any) -> None:
     for part in parts:
         f.write(part)
-        digest.update(part)
+        for d in digests:
+            d.update(part)
+    f.flush()
 
 
-async def _flush(f: IO[bytes], parts: list[bytes], digest: Any) -> None:
+async def _flush(f: IO[bytes], parts: list[bytes], *digests: Any) -> None:
     """Write a batch off the event loop; a full disk is :class:`StoreFull` (507)."""
     try:
-        await asyncio.to_thread(_write_batch, f, parts, digest)
+        await asyncio.to_thread(_write_batch, f, parts, *digests)
     except OSError as exc:
         if exc.errno == errno.ENOSPC:
             raise StoreFull(
@@ -143,26 +146,72 @@ async def _flush(f: IO[bytes], parts: list[bytes], digest: Any) -> None:
         raise
 
 
+def _prefix(path: Path, offset: int) -> tuple[bytes, Any]:
+    """The first header bytes of a kept partial upload and the SHA-256 state of its
+    ``offset`` bytes (read once, 4 MiB at a time)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        head = f.read(wire.MAX_HEADER_SIZE)
+        digest.update(head)
+        while block := f.read(4 << 20):
+            digest.update(block)
+    return head, digest
+
+
 async def _receive_upload(
-    request: Request, dc: Datacenter, volume_id: str, path: Path
-) -> tuple[wire.WireHeader, int, str]:
-    """Stream an upload body to ``path``; ``(header, bytes, sha256 hex)``. Refuses early."""
+    request: Request, dc: Datacenter, volume_id: str, path: Path, offset: int = 0
+) -> tuple[wire.WireHeader, int, str, str]:
+    """Stream an upload body to ``path`` (appended after its ``offset`` bytes kept from an
+    interrupted upload); ``(header, total bytes, this body's sha256, whole file's sha256)``.
+    Refuses early (header checks before the body is stored)."""
     cap = dc.limits.max_upload_bytes
     declared = request.headers.get("content-length")
     if declared is not None:
         if not declared.isdigit():
             raise Refused(400, f"malformed Content-Length {declared!r}")
-        if int(declared) > cap:
+        if offset + int(declared) > cap:
             raise Refused(
-                413, f"upload of {int(declared)} bytes is over this datacenter's cap of {cap} bytes"
+                413,
+                f"upload of {offset + int(declared)} bytes is over this datacenter's cap of "
+                f"{cap} bytes",
             )
     head: bytearray | None = bytearray()
     header: wire.WireHeader | None = None
-    total = 0
+    whole = hashlib.sha256()
+    if offset:
+        kept, whole = await asyncio.to_thread(_prefix, path, offset)
+        head = bytearray(kept)
+    total = offset
     digest = hashlib.sha256()
     batch: list[bytes] = []
     batch_len = 0
-    with open(path, "wb") as f:
+
+    def check_header() -> None:
+        nonlocal header, head
+        assert head is not None
+        try:
+            header = wire.peek_header(bytes(head), max_total_size=cap)
+        except wire.Truncated:
+            if len(head) <= wire.MAX_HEADER_SIZE:
+                return
+            raise Refused(400, "share volume header does not parse") from None
+        except wire.TooLarge as exc:
+            raise Refused(413, f"share volume too large: {exc}") from None
+        except wire.WireFormatError as exc:
+            status = 422 if isinstance(exc, wire.BadParameter) else 400
+            raise Refused(status, f"invalid share volume header: {exc}") from None
+        dc.check_upload_header(header, volume_id)
+        if declared is not None and offset + int(declared) != header.total_size:
+            raise Refused(
+                400,
+                f"Content-Length is {declared} (after {offset} bytes kept) but the share "
+                f"volume's header declares {header.total_size} bytes",
+            )
+        head = None
+
+    if offset:
+        check_header()
+    with open(path, "ab" if offset else "wb") as f:
         async for chunk in request.stream():
             if not chunk:
                 continue
@@ -170,44 +219,35 @@ async def _receive_upload(
             if header is None:
                 assert head is not None
                 head += chunk
-                try:
-                    header = wire.peek_header(bytes(head), max_total_size=cap)
-                except wire.Truncated:
-                    if len(head) <= wire.MAX_HEADER_SIZE:
-                        continue
-                    raise Refused(400, "share volume header does not parse") from None
-                except wire.TooLarge as exc:
-                    raise Refused(413, f"share volume too large: {exc}") from None
-                except wire.WireFormatError as exc:
-                    status = 422 if isinstance(exc, wire.BadParameter) else 400
-                    raise Refused(status, f"invalid share volume header: {exc}") from None
-                dc.check_upload_header(header, volume_id)
-                if declared is not None and int(declared) != header.total_size:
-                    raise Refused(
-                        400,
-                        f"Content-Length is {declared} but the share "
-                        f"volume's header declares {header.total_size} bytes",
-                    )
-                chunk, head = bytes(head), None
-            if total > header.total_size:
+                check_header()
+            if header is not None and total > header.total_size:
                 raise Refused(
                     400, f"body is longer than the {header.total_size} bytes its header declares"
                 )
             batch.append(chunk)
             batch_len += len(chunk)
             if batch_len >= WRITE_BATCH:
-                await _flush(f, batch, digest)
+                await _flush(f, batch, digest, whole)
                 batch, batch_len = [], 0
-        await _flush(f, batch, digest)
+        await _flush(f, batch, digest, whole)
     if header is None:
         raise Refused(400, f"body of {total} bytes ends inside the share volume header")
     if total < header.total_size:
-        raise Refused(
+        raise Interrupted(
             400,
             f"body ended after {total} of the {header.total_size} bytes "
             "its header declares (interrupted upload?)",
+            received=total,
         )
-    return header, total, digest.hexdigest()
+    return header, total, digest.hexdigest(), whole.hexdigest()
+
+
+class Interrupted(Refused):
+    """An upload body that ended early; ``received`` bytes are on disk."""
+
+    def __init__(self, status: int, detail: str, *, received: int) -> None:
+        super().__init__(status, detail)
+        self.received = received
 
 
 async def _read_limited(request: Request, cap: int) -> bytes:
@@ -346,12 +386,22 @@ def create_app(
 
     @app.put("/v1/volumes/{volume_id}", status_code=201)
     async def upload(
-        volume_id: str, request: Request, replace: bool = False, sharing_nonce: str = ""
+        volume_id: str,
+        request: Request,
+        replace: bool = False,
+        sharing_nonce: str = "",
+        upload_sha256: str = "",
+        offset: int = 0,
     ) -> Any:
         want = auth(request, "owner").body_sha256
         check_volume_id(volume_id)
         if sharing_nonce and not _NONCE_RE.fullmatch(sharing_nonce):
             raise Refused(422, "sharing_nonce must be 32 lower-case hex digits")
+        resumable = bool(upload_sha256)
+        if resumable and not _SHA_RE.fullmatch(upload_sha256):
+            raise Refused(422, "upload_sha256 must be 64 lower-case hex digits")
+        if offset < 0 or (offset and not resumable):
+            raise Refused(422, "offset needs upload_sha256 and must be >= 0")
         if volume_id in dc.store and not replace:
             raise VolumeExists(
                 f"volume {volume_id!r} is already stored; delete it first or "
@@ -363,25 +413,52 @@ def create_app(
             raise Refused(
                 503, "another upload is in progress; try again later", headers={"Retry-After": "5"}
             ) from None
-        path = dc.store.temp_path(".upload")
+        path = dc.store.partial_path(volume_id, upload_sha256) if resumable else None
+        keep = False
         try:
+            if path is None:
+                path = dc.store.temp_path(".upload")
+            else:
+                path.parent.mkdir(exist_ok=True)
+                have = path.stat().st_size if path.exists() else 0
+                if have != offset:
+                    keep = True
+                    raise Refused(
+                        409,
+                        f"this datacenter holds {have} bytes of that upload, not {offset}: "
+                        f"resume at offset={have}",
+                        headers={"X-Sharecast-Received": str(have)},
+                    )
             t0 = time.perf_counter()
             try:
-                _h, nbytes, sha = await _receive_upload(request, dc, volume_id, path)
+                _h, nbytes, sha, whole = await _receive_upload(request, dc, volume_id, path, offset)
             except ClientDisconnect:
+                keep = resumable
                 log.info("upload of %s: the client disconnected mid-body", volume_id)
                 return Response(status_code=400)
+            except Interrupted as exc:
+                keep = resumable
+                if resumable:
+                    exc.detail += f"; {exc.received} bytes kept: resume at offset={exc.received}"
+                    exc.headers = {"X-Sharecast-Received": str(exc.received)}
+                raise
             if want.hex() != sha:
                 raise Refused(
                     400,
                     f"Content-Digest says sha-256 {want.hex()}, the body "
                     f"has {sha}: corrupted in transit",
                 )
+            if resumable and whole != upload_sha256:
+                raise Refused(
+                    400,
+                    f"the upload's bytes have sha-256 {whole}, not the upload_sha256 "
+                    f"{upload_sha256} named: corrupted, or the kept part is of another upload",
+                )
             info = await dc.uploads.run(
                 lambda: dc.ingest(
                     path,
                     volume_id=volume_id,
-                    sha256=sha,
+                    sha256=whole,
                     nbytes=nbytes,
                     replace=replace,
                     sharing_nonce=sharing_nonce,
@@ -396,8 +473,33 @@ def create_app(
             )
             return info.public()
         finally:
-            path.unlink(missing_ok=True)
+            if not keep and path is not None:
+                path.unlink(missing_ok=True)
             upload_slots.release()
+
+    @app.get("/v1/uploads/{volume_id}")
+    async def upload_state(volume_id: str, request: Request, upload_sha256: str) -> Any:
+        """How far an upload got: bytes kept for resuming, and whether it is stored."""
+        auth(request, "owner", empty_body=True)
+        check_volume_id(volume_id)
+        if not _SHA_RE.fullmatch(upload_sha256):
+            raise Refused(422, "upload_sha256 must be 64 lower-case hex digits")
+        path = dc.store.partial_path(volume_id, upload_sha256)
+        stored = volume_id in dc.store and dc.store.info(volume_id).upload_sha256 == upload_sha256
+        return {
+            "volume_id": volume_id,
+            "upload_sha256": upload_sha256,
+            "received": path.stat().st_size if path.exists() else 0,
+            "stored": stored,
+        }
+
+    @app.delete("/v1/uploads/{volume_id}")
+    async def drop_uploads(volume_id: str, request: Request) -> Any:
+        """Forget every kept partial upload of ``volume_id`` (a publish rolled back)."""
+        auth(request, "owner", empty_body=True)
+        check_volume_id(volume_id)
+        n = dc.store.drop_partials(volume_id)
+        return {"volume_id": volume_id, "removed": n}
 
     @app.post("/v1/volumes/{volume_id}/render")
     async def render(volume_id: str, request: Request) -> Response:

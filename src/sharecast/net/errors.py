@@ -100,9 +100,23 @@ class AuthError(DatacenterError):
 class UploadError(NetError):
     """Publishing a volume failed at one or more datacenters."""
 
-    def __init__(self, message: str, *, failures: Mapping[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        *,
+        failures: Mapping[str, str] | None = None,
+        refused: bool = False,
+        resume: str | None = None,
+        rolled_back: Mapping[str, str] | None = None,
+    ) -> None:
         super().__init__(message)
         self.failures = dict(failures or {})
+        #: some datacenter refused the upload for good (retrying cannot help)
+        self.refused = refused
+        #: the publish folder to resume from (``publish --resume``), when it was kept
+        self.resume = resume
+        #: what the rollback did at each datacenter, when the publish was rolled back
+        self.rolled_back = dict(rolled_back) if rolled_back is not None else None
 
 
 class NotEnoughShares(NetError, InsufficientShares):

@@ -24,8 +24,10 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import hashlib
+import json
 import os
 import secrets
+import shutil
 import time
 from collections.abc import AsyncIterator, Callable, Sequence
 from dataclasses import dataclass
@@ -41,7 +43,7 @@ from ..schemes import SchemeParams, ShareVolume, default_params, share_volume
 from ..schemes.files import encode_volume
 from ..schemes.xray import MuVolume
 from ..volume import Volume, load_volume
-from .auth import OWNER_KEY_ENV, Signer, check_datacenter_id
+from .auth import EMPTY_SHA256, OWNER_KEY_ENV, Signer, check_datacenter_id
 from .client import KeyArg, resolve_private_key
 from .errors import ConfigError, UploadError
 from .manifest import DatacenterEntry, Manifest, check_url
@@ -119,141 +121,235 @@ def prepare(
     return classify(volume, preset, shading=shading, progress=progress)
 
 
-async def _upload_one(
+@dataclass(frozen=True)
+class SpooledShare:
+    """One share volume's wire encoding on the owner's disk (what is uploaded, and what a
+    resumed upload continues)."""
+
+    x: int
+    path: Path
+    sha256: str
+    nbytes: int
+
+
+def spool_share(sv: ShareVolume, path: Path) -> SpooledShare:
+    """Write ``sv``'s wire encoding to ``path`` (fsynced), with its SHA-256."""
+    data = encode_volume(sv)
+    digest = hashlib.sha256(data).hexdigest()
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return SpooledShare(int(sv.x), path, digest, len(data))
+
+
+def _file_part_sha256(path: Path, offset: int) -> bytes:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        f.seek(offset)
+        while block := f.read(SLICE * 4):
+            h.update(block)
+    return h.digest()
+
+
+def _detail(r: httpx.Response) -> str:
+    try:
+        return str(r.json()["detail"])
+    except (ValueError, KeyError, TypeError):
+        return r.text[:200]
+
+
+class _Refusal(UploadError):
+    """A datacenter refused the upload for good (a 4xx other than 409 on a resume offset):
+    retrying the same bytes cannot succeed."""
+
+
+async def _signed(
+    http: httpx.AsyncClient, method: str, url: str, signer: Signer, dc: str
+) -> httpx.Response:
+    return await http.request(method, url, headers=signer.headers(method, url, dc, EMPTY_SHA256))
+
+
+async def _upload_spooled(
     http: httpx.AsyncClient,
     endpoint: tuple[str, str],
     signer: Signer,
-    shares: list[ShareVolume | None],
-    i: int,
+    share: SpooledShare,
+    volume_id: str,
     *,
     replace: bool,
     sharing_nonce: str,
     progress: Progress | None,
-    encoding: asyncio.Semaphore,
 ) -> UploadResult:
+    """Upload one spooled share, resuming where the datacenter says it got (it keeps an
+    interrupted upload's bytes under its ``tmp/``, keyed by volume id and upload digest);
+    nothing is sent again for a share it already stores with that digest."""
     dc, url = endpoint
-    sv = shares[i]
-    assert sv is not None
-    vid, x = sv.volume_id, sv.x
-    if sv.sharing_nonce != sharing_nonce:  # the header carries the nonce (issue 9.5)
-        sv = dataclasses.replace(sv, sharing_nonce=sharing_nonce)
-    async with encoding:  # one encoding at a time: each share is dropped before the next
-        data = await asyncio.to_thread(encode_volume, sv)
-        shares[i] = None
-        del sv
-    digest = await asyncio.to_thread(lambda: hashlib.sha256(data).digest())
-    task = f"share {x} -> {url}"
-    total = len(data)
+    vid = quote(volume_id)
+    task = f"share {share.x} -> {url}"
+    state_url = f"{url}/v1/uploads/{vid}?upload_sha256={share.sha256}"
+    r = await _signed(http, "GET", state_url, signer, dc)
+    offset = 0
+    if r.status_code == 200:
+        state = r.json()
+        if state.get("stored"):
+            r = await _signed(http, "GET", f"{url}/v1/volumes/{vid}", signer, dc)
+            if r.status_code == 200 and r.json().get("upload_sha256") == share.sha256:
+                if progress:
+                    progress(task, share.nbytes, share.nbytes)
+                return UploadResult(
+                    url, dc, share.x, share.nbytes, 0.0, share.sha256, sharing_nonce, r.json()
+                )
+        offset = int(state.get("received", 0))
+        if not 0 <= offset < share.nbytes:
+            offset = 0
+    elif r.status_code != 404:  # an older datacenter without resumable uploads: start over
+        raise UploadError(f"HTTP {r.status_code}: {_detail(r)}")
+    digest = await asyncio.to_thread(_file_part_sha256, share.path, offset)
+    total = share.nbytes
 
     async def body() -> AsyncIterator[bytes]:
-        view = memoryview(data)
-        for off in range(0, total, SLICE):
-            yield bytes(view[off : off + SLICE])
-            if progress:
-                progress(task, min(total, off + SLICE), total)
+        with open(share.path, "rb") as f:
+            f.seek(offset)
+            done = offset
+            while chunk := await asyncio.to_thread(f.read, SLICE):
+                yield chunk
+                done += len(chunk)
+                if progress:
+                    progress(task, done, total)
 
     target = (
-        f"{url}/v1/volumes/{quote(vid)}?replace={str(replace).lower()}"
-        f"&sharing_nonce={sharing_nonce}"
+        f"{url}/v1/volumes/{vid}?replace={str(replace).lower()}"
+        f"&sharing_nonce={sharing_nonce}&upload_sha256={share.sha256}&offset={offset}"
     )
     headers = {
         **signer.headers("PUT", target, dc, digest),
         "Content-Type": MEDIA_TYPE,
-        "Content-Length": str(total),
+        "Content-Length": str(total - offset),
     }
+    if progress:
+        progress(task, offset, total)
     t0 = time.perf_counter()
     r = await http.put(target, content=body(), headers=headers)
     if r.status_code != 201:
-        try:
-            detail = r.json()["detail"]
-        except (ValueError, KeyError, TypeError):
-            detail = r.text[:200]
-        raise UploadError(f"HTTP {r.status_code}: {detail}")
+        err = f"HTTP {r.status_code}: {_detail(r)}"
+        if 400 <= r.status_code < 500 and r.status_code not in (408, 409, 429):
+            raise _Refusal(err)
+        raise UploadError(err)
     stored = r.json()
-    if stored.get("upload_sha256") != digest.hex():
+    if stored.get("upload_sha256") != share.sha256:
         raise UploadError(f"{url} stored a different digest than the one uploaded")
     return UploadResult(
-        url, dc, x, total, time.perf_counter() - t0, digest.hex(), sharing_nonce, stored
+        url, dc, share.x, total, time.perf_counter() - t0, share.sha256, sharing_nonce, stored
     )
 
 
-async def aupload(
-    shares: Sequence[ShareVolume | None],
+async def aupload_spooled(
+    shares: Sequence[SpooledShare],
     datacenters: Sequence[Endpoint],
-    key: KeyArg = None,
+    key: KeyArg,
+    volume_id: str,
     *,
+    sharing_nonce: str,
     replace: bool = False,
-    release: bool = False,
-    sharing_nonce: str | None = None,
     ca: str | os.PathLike[str] | None = None,
     insecure_http: bool = False,
     timeout: float = 600.0,
     transport: httpx.AsyncBaseTransport | None = None,
     progress: Progress | None = None,
 ) -> list[UploadResult]:
-    """Upload ``shares[p]`` to datacenter ``p`` concurrently, each request signed by the
-    owner's ``key`` for that datacenter's id; raise :class:`UploadError` if any fails.
-
-    ``datacenters``: ``"ID=URL"`` strings or ``(id, url)`` pairs. ``sharing_nonce``: 32 hex
-    digits stored with every share and written into its header (default: the one the
-    share volumes carry from :func:`share_volume`, else fresh random). ``release=True``
-    replaces each entry of ``shares`` (a list) by None once it is encoded (memory).
-    """
+    """Upload spooled share ``p`` to datacenter ``p`` concurrently (each request signed for
+    that datacenter), resuming interrupted ones; :class:`UploadError` (``failures``) if any
+    fails, with ``refused`` True when some datacenter refused for good."""
     eps = [parse_endpoint(d) for d in datacenters]
     for _dc, u in eps:
         check_transport(u, insecure_http=insecure_http)
     if len(eps) != len(shares):
         raise ConfigError(f"{len(shares)} share volumes for {len(eps)} datacenters")
     signer = Signer(resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key"))
-    carried = {sv.sharing_nonce for sv in shares if sv is not None and sv.sharing_nonce}
-    if len(carried) > 1 or (sharing_nonce and carried and carried != {sharing_nonce}):
-        raise ConfigError(
-            "the share volumes belong to different sharings (their sharing nonces differ"
-            + (" from the one given)" if sharing_nonce else ")")
-        )
-    nonce = sharing_nonce or (carried.pop() if carried else secrets.token_hex(16))
-    work: list[ShareVolume | None] = (
-        shares if (release and isinstance(shares, list)) else list(shares)
-    )
-    encoding = asyncio.Semaphore(1)
     async with httpx.AsyncClient(
         timeout=httpx.Timeout(timeout, connect=10.0), transport=transport, verify=ssl_context(ca)
     ) as http:
         results = await asyncio.gather(
             *(
-                _upload_one(
+                _upload_spooled(
                     http,
                     ep,
                     signer,
-                    work,
-                    i,
+                    sh,
+                    volume_id,
                     replace=replace,
-                    sharing_nonce=nonce,
+                    sharing_nonce=sharing_nonce,
                     progress=progress,
-                    encoding=encoding,
                 )
-                for i, ep in enumerate(eps)
+                for sh, ep in zip(shares, eps, strict=True)
             ),
             return_exceptions=True,
         )
-    urls = [u for _dc, u in eps]
-    failures = {}
-    for u, res in zip(urls, results, strict=True):
+    failures: dict[str, str] = {}
+    refused = False
+    for (_dc, u), res in zip(eps, results, strict=True):
         if isinstance(res, BaseException):
+            if isinstance(res, MemoryError):
+                failures[u] = "out of memory on the owner's machine"
+                continue
             if not isinstance(res, UploadError | httpx.HTTPError | OSError):
                 raise res
+            refused = refused or isinstance(res, _Refusal)
             failures[u] = str(res) or type(res).__name__
     if failures:
         lines = "; ".join(f"{u}: {m}" for u, m in failures.items())
         raise UploadError(
-            f"upload failed at {len(failures)} of {len(urls)} datacenter(s): {lines}",
+            f"upload failed at {len(failures)} of {len(eps)} datacenter(s): {lines}",
             failures=failures,
+            refused=refused,
         )
     return list(results)  # type: ignore[arg-type]
 
 
+async def arollback(
+    volume_id: str,
+    datacenters: Sequence[Endpoint],
+    key: KeyArg,
+    digests: Sequence[str],
+    *,
+    ca: str | os.PathLike[str] | None = None,
+    insecure_http: bool = False,
+    timeout: float = 60.0,
+    transport: httpx.AsyncBaseTransport | None = None,
+) -> dict[str, str]:
+    """Undo a publish on every datacenter: delete the volume where it is stored with this
+    publish's digest (never another upload of the same id) and drop kept partial uploads.
+    Returns ``{url: what happened}``; unreachable datacenters are reported, not raised."""
+    eps = [parse_endpoint(d) for d in datacenters]
+    signer = Signer(resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key"))
+    vid = quote(volume_id)
+    out: dict[str, str] = {}
+
+    async def one(http: httpx.AsyncClient, ep: tuple[str, str], digest: str) -> None:
+        dc, url = ep
+        try:
+            await _signed(http, "DELETE", f"{url}/v1/uploads/{vid}", signer, dc)
+            r = await _signed(http, "GET", f"{url}/v1/volumes/{vid}", signer, dc)
+            if r.status_code == 200 and r.json().get("upload_sha256") == digest:
+                d = await _signed(http, "DELETE", f"{url}/v1/volumes/{vid}", signer, dc)
+                out[url] = "deleted" if d.status_code == 200 else f"HTTP {d.status_code}"
+            else:
+                out[url] = "nothing stored"
+        except httpx.HTTPError as exc:
+            out[url] = f"unreachable ({type(exc).__name__}): roll back later with --rollback"
+
+    async with httpx.AsyncClient(
+        timeout=httpx.Timeout(timeout, connect=10.0), transport=transport, verify=ssl_context(ca)
+    ) as http:
+        await asyncio.gather(*(one(http, ep, d) for ep, d in zip(eps, digests, strict=True)))
+    return out
+
+
 def manifest_for(
-    share: ShareVolume | RGBAVolume | MuVolume,
+    share: ShareVolume | RGBAVolume | MuVolume | _Geometry,
     params: SchemeParams,
     volume_id: str,
     uploads: Sequence[UploadResult],
@@ -282,6 +378,62 @@ def manifest_for(
         label=label,
     )
     return m.sign(resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key"))
+
+
+async def aupload(
+    shares: Sequence[ShareVolume | None],
+    datacenters: Sequence[Endpoint],
+    key: KeyArg = None,
+    *,
+    replace: bool = False,
+    release: bool = False,
+    sharing_nonce: str | None = None,
+    ca: str | os.PathLike[str] | None = None,
+    insecure_http: bool = False,
+    timeout: float = 600.0,
+    transport: httpx.AsyncBaseTransport | None = None,
+    progress: Progress | None = None,
+    spool: str | os.PathLike[str] | None = None,
+) -> list[UploadResult]:
+    """Upload ``shares[p]`` to datacenter ``p`` concurrently, each request signed by the
+    owner's ``key`` for that datacenter's id; raise :class:`UploadError` if any fails.
+
+    Each share is first encoded to a file in ``spool`` (default: a temporary folder,
+    removed afterwards), one at a time (``release=True`` replaces each entry of
+    ``shares`` by None once it is written), and streamed from there.
+    ``sharing_nonce``: 32 hex digits stored with every share and written into its header
+    (default: the one the share volumes carry from :func:`share_volume`, else fresh)."""
+    import tempfile
+
+    eps = [parse_endpoint(d) for d in datacenters]
+    if len(eps) != len(shares):
+        raise ConfigError(f"{len(shares)} share volumes for {len(eps)} datacenters")
+    carried = {sv.sharing_nonce for sv in shares if sv is not None and sv.sharing_nonce}
+    if len(carried) > 1 or (sharing_nonce and carried and carried != {sharing_nonce}):
+        raise ConfigError(
+            "the share volumes belong to different sharings (their sharing nonces differ"
+            + (" from the one given)" if sharing_nonce else ")")
+        )
+    nonce = sharing_nonce or (carried.pop() if carried else secrets.token_hex(16))
+    work: list[ShareVolume | None] = (
+        shares if (release and isinstance(shares, list)) else list(shares)
+    )
+    vids = {sv.volume_id for sv in work if sv is not None}
+    if len(vids) != 1:
+        raise ConfigError("the share volumes must belong to one volume id")
+    vid = vids.pop()
+    with tempfile.TemporaryDirectory(dir=spool) as d:
+        spooled = []
+        for i, sv in enumerate(work):
+            assert sv is not None
+            sv = dataclasses.replace(sv, sharing_nonce=nonce)
+            spooled.append(await asyncio.to_thread(spool_share, sv, Path(d) / f"share_{sv.x}.shc"))
+            work[i] = None
+            del sv
+        return await aupload_spooled(
+            spooled, eps, key, vid, sharing_nonce=nonce, replace=replace, ca=ca,
+            insecure_http=insecure_http, timeout=timeout, transport=transport, progress=progress,
+        )  # fmt: skip
 
 
 def upload_shares(
@@ -349,11 +501,19 @@ def publish(
     replace: bool = False,
     ca: str | os.PathLike[str] | None = None,
     insecure_http: bool = False,
-    progress: bool = True,
+    progress: bool | Progress = True,
     timeout: float = 600.0,
     transport: httpx.AsyncBaseTransport | None = None,
+    spool: str | Path | None = None,
 ) -> PublishResult:
     """Pre-classify, share and upload a volume; return (and optionally write) its signed manifest.
+
+    The share files are written to a publish folder first (``spool``, default
+    :func:`default_spool`) with ``publish.json``, then streamed to the datacenters with
+    progress; the folder is removed once every datacenter stored its share. An interrupted
+    publish keeps the folder (and each datacenter the bytes it received):
+    :func:`resume` finishes it, :func:`rollback` undoes it on every datacenter. When a
+    datacenter refuses for good (e.g. 413, 422) the publish is rolled back at once.
 
     Args:
         volume: a :class:`Volume` (classified with ``preset``), an :class:`RGBAVolume`, or
@@ -369,11 +529,13 @@ def publish(
         label: a human name kept in the signed manifest only (never sent to a datacenter).
         manifest_path: write the manifest there.
         ca, insecure_http: transport (:mod:`.transport`).
-        progress: rich progress bars on the terminal.
+        progress: rich progress bars on the terminal (True), none (False), or a callable
+            ``(task, done, total)`` told each upload's bytes.
         transport: an httpx transport (tests record what is sent).
 
     Raises:
-        UploadError: some datacenter refused or could not be reached.
+        UploadError: some datacenter refused or could not be reached (``resume`` names the
+            folder to resume from, or ``rolled_back`` what the rollback did).
     """
     eps = [parse_endpoint(d) for d in datacenters]
     if not eps:
@@ -390,10 +552,18 @@ def publish(
             f"n = {p.n} shares but {len(eps)} datacenters: give one datacenter per share"
         )
     vid = check_volume_id(volume_id or new_volume_id())
-    bars = _RichProgress() if progress else None
+    folder = Path(spool) if spool is not None else default_spool(vid, manifest_path)
+    if (folder / STATE).exists():
+        raise ConfigError(
+            f"{folder} holds an unfinished publish: finish it with `sharecast publish "
+            f"--resume {folder}` or undo it with `--rollback {folder}`"
+        )
+    bars = _RichProgress() if progress is True else None
+    upload_progress: Progress | None = bars if bars else (progress or None)  # type: ignore[assignment]
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     ctx = bars.p if bars else _Null()
+    nonce = secrets.token_hex(16)
     with ctx:
         rgba = prepare(
             volume,
@@ -412,26 +582,225 @@ def publish(
             )
         )
         timings["share_s"] = time.perf_counter() - t1
-        t2 = time.perf_counter()
-        uploads = asyncio.run(
-            aupload(
-                shares,
-                eps,
-                owner,
-                replace=replace,
-                release=True,
-                ca=ca,
-                insecure_http=insecure_http,
-                timeout=timeout,
-                transport=transport,
-                progress=bars,
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)  # the owner's shares
+        spooled = []
+        for i, sv in enumerate(shares):
+            assert sv is not None
+            sv = dataclasses.replace(sv, sharing_nonce=nonce)
+            spooled.append(spool_share(sv, folder / f"share_{sv.x}.shc"))
+            shares[i] = None
+            del sv
+        del shares
+        state = PublishState(
+            vid, nonce, p, tuple(eps), tuple(spooled), label, replace,
+            (int(rgba.shape[0]), int(rgba.shape[1]), int(rgba.shape[2])),
+            tuple(float(v) for v in rgba.spacing), tuple(float(v) for v in rgba.origin),
+            None if manifest_path is None else str(manifest_path),
+        )  # fmt: skip
+        state.save(folder)
+        timings["spool_s"] = time.perf_counter() - t1 - timings["share_s"]
+        return _finish(
+            state, folder, owner, timings, ca=ca, insecure_http=insecure_http,
+            timeout=timeout, transport=transport, bars=upload_progress,
+        )  # fmt: skip
+
+
+#: the publish folder's state file (what ``publish --resume`` continues)
+STATE = "publish.json"
+
+
+def default_spool(volume_id: str, manifest_path: str | Path | None) -> Path:
+    """Where a publish keeps its share files until every datacenter stored its share:
+    ``<manifest>.publish/`` beside the manifest, else ``<temp>/sharecast-publish/<id>``."""
+    import tempfile
+
+    if manifest_path is not None:
+        m = Path(manifest_path)
+        return m.with_name(m.name + ".publish")
+    return Path(tempfile.gettempdir()) / "sharecast-publish" / volume_id
+
+
+@dataclass(frozen=True)
+class PublishState:
+    """An unfinished publish (``publish.json`` in its folder): everything needed to resume
+    it or roll it back. Public data only (ids, URLs, digests, geometry; the label, which
+    only the manifest carries); the share files lie beside it."""
+
+    volume_id: str
+    sharing_nonce: str
+    params: SchemeParams
+    datacenters: tuple[tuple[str, str], ...]
+    shares: tuple[SpooledShare, ...]
+    label: str | None
+    replace: bool
+    shape: tuple[int, int, int]
+    spacing: tuple[float, ...]
+    origin: tuple[float, ...]
+    manifest_path: str | None
+
+    def save(self, folder: Path) -> None:
+        d = {
+            "format": "sharecast-publish",
+            "version": 1,
+            "volume_id": self.volume_id,
+            "sharing_nonce": self.sharing_nonce,
+            "params": self.params.to_dict(),
+            "datacenters": [list(e) for e in self.datacenters],
+            "shares": [
+                {"x": s.x, "file": s.path.name, "sha256": s.sha256, "bytes": s.nbytes}
+                for s in self.shares
+            ],
+            "label": self.label,
+            "replace": self.replace,
+            "shape": list(self.shape),
+            "spacing": list(self.spacing),
+            "origin": list(self.origin),
+            "manifest": self.manifest_path,
+        }
+        tmp = folder / (STATE + ".tmp")
+        tmp.write_text(json.dumps(d, indent=1) + "\n")
+        os.replace(tmp, folder / STATE)
+
+    @classmethod
+    def load(cls, folder: str | Path) -> PublishState:
+        f = Path(folder)
+        try:
+            d = json.loads((f / STATE).read_text())
+            if d.get("format") != "sharecast-publish" or d.get("version") != 1:
+                raise ValueError("not a sharecast publish state")
+            shares = tuple(
+                SpooledShare(
+                    int(s["x"]), f / Path(s["file"]).name, str(s["sha256"]), int(s["bytes"])
+                )
+                for s in d["shares"]
             )
-        )
-        timings["upload_s"] = time.perf_counter() - t2
-    del shares
-    manifest = manifest_for(rgba, p, vid, uploads, owner, label=label)
-    path = manifest.save(manifest_path) if manifest_path is not None else None
+            return cls(
+                check_volume_id(d["volume_id"]),
+                str(d["sharing_nonce"]),
+                SchemeParams.from_dict(d["params"]),
+                tuple((check_datacenter_id(a), check_url(b)) for a, b in d["datacenters"]),
+                shares,
+                d.get("label"),
+                bool(d.get("replace", False)),
+                (int(d["shape"][0]), int(d["shape"][1]), int(d["shape"][2])),
+                tuple(float(v) for v in d["spacing"]),
+                tuple(float(v) for v in d["origin"]),
+                d.get("manifest"),
+            )
+        except FileNotFoundError:
+            raise ConfigError(f"{f} holds no unfinished publish ({STATE} is missing)") from None
+        except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
+            raise ConfigError(f"{f / STATE} is unreadable: {exc}") from None
+
+
+def _finish(
+    state: PublishState,
+    folder: Path,
+    owner: Any,
+    timings: dict[str, float],
+    *,
+    ca: str | os.PathLike[str] | None,
+    insecure_http: bool,
+    timeout: float,
+    transport: httpx.AsyncBaseTransport | None,
+    bars: Progress | None,
+) -> PublishResult:
+    """Upload (or resume) every spooled share; on success sign the manifest and remove the
+    folder. On failure: roll back on every datacenter when some refused for good (a retry
+    cannot help), else keep everything for ``publish --resume`` and say so."""
+    for sh in state.shares:
+        if not sh.path.is_file() or sh.path.stat().st_size != sh.nbytes:
+            raise ConfigError(f"{sh.path} is missing or changed: this publish cannot resume")
+    t2 = time.perf_counter()
+    try:
+        uploads = asyncio.run(
+            aupload_spooled(
+                state.shares, state.datacenters, owner, state.volume_id,
+                sharing_nonce=state.sharing_nonce, replace=state.replace, ca=ca,
+                insecure_http=insecure_http, timeout=timeout, transport=transport, progress=bars,
+            )
+        )  # fmt: skip
+    except UploadError as exc:
+        if exc.refused:
+            done = rollback(
+                folder, key=owner, ca=ca, insecure_http=insecure_http, transport=transport
+            )
+            raise UploadError(
+                f"{exc}; rolled back on every datacenter ("
+                + ", ".join(f"{u}: {m}" for u, m in done.items())
+                + ")",
+                failures=exc.failures,
+                refused=True,
+                rolled_back=done,
+            ) from None
+        raise UploadError(
+            f"{exc}; the shares and what each datacenter received are kept: resume with "
+            f"`sharecast publish --resume {folder}` or undo with `--rollback {folder}`",
+            failures=exc.failures,
+            resume=str(folder),
+        ) from None
+    timings["upload_s"] = time.perf_counter() - t2
+    share_geom = _Geometry(state.shape, state.spacing, state.origin)
+    manifest = manifest_for(
+        share_geom, state.params, state.volume_id, uploads, owner, label=state.label
+    )
+    mp = state.manifest_path
+    path = manifest.save(mp) if mp is not None else None
+    shutil.rmtree(folder, ignore_errors=True)
     return PublishResult(manifest, path, tuple(uploads), timings)
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    shape: tuple[int, int, int]
+    spacing: tuple[float, ...]
+    origin: tuple[float, ...]
+
+
+def resume(
+    folder: str | Path,
+    *,
+    key: KeyArg = None,
+    ca: str | os.PathLike[str] | None = None,
+    insecure_http: bool = False,
+    progress: bool = True,
+    timeout: float = 600.0,
+    transport: httpx.AsyncBaseTransport | None = None,
+) -> PublishResult:
+    """Finish an interrupted :func:`publish` from its folder: each datacenter says how far
+    its upload got and only the rest is sent (nothing for a share already stored)."""
+    f = Path(folder)
+    state = PublishState.load(f)
+    owner = resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key")
+    bars = _RichProgress() if progress else None
+    with bars.p if bars else _Null():
+        return _finish(
+            state, f, owner, {}, ca=ca, insecure_http=insecure_http, timeout=timeout,
+            transport=transport, bars=bars,
+        )  # fmt: skip
+
+
+def rollback(
+    folder: str | Path,
+    *,
+    key: KeyArg = None,
+    ca: str | os.PathLike[str] | None = None,
+    insecure_http: bool = False,
+    transport: httpx.AsyncBaseTransport | None = None,
+) -> dict[str, str]:
+    """Undo an unfinished :func:`publish` on every datacenter (:func:`arollback`) and
+    remove its folder once every datacenter answered."""
+    f = Path(folder)
+    state = PublishState.load(f)
+    done = asyncio.run(
+        arollback(
+            state.volume_id, state.datacenters, key, [s.sha256 for s in state.shares],
+            ca=ca, insecure_http=insecure_http, transport=transport,
+        )
+    )  # fmt: skip
+    if not any(m.startswith("unreachable") for m in done.values()):
+        shutil.rmtree(f, ignore_errors=True)
+    return done
 
 
 def merge_presets(

@@ -36,7 +36,7 @@ from ..render import (
     max_samples_per_ray,
     resolve_step,
 )
-from ..render.bricks import BrickPool
+from ..render.bricks import BrickPool, bricked
 from ..schemes import (
     ParameterError,
     SchemeParams,
@@ -205,6 +205,38 @@ class Resident:
         return Loaded(sv, self.pool.prepared, info)
 
 
+class DenseResident(Resident):
+    """A volume without opacity (the X-ray scheme): every voxel counts, so it is held
+    whole as a dense volume (its store holds every brick)."""
+
+    def __init__(self, store: ShareStore, reader: BrickReader) -> None:
+        self.info = reader.info
+        self.reader = reader
+        self.grid = reader.grid
+        self.present = np.flatnonzero(reader.occupancy.reshape(-1))
+        self.lock = threading.Lock()
+        self._store = store
+        self._loaded: Loaded | None = None
+        self.lru = OrderedDict()
+
+    @property
+    def loaded_bytes(self) -> int:
+        return self.info.nbytes if self._loaded is not None else 0
+
+    def ensure(self, flats: np.ndarray) -> int:
+        if self._loaded is not None:
+            return 0
+        sv = self._store.load(self.info.volume_id)
+        sv = dataclasses.replace(sv, sharing_nonce=self.info.sharing_nonce)
+        geom = Geometry(self.info.shape, self.info.spacing, self.info.origin)
+        self._loaded = Loaded(sv, PreparedOpacity.build(sv.alpha, geom), self.info)
+        return len(self.present)
+
+    def loaded(self, sharing_nonce: str) -> Loaded:
+        assert self._loaded is not None
+        return self._loaded
+
+
 class VolumeCache:
     """Bricks of stored volumes in memory, at most ``max_bytes`` (``--cache-mb``).
 
@@ -240,7 +272,8 @@ class VolumeCache:
         reader = self.store.reader(volume_id)
         info = reader.info
         slots = self.max_bytes // max(1, info.brick_bytes)
-        item = Resident(reader, slots)
+        dense = not get_scheme(info.params.scheme).pre_classified
+        item = DenseResident(self.store, reader) if dense else Resident(reader, slots)
         with self._lock:
             self._items[volume_id] = item
             self._items.move_to_end(volume_id)
@@ -253,7 +286,10 @@ class VolumeCache:
         rendering it (so no other frame evicts them meanwhile)."""
         item = self._resident(volume_id)
         need = item.needed(options)
-        nbytes = len(need) * item.pool.brick_bytes
+        if isinstance(item, DenseResident):
+            need, nbytes = item.present, item.info.nbytes
+        else:
+            nbytes = len(need) * item.pool.brick_bytes
         if nbytes > self.max_bytes:
             raise CacheTooSmall(
                 507,
@@ -311,6 +347,13 @@ def warm_kernels() -> None:
         sv = share_volume(scheme.warm_up_input(rgba, p), p)[0]
         sv = _normalise(decode_volume(encode_volume(sv)))
         encode_image(render_share(sv, cam))
+        if scheme.pre_classified:  # and as the lazy loader holds it: bricks, uint8 opacity
+            a8 = (np.rint(sv.alpha * 255) / np.float32(255)).astype(np.float32)
+            for alpha in (sv.alpha, a8):
+                geom = Geometry(sv.shape, sv.spacing, sv.origin)
+                pool, prep = bricked(sv.values, alpha, geom, size=2)
+                bsv = dataclasses.replace(sv, values=pool, alpha=prep.alpha, grid_shape=sv.shape)
+                encode_image(render_share(bsv, cam, prepared=prep))
 
 
 class Datacenter:

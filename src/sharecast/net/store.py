@@ -68,6 +68,7 @@ import secrets
 import shutil
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -78,7 +79,7 @@ from ..render import Geometry
 from ..render._traverse import block_grid_shape, block_max_into
 from ..render.bricks import exact_u8
 from ..render.raycast import DEFAULT_BLOCK_SHIFT, DEFAULT_COARSE_SHIFT
-from ..schemes import ParameterError, SchemeParams, ShareVolume
+from ..schemes import ParameterError, SchemeParams, ShareVolume, get_scheme
 from ..volume.bricks import BRICK, BrickGrid, BrickIndex
 from .errors import (
     CorruptVolume,
@@ -470,6 +471,15 @@ class ShareStore:
             raise ValueError("upload digest must be 64 lower-case hex digits")
         return self.root / "tmp" / "resume" / f"{check_volume_id(volume_id)}~{upload_sha256}.part"
 
+    def drop_partials(self, volume_id: str) -> int:
+        """Remove every kept partial upload of ``volume_id``; how many there were."""
+        resume = self.root / "tmp" / "resume"
+        gone = 0
+        for f in resume.glob(f"{check_volume_id(volume_id)}~*.part") if resume.is_dir() else ():
+            f.unlink(missing_ok=True)
+            gone += 1
+        return gone
+
     def _mark(self, volume_id: str, why: str) -> None:
         with self._mutex:
             if volume_id in self._infos:
@@ -541,6 +551,8 @@ class ShareStore:
         )
         try:
             occ = w.grid.occupancy(alpha)
+            if not get_scheme(sv.params.scheme).pre_classified:
+                occ[...] = True  # no opacity (X-ray): every voxel counts, never sparse
             for idx in w.grid.present_indices(occ):
                 sl = w.grid.slices(idx)
                 w.put(idx, values[sl], alpha[sl])
@@ -597,7 +609,7 @@ class ShareStore:
         path = self.root / "volumes" / volume_id
         try:
             check_index(path, volume_id, full=False)
-            return BrickReader(path, info)
+            return BrickReader(path, info, self._mark)
         except CorruptVolume as exc:
             self._mark(volume_id, str(exc))
             raise
@@ -629,6 +641,8 @@ class ShareStore:
             occ |= grid.occupancy_of_slab(a, z0)
             if alpha_dtype is np.uint8 and exact_u8(a) is None:
                 alpha_dtype = np.float32
+        if not get_scheme(info.params.scheme).pre_classified:
+            occ[...] = True  # no opacity (X-ray): never sparse
         w = self.writer(
             volume_id=volume_id,
             x=info.x,
@@ -848,9 +862,12 @@ class BrickReader:
     against the volume's index (a listed file that is missing or altered, or a present
     brick the index does not list, is :class:`CorruptVolume`)."""
 
-    def __init__(self, path: Path, info: VolumeInfo) -> None:
+    def __init__(
+        self, path: Path, info: VolumeInfo, mark: Callable[[str, str], None] | None = None
+    ) -> None:
         self.path = path
         self.info = info
+        self._mark = mark
         self.grid = BrickGrid(info.shape, info.brick_size)
         vid = info.volume_id
         try:
@@ -881,6 +898,14 @@ class BrickReader:
         return Geometry(self.info.shape, self.info.spacing, self.info.origin)
 
     def _bytes(self, rel: str) -> bytes:
+        try:
+            return self._verified(rel)
+        except CorruptVolume as exc:
+            if self._mark is not None:  # the store keeps it unavailable from now on
+                self._mark(self.info.volume_id, str(exc))
+            raise
+
+    def _verified(self, rel: str) -> bytes:
         vid = self.info.volume_id
         want = self.files.get(rel)
         if want is None:

@@ -35,8 +35,6 @@ DEFAULT_COARSE_SHIFT = 5
 
 #: brick shift of the dense layout: one brick holds the whole grid (x >> 62 = 0)
 DENSE_SHIFT = 62
-_DENSE_TABLE = np.zeros(1, dtype=np.int64)
-_DENSE_TABLE.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -55,7 +53,8 @@ class PreparedOpacity:
     geometry: Geometry
     cmax: np.ndarray
     cshift: int
-    table: np.ndarray = field(default_factory=lambda: _DENSE_TABLE)
+    # a writable array: numba compiles read-only arrays as another type (another kernel)
+    table: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.int64))
     brick_shift: int = DENSE_SHIFT
 
     @classmethod
