@@ -173,14 +173,17 @@ def test_bad_magic_and_future_version():
         wire.peek_header(b"SHX")
     with pytest.raises(Truncated):
         wire.peek_header(b"SHC")
-    for v in (0, 2, 65535):
+    for v in (0, 3, 65535):
         future = reseal(buf[:6] + struct.pack("<H", v) + buf[8:])
         with pytest.raises(
-            UnsupportedVersion, match=f"reads wire format version 1, found version {v}"
+            UnsupportedVersion, match=rf"reads wire format versions \[1, 2\], found version {v}"
         ):
             decode_share(future)
+    # version 2 (sparse bricks) exists, but only for share volumes
+    with pytest.raises(BadParameter, match="share volume"):
+        decode_share(reseal(buf[:6] + struct.pack("<H", 2) + buf[8:]))
     with pytest.raises(UnsupportedVersion):
-        wire.peek_header(forge((1, 1, 1), version=2)[:10])  # before the fixed part is complete
+        wire.peek_header(forge((1, 1, 1), version=3)[:10])  # before the fixed part is complete
 
 
 def test_value_over_width_or_bound_refused_on_encode():

@@ -49,6 +49,58 @@ transport (TLS, bearer tokens) or the robust decoding of DESIGN §1.  Decoders v
 every size field against the buffer before allocating, and raise only the
 :class:`WireFormatError` family on bad input.
 
+Sparse share volumes (version 2, ``_stream`` / ``_brickrec``; issue 12): a share volume
+cut into bricks of B³ voxels (B a power of two, default 64, edge bricks at their true
+size), of which only the *present* bricks are stored.  Which bricks are present is public
+(it follows from the opacity: ``sharecast.volume.bricks.BrickGrid.occupancy``)::
+
+    header   the 48-byte fixed part with version = 2 (payload_len = the records' bytes,
+             header_crc over the whole header), an 8-byte extension (brick size u32,
+             present bricks u32), the parameter block as in version 1, zero pad to 8,
+             the occupancy bitmap (ceil(nbricks / 8) bytes: brick f in C order present
+             iff bit f mod 8 of byte f // 8 is set, unused bits zero), zero pad to 8
+    records  one per present brick, in C order: its values packed at the bit width
+             (ceil(m·C·b / 8) bytes, m = its voxels), its m uint8 opacities (none for a
+             volume without opacity: X-ray), a 16-byte BLAKE2b-128 digest of
+             u64le(brick number) ‖ values ‖ opacity (person b"sharecast-brick")
+    trailer  BLAKE2b-128 (person b"sharecast-v2") of the header bytes and every record
+             digest in order
+
+Version-2 volumes carry opacity as ``uint8`` (A = u8 / 255, what every renderer then
+uses) or ``none``.  Version-1 (dense) files still decode, and read as "every brick
+present".  :func:`decode_share_volume` and :func:`read_file` decode either version into
+whole arrays (absent bricks: colour 0, opacity 0, which render identically, see
+``sharecast.volume.bricks``).  Streaming API::
+
+    with ShareVolumeWriter(path_or_writable, scheme=..., x=..., k=..., n=...,
+                           shape=(nz, ny, nx), volume_id=..., params=...,
+                           spacing=..., origin=..., sharing_nonce=...,
+                           opacity="uint8", brick_size=64,
+                           occupancy=occ_or_None) as w:
+        w.write_brick((bz, by, bx), values_bzbybxC, alpha_u8_bzbybx)   # C order
+    header = w.header            # final (occupancy=None: the bricks written; seekable)
+
+    with open_share_volume(path) as r:          # ShareVolumeReader; header only so far
+        r.header.sparse, r.brick_size, r.occupancy, r.header.present
+        for b in r.iter_bricks():               # ShareBrick, lazily, each verified
+            b.index, b.flat, b.origin, b.slices, b.values, b.alpha_u8, b.alpha
+        r.read_brick((bz, by, bx))              # random access; None when absent
+
+    dec = ShareVolumeDecoder(max_total_size=cap)  # an HTTP body in pieces
+    for chunk in body:
+        for b in dec.feed(chunk):               # bricks completed by this chunk
+            store(b)                            # dec.header is known by now
+    dec.finish()                                # Truncated unless the trailer came and matched
+
+plus :func:`encode_sparse_share_volume` (whole arrays → bytes), :func:`sparse_header`
+(the header a writer would write, and its bytes), :data:`SPARSE_VERSION` (= 2),
+:data:`DEFAULT_BRICK` (= 64) and :data:`MAX_SPARSE_HEADER_SIZE` (the largest version-2
+header: its bitmap is at most 1 MiB).  :class:`WireHeader` gains
+``brick_size`` (0 = dense), ``occupancy`` (the bitmap bytes), ``sparse``,
+``brick_counts``, ``nbricks``, ``present``, ``occupancy_array()``, ``present_flats()``,
+``brick_voxels()``, ``brick_record_sizes()``; ``total_size`` and ``payload_size`` hold
+for both versions.
+
 Public API: :func:`encode_share_volume`, :func:`encode_share_image`,
 :func:`decode_share_volume`, :func:`decode_share_image` (→ :class:`ShareVolumeFile`,
 :class:`ShareImageFile`), :func:`read_file`, :func:`write_file`, :func:`peek_header` and
@@ -59,6 +111,7 @@ error tree :class:`WireFormatError`, :class:`BadMagic`, :class:`UnsupportedVersi
 :class:`Truncated`, :class:`ChecksumMismatch`, :class:`BadParameter`, :class:`TooLarge`.
 """
 
+from ._brickrec import ShareBrick
 from ._codec import (
     ShareImageFile,
     ShareVolumeFile,
@@ -77,11 +130,37 @@ from ._errors import (
     WireFormatError,
 )
 from ._formats import Kind, SchemeFormat, ValueEncoding, ValueLayout, register_format
-from ._header import MAX_HEADER_SIZE, VERSION, Opacity, WireHeader
+from ._header import (
+    MAX_HEADER_SIZE,
+    MAX_SPARSE_HEADER_SIZE,
+    SPARSE_VERSION,
+    VERSION,
+    Opacity,
+    WireHeader,
+)
 from ._io import encoded_size, peek_header, read_file, write_file
+from ._stream import (
+    DEFAULT_BRICK,
+    ShareVolumeDecoder,
+    ShareVolumeReader,
+    ShareVolumeWriter,
+    encode_sparse_share_volume,
+    open_share_volume,
+    sparse_header,
+)
 
 __all__ = [
+    "DEFAULT_BRICK",
     "MAX_HEADER_SIZE",
+    "MAX_SPARSE_HEADER_SIZE",
+    "SPARSE_VERSION",
+    "ShareBrick",
+    "ShareVolumeDecoder",
+    "ShareVolumeReader",
+    "ShareVolumeWriter",
+    "encode_sparse_share_volume",
+    "open_share_volume",
+    "sparse_header",
     "VERSION",
     "BadMagic",
     "BadParameter",

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._bits import pack_values, unpack_values
+from ._brickrec import sparse_payload_to_dense
 from ._errors import BadParameter, ChecksumMismatch, Truncated
 from ._formats import Kind, ValueEncoding, ValueLayout, format_named
 from ._header import (
@@ -448,6 +449,9 @@ def _decode(
             f"{len(mv) - h.total_size} trailing bytes after the "
             f"{h.total_size}-byte share {h.kind.value}"
         )
+    if h.sparse:
+        sv, sa = sparse_payload_to_dense(h, mv, verify=verify)
+        return h, sv if h.channels > 1 else sv[..., 0], sa
     if verify:
         digest = hashlib.blake2b(mv[:-DIGEST_SIZE], digest_size=DIGEST_SIZE).digest()
         if digest != bytes(mv[-DIGEST_SIZE:]):

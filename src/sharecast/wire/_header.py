@@ -43,6 +43,8 @@ from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import TYPE_CHECKING, TypeVar
 
+import numpy as np
+
 from ._errors import (
     BadMagic,
     BadParameter,
@@ -59,10 +61,22 @@ if TYPE_CHECKING:
 
 MAGIC = b"SHCAST"
 VERSION = 1
+#: the sparse (bricked) share-volume version (``_sparse``): same fixed part, then an
+#: 8-byte extension (brick edge u32, present bricks u32), the parameter block, and the
+#: occupancy bitmap
+SPARSE_VERSION = 2
+VERSIONS = (VERSION, SPARSE_VERSION)
 FIXED = struct.Struct("<6sHBBHHHBBBBH3IHQI")
 FIXED_SIZE = FIXED.size  # 48
+EXTENSION = struct.Struct("<II")  # version 2: brick_size, present bricks
+SPARSE_FIXED_SIZE = FIXED_SIZE + EXTENSION.size  # 56
 MAX_PARAM_LEN = 4096
 MAX_HEADER_SIZE = FIXED_SIZE + MAX_PARAM_LEN + 8
+#: largest occupancy bitmap a version-2 header may carry (8 M bricks: 64³ bricks of a
+#: 2^15-voxel cube), and so the largest version-2 header
+MAX_BITMAP_LEN = 1 << 20
+MAX_SPARSE_HEADER_SIZE = SPARSE_FIXED_SIZE + MAX_PARAM_LEN + 8 + MAX_BITMAP_LEN
+MAX_BRICK_SIZE = 1 << 12
 DIGEST_SIZE = 16  # BLAKE2b-128 trailer
 RESERVED = ("volume_id", "view_id", "nonce", "spacing", "origin", "sharing_nonce", "view_hash")
 #: byte lengths of the binding fields
@@ -136,11 +150,72 @@ class WireHeader:
     version: int = VERSION
     header_size: int = 0
     layout: ValueLayout | None = field(default=None, compare=False, repr=False)
+    #: version 2 (sparse share volume) only: the brick edge B (a power of two), 0 = dense
+    brick_size: int = 0
+    #: version 2 only: the occupancy bitmap, brick ``f`` (C order) present iff bit
+    #: ``f mod 8`` of byte ``f // 8`` is set; ``ceil(nbricks / 8)`` bytes, unused bits 0
+    occupancy: bytes = field(default=b"", repr=False)
 
     @property
     def count(self) -> int:
-        """Grid points (voxels or pixels)."""
+        """Grid points (voxels or pixels); a sparse volume counts every voxel, present
+        or not."""
         return math.prod(self.shape)
+
+    @property
+    def sparse(self) -> bool:
+        """True for a version-2 (bricked, sparse) share volume."""
+        return self.brick_size > 0
+
+    @property
+    def brick_counts(self) -> tuple[int, int, int]:
+        """Bricks per axis ⌈n / B⌉ (a dense volume: as if B were 64)."""
+        b = self.brick_size or 64
+        nz, ny, nx = self.shape
+        return (-(-nz // b), -(-ny // b), -(-nx // b))
+
+    @property
+    def nbricks(self) -> int:
+        """Number of bricks in the grid, present or not."""
+        return math.prod(self.brick_counts)
+
+    def occupancy_array(self) -> np.ndarray:
+        """bool ``brick_counts``: which bricks the file holds (all of them when dense)."""
+        if not self.sparse:
+            return np.ones(self.brick_counts, dtype=np.bool_)
+        bits = np.unpackbits(np.frombuffer(self.occupancy, dtype=np.uint8), bitorder="little")
+        return bits[: self.nbricks].astype(np.bool_).reshape(self.brick_counts)
+
+    def present_flats(self) -> np.ndarray:
+        """C-order numbers of the present bricks, increasing (int64)."""
+        return np.flatnonzero(self.occupancy_array().reshape(-1)).astype(np.int64)
+
+    @property
+    def present(self) -> int:
+        """Number of present bricks."""
+        if not self.sparse:
+            return self.nbricks
+        return int(np.unpackbits(np.frombuffer(self.occupancy, dtype=np.uint8)).sum())
+
+    def brick_voxels(self, flat: np.ndarray) -> np.ndarray:
+        """Voxels of each brick ``flat`` (edge bricks are smaller), int64 array."""
+        b = self.brick_size or 64
+        nbz, nby, nbx = self.brick_counts
+        f = np.asarray(flat, dtype=np.int64)
+        bz, rest = np.divmod(f, nby * nbx)
+        by, bx = np.divmod(rest, nbx)
+        out = np.ones_like(f)
+        for i, n in zip((bz, by, bx), self.shape, strict=True):
+            out *= np.minimum((i + 1) * b, n) - i * b
+        return out
+
+    def brick_record_sizes(self, flat: np.ndarray) -> np.ndarray:
+        """Bytes of each brick record ``flat``: ``ceil(m·C·b / 8)`` packed values, ``m``
+        opacity bytes (none without opacity) and the 16-byte digest, ``m`` = its voxels."""
+        m = self.brick_voxels(flat)
+        vals = (m * self.channels * self.bit_width + 7) // 8
+        out: np.ndarray = vals + m * _OPACITY_BYTES[self.opacity] + DIGEST_SIZE
+        return out
 
     @property
     def values_size(self) -> int:
@@ -155,7 +230,10 @@ class WireHeader:
 
     @property
     def payload_size(self) -> int:
-        """Payload bytes: values, alignment padding, opacity."""
+        """Payload bytes: values, alignment padding, opacity (version 2: the present
+        bricks' records, each with its digest)."""
+        if self.sparse:
+            return int(self.brick_record_sizes(self.present_flats()).sum())
         return self.opacity_offset + self.count * _OPACITY_BYTES[self.opacity]
 
     @property
@@ -215,9 +293,14 @@ def validate(h: WireHeader) -> WireHeader:
         raise BadParameter(
             f"share {h.kind.value} shape must be {ndim} dimensions in 1..2^32-1, found {h.shape}"
         )
-    want_op = (
-        (Opacity.UINT8, Opacity.FLOAT32) if h.kind is Kind.VOLUME else (Opacity.NONE, Opacity.UINT8)
-    )
+    if h.sparse or h.version == SPARSE_VERSION:
+        _check_sparse(h)
+    if h.sparse:
+        want_op: tuple[Opacity, ...] = (Opacity.UINT8, Opacity.NONE)
+    elif h.kind is Kind.VOLUME:
+        want_op = (Opacity.UINT8, Opacity.FLOAT32)
+    else:
+        want_op = (Opacity.NONE, Opacity.UINT8)
     if h.opacity not in want_op:
         raise BadParameter(
             f"share {h.kind.value} opacity must be one of "
@@ -243,6 +326,42 @@ def validate(h: WireHeader) -> WireHeader:
             f"not allowed for a share image, found {h.spacing}, {h.origin}"
         )
     return replace(h, layout=_check_scheme(h))
+
+
+def _check_sparse(h: WireHeader) -> None:
+    """Version 2 fields: a share volume, a power-of-two brick edge, a bitmap of the
+    grid's length with its unused bits zero."""
+    b = h.brick_size
+    if h.kind is not Kind.VOLUME or h.version != SPARSE_VERSION:
+        raise BadParameter(
+            f"bricks (version {SPARSE_VERSION}) are for share volumes only, found a "
+            f"version {h.version} share {h.kind.value} with brick size {b}"
+        )
+    if not 2 <= b <= MAX_BRICK_SIZE or b & (b - 1):
+        raise BadParameter(f"brick size must be a power of two in 2..{MAX_BRICK_SIZE}, found {b}")
+    if len(h.shape) != 3:
+        return  # reported by the shape check
+    want = (h.nbricks + 7) // 8
+    if want > MAX_BITMAP_LEN:
+        raise BadParameter(
+            f"{h.nbricks} bricks of {b} voxels need a {want}-byte occupancy bitmap, at most "
+            f"{MAX_BITMAP_LEN}; use larger bricks"
+        )
+    if len(h.occupancy) != want:
+        raise BadParameter(
+            f"occupancy bitmap must be {want} bytes for {h.nbricks} bricks, found "
+            f"{len(h.occupancy)}"
+        )
+    spare = h.nbricks % 8
+    if spare and h.occupancy[-1] >> spare:
+        raise BadParameter("unused bits at the end of the occupancy bitmap must be zero")
+
+
+def bitmap_of(occupancy: np.ndarray) -> bytes:
+    """The packed occupancy bitmap of a bool brick grid (C order, LSB-first)."""
+    return np.packbits(
+        np.asarray(occupancy, dtype=np.bool_).reshape(-1), bitorder="little"
+    ).tobytes()
 
 
 @dataclass(frozen=True)
@@ -331,12 +450,16 @@ def build_header(h: WireHeader) -> tuple[WireHeader, bytes]:
     block = encode_params(raw)
     if len(block) > MAX_PARAM_LEN:
         raise BadParameter(f"parameter block is {len(block)} bytes, at most {MAX_PARAM_LEN}")
-    pad = (-(FIXED_SIZE + len(block))) % 8
-    norm = _with_block(h, block, FIXED_SIZE + len(block) + pad)
+    version = SPARSE_VERSION if h.brick_size else VERSION
+    start = SPARSE_FIXED_SIZE if h.brick_size else FIXED_SIZE
+    pad = (-(start + len(block))) % 8
+    bitmap = h.occupancy + bytes((-len(h.occupancy)) % 8) if h.brick_size else b""
+    h = replace(h, version=version)
+    norm = _with_block(h, block, start + len(block) + pad + len(bitmap), version)
     dims = norm.shape if norm.kind is Kind.VOLUME else (*norm.shape, 1)
     fixed = FIXED.pack(
         MAGIC,
-        VERSION,
+        version,
         _KINDS.index(norm.kind),
         format_named(norm.scheme).wire_code,
         norm.x,
@@ -352,7 +475,8 @@ def build_header(h: WireHeader) -> tuple[WireHeader, bytes]:
         norm.payload_size,
         0,
     )
-    rest = block + bytes(pad)
+    ext = EXTENSION.pack(norm.brick_size, norm.present) if norm.sparse else b""
+    rest = ext + block + bytes(pad) + bitmap
     crc = zlib.crc32(rest, zlib.crc32(fixed[:-4]))
     return norm, fixed[:-4] + struct.pack("<I", crc) + rest
 
@@ -373,14 +497,13 @@ def parse_header(buf: Buffer, *, max_total_size: int | None = None) -> WireHeade
             f"header needs {FIXED_SIZE} bytes, found {len(mv)}", needed=FIXED_SIZE, found=len(mv)
         )
     version = struct.unpack_from("<H", head, 6)[0]
-    if version != VERSION:
+    if version not in VERSIONS:
         raise UnsupportedVersion(
-            f"this code reads wire format version {VERSION}, found version {version}"
+            f"this code reads wire format versions {list(VERSIONS)}, found version {version}"
         )
-    if len(mv) < FIXED_SIZE:
-        raise Truncated(
-            f"header needs {FIXED_SIZE} bytes, found {len(mv)}", needed=FIXED_SIZE, found=len(mv)
-        )
+    start = SPARSE_FIXED_SIZE if version == SPARSE_VERSION else FIXED_SIZE
+    if len(mv) < start:
+        raise Truncated(f"header needs {start} bytes, found {len(mv)}", needed=start, found=len(mv))
     (
         _,
         _,
@@ -403,7 +526,22 @@ def parse_header(buf: Buffer, *, max_total_size: int | None = None) -> WireHeade
     ) = FIXED.unpack_from(mv)
     if plen > MAX_PARAM_LEN:
         raise BadParameter(f"parameter block length must be <= {MAX_PARAM_LEN}, found {plen}")
-    hsize = FIXED_SIZE + plen + (-(FIXED_SIZE + plen)) % 8
+    bsize, present, nbitmap = 0, 0, 0
+    if version == SPARSE_VERSION:
+        bsize, present = EXTENSION.unpack_from(mv, FIXED_SIZE)
+        if kind != 1 or not 2 <= bsize <= MAX_BRICK_SIZE or bsize & (bsize - 1):
+            raise BadParameter(
+                f"a version {version} encoding must be a share volume with a power-of-two "
+                f"brick size in 2..{MAX_BRICK_SIZE}, found kind {kind}, brick size {bsize}"
+            )
+        nb = (-(-d0 // bsize)) * (-(-d1 // bsize)) * (-(-d2 // bsize))
+        nbitmap = (nb + 7) // 8
+        if nbitmap > MAX_BITMAP_LEN:
+            raise BadParameter(
+                f"{nb} bricks need a {nbitmap}-byte occupancy bitmap, at most {MAX_BITMAP_LEN}"
+            )
+    pstart = start + plen + (-(start + plen)) % 8
+    hsize = pstart + nbitmap + (-nbitmap) % 8
     if len(mv) < hsize:
         raise Truncated(f"header needs {hsize} bytes, found {len(mv)}", needed=hsize, found=len(mv))
     body = bytes(mv[:hsize])
@@ -413,8 +551,8 @@ def parse_header(buf: Buffer, *, max_total_size: int | None = None) -> WireHeade
             f"header CRC32 mismatch: header says {crc:#010x}, bytes give {found_crc:#010x}"
         )
     if flags != 0:
-        raise BadParameter(f"header flags must be 0 in version {VERSION}, found {flags:#x}")
-    if any(body[FIXED_SIZE + plen :]):
+        raise BadParameter(f"header flags must be 0 in version {version}, found {flags:#x}")
+    if any(body[start + plen : pstart]) or any(body[pstart + nbitmap :]):
         raise BadParameter("header padding after the parameter block must be zero")
     kind_e = _from_code(_KINDS, kind, "kind")
     if kind_e is Kind.IMAGE and d2 != 1:
@@ -431,8 +569,14 @@ def parse_header(buf: Buffer, *, max_total_size: int | None = None) -> WireHeade
         value_encoding=_from_code(_ENCODINGS, venc, "value encoding"),
         opacity=_from_code(_OPACITIES, oenc, "opacity encoding"),
         volume_id="",
+        brick_size=bsize,
+        occupancy=body[pstart : pstart + nbitmap],
     )
-    h = _with_block(fixed, body[FIXED_SIZE : FIXED_SIZE + plen], hsize, version)
+    h = _with_block(fixed, body[start : start + plen], hsize, version)
+    if h.sparse and h.present != present:
+        raise BadParameter(
+            f"header says {present} present bricks, its occupancy bitmap has {h.present}"
+        )
     if payload_len != h.payload_size:
         raise BadParameter(
             f"payload length field says {payload_len} bytes, the header's "

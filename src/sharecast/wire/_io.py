@@ -26,6 +26,7 @@ from ._errors import BadParameter, Truncated
 from ._formats import Kind
 from ._header import (
     FIXED_SIZE,
+    MAX_SPARSE_HEADER_SIZE,
     Opacity,
     WireHeader,
     as_enum,
@@ -63,13 +64,16 @@ def peek_header(source: Buffer | IO[bytes], *, max_total_size: int | None = None
     pos = stream.tell() if stream.seekable() else None
     try:
         head = stream.read(FIXED_SIZE)
-        try:
-            return parse_header(head, max_total_size=max_total_size)
-        except Truncated as e:
-            if len(head) < FIXED_SIZE or e.needed is None:
-                raise
-            head += stream.read(e.needed - len(head))
-            return parse_header(head, max_total_size=max_total_size)
+        while True:  # the fixed part, then (version 2) its extension, then the rest
+            try:
+                return parse_header(head, max_total_size=max_total_size)
+            except Truncated as e:
+                if e.needed is None or e.needed <= len(head) or e.needed > MAX_SPARSE_HEADER_SIZE:
+                    raise
+                more = stream.read(e.needed - len(head))
+                if not more:
+                    raise
+                head += more
     finally:
         if pos is not None:
             stream.seek(pos)
