@@ -16,6 +16,9 @@ Public API (``__all__``):
 
 * :func:`classify` — volume + transfer function → :class:`RGBAVolume` (shaded colours
   0..255 and opacities, the secrets the schemes share);
+* :func:`classify_slabs` → :class:`SlabClassifier` — the same, slab by slab
+  (:class:`ClassifiedSlab`, bounded memory; streamed sharing), :func:`opacity_u8` — the
+  8-bit opacity a share volume carries, :func:`value_range` — min and max read by slabs;
 * :class:`RGBAVolume` — the pre-classified volume;
 * :class:`TransferFunction` — piecewise-linear colour, opacity and gradient opacity;
 * :func:`get_preset`, :func:`list_presets` — the named transfer functions (``--preset``);
@@ -30,7 +33,14 @@ Public API (``__all__``):
   :class:`TransferFunctionError`, :class:`UnknownPresetError`, :class:`WithholdError`.
 """
 
-from ._classify import classify
+from ._classify import (
+    ClassifiedSlab,
+    SlabClassifier,
+    classify,
+    classify_slabs,
+    opacity_u8,
+    value_range,
+)
 from ._errors import ClassifyError, TransferFunctionError, UnknownPresetError
 from ._highlight import Highlight
 from ._mapping import MODES as MAPPING_MODES
@@ -42,6 +52,11 @@ from ._types import RGBAVolume
 from ._withhold import CropBox, WithholdError, apply_crop, apply_mask, withhold
 
 __all__ = [
+    "ClassifiedSlab",
+    "SlabClassifier",
+    "classify_slabs",
+    "opacity_u8",
+    "value_range",
     "MAPPING_MODES",
     "ClassifyError",
     "CropBox",

@@ -142,7 +142,9 @@ _READER_OPTIONS = {
 }
 
 
-def load_from_args(args: argparse.Namespace, *, for_rendering: bool = True) -> Volume:
+def load_from_args(
+    args: argparse.Namespace, *, for_rendering: bool = True, lazy: bool = False
+) -> Volume:
     """The volume named on the command line, or the phantom; ``for_rendering`` makes it
     right-handed (:func:`sharecast.volume.orientation.right_handed`: the same patient
     geometry, index axis x reversed when the file's direction is a reflection) so that
@@ -163,6 +165,8 @@ def load_from_args(args: argparse.Namespace, *, for_rendering: bool = True) -> V
             opts[key] = tuple(v) if isinstance(v, list) else v
     if getattr(args, "allow_nonuniform", False):
         opts["allow_nonuniform"] = True
+    if lazy:  # memory-mapped where the format allows (``sharecast share``, streamed)
+        opts["lazy"] = True
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonUniformSpacingWarning)
         vol = load_volume(args.volume, **opts)

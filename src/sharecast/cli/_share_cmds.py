@@ -8,11 +8,16 @@ share image file; ``recover`` recovers the image from any ≥ k share image file
 from __future__ import annotations
 
 import argparse
+import errno
 import json
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..errors import SharecastError
 from ._common import (
     Command,
     Timer,
@@ -46,6 +51,36 @@ def _configure_share(p: argparse.ArgumentParser) -> None:
     add_scheme_args(p)
     p.add_argument("--volume-id", default="volume", help="id of the volume (default 'volume')")
     p.add_argument("-o", "--output", required=True, help="folder for the share folders")
+    g = p.add_argument_group(
+        "streaming",
+        "By default the volume is read lazily (memory-mapped where the format allows), "
+        "classified slab by slab and shared brick by brick into sparse share volumes "
+        "(only bricks with opacity, public; wire format version 2), in bounded memory.",
+    )
+    g.add_argument(
+        "--dense",
+        action="store_true",
+        help="the whole-volume path instead: everything in memory, dense version-1 share "
+        "files (every voxel)",
+    )
+    g.add_argument(
+        "--no-sparse",
+        action="store_true",
+        help="streamed, but write every brick (the X-ray scheme always does)",
+    )
+    g.add_argument(
+        "--brick-size",
+        type=int,
+        default=64,
+        choices=[16, 32, 64, 128],
+        help="brick edge in voxels (default 64)",
+    )
+    g.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="threads sharing and encoding bricks (default 2)",
+    )
     p.set_defaults(func=cmd_share)
 
 
@@ -174,7 +209,79 @@ def params_from_args(args: argparse.Namespace) -> SchemeParams:
         return default_params(args.scheme, args.k, args.n, **kw)
 
 
+class ShareError(SharecastError):
+    """``sharecast share`` could not finish (memory, disk, interrupted); nothing was left
+    behind."""
+
+
 def cmd_share(args: argparse.Namespace) -> int:
+    """Share into a temporary folder beside ``--output`` and move the result into place
+    at the end; on any failure (out of memory, disk full, Ctrl-C) remove it and say so."""
+    out = Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)  # the folder we hand over gets the usual permissions
+    try:
+        try:
+            msg = _share_dense(args, tmp) if args.dense else _share_streamed(args, tmp)
+            _move_into_place(tmp, out)
+        except MemoryError:
+            raise ShareError(
+                f"out of memory while sharing into {out}: nothing was written; free memory, "
+                "or drop --dense / --mask / --crop (they hold the whole volume in memory)"
+            ) from None
+        except KeyboardInterrupt:
+            raise ShareError(f"interrupted: nothing was written to {out}") from None
+        except OSError as exc:
+            if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+                raise ShareError(
+                    f"disk full (or file size limit) while writing the shares into {out}: "
+                    f"{exc.strerror}; nothing was written"
+                ) from None
+            raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(msg.replace(str(tmp), str(out)))
+    return 0
+
+
+def _move_into_place(tmp: Path, out: Path) -> None:
+    """Move every entry of ``tmp`` into ``out`` (replacing entries of the same name)."""
+    if not out.exists():
+        os.replace(tmp, out)
+        return
+    if not out.is_dir():
+        raise ShareError(f"--output {out} exists and is not a folder")
+    for item in sorted(tmp.iterdir()):
+        target = out / item.name
+        if target.is_dir() and not target.is_symlink():
+            old = target.with_name(f".{target.name}.old-{os.getpid()}")
+            os.replace(target, old)
+            os.replace(item, target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(item, target)
+
+
+def _public_json(args: argparse.Namespace, params: Any, shape: Any, spacing: Any,
+                 origin: Any, vol: Any, extra: dict[str, Any]) -> str:  # fmt: skip
+    public = {
+        "volume_id": args.volume_id,
+        "params": params.to_dict(),
+        "shape_zyx": list(shape),
+        "spacing": list(spacing),
+        "origin": list(origin),
+        "direction": None if vol.direction is None else [list(r) for r in vol.direction],
+        **extra,
+        "note": "public parameters only: no colours, no randomness",
+    }
+    return json.dumps(public, indent=2) + "\n"
+
+
+def _share_dense(args: argparse.Namespace, out: Path) -> str:
+    """The whole-volume path: classify and share in memory, dense version-1 files."""
     from ..schemes import files as share_files
     from ..schemes import get_scheme, share_volume
 
@@ -186,27 +293,107 @@ def cmd_share(args: argparse.Namespace) -> int:
         if scheme.pre_classified
         else owner_input(args, vol, params)
     )
-    out = Path(args.output)
     name = scheme.display_name
     with progress_bar(f"share ({name} {params.k}-of-{params.n})") as update:
         shares = share_volume(rgba, params, volume_id=args.volume_id, progress=update)
-    out.mkdir(parents=True, exist_ok=True)
-    public = {
-        "volume_id": args.volume_id,
-        "params": params.to_dict(),
-        "shape_zyx": list(rgba.shape),
-        "spacing": list(rgba.spacing),
-        "origin": list(rgba.origin),
-        "direction": None if vol.direction is None else [list(r) for r in vol.direction],
-        "note": "public parameters only: no colours, no randomness",
-    }
-    (out / "params.json").write_text(json.dumps(public, indent=2) + "\n")
+    extra = {"format": {"wire_version": 1, "sparse": False}}
+    (out / "params.json").write_text(
+        _public_json(args, params, rgba.shape, rgba.spacing, rgba.origin, vol, extra)
+    )
     with progress_bar("write share volumes") as update:
         for i, sv in enumerate(shares):
             share_files.write_volume(out / f"share_{sv.x}" / SHARE_FILE, sv)
             update((i + 1) / len(shares))
-    print(f"{params.describe()}: wrote {len(shares)} share folders and params.json to {out}")
-    return 0
+    return f"{params.describe()}: wrote {len(shares)} share folders and params.json to {out}"
+
+
+def _slab_classifier(args: argparse.Namespace, volume: Any) -> Any:
+    """The options' classification, slab by slab (as ``classify_from_args``)."""
+    from ..classify import Highlight, SlabClassifier
+
+    preset = args.preset or ("colour-coded" if "lesion_range" in volume.meta else "ct-bone")
+    lesion = None if args.lesion_range is None else tuple(args.lesion_range)
+    highlight = [Highlight.parse(h) for h in getattr(args, "highlight", [])]
+    return SlabClassifier(
+        volume,
+        preset,
+        shading=not args.no_shading,
+        lesion_range=lesion,
+        highlight=highlight,
+        mapping=getattr(args, "mapping", "auto"),
+    ), preset
+
+
+def _share_streamed(args: argparse.Namespace, out: Path) -> str:
+    """Read lazily, classify slab by slab, share and write brick by brick (sparse)."""
+    from ..schemes import get_scheme
+    from ..schemes.stream import (
+        attenuation_slabs,
+        classified_slabs,
+        rgba_slabs,
+        share_slabs,
+    )
+
+    params = params_from_args(args)
+    scheme = get_scheme(params.scheme)
+    b = args.brick_size
+    withheld = getattr(args, "crop", None) is not None or getattr(args, "mask", None) is not None
+    vol = load_from_args(args, lazy=not withheld)
+    clipped = [0]
+    if not scheme.pre_classified:
+        slabs: Any = attenuation_slabs(
+            vol, params, mapping=args.attenuation, hu_offset=args.hu_offset, brick_size=b,
+            clipped=clipped,
+        )  # fmt: skip
+        shape, spacing, origin, what = vol.shape, vol.spacing, vol.origin, "attenuation"
+    elif withheld:  # the mask / crop need the whole classified volume (not streamed)
+        rgba = withhold_from_args(args, vol, classify_from_args(args, vol))
+        slabs = rgba_slabs(rgba, b)
+        shape, spacing, origin, what = rgba.shape, rgba.spacing, rgba.origin, "withheld"
+    else:
+        classifier, preset = _slab_classifier(args, vol)
+        slabs = classified_slabs(classifier, b)
+        shape, spacing, origin, what = vol.shape, vol.spacing, vol.origin, preset
+    n = params.n
+    paths = [out / f"share_{x}" / SHARE_FILE for x in range(1, n + 1)]
+    for path in paths:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    label = f"share ({scheme.display_name} {params.k}-of-{n}, {what}, bricks of {b})"
+    with progress_bar(label) as update:
+        res = share_slabs(
+            slabs,
+            params,
+            shape=shape,
+            outputs=paths,
+            volume_id=args.volume_id,
+            spacing=spacing,
+            origin=origin,
+            brick_size=b,
+            sparse=not args.no_sparse,
+            progress=update,
+            workers=max(1, args.workers),
+        )
+    extra = {
+        "format": {
+            "wire_version": 2,
+            "sparse": bool(res.present < res.grid.nbricks),
+            "brick_size": b,
+            "bricks": res.grid.nbricks,
+            "bricks_present": res.present,
+            "voxels_present": res.present_voxels,
+            "voxels_nonzero_opacity": res.nonzero_voxels,
+            "note": "brick occupancy is public: it follows from the opacity",
+        }
+    }
+    (out / "params.json").write_text(_public_json(args, params, shape, spacing, origin, vol, extra))
+    total = sum(res.file_bytes)
+    if clipped[0]:
+        print(f"note: {clipped[0]} voxels had μ above mu_max and were clipped", file=sys.stderr)
+    return (
+        f"{params.describe()}: wrote {n} share folders and params.json to {out} "
+        f"({res.present} of {res.grid.nbricks} bricks present, "
+        f"{res.present_voxels} voxels, {total / n / 2**20:.1f} MiB per share)"
+    )
 
 
 def _share_path(arg: str) -> Path:

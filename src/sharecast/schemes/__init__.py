@@ -62,6 +62,7 @@ from .xray import MuVolume, XRayParams, XRayRecovery
 
 if TYPE_CHECKING:
     from ..classify import RGBAVolume
+    from ..field._random import Randomness
     from ..render import Camera, PreparedOpacity
 
 #: the paper's three schemes, in its order (the evaluation reproduces them), and their
@@ -85,11 +86,16 @@ def share_volume(
     *,
     volume_id: str = "volume",
     progress: Callable[[float], None] | None = None,
+    randomness: Randomness | None = None,
 ) -> list[ShareVolume]:
     """Owner: the n share volumes of a pre-classified volume (H(V) of the paper), or of
-    a :class:`~sharecast.schemes.xray.MuVolume` for the ``xray`` scheme."""
+    a :class:`~sharecast.schemes.xray.MuVolume` for the ``xray`` scheme.
+
+    ``randomness``: tests only (``sharecast.field._random.SeededRandomness``, to compare
+    with streamed sharing); production leaves it None (the CSPRNG)."""
     s: Scheme[Any] = get_scheme(params.scheme)
-    return s.share_volume(rgba, params, volume_id=volume_id, progress=progress)  # type: ignore[arg-type]
+    kw: dict[str, Any] = {} if randomness is None else {"randomness": randomness}
+    return s.share_volume(rgba, params, volume_id=volume_id, progress=progress, **kw)  # type: ignore[arg-type]
 
 
 def render_share(

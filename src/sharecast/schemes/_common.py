@@ -49,17 +49,28 @@ def view_digest(
 BLOCK_VOXELS = 1 << 20
 
 
+def element_ids(ids: np.ndarray, channels: int) -> np.ndarray:
+    """Global numbers of the (voxel, channel) elements of voxels ``ids``: v·C + c."""
+    v = np.asarray(ids, dtype=np.int64)
+    if channels == 1:
+        return v
+    out: np.ndarray = (v[:, None] * channels + np.arange(channels, dtype=np.int64)).reshape(-1)
+    return out
+
+
 def split_blocks(
     rgba: RGBAVolume,
     params: SchemeParams,
-    split: Callable[[np.ndarray], np.ndarray],
+    split: Callable[[np.ndarray, np.ndarray], np.ndarray],
     *,
     dtype: np.dtype[Any],
     channels: int,
     volume_id: str,
     progress: Callable[[float], None] | None,
 ) -> list[ShareVolume]:
-    """Share ``rgba.rgb`` block by block: ``split(rgb (m, 3) uint8) -> (n, m, channels)``.
+    """Share ``rgba.rgb`` block by block: ``split(rgb (m, 3) uint8, ids (m,)) -> (n, m,
+    channels)``, ``ids`` the voxels' C-order numbers (the scheme's
+    :meth:`~sharecast.schemes.Scheme.share_secrets`).
 
     Returns the n share volumes (share p at x = p, opacity copied into each, one fresh
     sharing nonce in all); only one block of random coefficients is in memory at a time.
@@ -70,7 +81,7 @@ def split_blocks(
     out = [np.empty((nvox, channels), dtype=dtype) for _ in range(params.n)]
     for b0 in range(0, nvox, BLOCK_VOXELS):
         b1 = min(nvox, b0 + BLOCK_VOXELS)
-        s = split(flat[b0:b1])
+        s = split(flat[b0:b1], np.arange(b0, b1, dtype=np.int64))
         for p in range(params.n):
             out[p][b0:b1] = s[p].reshape(b1 - b0, channels)
         if progress:

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..classify import RGBAVolume
 from ..field import uniform_below
+from ..field._random import Randomness
 from ..render import DEFAULT_OPTIONS, Camera, PreparedOpacity, ViewOptions
 from ..wire import Kind, ValueEncoding, ValueLayout
 from ._params import P, ParameterError, SchemeParams
@@ -106,6 +107,19 @@ class Scheme(ABC, Generic[P]):
         written before ``correct`` existed may omit the argument: :func:`recover` passes it
         only when given.
         """
+
+    def share_secrets(
+        self, secrets: np.ndarray, ids: np.ndarray, params: P, randomness: Randomness
+    ) -> np.ndarray:
+        """Owner, one block of voxels: the n shares ``(n, m, channels)`` (in
+        :meth:`volume_dtype`) of ``secrets`` ``(m, 3)`` uint8 colours (``xray``: ``(m, 1)``
+        μ^(d)), the voxels numbered ``ids`` (their C-order numbers in the whole volume),
+        coefficients from ``randomness`` (production: the CSPRNG; keyed by the numbers
+        only under the test hook, so whole-volume and brick-by-brick sharing agree).
+
+        Streamed sharing (:mod:`sharecast.schemes.stream`) calls it brick by brick; a
+        scheme without it cannot be streamed (NotImplementedError)."""
+        raise NotImplementedError(f"{self.display_name} cannot share brick by brick")
 
     def warm_up_input(self, rgba: RGBAVolume, params: P) -> Any:
         """What :meth:`share_volume` takes, for a tiny pre-classified ``rgba`` (datacenters

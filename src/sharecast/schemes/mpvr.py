@@ -30,6 +30,7 @@ from ..field import (
     mpvr_max_scaled_colour,
     shoup_precompute,
 )
+from ..field._random import Randomness, system_randomness
 from ..render import (
     DEFAULT_OPTIONS,
     Camera,
@@ -40,12 +41,14 @@ from ..render import (
     resolve_step,
 )
 from ..render.shares import render_mod_q
-from ..sharing import lagrange_coefficients_at_zero, shamir_robust_decode, shamir_split
+from ..sharing import lagrange_coefficients_at_zero, shamir_robust_decode
+from ..sharing._shamir import shamir_split_with
 from ..wire import Kind, ValueEncoding, ValueLayout
 from ._common import (
     bound_share_image,
     check_images,
     correction_for,
+    element_ids,
     finish_recovery,
     opacity_consensus,
     opacity_u8,
@@ -186,18 +189,33 @@ class MPVR(Scheme[MPVRParams]):
         *,
         volume_id: str = "volume",
         progress: Callable[[float], None] | None = None,
+        randomness: Randomness | None = None,
     ) -> list[ShareVolume]:
-        """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each)."""
+        """The n SR-MPVR share volumes of ``rgba`` (opacity copied into each);
+        ``randomness``: the coefficient source (default the CSPRNG; tests only: a seeded
+        one)."""
         p = self.check(params)
+        rand = system_randomness() if randomness is None else randomness
         return split_blocks(
             rgba,
             p,
-            lambda rgb: shamir_split(rgb.astype(np.int64), p.k, p.n, p.q),
+            lambda rgb, ids: self.share_secrets(rgb, ids, p, rand),
             dtype=np.dtype(np.int64),
             channels=3,
             volume_id=volume_id,
             progress=progress,
         )
+
+    def share_secrets(
+        self, secrets: np.ndarray, ids: np.ndarray, params: MPVRParams, randomness: Randomness
+    ) -> np.ndarray:
+        """C_{v,p} = (C_v + Σ_i a_{v,i} p^i) mod q per channel, a_{v,i} uniform on [0, q)."""
+        p = self.check(params)
+        m, c = secrets.shape
+        el = element_ids(ids, c)
+        coeffs = randomness.uniform(p.q, el, p.k - 1)
+        out = shamir_split_with(secrets.reshape(-1).astype(np.int64), coeffs, p.n, p.q)
+        return out.reshape(p.n, m, c)
 
     def render_share(
         self,

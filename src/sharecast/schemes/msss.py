@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..classify import RGBAVolume
+from ..field._random import Randomness, system_randomness
 from ..render import DEFAULT_OPTIONS, Camera, PreparedOpacity, ViewOptions
 from ..render.raycast import FLOOR_EPSILON
 from ..render.shares import render_float_shares
@@ -39,13 +40,14 @@ from ..sharing import (
     DEFAULT_COEFF_RANGE,
     exact_lagrange_coefficients,
     integer_share_bound,
-    integer_split,
     real_consistency_check,
 )
+from ..sharing._integer import integer_split_with
 from ._common import (
     bound_share_image,
     check_images,
     correction_for,
+    element_ids,
     finish_recovery,
     opacity_consensus,
     opacity_u8,
@@ -133,19 +135,33 @@ class MSSS(Scheme[MSSSParams]):
         *,
         volume_id: str = "volume",
         progress: Callable[[float], None] | None = None,
+        randomness: Randomness | None = None,
     ) -> list[ShareVolume]:
-        """The n SR-MSSS share volumes of ``rgba`` (int32 values when they fit)."""
+        """The n SR-MSSS share volumes of ``rgba`` (int32 values when they fit);
+        ``randomness`` as SR-MPVR's."""
         p = self.check(params)
-        rng = (p.coef_min, p.coef_max)
+        rand = system_randomness() if randomness is None else randomness
         return split_blocks(
             rgba,
             p,
-            lambda rgb: integer_split(rgb, p.k, p.n, rng),
+            lambda rgb, ids: self.share_secrets(rgb, ids, p, rand),
             dtype=self.volume_dtype(p),
             channels=3,
             volume_id=volume_id,
             progress=progress,
         )
+
+    def share_secrets(
+        self, secrets: np.ndarray, ids: np.ndarray, params: MSSSParams, randomness: Randomness
+    ) -> np.ndarray:
+        """C_{v,p} = C_v + Σ_i a_{v,i} p^i, a_{v,i} uniform on [coef_min, coef_max]."""
+        p = self.check(params)
+        m, c = secrets.shape
+        el = element_ids(ids, c)
+        span = p.coef_max - p.coef_min + 1
+        coeffs = randomness.uniform(span, el, p.k - 1) + np.int64(p.coef_min)
+        out = integer_split_with(secrets.reshape(-1), coeffs, p.n)
+        return out.reshape(p.n, m, c).astype(self.volume_dtype(p), copy=False)
 
     def render_share(
         self,

@@ -24,15 +24,16 @@ from typing import Any
 import numpy as np
 
 from ..classify import RGBAVolume
+from ..field._random import Randomness, system_randomness
 from ..render import DEFAULT_OPTIONS, Camera, PreparedOpacity, ViewOptions
 from ..render.shares import render_float_shares
 from ..sharing import (
     exact_vandermonde_inverse,
     ramp_default_coeff_range,
     ramp_share_bound,
-    ramp_split,
     real_consistency_check,
 )
+from ..sharing._ramp import ramp_split_with
 from ..wire import BadParameter, Kind, ValueEncoding, ValueLayout
 from ._common import (
     bound_share_image,
@@ -174,19 +175,34 @@ class RSS(Scheme[RSSParams]):
         *,
         volume_id: str = "volume",
         progress: Callable[[float], None] | None = None,
+        randomness: Randomness | None = None,
     ) -> list[ShareVolume]:
-        """The n SR-RSS share volumes of ``rgba`` (one channel; uint16 when it fits)."""
+        """The n SR-RSS share volumes of ``rgba`` (one channel; uint16 when it fits);
+        ``randomness`` as SR-MPVR's."""
         p = self.check(params)
-        rng = (p.coef_min, p.coef_max)
+        rand = system_randomness() if randomness is None else randomness
         return split_blocks(
             rgba,
             p,
-            lambda rgb: ramp_split(np.ascontiguousarray(rgb.T), p.t, p.n, coeff_range=rng),
+            lambda rgb, ids: self.share_secrets(rgb, ids, p, rand),
             dtype=self.volume_dtype(p),
             channels=1,
             volume_id=volume_id,
             progress=progress,
         )
+
+    def share_secrets(
+        self, secrets: np.ndarray, ids: np.ndarray, params: RSSParams, randomness: Randomness
+    ) -> np.ndarray:
+        """F'(p) = Σ_i r_i p^i + R p^t + G p^(t+1) + B p^(t+2), r_i uniform on
+        [coef_min, coef_max] (one polynomial per voxel)."""
+        p = self.check(params)
+        m = secrets.shape[0]
+        span = p.coef_max - p.coef_min + 1
+        coeffs = randomness.uniform(span, np.asarray(ids, dtype=np.int64), p.t)
+        coeffs += np.int64(p.coef_min)
+        out = ramp_split_with(np.ascontiguousarray(secrets.T), coeffs, p.n)
+        return out.reshape(p.n, m, 1).astype(self.volume_dtype(p), copy=False)
 
     def render_share(
         self,

@@ -63,6 +63,7 @@ import numpy as np
 
 from ..classify import RGBAVolume
 from ..field import is_prime
+from ..field._random import Randomness, system_randomness
 from ..render import (
     DEFAULT_OPTIONS,
     Camera,
@@ -73,7 +74,8 @@ from ..render import (
     resolve_step,
 )
 from ..render.shares import raysum_overflow_free, render_raysum_mod_q
-from ..sharing import shamir_robust_decode, shamir_split
+from ..sharing import shamir_robust_decode
+from ..sharing._shamir import shamir_split_with
 from ..wire import Kind, ValueEncoding, ValueLayout
 from ._attenuation import MU_WATER_60KEV, MuVolume, attenuation, hu_to_mu, linear_to_mu
 from ._common import (
@@ -256,10 +258,13 @@ class XRay(Scheme[XRayParams]):
         *,
         volume_id: str = "volume",
         progress: Callable[[float], None] | None = None,
+        randomness: Randomness | None = None,
     ) -> list[ShareVolume]:
         """The n share volumes of a :class:`MuVolume` (an RGBA volume is refused: the
-        X-ray scheme shares attenuation, :func:`sharecast.schemes.xray.attenuation`)."""
+        X-ray scheme shares attenuation, :func:`sharecast.schemes.xray.attenuation`);
+        ``randomness`` as SR-MPVR's."""
         p = self.check(params)
+        rand = system_randomness() if randomness is None else randomness
         if not isinstance(rgba, MuVolume):
             raise ParameterError(
                 "the X-ray scheme shares attenuation μ, not colours: map the scalar volume "
@@ -275,7 +280,7 @@ class XRay(Scheme[XRayParams]):
         out = [np.empty((nvox, 1), dtype=np.int64) for _ in range(p.n)]
         for b0 in range(0, nvox, BLOCK_VOXELS):
             b1 = min(nvox, b0 + BLOCK_VOXELS)
-            s = shamir_split(flat[b0:b1].astype(np.int64), p.k, p.n, p.q)
+            s = self.share_secrets(flat[b0:b1], np.arange(b0, b1, dtype=np.int64), p, rand)
             for i in range(p.n):
                 out[i][b0:b1] = s[i]
             if progress:
@@ -296,6 +301,19 @@ class XRay(Scheme[XRayParams]):
             )
             for i in range(p.n)
         ]
+
+    def share_secrets(
+        self, secrets: np.ndarray, ids: np.ndarray, params: XRayParams, randomness: Randomness
+    ) -> np.ndarray:
+        """Shamir shares mod q of μ^(d) ``(m, 1)`` in [0, mu_max] (coefficients uniform on
+        [0, q))."""
+        p = self.check(params)
+        m = secrets.shape[0]
+        if m and (int(secrets.min()) < 0 or int(secrets.max()) > p.mu_max):
+            raise ParameterError(f"μ^(d) must lie in [0, mu_max = {p.mu_max}]")
+        coeffs = randomness.uniform(p.q, np.asarray(ids, dtype=np.int64), p.k - 1)
+        out = shamir_split_with(secrets.reshape(-1).astype(np.int64), coeffs, p.n, p.q)
+        return out.reshape(p.n, m, 1)
 
     def render_share(
         self,

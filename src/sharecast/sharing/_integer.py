@@ -24,6 +24,7 @@ from ..field import uniform_int_range
 from ._lagrange import apply_rational_rows, as_xs, exact_lagrange_coefficients
 
 __all__ = [
+    "integer_split_with",
     "DEFAULT_COEFF_RANGE",
     "integer_share_bound",
     "integer_split",
@@ -98,3 +99,21 @@ def integer_reconstruct(shares: object, xs: object) -> np.ndarray:
         raise ValueError(f"shares must have shape ({len(x)}, ...) for xs = {x}, got {y.shape}")
     out: np.ndarray = apply_rational_rows((exact_lagrange_coefficients(x, 0),), y)[0]
     return out
+
+
+def integer_split_with(secret: object, coeffs: np.ndarray, n: int) -> np.ndarray:
+    """Shares (n, *secret.shape) int64, C + Σ_{i=1}^{k−1} a_i·p^i over the integers with
+    given ``coeffs[i − 1] = a_i`` (shape ``(k − 1, *secret.shape)``); equals
+    :func:`integer_split` given the same coefficients (same Horner order)."""
+    n = operator.index(n)
+    s = np.asarray(secret)
+    if s.dtype.kind not in "iu":
+        raise TypeError(f"secret must be an integer array, got dtype {s.dtype}")
+    c = np.asarray(coeffs, dtype=np.int64).reshape(coeffs.shape[0], s.size)
+    xs = np.arange(1, n + 1, dtype=np.int64)[:, None]
+    acc = np.zeros((n, s.size), dtype=np.int64)
+    for i in range(c.shape[0] - 1, -1, -1):  # Horner: a_{k-1}, ..., a_1
+        acc += c[i]
+        acc *= xs
+    acc += s.reshape(-1).astype(np.int64)
+    return acc.reshape((n,) + s.shape)

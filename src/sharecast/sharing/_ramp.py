@@ -23,6 +23,7 @@ from ..field import uniform_int_range
 from ._lagrange import apply_rational_rows, as_xs, exact_vandermonde_inverse
 
 __all__ = [
+    "ramp_split_with",
     "UINT16_MAX",
     "ramp_share_bound",
     "ramp_default_coeff_range",
@@ -170,3 +171,23 @@ def rss_reconstruct(
         raise ValueError(f"SR-RSS reconstruction needs exactly 4 shares, got {len(x)}")
     coeffs = real_interpolating_coefficients(shares, x)
     return coeffs[0], coeffs[1], coeffs[2], coeffs[3]
+
+
+def ramp_split_with(secrets: object, coeffs: np.ndarray, n: int) -> np.ndarray:
+    """Shares (n, ...) int64 of l secrets ``(l, ...)`` with given random coefficients
+    ``coeffs[i] = r_i`` (shape ``(t, ...)``): F(x) = Σ_i r_i x^i + Σ_j S_j x^(t+j); equals
+    :func:`ramp_split` given the same coefficients (same Horner order)."""
+    s = np.asarray(secrets)
+    l = s.shape[0]
+    flat = s.reshape(l, -1)
+    m = flat.shape[1]
+    c = np.asarray(coeffs, dtype=np.int64).reshape(coeffs.shape[0], m)
+    xs = np.arange(1, operator.index(n) + 1, dtype=np.int64)[:, None]
+    acc = np.zeros((xs.shape[0], m), dtype=np.int64)
+    for j in range(l - 1, -1, -1):  # S_{l-1} .. S_0
+        acc *= xs
+        acc += flat[j].astype(np.int64)
+    for i in range(c.shape[0] - 1, -1, -1):  # r_{t-1} .. r_0
+        acc *= xs
+        acc += c[i]
+    return acc.reshape((xs.shape[0],) + s.shape[1:])

@@ -22,7 +22,7 @@ import numpy as np
 from ..field import mulmod_shoup, shoup_precompute, uniform_mod_q
 from ._lagrange import _check_prime, as_xs, lagrange_coefficients_at_zero
 
-__all__ = ["shamir_split", "shamir_reconstruct", "shamir_evaluate"]
+__all__ = ["shamir_split", "shamir_split_with", "shamir_reconstruct", "shamir_evaluate"]
 
 _BLOCK = 1 << 21  # secrets per block in shamir_split
 
@@ -114,6 +114,60 @@ def shamir_split(secret: object, k: int, n: int, q: int) -> np.ndarray:
         for _ in range(k - 2):  # a_{k-2} .. a_1
             _horner_fold(acc, xs, xs_pre, uniform_mod_q(hi - lo, q), q64)
         _horner_fold(acc, xs, xs_pre, flat[lo:hi], q64)  # ·p + S
+    return out.reshape((n,) + s.shape)
+
+
+@numba.njit(cache=True, nogil=True)
+def _shamir_eval_kernel(  # pragma: no cover - compiled
+    secret: np.ndarray,
+    coeffs: np.ndarray,
+    xs: np.ndarray,
+    xs_pre: np.ndarray,
+    q: Any,
+    out: np.ndarray,
+) -> None:
+    """out[p, j] = (S_j + Σ_i coeffs[i-1, j]·x_p^i) mod q by Horner (all in [0, q))."""
+    km1, m = coeffs.shape
+    n = xs.shape[0]
+    for j in range(m):
+        s = secret[j]
+        for p in range(n):
+            x = xs[p]
+            xp = xs_pre[p]
+            if km1 == 0:
+                out[p, j] = s
+                continue
+            v = coeffs[km1 - 1, j]
+            for i in range(km1 - 2, -1, -1):
+                v = mulmod_shoup(v, x, xp, q) + coeffs[i, j]
+                if v >= q:
+                    v -= q
+            v = mulmod_shoup(v, x, xp, q) + s
+            if v >= q:
+                v -= q
+            out[p, j] = v
+
+
+def shamir_split_with(secret: object, coeffs: np.ndarray, n: int, q: int) -> np.ndarray:
+    """Shares (n, *secret.shape) of ``secret`` for given coefficients: row p−1 is
+    F(p) = (S + Σ_{i=1}^{k−1} a_i p^i) mod q with ``coeffs[i − 1] = a_i`` (shape
+    ``(k − 1, *secret.shape)``, uniform on [0, q) from a CSPRNG for secrecy; the caller
+    draws them, e.g. ``sharecast.field.Randomness``).  Equals :func:`shamir_split` given
+    the same coefficients; one pass per secret (numba, GIL released)."""
+    k, n = _check_kn(coeffs.shape[0] + 1, n)
+    q = _check_prime(int(q))
+    if n >= q:
+        raise ValueError(f"n = {n} shares need q > n (distinct non-zero x), got q = {q}")
+    s = _as_int_array(secret, "secret")
+    c = np.ascontiguousarray(coeffs, dtype=np.int64).reshape(k - 1, s.size)
+    if s.size and (int(s.min()) < 0 or int(s.max()) >= q):
+        raise ValueError(f"secrets must lie in [0, q) = [0, {q})")
+    if c.size and (int(c.min()) < 0 or int(c.max()) >= q):
+        raise ValueError(f"coefficients must lie in [0, q) = [0, {q})")
+    out = np.empty((n, s.size), dtype=np.int64)
+    xs = np.arange(1, n + 1, dtype=np.int64)
+    xs_pre = np.array([shoup_precompute(x, q) for x in range(1, n + 1)], dtype=np.uint64)
+    _shamir_eval_kernel(np.ascontiguousarray(s.reshape(-1)), c, xs, xs_pre, np.int64(q), out)
     return out.reshape((n,) + s.shape)
 
 

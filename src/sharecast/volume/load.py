@@ -152,8 +152,11 @@ def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Vo
         format: force a reader (``"raw"``, ``"nrrd"``, ``"nifti"``, ``"dicom"``, ``"npy"``,
             ``"npz"``, ``"vtk"``, ``"metaimage"``, ``"vti"``) instead of detecting it.
         **opts: passed to the reader (e.g. ``dims=``, ``dtype=``, ``endian=`` for raw,
-            ``series_uid=`` for DICOM). ``spacing=`` and ``origin=`` are accepted for every
-            format and override what the file states (recorded in ``meta``).
+            ``series_uid=`` for DICOM). ``lazy=True`` asks for a memory-mapped, read-only
+            ``data`` where the format allows (raw, ``.npy``, uncompressed unscaled NIfTI,
+            raw-encoded NRRD); other formats (gzip'd, compressed, DICOM, VTK, …) are read
+            whole. ``spacing=`` and ``origin=`` are accepted for every format and override
+            what the file states (recorded in ``meta``).
 
     Raises:
         FileNotFoundError: ``path`` does not exist.
@@ -170,7 +173,7 @@ def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Vo
     reader = READERS[fmt]
     params = inspect.signature(reader).parameters
     override = {k: opts.pop(k) for k in ("spacing", "origin") if k in opts and k not in params}
-    bad = sorted(set(opts) - set(params))
+    bad = sorted(set(opts) - set(params) - {"lazy"})
     if bad:
         ok = sorted(k for k in params if k != "path") + ["spacing", "origin"]
         flags = ", ".join("--" + k.replace("_", "-") for k in bad)
@@ -178,6 +181,9 @@ def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Vo
             f"option(s) {bad} ({flags} on the command line) not accepted for {fmt} files; "
             f"accepted: {sorted(set(ok))}"
         )
+    lazy = bool(opts.pop("lazy", False))
+    if lazy and "lazy" in params:
+        opts["lazy"] = True
     vol = reader(path, **opts)
     if override:
         changes: dict[str, Any] = {}

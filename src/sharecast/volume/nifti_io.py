@@ -45,8 +45,12 @@ def _gzip_truncated(p: Path) -> bool:
     return False
 
 
-def read_nifti(path: PathLike) -> Volume:
-    """Read a NIfTI file into a :class:`Volume` (see module docstring)."""
+def read_nifti(path: PathLike, *, lazy: bool = False) -> Volume:
+    """Read a NIfTI file into a :class:`Volume` (see module docstring).
+
+    ``lazy=True``: an uncompressed file without value scaling (slope 1, intercept 0) keeps
+    nibabel's memory map of the payload (``Volume.data`` a read-only ``numpy.memmap``
+    view, never read whole); ``.nii.gz`` and scaled files are read whole."""
     import nibabel as nib  # lazy import
     from nibabel.filebasedimages import ImageFileError
     from nibabel.spatialimages import HeaderDataError
@@ -91,7 +95,12 @@ def read_nifti(path: PathLike) -> Volume:
     if not np.isfinite(slope) or slope == 0.0:
         slope, inter = 1.0, 0.0  # NIfTI-1: scl_slope == 0 means "no scaling"
     values = apply_rescale(raw, slope, inter)
-    data = to_native(np.ascontiguousarray(values.transpose(2, 1, 0)))
+    data: np.ndarray
+    if lazy and isinstance(values, np.memmap) and values.transpose(2, 1, 0).flags.c_contiguous:
+        data = values.transpose(2, 1, 0)
+        data.flags.writeable = False  # a view of the file: never written
+    else:
+        data = to_native(np.ascontiguousarray(values.transpose(2, 1, 0)))
 
     space_unit = hdr.get_xyzt_units()[0]
     scale = _UNIT_TO_MM.get(space_unit, 1.0)

@@ -60,8 +60,38 @@ def _spatial_axes(header: dict[str, Any], ndim: int) -> list[bool]:
     return [True] * ndim
 
 
-def read_nrrd(path: PathLike) -> Volume:
-    """Read a NRRD file into a :class:`Volume` (see module docstring for the geometry)."""
+def _mapped_payload(p: Path, header: dict[str, Any]) -> np.ndarray | None:
+    """The payload of an attached raw-encoded NRRD as a read-only memory map (C order:
+    the header's sizes reversed), or None when it cannot be mapped (compressed, detached,
+    skips, a size that does not match: the whole read reports those)."""
+    from nrrd.reader import _determine_datatype
+
+    if str(header.get("encoding", "")).lower() != "raw":
+        return None
+    if any(k in header for k in ("data file", "datafile", "line skip", "byte skip")):
+        return None
+    with p.open("rb") as fh:
+        head = fh.read(1 << 16)
+    end = head.find(b"\n\n")
+    if end < 0:
+        return None
+    offset = end + 2
+    try:
+        dt = np.dtype(_determine_datatype(header))
+    except Exception:  # noqa: BLE001 - the whole read reports the bad type
+        return None
+    sizes = [int(v) for v in header["sizes"]]
+    if offset + math.prod(sizes) * dt.itemsize != p.stat().st_size:
+        return None
+    return np.memmap(p, dtype=dt, mode="r", offset=offset, shape=tuple(reversed(sizes)))
+
+
+def read_nrrd(path: PathLike, *, lazy: bool = False) -> Volume:
+    """Read a NRRD file into a :class:`Volume` (see module docstring for the geometry).
+
+    ``lazy=True``: a raw-encoded payload in the same file is memory-mapped read-only
+    (``Volume.data`` a ``numpy.memmap`` in the file's byte order); gzip/bz2 encodings,
+    detached data and skips are read whole."""
     import nrrd  # lazy: keeps ``import sharecast.volume`` light
 
     p = Path(path)
@@ -81,10 +111,14 @@ def read_nrrd(path: PathLike) -> Volume:
     for key in ("type", "sizes", "dimension"):
         if key not in header:
             raise HeaderError(p, f"NRRD header lacks required field '{key}'")
+    mapped = _mapped_payload(p, header) if lazy else None
     try:
-        with p.open("rb") as fh:
-            nrrd.read_header(fh)
-            data = nrrd.read_data(header, fh, str(p), index_order="C")
+        if mapped is not None:
+            data = mapped
+        else:
+            with p.open("rb") as fh:
+                nrrd.read_header(fh)
+                data = nrrd.read_data(header, fh, str(p), index_order="C")
     except nrrd.NRRDError as exc:
         msg = str(exc)
         if "Size of the data does not equal" in msg:
@@ -181,7 +215,7 @@ def read_nrrd(path: PathLike) -> Volume:
         origin = xyz(float(o) * float(fi) for o, fi in zip(origin, f, strict=True))
     try:
         return Volume(
-            data=to_native(data),
+            data=data if isinstance(data, np.memmap) else to_native(data),
             spacing=spacing,
             origin=origin,
             source=f"NRRD {p.name}",

@@ -38,11 +38,16 @@ def _check_array(arr: np.ndarray, p: Path, what: str) -> np.ndarray:
     return to_native(arr)
 
 
-def read_npy(path: PathLike, *, spacing: Any = None, origin: Any = None) -> Volume:
-    """Read a ``.npy`` array ``[z, y, x]``; ``spacing``/``origin`` default to 1 and 0."""
+def read_npy(
+    path: PathLike, *, spacing: Any = None, origin: Any = None, lazy: bool = False
+) -> Volume:
+    """Read a ``.npy`` array ``[z, y, x]``; ``spacing``/``origin`` default to 1 and 0.
+
+    ``lazy=True``: memory-mapped read-only (``mmap_mode="r"``), never read whole (a
+    Fortran-order or bool array is still read into memory)."""
     p = Path(path)
     try:
-        arr = np.load(p, allow_pickle=False)
+        arr = np.load(p, allow_pickle=False, mmap_mode="r" if lazy else None)
     except FileNotFoundError:
         raise
     except (EOFError, ValueError, OSError) as exc:
@@ -56,7 +61,14 @@ def read_npy(path: PathLike, *, spacing: Any = None, origin: Any = None) -> Volu
         raise UnsupportedFormatError(
             p, "not a .npy array", expected="ndarray", found=type(arr).__name__
         )
-    data = _check_array(arr, p, "array")
+    mapped = (
+        lazy and isinstance(arr, np.memmap) and arr.flags.c_contiguous and arr.dtype.kind != "b"
+    )
+    data = (
+        arr
+        if mapped and arr.ndim == 3 and arr.dtype.kind in "uif"
+        else _check_array(arr, p, "array")
+    )
     sp = vec3(spacing if spacing is not None else (1, 1, 1), "spacing", p, positive=True)
     org = vec3(origin if origin is not None else (0, 0, 0), "origin", p)
     meta = {

@@ -78,7 +78,10 @@ def right_handed(volume: Volume) -> Volume:
     meta = dict(volume.meta, index_x_reversed=True)
     return dataclasses.replace(
         volume,
-        data=np.ascontiguousarray(volume.data[:, :, ::-1]),
+        # a memory-mapped (lazy) volume stays mapped: a reversed view, not a copy
+        data=volume.data[:, :, ::-1]
+        if isinstance(volume.data, np.memmap)
+        else np.ascontiguousarray(volume.data[:, :, ::-1]),
         origin=(float(origin[0]), float(origin[1]), float(origin[2])),
         direction=tuple(tuple(float(v) for v in row) for row in d2),
         meta=meta,

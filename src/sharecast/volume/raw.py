@@ -150,8 +150,11 @@ def read_sidecar(path: PathLike) -> tuple[dict[str, Any], Path | None]:
     return {}, None
 
 
-def _read_payload(path: Path, offset: int, dt: np.dtype, count: int) -> tuple[np.ndarray, bool]:
-    """The ``count`` elements after ``offset`` header bytes; checks the exact total size."""
+def _read_payload(
+    path: Path, offset: int, dt: np.dtype, count: int, lazy: bool = False
+) -> tuple[np.ndarray, bool]:
+    """The ``count`` elements after ``offset`` header bytes; checks the exact total size.
+    ``lazy``: an uncompressed payload is memory-mapped read-only (never read whole)."""
     nbytes = count * dt.itemsize
     with path.open("rb") as f:
         magic = f.read(2)
@@ -193,6 +196,8 @@ def _read_payload(path: Path, offset: int, dt: np.dtype, count: int) -> tuple[np
         )
     if compressed:
         return np.frombuffer(blob, dtype=dt, count=count, offset=offset), True
+    if lazy:
+        return np.memmap(path, dtype=dt, mode="r", offset=offset, shape=(count,)), False
     return np.fromfile(path, dtype=dt, count=count, offset=offset), False
 
 
@@ -206,8 +211,13 @@ def read_raw(
     origin: tuple[float, float, float] | None = None,
     header_bytes: int | None = None,
     sidecar: bool = True,
+    lazy: bool = False,
 ) -> Volume:
     """Read a raw (or gzip'd raw) volume; see the module docstring for where geometry comes from.
+
+    ``lazy=True``: an uncompressed file is memory-mapped read-only (``Volume.data`` is a
+    ``numpy.memmap`` in the file's byte order; readers of slabs touch only those pages);
+    a gzip'd one is read whole (it cannot be mapped).
 
     Args:
         path: the ``.raw``/``.bin``/``.gz`` file.
@@ -284,8 +294,9 @@ def read_raw(
         org, prov["origin"] = (0.0, 0.0, 0.0), "default 0 0 0"
     origin_v = vec3(org, "origin", p)
 
-    flat, compressed = _read_payload(p, int(hb), dt, nx * ny * nz)
-    data = to_native(flat.reshape(nz, ny, nx))
+    flat, compressed = _read_payload(p, int(hb), dt, nx * ny * nz, lazy)
+    data = flat.reshape(nz, ny, nx)
+    data = data if isinstance(flat, np.memmap) else to_native(data)
     meta: dict[str, Any] = dict(side.get("meta", {}))
     meta.update(
         {

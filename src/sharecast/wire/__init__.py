@@ -78,6 +78,8 @@ whole arrays (absent bricks: colour 0, opacity 0, which render identically, see
                            opacity="uint8", brick_size=64,
                            occupancy=occ_or_None) as w:
         w.write_brick((bz, by, bx), values_bzbybxC, alpha_u8_bzbybx)   # C order
+        # or: enc = w.encode_brick(...) in a worker thread (an EncodedBrick), then
+        #     w.write_encoded(enc) in order
     header = w.header            # final (occupancy=None: the bricks written; seekable)
 
     with open_share_volume(path) as r:          # ShareVolumeReader; header only so far
@@ -141,6 +143,7 @@ from ._header import (
 from ._io import encoded_size, peek_header, read_file, write_file
 from ._stream import (
     DEFAULT_BRICK,
+    EncodedBrick,
     ShareVolumeDecoder,
     ShareVolumeReader,
     ShareVolumeWriter,
@@ -154,6 +157,7 @@ __all__ = [
     "MAX_HEADER_SIZE",
     "MAX_SPARSE_HEADER_SIZE",
     "SPARSE_VERSION",
+    "EncodedBrick",
     "ShareBrick",
     "ShareVolumeDecoder",
     "ShareVolumeReader",

@@ -22,6 +22,7 @@ import io
 import os
 import secrets
 from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import IO, TYPE_CHECKING
@@ -121,6 +122,19 @@ def sparse_header(
     return build_header(h)
 
 
+@dataclass(frozen=True)
+class EncodedBrick:
+    """A brick record ready to write: its number, its byte parts and its digest."""
+
+    flat: int
+    parts: list[bytes | memoryview]
+    digest: bytes
+
+    @property
+    def nbytes(self) -> int:
+        return sum(len(p) for p in self.parts)
+
+
 class ShareVolumeWriter:
     """Write one sparse share volume brick by brick (module docstring).
 
@@ -206,24 +220,35 @@ class ShareVolumeWriter:
         """Voxels per axis of brick ``flat``."""
         return brick_geometry(self.header, flat)[2]
 
-    def write_brick(
-        self, index_or_flat: BrickIndex | int, values: np.ndarray, alpha_u8: np.ndarray | None
-    ) -> int:
-        """Append brick ``(bz, by, bx)`` (or its C-order number): ``values``
-        ``(bz, by, bx, C)`` share values, ``alpha_u8`` its uint8 opacity (None without
-        opacity).  Returns the record's bytes."""
-        if self._closed:
-            raise BadParameter("write_brick after close")
+    def flat_of(self, index_or_flat: BrickIndex | int) -> int:
+        """The C-order number of brick ``(bz, by, bx)`` (or the number itself), checked."""
         nbz, nby, nbx = self.grid
         if isinstance(index_or_flat, tuple):
             bz, by, bx = index_or_flat
             if not (0 <= bz < nbz and 0 <= by < nby and 0 <= bx < nbx):
                 raise BadParameter(f"brick {index_or_flat} outside the grid {self.grid}")
-            flat = (int(bz) * nby + int(by)) * nbx + int(bx)
-        else:
-            flat = int(index_or_flat)
+            return (int(bz) * nby + int(by)) * nbx + int(bx)
+        flat = int(index_or_flat)
         if not 0 <= flat < nbz * nby * nbx:
             raise BadParameter(f"brick number {flat} outside 0..{nbz * nby * nbx - 1}")
+        return flat
+
+    def encode_brick(
+        self, index_or_flat: BrickIndex | int, values: np.ndarray, alpha_u8: np.ndarray | None
+    ) -> EncodedBrick:
+        """The record of a brick, encoded but not written (pure: may run in another
+        thread; the writers of one sharing differ only in x, so any of them may encode
+        for all); pass it to :meth:`write_encoded`."""
+        flat = self.flat_of(index_or_flat)
+        parts, dig = encode_record(self.header, flat, values, alpha_u8)
+        return EncodedBrick(flat, parts, dig)
+
+    def write_encoded(self, enc: EncodedBrick) -> int:
+        """Append a record made by :meth:`encode_brick` (order rules as
+        :meth:`write_brick`); returns its bytes."""
+        if self._closed:
+            raise BadParameter("write_brick after close")
+        flat = enc.flat
         if self._written and flat <= self._written[-1]:
             raise BadParameter(
                 f"bricks must be written in increasing C order: {flat} after {self._written[-1]}"
@@ -235,14 +260,23 @@ class ShareVolumeWriter:
                 raise BadParameter(
                     f"brick {flat} is not the next present brick of the occupancy (next: {want})"
                 )
-        parts, dig = encode_record(self.header, flat, values, alpha_u8)
         size = 0
-        for part in parts:
+        for part in enc.parts:
             self._put(part)
             size += len(part)
         self._written.append(flat)
-        self._digests.append(dig)
+        self._digests.append(enc.digest)
         return size
+
+    def write_brick(
+        self, index_or_flat: BrickIndex | int, values: np.ndarray, alpha_u8: np.ndarray | None
+    ) -> int:
+        """Append brick ``(bz, by, bx)`` (or its C-order number): ``values``
+        ``(bz, by, bx, C)`` share values, ``alpha_u8`` its uint8 opacity (None without
+        opacity).  Returns the record's bytes."""
+        if self._closed:
+            raise BadParameter("write_brick after close")
+        return self.write_encoded(self.encode_brick(index_or_flat, values, alpha_u8))
 
     def close(self) -> WireHeader:
         """Finish: patch the header (deferred occupancy), write the trailer, fsync and

@@ -1,0 +1,290 @@
+"""Clinical-size volumes end to end (issue 12): ``sharecast share`` on 512×512×N int16 CT
+volumes resampled from the CT head, streamed (the default) against the whole-volume path
+(``--dense``) in the same run.
+
+For each size and scheme it runs ``sharecast share`` in a subprocess and reports wall
+time, µs per voxel, the subprocess's peak RSS (its own ``VmHWM``, polled), bytes on disk
+per share (datacenter), and bytes per non-empty voxel (opacity > 0, public) per
+datacenter.  The volumes are written as raw files into a temporary folder
+(never into the project) and removed at the end; the CT head comes from ``--data``
+(``cthead/cthead_256x256x113_uint16_be.raw.gz``), and the benchmark says so and skips
+when it is absent.
+
+Stages (``--stages``): ``share`` (this file).  The datacenter half (``publish``,
+``view``) plugs in as further functions ``stage_NAME(ctx, case) -> dict`` registered in
+:data:`STAGES`; each stage gets the share folder the ``share`` stage left.
+
+Run (the figures in README.md / SECURITY.md)::
+
+    .venv/bin/python benchmarks/large_volume.py --json benchmarks/out/large_volume.json
+    .venv/bin/python benchmarks/large_volume.py --quick          # 128² × 64, a smoke run
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _harness import common_parser, dump_json, environment  # noqa: E402
+
+CTHEAD = "cthead/cthead_256x256x113_uint16_be.raw.gz"
+SCHEMES = ("mpvr", "msss", "rss", "xray")
+
+
+@dataclass
+class Context:
+    """What every stage sees: the temporary folder, the options, the results so far."""
+
+    tmp: Path
+    args: Any
+    results: list[dict[str, Any]] = field(default_factory=list)
+
+
+@dataclass
+class Case:
+    """One volume file and one scheme, shared one way (``mode``: streamed or dense)."""
+
+    volume: Path
+    shape: tuple[int, int, int]
+    spacing: tuple[float, float, float]
+    scheme: str
+    mode: str
+    out: Path
+
+
+def build_volume(data: Path, shape: tuple[int, int, int], dest: Path) -> tuple[Path, Any]:
+    """A CT-like int16 volume (HU ≈ stored − 1024) of ``shape`` (nz, ny, nx), trilinearly
+    resampled from the CT head, written slab by slab as ``dest/ct_NXxNYxNZ_int16.raw``.
+    Returns the path and the spacing (x, y, z) that keeps the head's physical size."""
+    src_path = data / CTHEAD
+    with gzip.open(src_path, "rb") as g:
+        src = np.frombuffer(g.read(), dtype=">u2").reshape(113, 256, 256).astype(np.float32)
+    nz, ny, nx = shape
+    sz, sy, sx = src.shape
+
+    def axis(n_out: int, n_in: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pos = np.linspace(0.0, n_in - 1.0, n_out)
+        i0 = np.floor(pos).astype(np.int64)
+        i1 = np.minimum(i0 + 1, n_in - 1)
+        return i0, i1, (pos - i0).astype(np.float32)
+
+    yi0, yi1, yw = axis(ny, sy)
+    xi0, xi1, xw = axis(nx, sx)
+    zi0, zi1, zw = axis(nz, sz)
+    # x-y first (all source planes, 2× in each axis), then z, one output slab at a time
+    xy = src[:, yi0] * (1 - yw)[None, :, None] + src[:, yi1] * yw[None, :, None]
+    xy = xy[:, :, xi0] * (1 - xw)[None, None, :] + xy[:, :, xi1] * xw[None, None, :]
+    path = dest / f"ct_{nx}x{ny}x{nz}_int16.raw"
+    out = np.memmap(path, dtype="<i2", mode="w+", shape=shape)
+    for z0 in range(0, nz, 64):
+        z1 = min(nz, z0 + 64)
+        w = zw[z0:z1][:, None, None]
+        slab = xy[zi0[z0:z1]] * (1 - w) + xy[zi1[z0:z1]] * w
+        out[z0:z1] = np.clip(np.rint(slab) - 1024, -1024, 32767).astype(np.int16)
+    out.flush()
+    del out
+    spacing = (1.0 * sx / nx, 1.0 * sy / ny, 2.0 * (sz - 1) / max(1, nz - 1))
+    return path, spacing
+
+
+def _vm_hwm(pid: int) -> int:
+    """``VmHWM`` (peak resident set) of a running process in bytes, or -1."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return -1
+
+
+def run_measured(cmd: list[str], timeout: float) -> tuple[int, float, int, str, float]:
+    """Run ``cmd``; return (exit status, wall s, peak RSS bytes, output tail, CPU s: user
+    + system of that child, from ``os.wait4``).
+
+    Peak RSS is the child's own ``VmHWM`` (``/proc/PID/status``, polled every 20 ms until
+    it exits: a per-process high-water mark that starts afresh at ``exec``).  Not
+    ``ru_maxrss``: on Linux ``exec`` carries the forking parent's mark into it."""
+    t0 = time.perf_counter()
+    log = tempfile.TemporaryFile()
+    p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+    deadline = t0 + timeout
+    peak = -1
+    while True:
+        peak = max(peak, _vm_hwm(p.pid))
+        pid, status, ru = os.wait4(p.pid, os.WNOHANG)
+        if pid:
+            break
+        if time.perf_counter() > deadline:
+            p.kill()
+            pid, status, ru = os.wait4(p.pid, 0)
+            break
+        time.sleep(0.02)
+    wall = time.perf_counter() - t0
+    p.returncode = os.waitstatus_to_exitcode(status)
+    log.seek(0)
+    tail = log.read().decode(errors="replace")[-2000:]
+    log.close()
+    return p.returncode, wall, peak, tail, ru.ru_utime + ru.ru_stime
+
+
+def stage_share(ctx: Context, case: Case) -> dict[str, Any]:
+    """``sharecast share`` of the case (streamed, or ``--dense``): time, memory, bytes."""
+    cmd = [
+        sys.executable,
+        "-m",
+        "sharecast.cli",
+        "share",
+        str(case.volume),
+        "--spacing",
+        *(f"{s:.6g}" for s in case.spacing),
+        "--scheme",
+        case.scheme,
+        "-o",
+        str(case.out),
+    ]
+    if case.mode == "dense":
+        cmd.append("--dense")
+    rc, wall, rss, tail, cpu = run_measured(cmd, ctx.args.timeout)
+    nvox = int(np.prod(case.shape))
+    row: dict[str, Any] = {
+        "stage": "share",
+        "mode": case.mode,
+        "scheme": case.scheme,
+        "shape_zyx": list(case.shape),
+        "voxels": nvox,
+        "exit": rc,
+        "wall_s": round(wall, 2),
+        "us_per_voxel": round(wall / nvox * 1e6, 3),
+        "cpu_s": round(cpu, 2),
+        "cpu_us_per_voxel": round(cpu / nvox * 1e6, 3),
+        "peak_rss_gib": round(rss / 2**30, 3) if rss >= 0 else None,
+    }
+    if rc != 0:
+        row["error"] = tail.strip().splitlines()[-1] if tail.strip() else f"exit {rc}"
+        return row
+    sizes = [f.stat().st_size for f in sorted(case.out.glob("share_*/share.bin"))]
+    meta = json.loads((case.out / "params.json").read_text())
+    fmt = meta.get("format", {})
+    row["bytes_per_share"] = int(np.mean(sizes)) if sizes else None
+    row["shares"] = len(sizes)
+    nonzero = fmt.get("voxels_nonzero_opacity")
+    if nonzero:
+        row["nonzero_voxels"] = nonzero
+        row["bytes_per_nonzero_voxel"] = round(row["bytes_per_share"] / nonzero, 3)
+    if "bricks" in fmt:
+        row["bricks_present"] = f"{fmt['bricks_present']}/{fmt['bricks']}"
+    row["bytes_per_voxel"] = round(row["bytes_per_share"] / nvox, 3)
+    return row
+
+
+#: the stages in order; the datacenter half adds "publish" and "view" here
+STAGES: dict[str, Callable[[Context, Case], dict[str, Any]]] = {"share": stage_share}
+
+
+def _print(row: dict[str, Any]) -> None:
+    keys = (
+        "stage",
+        "mode",
+        "scheme",
+        "shape_zyx",
+        "wall_s",
+        "us_per_voxel",
+        "cpu_s",
+        "peak_rss_gib",
+        "bytes_per_share",
+        "bytes_per_nonzero_voxel",
+        "bricks_present",
+        "error",
+    )
+    print("  ".join(f"{k}={row[k]}" for k in keys if k in row), flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = common_parser(__doc__.splitlines()[0])
+    p.add_argument(
+        "--sizes",
+        default="256,512,1024",
+        help="slice counts of the 512×512×N volumes (default 256,512,1024)",
+    )
+    p.add_argument(
+        "--schemes",
+        default="mpvr,msss,rss,xray",
+        help="schemes for the first size (default all four)",
+    )
+    p.add_argument(
+        "--big-schemes",
+        default="mpvr",
+        help="schemes for the larger sizes (default mpvr)",
+    )
+    p.add_argument(
+        "--dense-sizes",
+        default="256",
+        help="sizes also run through today's whole-volume path, --dense (default 256; "
+        "it needs ~170 bytes/voxel: 512 slices do not fit this machine)",
+    )
+    p.add_argument("--dense-schemes", default="mpvr", help="schemes run --dense (default mpvr)")
+    p.add_argument("--stages", default="share", help=f"comma list of {sorted(STAGES)}")
+    p.add_argument("--timeout", type=float, default=1800.0, help="per command (s)")
+    p.add_argument("--tmp", type=Path, default=None, help="temporary folder (default system)")
+    args = p.parse_args(argv)
+    data = Path(args.data)
+    if not (data / CTHEAD).is_file():
+        print(f"skipped: the CT head {data / CTHEAD} is absent (give --data DIR)")
+        return 0
+    stages = [s.strip() for s in args.stages.split(",") if s.strip()]
+    unknown = [s for s in stages if s not in STAGES]
+    if unknown:
+        p.error(f"unknown stages {unknown}; known: {sorted(STAGES)}")
+    xy = 128 if args.quick else 512
+    sizes = [64] if args.quick else [int(s) for s in args.sizes.split(",") if s]
+    dense_sizes = {64} if args.quick else {int(s) for s in args.dense_sizes.split(",") if s}
+    schemes = [s for s in args.schemes.split(",") if s]
+    big = [s for s in args.big_schemes.split(",") if s]
+    dense_schemes = [s for s in args.dense_schemes.split(",") if s]
+    env = environment()
+    print(f"large_volume: {env}", flush=True)
+    with tempfile.TemporaryDirectory(prefix="sharecast-large-", dir=args.tmp) as tdir:
+        tmp = Path(tdir)
+        ctx = Context(tmp, args)
+        for i, nz in enumerate(sizes):
+            t0 = time.perf_counter()
+            vol, spacing = build_volume(data, (nz, xy, xy), tmp)
+            print(f"built {vol.name} in {time.perf_counter() - t0:.1f} s", flush=True)
+            shape = (nz, xy, xy)
+            todo: list[tuple[str, str]] = []
+            for s in schemes if i == 0 else big:
+                if nz in dense_sizes and s in dense_schemes:
+                    todo.append((s, "dense"))  # alternating: today's path, then streamed
+                todo.append((s, "streamed"))
+            for s, mode in todo:
+                case = Case(vol, shape, spacing, s, mode, tmp / f"out_{s}_{mode}_{nz}")
+                for st in stages:
+                    row = STAGES[st](ctx, case)
+                    row["volume"] = vol.name
+                    ctx.results.append(row)
+                    _print(row)
+                shutil.rmtree(case.out, ignore_errors=True)
+            vol.unlink()
+    if args.json:
+        dump_json(args.json, {"environment": env, "results": ctx.results})
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
