@@ -10,14 +10,19 @@ datacenter.  The volumes are written as raw files into a temporary folder
 (``cthead/cthead_256x256x113_uint16_be.raw.gz``), and the benchmark says so and skips
 when it is absent.
 
-Stages (``--stages``): ``share`` (this file).  The datacenter half (``publish``,
-``view``) plugs in as further functions ``stage_NAME(ctx, case) -> dict`` registered in
-:data:`STAGES`; each stage gets the share folder the ``share`` stage left.
+Stages (``--stages``): ``share``, then the datacenter half: ``publish`` (``sharecast
+publish --shares`` of that folder to n local datacenter processes: upload time, owner and
+datacenter peak RSS, bytes on disk per datacenter) and ``view`` (fast and verify frames,
+first and steady, through the client; datacenter peak RSS while rendering). Each stage
+is a function ``stage_NAME(ctx, case) -> dict`` registered in :data:`STAGES`; each gets
+the share folder the ``share`` stage left.
 
 Run (the figures in README.md / SECURITY.md)::
 
     .venv/bin/python benchmarks/large_volume.py --json benchmarks/out/large_volume.json
     .venv/bin/python benchmarks/large_volume.py --quick          # 128² × 64, a smoke run
+    .venv/bin/python benchmarks/large_volume.py --sizes 512 --schemes mpvr \
+        --dense-sizes "" --stages share,publish,view       # the clinical run, end to end
 """
 
 from __future__ import annotations
@@ -192,8 +197,119 @@ def stage_share(ctx: Context, case: Case) -> dict[str, Any]:
     return row
 
 
-#: the stages in order; the datacenter half adds "publish" and "view" here
-STAGES: dict[str, Callable[[Context, Case], dict[str, Any]]] = {"share": stage_share}
+def _dir_bytes(path: Path) -> int:
+    return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
+
+
+def stage_publish(ctx: Context, case: Case) -> dict[str, Any]:
+    """``sharecast publish --shares`` of the share folder to n local datacenter processes
+    (plain HTTP on loopback, ``--cache-mb`` as given): upload time, the owner's and every
+    datacenter's peak RSS, bytes on disk per datacenter. Leaves the cluster running for
+    the ``view`` stage (``ctx.cluster``)."""
+    from sharecast.net import start_datacenters
+
+    files = sorted(case.out.glob("share_*/share.bin"))
+    n = len(files)
+    row: dict[str, Any] = {"stage": "publish", "mode": case.mode, "scheme": case.scheme,
+                           "shape_zyx": list(case.shape), "datacenters": n}  # fmt: skip
+    root = ctx.tmp / f"dcs_{case.scheme}_{case.mode}_{case.shape[0]}"
+    extra = ["--log-level", "warning", "--cache-mb", str(ctx.args.cache_mb)]
+    dcs = start_datacenters(n, root, tls=False, extra_args=extra, timeout=900)
+    ctx.cluster = dcs  # type: ignore[attr-defined]
+    manifest = root / "m.json"
+    cmd = [
+        sys.executable,
+        "-m",
+        "sharecast.cli",
+        "publish",
+        "--shares",
+        str(case.out),
+        "--key",
+        str(dcs.keys.owner_key_file),
+        "--manifest",
+        str(manifest),
+        "--quiet",
+    ]
+    for ep in dcs.endpoints:
+        cmd += ["--datacenter", ep]
+    rc, wall, rss, tail, cpu = run_measured(cmd, ctx.args.timeout)
+    row.update(exit=rc, upload_s=round(wall, 2), owner_peak_rss_gib=round(rss / 2**30, 3),
+               owner_cpu_s=round(cpu, 2))  # fmt: skip
+    if rc != 0:
+        row["error"] = tail.strip().splitlines()[-1] if tail.strip() else f"exit {rc}"
+        return row
+    ctx.manifest = manifest  # type: ignore[attr-defined]
+    row["sent_bytes"] = sum(f.stat().st_size for f in files)
+    row["dc_peak_rss_gib"] = [round(_vm_hwm(d.proc.pid) / 2**30, 3) for d in dcs]
+    disk = [_dir_bytes(d.store / "volumes") for d in dcs]
+    row["dc_disk_bytes"] = disk
+    nonzero = case_nonzero(case)
+    if nonzero:
+        row["dc_disk_bytes_per_nonzero_voxel"] = round(float(np.mean(disk)) / nonzero, 3)
+    return row
+
+
+def case_nonzero(case: Case) -> int | None:
+    try:
+        fmt = json.loads((case.out / "params.json").read_text()).get("format", {})
+    except OSError:
+        return None
+    v = fmt.get("voxels_nonzero_opacity")
+    return int(v) if v else None
+
+
+def stage_view(ctx: Context, case: Case) -> dict[str, Any]:
+    """Frames of the published volume (512² pixels, orbit views) through the client in
+    fast and verify mode: the first frame (bricks loaded lazily from the stores) and the
+    median of the steady frames after it; every datacenter's peak RSS and the bytes per
+    present-brick voxel it holds. Stops the cluster."""
+    from sharecast.net import Client
+    from sharecast.render import orbit
+
+    dcs = getattr(ctx, "cluster", None)
+    row: dict[str, Any] = {"stage": "view", "mode": case.mode, "scheme": case.scheme,
+                           "shape_zyx": list(case.shape)}  # fmt: skip
+    if dcs is None or not hasattr(ctx, "manifest"):
+        row["error"] = "no published volume (run the publish stage first)"
+        return row
+    try:
+        size = 128 if ctx.args.quick else 512
+        sx, sy, sz = case.spacing
+        nz, ny, nx = case.shape
+        cams = [
+            orbit((nz, ny, nx), (sx, sy, sz), (0.0, 0.0, 0.0), azimuth=30.0 + 7 * i,
+                  elevation=15.0, width=size, height=size, up="-z")
+            for i in range(ctx.args.frames + 1)
+        ]  # fmt: skip
+        with Client(ctx.manifest, key=dcs.client_key, owner_key=dcs.owner_public) as c:
+            for mode in ("fast", "verify"):
+                times = []
+                for cam in cams:
+                    t0 = time.perf_counter()
+                    c.view(cam, mode=mode)
+                    times.append(time.perf_counter() - t0)
+                row[f"{mode}_first_s"] = round(times[0], 3)
+                row[f"{mode}_steady_s"] = round(float(np.median(times[1:])), 3)
+        row["dc_peak_rss_gib"] = [round(_vm_hwm(d.proc.pid) / 2**30, 3) for d in dcs]
+        present = json.loads((case.out / "params.json").read_text()).get("format", {})
+        nonzero = case_nonzero(case)
+        if nonzero:
+            peak = max(_vm_hwm(d.proc.pid) for d in dcs)
+            row["dc_peak_bytes_per_nonzero_voxel"] = round(peak / nonzero, 2)
+        if "bricks_present" in present:
+            row["bricks_present"] = present["bricks_present"]
+    finally:
+        dcs.stop()
+        del ctx.cluster  # type: ignore[attr-defined]
+    return row
+
+
+#: the stages in order: the owner's ``share``, then the datacenter half
+STAGES: dict[str, Callable[[Context, Case], dict[str, Any]]] = {
+    "share": stage_share,
+    "publish": stage_publish,
+    "view": stage_view,
+}
 
 
 def _print(row: dict[str, Any]) -> None:
@@ -209,6 +325,16 @@ def _print(row: dict[str, Any]) -> None:
         "bytes_per_share",
         "bytes_per_nonzero_voxel",
         "bricks_present",
+        "upload_s",
+        "owner_peak_rss_gib",
+        "dc_peak_rss_gib",
+        "dc_disk_bytes",
+        "dc_disk_bytes_per_nonzero_voxel",
+        "fast_first_s",
+        "fast_steady_s",
+        "verify_first_s",
+        "verify_steady_s",
+        "dc_peak_bytes_per_nonzero_voxel",
         "error",
     )
     print("  ".join(f"{k}={row[k]}" for k in keys if k in row), flush=True)
@@ -241,6 +367,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--stages", default="share", help=f"comma list of {sorted(STAGES)}")
     p.add_argument("--timeout", type=float, default=1800.0, help="per command (s)")
     p.add_argument("--tmp", type=Path, default=None, help="temporary folder (default system)")
+    p.add_argument("--cache-mb", type=int, default=4096, help="datacenters' --cache-mb")
+    p.add_argument("--frames", type=int, default=3, help="steady frames per view mode")
     args = p.parse_args(argv)
     data = Path(args.data)
     if not (data / CTHEAD).is_file():

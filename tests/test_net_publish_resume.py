@@ -120,3 +120,102 @@ def test_refusal_rolls_back_everywhere_and_retry_succeeds(tmp_path, rgba):
         assert _stored(dcs) == [["vol"], ["vol"], ["vol"]] and res.manifest.volume_id == "vol"
     finally:
         dcs.stop()
+
+
+class _RecordingProxy:
+    """A loopback TCP proxy in front of one datacenter process that records every byte
+    the datacenter receives (plain HTTP, so the bytes are the requests themselves)."""
+
+    def __init__(self, upstream_port: int) -> None:
+        import socket
+        import threading
+
+        self.received = bytearray()
+        self._up = upstream_port
+        self._srv = socket.create_server(("127.0.0.1", 0))
+        self.port = self._srv.getsockname()[1]
+        self._lock = threading.Lock()
+        threading.Thread(target=self._accept, daemon=True).start()
+
+    def _accept(self) -> None:
+        import socket
+        import threading
+
+        while True:
+            try:
+                c, _ = self._srv.accept()
+            except OSError:
+                return
+            u = socket.create_connection(("127.0.0.1", self._up))
+            threading.Thread(target=self._pump, args=(c, u, True), daemon=True).start()
+            threading.Thread(target=self._pump, args=(u, c, False), daemon=True).start()
+
+    def _pump(self, a, b, record: bool) -> None:
+        try:
+            while data := a.recv(1 << 16):
+                if record:
+                    with self._lock:
+                        self.received += data
+                b.sendall(data)
+        except OSError:
+            pass
+        finally:
+            for s in (a, b):
+                try:
+                    s.shutdown(2)
+                except OSError:
+                    pass
+
+    def close(self) -> None:
+        self._srv.close()
+
+
+def test_zero_opacity_bricks_never_reach_a_datacenter(tmp_path):
+    """Sparse publish: the bytes a real datacenter process receives hold exactly the
+    present bricks (those with opacity > 0 within one voxel), nothing of the others, and
+    its store holds only those bricks."""
+    from sharecast.classify import RGBAVolume
+    from sharecast.volume.bricks import BrickGrid
+    from sharecast.wire import ShareVolumeDecoder
+
+    ph = classify(shepp_logan_phantom(60), "colour-coded")
+    rgb = np.zeros((64, 130, 140, 3), np.uint8)  # empty margins: many absent bricks
+    alpha = np.zeros((64, 130, 140), np.float32)
+    rgb[2:62, 66:126, 70:130] = ph.rgb
+    alpha[2:62, 66:126, 70:130] = ph.alpha
+    rgba = RGBAVolume(rgb, alpha)
+    dcs = start_datacenters(3, tmp_path / "dcs", tls=False, timeout=180)
+    proxy = _RecordingProxy(dcs[0].port)
+    try:
+        eps = [f"{dcs.ids[0]}=http://127.0.0.1:{proxy.port}", *dcs.endpoints[1:]]
+        res = publish(
+            rgba, eps, key=dcs.owner_key, k=2, manifest_path=tmp_path / "m.json",
+            progress=False, sparse=True, volume_id="sparse",
+        )  # fmt: skip
+        raw = bytes(proxy.received)
+        start = raw.index(b"PUT /v1/volumes/sparse")
+        body = raw[raw.index(b"\r\n\r\n", start) + 4 :]
+        dec = ShareVolumeDecoder()
+        got = [b.index for b in dec.feed(body[: res.uploads[0].nbytes])]
+        h = dec.finish()
+        grid = BrickGrid(rgba.shape, h.brick_size)
+        occ = grid.occupancy(np.rint(alpha.astype(np.float64) * 255).astype(np.uint8))
+        assert 0 < occ.sum() < occ.size // 2
+        assert got == list(grid.present_indices(occ))
+        assert h.total_size == res.uploads[0].nbytes == len(body)  # nothing else was sent
+        for idx in grid.indices():  # every received brick has opacity within one voxel
+            if idx not in got:
+                (z0, z1), (y0, y1), (x0, x1) = grid.bounds(idx)
+                box = alpha[max(0, z0 - 1) : z1 + 1, max(0, y0 - 1) : y1 + 1,
+                            max(0, x0 - 1) : x1 + 1]  # fmt: skip
+                assert not box.any()
+        vol = dcs[0].store / "volumes" / "sparse" / "values" / "c"
+        stored = {
+            tuple(int(p) for p in f.relative_to(vol).parts[:3])
+            for f in vol.rglob("*")
+            if f.is_file() and len(f.relative_to(vol).parts) == 4
+        }
+        assert stored == set(got)
+    finally:
+        proxy.close()
+        dcs.stop()

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import time
 from pathlib import Path
 
 from ._common import (
@@ -205,6 +206,21 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
         help="folder for the share files until every datacenter stored its share "
         "(default MANIFEST.publish/; removed after success, kept for --resume)",
     )
+    p.add_argument(
+        "--shares",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="publish the share files `sharecast share -o DIR` wrote (DIR/share_P/share.bin "
+        "to the P-th datacenter) instead of sharing a volume here",
+    )
+    p.add_argument(
+        "--sparse",
+        action="store_true",
+        help="share brick by brick and send only bricks with opacity (opacity rounded to "
+        "8 bits, what the datacenters then render); default: sparse when the opacity "
+        "already is 8-bit, else today's dense format",
+    )
     again = p.add_mutually_exclusive_group()
     again.add_argument(
         "--resume",
@@ -384,6 +400,8 @@ def cmd_publish(args: argparse.Namespace) -> int:
         return _publish_again(args)
     if not args.datacenter:
         raise UsageError("give --datacenter ID=URL once per share (or --resume/--rollback DIR)")
+    if args.shares is not None:
+        return _publish_files(args)
     vol = load_from_args(args)
     vid = args.volume_id or new_volume_id()
     from ..schemes import get_scheme
@@ -421,6 +439,7 @@ def cmd_publish(args: argparse.Namespace) -> int:
             insecure_http=args.insecure_http,
             progress=not args.quiet,
             spool=args.spool if len(presets) == 1 or args.spool is None else args.spool / str(i),
+            sparse=True if args.sparse else None,
         )
         results.append(res)
         m = res.manifest
@@ -441,6 +460,32 @@ def cmd_publish(args: argparse.Namespace) -> int:
         print(f"signed manifest: {path} (presets: {names}; view --preset NAME)")
     else:
         print(f"signed manifest: {results[0].manifest_path}")
+    return 0
+
+
+def _publish_files(args: argparse.Namespace) -> int:
+    """``publish --shares DIR``: the share files of ``sharecast share``, one per datacenter."""
+    from ..net.owner import publish_files
+    from ._share_cmds import SHARE_FILE
+
+    files = [args.shares / f"share_{p}" / SHARE_FILE for p in range(1, len(args.datacenter) + 1)]
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise UsageError(f"no share file {missing[0]} (one per --datacenter)")
+    t0 = time.perf_counter()
+    res = publish_files(
+        files, args.datacenter, key=args.key, label=args.label,
+        manifest_path=args.manifest or Path(f"{args.shares.name}.manifest.json"),
+        replace=args.replace, ca=args.ca, insecure_http=args.insecure_http,
+        progress=not args.quiet, spool=args.spool,
+    )  # fmt: skip
+    m = res.manifest
+    sent = sum(u.nbytes for u in res.uploads)
+    print(
+        f"published volume {m.volume_id} as {m.params.describe()} to {len(m.datacenters)} "
+        f"datacenters ({sent / MiB:.1f} MiB in {time.perf_counter() - t0:.1f} s)"
+    )
+    print(f"signed manifest: {res.manifest_path}")
     return 0
 
 

@@ -10,6 +10,9 @@ endpoint                                    signer   answer
 ``PUT /v1/volumes/{id}[?replace=true]       owner    201 + info; body: a share volume in the
 [&sharing_nonce=HEX32]``                             wire format, streamed to disk; its SHA-256
                                                      is the signed ``Content-Digest``
+``GET /v1/uploads/{id}?upload_sha256=H``    owner    ``{"received": N, "stored": bool}``: how
+                                                     far an upload of that digest got
+``DELETE /v1/uploads/{id}``                 owner    forget its kept partial uploads (rollback)
 ``DELETE /v1/volumes/{id}``                 owner    info of the deleted volume
 ``POST /v1/volumes/{id}/render``            client   the share image in the wire format
                                                      (``application/vnd.sharecast.share``), with
@@ -37,8 +40,16 @@ Every response carries ``Cache-Control: no-store`` and ``X-Content-Type-Options:
 
 Uploads are checked from their header before the body is read (kind, volume id, scheme
 parameters, geometry, size caps), written to the store's ``tmp/`` while their SHA-256 is
-computed, decoded (BLAKE2b trailer verified) and only then committed; a failed or interrupted
-upload leaves nothing visible.
+computed, decoded (BLAKE2b digests verified) and only then committed; a failed or
+interrupted upload leaves nothing visible. A sparse (version-2) upload is decoded while it
+arrives and written brick by brick (:class:`~.service.StreamIngest`: bounded memory); a
+dense (version-1) one is decoded whole at the end.
+
+Resumable uploads: ``PUT …?upload_sha256=H&offset=N`` names the SHA-256 of the whole share
+file; the received bytes are kept under ``tmp/resume/<id>~H.part`` when the body ends early
+(a dropped connection, a killed owner, a restarted datacenter) and ``offset=N`` continues
+exactly there (409 with ``X-Sharecast-Received`` when N is not what is kept). Each request's
+``Content-Digest`` covers its own body; the whole file must then have the SHA-256 H.
 """
 
 from __future__ import annotations
@@ -74,7 +85,7 @@ from .errors import (
     VolumeNotFound,
 )
 from .models import RenderRequest, describe_validation
-from .service import Datacenter
+from .service import Datacenter, StreamIngest
 from .store import check_volume_id
 from .wireio import MEDIA_TYPE
 
@@ -126,18 +137,25 @@ def _signed_path(request: Request) -> str:
     return f"{path}?{qs.decode('latin-1')}" if qs else path
 
 
-def _write_batch(f: IO[bytes], parts: list[bytes], *digests: Any) -> None:
+def _write_batch(
+    f: IO[bytes], parts: list[bytes], *digests: Any, ingest: StreamIngest | None = None
+) -> None:
     for part in parts:
         f.write(part)
         for d in digests:
             d.update(part)
     f.flush()
+    if ingest is not None and parts:
+        ingest.feed(b"".join(parts))
 
 
-async def _flush(f: IO[bytes], parts: list[bytes], *digests: Any) -> None:
-    """Write a batch off the event loop; a full disk is :class:`StoreFull` (507)."""
+async def _flush(
+    f: IO[bytes], parts: list[bytes], *digests: Any, ingest: StreamIngest | None = None
+) -> None:
+    """Write a batch (and decode it into bricks) off the event loop; a full disk is
+    :class:`StoreFull` (507)."""
     try:
-        await asyncio.to_thread(_write_batch, f, parts, *digests)
+        await asyncio.to_thread(_write_batch, f, parts, *digests, ingest=ingest)
     except OSError as exc:
         if exc.errno == errno.ENOSPC:
             raise StoreFull(
@@ -151,19 +169,34 @@ def _prefix(path: Path, offset: int) -> tuple[bytes, Any]:
     ``offset`` bytes (read once, 4 MiB at a time)."""
     digest = hashlib.sha256()
     with open(path, "rb") as f:
-        head = f.read(wire.MAX_HEADER_SIZE)
+        head = f.read(wire.MAX_SPARSE_HEADER_SIZE)
         digest.update(head)
         while block := f.read(4 << 20):
             digest.update(block)
     return head, digest
 
 
+def _replay(path: Path, ingest: StreamIngest) -> None:
+    """Feed a kept partial upload to a new ingest (a resumed upload re-decodes what the
+    interrupted one had received; its bricks are written again)."""
+    with open(path, "rb") as f:
+        while block := f.read(WRITE_BATCH):
+            ingest.feed(block)
+
+
 async def _receive_upload(
-    request: Request, dc: Datacenter, volume_id: str, path: Path, offset: int = 0
-) -> tuple[wire.WireHeader, int, str, str]:
+    request: Request,
+    dc: Datacenter,
+    volume_id: str,
+    path: Path,
+    offset: int = 0,
+    start: Callable[[wire.WireHeader], StreamIngest | None] | None = None,
+) -> tuple[wire.WireHeader, int, str, str, StreamIngest | None]:
     """Stream an upload body to ``path`` (appended after its ``offset`` bytes kept from an
-    interrupted upload); ``(header, total bytes, this body's sha256, whole file's sha256)``.
-    Refuses early (header checks before the body is stored)."""
+    interrupted upload); ``(header, total bytes, this body's sha256, whole file's sha256,
+    the stream ingest)``. Refuses early (header checks before the body is stored). Once
+    the header is known, ``start(header)`` may return a :class:`StreamIngest` that is fed
+    every byte in order (the kept ones first) while the body arrives."""
     cap = dc.limits.max_upload_bytes
     declared = request.headers.get("content-length")
     if declared is not None:
@@ -186,13 +219,15 @@ async def _receive_upload(
     batch: list[bytes] = []
     batch_len = 0
 
+    ingest: StreamIngest | None = None
+
     def check_header() -> None:
-        nonlocal header, head
+        nonlocal header
         assert head is not None
         try:
             header = wire.peek_header(bytes(head), max_total_size=cap)
         except wire.Truncated:
-            if len(head) <= wire.MAX_HEADER_SIZE:
+            if len(head) <= wire.MAX_SPARSE_HEADER_SIZE:
                 return
             raise Refused(400, "share volume header does not parse") from None
         except wire.TooLarge as exc:
@@ -207,29 +242,44 @@ async def _receive_upload(
                 f"Content-Length is {declared} (after {offset} bytes kept) but the share "
                 f"volume's header declares {header.total_size} bytes",
             )
-        head = None
 
     if offset:
         check_header()
-    with open(path, "ab" if offset else "wb") as f:
-        async for chunk in request.stream():
-            if not chunk:
-                continue
-            total += len(chunk)
-            if header is None:
-                assert head is not None
-                head += chunk
-                check_header()
-            if header is not None and total > header.total_size:
-                raise Refused(
-                    400, f"body is longer than the {header.total_size} bytes its header declares"
-                )
-            batch.append(chunk)
-            batch_len += len(chunk)
-            if batch_len >= WRITE_BATCH:
-                await _flush(f, batch, digest, whole)
-                batch, batch_len = [], 0
-        await _flush(f, batch, digest, whole)
+        head = None
+        if header is not None and start is not None:
+            ingest = start(header)
+            if ingest is not None:
+                await asyncio.to_thread(_replay, path, ingest)
+    try:
+        with open(path, "ab" if offset else "wb") as f:
+            async for chunk in request.stream():
+                if not chunk:
+                    continue
+                total += len(chunk)
+                if header is None:
+                    assert head is not None
+                    head += chunk
+                    check_header()
+                    if header is None:
+                        continue
+                    chunk, head = bytes(head), None
+                    if start is not None:
+                        ingest = start(header)
+                if total > header.total_size:
+                    raise Refused(
+                        400,
+                        f"body is longer than the {header.total_size} bytes its header declares",
+                    )
+                batch.append(chunk)
+                batch_len += len(chunk)
+                if batch_len >= WRITE_BATCH:
+                    await _flush(f, batch, digest, whole, ingest=ingest)
+                    batch, batch_len = [], 0
+            await _flush(f, batch, digest, whole, ingest=ingest)
+    except BaseException:
+        if ingest is not None:
+            ingest.abort()
+        raise
     if header is None:
         raise Refused(400, f"body of {total} bytes ends inside the share volume header")
     if total < header.total_size:
@@ -239,7 +289,7 @@ async def _receive_upload(
             "its header declares (interrupted upload?)",
             received=total,
         )
-    return header, total, digest.hexdigest(), whole.hexdigest()
+    return header, total, digest.hexdigest(), whole.hexdigest(), ingest
 
 
 class Interrupted(Refused):
@@ -430,8 +480,18 @@ def create_app(
                         headers={"X-Sharecast-Received": str(have)},
                     )
             t0 = time.perf_counter()
+
+            def start(h: wire.WireHeader) -> StreamIngest | None:
+                if not h.sparse:
+                    return None  # a version-1 (dense) upload: decoded whole at the end
+                return dc.stream_ingest(
+                    h, volume_id=volume_id, replace=replace, sharing_nonce=sharing_nonce
+                )
+
             try:
-                _h, nbytes, sha, whole = await _receive_upload(request, dc, volume_id, path, offset)
+                _h, nbytes, sha, whole, ingest = await _receive_upload(
+                    request, dc, volume_id, path, offset, start
+                )
             except ClientDisconnect:
                 keep = resumable
                 log.info("upload of %s: the client disconnected mid-body", volume_id)
@@ -442,28 +502,37 @@ def create_app(
                     exc.detail += f"; {exc.received} bytes kept: resume at offset={exc.received}"
                     exc.headers = {"X-Sharecast-Received": str(exc.received)}
                 raise
-            if want.hex() != sha:
-                raise Refused(
-                    400,
-                    f"Content-Digest says sha-256 {want.hex()}, the body "
-                    f"has {sha}: corrupted in transit",
-                )
-            if resumable and whole != upload_sha256:
-                raise Refused(
-                    400,
-                    f"the upload's bytes have sha-256 {whole}, not the upload_sha256 "
-                    f"{upload_sha256} named: corrupted, or the kept part is of another upload",
-                )
-            info = await dc.uploads.run(
-                lambda: dc.ingest(
-                    path,
-                    volume_id=volume_id,
-                    sha256=whole,
-                    nbytes=nbytes,
-                    replace=replace,
-                    sharing_nonce=sharing_nonce,
-                )
-            )
+            try:
+                if want.hex() != sha:
+                    raise Refused(
+                        400,
+                        f"Content-Digest says sha-256 {want.hex()}, the body "
+                        f"has {sha}: corrupted in transit",
+                    )
+                if resumable and whole != upload_sha256:
+                    raise Refused(
+                        400,
+                        f"the upload's bytes have sha-256 {whole}, not the upload_sha256 "
+                        f"{upload_sha256} named: corrupted, or the kept part is of another "
+                        "upload",
+                    )
+                if ingest is not None:
+                    sink = ingest
+                    info = await dc.uploads.run(lambda: sink.commit(sha256=whole, nbytes=nbytes))
+                else:
+                    info = await dc.uploads.run(
+                        lambda: dc.ingest(
+                            path,
+                            volume_id=volume_id,
+                            sha256=whole,
+                            nbytes=nbytes,
+                            replace=replace,
+                            sharing_nonce=sharing_nonce,
+                        )
+                    )
+            finally:
+                if ingest is not None:
+                    ingest.abort()  # a no-op after the commit
             log.info(
                 "stored %s (share %d, %d bytes) in %.2f s",
                 volume_id,

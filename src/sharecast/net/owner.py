@@ -505,6 +505,7 @@ def publish(
     timeout: float = 600.0,
     transport: httpx.AsyncBaseTransport | None = None,
     spool: str | Path | None = None,
+    sparse: bool | None = None,
 ) -> PublishResult:
     """Pre-classify, share and upload a volume; return (and optionally write) its signed manifest.
 
@@ -514,6 +515,11 @@ def publish(
     publish keeps the folder (and each datacenter the bytes it received):
     :func:`resume` finishes it, :func:`rollback` undoes it on every datacenter. When a
     datacenter refuses for good (e.g. 413, 422) the publish is rolled back at once.
+
+    ``sparse``: True shares brick by brick into sparse share files (only bricks with
+    opacity within one voxel, opacity rounded to 8 bits: what the datacenters then
+    render), in bounded memory; None (default) does so when the opacity already is
+    8-bit, else uploads today's dense format (exact float32 opacity); False: dense.
 
     Args:
         volume: a :class:`Volume` (classified with ``preset``), an :class:`RGBAVolume`, or
@@ -563,7 +569,6 @@ def publish(
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     ctx = bars.p if bars else _Null()
-    nonce = secrets.token_hex(16)
     with ctx:
         rgba = prepare(
             volume,
@@ -573,24 +578,21 @@ def publish(
         )
         timings["classify_s"] = time.perf_counter() - t0
         t1 = time.perf_counter()
-        shares: list[ShareVolume | None] = list(
-            share_volume(
-                rgba,
-                p,
-                volume_id=vid,
-                progress=bars.fraction(f"share ({p.describe()})") if bars else None,
-            )
-        )
-        timings["share_s"] = time.perf_counter() - t1
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)  # the owner's shares
-        spooled = []
-        for i, sv in enumerate(shares):
-            assert sv is not None
-            sv = dataclasses.replace(sv, sharing_nonce=nonce)
-            spooled.append(spool_share(sv, folder / f"share_{sv.x}.shc"))
-            shares[i] = None
-            del sv
-        del shares
+        try:
+            spooled, nonce = _share_into(
+                rgba, p, vid, folder,
+                bars.fraction(f"share ({p.describe()})") if bars else None, sparse,
+            )  # fmt: skip
+        except MemoryError:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise ConfigError(
+                "the owner's machine ran out of memory while sharing; nothing was sent"
+            ) from None
+        except BaseException:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
+        timings["share_s"] = time.perf_counter() - t1
         state = PublishState(
             vid, nonce, p, tuple(eps), tuple(spooled), label, replace,
             (int(rgba.shape[0]), int(rgba.shape[1]), int(rgba.shape[2])),
@@ -598,11 +600,63 @@ def publish(
             None if manifest_path is None else str(manifest_path),
         )  # fmt: skip
         state.save(folder)
-        timings["spool_s"] = time.perf_counter() - t1 - timings["share_s"]
         return _finish(
             state, folder, owner, timings, ca=ca, insecure_http=insecure_http,
             timeout=timeout, transport=transport, bars=upload_progress,
         )  # fmt: skip
+
+
+def _share_into(
+    rgba: RGBAVolume | MuVolume,
+    p: SchemeParams,
+    volume_id: str,
+    folder: Path,
+    progress: Callable[[float], None] | None,
+    sparse: bool | None,
+) -> tuple[list[SpooledShare], str]:
+    """Write the n share files ``folder/share_<x>.shc``; returns them (with their
+    SHA-256) and the sharing nonce.
+
+    Sparse (``sparse=True``, or ``None`` when the opacity already is 8-bit: every A a
+    float32 k/255): brick by brick (:func:`sharecast.schemes.stream.share_slabs`), only
+    the present bricks, opacity as 8 bits, in bounded memory — a brick with zero opacity
+    (and none within one voxel) is never shared or sent. Dense (``sparse=None`` with
+    other opacity, or False): today's whole-volume format with exact float32 opacity (the
+    datacenter still stores only the present bricks)."""
+    from ..render.bricks import exact_u8
+    from ..schemes.stream import mu_slabs, rgba_slabs, share_slabs
+
+    if isinstance(rgba, RGBAVolume) and sparse is None:
+        sparse = exact_u8(rgba.alpha) is not None
+    if isinstance(rgba, RGBAVolume) and not sparse:
+        out = []
+        nonce = secrets.token_hex(16)
+        shares: list[ShareVolume | None] = list(
+            share_volume(rgba, p, volume_id=volume_id, progress=progress)
+        )
+        for i, sv in enumerate(shares):
+            assert sv is not None
+            sv = dataclasses.replace(sv, sharing_nonce=nonce)
+            out.append(spool_share(sv, folder / f"share_{sv.x}.shc"))
+            shares[i] = None
+            del sv
+        return out, nonce
+    slabs = rgba_slabs(rgba) if isinstance(rgba, RGBAVolume) else mu_slabs(rgba.mu_fixed)
+    paths = [folder / f"share_{x}.shc" for x in range(1, p.n + 1)]
+    res = share_slabs(
+        slabs, p, shape=rgba.shape, outputs=paths, volume_id=volume_id,
+        spacing=tuple(float(v) for v in rgba.spacing),  # type: ignore[arg-type]
+        origin=tuple(float(v) for v in rgba.origin),  # type: ignore[arg-type]
+        progress=progress,
+    )  # fmt: skip
+    out = []
+    for x, path in enumerate(paths, start=1):
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            while block := f.read(4 << 20):
+                h.update(block)
+        out.append(SpooledShare(x, path, h.hexdigest(), path.stat().st_size))
+    return out, res.sharing_nonce
 
 
 #: the publish folder's state file (what ``publish --resume`` continues)
@@ -637,6 +691,8 @@ class PublishState:
     spacing: tuple[float, ...]
     origin: tuple[float, ...]
     manifest_path: str | None
+    #: the share files are the caller's (``publish_files``): never removed
+    keep_files: bool = False
 
     def save(self, folder: Path) -> None:
         d = {
@@ -647,9 +703,15 @@ class PublishState:
             "params": self.params.to_dict(),
             "datacenters": [list(e) for e in self.datacenters],
             "shares": [
-                {"x": s.x, "file": s.path.name, "sha256": s.sha256, "bytes": s.nbytes}
+                {
+                    "x": s.x,
+                    "file": s.path.name if s.path.parent == folder else str(s.path.resolve()),
+                    "sha256": s.sha256,
+                    "bytes": s.nbytes,
+                }
                 for s in self.shares
             ],
+            "keep_files": self.keep_files,
             "label": self.label,
             "replace": self.replace,
             "shape": list(self.shape),
@@ -670,7 +732,10 @@ class PublishState:
                 raise ValueError("not a sharecast publish state")
             shares = tuple(
                 SpooledShare(
-                    int(s["x"]), f / Path(s["file"]).name, str(s["sha256"]), int(s["bytes"])
+                    int(s["x"]),
+                    Path(s["file"]) if Path(s["file"]).is_absolute() else f / Path(s["file"]).name,
+                    str(s["sha256"]),
+                    int(s["bytes"]),
                 )
                 for s in d["shares"]
             )
@@ -686,6 +751,7 @@ class PublishState:
                 tuple(float(v) for v in d["spacing"]),
                 tuple(float(v) for v in d["origin"]),
                 d.get("manifest"),
+                bool(d.get("keep_files", False)),
             )
         except FileNotFoundError:
             raise ConfigError(f"{f} holds no unfinished publish ({STATE} is missing)") from None
@@ -746,8 +812,96 @@ def _finish(
     )
     mp = state.manifest_path
     path = manifest.save(mp) if mp is not None else None
-    shutil.rmtree(folder, ignore_errors=True)
+    _remove_folder(state, folder)
     return PublishResult(manifest, path, tuple(uploads), timings)
+
+
+def _remove_folder(state: PublishState, folder: Path) -> None:
+    """Remove a finished (or rolled back) publish folder, but never the caller's files."""
+    if not state.keep_files:
+        shutil.rmtree(folder, ignore_errors=True)
+        return
+    (folder / STATE).unlink(missing_ok=True)
+    try:
+        folder.rmdir()
+    except OSError:
+        pass
+
+
+def publish_files(
+    files: Sequence[str | Path],
+    datacenters: Sequence[Endpoint],
+    *,
+    key: KeyArg = None,
+    label: str | None = None,
+    manifest_path: str | Path | None = None,
+    replace: bool = False,
+    ca: str | os.PathLike[str] | None = None,
+    insecure_http: bool = False,
+    progress: bool | Progress = True,
+    timeout: float = 600.0,
+    transport: httpx.AsyncBaseTransport | None = None,
+    spool: str | Path | None = None,
+) -> PublishResult:
+    """Publish share files ``sharecast share`` wrote (``files[p]`` to datacenter ``p``,
+    dense or sparse): streamed from disk with progress, resumable (:func:`resume`) and
+    rolled back on a refusal like :func:`publish`; the files themselves are left alone.
+    Their headers give the volume id, sharing nonce, parameters and geometry."""
+    from .. import wire
+    from ..schemes.files import params_from_header
+
+    eps = [parse_endpoint(d) for d in datacenters]
+    for _dc, u in eps:
+        check_transport(u, insecure_http=insecure_http)
+    if len(eps) != len(files):
+        raise ConfigError(f"{len(files)} share files for {len(eps)} datacenters")
+    owner = resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key")
+    heads = []
+    spooled = []
+    for i, name in enumerate(files, start=1):
+        path = Path(name).resolve()
+        try:
+            with open(path, "rb") as f:
+                h = wire.peek_header(f)
+            params = params_from_header(h)
+        except (OSError, wire.WireFormatError, ValueError) as exc:
+            raise ConfigError(f"{path}: not a readable share volume ({exc})") from None
+        if h.x != i:
+            raise ConfigError(f"{path} holds share {h.x}, but datacenter {i} is to get share {i}")
+        heads.append((h, params))
+        digest = hashlib.sha256()
+        with open(path, "rb") as f:
+            while block := f.read(4 << 20):
+                digest.update(block)
+        spooled.append(SpooledShare(i, path, digest.hexdigest(), path.stat().st_size))
+    h0, p0 = heads[0]
+    for h, params in heads[1:]:
+        if (h.volume_id, h.sharing_nonce, params) != (h0.volume_id, h0.sharing_nonce, p0):
+            raise ConfigError("the share files belong to different volumes or sharings")
+    if p0.n != len(eps):
+        raise ConfigError(f"n = {p0.n} shares but {len(eps)} datacenters")
+    vid = check_volume_id(h0.volume_id)
+    folder = Path(spool) if spool is not None else default_spool(vid, manifest_path)
+    if (folder / STATE).exists():
+        raise ConfigError(
+            f"{folder} holds an unfinished publish: finish it with `sharecast publish "
+            f"--resume {folder}` or undo it with `--rollback {folder}`"
+        )
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    state = PublishState(
+        vid, h0.sharing_nonce.hex() if h0.sharing_nonce else secrets.token_hex(16), p0,
+        tuple(eps), tuple(spooled), label, replace, tuple(int(v) for v in h0.shape),  # type: ignore[arg-type]
+        tuple(h0.spacing or (1.0, 1.0, 1.0)), tuple(h0.origin or (0.0, 0.0, 0.0)),
+        None if manifest_path is None else str(manifest_path), True,
+    )  # fmt: skip
+    state.save(folder)
+    bars = _RichProgress() if progress is True else None
+    upload_progress: Progress | None = bars if bars else (progress or None)  # type: ignore[assignment]
+    with bars.p if bars else _Null():
+        return _finish(
+            state, folder, owner, {}, ca=ca, insecure_http=insecure_http, timeout=timeout,
+            transport=transport, bars=upload_progress,
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -799,7 +953,7 @@ def rollback(
         )
     )  # fmt: skip
     if not any(m.startswith("unreachable") for m in done.values()):
-        shutil.rmtree(f, ignore_errors=True)
+        _remove_folder(state, f)
     return done
 
 

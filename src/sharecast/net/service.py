@@ -305,6 +305,11 @@ class VolumeCache:
             except CorruptVolume as exc:
                 self.store._mark(volume_id, str(exc))
                 raise
+            except MemoryError:
+                self.drop(volume_id)
+                raise OutOfMemory(
+                    f"loading {len(need)} bricks of {volume_id!r}: lower --cache-mb"
+                ) from None
         except BaseException:
             item.lock.release()
             raise
@@ -553,7 +558,10 @@ class Datacenter:
             Geometry(h.shape, h.spacing, h.origin)  # type: ignore[arg-type]
         except ValueError as exc:
             raise Refused(422, f"unusable volume geometry: {exc}") from None
-        loaded = h.count * params.channels * 8 + 4 * h.count
+        # a sparse (version-2) upload is ingested brick by brick and loaded lazily, so
+        # only a view needing more bricks than the cache is refused (507, at render);
+        # a version-1 (dense) upload is decoded whole
+        loaded = 0 if h.sparse else h.count * params.channels * 8 + 4 * h.count
         if loaded > self.limits.cache_bytes:
             raise Refused(
                 413,
@@ -579,6 +587,8 @@ class Datacenter:
             mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
             try:
                 sv = decode_volume(mm, max_total_size=self.limits.max_upload_bytes)
+            except MemoryError:
+                failure = OutOfMemory()
             except wire.WireFormatError as exc:
                 status = 422 if isinstance(exc, wire.BadParameter) else 400
                 failure = Refused(status, f"invalid share volume: {exc}")
@@ -614,7 +624,86 @@ class Datacenter:
         self.cache.drop(volume_id)  # loaded lazily by the first frame
         return info
 
+    def stream_ingest(
+        self, header: wire.WireHeader, *, volume_id: str, replace: bool, sharing_nonce: str = ""
+    ) -> StreamIngest:
+        """A brick-by-brick ingest of a sparse (version-2) upload whose header passed
+        :meth:`check_upload_header`: feed it the body, then :meth:`StreamIngest.commit`."""
+        return StreamIngest(self, header, volume_id, replace, sharing_nonce)
+
     def delete(self, volume_id: str) -> VolumeInfo:
         info = self.store.delete(volume_id)
         self.cache.drop(volume_id)
         return info
+
+
+class OutOfMemory(Refused):
+    """The datacenter process ran out of memory on one request (503, never a traceback);
+    whatever the request was writing is removed."""
+
+    def __init__(self, what: str = "decoding this upload; nothing was stored") -> None:
+        super().__init__(503, f"the datacenter ran out of memory {what}")
+
+
+class StreamIngest:
+    """A sparse upload decoded while it arrives (the wire's incremental
+    ``ShareVolumeDecoder``) and written brick by brick into a new store volume
+    (:class:`~.store.VolumeWriter`): memory is one brick record plus one received batch,
+    whatever the volume's size. :meth:`feed` runs in a worker thread, in body order."""
+
+    def __init__(
+        self, dc: Datacenter, header: wire.WireHeader, volume_id: str, replace: bool, nonce: str
+    ) -> None:
+        self.dc = dc
+        self.replace = replace
+        params = params_from_header(header)
+        self.params = params
+        hn = header.sharing_nonce.hex() if header.sharing_nonce else ""
+        if nonce and hn and hn != nonce:
+            raise Refused(
+                422,
+                "the URL's sharing_nonce is not the one in the share volume's header "
+                "(a share of another sharing?)",
+            )
+        if not get_scheme(params.scheme).pre_classified and header.present < header.nbricks:
+            raise Refused(422, "a volume without opacity (X-ray) must hold every brick")
+        self.decoder = wire.ShareVolumeDecoder(max_total_size=dc.limits.max_upload_bytes)
+        self.dtype = get_scheme(params.scheme).volume_dtype(params)
+        self.writer = dc.store.writer(
+            volume_id=volume_id,
+            x=header.x,
+            params=params,
+            shape=header.shape,  # type: ignore[arg-type]
+            spacing=header.spacing or (1.0, 1.0, 1.0),
+            origin=header.origin or (0.0, 0.0, 0.0),
+            dtype=self.dtype,
+            alpha_dtype=np.uint8,
+            sharing_nonce=nonce or hn,
+            brick_size=header.brick_size,
+        )
+        self.bricks = 0
+
+    def feed(self, data: bytes) -> None:
+        """Decode the next body bytes and write the bricks they complete."""
+        try:
+            bricks = self.decoder.feed(data)
+            for b in bricks:
+                self.writer.put(b.index, b.values.astype(self.dtype, copy=False), b.alpha_u8)
+                self.bricks += 1
+        except wire.WireFormatError as exc:
+            status = 422 if isinstance(exc, wire.BadParameter) else 400
+            raise Refused(status, f"invalid share volume: {exc}") from None
+        except MemoryError:
+            raise OutOfMemory() from None
+
+    def commit(self, *, sha256: str, nbytes: int) -> VolumeInfo:
+        try:
+            self.decoder.finish()
+        except wire.WireFormatError as exc:
+            raise Refused(400, f"invalid share volume: {exc}") from None
+        info = self.writer.commit(upload_sha256=sha256, upload_bytes=nbytes, replace=self.replace)
+        self.dc.cache.drop(info.volume_id)  # loaded lazily by the first frame
+        return info
+
+    def abort(self) -> None:
+        self.writer.abort()
