@@ -66,7 +66,7 @@ class Limits:
     max_pending_renders: int = 8
     max_pending_uploads: int = 2
     queue_wait_s: float = 30.0
-    cache_bytes: int = 8 << 30  # loaded share volumes kept in memory
+    cache_bytes: int = 4 << 30  # loaded bricks kept in memory (--cache-mb, LRU)
     #: one request's cost cap: pixels × samples per ray (2048² pixels × 1024 samples)
     max_render_cost: int = 2048 * 2048 * 1024
     #: all admitted renders' cost together (running + queued)

@@ -60,12 +60,13 @@ from numba import njit, prange
 
 from ._lock import KERNEL_LOCK
 from ._traverse import (
+    ABSENT,
     March,
     OpacityGrids,
     Voxels,
     Weights,
     adjust_opacity,
-    cell_voxels,
+    cell_index,
     empty_skip,
     jitter_offset,
     locate,
@@ -173,22 +174,30 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                         if nxt >= 0:
                             i = nxt
                             continue
-                    vx, b, here = cell_voxels(vox, cell8, x0, y0, z0)
-                    if not here:  # corner 0's brick is absent: A_s = 0 (exact skip)
+                    k = cell_index(vox, cell8, x0, y0, z0)
+                    if k == ABSENT:  # corner 0's brick is absent: A_s = 0 (exact skip)
                         i += 1
                         continue
                     w = weights(fx, fy, fz)
+                    # the cell's voxels: the pool at row b, or the gathered cell at row 0
+                    # (two calls, not one Voxels variable: no struct copies per sample)
+                    b = np.uint64(k) if k >= 0 else np.uint64(0)
                     if arith.COMPOSITES:
-                        a_s = opacity_at(vx, b, w)
+                        a_s = opacity_at(vox, b, w) if k >= 0 else opacity_at(cell8, b, w)
                         if adjust and a_s > 0.0:
                             a_s = adjust_opacity(march, a_s)
                         if a_s > 0.0:
-                            arith.add(params, acc, vx, b, w, a_s * trans)
+                            if k >= 0:
+                                arith.add(params, acc, vox, b, w, a_s * trans)
+                            else:
+                                arith.add(params, acc, cell8, b, w, a_s * trans)
                             trans = trans * (1.0 - a_s)
                             if trans < march.tau:
                                 break
+                    elif k >= 0:
+                        arith.add(params, acc, vox, b, w, 1.0)
                     else:
-                        arith.add(params, acc, vx, b, w, 1.0)
+                        arith.add(params, acc, cell8, b, w, 1.0)
                     i += 1
                 for ch in range(nch):
                     out_c[r, ch] = acc[ch]

@@ -21,8 +21,9 @@ Voxel (x, y, z) of a present brick is pool row ``slot·B³ + (z & m)·B² + (y &
 (m = B − 1). A cell whose 8 corners lie in one brick (local x, y, z < m: all but about
 3 of every 64 cells along an axis) is read in place with the strides B and B²; a cell on
 a brick's far face is first gathered into an 8-voxel scratch cell (strides 2 and 4) with
-absent corners read as 0. A cell whose corner-0 brick is absent has A_v = 0 at all its
-corners (every corner lies within one voxel of that brick: :mod:`sharecast.volume.bricks`)
+absent corners read as 0 (:func:`cell_index`). A cell whose corner-0 brick is absent has
+A_v = 0 at all its corners (each lies within one voxel of that brick:
+:mod:`sharecast.volume.bricks`)
 and so A_s = 0: the loop skips it, which is exact for every compositing scheme. The dense
 volume is the special case of one brick holding the whole grid (shift 62, mask 2^62 − 1,
 strides n_x and n_x·n_y, table [0]), so there is one code path. Opacity is float32, or
@@ -150,7 +151,7 @@ class Voxels(NamedTuple):
     inside a brick (uint64), and the brick addressing of :class:`OpacityGrids` (module
     doc). ``channel_at(vox, ch, b, w)`` and ``opacity_at(vox, b, w)`` read the 8 corners of
     the cell whose corner 0 is row ``b`` at ``b``, ``b + 1``, ``b + sy``, … ``b + sz + sy + 1``
-    (:func:`cell_voxels` makes that true for every cell)."""
+    (:func:`cell_index` makes that true for every cell)."""
 
     values: np.ndarray
     alpha: np.ndarray
@@ -471,7 +472,7 @@ def scratch_of(vox: Voxels) -> Voxels:
 def gather_cell(vox: Voxels, cell8: Voxels, x0: np.uint64, y0: np.uint64, z0: np.uint64) -> None:
     """Copy the 8 corners of the cell at (x0, y0, z0) into ``cell8`` (corner c at row c),
     reading a corner in an absent brick as value 0 and opacity 0 (a compiled call, not
-    inlined: see :func:`cell_voxels`)."""
+    inlined: see :func:`cell_index`)."""
     s, m = vox.shift, vox.mask
     one = np.uint64(1)
     for c in range(8):
@@ -490,27 +491,32 @@ def gather_cell(vox: Voxels, cell8: Voxels, x0: np.uint64, y0: np.uint64, z0: np
                 cell8.values[c, ch] = vox.values[k, ch]
 
 
+#: :func:`cell_index` codes besides a pool row: corner 0's brick absent, cell gathered
+ABSENT = np.int64(-1)
+GATHERED = np.int64(-2)
+
+
 @njit(inline="always", cache=True)
-def cell_voxels(
-    vox: Voxels, cell8: Voxels, x0: np.uint64, y0: np.uint64, z0: np.uint64
-) -> tuple[Voxels, np.uint64, bool]:
-    """Where the cell at (x0, y0, z0) is read: ``(voxels, b, present)`` with ``b`` the row
-    of its corner 0 in ``voxels`` (the pool, or ``cell8`` gathered for a cell on a brick's
-    far face); ``present`` False when corner 0's brick is absent (then A_s = 0)."""
+def cell_index(vox: Voxels, cell8: Voxels, x0: np.uint64, y0: np.uint64, z0: np.uint64) -> np.int64:
+    """Where the cell at (x0, y0, z0) is read: its corner-0 row ``b ≥ 0`` in the pool
+    (all 8 corners in one brick), :data:`GATHERED` (a cell on a brick's far face, its
+    corners copied into ``cell8``, read at row 0 there) or :data:`ABSENT` (corner 0's
+    brick is absent: A_s = 0). An index, not a Voxels: the common path stays free of
+    struct copies."""
     # gather_cell is a real call, not inlined: numba 0.68's inliner loses its writes to
     # cell8 when it is inlined inside this inlined function (the gathered cell read garbage)
     s, m = vox.shift, vox.mask
     slot = vox.table[(z0 >> s) * vox.tbz + (y0 >> s) * vox.tby + (x0 >> s)]
-    lx, ly, lz = x0 & m, y0 & m, z0 & m
-    vx = vox
-    b = np.uint64(0)
+    out = ABSENT
     if slot >= 0:
-        if (lx == m) | (ly == m) | (lz == m):
+        one = np.uint64(1)
+        lx, ly, lz = x0 & m, y0 & m, z0 & m
+        if ((lx + one) | (ly + one) | (lz + one)) >> s:  # some local coordinate is m
             gather_cell(vox, cell8, x0, y0, z0)
-            vx = cell8
+            out = GATHERED
         else:
-            b = np.uint64(slot) * vox.bvol + lz * vox.sz + ly * vox.sy + lx
-    return vx, b, slot >= 0
+            out = np.int64(np.uint64(slot) * vox.bvol + lz * vox.sz + ly * vox.sy + lx)
+    return out
 
 
 @njit(inline="always", cache=True)
