@@ -409,7 +409,7 @@ def main(argv: list[str] | None = None) -> int:
                 shutil.rmtree(case.out, ignore_errors=True)
             vol.unlink()
     if args.json:
-        dump_json(args.json, {"environment": env, "results": ctx.results})
+        dump_json(args.json, {"results": ctx.results})  # dump_json adds the environment
         print(f"wrote {args.json}")
     return 0
 
