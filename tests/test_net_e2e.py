@@ -208,13 +208,17 @@ def test_owner_sends_no_plaintext_and_no_label(cluster, honest, rgba, tmp_path):
     )
     vid = res.manifest.volume_id
     assert len(vid) == 32 and int(vid, 16) >= 0  # random 128-bit id, not from a name
-    assert len(rec.sent) == 5 and all(m == "PUT" for m, *_ in rec.sent)
+    puts = [r for r in rec.sent if r[0] == "PUT"]
+    assert len(puts) == 5
+    # the rest: each upload first asks how far an earlier one got (resumable), no body
+    for m, url, headers, body in rec.sent:
+        assert m in ("PUT", "GET") and (m == "PUT" or not bytes(body))
+        assert "PRIVATE" not in str(headers) and "DOE" not in str(headers) + url
     rgb_bytes = rgba.rgb.tobytes()
     assert _contains_plaintext(rgb_bytes + b"x", rgb_bytes)  # the detector does detect
     q = res.manifest.params.q
     flat_rgb = rgba.rgb.reshape(-1).astype(np.float64)
-    for _m, url, headers, body in rec.sent:
-        assert "PRIVATE" not in str(headers) and "DOE" not in str(headers) + url
+    for _m, url, headers, body in puts:
         # the whole label (28 bytes) or its MRN: a 3-byte word like "DOE" turns up by
         # chance in megabytes of uniform share bytes (~15 % of runs at 2.6 MB)
         assert label.encode() not in bytes(body) and b"MRN 0012345" not in bytes(body)

@@ -71,9 +71,12 @@ def test_datacenters_receive_only_uniform_values_the_box_and_cameras(cluster, mu
     up = RecordingTLS(cluster.ca)
     res = _publish(cluster, mu, cluster.endpoints[:5], tmp_path, "rec", transport=up)
     q = res.manifest.params.q
-    assert len(up.sent) == 5
+    puts = [r for r in up.sent if r[0] == "PUT"]
+    assert len(puts) == 5
+    # the rest: each upload first asks how far an earlier one got (resumable), no body
+    assert all(m_ == "GET" and not bytes(b) for m_, _u, _h, b in up.sent if m_ != "PUT")
     plain = mu.mu_fixed.reshape(-1)
-    for _m, _url, _headers, body in up.sent:
+    for _m, _url, _headers, body in puts:
         sv = decode_volume(bytes(body))
         vals = sv.values.reshape(-1)
         assert vals.min() >= 0 and vals.max() < q
