@@ -544,6 +544,11 @@ def create_app(
         finally:
             if not keep and path is not None:
                 path.unlink(missing_ok=True)
+                if resumable:  # tmp/resume/ goes when it holds no partial upload
+                    try:
+                        path.parent.rmdir()
+                    except OSError:
+                        pass
             upload_slots.release()
 
     @app.get("/v1/uploads/{volume_id}")

@@ -361,11 +361,12 @@ class ShareStore:
                 shutil.rmtree(d, ignore_errors=True)
             else:
                 d.unlink(missing_ok=True)
-        for f in (
-            resume.iterdir() if resume.is_dir() else ()
-        ):  # partial uploads kept for resuming, until they expire
+        # partial uploads are kept for resuming, until they expire
+        for f in resume.iterdir() if resume.is_dir() else ():
             if not f.name.endswith(".part") or time.time() - f.stat().st_mtime > RESUME_KEEP_S:
                 f.unlink(missing_ok=True)
+        if resume.is_dir() and not any(resume.iterdir()):
+            resume.rmdir()  # no partial upload kept: nothing left in tmp/
 
     # -- queries ------------------------------------------------------------------------
 
