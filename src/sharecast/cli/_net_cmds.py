@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import time
 from pathlib import Path
 
 from ._common import (
@@ -152,8 +153,10 @@ def _configure_datacenter(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--cache-mb",
         type=_positive_int,
-        default=8192,
-        help="memory for loaded share volumes (default 8192)",
+        default=4096,
+        help="memory for loaded bricks of share volumes, least recently used dropped first "
+        "(default 4096: the present bricks of a 512x512x2000 CT with 40%% of its bricks "
+        "present under SR-MPVR, 25 bytes per voxel); a view needing more is refused (507)",
     )
     p.add_argument("--preload", action="store_true", help="load every stored volume at start")
     p.add_argument(
@@ -199,9 +202,49 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--datacenter",
         action="append",
-        required=True,
+        default=None,
         metavar="ID=URL",
         help="datacenter id and base URL, once per share (share p goes to the p-th)",
+    )
+    p.add_argument(
+        "--spool",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="folder for the share files until every datacenter stored its share "
+        "(default MANIFEST.publish/; removed after success, kept for --resume)",
+    )
+    p.add_argument(
+        "--shares",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="publish the share files `sharecast share -o DIR` wrote (DIR/share_P/share.bin "
+        "to the P-th datacenter) instead of sharing a volume here",
+    )
+    p.add_argument(
+        "--sparse",
+        action="store_true",
+        help="share brick by brick and send only bricks with opacity (opacity rounded to "
+        "8 bits, what the datacenters then render); default: sparse when the opacity "
+        "already is 8-bit, else today's dense format",
+    )
+    again = p.add_mutually_exclusive_group()
+    again.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="finish an interrupted publish from its folder: each datacenter continues "
+        "where its upload stopped (nothing else is read or shared again)",
+    )
+    again.add_argument(
+        "--rollback",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="undo an interrupted publish: delete its shares and partial uploads on every "
+        "datacenter, then its folder",
     )
     p.add_argument(
         "--volume-id", default=None, help="id on the datacenters (default: random, 128 bits)"
@@ -362,6 +405,12 @@ def cmd_publish(args: argparse.Namespace) -> int:
     from ..net.owner import merge_presets, new_volume_id, publish
     from ._volume_cmds import classify_from_args
 
+    if args.resume is not None or args.rollback is not None:
+        return _publish_again(args)
+    if not args.datacenter:
+        raise UsageError("give --datacenter ID=URL once per share (or --resume/--rollback DIR)")
+    if args.shares is not None:
+        return _publish_files(args)
     vol = load_from_args(args)
     vid = args.volume_id or new_volume_id()
     from ..schemes import get_scheme
@@ -398,6 +447,8 @@ def cmd_publish(args: argparse.Namespace) -> int:
             ca=args.ca,
             insecure_http=args.insecure_http,
             progress=not args.quiet,
+            spool=args.spool if len(presets) == 1 or args.spool is None else args.spool / str(i),
+            sparse=True if args.sparse else None,
         )
         results.append(res)
         m = res.manifest
@@ -418,6 +469,60 @@ def cmd_publish(args: argparse.Namespace) -> int:
         print(f"signed manifest: {path} (presets: {names}; view --preset NAME)")
     else:
         print(f"signed manifest: {results[0].manifest_path}")
+    return 0
+
+
+def _publish_files(args: argparse.Namespace) -> int:
+    """``publish --shares DIR``: the share files of ``sharecast share``, one per datacenter."""
+    from ..net.owner import publish_files
+    from ._share_cmds import SHARE_FILE
+
+    files = [args.shares / f"share_{p}" / SHARE_FILE for p in range(1, len(args.datacenter) + 1)]
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise UsageError(f"no share file {missing[0]} (one per --datacenter)")
+    t0 = time.perf_counter()
+    res = publish_files(
+        files, args.datacenter, key=args.key, label=args.label,
+        manifest_path=args.manifest or Path(f"{args.shares.name}.manifest.json"),
+        replace=args.replace, ca=args.ca, insecure_http=args.insecure_http,
+        progress=not args.quiet, spool=args.spool,
+    )  # fmt: skip
+    m = res.manifest
+    sent = sum(u.nbytes for u in res.uploads)
+    print(
+        f"published volume {m.volume_id} as {m.params.describe()} to {len(m.datacenters)} "
+        f"datacenters ({sent / MiB:.1f} MiB in {time.perf_counter() - t0:.1f} s)"
+    )
+    print(f"signed manifest: {res.manifest_path}")
+    return 0
+
+
+def _publish_again(args: argparse.Namespace) -> int:
+    """``publish --resume DIR`` / ``--rollback DIR``."""
+    from ..net.owner import resume, rollback
+
+    if args.resume is not None:
+        res = resume(
+            args.resume, key=args.key, ca=args.ca, insecure_http=args.insecure_http,
+            progress=not args.quiet,
+        )  # fmt: skip
+        m = res.manifest
+        sent = sum(u.nbytes for u in res.uploads if u.seconds > 0)
+        print(
+            f"published volume {m.volume_id} as {m.params.describe()} to "
+            f"{len(m.datacenters)} datacenters (resumed: {sent / MiB:.1f} MiB sent)"
+        )
+        print(f"signed manifest: {res.manifest_path}")
+        return 0
+    done = rollback(args.rollback, key=args.key, ca=args.ca, insecure_http=args.insecure_http)
+    for url, what in done.items():
+        print(f"{url}: {what}")
+    left = [u for u, w in done.items() if w.startswith("unreachable")]
+    if left:
+        print(f"{len(left)} datacenter(s) unreachable: run --rollback {args.rollback} again")
+        return 1
+    print(f"rolled back on every datacenter; removed {args.rollback}")
     return 0
 
 

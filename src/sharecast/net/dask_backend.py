@@ -52,9 +52,10 @@ import numpy as np
 
 from ..render import PreparedOpacity
 from ..render._loop import SampleArithmetic, current_segment
-from ..render._traverse import March, OpacityGrids
+from ..render._traverse import ALPHA_LUT, March, OpacityGrids
 from ..render.bricked import BrickPlan, BrickTask, brick_box, cast_sort_last, render_brick
 from ..render.camera import Camera
+from ..render.options import DEFAULT_OPTIONS, ViewOptions
 from ..render.rays import Geometry
 from ..schemes import ShareVolume
 from ..volume.bricks import BrickGrid
@@ -344,8 +345,10 @@ def load_opacity(path: Path, info: VolumeInfo) -> np.ndarray:
         raise VolumeNotFound(f"volume {info.volume_id!r} was deleted") from None
     except (ValueError, KeyError, OSError) as exc:
         raise CorruptVolume(f"volume {info.volume_id!r}: opacity failed to read ({exc})") from None
-    if a.shape != info.shape or a.dtype != np.float32:
+    if a.shape != info.shape or a.dtype not in (np.float32, np.uint8):
         raise CorruptVolume(f"volume {info.volume_id!r}: opacity {a.dtype}{a.shape} is wrong")
+    if a.dtype == np.uint8:  # the store's 8-bit opacity: float32(u)/255, exactly as decoded
+        a = ALPHA_LUT[a]
     return a
 
 
@@ -387,6 +390,16 @@ class ClusterVolumes:
         if old is not None:
             old[1].release()
         return loaded
+
+    def frame(
+        self, volume_id: str, options: ViewOptions = DEFAULT_OPTIONS
+    ) -> tuple[Loaded, threading.Lock]:
+        """:meth:`~.service.VolumeCache.frame`: the loaded volume (its bricks live on the
+        workers) and a lock the caller holds while rendering and then releases."""
+        loaded = self.get(volume_id)
+        lock = threading.Lock()
+        lock.acquire()
+        return loaded, lock
 
     def put(self, item: Loaded) -> None:
         """A freshly committed volume: forget the old bricks (the next frame loads the new

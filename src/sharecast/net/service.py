@@ -36,6 +36,7 @@ from ..render import (
     max_samples_per_ray,
     resolve_step,
 )
+from ..render.bricks import BrickPool, bricked
 from ..schemes import (
     ParameterError,
     SchemeParams,
@@ -46,10 +47,10 @@ from ..schemes import (
     share_volume,
 )
 from ..schemes.files import decode_volume, encode_volume, params_from_header
-from .errors import Refused
+from .errors import CorruptVolume, Refused
 from .models import RenderRequest
 from .pool import Admission, WorkerPool
-from .store import ShareStore, VolumeInfo
+from .store import BrickReader, ShareStore, VolumeInfo
 from .tamper import Tamperer
 from .wireio import encode_image
 
@@ -65,7 +66,7 @@ class Limits:
     max_pending_renders: int = 8
     max_pending_uploads: int = 2
     queue_wait_s: float = 30.0
-    cache_bytes: int = 8 << 30  # loaded share volumes kept in memory
+    cache_bytes: int = 4 << 30  # loaded bricks kept in memory (--cache-mb, LRU)
     #: one request's cost cap: pixels × samples per ray (2048² pixels × 1024 samples)
     max_render_cost: int = 2048 * 2048 * 1024
     #: all admitted renders' cost together (running + queued)
@@ -94,7 +95,8 @@ class Limits:
 
 @dataclass(frozen=True)
 class Loaded:
-    """A share volume ready to render: values, opacity prepared once, metadata."""
+    """A share volume ready to render: its brick pool (``sv.values`` / ``sv.alpha``, with
+    ``sv.grid_shape``), the prepared opacity reading that pool, and the metadata."""
 
     sv: ShareVolume
     prepared: PreparedOpacity
@@ -115,60 +117,220 @@ class RenderPlan:
     options: ViewOptions = DEFAULT_OPTIONS
 
 
+class CacheTooSmall(Refused):
+    """A frame needs more present bricks loaded than ``--cache-mb`` allows (507)."""
+
+
+class Resident:
+    """The loaded part of one stored volume: a brick pool of at most ``slots`` bricks
+    (least recently used reused first) read lazily through the store's
+    :class:`~.store.BrickReader`, and the skip grids of the whole volume."""
+
+    def __init__(self, reader: BrickReader, slots: int) -> None:
+        info = reader.info
+        self.info = info
+        self.reader = reader
+        self.grid = reader.grid
+        self.present = np.flatnonzero(reader.occupancy.reshape(-1))
+        self.pool = BrickPool(
+            reader.geometry,
+            slots=max(1, min(int(slots), len(self.present))),
+            channels=info.params.channels,
+            dtype=np.dtype(info.dtype),
+            alpha_dtype=np.dtype(info.alpha_dtype),
+            size=info.brick_size,
+            fine=reader.fine,
+            coarse=reader.coarse,
+        )
+        self.lru: OrderedDict[int, int] = OrderedDict()  # flat brick -> slot, oldest first
+        self.free = list(range(self.pool.slots - 1, -1, -1))
+        self.lock = threading.Lock()
+
+    @property
+    def loaded_bytes(self) -> int:
+        return len(self.lru) * self.pool.brick_bytes
+
+    def needed(self, options: ViewOptions) -> np.ndarray:
+        """Present bricks (flat numbers) a view can touch: those meeting the crop box
+        grown to whole cells (a sample at p reads voxels ⌊p⌋ … ⌊p⌋ + 1)."""
+        info = self.info
+        box = options.index_box(info.shape, info.spacing, info.origin)
+        if (box[0] > box[1]).any():
+            return self.present[:0]
+        b = info.brick_size
+        lo = np.floor(box[0]).astype(np.int64) // b  # x, y, z
+        hi = (np.floor(box[1]).astype(np.int64) + 1) // b
+        bz, by, bx = np.unravel_index(self.present, self.grid.counts)
+        keep = (
+            (bx >= lo[0]) & (bx <= hi[0]) & (by >= lo[1]) & (by <= hi[1])
+            & (bz >= lo[2]) & (bz <= hi[2])
+        )  # fmt: skip
+        out: np.ndarray = self.present[keep]
+        return out
+
+    def ensure(self, flats: np.ndarray) -> int:
+        """Hold every brick of ``flats`` (they must fit the pool); returns how many were
+        read from the store. Bricks not in ``flats`` are evicted oldest first."""
+        want = {int(f) for f in flats}
+        if len(want) > self.pool.slots:
+            raise AssertionError("ensure() beyond the pool")  # pragma: no cover - caller checks
+        for f in want & self.lru.keys():
+            self.lru.move_to_end(f)
+        missing = sorted(want - self.lru.keys())
+        for f in missing:
+            if not self.free:
+                old = next(k for k in self.lru if k not in want)
+                self.free.append(self.lru.pop(old))
+                self.pool.table[old] = -1
+            slot = self.free.pop()
+            idx = self.grid.unflat(f)
+            v, a = self.reader.read(idx)
+            self.pool.put(slot, idx, v, a)
+            self.lru[f] = slot
+        return len(missing)
+
+    def loaded(self, sharing_nonce: str) -> Loaded:
+        info = self.info
+        sv = ShareVolume(
+            info.params,
+            info.x,
+            self.pool.values,
+            self.pool.alpha,
+            info.spacing,
+            info.origin,
+            info.volume_id,
+            sharing_nonce,
+            info.shape,
+        )
+        return Loaded(sv, self.pool.prepared, info)
+
+
+class DenseResident(Resident):
+    """A volume without opacity (the X-ray scheme): every voxel counts, so it is held
+    whole as a dense volume (its store holds every brick)."""
+
+    def __init__(self, store: ShareStore, reader: BrickReader) -> None:
+        self.info = reader.info
+        self.reader = reader
+        self.grid = reader.grid
+        self.present = np.flatnonzero(reader.occupancy.reshape(-1))
+        self.lock = threading.Lock()
+        self._store = store
+        self._loaded: Loaded | None = None
+        self.lru = OrderedDict()
+
+    @property
+    def loaded_bytes(self) -> int:
+        return self.info.nbytes if self._loaded is not None else 0
+
+    def ensure(self, flats: np.ndarray) -> int:
+        if self._loaded is not None:
+            return 0
+        sv = self._store.load(self.info.volume_id)
+        sv = dataclasses.replace(sv, sharing_nonce=self.info.sharing_nonce)
+        geom = Geometry(self.info.shape, self.info.spacing, self.info.origin)
+        self._loaded = Loaded(sv, PreparedOpacity.build(sv.alpha, geom), self.info)
+        return len(self.present)
+
+    def loaded(self, sharing_nonce: str) -> Loaded:
+        assert self._loaded is not None
+        return self._loaded
+
+
 class VolumeCache:
-    """Loaded share volumes, least recently used dropped first above ``max_bytes``."""
+    """Bricks of stored volumes in memory, at most ``max_bytes`` (``--cache-mb``).
+
+    Bricks are loaded on demand: a frame loads the present bricks its view can touch
+    (:meth:`Resident.needed`: those meeting the crop box, by default all present bricks)
+    that are not held yet, each read and SHA-256-checked from the store. The least
+    recently used bricks of that volume make room first, then whole volumes that were
+    used least recently. A frame that needs more bricks than ``max_bytes`` holds is
+    refused with 507 naming the size it needs (:class:`CacheTooSmall`) — never rendered
+    with bricks missing. Memory: ``max_bytes`` plus the skip grids and brick tables of
+    the held volumes (4 bytes per 8³ cells, 8 bytes per brick).
+    """
 
     def __init__(self, store: ShareStore, max_bytes: int) -> None:
         self.store = store
         self.max_bytes = max_bytes
-        self._items: OrderedDict[str, Loaded] = OrderedDict()
+        self._items: OrderedDict[str, Resident] = OrderedDict()
         self._lock = threading.Lock()
-
-    def _fit(self, extra: int) -> None:
-        total = sum(v.info.nbytes for v in self._items.values())
-        while self._items and total + extra > self.max_bytes:
-            _, old = self._items.popitem(last=False)
-            total -= old.info.nbytes
-
-    def put(self, item: Loaded) -> None:
-        with self._lock:
-            self._items.pop(item.info.volume_id, None)
-            self._fit(item.info.nbytes)
-            self._items[item.info.volume_id] = item
+        self.reads = 0  # bricks read from the store (tests, health)
 
     def drop(self, volume_id: str) -> None:
         with self._lock:
             self._items.pop(volume_id, None)
 
-    def get(self, volume_id: str) -> Loaded:
-        """The loaded volume, read from the store (checksums verified) when not in memory.
-
-        The store is checked first (every chunk present and whole), so a damaged volume is
-        refused even while a good copy is still in memory.
-        """
+    def _resident(self, volume_id: str) -> Resident:
         info = self.store.info(volume_id)
         self.store.check(volume_id)
         with self._lock:
             item = self._items.get(volume_id)
-            if item is not None and item.info == info:
+            if item is not None and item.info == self.store.info(volume_id):
                 self._items.move_to_end(volume_id)
                 return item
-        sv = _bound(self.store.load(volume_id), info)
-        item = Loaded(sv, PreparedOpacity.build(sv.alpha, _geometry(info)), info)
-        self.put(item)
+        reader = self.store.reader(volume_id)
+        info = reader.info
+        slots = self.max_bytes // max(1, info.brick_bytes)
+        dense = not get_scheme(info.params.scheme).pre_classified
+        item = DenseResident(self.store, reader) if dense else Resident(reader, slots)
+        with self._lock:
+            self._items[volume_id] = item
+            self._items.move_to_end(volume_id)
         return item
+
+    def frame(
+        self, volume_id: str, options: ViewOptions = DEFAULT_OPTIONS
+    ) -> tuple[Loaded, threading.Lock]:
+        """The volume with every brick of this view loaded, and the lock to hold while
+        rendering it (so no other frame evicts them meanwhile)."""
+        item = self._resident(volume_id)
+        need = item.needed(options)
+        if isinstance(item, DenseResident):
+            need, nbytes = item.present, item.info.nbytes
+        else:
+            nbytes = len(need) * item.pool.brick_bytes
+        if nbytes > self.max_bytes:
+            raise CacheTooSmall(
+                507,
+                f"this view of volume {volume_id!r} needs {len(need)} bricks = "
+                f"{-(-nbytes // (1 << 20))} MiB loaded, over this datacenter's cache of "
+                f"{self.max_bytes >> 20} MiB (--cache-mb); crop the view or raise --cache-mb",
+            )
+        item.lock.acquire()
+        try:
+            self._make_room(item, nbytes)
+            try:
+                self.reads += item.ensure(need)
+            except CorruptVolume as exc:
+                self.store._mark(volume_id, str(exc))
+                raise
+            except MemoryError:
+                self.drop(volume_id)
+                raise OutOfMemory(
+                    f"loading {len(need)} bricks of {volume_id!r}: lower --cache-mb"
+                ) from None
+        except BaseException:
+            item.lock.release()
+            raise
+        return item.loaded(item.info.sharing_nonce), item.lock
+
+    def _make_room(self, item: Resident, nbytes: int) -> None:
+        """Drop least recently used other volumes until ``item`` can hold ``nbytes``
+        more than it does."""
+        with self._lock:
+            total = sum(v.loaded_bytes for v in self._items.values())
+            for vid in list(self._items):
+                if total + nbytes - item.loaded_bytes <= self.max_bytes:
+                    break
+                other = self._items[vid]
+                if other is not item:
+                    total -= other.loaded_bytes
+                    del self._items[vid]
 
 
 def _geometry(info: VolumeInfo) -> Geometry:
     return Geometry(info.shape, info.spacing, info.origin)
-
-
-def _bound(sv: ShareVolume, info: VolumeInfo) -> ShareVolume:
-    """``sv`` with the sharing nonce the store recorded for it (binding of issue 9.5: every
-    share image rendered from it carries the nonce)."""
-    if info.sharing_nonce and sv.sharing_nonce != info.sharing_nonce:
-        return dataclasses.replace(sv, sharing_nonce=info.sharing_nonce)
-    return sv
 
 
 def _normalise(sv: ShareVolume) -> ShareVolume:
@@ -190,6 +352,13 @@ def warm_kernels() -> None:
         sv = share_volume(scheme.warm_up_input(rgba, p), p)[0]
         sv = _normalise(decode_volume(encode_volume(sv)))
         encode_image(render_share(sv, cam))
+        if scheme.pre_classified:  # and as the lazy loader holds it: bricks, uint8 opacity
+            a8 = (np.rint(sv.alpha * 255) / np.float32(255)).astype(np.float32)
+            for alpha in (sv.alpha, a8):
+                geom = Geometry(sv.shape, sv.spacing, sv.origin)
+                pool, prep = bricked(sv.values, alpha, geom, size=2)
+                bsv = dataclasses.replace(sv, values=pool, alpha=prep.alpha, grid_shape=sv.shape)
+                encode_image(render_share(bsv, cam, prepared=prep))
 
 
 class Datacenter:
@@ -232,8 +401,13 @@ class Datacenter:
         self.ready = True
 
     def preload(self) -> None:
+        """Load the present bricks of every stored volume, as far as the cache holds."""
         for vid in self.store.ids():
-            self.cache.get(vid)
+            try:
+                _item, lock = self.cache.frame(vid)
+                lock.release()
+            except Refused:
+                pass
 
     def health(self) -> dict[str, Any]:
         """Open status: ``degraded`` (and the ids) when a stored volume cannot be served."""
@@ -342,8 +516,8 @@ class Datacenter:
         ``(bytes, render ms, the stored volume's info)``: the info names the upload digest
         the image was rendered from.
         """
-        item = self.cache.get(plan.volume_id)
         t0 = time.perf_counter()
+        item, lock = self.cache.frame(plan.volume_id, plan.options)
         try:
             im = render_share(
                 item.sv,
@@ -356,6 +530,8 @@ class Datacenter:
             )
         except ParameterError as exc:
             raise Refused(422, str(exc)) from None
+        finally:
+            lock.release()
         if self.tamper is not None:
             im = self.tamper(im)  # TEST/DEMO ADVERSARY (--tamper)
         data = encode_image(im, with_opacity=plan.opacity, nonce=plan.nonce)
@@ -382,7 +558,10 @@ class Datacenter:
             Geometry(h.shape, h.spacing, h.origin)  # type: ignore[arg-type]
         except ValueError as exc:
             raise Refused(422, f"unusable volume geometry: {exc}") from None
-        loaded = h.count * params.channels * 8 + 4 * h.count
+        # a sparse (version-2) upload is ingested brick by brick and loaded lazily, so
+        # only a view needing more bricks than the cache is refused (507, at render);
+        # a version-1 (dense) upload is decoded whole
+        loaded = 0 if h.sparse else h.count * params.channels * 8 + 4 * h.count
         if loaded > self.limits.cache_bytes:
             raise Refused(
                 413,
@@ -402,12 +581,14 @@ class Datacenter:
         replace: bool,
         sharing_nonce: str = "",
     ) -> VolumeInfo:
-        """Decode a received upload (checksum verified), commit it, keep it loaded."""
+        """Decode a received upload (checksum verified) and commit its present bricks."""
         failure: Refused | None = None
         with open(path, "rb") as f:
             mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
             try:
                 sv = decode_volume(mm, max_total_size=self.limits.max_upload_bytes)
+            except MemoryError:
+                failure = OutOfMemory()
             except wire.WireFormatError as exc:
                 status = 422 if isinstance(exc, wire.BadParameter) else 400
                 failure = Refused(status, f"invalid share volume: {exc}")
@@ -440,10 +621,89 @@ class Datacenter:
             replace=replace,
             sharing_nonce=sharing_nonce,
         )
-        self.cache.put(Loaded(sv, PreparedOpacity.build(sv.alpha, _geometry(info)), info))
+        self.cache.drop(volume_id)  # loaded lazily by the first frame
         return info
+
+    def stream_ingest(
+        self, header: wire.WireHeader, *, volume_id: str, replace: bool, sharing_nonce: str = ""
+    ) -> StreamIngest:
+        """A brick-by-brick ingest of a sparse (version-2) upload whose header passed
+        :meth:`check_upload_header`: feed it the body, then :meth:`StreamIngest.commit`."""
+        return StreamIngest(self, header, volume_id, replace, sharing_nonce)
 
     def delete(self, volume_id: str) -> VolumeInfo:
         info = self.store.delete(volume_id)
         self.cache.drop(volume_id)
         return info
+
+
+class OutOfMemory(Refused):
+    """The datacenter process ran out of memory on one request (503, never a traceback);
+    whatever the request was writing is removed."""
+
+    def __init__(self, what: str = "decoding this upload; nothing was stored") -> None:
+        super().__init__(503, f"the datacenter ran out of memory {what}")
+
+
+class StreamIngest:
+    """A sparse upload decoded while it arrives (the wire's incremental
+    ``ShareVolumeDecoder``) and written brick by brick into a new store volume
+    (:class:`~.store.VolumeWriter`): memory is one brick record plus one received batch,
+    whatever the volume's size. :meth:`feed` runs in a worker thread, in body order."""
+
+    def __init__(
+        self, dc: Datacenter, header: wire.WireHeader, volume_id: str, replace: bool, nonce: str
+    ) -> None:
+        self.dc = dc
+        self.replace = replace
+        params = params_from_header(header)
+        self.params = params
+        hn = header.sharing_nonce.hex() if header.sharing_nonce else ""
+        if nonce and hn and hn != nonce:
+            raise Refused(
+                422,
+                "the URL's sharing_nonce is not the one in the share volume's header "
+                "(a share of another sharing?)",
+            )
+        if not get_scheme(params.scheme).pre_classified and header.present < header.nbricks:
+            raise Refused(422, "a volume without opacity (X-ray) must hold every brick")
+        self.decoder = wire.ShareVolumeDecoder(max_total_size=dc.limits.max_upload_bytes)
+        self.dtype = get_scheme(params.scheme).volume_dtype(params)
+        self.writer = dc.store.writer(
+            volume_id=volume_id,
+            x=header.x,
+            params=params,
+            shape=header.shape,  # type: ignore[arg-type]
+            spacing=header.spacing or (1.0, 1.0, 1.0),
+            origin=header.origin or (0.0, 0.0, 0.0),
+            dtype=self.dtype,
+            alpha_dtype=np.uint8,
+            sharing_nonce=nonce or hn,
+            brick_size=header.brick_size,
+        )
+        self.bricks = 0
+
+    def feed(self, data: bytes) -> None:
+        """Decode the next body bytes and write the bricks they complete."""
+        try:
+            bricks = self.decoder.feed(data)
+            for b in bricks:
+                self.writer.put(b.index, b.values.astype(self.dtype, copy=False), b.alpha_u8)
+                self.bricks += 1
+        except wire.WireFormatError as exc:
+            status = 422 if isinstance(exc, wire.BadParameter) else 400
+            raise Refused(status, f"invalid share volume: {exc}") from None
+        except MemoryError:
+            raise OutOfMemory() from None
+
+    def commit(self, *, sha256: str, nbytes: int) -> VolumeInfo:
+        try:
+            self.decoder.finish()
+        except wire.WireFormatError as exc:
+            raise Refused(400, f"invalid share volume: {exc}") from None
+        info = self.writer.commit(upload_sha256=sha256, upload_bytes=nbytes, replace=self.replace)
+        self.dc.cache.drop(info.volume_id)  # loaded lazily by the first frame
+        return info
+
+    def abort(self) -> None:
+        self.writer.abort()

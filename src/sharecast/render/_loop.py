@@ -75,11 +75,13 @@ from numba import njit, prange
 from ..volume.bricks import BRICK, BrickGrid
 from ._lock import KERNEL_LOCK
 from ._traverse import (
+    ABSENT,
     March,
     OpacityGrids,
     Voxels,
     Weights,
     adjust_opacity,
+    cell_index,
     empty_skip,
     jitter_offset,
     locate,
@@ -87,6 +89,8 @@ from ._traverse import (
     opacity_at,
     ray_at,
     sample_range,
+    scratch_of,
+    voxels_of,
     weights,
 )
 from .camera import Camera
@@ -158,8 +162,8 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
     one per arithmetic and process).
 
     ``kernel(values, grids, cam, march, params, out_c, out_a)`` renders every ray of
-    ``cam`` through ``values`` (nz, ny, nx, C) into ``out_c`` (N, C) of dtype ``arith.ACC``
-    and ``out_a`` (N,) float64 = 1 − T.
+    ``cam`` through the pool ``values`` (rows, C) addressed by ``grids`` into ``out_c``
+    (N, C) of dtype ``arith.ACC`` and ``out_a`` (N,) float64 = 1 − T.
     """
     if arith in _KERNELS:
         return _KERNELS[arith]
@@ -181,11 +185,9 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
         if sources < 0:  # never: it puts the source hash into numba's cache key
             return
         us = np.uint64(seg_shift)
-        nz, ny, nx = grids.alpha.shape
-        nch = values.shape[3]
-        vox = Voxels(
-            values.reshape(-1, nch), grids.alpha.reshape(-1), np.uint64(nx), np.uint64(nx * ny)
-        )
+        nz, ny, nx = grids.nz, grids.ny, grids.nx
+        nch = values.shape[1]
+        vox = voxels_of(values, grids)
         nrays = out_a.size
         adjust = march.opacity_scale != 1.0 or march.curve_a.size > 0
         step = march.step
@@ -194,6 +196,7 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
         for item in prange(nitems):
             acc = np.zeros(nch, dtype=arith.ACC)
             tot = np.zeros(nch, dtype=arith.ACC)
+            cell8 = scratch_of(vox)
             for r in range(item * RAYS_PER_ITEM, min(nrays, (item + 1) * RAYS_PER_ITEM)):
                 acc[:] = 0
                 cur = none  # the brick of the open segment (none yet)
@@ -213,10 +216,16 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                         if nxt >= 0:
                             i = nxt
                             continue
+                    k = cell_index(vox, cell8, x0, y0, z0)
+                    if k == ABSENT:  # corner 0's brick is absent: A_s = 0 (exact skip)
+                        i += 1
+                        continue
                     w = weights(fx, fy, fz)
-                    b = z0 * vox.sz + y0 * vox.sy + x0
+                    # the cell's voxels: the pool at row b, or the gathered cell at row 0
+                    # (two calls, not one Voxels variable: no struct copies per sample)
+                    b = np.uint64(k) if k >= 0 else np.uint64(0)
                     if arith.COMPOSITES:
-                        a_s = opacity_at(vox, b, w)
+                        a_s = opacity_at(vox, b, w) if k >= 0 else opacity_at(cell8, b, w)
                         if adjust and a_s > 0.0:
                             a_s = adjust_opacity(march, a_s)
                         if a_s > 0.0:
@@ -234,12 +243,17 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                                             acc[ch] = 0
                                         closed += 1
                                     cur = key
-                            arith.add(params, acc, vox, b, w, a_s * trans)
+                            if k >= 0:
+                                arith.add(params, acc, vox, b, w, a_s * trans)
+                            else:
+                                arith.add(params, acc, cell8, b, w, a_s * trans)
                             trans = trans * (1.0 - a_s)
                             if trans < march.tau:
                                 break
-                    else:
+                    elif k >= 0:
                         arith.add(params, acc, vox, b, w, 1.0)
+                    else:
+                        arith.add(params, acc, cell8, b, w, 1.0)
                     i += 1
                 for ch in range(nch):
                     out_c[r, ch] = acc[ch] if closed == 0 else merge(params, tot[ch], acc[ch])
@@ -272,31 +286,48 @@ def cast_rays(
     skip: bool,
     options: ViewOptions | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Run the loop with ``arith`` over ``values`` (nz, ny, nx, C): returns the per-pixel
-    accumulators (H, W, C) of dtype ``arith.ACC`` and the pixel opacity 1 − T (H, W).
+    """Run the loop with ``arith`` over ``values``: returns the per-pixel accumulators
+    (H, W, C) of dtype ``arith.ACC`` and the pixel opacity 1 − T (H, W).
 
-    ``options`` (:class:`~sharecast.render.options.ViewOptions`) adds the view-time
-    controls: crop box and clip planes (every arithmetic), jitter (every arithmetic), the
-    opacity adjustment (compositing arithmetics only) and ``options.tau`` (overrides
-    ``tau`` when set). ``None``: none of them (fixed ray start, ``tau`` as given).
+    ``values``: the dense volume (nz, ny, nx, C) when ``grids`` is dense (one brick), or
+    the brick pool (rows, C) that ``grids`` addresses (:mod:`._traverse`). ``options``
+    (:class:`~sharecast.render.options.ViewOptions`) adds the view-time controls: crop box
+    and clip planes (every arithmetic), jitter (every arithmetic), the opacity adjustment
+    (compositing arithmetics only) and ``options.tau`` (overrides ``tau`` when set).
+    ``None``: none of them (fixed ray start, ``tau`` as given).
     """
-    if values.ndim != 4 or values.shape[:3] != geometry.shape:
-        raise ValueError(
-            f"colour or share values must have shape {geometry.shape} + (C,), got {values.shape}"
-        )
     march = march_of(step, tau, skip, geometry.shape, geometry.spacing, geometry.origin, options)
     bricked = getattr(values, "cast_bricked", None)
     if bricked is not None:  # a brick source (sharecast.render.bricked): sort-last
         out: tuple[np.ndarray, np.ndarray] = bricked(arith, params, grids, geometry, camera, march)
         return out
+    rows = int(grids.alpha.shape[0])
+    if (grids.nz, grids.ny, grids.nx) != tuple(geometry.shape):
+        raise ValueError(f"opacity grids of another grid than {geometry.shape}")
+    if values.ndim == 4:
+        if values.shape[:3] != geometry.shape or rows != int(np.prod(geometry.shape)):
+            raise ValueError(
+                f"colour or share values must have shape {geometry.shape} + (C,) "
+                f"(or be the brick pool of a bricked volume), got {values.shape}"
+            )
+        pool = np.ascontiguousarray(values).reshape(rows, values.shape[3])
+    elif values.ndim == 2 and values.shape[0] == rows:
+        pool = np.ascontiguousarray(values)
+    else:
+        raise ValueError(
+            f"values of shape {values.shape} are neither the volume {geometry.shape} + (C,) "
+            f"nor the brick pool ({rows}, C) of its opacity grids"
+        )
+    if not arith.COMPOSITES and bool((grids.table < 0).any()):
+        raise ValueError("a sum without opacity reads every voxel: it needs a dense volume")
     n = camera.width * camera.height
-    out_c = np.empty((n, values.shape[3]), dtype=arith.ACC)
+    out_c = np.empty((n, pool.shape[1]), dtype=arith.ACC)
     out_a = np.empty(n, dtype=np.float64)
     kernel = traversal_kernel(arith)
     seg_shift = current_segment().bit_length() - 1
     with KERNEL_LOCK, numba.parallel_chunksize(ITEM_CHUNK):
         kernel(
-            np.ascontiguousarray(values),
+            pool,
             grids,
             RayCamera.of(camera, geometry),
             march,

@@ -71,8 +71,8 @@ from ._loop import SampleArithmetic, _source_hash
 from ._traverse import (
     March,
     OpacityGrids,
-    Voxels,
     adjust_opacity,
+    dense_voxels,
     empty_skip,
     jitter_offset,
     locate,
@@ -175,13 +175,9 @@ def _plan_kernel(
     err: np.ndarray,
 ) -> None:
     """The one loop's traversal without colour, recording segments (module doc)."""
-    nz, ny, nx = grids.alpha.shape
-    vox = Voxels(
-        np.zeros((1, 1), dtype=np.float64),
-        grids.alpha.reshape(-1),
-        np.uint64(nx),
-        np.uint64(nx * ny),
-    )
+    nz, ny, nx = grids.nz, grids.ny, grids.nx
+    # the dense layout (checked by the caller): row of voxel (x, y, z) = z·sz + y·sy + x
+    vox = dense_voxels(np.zeros((1, 1), dtype=np.float64), grids.alpha, grids.sy, grids.sz)
     us = np.uint64(shift)
     nby, nbx = counts[1], counts[2]
     cap = seg_b.shape[1]
@@ -255,6 +251,8 @@ def plan_bricks(
     """
     if grid.shape != geometry.shape:
         raise ValueError(f"brick grid {grid.shape} does not match the volume {geometry.shape}")
+    if int(grids.shift) != 62 or grids.alpha.shape[0] != int(np.prod(geometry.shape)):
+        raise ValueError("the opacity pass reads the dense opacity layout (PreparedOpacity.build)")
     cam = RayCamera.of(camera, geometry)
     n = camera.width * camera.height
     counts = np.asarray(grid.counts, dtype=np.int64)
@@ -332,7 +330,9 @@ def brick_kernel(arith: SampleArithmetic) -> Any:
         nz, ny, nx = shape[0], shape[1], shape[2]
         lz, ly, lx = values.shape[0], values.shape[1], values.shape[2]
         nch = values.shape[3]
-        vox = Voxels(values.reshape(-1, nch), alpha.reshape(-1), np.uint64(lx), np.uint64(lx * ly))
+        vox = dense_voxels(
+            values.reshape(-1, nch), alpha.reshape(-1), np.uint64(lx), np.uint64(lx * ly)
+        )
         oz, oy, ox = np.uint64(origin[0]), np.uint64(origin[1]), np.uint64(origin[2])
         bz, by, bx = np.uint64(brick[0]), np.uint64(brick[1]), np.uint64(brick[2])
         us = np.uint64(shift)
@@ -629,7 +629,8 @@ class LocalBricks:
         def parts(
             a: SampleArithmetic, p: Any, plan: BrickPlan, tasks: dict[int, BrickTask]
         ) -> dict[int, np.ndarray]:
-            return self._parts(a, p, plan, tasks, grids.alpha)
+            # the dense opacity layout (cast_sort_last checks it), seen as (nz, ny, nx)
+            return self._parts(a, p, plan, tasks, grids.alpha.reshape(geometry.shape))
 
         return cast_sort_last(
             arith, params, grids, geometry, camera, march, self.grid, self.values.shape[3], parts

@@ -15,7 +15,15 @@ import numpy as np
 
 from . import _float
 from ._loop import cast_rays
-from ._traverse import NO_DIST, NO_DIST_SHIFT, OpacityGrids, block_max_opacity, empty_distance
+from ._traverse import (
+    ALPHA_LUT,
+    NO_DIST,
+    NO_DIST_SHIFT,
+    OpacityGrids,
+    block_grid_shape,
+    block_max_opacity,
+    empty_distance,
+)
 from .camera import Camera
 from .options import DEFAULT_OPTIONS, ViewOptions
 from .rays import Geometry
@@ -33,13 +41,24 @@ DEFAULT_BLOCK_SHIFT = 3
 DEFAULT_COARSE_SHIFT = 5
 #: Blocks of the empty-space distance grid (2^shift cells), which the loop uses instead of
 #: the two grids above: chosen by measurement (4-cell blocks; bonsai and CT head 512²,
-#: −15..20 % CPU time against the two grids, bit-identical).
+#: −15..20 % CPU time against the two grids, bit-identical). A bricked volume builds it
+#: over the fine grid's blocks (:meth:`PreparedOpacity.of_pool`).
 DEFAULT_DIST_SHIFT = 2
+
+
+#: brick shift of the dense layout: one brick holds the whole grid (x >> 62 = 0)
+DENSE_SHIFT = 62
 
 
 @dataclass(frozen=True)
 class PreparedOpacity:
-    """Public, view-independent rendering data of one volume."""
+    """Public, view-independent rendering data of one volume: the opacity in the voxel
+    storage the loop reads (:mod:`._traverse`: a brick pool and its table; the dense
+    volume is one brick) and the block-maximum grids for empty-space skipping.
+
+    ``alpha``: opacity pool (rows,), float32 or uint8 (read as float32(u)/255);
+    ``table``: int64 slot per brick (C order, −1 = absent); ``brick_shift``: log2 of the
+    brick edge, :data:`DENSE_SHIFT` for the dense layout (rows = voxels, table [0])."""
 
     alpha: np.ndarray
     bmax: np.ndarray
@@ -47,6 +66,9 @@ class PreparedOpacity:
     geometry: Geometry
     cmax: np.ndarray
     cshift: int
+    # a writable array: numba compiles read-only arrays as another type (another kernel)
+    table: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.int64))
+    brick_shift: int = DENSE_SHIFT
     dist: np.ndarray = field(default_factory=lambda: NO_DIST)
     dist_shift: int = NO_DIST_SHIFT
 
@@ -59,33 +81,112 @@ class PreparedOpacity:
         coarse_shift: int = DEFAULT_COARSE_SHIFT,
         dist_shift: int | None = DEFAULT_DIST_SHIFT,
     ) -> PreparedOpacity:
-        """Contiguous alpha, the block-maximum grids (fine 2^shift, coarse 2^coarse_shift
+        """The dense layout of ``alpha`` (nz, ny, nx) — float32, or uint8 u read as
+        float32(u)/255 — its block-maximum grids (fine 2^shift, coarse 2^coarse_shift
         cells; a coarse shift ≤ the fine one means one level) and the empty-space distance
         grid over blocks of 2^dist_shift cells (``None``: none, the loop then skips with
         the two grids)."""
-        a = np.ascontiguousarray(alpha, dtype=np.float32)
+        a = np.asarray(alpha)
+        a = np.ascontiguousarray(a, dtype=np.uint8 if a.dtype == np.uint8 else np.float32)
         if a.shape != geometry.shape:
             raise ValueError(f"alpha shape {a.shape} does not match geometry {geometry.shape}")
-        shifts = [("block shift", shift), ("coarse block shift", coarse_shift)]
-        if dist_shift is not None:
-            shifts.append(("distance block shift", dist_shift))
-        for name, v in shifts:
-            if not (0 <= v <= 8):
-                raise ValueError(f"{name} must be in 0..8, got {v}")
+        _check_shifts(shift, coarse_shift)
         dist, ds = NO_DIST, NO_DIST_SHIFT
         if dist_shift is not None:
+            _check_shifts(dist_shift, dist_shift)
             dist, ds = empty_distance(block_max_opacity(a, dist_shift)), int(dist_shift)
         fine = block_max_opacity(a, shift)
         coarse = fine if coarse_shift <= shift else block_max_opacity(a, coarse_shift)
-        cshift = shift if coarse_shift <= shift else coarse_shift
-        return cls(a, fine, shift, geometry, coarse, cshift, dist, ds)
+        cs = shift if coarse_shift <= shift else coarse_shift
+        return cls(a.reshape(-1), fine, shift, geometry, coarse, cs, dist=dist, dist_shift=ds)
+
+    @classmethod
+    def of_pool(
+        cls,
+        alpha: np.ndarray,
+        table: np.ndarray,
+        brick_size: int,
+        geometry: Geometry,
+        fine: np.ndarray,
+        coarse: np.ndarray,
+        shift: int = DEFAULT_BLOCK_SHIFT,
+        coarse_shift: int = DEFAULT_COARSE_SHIFT,
+    ) -> PreparedOpacity:
+        """The bricked layout: opacity pool ``alpha`` (slots·B³,) of bricks of edge
+        ``brick_size`` = B, ``table`` (one int64 per brick of the grid, C order: slot or
+        −1) and the block-maximum grids of the whole volume (:func:`block_max_into`)."""
+        b = int(brick_size)
+        if b < 2 or b & (b - 1):
+            raise ValueError(f"brick size must be a power of two >= 2, got {brick_size}")
+        _check_shifts(shift, coarse_shift)
+        t = np.ascontiguousarray(table, dtype=np.int64).reshape(-1)
+        counts = tuple(-(-n // b) for n in geometry.shape)
+        if t.size != int(np.prod(counts)):
+            raise ValueError(f"brick table of {t.size} entries for a grid of {counts} bricks")
+        if alpha.ndim != 1 or alpha.size % (b**3) or alpha.dtype not in (np.uint8, np.float32):
+            raise ValueError("the opacity pool must be float32 or uint8 (slots·B³,)")
+        if t.size and int(t.max()) >= alpha.size // b**3:
+            raise ValueError("brick table names a slot beyond the pool")
+        cs = shift if coarse_shift <= shift else coarse_shift
+        for g, sh in ((fine, shift), (coarse, cs)):
+            if g.shape != block_grid_shape(geometry.shape, sh) or g.dtype != np.float32:
+                raise ValueError(f"block-maximum grid {g.dtype}{g.shape} does not fit the volume")
+        # the distance grid over the fine grid's blocks (exact for any block size)
+        return cls(
+            alpha,
+            fine,
+            shift,
+            geometry,
+            coarse,
+            cs,
+            t,
+            b.bit_length() - 1,
+            dist=empty_distance(fine),
+            dist_shift=int(shift),
+        )
+
+    @property
+    def dense(self) -> bool:
+        """True for the dense layout (one brick: the whole grid)."""
+        return self.brick_shift == DENSE_SHIFT
 
     @property
     def grids(self) -> OpacityGrids:
         """The arrays the ray loop reads."""
+        nz, ny, nx = self.geometry.shape
+        u = np.uint64
+        if self.dense:
+            sy, sz, bvol, tby, tbz = nx, nx * ny, nx * ny * nz, 1, 1
+        else:
+            b = 1 << self.brick_shift
+            nby, nbx = -(-ny // b), -(-nx // b)
+            sy, sz, bvol, tby, tbz = b, b * b, b**3, nbx, nbx * nby
         return OpacityGrids(
-            self.alpha, self.cmax, self.cshift, self.bmax, self.shift, self.dist, self.dist_shift
+            self.alpha,
+            ALPHA_LUT,
+            self.table,
+            u(self.brick_shift),
+            u(tby),
+            u(tbz),
+            u(sy),
+            u(sz),
+            u(bvol),
+            int(nz),
+            int(ny),
+            int(nx),
+            self.cmax,
+            self.cshift,
+            self.bmax,
+            self.shift,
+            self.dist,
+            self.dist_shift,
         )
+
+
+def _check_shifts(shift: int, coarse_shift: int) -> None:
+    for name, v in (("block shift", shift), ("coarse block shift", coarse_shift)):
+        if not (0 <= v <= 8):
+            raise ValueError(f"{name} must be in 0..8, got {v}")
 
 
 @dataclass(frozen=True)
