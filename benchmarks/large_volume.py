@@ -192,6 +192,27 @@ def stage_share(ctx: Context, case: Case) -> dict[str, Any]:
     return row
 
 
+def csprng_comparison(values: int = 6_000_000, rounds: int = 3) -> dict[str, Any]:
+    """Coefficient draws (SR-MPVR's q, 42 bits) from ``os.urandom`` (today's source) and
+    from ChaCha20 keyed from ``os.urandom`` (the streamed path's), alternating; medians."""
+    from sharecast.field._random import SystemRandomness
+    from sharecast.schemes import default_params
+
+    q = default_params("mpvr").q  # type: ignore[attr-defined]
+    ids = np.arange(values // 2)
+    srcs = {"os.urandom": SystemRandomness(fast=False), "chacha20": SystemRandomness()}
+    for r in srcs.values():
+        r.uniform(q, ids[:1000], 2)  # warm up (numba, OpenSSL)
+    times: dict[str, list[float]] = {k: [] for k in srcs}
+    for _ in range(rounds):
+        for k, r in srcs.items():
+            t0 = time.perf_counter()
+            r.uniform(q, ids, 2)
+            times[k].append(time.perf_counter() - t0)
+    out = {k: round(values / float(np.median(v)) / 1e6, 1) for k, v in times.items()}
+    return {"stage": "csprng", "M_values_per_s": out}
+
+
 #: the stages in order; the datacenter half adds "publish" and "view" here
 STAGES: dict[str, Callable[[Context, Case], dict[str, Any]]] = {"share": stage_share}
 
@@ -258,9 +279,12 @@ def main(argv: list[str] | None = None) -> int:
     dense_schemes = [s for s in args.dense_schemes.split(",") if s]
     env = environment()
     print(f"large_volume: {env}", flush=True)
+    rng_row = csprng_comparison(600_000 if args.quick else 6_000_000)
+    print(f"csprng (42-bit values, M/s): {rng_row['M_values_per_s']}", flush=True)
     with tempfile.TemporaryDirectory(prefix="sharecast-large-", dir=args.tmp) as tdir:
         tmp = Path(tdir)
         ctx = Context(tmp, args)
+        ctx.results.append(rng_row)
         for i, nz in enumerate(sizes):
             t0 = time.perf_counter()
             vol, spacing = build_volume(data, (nz, xy, xy), tmp)
@@ -281,7 +305,7 @@ def main(argv: list[str] | None = None) -> int:
                 shutil.rmtree(case.out, ignore_errors=True)
             vol.unlink()
     if args.json:
-        dump_json(args.json, {"environment": env, "results": ctx.results})
+        dump_json(args.json, {"results": ctx.results})  # dump_json adds the environment
         print(f"wrote {args.json}")
     return 0
 

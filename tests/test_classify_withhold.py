@@ -19,6 +19,7 @@ from sharecast.classify import (
     apply_crop,
     apply_mask,
     classify,
+    opacity_u8,
     withhold,
 )
 from sharecast.cli import main
@@ -183,7 +184,9 @@ def test_cli_share_crop_and_mask(tmp_path, capsys):
     for sv in shares:
         assert sv.shape == (n - 3, n, 20)
         assert np.all(sv.alpha[drop] == 0)
-        assert np.array_equal(sv.alpha[~drop], full.alpha[3:, :, 2:22][~drop])
+        # share volumes carry the opacity as 8 bits (round(255·A), wire version 2)
+        want = opacity_u8(full.alpha[3:, :, 2:22]).astype(np.float32) / np.float32(255)
+        assert np.array_equal(sv.alpha[~drop], want[~drop])
     assert np.all(_secret_at(shares, drop) == 0)
     # the plain render with the same options shows the same (withheld) volume
     png = tmp_path / "r.png"

@@ -344,3 +344,41 @@ def test_share_command_dense_and_streamed_recover_the_same(tmp_path: Path) -> No
     assert os.path.getsize(tmp_path / "streamed" / "share_1" / "share.bin") < os.path.getsize(
         tmp_path / "dense" / "share_1" / "share.bin"
     )
+
+
+@pytest.mark.parametrize(
+    ("exc", "message"),
+    [
+        (KeyboardInterrupt(), "interrupted: nothing was written"),
+        (MemoryError(), "out of memory while sharing"),
+        (OSError(28, "No space left on device"), "disk full"),
+    ],
+)
+def test_share_command_failures_are_clear_and_clean(
+    exc: BaseException, message: str, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    """Ctrl-C, MemoryError and a full disk half-way: exit 2, one clear line, no traceback,
+    and nothing left (neither the output folder nor the temporary one)."""
+    import sharecast.schemes.stream as stream
+    from sharecast.cli import main
+
+    real = stream.share_slabs
+
+    def failing(slabs, params, *, outputs, **kw):
+        it = iter(slabs)
+        next(it)  # some work done, files being written
+        for o in outputs:
+            Path(o).write_bytes(b"partial")
+        raise exc
+
+    monkeypatch.setattr(stream, "share_slabs", failing)
+    out = tmp_path / "o" / "shares"
+    rc = main(["share", "--phantom-size", "40", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err and "Traceback" not in err
+    assert list((tmp_path / "o").iterdir()) == []
+    monkeypatch.setattr(stream, "share_slabs", real)
+    assert main(["share", "--phantom-size", "40", "-o", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["params.json"] + [
+        f"share_{x}" for x in range(1, 6)
+    ]

@@ -64,13 +64,16 @@ def robust_range(data: np.ndarray) -> tuple[float, float]:
 
     Falls back to ``(min, max)`` when they coincide and to ``(v, v + 1)`` for constant data.
     """
-    flat = data.reshape(-1)
-    if flat.size == 0:
+    if data.size == 0:
         raise ClassifyError("cannot take the value range of an empty volume")
-    sample = flat[:: max(1, flat.size // _SAMPLE)]
+    step = max(1, data.size // _SAMPLE)
+    if data.flags.c_contiguous:
+        sample = data.reshape(-1)[::step]
+    else:  # e.g. a reversed view of a memory-mapped volume: no copy of the whole
+        sample = data[np.unravel_index(np.arange(0, data.size, step), data.shape)]
     lo, hi = (float(p) for p in np.percentile(sample, [0.1, 99.9]))
     if hi <= lo:
-        lo, hi = float(flat.min()), float(flat.max())
+        lo, hi = float(data.min()), float(data.max())
     if hi <= lo:
         hi = lo + 1.0
     return lo, hi

@@ -28,7 +28,9 @@ Primes and randomness:
 
 * :func:`is_prime` — deterministic Miller–Rabin (``_primes``);
 * :func:`uniform_below`, :func:`uniform_mod_q`, :func:`uniform_int_range` — exactly uniform
-  integers from ``os.urandom`` by rejection sampling (``_random``).
+  integers from ``os.urandom`` by rejection sampling (``_random``); ``_random`` also holds
+  the coefficient sources of sharing: ``SystemRandomness`` (ChaCha20 keyed from
+  ``os.urandom``, the same rejection sampling) and the test-only ``SeededRandomness``.
 
 Further helpers (array versions ``*_array``, ``powmod``/``invmod``, ``next_prime``,
 ``epsilon_bound``, ``max_samples_theorem1`` …) live in the private modules named above.

@@ -19,6 +19,10 @@ wire; the parameters know the wire bit width (``image_value_bits``), the
 subclasses :class:`Scheme` and calls :func:`register`; :func:`get_scheme` and
 :func:`schemes` find it, and the CLI, the network and the wire format ask it.
 
+:mod:`.stream` is the owner's bounded-memory path: :func:`~.stream.share_slabs` shares
+z-slabs brick by brick (each scheme's :meth:`Scheme.share_secrets`) into sparse share
+files (wire version 2), only the bricks the public opacity makes present.
+
 :func:`share_volume`, :func:`render_share`, :func:`recover` and :func:`default_params`
 dispatch on the parameters' (or images') scheme, for callers that hold parameters rather
 than a scheme.  :mod:`.files` converts to and from the wire format of

@@ -15,7 +15,9 @@ Public API: :func:`shamir_split`, :func:`shamir_reconstruct`, :func:`shamir_robu
 :func:`ramp_reconstruct`, :func:`ramp_share_bound`, :func:`ramp_default_coeff_range`;
 :func:`lagrange_coefficients_at_zero`, :func:`exact_lagrange_coefficients`,
 :func:`exact_vandermonde_inverse`; :func:`real_consistency_check`
-(→ :class:`ResidualCheckResult`).  The other helpers (``rss_split``, ``shamir_evaluate``,
+(→ :class:`ResidualCheckResult`).  The other helpers (``shamir_split_with``, ``integer_split_with``,
+``ramp_split_with``: the same splits with the caller's random coefficients, for streamed
+sharing; ``rss_split``, ``shamir_evaluate``,
 ``lagrange_coefficients_at``, ...) stay in their modules.
 """
 

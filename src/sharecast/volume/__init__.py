@@ -5,6 +5,9 @@ geometry), NRRD, NIfTI, DICOM series and multi-frame files, MetaImage (``.mha``/
 VTK XML ImageData (``.vti``), ``.npy``/``.npz`` and legacy VTK STRUCTURED_POINTS into one
 :class:`Volume` (``data[z, y, x]``, spacing/origin in x, y, z order, and the voxel-to-
 patient orientation ``direction`` in LPS when the file states one; see :mod:`._types`).
+``load_volume(path, lazy=True)`` memory-maps the payload read-only where the format allows
+(raw, ``.npy``, uncompressed unscaled NIfTI, raw-encoded NRRD), so a streamed reader (the
+owner's ``share``) touches one slab at a time; the others are read whole.
 Importing this package loads numpy only; each reader imports its third-party parser
 (pydicom, nibabel, pynrrd, SimpleITK) when it is first used.
 
