@@ -49,7 +49,15 @@ from ._presets import get_preset, list_presets
 from ._shading import Phong
 from ._transfer import TransferFunction
 from ._types import RGBAVolume
-from ._withhold import CropBox, WithholdError, apply_crop, apply_mask, withhold
+from ._withhold import (
+    CropBox,
+    WithheldSlabs,
+    WithholdError,
+    apply_crop,
+    apply_mask,
+    crop_origin,
+    withhold,
+)
 
 __all__ = [
     "ClassifiedSlab",
@@ -66,9 +74,11 @@ __all__ = [
     "TransferFunction",
     "TransferFunctionError",
     "UnknownPresetError",
+    "WithheldSlabs",
     "WithholdError",
     "apply_crop",
     "apply_mask",
+    "crop_origin",
     "classify",
     "ValueMapping",
     "get_preset",

@@ -12,7 +12,11 @@ withheld *before* sharing, on the pre-classified :class:`RGBAVolume`:
   box (smaller shares, nothing outside is sent, not even as zeros) and the origin moves to
   the box's first voxel, ``origin' = origin + D·diag(spacing)·(x0, y0, z0)``, so every kept
   voxel keeps its patient position;
-* :func:`withhold` — both, mask first (on the full grid), then the crop.
+* :func:`withhold` — both, mask first (on the full grid), then the crop;
+* :class:`WithheldSlabs` — the same, slab by slab, on a :class:`SlabClassifier` (streamed
+  sharing, bounded memory): the label volume is sliced per slab (a memory-mapped label
+  file is never read whole), only the crop's z range is classified, and every slab is
+  bit-identical to the same rows of :func:`withhold` applied to :func:`classify`'s result.
 
 The plain render of the withheld volume is what the client recovers from its shares: the
 schemes see only this volume.
@@ -25,16 +29,26 @@ it (the colour is secret-shared; the opacity of that layer is public).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._classify import ClassifiedSlab, SlabClassifier
 from ._errors import ClassifyError
 from ._types import RGBAVolume
 
-__all__ = ["CropBox", "WithholdError", "apply_crop", "apply_mask", "withhold"]
+__all__ = [
+    "CropBox",
+    "WithheldSlabs",
+    "WithholdError",
+    "apply_crop",
+    "apply_mask",
+    "crop_origin",
+    "withhold",
+]
 
 
 class WithholdError(ClassifyError):
@@ -133,6 +147,19 @@ def apply_mask(rgba: RGBAVolume, keep: ArrayLike) -> RGBAVolume:
     return replace(rgba, rgb=rgb, alpha=alpha, source=f"{rgba.source} | masked {n} voxels")
 
 
+def crop_origin(
+    origin: Sequence[float],
+    spacing: Sequence[float],
+    lo: Sequence[int],
+    direction: Sequence[Sequence[float]] | None = None,
+) -> tuple[float, float, float]:
+    """The world position of voxel ``lo`` (x, y, z): ``origin + D·diag(spacing)·lo``."""
+    d = np.eye(3) if direction is None else np.asarray(direction, dtype=np.float64)
+    shift = d @ (np.asarray(spacing, dtype=np.float64) * np.asarray(lo, dtype=np.float64))
+    o = np.asarray(origin, dtype=np.float64) + shift
+    return (float(o[0]), float(o[1]), float(o[2]))
+
+
 def apply_crop(
     rgba: RGBAVolume,
     box: CropBox,
@@ -142,14 +169,12 @@ def apply_crop(
     """``rgba`` cut to the voxels of ``box``; the origin moves to the box's first voxel,
     ``origin + D·diag(spacing)·lo`` (``D = direction``, the identity when unknown)."""
     (x0, y0, z0), (x1, y1, z1) = box.resolve(rgba.dims)
-    d = np.eye(3) if direction is None else np.asarray(direction, dtype=np.float64)
-    shift = d @ (np.asarray(rgba.spacing) * np.array([x0, y0, z0], dtype=np.float64))
-    origin = np.asarray(rgba.origin) + shift
+    origin = crop_origin(rgba.origin, rgba.spacing, (x0, y0, z0), direction)
     return replace(
         rgba,
         rgb=np.ascontiguousarray(rgba.rgb[z0:z1, y0:y1, x0:x1]),
         alpha=np.ascontiguousarray(rgba.alpha[z0:z1, y0:y1, x0:x1]),
-        origin=(float(origin[0]), float(origin[1]), float(origin[2])),
+        origin=origin,
         source=f"{rgba.source} | cropped to {x0}:{x1},{y0}:{y1},{z0}:{z1}",
     )
 
@@ -169,3 +194,82 @@ def withhold(
     if crop is not None:
         out = apply_crop(out, crop, direction=direction)
     return out
+
+
+class WithheldSlabs:
+    """:func:`withhold` slab by slab: a :class:`SlabClassifier`'s slabs with the voxels
+    where ``keep`` is 0 given ``A_v = 0``, ``C_v = 0`` and then cut to ``crop``.
+
+    ``keep``: None or any array-like of shape ``(nz, ny, nx)`` (the classifier's grid)
+    that can be sliced ``keep[z0:z1]`` — a memory-mapped label volume is read per slab.
+    :attr:`shape`, :attr:`origin` are those of the withheld (cropped) grid and
+    ``classify_slab(z0, z1)`` takes its rows; the result is bit-identical to rows
+    ``z0:z1`` of ``withhold(classify(volume, …), keep=keep, crop=crop)``.  Only the
+    crop's z range is classified (the gradient still reads the planes next to it).
+    ``masked`` counts the voxels with opacity > 0 that the mask withheld inside the box.
+    """
+
+    def __init__(
+        self,
+        classifier: SlabClassifier,
+        *,
+        keep: Any = None,
+        crop: CropBox | None = None,
+        direction: Sequence[Sequence[float]] | None = None,
+    ) -> None:
+        self.classifier = classifier
+        nz, ny, nx = classifier.shape
+        if keep is not None and tuple(keep.shape) != (nz, ny, nx):
+            raise WithholdError(
+                f"mask of shape (z, y, x) {tuple(keep.shape)} does not fit the volume's "
+                f"{(nz, ny, nx)}"
+            )
+        self.keep = keep
+        box = CropBox((None, None, None), (None, None, None)) if crop is None else crop
+        self.lo, self.hi = box.resolve((nx, ny, nz))
+        self.cropped = crop is not None
+        vol = classifier.volume
+        self.origin = crop_origin(vol.origin, vol.spacing, self.lo, direction)
+        self.spacing = vol.spacing
+        self.slab = classifier.slab
+        self.masked = 0
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        (x0, y0, z0), (x1, y1, z1) = self.lo, self.hi
+        return (z1 - z0, y1 - y0, x1 - x0)
+
+    @property
+    def cut_voxels(self) -> int:
+        """Voxels the crop cut away."""
+        nz, ny, nx = self.classifier.shape
+        a, b, c = self.shape
+        return nz * ny * nx - a * b * c
+
+    def classify_slab(self, z0: int, z1: int) -> ClassifiedSlab:
+        """Rows ``z0:z1`` of the withheld grid."""
+        (x0, y0, zc), (x1, y1, _) = self.lo, self.hi
+        part = self.classifier.classify_slab(zc + z0, zc + z1)
+        rgb, alpha = part.rgb, part.alpha  # fresh arrays of this call: ours to change
+        if self.cropped:
+            rgb = np.ascontiguousarray(rgb[:, y0:y1, x0:x1])
+            alpha = np.ascontiguousarray(alpha[:, y0:y1, x0:x1])
+        if self.keep is not None:
+            drop = np.asarray(self.keep[zc + z0 : zc + z1]) == 0
+            if self.cropped:
+                drop = drop[:, y0:y1, x0:x1]
+            self.masked += int(np.count_nonzero(alpha[drop] > 0))
+            alpha[drop] = 0.0
+            rgb[drop] = 0
+        return ClassifiedSlab(z0, z1, rgb, alpha)
+
+    def bounds(self) -> list[tuple[int, int]]:
+        nz = self.shape[0]
+        return [(z0, min(nz, z0 + self.slab)) for z0 in range(0, nz, self.slab)]
+
+    def __iter__(self) -> Iterator[ClassifiedSlab]:
+        for z0, z1 in self.bounds():
+            yield self.classify_slab(z0, z1)
+
+    def describe(self) -> tuple[str, dict[str, Any]]:
+        return self.classifier.describe()

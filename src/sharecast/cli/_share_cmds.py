@@ -34,7 +34,7 @@ from ._common import (
     write_image,
 )
 from ._volume_cmds import add_classify_args, classify_from_args
-from ._withhold import add_withhold_args, withhold_from_args
+from ._withhold import add_withhold_args, withheld_slabs_from_args, withhold_from_args
 from ._xray_args import add_attenuation_args, add_xray_view_args, owner_input, xray_picture
 
 if TYPE_CHECKING:
@@ -230,7 +230,7 @@ def cmd_share(args: argparse.Namespace) -> int:
         except MemoryError:
             raise ShareError(
                 f"out of memory while sharing into {out}: nothing was written; free memory, "
-                "or drop --dense / --mask / --crop (they hold the whole volume in memory)"
+                "or drop --dense (it holds the whole volume in memory)"
             ) from None
         except KeyboardInterrupt:
             raise ShareError(f"interrupted: nothing was written to {out}") from None
@@ -330,15 +330,14 @@ def _share_streamed(args: argparse.Namespace, out: Path) -> str:
     from ..schemes.stream import (
         attenuation_slabs,
         classified_slabs,
-        rgba_slabs,
         share_slabs,
     )
 
     params = params_from_args(args)
     scheme = get_scheme(params.scheme)
     b = args.brick_size
-    withheld = getattr(args, "crop", None) is not None or getattr(args, "mask", None) is not None
-    vol = load_from_args(args, lazy=not withheld)
+    vol = load_from_args(args, lazy=True)
+    withheld: Any = None
     clipped = [0]
     if not scheme.pre_classified:
         slabs: Any = attenuation_slabs(
@@ -346,14 +345,16 @@ def _share_streamed(args: argparse.Namespace, out: Path) -> str:
             clipped=clipped,
         )  # fmt: skip
         shape, spacing, origin, what = vol.shape, vol.spacing, vol.origin, "attenuation"
-    elif withheld:  # the mask / crop need the whole classified volume (not streamed)
-        rgba = withhold_from_args(args, vol, classify_from_args(args, vol))
-        slabs = rgba_slabs(rgba, b)
-        shape, spacing, origin, what = rgba.shape, rgba.spacing, rgba.origin, "withheld"
     else:
         classifier, preset = _slab_classifier(args, vol)
-        slabs = classified_slabs(classifier, b)
-        shape, spacing, origin, what = vol.shape, vol.spacing, vol.origin, preset
+        withheld = withheld_slabs_from_args(args, vol, classifier)
+        if withheld is not None:  # --mask / --crop, slab by slab
+            slabs = classified_slabs(withheld, b)
+            shape, spacing, origin = withheld.shape, vol.spacing, withheld.origin
+            what = f"{preset}, withheld"
+        else:
+            slabs = classified_slabs(classifier, b)
+            shape, spacing, origin, what = vol.shape, vol.spacing, vol.origin, preset
     n = params.n
     paths = [out / f"share_{x}" / SHARE_FILE for x in range(1, n + 1)]
     for path in paths:
@@ -387,6 +388,11 @@ def _share_streamed(args: argparse.Namespace, out: Path) -> str:
     }
     (out / "params.json").write_text(_public_json(args, params, shape, spacing, origin, vol, extra))
     total = sum(res.file_bytes)
+    if withheld is not None and not getattr(args, "quiet", False):
+        print(
+            f"withheld: {withheld.cut_voxels} voxels cut away, {withheld.masked} visible "
+            f"voxels masked inside the box, {res.nonzero_voxels} visible voxels shared"
+        )
     if clipped[0]:
         print(f"note: {clipped[0]} voxels had μ above mu_max and were clipped", file=sys.stderr)
     return (

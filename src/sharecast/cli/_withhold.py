@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     import numpy as np
 
-    from ..classify import CropBox, RGBAVolume
+    from ..classify import CropBox, RGBAVolume, SlabClassifier, WithheldSlabs
     from ..volume import Volume
 
 
@@ -61,11 +61,21 @@ def load_mask(path: Path, volume: Volume) -> np.ndarray:
     ``volume`` as :func:`load_from_args` returned it (maybe with index x reversed)."""
     import numpy as np
 
+    keep: np.ndarray = np.asarray(label_data(path, volume)) != 0
+    return keep
+
+
+def label_data(path: Path, volume: Volume, *, lazy: bool = False) -> np.ndarray:
+    """The labels of ``path`` in ``volume``'s index frame, shape ``(nz, ny, nx)``
+    (checked to share its grid); ``lazy``: memory-mapped where the format allows (then a
+    view, read slab by slab)."""
+    import numpy as np
+
     from ..classify import WithholdError
     from ..volume import load_volume
     from ..volume.orientation import right_handed
 
-    lab = load_volume(str(path))
+    lab = load_volume(str(path), lazy=True) if lazy else load_volume(str(path))
     if lab.dims != volume.dims:
         raise WithholdError(
             f"--mask {path}: dims {'x'.join(map(str, lab.dims))} differ from the volume's "
@@ -88,8 +98,7 @@ def load_mask(path: Path, volume: Volume) -> np.ndarray:
         data = lab.data[:, :, ::-1]
     else:
         data = lab.data
-    keep: np.ndarray = np.asarray(data) != 0
-    return keep
+    return data
 
 
 def withhold_from_args(args: argparse.Namespace, volume: Volume, rgba: RGBAVolume) -> RGBAVolume:
@@ -113,3 +122,20 @@ def withhold_from_args(args: argparse.Namespace, volume: Volume, rgba: RGBAVolum
         f"{kept} visible voxels shared"
     )
     return out
+
+
+def withheld_slabs_from_args(
+    args: argparse.Namespace, volume: Volume, classifier: SlabClassifier
+) -> WithheldSlabs | None:
+    """``--mask`` and ``--crop`` slab by slab (the label file read lazily), or None
+    without them: what :func:`withhold_from_args` does, in bounded memory."""
+    from ..classify import WithheldSlabs
+
+    crop: CropBox | None = getattr(args, "crop", None)
+    mask_path: Path | None = getattr(args, "mask", None)
+    if crop is None and mask_path is None:
+        return None
+    keep = None if mask_path is None else label_data(mask_path, volume, lazy=True)
+    if crop is not None and volume.meta.get("index_x_reversed"):
+        crop = crop.flipped_x(volume.dims[0])
+    return WithheldSlabs(classifier, keep=keep, crop=crop, direction=volume.direction)
