@@ -137,20 +137,30 @@ def to_native(arr: np.ndarray) -> np.ndarray:
 _INT_LADDER = (np.uint8, np.int8, np.uint16, np.int16, np.uint32, np.int32, np.int64)
 
 
-def apply_rescale(arr: np.ndarray, slope: float, intercept: float) -> np.ndarray:
+def apply_rescale(
+    arr: np.ndarray,
+    slope: float,
+    intercept: float,
+    *,
+    stored_range: tuple[int, int] | None = None,
+) -> np.ndarray:
     """Return ``slope * arr + intercept`` (DICOM RescaleSlope/Intercept, NIfTI scl_slope/inter).
 
     Identity (1, 0) returns ``arr`` unchanged. An integer slope and intercept on integer
     data give exact integers in the smallest integer type holding the result range
     (CT: slope 1, intercept -1024 gives int16 Hounsfield units); otherwise float32
-    (float64 input stays float64).
+    (float64 input stays float64).  ``stored_range``: the ``(min, max)`` of the whole
+    volume when ``arr`` is a part of it (a lazily read slab gets the whole volume's type).
     """
     slope = float(slope)
     intercept = float(intercept)
     if slope == 1.0 and intercept == 0.0:
         return arr
     if arr.dtype.kind in "ui" and slope.is_integer() and intercept.is_integer():
-        lo, hi = (int(arr.min()), int(arr.max())) if arr.size else (0, 0)
+        if stored_range is not None:
+            lo, hi = int(stored_range[0]), int(stored_range[1])
+        else:
+            lo, hi = (int(arr.min()), int(arr.max())) if arr.size else (0, 0)
         ends = [lo * int(slope) + int(intercept), hi * int(slope) + int(intercept)]
         rlo, rhi = min(ends), max(ends)
         for t in _INT_LADDER:

@@ -115,9 +115,12 @@ def _slices_of(ds: Any) -> list[_Slice]:
     return out
 
 
-def _read_files(p: Path, series_uid: str | None) -> tuple[list[Any], int]:
+def _read_files(p: Path, series_uid: str | None, lazy: bool = False) -> tuple[list[Any], int]:
     import pydicom
     from pydicom.errors import InvalidDicomError
+
+    # lazy: headers only (pixel data deferred, decoded later slice by slice from the file)
+    kw: dict[str, Any] = {"defer_size": "64 KB"} if lazy else {}
 
     files = sorted(f for f in p.iterdir() if f.is_file())
     datasets, skipped = [], 0
@@ -126,7 +129,7 @@ def _read_files(p: Path, series_uid: str | None) -> tuple[list[Any], int]:
             skipped += 1
             continue
         try:
-            ds = pydicom.dcmread(f)
+            ds = pydicom.dcmread(f, **kw)
         except (InvalidDicomError, EOFError, OSError, ValueError) as exc:
             raise DicomSeriesError(f, f"unreadable DICOM file: {exc}") from None
         if "PixelData" not in ds:
@@ -180,7 +183,9 @@ def _uniform(values: list[Any], what: str, where: Path) -> Any:
     return first
 
 
-def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped: int) -> Volume:
+def _assemble(
+    slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped: int, lazy: bool = False
+) -> Volume:
     ds0 = slices[0].ds
     if int(ds0.get("SamplesPerPixel", 1)) != 1:
         raise UnsupportedFormatError(
@@ -263,8 +268,20 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
         meta["spacing_z_from"] = (
             "SpacingBetweenSlices/SliceThickness" if dz_tag else "default, ASSUMED 1"
         )
+    slopes = np.array([s.slope for s in ordered])
+    inters = np.array([s.intercept for s in ordered])
+    lazy = lazy and resample_to is None and all(s.frame is None for s in ordered)
     try:
-        stack = np.stack([s.pixels() for s in ordered])
+        if lazy:  # slice by slice (one pass now for the stored range)
+            from .dicom_lazy import LazyDicomSlices
+
+            lz = LazyDicomSlices(
+                [s.ds for s in ordered], slopes, inters, shape=(int(ds0.Rows), int(ds0.Columns))
+            )
+            stored_dtype = lz.stored_dtype
+        else:
+            stack = np.stack([s.pixels() for s in ordered])
+            stored_dtype = stack.dtype
     except Exception as exc:  # pydicom raises several types for missing codecs
         ts = getattr(getattr(ds0, "file_meta", None), "TransferSyntaxUID", None)
         name = getattr(ts, "name", ts)
@@ -274,11 +291,13 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
             expected="uncompressed or a supported codec",
             found=f"transfer syntax {name}",
         ) from None
-    slopes = np.array([s.slope for s in ordered])
-    inters = np.array([s.intercept for s in ordered])
+    data: Any
     if np.all(slopes == slopes[0]) and np.all(inters == inters[0]):
-        data = apply_rescale(stack, slopes[0], inters[0])
+        data = lz if lazy else apply_rescale(stack, slopes[0], inters[0])
         meta.update(rescale_slope=float(slopes[0]), rescale_intercept=float(inters[0]))
+    elif lazy:
+        data = lz
+        meta["rescale_per_slice"] = True
     else:
         data = (stack.astype(np.float64) * slopes[:, None, None] + inters[:, None, None]).astype(
             np.float32
@@ -301,7 +320,7 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
             "units": units,
             "direction": np.column_stack([r, c, n]).tolist(),
             "n_slices": len(ordered),
-            "stored_dtype": stack.dtype.str,
+            "stored_dtype": stored_dtype.str,
             "files_skipped": skipped,
             "pixel_spacing_from": "PixelSpacing" if ps is not None else "default, ASSUMED 1",
         }
@@ -310,8 +329,10 @@ def _assemble(slices: list[_Slice], where: Path, allow_nonuniform: bool, skipped
         v = ds0.get(tag)
         if v is not None:
             meta[key_] = float(v[0] if hasattr(v, "__len__") and not isinstance(v, str) else v)
+    if lazy:
+        meta["lazy"] = "DICOM slices decoded on demand"
     return Volume(
-        data=to_native(np.ascontiguousarray(data)),
+        data=data if lazy else to_native(np.ascontiguousarray(data)),
         spacing=(float(dx), float(dy), dz),
         origin=origin,
         source=f"DICOM {modality} series {where.name} ({len(ordered)} slices)",
@@ -335,7 +356,11 @@ def _resample_slices(data: np.ndarray, pos: np.ndarray, target: np.ndarray) -> n
 
 
 def read_dicom(
-    path: PathLike, *, series_uid: str | None = None, allow_nonuniform: bool = False
+    path: PathLike,
+    *,
+    series_uid: str | None = None,
+    allow_nonuniform: bool = False,
+    lazy: bool = False,
 ) -> Volume:
     """Read a DICOM series folder (or one multi-frame file) into a :class:`Volume`.
 
@@ -346,6 +371,11 @@ def read_dicom(
         series_uid: SeriesInstanceUID to pick when the folder holds several series.
         allow_nonuniform: accept uneven slice steps, resampled to the median step (with a
             :class:`NonUniformSpacingWarning`).
+        lazy: a series of single-frame slices (uniform steps) gets as ``data`` a
+            :class:`~sharecast.volume.dicom_lazy.LazyDicomSlices` that decodes only the
+            slices an index ``data[z0:z1]`` asks for (the same values and type as the
+            whole read; one pass over the slices at open finds the stored range);
+            multi-frame files and resampled series are read whole.
     """
     import pydicom
 
@@ -360,11 +390,11 @@ def read_dicom(
         if int(ds.get("NumberOfFrames", 1) or 1) > 1:
             return _assemble(_slices_of(ds), p, allow_nonuniform, 0)
         uid = series_uid or str(ds.get("SeriesInstanceUID", ""))
-        datasets, skipped = _read_files(p.parent, uid)
+        datasets, skipped = _read_files(p.parent, uid, lazy)
         return _assemble(
-            [s for d in datasets for s in _slices_of(d)], p.parent, allow_nonuniform, skipped
+            [s for d in datasets for s in _slices_of(d)], p.parent, allow_nonuniform, skipped, lazy
         )
-    datasets, skipped = _read_files(p, series_uid)
+    datasets, skipped = _read_files(p, series_uid, lazy)
     multi = [d for d in datasets if int(d.get("NumberOfFrames", 1) or 1) > 1]
     if multi and len(datasets) > 1:
         raise DicomSeriesError(
@@ -373,7 +403,9 @@ def read_dicom(
             expected="one multi-frame file or single-frame slices",
             found=f"{len(multi)} multi-frame of {len(datasets)}",
         )
-    return _assemble([s for d in datasets for s in _slices_of(d)], p, allow_nonuniform, skipped)
+    return _assemble(
+        [s for d in datasets for s in _slices_of(d)], p, allow_nonuniform, skipped, lazy
+    )
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ The patient frame is LPS (DICOM, ITK): +x towards the patient's **L**\\ eft, +y
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -79,10 +80,20 @@ def right_handed(volume: Volume) -> Volume:
     return dataclasses.replace(
         volume,
         # a memory-mapped (lazy) volume stays mapped: a reversed view, not a copy
-        data=volume.data[:, :, ::-1]
-        if isinstance(volume.data, np.memmap)
-        else np.ascontiguousarray(volume.data[:, :, ::-1]),
+        data=_reversed_x(volume.data),
         origin=(float(origin[0]), float(origin[1]), float(origin[2])),
         direction=tuple(tuple(float(v) for v in row) for row in d2),
         meta=meta,
     )
+
+
+def _reversed_x(data: Any) -> Any:
+    """``data[:, :, ::-1]``: a view of a memory-mapped volume, a lazy DICOM volume still
+    lazy (:meth:`~sharecast.volume.dicom_lazy.LazyDicomSlices.reversed_x`), else a copy."""
+    from .dicom_lazy import LazyDicomSlices
+
+    if isinstance(data, LazyDicomSlices):
+        return data.reversed_x()
+    if isinstance(data, np.memmap):
+        return data[:, :, ::-1]
+    return np.ascontiguousarray(data[:, :, ::-1])
