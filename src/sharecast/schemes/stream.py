@@ -259,7 +259,8 @@ def share_slabs(
                 close = getattr(source, "close", None)
                 if close is not None:
                     close()
-        headers = [w.close() for w in writers]
+        with ThreadPoolExecutor(max_workers=len(writers), thread_name_prefix="close") as cl:
+            headers = list(cl.map(lambda w: w.close(), writers))  # the fsyncs in parallel
     except BaseException:
         for w in writers:
             w.abort()

@@ -21,7 +21,9 @@ from __future__ import annotations
 import io
 import os
 import secrets
+import threading
 from collections.abc import Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -122,6 +124,23 @@ def sparse_header(
     return build_header(h)
 
 
+#: A file written to a path is handed to the disk in the background every this many bytes
+#: (``fdatasync`` in a helper thread, overlapping the disk with the sharing), so that the
+#: one ``fsync`` at :meth:`ShareVolumeWriter.close` finds little left to write.
+SYNC_EVERY = 32 << 20
+_WRITE_BUFFER = 1 << 20  # bytes buffered per file between writes to the OS
+_syncer: ThreadPoolExecutor | None = None
+_syncer_lock = threading.Lock()
+
+
+def _background_syncer() -> ThreadPoolExecutor:
+    global _syncer
+    with _syncer_lock:
+        if _syncer is None:
+            _syncer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="share-sync")
+        return _syncer
+
+
 @dataclass(frozen=True)
 class EncodedBrick:
     """A brick record ready to write: its number, its byte parts and its digest."""
@@ -195,7 +214,7 @@ class ShareVolumeWriter:
         if isinstance(sink, str | os.PathLike):
             self._path = Path(sink)
             self._tmp = self._path.with_name(f".{self._path.name}.{secrets.token_hex(6)}.tmp")
-            self._f: IO[bytes] = open(self._tmp, "wb")  # noqa: SIM115 - closed in close/abort
+            self._f: IO[bytes] = open(self._tmp, "wb", buffering=_WRITE_BUFFER)  # noqa: SIM115
         else:
             self._f = sink
             if self._deferred and not (hasattr(sink, "seekable") and sink.seekable()):
@@ -203,6 +222,8 @@ class ShareVolumeWriter:
                     "a writer without the occupancy up front needs a seekable sink (the "
                     "header is patched on close); give occupancy= for a stream"
                 )
+        self._unsynced = 0
+        self._sync: Future[None] | None = None
         self._start = self._f.tell() if self._deferred else 0
         self._head_len = len(head)
         self._put(bytes(len(head)) if self._deferred else head)
@@ -266,7 +287,19 @@ class ShareVolumeWriter:
             size += len(part)
         self._written.append(flat)
         self._digests.append(enc.digest)
+        if self._tmp is not None:
+            self._unsynced += size
+            if self._unsynced >= SYNC_EVERY and (self._sync is None or self._sync.done()):
+                self._wait_sync()  # re-raises a failed background write (disk full, I/O)
+                self._f.flush()
+                self._sync = _background_syncer().submit(os.fdatasync, self._f.fileno())
+                self._unsynced = 0
         return size
+
+    def _wait_sync(self) -> None:
+        sync, self._sync = self._sync, None
+        if sync is not None:
+            sync.result()
 
     def write_brick(
         self, index_or_flat: BrickIndex | int, values: np.ndarray, alpha_u8: np.ndarray | None
@@ -308,6 +341,7 @@ class ShareVolumeWriter:
                 hasher.update(d)
             self._put(hasher.digest())
             if self._path is not None and self._tmp is not None:
+                self._wait_sync()
                 self._f.flush()
                 os.fsync(self._f.fileno())
                 self._f.close()
@@ -324,6 +358,10 @@ class ShareVolumeWriter:
         self._closed = True
         if self._tmp is not None:
             try:
+                try:
+                    self._wait_sync()  # never close the descriptor under a running sync
+                except OSError:
+                    pass
                 self._f.close()
             finally:
                 self._tmp.unlink(missing_ok=True)
