@@ -1,4 +1,4 @@
-"""Owner, in bounded memory: share a volume z-slab by z-slab and brick by brick, writing
+r"""Owner, in bounded memory: share a volume z-slab by z-slab and brick by brick, writing
 each datacenter's sparse share volume (:mod:`sharecast.wire`, version 2) as it goes.
 
 Input: an iterable of :class:`SecretSlab` — rows ``z0 … z1 − 1`` of the secrets (uint8
@@ -16,7 +16,9 @@ and always for ``xray``: every brick present).
 Overlap (2 cores): the slab source runs in its own thread one slab ahead; bricks are
 shared and encoded by a pool of ``workers`` threads (numba kernels and the packer release
 the GIL, as do ChaCha20, BLAKE2b and the file writes), written in order by the caller's
-thread, with at most ``2·workers`` bricks in flight.  Memory: about four slabs
+thread, with at most ``2·workers`` bricks in flight; the files go to the disk in the
+background as they grow (:data:`sharecast.wire.SYNC_EVERY`) and their final ``fsync``\ s
+run in parallel.  Memory: about four slabs
 (``4·B·ny·nx`` voxels of 4 bytes: RGB + opacity; ``xray``: 9 bytes) plus the bricks in
 flight (``2·workers·B³·(n·(8·C + b·C/8) + 8·C·(k−1))`` bytes) plus the slab source's
 own temporaries — independent of the number of slices.

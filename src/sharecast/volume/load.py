@@ -154,9 +154,11 @@ def load_volume(path: PathLike, *, format: str | None = None, **opts: Any) -> Vo
         **opts: passed to the reader (e.g. ``dims=``, ``dtype=``, ``endian=`` for raw,
             ``series_uid=`` for DICOM). ``lazy=True`` asks for a memory-mapped, read-only
             ``data`` where the format allows (raw, ``.npy``, uncompressed unscaled NIfTI,
-            raw-encoded NRRD); other formats (gzip'd, compressed, DICOM, VTK, …) are read
-            whole. ``spacing=`` and ``origin=`` are accepted for every format and override
-            what the file states (recorded in ``meta``).
+            raw-encoded NRRD), a DICOM series decoded slice by slice on demand
+            (:class:`~sharecast.volume.dicom_lazy.LazyDicomSlices`); other formats
+            (gzip'd, compressed, multi-frame DICOM, VTK, …) are read whole.
+            ``spacing=`` and ``origin=`` are accepted for every format and override what
+            the file states (recorded in ``meta``).
 
     Raises:
         FileNotFoundError: ``path`` does not exist.

@@ -143,6 +143,7 @@ from ._header import (
 from ._io import encoded_size, peek_header, read_file, write_file
 from ._stream import (
     DEFAULT_BRICK,
+    SYNC_EVERY,
     EncodedBrick,
     ShareVolumeDecoder,
     ShareVolumeReader,
@@ -157,6 +158,7 @@ __all__ = [
     "MAX_HEADER_SIZE",
     "MAX_SPARSE_HEADER_SIZE",
     "SPARSE_VERSION",
+    "SYNC_EVERY",
     "EncodedBrick",
     "ShareBrick",
     "ShareVolumeDecoder",
