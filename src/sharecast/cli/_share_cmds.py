@@ -14,6 +14,7 @@ import os
 import shutil
 import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -74,6 +75,12 @@ def _configure_share(p: argparse.ArgumentParser) -> None:
         default=64,
         choices=[16, 32, 64, 128],
         help="brick edge in voxels (default 64)",
+    )
+    g.add_argument(
+        "--profile",
+        action="store_true",
+        help="print the seconds spent per stage (read + classify, share + encode, write, "
+        "close and fsync) and the process's CPU time",
     )
     g.add_argument(
         "--workers",
@@ -388,6 +395,16 @@ def _share_streamed(args: argparse.Namespace, out: Path) -> str:
     }
     (out / "params.json").write_text(_public_json(args, params, shape, spacing, origin, vol, extra))
     total = sum(res.file_bytes)
+    if getattr(args, "profile", False):
+        t = res.timings
+        cpu = time.process_time()
+        print(
+            f"profile: total {t['total']:.2f} s wall, {cpu:.2f} s CPU (process); "
+            f"read + classify {t['slabs']:.2f} s (its own thread), share + encode "
+            f"{t['share_encode']:.2f} s (summed over {max(1, args.workers)} workers), write "
+            f"{t['write']:.2f} s, close + fsync {t['close']:.2f} s",
+            file=sys.stderr,
+        )
     if withheld is not None and not getattr(args, "quiet", False):
         print(
             f"withheld: {withheld.cut_voxels} voxels cut away, {withheld.masked} visible "

@@ -34,6 +34,7 @@ from __future__ import annotations
 import os
 import queue
 import threading
+import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -77,10 +78,28 @@ class StreamResult:
     present_voxels: int
     nonzero_voxels: int
     file_bytes: list[int] = field(default_factory=list)
+    #: seconds per stage: ``slabs`` (the slab source: read + classify, its own thread),
+    #: ``share_encode`` (summed over the worker threads), ``write`` (the caller's
+    #: writes), ``close`` (trailers and the final fsyncs), ``total`` (wall)
+    timings: dict[str, float] = field(default_factory=dict)
 
     @property
     def present(self) -> int:
         return int(self.occupancy.sum())
+
+
+def _timed(it: Iterable[SecretSlab], acc: dict[str, float]) -> Iterator[SecretSlab]:
+    """``it``, adding the time spent producing each item to ``acc["slabs"]``."""
+    src = iter(it)
+    while True:
+        t = time.perf_counter()
+        try:
+            item = next(src)
+        except StopIteration:
+            acc["slabs"] += time.perf_counter() - t
+            return
+        acc["slabs"] += time.perf_counter() - t
+        yield item
 
 
 def _prefetch(it: Iterable[SecretSlab], depth: int = 1) -> Iterator[SecretSlab]:
@@ -165,6 +184,9 @@ def share_slabs(
     nz = shape[0]
     b = grid.size
     nonce = new_sharing_nonce()
+    t_start = time.perf_counter()
+    tim = {"slabs": 0.0, "share_encode": 0.0, "write": 0.0, "close": 0.0}
+    tim_lock = threading.Lock()
     writers: list[wire.ShareVolumeWriter] = []
     try:
         for x, path in enumerate(outputs, start=1):
@@ -191,6 +213,14 @@ def share_slabs(
         w0 = writers[0]
 
         def share_brick(slab: SecretSlab, idx: tuple[int, int, int]) -> list[wire.EncodedBrick]:
+            t = time.perf_counter()
+            try:
+                return _share_brick(slab, idx)
+            finally:
+                with tim_lock:
+                    tim["share_encode"] += time.perf_counter() - t
+
+        def _share_brick(slab: SecretSlab, idx: tuple[int, int, int]) -> list[wire.EncodedBrick]:
             bounds = grid.bounds(idx)
             (_, _), (y0, y1), (x0, x1) = bounds
             sec = slab.secrets[:, y0:y1, x0:x1]
@@ -212,8 +242,10 @@ def share_slabs(
         def drain(limit: int) -> None:
             while len(inflight) > limit:
                 encs = inflight.popleft().result()
+                t = time.perf_counter()
                 for wr, enc in zip(writers, encs, strict=True):
                     wr.write_encoded(enc)
+                tim["write"] += time.perf_counter() - t
 
         with ThreadPoolExecutor(max_workers=max(1, workers), thread_name_prefix="share") as pool:
 
@@ -233,7 +265,8 @@ def share_slabs(
 
             held: SecretSlab | None = None
             expect = 0
-            source = _prefetch(slabs) if prefetch else iter(slabs)
+            timed = _timed(slabs, tim)
+            source = _prefetch(timed) if prefetch else timed
             try:
                 for slab in source:
                     _check_slab(slab, expect, b, shape, no_opacity)
@@ -261,8 +294,10 @@ def share_slabs(
                 close = getattr(source, "close", None)
                 if close is not None:
                     close()
+        t = time.perf_counter()
         with ThreadPoolExecutor(max_workers=len(writers), thread_name_prefix="close") as cl:
             headers = list(cl.map(lambda w: w.close(), writers))  # the fsyncs in parallel
+        tim["close"] = time.perf_counter() - t
     except BaseException:
         for w in writers:
             w.abort()
@@ -276,6 +311,7 @@ def share_slabs(
         present_voxels=counts["present_vox"],
         nonzero_voxels=counts["nonzero"],
         file_bytes=[h.total_size for h in headers],
+        timings={**tim, "total": time.perf_counter() - t_start},
     )
 
 
