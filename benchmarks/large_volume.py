@@ -262,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         "it needs ~170 bytes/voxel: 512 slices do not fit this machine)",
     )
     p.add_argument("--dense-schemes", default="mpvr", help="schemes run --dense (default mpvr)")
-    p.add_argument("--brick-size", type=int, default=64, help="streamed brick edge (default 64)")
+    p.add_argument("--brick-size", type=int, default=32, help="streamed brick edge (default 32)")
     p.add_argument("--stages", default="share", help=f"comma list of {sorted(STAGES)}")
     p.add_argument("--timeout", type=float, default=1800.0, help="per command (s)")
     p.add_argument("--tmp", type=Path, default=None, help="temporary folder (default system)")

@@ -72,9 +72,10 @@ def _configure_share(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--brick-size",
         type=int,
-        default=64,
+        default=32,
         choices=[16, 32, 64, 128],
-        help="brick edge in voxels (default 64)",
+        help="brick edge in voxels (default 32: fewer empty voxels shared than 64, and "
+        "faster end to end)",
     )
     g.add_argument(
         "--profile",
