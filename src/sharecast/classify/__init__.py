@@ -28,7 +28,9 @@ Public API (``__all__``):
 * :class:`Phong` — the shading coefficients ``classify(..., phong=)`` takes;
 * :func:`withhold`, :func:`apply_mask`, :func:`apply_crop`, :class:`CropBox` — share-time
   withholding (``--mask``, ``--crop``): voxels given zero opacity and colour, or cut away,
-  before sharing (``_withhold``; SECURITY.md);
+  before sharing (``_withhold``; SECURITY.md); :class:`WithheldSlabs` — the same slab by
+  slab on a :class:`SlabClassifier` (streamed sharing), :func:`crop_origin` — the origin
+  of a cropped grid;
 * the error tree, below :class:`sharecast.SharecastError`: :class:`ClassifyError`,
   :class:`TransferFunctionError`, :class:`UnknownPresetError`, :class:`WithholdError`.
 """

@@ -6,7 +6,8 @@ VTK XML ImageData (``.vti``), ``.npy``/``.npz`` and legacy VTK STRUCTURED_POINTS
 :class:`Volume` (``data[z, y, x]``, spacing/origin in x, y, z order, and the voxel-to-
 patient orientation ``direction`` in LPS when the file states one; see :mod:`._types`).
 ``load_volume(path, lazy=True)`` memory-maps the payload read-only where the format allows
-(raw, ``.npy``, uncompressed unscaled NIfTI, raw-encoded NRRD), so a streamed reader (the
+(raw, ``.npy``, uncompressed unscaled NIfTI, raw-encoded NRRD) and decodes a DICOM series
+slice by slice on demand (:class:`.dicom_lazy.LazyDicomSlices`), so a streamed reader (the
 owner's ``share``) touches one slab at a time; the others are read whole.
 Importing this package loads numpy only; each reader imports its third-party parser
 (pydicom, nibabel, pynrrd, SimpleITK) when it is first used.

@@ -96,8 +96,9 @@ whole arrays (absent bricks: colour 0, opacity 0, which render identically, see
 
 plus :func:`encode_sparse_share_volume` (whole arrays → bytes), :func:`sparse_header`
 (the header a writer would write, and its bytes), :data:`SPARSE_VERSION` (= 2),
-:data:`DEFAULT_BRICK` (= 64) and :data:`MAX_SPARSE_HEADER_SIZE` (the largest version-2
-header: its bitmap is at most 1 MiB).  :class:`WireHeader` gains
+:data:`DEFAULT_BRICK` (= 64), :data:`SYNC_EVERY` (a writer to a path hands its bytes to
+the disk in the background every this many) and :data:`MAX_SPARSE_HEADER_SIZE` (the
+largest version-2 header: its bitmap is at most 1 MiB).  :class:`WireHeader` gains
 ``brick_size`` (0 = dense), ``occupancy`` (the bitmap bytes), ``sparse``,
 ``brick_counts``, ``nbricks``, ``present``, ``occupancy_array()``, ``present_flats()``,
 ``brick_voxels()``, ``brick_record_sizes()``; ``total_size`` and ``payload_size`` hold
