@@ -164,11 +164,14 @@ def stage_share(ctx: Context, case: Case) -> dict[str, Any]:
     ]
     if case.mode == "dense":
         cmd.append("--dense")
+    else:
+        cmd += ["--brick-size", str(ctx.args.brick_size)]
     rc, wall, rss, tail, cpu = run_measured(cmd, ctx.args.timeout)
     nvox = int(np.prod(case.shape))
     row: dict[str, Any] = {
         "stage": "share",
         "mode": case.mode,
+        "brick_size": None if case.mode == "dense" else ctx.args.brick_size,
         "scheme": case.scheme,
         "shape_zyx": list(case.shape),
         "voxels": nvox,
@@ -195,6 +198,27 @@ def stage_share(ctx: Context, case: Case) -> dict[str, Any]:
         row["bricks_present"] = f"{fmt['bricks_present']}/{fmt['bricks']}"
     row["bytes_per_voxel"] = round(row["bytes_per_share"] / nvox, 3)
     return row
+
+
+def csprng_comparison(values: int = 6_000_000, rounds: int = 3) -> dict[str, Any]:
+    """Coefficient draws (SR-MPVR's q, 42 bits) from ``os.urandom`` (today's source) and
+    from ChaCha20 keyed from ``os.urandom`` (the streamed path's), alternating; medians."""
+    from sharecast.field._random import SystemRandomness
+    from sharecast.schemes import default_params
+
+    q = default_params("mpvr").q  # type: ignore[attr-defined]
+    ids = np.arange(values // 2)
+    srcs = {"os.urandom": SystemRandomness(fast=False), "chacha20": SystemRandomness()}
+    for r in srcs.values():
+        r.uniform(q, ids[:1000], 2)  # warm up (numba, OpenSSL)
+    times: dict[str, list[float]] = {k: [] for k in srcs}
+    for _ in range(rounds):
+        for k, r in srcs.items():
+            t0 = time.perf_counter()
+            r.uniform(q, ids, 2)
+            times[k].append(time.perf_counter() - t0)
+    out = {k: round(values / float(np.median(v)) / 1e6, 1) for k, v in times.items()}
+    return {"stage": "csprng", "M_values_per_s": out}
 
 
 def _dir_bytes(path: Path) -> int:
@@ -364,6 +388,7 @@ def main(argv: list[str] | None = None) -> int:
         "it needs ~170 bytes/voxel: 512 slices do not fit this machine)",
     )
     p.add_argument("--dense-schemes", default="mpvr", help="schemes run --dense (default mpvr)")
+    p.add_argument("--brick-size", type=int, default=32, help="streamed brick edge (default 32)")
     p.add_argument("--stages", default="share", help=f"comma list of {sorted(STAGES)}")
     p.add_argument("--timeout", type=float, default=1800.0, help="per command (s)")
     p.add_argument("--tmp", type=Path, default=None, help="temporary folder (default system)")
@@ -386,9 +411,12 @@ def main(argv: list[str] | None = None) -> int:
     dense_schemes = [s for s in args.dense_schemes.split(",") if s]
     env = environment()
     print(f"large_volume: {env}", flush=True)
+    rng_row = csprng_comparison(600_000 if args.quick else 6_000_000)
+    print(f"csprng (42-bit values, M/s): {rng_row['M_values_per_s']}", flush=True)
     with tempfile.TemporaryDirectory(prefix="sharecast-large-", dir=args.tmp) as tdir:
         tmp = Path(tdir)
         ctx = Context(tmp, args)
+        ctx.results.append(rng_row)
         for i, nz in enumerate(sizes):
             t0 = time.perf_counter()
             vol, spacing = build_volume(data, (nz, xy, xy), tmp)

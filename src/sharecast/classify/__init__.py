@@ -28,7 +28,9 @@ Public API (``__all__``):
 * :class:`Phong` — the shading coefficients ``classify(..., phong=)`` takes;
 * :func:`withhold`, :func:`apply_mask`, :func:`apply_crop`, :class:`CropBox` — share-time
   withholding (``--mask``, ``--crop``): voxels given zero opacity and colour, or cut away,
-  before sharing (``_withhold``; SECURITY.md);
+  before sharing (``_withhold``; SECURITY.md); :class:`WithheldSlabs` — the same slab by
+  slab on a :class:`SlabClassifier` (streamed sharing), :func:`crop_origin` — the origin
+  of a cropped grid;
 * the error tree, below :class:`sharecast.SharecastError`: :class:`ClassifyError`,
   :class:`TransferFunctionError`, :class:`UnknownPresetError`, :class:`WithholdError`.
 """
@@ -49,7 +51,15 @@ from ._presets import get_preset, list_presets
 from ._shading import Phong
 from ._transfer import TransferFunction
 from ._types import RGBAVolume
-from ._withhold import CropBox, WithholdError, apply_crop, apply_mask, withhold
+from ._withhold import (
+    CropBox,
+    WithheldSlabs,
+    WithholdError,
+    apply_crop,
+    apply_mask,
+    crop_origin,
+    withhold,
+)
 
 __all__ = [
     "ClassifiedSlab",
@@ -66,9 +76,11 @@ __all__ = [
     "TransferFunction",
     "TransferFunctionError",
     "UnknownPresetError",
+    "WithheldSlabs",
     "WithholdError",
     "apply_crop",
     "apply_mask",
+    "crop_origin",
     "classify",
     "ValueMapping",
     "get_preset",
