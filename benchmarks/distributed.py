@@ -41,11 +41,11 @@ from typing import Any
 import numpy as np
 
 _HERE = str(Path(__file__).resolve().parent)
-sys.path.insert(0, _HERE)
+# this file is named like the ``distributed`` package: running it as a script puts its
+# folder first on sys.path, where it would shadow the package; move the folder to the end
+# (``_harness`` still imports, here and in spawned children)
+sys.path[:] = [d for d in sys.path if str(Path(d or ".").resolve()) != _HERE] + [_HERE]
 from _harness import common_parser, dump_json  # noqa: E402
-
-# this file is named like the ``distributed`` package: keep its folder off the path
-sys.path[:] = [d for d in sys.path if str(Path(d or ".").resolve()) != _HERE]
 
 from sharecast.classify import classify  # noqa: E402
 from sharecast.eval.datasets import DATASETS  # noqa: E402

@@ -25,7 +25,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+if str(HERE) not in sys.path:  # at the end: distributed.py must not shadow the package
+    sys.path.append(str(HERE))
 from _harness import DEFAULT_DATA  # noqa: E402
 
 

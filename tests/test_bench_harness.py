@@ -20,7 +20,8 @@ import pytest
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 if str(BENCH) not in sys.path:  # the spawned child of peak_rss_child must import it too
-    sys.path.insert(0, str(BENCH))
+    # at the END: benchmarks/distributed.py must not shadow the ``distributed`` package
+    sys.path.append(str(BENCH))
 H = importlib.import_module("_harness")
 
 
