@@ -39,17 +39,19 @@ sum mod q and adds its product with w^(f) into ``acc`` mod q (the ``_fixed`` hel
 arithmetic); then call ``cast_rays(module, params, shares, grids, geometry, camera,
 step=…, tau=0.0, skip=False, options=…)``. The loop itself is not copied or edited.
 
-**Brick segments** (sort-last compositing, :mod:`sharecast.render.bricked`): a
-compositing arithmetic that defines ``merge(params, total, part)`` (how the accumulators of
-two consecutive stretches of a ray combine: ``total + part`` in float, mod q for SR-MPVR)
-accumulates each ray **per brick segment**: the bricks of :class:`~sharecast.volume.bricks.
+**Brick segments** (sort-last compositing, :mod:`sharecast.render.bricked`): every
+arithmetic defines ``merge(params, total, part)`` (how the accumulators of two consecutive
+stretches of a ray combine: ``total + part`` in float, mod q for SR-MPVR); a compositing
+one accumulates each ray **per brick segment**: the bricks of :class:`~sharecast.volume.bricks.
 BrickGrid` (edge ``segment``, default 64; a sample belongs to the brick of its cell
 ``(x0, y0, z0) >> log2 segment``), ``acc`` restarting at 0 where the brick changes and the
 closed segments merged front to back, ``total = merge(… merge(P_1, P_2) …, P_m)``. A ray
 in one brick gives ``P_1`` itself, bit-identical to an unsegmented loop; a brick renderer
 that computes the same ``P_b`` elsewhere and merges them in the same order gives the
-same bits (float) or the same value mod q. An arithmetic without ``merge`` is not
-segmented.
+same bits (float) or the same value mod q. A sum without opacity (``COMPOSITES = False``)
+is not segmented. The kernel reaches ``add`` and ``merge`` through the module, never as
+captured functions: numba keys its on-disk cache by the pickled closure, and a captured
+dispatcher pickles with a per-process id (every process would compile again).
 
 **View-time controls** (:class:`~sharecast.render.options.ViewOptions`, all public): the
 ray's sample range is clipped to the crop box and clip half-spaces (every arithmetic:
@@ -141,6 +143,11 @@ class SampleArithmetic(Protocol):
         """``add(params, acc, vox, b, w, weight)``, ``njit(inline="always")``."""
         ...
 
+    @property
+    def merge(self) -> Callable[[Any, Any, Any], Any]:
+        """``merge(params, total, part)``: two consecutive stretches' accumulators combined."""
+        ...
+
 
 def _source_hash(arith: object) -> int:
     """A 63-bit hash of the arithmetic's source file and of every module of ``render/``
@@ -168,8 +175,8 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
     if arith in _KERNELS:
         return _KERNELS[arith]
     sources = _source_hash(arith)
-    segmented = bool(getattr(arith, "merge", None)) and arith.COMPOSITES
-    merge = getattr(arith, "merge", _no_merge)
+    # the closure holds the module and plain values only (module doc: numba's cache key)
+    segmented = arith.COMPOSITES
     none = np.uint64(0xFFFFFFFFFFFFFFFF)
 
     def kernel(
@@ -238,7 +245,7 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                                             tot[ch] = (
                                                 acc[ch]
                                                 if closed == 0
-                                                else merge(params, tot[ch], acc[ch])
+                                                else arith.merge(params, tot[ch], acc[ch])
                                             )
                                             acc[ch] = 0
                                         closed += 1
@@ -256,7 +263,7 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
                         arith.add(params, acc, cell8, b, w, 1.0)
                     i += 1
                 for ch in range(nch):
-                    out_c[r, ch] = acc[ch] if closed == 0 else merge(params, tot[ch], acc[ch])
+                    out_c[r, ch] = acc[ch] if closed == 0 else arith.merge(params, tot[ch], acc[ch])
                 out_a[r] = 1.0 - trans
 
     # one cache index per arithmetic (numba names it after the qualname): an index holds
@@ -265,12 +272,6 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
     compiled = njit(parallel=True, cache=True)(kernel)
     _KERNELS[arith] = compiled
     return compiled
-
-
-@njit(inline="always", cache=True)
-def _no_merge(params: Any, total: Any, part: Any) -> Any:
-    """Stand-in for arithmetics without ``merge`` (never segmented, never called)."""
-    return total + part
 
 
 def cast_rays(

@@ -441,7 +441,6 @@ def compositor(arith: SampleArithmetic) -> Any:
     if arith in _COMPOSITORS:
         return _COMPOSITORS[arith]
     sources = _source_hash(arith)
-    merge = arith.merge  # type: ignore[attr-defined]
 
     def kernel(params: Any, ptr: np.ndarray, parts: np.ndarray, out: np.ndarray) -> None:
         if sources < 0:
@@ -454,7 +453,7 @@ def compositor(arith: SampleArithmetic) -> Any:
                     continue
                 t = parts[s0, ch]
                 for s in range(s0 + 1, s1):
-                    t = merge(params, t, parts[s, ch])
+                    t = arith.merge(params, t, parts[s, ch])
                 out[r, ch] = t
 
     kernel.__qualname__ = "merge_" + getattr(arith, "__name__", "arith").replace(".", "_")
