@@ -369,19 +369,20 @@ class AsyncClient:
         """
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        view = self._view(
+            camera,
+            mode,
+            step,
+            deadline,
+            view_id,
+            hedge_after,
+            correct,
+            options,
+            self.order(prefer=prefer, avoid=avoid),
+            on_report,
+        )
         if channel is None:
-            return await self._view(
-                camera,
-                mode,
-                step,
-                deadline,
-                view_id,
-                hedge_after,
-                correct,
-                options,
-                self.order(prefer=prefer, avoid=avoid),
-                on_report,
-            )
+            return await view
         me = asyncio.current_task()
         assert me is not None
         old = self._channels.get(channel)
@@ -390,18 +391,7 @@ class AsyncClient:
             old.cancel()
         self._channels[channel] = me
         try:
-            return await self._view(
-                camera,
-                mode,
-                step,
-                deadline,
-                view_id,
-                hedge_after,
-                correct,
-                options,
-                self.order(prefer=prefer, avoid=avoid),
-                on_report,
-            )
+            return await view
         except asyncio.CancelledError:
             if me not in self._superseded:
                 raise
