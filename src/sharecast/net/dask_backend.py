@@ -59,8 +59,8 @@ from ..render.options import DEFAULT_OPTIONS, ViewOptions
 from ..render.rays import Geometry
 from ..schemes import ShareVolume
 from ..volume.bricks import BrickGrid
-from .errors import CorruptVolume, Refused, VolumeNotFound
-from .service import Datacenter, Limits, Loaded
+from .errors import CorruptVolume, Refused, StoreError, VolumeNotFound
+from .service import Datacenter, Limits, Loaded, _normalise
 from .store import ShareStore, VolumeInfo
 
 log = logging.getLogger("sharecast.datacenter.dask")
@@ -69,7 +69,7 @@ log = logging.getLogger("sharecast.datacenter.dask")
 FRAME_TIMEOUT_S = 120.0
 
 
-class StaleBrick(RuntimeError):
+class StaleBrick(StoreError):
     """A worker found another version of the volume (or none) under the store path."""
 
 
@@ -116,21 +116,25 @@ def render_brick_task(task: BrickTask, brick: tuple[np.ndarray, np.ndarray | Non
 
 
 def warm_brick_kernels() -> None:
-    """Compile (or load from numba's cache) the brick pass of every sample arithmetic."""
-    from ..render import _fixed, _float, _xray
-    from ..render.bricked import LocalBricks
+    """Compile (or load from numba's cache) the brick pass of every registered scheme, with
+    the share dtype each one stores, and the plain renderer's (what the workers and the
+    front end of a Dask datacenter run)."""
+    from ..classify import RGBAVolume
+    from ..render.bricked import bricked_values
     from ..render.raycast import composite
-    from ..render.shares import render_mod_q, render_raysum_mod_q
+    from ..schemes import render_share, schemes, share_volume
+    from ..schemes.files import decode_volume, encode_volume
 
     rgb = np.arange(4 * 4 * 4 * 3, dtype=np.uint8).reshape(4, 4, 4, 3)
+    alpha = np.full((4, 4, 4), 0.25, np.float32)
     geom = Geometry((4, 4, 4))
-    prep = PreparedOpacity.build(np.full((4, 4, 4), 0.25, np.float32), geom)
     cam = Camera((1.5, -20.0, 1.5), (1.5, 1.5, 1.5), width=4, height=4)
-    composite(LocalBricks(rgb, 2), prep, cam)  # type: ignore[arg-type]
-    shares = LocalBricks(rgb.astype(np.int64), 2)
-    render_mod_q(shares, prep, cam, q=2560000000013, d=4, f=6)  # type: ignore[arg-type]
-    render_raysum_mod_q(shares, geom, cam, q=2560000000013, f=3)  # type: ignore[arg-type]
-    del _fixed, _float, _xray
+    composite(bricked_values(rgb, 2), PreparedOpacity.build(alpha, geom), cam)
+    for scheme in schemes():
+        p = scheme.params()
+        sv = share_volume(scheme.warm_up_input(RGBAVolume(rgb, alpha), p), p)[0]
+        sv = _normalise(decode_volume(encode_volume(sv)))  # the dtypes a store holds
+        render_share(dataclasses.replace(sv, values=bricked_values(sv.values, 2)), cam)
 
 
 def _warm_on_worker(dask_worker: Any = None) -> bool:
