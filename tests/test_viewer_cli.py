@@ -38,13 +38,21 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def test_viewer_demo_serves_and_ctrl_c_stops_everything(tmp_path):
+def _ignore_sigint() -> None:  # pragma: no cover - runs in the child
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("inherited", ["default", "ignored"])
+def test_viewer_demo_serves_and_ctrl_c_stops_everything(tmp_path, inherited):
+    """``ignored``: started as a background job of a non-interactive shell (SIGINT comes in
+    ignored, and Python leaves it so): Ctrl-C must stop it all the same."""
     cmd = [sys.executable, "-m", "sharecast.cli", "viewer", "--demo", "--no-browser"]
     cmd += ["--phantom-size", "32", "--size", "64"]
     env = {**os.environ, "NUMBA_NUM_THREADS": "1", "TMPDIR": str(tmp_path)}
     proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
-    )
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+        preexec_fn=_ignore_sigint if inherited == "ignored" else None,
+    )  # fmt: skip
     pids, url, lines = [], None, []
     try:
         deadline = time.monotonic() + 240

@@ -129,6 +129,9 @@ def cmd_viewer(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     old = signal.signal(signal.SIGTERM, _sigterm)
+    # Ctrl-C stops everything even where SIGINT came in ignored (a background job of a
+    # non-interactive shell: Python then leaves it ignored)
+    old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         if args.demo:
             return _demo(args)
@@ -148,6 +151,7 @@ def cmd_viewer(args: argparse.Namespace) -> int:
             return _serve(v, args)
     finally:
         signal.signal(signal.SIGTERM, old)
+        signal.signal(signal.SIGINT, old_int)
 
 
 def _settings(args: argparse.Namespace, *, up: str, space: str) -> Any:
