@@ -232,6 +232,26 @@ def test_sweep_and_defaults_are_consistent(report):
         assert s["mpvr"]["from_k"]["max_error"] <= 1 and s["rss"]["from_k"]["max_error"] <= 1
 
 
+def test_sparse_share_bytes_per_nonzero_voxel(report):
+    """5.3 states what one datacenter stores per voxel with opacity > 0 (sparse share files):
+    the count matches the data set's own 8-bit opacity, and the bytes lie between what
+    those voxels alone must carry and the dense share volume."""
+    from sharecast.classify import opacity_u8
+
+    _, res, md = report
+    assert "sparse share file" in md and "bytes / voxel with opacity > 0" in md
+    for name, c in res["cost"]["creation"].items():
+        ds = load_dataset(DATASETS[name], Path("/nonexistent"), phantom_size=32)
+        nonzero = int((opacity_u8(ds.rgba.alpha) > 0).sum())
+        assert 0 < nonzero < c["voxels"]
+        for s, d in c["schemes"].items():
+            assert d["nonzero_voxels"] == nonzero and d["sparse_brick"] == 32
+            # at least the 8-bit opacity, and the packed uniform shares mod q (42 bits each)
+            # or the 16-bit ramp share per voxel
+            bits = {"mpvr": 3 * 42 + 8, "msss": 8, "rss": 16 + 8}[s]
+            assert nonzero * bits / 8 < d["sparse_bytes"] <= d["share_volume_bytes"] + 4096, s
+
+
 def test_timings_are_medians_of_the_stated_runs(report):
     _, res, _ = report
     runs = res["config"]["recovery_runs"]

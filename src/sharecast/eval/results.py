@@ -204,6 +204,18 @@ class SchemeCreation:
     share_volume_bytes: int
     bytes_per_voxel: float
     n: int
+    #: one share file as ``sharecast share`` writes it (streamed, sparse: present bricks
+    #: only, 8-bit opacity), its brick edge, and the public count of voxels with opacity > 0
+    sparse_bytes: int | None = None
+    sparse_brick: int | None = None
+    nonzero_voxels: int | None = None
+
+    @property
+    def bytes_per_nonzero_voxel(self) -> float | None:
+        """Sparse share-file bytes per voxel with opacity > 0 (one datacenter)."""
+        if self.sparse_bytes is None or not self.nonzero_voxels:
+            return None
+        return self.sparse_bytes / self.nonzero_voxels
 
 
 @dataclass(frozen=True)

@@ -3,15 +3,26 @@ plain renderer and VTK, recovery time and the bytes a client receives per frame.
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Callable
 from functools import partial
+from pathlib import Path
 
 import numba
 import numpy as np
 
 from ...render import render
-from ...schemes import SCHEMES, ShareVolume, default_params, recover, render_share, share_volume
+from ...schemes import (
+    SCHEMES,
+    SchemeParams,
+    ShareVolume,
+    default_params,
+    recover,
+    render_share,
+    share_volume,
+)
 from ...schemes.files import encode_volume
+from ...schemes.stream import rgba_slabs, share_slabs
 from ..context import Context
 from ..datasets import Dataset
 from ..overhead import measure_frame
@@ -55,6 +66,11 @@ def creation(ctx: Context, ds: Dataset) -> Creation:
         for s in SCHEMES:
             sizes[s] = len(encode_volume(holder[s][0]))
             tick()
+    sparse = {}
+    with ctx.rep.step(f"{ds.name}: sparse share files (streamed)", total=len(SCHEMES)) as tick:
+        for s in SCHEMES:
+            sparse[s] = sparse_share_bytes(ds, params[s])
+            tick()
     vox = int(ds.rgba.alpha.size)
     return Creation(
         name=ds.name,
@@ -70,10 +86,30 @@ def creation(ctx: Context, ds: Dataset) -> Creation:
                 share_volume_bytes=sizes[s],
                 bytes_per_voxel=sizes[s] / vox,
                 n=params[s].n,
+                sparse_bytes=sparse[s][0],
+                sparse_brick=SPARSE_BRICK,
+                nonzero_voxels=sparse[s][1],
             )
             for s in SCHEMES
         },
     )
+
+
+#: the brick edge ``sharecast share`` uses by default
+SPARSE_BRICK = 32
+
+
+def sparse_share_bytes(ds: Dataset, p: SchemeParams) -> tuple[int, int]:
+    """(bytes of share file 1, voxels with opacity > 0) of the data set shared as
+    ``sharecast share`` does by default: streamed, sparse (present bricks only, 8-bit
+    opacity), :data:`SPARSE_BRICK`³ bricks, written to a temporary folder and removed."""
+    with tempfile.TemporaryDirectory(prefix="sharecast-eval-") as tmp:
+        paths = [Path(tmp) / f"share_{x}.shc" for x in range(1, p.n + 1)]
+        res = share_slabs(
+            rgba_slabs(ds.rgba, SPARSE_BRICK), p, shape=ds.rgba.shape, outputs=paths,
+            volume_id=ds.name, brick_size=SPARSE_BRICK,
+        )  # fmt: skip
+        return paths[0].stat().st_size, int(res.nonzero_voxels)
 
 
 def render_timing(ctx: Context, ds: Dataset) -> RenderTiming:

@@ -192,10 +192,12 @@ def _creation(r: Results) -> list[str]:
         return []
     rows = []
     how = ""
+    brick = 32
     for c in cre.values():
         how = c.how
         for s, d in c.schemes.items():
             t = d.timing
+            brick = d.sparse_brick or brick
             rows.append(
                 [
                     c.label,
@@ -206,6 +208,8 @@ def _creation(r: Results) -> list[str]:
                     format_bytes(d.share_volume_bytes),
                     f"{d.bytes_per_voxel:.2f}",
                     format_bytes(d.n * d.share_volume_bytes),
+                    "–" if d.sparse_bytes is None else format_bytes(d.sparse_bytes),
+                    "–" if (b := d.bytes_per_nonzero_voxel) is None else f"{b:.2f}",
                 ]
             )
     return [
@@ -214,7 +218,11 @@ def _creation(r: Results) -> list[str]:
         f"`sharecast.schemes.share_volume` (all n = 5 shares, CSPRNG coefficients from "
         f"`os.urandom`) per data set; {how}. Share volume bytes = one datacenter's share "
         "volume in the wire format (`encode_volume`: values packed at their bit width, "
-        "opacity as float32 unless every opacity is k/255).",
+        "opacity as float32 unless every opacity is k/255). Sparse share file = what "
+        f"`sharecast share` writes for one datacenter (streamed, {brick}³ bricks, only the "
+        "bricks within one voxel of an opacity > 0, 8-bit opacity), and its bytes per "
+        "voxel with opacity > 0 (public): what a datacenter stores and receives per "
+        "non-empty voxel.",
         "",
         table(
             [
@@ -226,9 +234,11 @@ def _creation(r: Results) -> list[str]:
                 "one share volume",
                 "bytes / voxel",
                 "all n share volumes",
+                "sparse share file",
+                "bytes / voxel with opacity > 0",
             ],
             rows,
-            align="lrlrrrrr",
+            align="lrlrrrrrrr",
         ),
         "",
     ]
