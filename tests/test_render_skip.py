@@ -1,4 +1,4 @@
-"""Empty-space skipping with the distance grid (``_traverse.empty_distance``,
+"""Empty-space skipping with the distance grid (``_skip.empty_distance``,
 ``skip_cube``): the grid is the chessboard distance to the nearest occupied block, and
 skipping with it leaves every image bit-identical to the loop without skipping and to the
 two-grid skipping, for the float and the fixed-point (SR-MPVR) arithmetic."""
@@ -13,7 +13,7 @@ import pytest
 from sharecast.classify import RGBAVolume
 from sharecast.field import choose_q
 from sharecast.render import ClipPlane, Geometry, PreparedOpacity, ViewOptions, composite, orbit
-from sharecast.render._traverse import MAX_DIST, empty_distance
+from sharecast.render._skip import MAX_DIST, empty_distance
 from sharecast.render.shares import render_mod_q
 
 

@@ -31,8 +31,9 @@ more samples per opaque ray.
 
 from __future__ import annotations
 
+import importlib
 import os
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -85,7 +86,8 @@ class VtkRenderer:
 
     def __init__(self, rgba: RGBAVolume, camera: Camera, step: float, threads: int) -> None:
         import vtk
-        from vtkmodules.util import numpy_support
+
+        numpy_support: Any = importlib.import_module("vtkmodules.util.numpy_support")
 
         self.vtk = vtk
         nz, ny, nx = rgba.alpha.shape
@@ -186,7 +188,7 @@ class VtkRenderer:
 
     def image(self) -> np.ndarray:
         """The displayed image over black, uint8 (H, W, 3), row 0 at the top."""
-        from vtkmodules.util import numpy_support
+        numpy_support: Any = importlib.import_module("vtkmodules.util.numpy_support")
 
         grab = self.vtk.vtkWindowToImageFilter()
         grab.SetInput(self.window)

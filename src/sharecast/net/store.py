@@ -76,7 +76,7 @@ from typing import Any
 import numpy as np
 
 from ..render import Geometry
-from ..render._traverse import block_grid_shape, block_max_into
+from ..render._skip import block_grid_shape, block_max_into
 from ..render.bricks import exact_u8
 from ..render.raycast import DEFAULT_BLOCK_SHIFT, DEFAULT_COARSE_SHIFT
 from ..schemes import ParameterError, SchemeParams, ShareVolume, get_scheme

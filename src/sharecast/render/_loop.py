@@ -76,6 +76,7 @@ from numba import njit, prange
 
 from ..volume.bricks import BRICK, BrickGrid
 from ._lock import KERNEL_LOCK
+from ._skip import empty_skip
 from ._traverse import (
     ABSENT,
     March,
@@ -84,7 +85,6 @@ from ._traverse import (
     Weights,
     adjust_opacity,
     cell_index,
-    empty_skip,
     jitter_offset,
     locate,
     march_of,

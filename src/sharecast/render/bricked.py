@@ -68,12 +68,12 @@ from numba import njit, prange
 from ..volume.bricks import BRICK, BrickGrid, BrickIndex
 from ._lock import KERNEL_LOCK
 from ._loop import SampleArithmetic, _source_hash
+from ._skip import empty_skip
 from ._traverse import (
     March,
     OpacityGrids,
     adjust_opacity,
     dense_voxels,
-    empty_skip,
     jitter_offset,
     locate,
     opacity_at,

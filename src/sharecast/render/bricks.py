@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..volume.bricks import BRICK, BrickGrid, BrickIndex
-from ._traverse import block_grid_shape, block_max_into
+from ._skip import block_grid_shape, block_max_into
 from .raycast import DEFAULT_BLOCK_SHIFT, DEFAULT_COARSE_SHIFT, PreparedOpacity
 from .rays import Geometry
 

@@ -15,15 +15,8 @@ import numpy as np
 
 from . import _float
 from ._loop import cast_rays
-from ._traverse import (
-    ALPHA_LUT,
-    NO_DIST,
-    NO_DIST_SHIFT,
-    OpacityGrids,
-    block_grid_shape,
-    block_max_opacity,
-    empty_distance,
-)
+from ._skip import block_grid_shape, block_max_opacity, empty_distance
+from ._traverse import ALPHA_LUT, NO_DIST, NO_DIST_SHIFT, OpacityGrids
 from .camera import Camera
 from .options import DEFAULT_OPTIONS, ViewOptions
 from .rays import Geometry
