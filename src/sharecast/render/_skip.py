@@ -33,51 +33,10 @@ MAX_DIST = 255
 
 
 @njit(inline="always", cache=True)
-def block_exit(o: float, inv: float, b: int, bsize: int) -> float:
-    """Ray parameter where it leaves block b's slab [b·B, (b+1)·B] along one axis
-    (``inv`` = 1/d, 0 when the ray does not move along the axis)."""
-    if inv > 0.0:
-        return ((b + 1) * bsize - o) * inv
-    if inv < 0.0:
-        return (b * bsize - o) * inv
-    return INF
-
-
-@njit(inline="always", cache=True)
-def skip_to(
-    ray: Ray,
-    bx: np.uint64,
-    by: np.uint64,
-    bz: np.uint64,
-    bsize: int,
-    i: int,
-    inv_step: float,
-    jit: float,
-) -> int:
-    """Index of the first sample that may lie outside the current empty block (bx, by, bz).
-
-    ``i_next = ⌊t_exit/step − j⌋``: every sample strictly between ``i`` and the result
-    lies inside the block's box (the box is convex and ``(i_next − 1 + j)·step ≤
-    t_exit − step``), so skipping them is exact. Always returns at least ``i + 1``.
-    """
-    te = block_exit(ray.ox, ray.ix, int(np.int64(bx)), bsize)
-    ty = block_exit(ray.oy, ray.iy, int(np.int64(by)), bsize)
-    tz = block_exit(ray.oz, ray.iz, int(np.int64(bz)), bsize)
-    if ty < te:
-        te = ty
-    if tz < te:
-        te = tz
-    nxt = int(math.floor(te * inv_step - jit))
-    if nxt <= i:
-        nxt = i + 1
-    return nxt
-
-
-@njit(inline="always", cache=True)
 def cube_exit(o: float, inv: float, b: int, r: int, bsize: int) -> float:
     """Ray parameter where it leaves the slab of blocks b − r + 1 … b + r − 1, i.e.
     [(b − r + 1)·B, (b + r)·B], along one axis (``inv`` = 1/d, 0: the ray does not move
-    along the axis). r = 1 is :func:`block_exit`."""
+    along the axis). r = 1 is block b's own slab [b·B, (b+1)·B]."""
     if inv > 0.0:
         return ((b + r) * bsize - o) * inv
     if inv < 0.0:
@@ -98,9 +57,12 @@ def skip_cube(
     jit: float,
 ) -> int:
     """Index of the first sample that may lie outside the empty cube of blocks within
-    chessboard distance r − 1 of block (bx, by, bz): :func:`skip_to` for that cube (the
-    same argument: the cube is a convex box of empty blocks, and every sample strictly
-    between ``i`` and ``⌊t_exit/step − j⌋`` lies inside it). At least ``i + 1``."""
+    chessboard distance r − 1 of block (bx, by, bz) (r = 1: the block itself).
+
+    ``i_next = ⌊t_exit/step − j⌋``: every sample strictly between ``i`` and the result
+    lies inside the cube's box (the box is convex and ``(i_next − 1 + j)·step ≤
+    t_exit − step``), so skipping them is exact. Always returns at least ``i + 1``.
+    """
     te = cube_exit(ray.ox, ray.ix, int(np.int64(bx)), r, bsize)
     ty = cube_exit(ray.oy, ray.iy, int(np.int64(by)), r, bsize)
     tz = cube_exit(ray.oz, ray.iz, int(np.int64(bz)), r, bsize)
@@ -142,11 +104,11 @@ def empty_skip(
     uc = np.uint64(grids.coarse_shift)
     bx, by, bz = x0 >> uc, y0 >> uc, z0 >> uc
     if grids.coarse[bz, by, bx] <= 0.0:
-        return skip_to(ray, bx, by, bz, 1 << grids.coarse_shift, i, inv_step, jit)
+        return skip_cube(ray, bx, by, bz, 1, 1 << grids.coarse_shift, i, inv_step, jit)
     uf = np.uint64(grids.fine_shift)
     bx, by, bz = x0 >> uf, y0 >> uf, z0 >> uf
     if grids.fine[bz, by, bx] <= 0.0:
-        return skip_to(ray, bx, by, bz, 1 << grids.fine_shift, i, inv_step, jit)
+        return skip_cube(ray, bx, by, bz, 1, 1 << grids.fine_shift, i, inv_step, jit)
     return -1
 
 
