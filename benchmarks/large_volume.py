@@ -105,12 +105,13 @@ def build_volume(data: Path, shape: tuple[int, int, int], dest: Path) -> tuple[P
     return path, spacing
 
 
-def _vm_hwm(pid: int) -> int:
-    """``VmHWM`` (peak resident set) of a running process in bytes, or -1."""
+def _vm_hwm(pid: int, field: str = "VmHWM") -> int:
+    """``VmHWM`` (peak resident set; ``field="VmRSS"``: the current one) of a running
+    process in bytes, or -1."""
     try:
         with open(f"/proc/{pid}/status") as f:
             for line in f:
-                if line.startswith("VmHWM:"):
+                if line.startswith(field + ":"):
                     return int(line.split()[1]) * 1024
     except OSError:
         pass
@@ -305,6 +306,8 @@ def stage_view(ctx: Context, case: Case) -> dict[str, Any]:
                   elevation=15.0, width=size, height=size, up="-z")
             for i in range(ctx.args.frames + 1)
         ]  # fmt: skip
+        idle = [_vm_hwm(d.proc.pid, "VmRSS") for d in dcs]  # before any brick is loaded
+        row["dc_idle_rss_gib"] = [round(v / 2**30, 3) for v in idle]
         with Client(ctx.manifest, key=dcs.client_key, owner_key=dcs.owner_public) as c:
             for mode in ("fast", "verify"):
                 times = []
@@ -320,6 +323,10 @@ def stage_view(ctx: Context, case: Case) -> dict[str, Any]:
         if nonzero:
             peak = max(_vm_hwm(d.proc.pid) for d in dcs)
             row["dc_peak_bytes_per_nonzero_voxel"] = round(peak / nonzero, 2)
+            # what rendering adds to an idle datacenter (issue 12 point 4: the per-voxel
+            # part, beside a fixed overhead)
+            above = max(_vm_hwm(d.proc.pid) - i for d, i in zip(dcs, idle, strict=True))
+            row["dc_render_bytes_per_nonzero_voxel"] = round(above / nonzero, 2)
         if "bricks_present" in present:
             row["bricks_present"] = present["bricks_present"]
     finally:
@@ -359,6 +366,7 @@ def _print(row: dict[str, Any]) -> None:
         "verify_first_s",
         "verify_steady_s",
         "dc_peak_bytes_per_nonzero_voxel",
+        "dc_render_bytes_per_nonzero_voxel",
         "error",
     )
     print("  ".join(f"{k}={row[k]}" for k in keys if k in row), flush=True)

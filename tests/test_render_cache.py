@@ -29,6 +29,9 @@ for name in ("_float", "_fixed", "_xray", "_raysum"):
     out["loop" + name] = key(_loop.traversal_kernel(arith))
     out["brick" + name] = key(bricked.brick_kernel(arith))
     out["merge" + name] = key(bricked.compositor(arith))
+# the datacenter's packed SR-MPVR pool (one loop only: the brick pass reads stored bricks)
+packed = bricked.arithmetic("sharecast.render._fixed_packed")
+out["loop_fixed_packed"] = key(_loop.traversal_kernel(packed))
 print(json.dumps(out))
 """
 
@@ -43,5 +46,5 @@ def _keys() -> dict[str, str]:
 
 def test_kernel_cache_keys_are_the_same_in_every_process() -> None:
     first, second = _keys(), _keys()
-    assert len(first) == 12
+    assert len(first) == 13
     assert first == second, {k: (first[k], second[k]) for k in first if first[k] != second[k]}

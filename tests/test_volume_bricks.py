@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sharecast.volume.bricks import BrickGrid, occupancy_reference
 
@@ -49,3 +51,32 @@ def test_occupancy_empty_and_full() -> None:
     assert not g.occupancy(np.zeros((9, 9, 9), np.float32)).any()
     assert g.occupancy(np.ones((9, 9, 9), np.float32)).all()
     assert list(g.present_indices(g.occupancy(np.ones((9, 9, 9))))) == list(g.indices())
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    shape=st.tuples(st.integers(1, 40), st.integers(1, 40), st.integers(1, 40)),
+    sizes=st.sampled_from([(32, 16), (16, 8), (64, 16), (8, 2)]),
+    density=st.sampled_from([0.0, 0.0005, 0.003, 0.05]),
+    seed=st.integers(0, 2**31),
+)
+def test_marking_the_boxes_of_a_partition_gives_the_occupancy(shape, sizes, density, seed):
+    """What a datacenter's store does at ingest: each stored brick (of the coarser grid)
+    marks the finer bricks its voxels make present; over all bricks that is exactly the
+    finer grid's occupancy, margins across brick faces included."""
+    a = np.random.default_rng(seed).random(shape) < density
+    coarse, fine = BrickGrid(shape, sizes[0]), BrickGrid(shape, sizes[1])
+    occ = np.zeros(fine.counts, np.bool_)
+    for idx in coarse.indices():
+        sl = coarse.slices(idx)
+        fine.mark_box(occ, a[sl], (sl[0].start, sl[1].start, sl[2].start))
+    assert np.array_equal(occ, occupancy_reference(a, sizes[1]))
+
+
+def test_mark_box_refuses_a_box_outside_the_volume() -> None:
+    g = BrickGrid((10, 10, 10), 4)
+    occ = np.zeros(g.counts, np.bool_)
+    with pytest.raises(ValueError, match="does not fit"):
+        g.mark_box(occ, np.ones((4, 4, 4)), (8, 0, 0))
+    with pytest.raises(ValueError, match="bool array"):
+        g.mark_box(np.zeros((2, 2, 2), np.bool_), np.ones((4, 4, 4)), (0, 0, 0))

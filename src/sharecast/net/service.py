@@ -37,6 +37,7 @@ from ..render import (
     resolve_step,
 )
 from ..render.bricks import BrickPool, bricked
+from ..render.packing import packable
 from ..schemes import (
     ParameterError,
     SchemeParams,
@@ -47,6 +48,7 @@ from ..schemes import (
     share_volume,
 )
 from ..schemes.files import decode_volume, encode_volume, params_from_header
+from ..volume.bricks import BrickIndex
 from .errors import CorruptVolume, Refused
 from .models import RenderRequest
 from .pool import Admission, WorkerPool
@@ -122,25 +124,31 @@ class CacheTooSmall(Refused):
 
 
 class Resident:
-    """The loaded part of one stored volume: a brick pool of at most ``slots`` bricks
+    """The loaded part of one stored volume: a brick pool of at most ``slots`` held bricks
     (least recently used reused first) read lazily through the store's
-    :class:`~.store.BrickReader`, and the skip grids of the whole volume."""
+    :class:`~.store.BrickReader`, and the skip grids of the whole volume.
+
+    The pool holds bricks of ``info.held_brick`` (16³ where the store's are larger: each
+    stored chunk read is cut into its present 16³ bricks, :mod:`.store`), SR-MPVR values
+    packed where ``info.packed`` (17 bytes per held voxel)."""
 
     def __init__(self, reader: BrickReader, slots: int) -> None:
         info = reader.info
         self.info = info
         self.reader = reader
-        self.grid = reader.grid
-        self.present = np.flatnonzero(reader.occupancy.reshape(-1))
+        self.grid = reader.pool_grid  # the held bricks
+        self.ratio = info.brick_size // info.held_brick  # held bricks per stored one, per axis
+        self.present = np.flatnonzero(reader.pool_occupancy.reshape(-1))
         self.pool = BrickPool(
             reader.geometry,
             slots=max(1, min(int(slots), len(self.present))),
             channels=info.params.channels,
             dtype=np.dtype(info.dtype),
             alpha_dtype=np.dtype(info.alpha_dtype),
-            size=info.brick_size,
+            size=info.held_brick,
             fine=reader.fine,
             coarse=reader.coarse,
+            packed=info.packed,
         )
         self.lru: OrderedDict[int, int] = OrderedDict()  # flat brick -> slot, oldest first
         self.free = list(range(self.pool.slots - 1, -1, -1))
@@ -151,13 +159,13 @@ class Resident:
         return len(self.lru) * self.pool.brick_bytes
 
     def needed(self, options: ViewOptions) -> np.ndarray:
-        """Present bricks (flat numbers) a view can touch: those meeting the crop box
+        """Present held bricks (flat numbers) a view can touch: those meeting the crop box
         grown to whole cells (a sample at p reads voxels ⌊p⌋ … ⌊p⌋ + 1)."""
         info = self.info
         box = options.index_box(info.shape, info.spacing, info.origin)
         if (box[0] > box[1]).any():
             return self.present[:0]
-        b = info.brick_size
+        b = info.held_brick
         lo = np.floor(box[0]).astype(np.int64) // b  # x, y, z
         hi = (np.floor(box[1]).astype(np.int64) + 1) // b
         bz, by, bx = np.unravel_index(self.present, self.grid.counts)
@@ -169,25 +177,34 @@ class Resident:
         return out
 
     def ensure(self, flats: np.ndarray) -> int:
-        """Hold every brick of ``flats`` (they must fit the pool); returns how many were
-        read from the store. Bricks not in ``flats`` are evicted oldest first."""
+        """Hold every brick of ``flats`` (they must fit the pool); returns how many stored
+        chunks were read. Bricks not in ``flats`` are evicted oldest first."""
         want = {int(f) for f in flats}
         if len(want) > self.pool.slots:
             raise AssertionError("ensure() beyond the pool")  # pragma: no cover - caller checks
         for f in want & self.lru.keys():
             self.lru.move_to_end(f)
         missing = sorted(want - self.lru.keys())
+        # the stored chunk of each missing held brick: read once for all of its bricks
+        by_chunk: dict[BrickIndex, list[int]] = {}
+        r = self.ratio
         for f in missing:
-            if not self.free:
-                old = next(k for k in self.lru if k not in want)
-                self.free.append(self.lru.pop(old))
-                self.pool.table[old] = -1
-            slot = self.free.pop()
-            idx = self.grid.unflat(f)
-            v, a = self.reader.read(idx)
-            self.pool.put(slot, idx, v, a)
-            self.lru[f] = slot
-        return len(missing)
+            z, y, x = self.grid.unflat(f)
+            by_chunk.setdefault((z // r, y // r, x // r), []).append(f)
+        b = self.info.held_brick
+        for chunk, held in by_chunk.items():
+            v, a = self.reader.read(chunk)
+            for f in held:
+                if not self.free:
+                    old = next(k for k in self.lru if k not in want)
+                    self.free.append(self.lru.pop(old))
+                    self.pool.table[old] = -1
+                slot = self.free.pop()
+                idx = self.grid.unflat(f)
+                sl = tuple(slice((i % r) * b, (i % r + 1) * b) for i in idx)
+                self.pool.put(slot, idx, v[sl], a[sl])
+                self.lru[f] = slot
+        return len(by_chunk)
 
     def loaded(self, sharing_nonce: str) -> Loaded:
         info = self.info
@@ -271,7 +288,7 @@ class VolumeCache:
                 return item
         reader = self.store.reader(volume_id)
         info = reader.info
-        slots = self.max_bytes // max(1, info.brick_bytes)
+        slots = self.max_bytes // max(1, info.brick_bytes)  # held bricks
         dense = not get_scheme(info.params.scheme).pre_classified
         item = DenseResident(self.store, reader) if dense else Resident(reader, slots)
         with self._lock:
@@ -354,9 +371,13 @@ def warm_kernels() -> None:
         encode_image(render_share(sv, cam))
         if scheme.pre_classified:  # and as the lazy loader holds it: bricks, uint8 opacity
             a8 = (np.rint(sv.alpha * 255) / np.float32(255)).astype(np.float32)
-            for alpha in (sv.alpha, a8):
-                geom = Geometry(sv.shape, sv.spacing, sv.origin)
-                pool, prep = bricked(sv.values, alpha, geom, size=2)
+            geom = Geometry(sv.shape, sv.spacing, sv.origin)
+            packs = packable(int(getattr(p, "q", 0)), p.channels) and sv.values.dtype == np.int64
+            # float32 and uint8 opacity; a packed pool (SR-MPVR) with the uint8 the wire has
+            for alpha, packed in ((sv.alpha, False), (a8, False), (a8, True)):
+                if packed and not packs:
+                    continue
+                pool, prep = bricked(sv.values, alpha, geom, size=2, packed=packed)
                 bsv = dataclasses.replace(sv, values=pool, alpha=prep.alpha, grid_shape=sv.shape)
                 encode_image(render_share(bsv, cam, prepared=prep))
 

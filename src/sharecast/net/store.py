@@ -13,6 +13,8 @@ Layout under the store root::
         alpha/            (nz, ny, nx) opacity, uint8 u = 255·A (exact: float32(u)/255
                           is the float32 opacity) or float32, chunks as values
         occupancy/        (nbz, nby, nbx) bool: which bricks are present (public, one chunk)
+        pool_occupancy/   the same for the 16³ bricks the loader holds in memory
+                          (:data:`POOL_BRICK`; bricks of B > 16 only), made at ingest
         skip_fine/        float32 block-maximum opacity of 8-cell blocks (empty-space
         skip_coarse/      skipping) and of 32-cell blocks, made brick by brick at ingest
         index.json        every other file of the volume with its size and SHA-256
@@ -53,6 +55,16 @@ unavailable (:class:`CorruptVolume`: 503 naming the volume), never zeros. A full
 writing (ENOSPC) removes the partial copy and raises :class:`StoreFull` (507).
 Values are stored raw (no compression): SR-MPVR shares are uniform mod q and do not compress,
 and raw chunks read back at disk speed.
+
+**Held in memory** (:class:`VolumeInfo` ``pool_brick``, ``pool_present``, ``packed``): the
+loader keeps the present bricks a view needs in a brick pool of **16³** bricks
+(:data:`POOL_BRICK`), cutting each stored B³ chunk into its 16³ sub-bricks and holding only
+those present by the same rule at 16³ (``pool_occupancy``, computed from the opacity brick
+by brick at ingest: :meth:`sharecast.volume.BrickGrid.mark_box`, exact). Smaller bricks
+hug the opaque region: the 512³ CT's present 32³ bricks are 56 % voxels with opacity > 0,
+its present 16³ bricks 70 % (``benchmarks/large_volume.py``). SR-MPVR values with q ≤ 2^42
+(the default q) are held packed, three shares in two int64 words
+(:mod:`sharecast.render.packing`): 17 bytes per held voxel instead of 25.
 """
 
 from __future__ import annotations
@@ -78,6 +90,7 @@ import numpy as np
 from ..render import Geometry
 from ..render._skip import block_grid_shape, block_max_into
 from ..render.bricks import exact_u8
+from ..render.packing import WORDS, packable
 from ..render.raycast import DEFAULT_BLOCK_SHIFT, DEFAULT_COARSE_SHIFT
 from ..schemes import ParameterError, SchemeParams, ShareVolume, get_scheme
 from ..volume.bricks import BRICK, BrickGrid, BrickIndex
@@ -101,6 +114,8 @@ _ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 CHUNK_BYTES = 8 << 20
 #: seconds a partial upload is kept for resuming
 RESUME_KEEP_S = 7 * 24 * 3600.0
+#: edge of the bricks a datacenter holds in memory (stored chunks of a larger B are cut)
+POOL_BRICK = 16
 
 
 def check_volume_id(volume_id: object) -> str:
@@ -134,23 +149,42 @@ class VolumeInfo:
     present: int = 0
     #: stored opacity: "uint8" (u = 255·A exactly) or "float32"
     alpha_dtype: str = "float32"
+    #: edge of the bricks held in memory (module doc); 0: the stored brick size (a volume
+    #: stored before ``pool_occupancy`` existed, or one of bricks ≤ 16)
+    pool_brick: int = 0
+    #: present bricks at ``pool_brick`` (0 where it is 0)
+    pool_present: int = 0
+
+    @property
+    def held_brick(self) -> int:
+        """Edge of the bricks the loader holds: ``pool_brick``, else ``brick_size``."""
+        return self.pool_brick or self.brick_size
+
+    @property
+    def held_present(self) -> int:
+        """How many of those bricks are present."""
+        return self.pool_present if self.pool_brick else self.present
+
+    @property
+    def packed(self) -> bool:
+        """Whether the loader holds the values packed (SR-MPVR int64 shares, q ≤ 2^42)."""
+        q = getattr(self.params, "q", 0)
+        return self.dtype == "int64" and packable(int(q), self.params.channels)
 
     @property
     def brick_bytes(self) -> int:
-        """Memory of one loaded brick (values + opacity), 0 for a version-1 volume."""
-        b = self.brick_size
-        per = (
-            self.params.channels * np.dtype(self.dtype).itemsize
-            + np.dtype(self.alpha_dtype).itemsize
-        )
+        """Memory of one held brick (values + opacity), 0 for a version-1 volume."""
+        b = self.held_brick
+        cols = WORDS if self.packed else self.params.channels
+        per = cols * np.dtype(self.dtype).itemsize + np.dtype(self.alpha_dtype).itemsize
         return b**3 * per
 
     @property
     def nbytes(self) -> int:
-        """In-memory size when every present brick is loaded (a version-1 volume: values
+        """In-memory size when every present brick is held (a version-1 volume: values
         + float32 opacity of every voxel)."""
         if self.brick_size:
-            return self.present * self.brick_bytes
+            return self.held_present * self.brick_bytes
         n = int(np.prod(self.shape))
         return n * self.params.channels * np.dtype(self.dtype).itemsize + 4 * n
 
@@ -178,6 +212,11 @@ class VolumeInfo:
                 if self.brick_size
                 else {}
             ),
+            **(
+                {"pool_brick": self.pool_brick, "pool_present": self.pool_present}
+                if self.pool_brick
+                else {}
+            ),
         }
 
     @classmethod
@@ -193,6 +232,9 @@ class VolumeInfo:
         brick = int(d["brick_size"]) if v2 else 0
         if v2 and (brick < 2 or brick & (brick - 1)):
             raise ValueError(f"brick size must be a power of two, got {brick}")
+        pool = int(d.get("pool_brick", 0)) if v2 else 0
+        if pool and (pool < 2 or pool & (pool - 1) or pool >= brick):
+            raise ValueError(f"held brick size must be a power of two below {brick}, got {pool}")
         return cls(
             check_volume_id(d["volume_id"]),
             int(d["x"]),
@@ -208,6 +250,8 @@ class VolumeInfo:
             brick,
             int(d["present"]) if v2 else 0,
             alpha_dtype,
+            pool,
+            int(d.get("pool_present", 0)) if pool else 0,
         )
 
     def public(self) -> dict[str, Any]:
@@ -768,6 +812,11 @@ class VolumeWriter:
         self.grid = BrickGrid(info.shape, info.brick_size)
         self.path = store.temp_path(".zarr")
         self.occupancy = np.zeros(self.grid.counts, dtype=np.bool_)
+        # the 16³ bricks the loader will hold (module doc), where the stored ones are larger
+        self.pool_grid = BrickGrid(info.shape, POOL_BRICK) if info.brick_size > POOL_BRICK else None
+        self.pool_occupancy = np.zeros(
+            self.pool_grid.counts if self.pool_grid else (0, 0, 0), dtype=np.bool_
+        )
         self.fine = np.zeros(block_grid_shape(info.shape, DEFAULT_BLOCK_SHIFT), np.float32)
         self.coarse = np.zeros(block_grid_shape(info.shape, DEFAULT_COARSE_SHIFT), np.float32)
         b, c = info.brick_size, info.params.channels
@@ -803,6 +852,8 @@ class VolumeWriter:
         origin = (sl[0].start, sl[1].start, sl[2].start)
         block_max_into(self.fine, a, origin, self.info.shape, DEFAULT_BLOCK_SHIFT)
         block_max_into(self.coarse, a, origin, self.info.shape, DEFAULT_COARSE_SHIFT)
+        if self.pool_grid is not None:
+            self.pool_grid.mark_box(self.pool_occupancy, a, origin)
         self.occupancy[index] = True
 
     def commit(
@@ -815,14 +866,19 @@ class VolumeWriter:
             upload_bytes=int(upload_bytes),
             present=int(self.occupancy.sum()),
             created=time.time(),
+            pool_brick=POOL_BRICK if self.pool_grid is not None else 0,
+            pool_present=int(self.pool_occupancy.sum()) if self.pool_grid is not None else 0,
         )
         vid = info.volume_id
+        arrays = [
+            ("occupancy", self.occupancy),
+            ("skip_fine", self.fine),
+            ("skip_coarse", self.coarse),
+        ]
+        if self.pool_grid is not None:
+            arrays.append(("pool_occupancy", self.pool_occupancy))
         try:
-            for name, arr in (
-                ("occupancy", self.occupancy),
-                ("skip_fine", self.fine),
-                ("skip_coarse", self.coarse),
-            ):
+            for name, arr in arrays:
                 _create(self._g, name, arr.shape, arr.shape, arr.dtype)[...] = arr
             self._g.attrs["sharecast"] = info.to_dict()
             write_index(self.path)
@@ -887,6 +943,19 @@ class BrickReader:
             for key in (_chunk_key("values", idx, True), _chunk_key("alpha", idx, False)):
                 if key not in self.files:
                     raise CorruptVolume(f"volume {vid!r}: present brick {idx} lacks {key}")
+        self.pool_grid = BrickGrid(info.shape, info.held_brick)
+        self.pool_occupancy = occ
+        if info.pool_brick:
+            sub = self._small("pool_occupancy", np.bool_, self.pool_grid.counts)
+            r = info.brick_size // info.pool_brick
+            parent = np.flatnonzero(sub.reshape(-1))
+            pz, py, px = np.unravel_index(parent, sub.shape)
+            if int(sub.sum()) != info.pool_present or not occ[pz // r, py // r, px // r].all():
+                raise CorruptVolume(
+                    f"volume {vid!r}: its {info.pool_brick}³ brick occupancy disagrees with "
+                    "its record or with the stored bricks"
+                )
+            self.pool_occupancy = sub
         self.fine = self._small(
             "skip_fine", np.float32, block_grid_shape(info.shape, DEFAULT_BLOCK_SHIFT)
         )

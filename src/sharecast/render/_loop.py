@@ -11,6 +11,8 @@ T < τ. What a renderer adds per sample — O_i·C_s in float, the fixed-point O
 mod q, or a future sum without opacity — is its **sample arithmetic**, a module (see
 :class:`SampleArithmetic`) holding
 
+* ``CHANNELS`` (optional) — the accumulators per ray when they are not one per pool
+  column (a packed pool, :mod:`._fixed_packed`: 3 channels in 2 words);
 * ``ACC`` — the accumulators' numpy dtype (float64, int64 …): one per channel, zeroed at
   the start of each ray, written to ``out_c[ray]`` at its end;
 * ``COMPOSITES`` — True: the loop runs the recurrence above and calls ``add`` for the
@@ -177,6 +179,7 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
     sources = _source_hash(arith)
     # the closure holds the module and plain values only (module doc: numba's cache key)
     segmented = arith.COMPOSITES
+    channels = int(getattr(arith, "CHANNELS", 0))  # 0: one per pool column
     none = np.uint64(0xFFFFFFFFFFFFFFFF)
 
     def kernel(
@@ -193,7 +196,7 @@ def traversal_kernel(arith: SampleArithmetic) -> Any:
             return
         us = np.uint64(seg_shift)
         nz, ny, nx = grids.nz, grids.ny, grids.nx
-        nch = values.shape[1]
+        nch = channels if channels > 0 else values.shape[1]
         vox = voxels_of(values, grids)
         nrays = out_a.size
         adjust = march.opacity_scale != 1.0 or march.curve_a.size > 0
@@ -322,7 +325,8 @@ def cast_rays(
     if not arith.COMPOSITES and bool((grids.table < 0).any()):
         raise ValueError("a sum without opacity reads every voxel: it needs a dense volume")
     n = camera.width * camera.height
-    out_c = np.empty((n, pool.shape[1]), dtype=arith.ACC)
+    channels = int(getattr(arith, "CHANNELS", 0)) or pool.shape[1]
+    out_c = np.empty((n, channels), dtype=arith.ACC)
     out_a = np.empty(n, dtype=np.float64)
     kernel = traversal_kernel(arith)
     seg_shift = current_segment().bit_length() - 1

@@ -10,8 +10,9 @@ loaded datacenter volume) must hold every present brick a view can touch.
 
 :func:`bricked` cuts a dense volume into the pool of its present bricks (tests, and
 uploads in the dense format). Memory: ``B³·(C·itemsize + alpha itemsize)`` bytes per held
-brick (SR-MPVR, uint8 opacity: 25 bytes per voxel) plus the table (8 bytes per brick) and
-the skip grids (4 bytes per 8³ cells).
+brick (SR-MPVR, uint8 opacity: 25 bytes per voxel; 17 with ``packed=True``, three 42-bit
+shares in two int64 words, :mod:`.packing`) plus the table (8 bytes per brick) and the skip
+grids (4 bytes per 8³ cells).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from ..volume.bricks import BRICK, BrickGrid, BrickIndex
 from ._skip import block_grid_shape, block_max_into
+from .packing import WORDS, PackedShares, pack
 from .raycast import DEFAULT_BLOCK_SHIFT, DEFAULT_COARSE_SHIFT, PreparedOpacity
 from .rays import Geometry
 
@@ -38,7 +40,10 @@ def exact_u8(alpha: np.ndarray) -> np.ndarray | None:
 
 
 class BrickPool:
-    """A pool of ``slots`` bricks of one volume (module doc); filled with :meth:`put`."""
+    """A pool of ``slots`` bricks of one volume (module doc); filled with :meth:`put`.
+
+    ``packed``: hold 3-channel int64 values below 2^42 as :class:`~.packing.PackedShares`
+    (two words per voxel); :meth:`put` still takes the values (…, 3)."""
 
     def __init__(
         self,
@@ -53,13 +58,20 @@ class BrickPool:
         coarse: np.ndarray | None = None,
         shift: int = DEFAULT_BLOCK_SHIFT,
         coarse_shift: int = DEFAULT_COARSE_SHIFT,
+        packed: bool = False,
     ) -> None:
+        if packed and (int(channels) != 3 or np.dtype(dtype) != np.int64):
+            raise ValueError("a packed pool holds 3 channels of int64 values")
+        self.packed = bool(packed)
         self.grid = BrickGrid(geometry.shape, size)
         self.geometry = geometry
         self.bvol = size**3
         self.slots = int(slots)
         # np.empty: pages of slots never filled are never touched (no memory)
-        self.values = np.empty((self.slots * self.bvol, int(channels)), dtype=dtype)
+        cols = WORDS if packed else int(channels)
+        self.values = np.empty((self.slots * self.bvol, cols), dtype=dtype)
+        if packed:
+            self.values = self.values.view(PackedShares)
         self.alpha = np.empty(self.slots * self.bvol, dtype=alpha_dtype)
         self.table = np.full(self.grid.nbricks, -1, dtype=np.int64)
         self.shift, self.coarse_shift = shift, max(coarse_shift, shift)
@@ -97,7 +109,8 @@ class BrickPool:
         if (ez, ey, ex) != (b, b, b):
             v[ez:], v[:, ey:], v[:, :, ex:] = 0, 0, 0
             a[ez:], a[:, ey:], a[:, :, ex:] = 0, 0, 0
-        v[:ez, :ey, :ex] = np.asarray(values).reshape(values.shape[:3] + (-1,))[:ez, :ey, :ex]
+        src = np.asarray(values).reshape(values.shape[:3] + (-1,))[:ez, :ey, :ex]
+        v[:ez, :ey, :ex] = pack(src) if self.packed else src
         a[:ez, :ey, :ex] = np.asarray(alpha)[:ez, :ey, :ex]
         if self.build_grids:
             origin = tuple(lo for lo, _ in self.grid.bounds(index))
@@ -137,10 +150,12 @@ def bricked(
     *,
     size: int = BRICK,
     occupancy: np.ndarray | None = None,
+    packed: bool = False,
 ) -> tuple[np.ndarray, PreparedOpacity]:
     """The brick pool of a dense volume: ``(pool values (rows, C), prepared)`` holding its
     present bricks (``occupancy``, default :meth:`BrickGrid.occupancy` of ``alpha``) in C
-    order; opacity as uint8 when every value is an exact k/255, else float32."""
+    order; opacity as uint8 when every value is an exact k/255, else float32; ``packed``:
+    SR-MPVR values held packed (:class:`BrickPool`)."""
     vals = np.asarray(values)
     if vals.ndim == 3:
         vals = vals[..., None]
@@ -156,6 +171,7 @@ def bricked(
         dtype=vals.dtype,
         alpha_dtype=a.dtype,
         size=size,
+        packed=packed,
     )
     for slot, idx in enumerate(present):
         sl = grid.slices(idx)

@@ -17,11 +17,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..field import FLOAT_REDUCE_LIMIT, mpvr_fast_path_ok
-from . import _fixed, _raysum, _xray
+from . import _fixed, _fixed_packed, _raysum, _xray
 from ._loop import cast_rays
 from ._traverse import OpacityGrids
 from .camera import Camera
 from .options import DEFAULT_OPTIONS, ViewOptions
+from .packing import PackedShares, packable
 from .raycast import DEFAULT_TAU, PreparedOpacity, composite, resolve_step
 from .rays import Geometry, max_samples_per_ray
 
@@ -60,7 +61,13 @@ def render_mod_q(
     render at the same τ within Theorem 1's error. The int64 fast path is used only when
     :func:`sharecast.field.mpvr_fast_path_ok` proves it cannot overflow; otherwise
     every product is reduced by the checked ``mulmod``.
+
+    ``shares`` may be a packed pool (:class:`~.packing.PackedShares`, q ≤ 2^42): it is
+    read through :mod:`._fixed_packed` and gives the same share image.
     """
+    packed = isinstance(shares, PackedShares)
+    if packed and not packable(q, 3):
+        raise ValueError(f"a packed pool holds values below 2^42, q = {q} is larger")
     if shares.dtype != np.int64:
         raise ValueError(f"SR-MPVR shares must be int64 values in [0, q), got {shares.dtype}")
     if not (1 <= d <= 9 and 1 <= f <= 12):
@@ -74,9 +81,9 @@ def render_mod_q(
     wide = not mpvr_fast_path_ok(q, d, f) or not (2**11 < q < FLOAT_REDUCE_LIMIT)
     params = _fixed.FixedParams.of(q, d, f, wide=wide)
     return cast_rays(
-        _fixed,
+        _fixed_packed if packed else _fixed,
         params,
-        shares,
+        np.asarray(shares) if packed else shares,
         prepared.grids,
         prepared.geometry,
         camera,

@@ -179,6 +179,47 @@ class BrickGrid:
             np.logical_or.at(occ, zz // b, per_plane)
         return occ
 
+    def mark_box(self, occ: np.ndarray, opaque: np.ndarray, origin: tuple[int, int, int]) -> None:
+        """OR into ``occ`` (bool :attr:`counts`) the bricks made present by the voxels of
+        the box ``opaque`` (ez, ey, ex) whose first voxel is ``origin`` (z, y, x): those
+        whose box grown by one voxel meets a nonzero voxel of it. Marking every box of a
+        partition of the volume (e.g. the bricks of a coarser grid, as a datacenter stores
+        them) gives exactly :meth:`occupancy` of the whole volume."""
+        m = np.asarray(opaque) != 0
+        occ = self.check_occupancy(occ)
+        if m.ndim != 3 or any(
+            o < 0 or o + e > n for o, e, n in zip(origin, m.shape, self.shape, strict=True)
+        ):
+            raise ValueError(f"box {m.shape} at {origin} does not fit the volume {self.shape}")
+        if not m.any():
+            return
+        # every voxel within one voxel of an opaque one (a 3×3×3 box, separably), in a box
+        # one voxel larger per side, then clipped to the volume
+        g = m
+        for axis in range(3):
+            e = g.shape[axis]
+            grown = np.zeros(g.shape[:axis] + (e + 2,) + g.shape[axis + 1 :], dtype=np.bool_)
+            for off in range(3):
+                idx = [slice(None)] * 3
+                idx[axis] = slice(off, off + e)
+                grown[tuple(idx)] |= g
+            g = grown
+        crop: list[slice] = []
+        starts: list[np.ndarray] = []
+        ids: list[np.ndarray] = []
+        for axis in range(3):
+            lo = max(0, origin[axis] - 1)
+            hi = min(self.shape[axis], origin[axis] + m.shape[axis] + 1)
+            crop.append(slice(lo - origin[axis] + 1, hi - origin[axis] + 1))
+            brick = np.arange(lo, hi) // self.size
+            first = np.concatenate(([0], np.flatnonzero(np.diff(brick)) + 1))
+            starts.append(first)
+            ids.append(brick[first])
+        red = g[tuple(crop)]
+        for axis in range(3):
+            red = np.logical_or.reduceat(red, starts[axis], axis=axis)
+        occ[np.ix_(ids[0], ids[1], ids[2])] |= red
+
 
 def _zeros(counts: tuple[int, int, int]) -> np.ndarray:
     return np.zeros(counts, dtype=np.bool_)
