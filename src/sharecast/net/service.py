@@ -373,8 +373,8 @@ def warm_kernels() -> None:
             a8 = (np.rint(sv.alpha * 255) / np.float32(255)).astype(np.float32)
             geom = Geometry(sv.shape, sv.spacing, sv.origin)
             packs = packable(int(getattr(p, "q", 0)), p.channels) and sv.values.dtype == np.int64
-            # float32 and uint8 opacity; a packed pool (SR-MPVR) with the uint8 the wire has
-            for alpha, packed in ((sv.alpha, False), (a8, False), (a8, True)):
+            # float32 and uint8 opacity, unpacked and (SR-MPVR) packed
+            for alpha, packed in ((sv.alpha, False), (a8, False), (sv.alpha, True), (a8, True)):
                 if packed and not packs:
                     continue
                 pool, prep = bricked(sv.values, alpha, geom, size=2, packed=packed)
