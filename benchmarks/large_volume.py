@@ -271,6 +271,15 @@ def stage_publish(ctx: Context, case: Case) -> dict[str, Any]:
     nonzero = case_nonzero(case)
     if nonzero:
         row["dc_disk_bytes_per_nonzero_voxel"] = round(float(np.mean(disk)) / nonzero, 3)
+    for meta_file in sorted((dcs[0].store / "volumes").glob("*/zarr.json")):
+        meta = json.loads(meta_file.read_text())["attributes"]["sharecast"]
+        b, held = int(meta.get("brick_size", 0)), int(meta.get("pool_brick", 0))
+        if b and nonzero:  # how much of what is stored and held carries opacity
+            row["stored_bricks"] = f"{meta['present']} of {b}³"
+            row["nonzero_share_of_stored"] = round(nonzero / (meta["present"] * b**3), 3)
+        if held and nonzero:
+            row["held_bricks"] = f"{meta['pool_present']} of {held}³"
+            row["nonzero_share_of_held"] = round(nonzero / (meta["pool_present"] * held**3), 3)
     return row
 
 
@@ -361,6 +370,10 @@ def _print(row: dict[str, Any]) -> None:
         "dc_peak_rss_gib",
         "dc_disk_bytes",
         "dc_disk_bytes_per_nonzero_voxel",
+        "stored_bricks",
+        "nonzero_share_of_stored",
+        "held_bricks",
+        "nonzero_share_of_held",
         "fast_first_s",
         "fast_steady_s",
         "verify_first_s",

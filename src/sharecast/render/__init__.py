@@ -36,6 +36,10 @@ Brick rendering (sort-last, :mod:`.bricked`): the public opacity pass, partial i
 bricks and their front-to-back compositing, bit-identical to the one loop, which itself
 accumulates per brick segment (``_loop.segment_size``, default 64).
 
+Brick pools (:mod:`.bricks`): the present bricks only, read through a brick table; a
+datacenter holds SR-MPVR shares packed, three 42-bit values in two int64 words
+(:mod:`.packing`, read by the ``_fixed_packed`` arithmetic: the same share image).
+
 :mod:`.reference` holds a slow numpy renderer that tests check the kernels against.
 """
 
