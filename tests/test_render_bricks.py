@@ -141,3 +141,25 @@ def test_pool_slots_in_any_order():
         assert np.array_equal(c0, c1) and np.array_equal(t0, t1)
     with pytest.raises(ValueError, match="brick pool"):
         composite(rgba.rgb, pool.prepared, cam)
+
+
+def test_reusing_a_slot_unmaps_only_the_brick_it_held():
+    """A slot handed to another brick drops the brick it held from the table, and only
+    that one (also after the brick moved to another slot)."""
+    geom = Geometry((8, 8, 8))
+    pool = BrickPool(geom, slots=2, channels=3, dtype=np.int64, size=4)
+    grid = pool.grid
+    v = np.ones((4, 4, 4, 3), np.int64)
+    a = np.ones((4, 4, 4), np.uint8)
+    A, B, C = (0, 0, 0), (0, 0, 1), (1, 1, 1)
+    pool.put(0, A, v, a)
+    pool.put(0, B, v * 2, a)  # slot 0 reused: A is gone
+    assert pool.slot_of(A) == -1 and pool.slot_of(B) == 0
+    pool.put(1, A, v * 3, a)
+    pool.put(0, C, v * 4, a)  # B is gone, A (slot 1) stays
+    assert pool.slot_of(B) == -1 and pool.slot_of(A) == 1 and pool.slot_of(C) == 0
+    pool.put(1, C, v * 5, a)  # C moves to slot 1: A is gone, slot 0 no longer maps C
+    assert pool.slot_of(A) == -1 and pool.slot_of(C) == 1
+    pool.put(0, B, v * 6, a)  # slot 0's old brick C now lives in slot 1: untouched
+    assert pool.slot_of(C) == 1 and pool.slot_of(B) == 0
+    assert (pool.table >= 0).sum() == 2 and grid.nbricks == 8

@@ -74,6 +74,7 @@ class BrickPool:
             self.values = self.values.view(PackedShares)
         self.alpha = np.empty(self.slots * self.bvol, dtype=alpha_dtype)
         self.table = np.full(self.grid.nbricks, -1, dtype=np.int64)
+        self._owner = np.full(self.slots, -1, dtype=np.int64)  # slot -> brick it holds
         self.shift, self.coarse_shift = shift, max(coarse_shift, shift)
         self.build_grids = fine is None
         self.fine = np.zeros(block_grid_shape(geometry.shape, shift), np.float32)
@@ -101,8 +102,9 @@ class BrickPool:
         b = self.grid.size
         ez, ey, ex = self.grid.brick_shape(index)
         flat = self.grid.flat(index)
-        old = np.flatnonzero(self.table == slot)
-        self.table[old] = -1
+        old = int(self._owner[slot])  # the brick this slot held, if it still does
+        if old >= 0 and self.table[old] == slot:
+            self.table[old] = -1
         rows = slice(slot * self.bvol, (slot + 1) * self.bvol)
         v = self.values[rows].reshape(b, b, b, -1)
         a = self.alpha[rows].reshape(b, b, b)
@@ -119,6 +121,7 @@ class BrickPool:
             if self.coarse_shift > self.shift:
                 block_max_into(self.coarse, a, origin, shape, self.coarse_shift)  # type: ignore[arg-type]
         self.table[flat] = slot
+        self._owner[slot] = flat
 
     def drop(self, index: BrickIndex) -> None:
         """Stop holding brick ``index`` (its slot may be reused)."""
