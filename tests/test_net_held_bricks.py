@@ -14,13 +14,14 @@ import json
 
 import numpy as np
 import pytest
+from _brickviews import dc_frames, dense_frames
 
 from sharecast.classify import RGBAVolume, classify
 from sharecast.net import CorruptVolume
 from sharecast.net.service import Datacenter, Limits
 from sharecast.net.store import POOL_BRICK, ShareStore, write_index
-from sharecast.render import ViewOptions, orbit
-from sharecast.schemes import default_params, render_share, share_volume
+from sharecast.render import ViewOptions
+from sharecast.schemes import default_params, share_volume
 from sharecast.volume import shepp_logan_phantom
 from sharecast.volume.bricks import BrickGrid, occupancy_reference
 
@@ -45,36 +46,12 @@ def share(request, rgba):
     return share_volume(rgba, default_params(request.param), volume_id="vol")[1]
 
 
-def _cams(rgba):
-    for az, el, proj in ((30.0, 15.0, "perspective"), (250.0, -30.0, "parallel")):
-        yield orbit(
-            rgba.alpha.shape, rgba.spacing, rgba.origin, azimuth=az, elevation=el,
-            width=40, height=36, projection=proj,
-        )  # fmt: skip
-
-
 def _crops(rgba):
     nz, ny, nx = rgba.alpha.shape
     sx, sy, sz = rgba.spacing
     yield ViewOptions()
     yield ViewOptions(crop=(0.0, 52 * sx, 0.0, ny * sy, 0.0, nz * sz))
     yield ViewOptions(crop=(50 * sx, nx * sx, 0.0, ny * sy, 30 * sz, nz * sz))
-
-
-def _frames(dc, rgba, crops):
-    out = []
-    for cam in _cams(rgba):
-        for opts in crops:
-            item, lock = dc.cache.frame("vol", opts)
-            try:
-                out.append(render_share(item.sv, cam, prepared=item.prepared, options=opts).values)
-            finally:
-                lock.release()
-    return out
-
-
-def _dense(sv, rgba, crops):
-    return [render_share(sv, cam, options=o).values for cam in _cams(rgba) for o in crops]
 
 
 def test_store_records_the_exact_16_cubed_occupancy(tmp_path, share, rgba):
@@ -101,10 +78,10 @@ def test_frames_from_held_bricks_equal_the_dense_volume(tmp_path, share, rgba):
     with ShareStore(tmp_path, fsync=False) as st:
         info = st.commit(share, brick_size=STORED)
     crops = list(_crops(rgba))
-    want = _dense(share, rgba, crops)
+    want = dense_frames(share, rgba, crops)
     dc = Datacenter(tmp_path, fsync=False, limits=Limits(cache_bytes=1 << 30))
     try:
-        got = _frames(dc, rgba, crops)
+        got = dc_frames(dc, rgba, crops)
         assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
         assert dc.cache.reads == info.present  # each stored chunk read once
         res = dc.cache._items["vol"]
@@ -127,11 +104,11 @@ def test_a_small_cache_evicts_held_bricks_and_stays_exact(tmp_path, share, rgba)
     assert need < info.pool_present
     dc = Datacenter(tmp_path, fsync=False, limits=Limits(cache_bytes=need * info.brick_bytes))
     try:
-        got = _frames(dc, rgba, crops * 2)
+        got = dc_frames(dc, rgba, crops * 2)
         assert len(dc.cache._items["vol"].lru) <= need
     finally:
         dc.close()
-    want = _dense(share, rgba, crops * 2)
+    want = dense_frames(share, rgba, crops * 2)
     assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
 
 
@@ -153,11 +130,12 @@ def test_a_store_written_before_held_bricks_renders_with_its_own_bricks(tmp_path
     try:
         info = dc.store.info("vol")
         assert info.pool_brick == 0 and info.held_brick == STORED
-        got = _frames(dc, rgba, crops)
+        got = dc_frames(dc, rgba, crops)
         assert len(dc.cache._items["vol"].lru) == info.present
     finally:
         dc.close()
-    assert all(np.array_equal(a, b) for a, b in zip(got, _dense(share, rgba, crops), strict=True))
+    want = dense_frames(share, rgba, crops)
+    assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
 
 
 @pytest.mark.parametrize("damage", ["flip", "record"])

@@ -16,13 +16,14 @@ import time
 
 import numpy as np
 import pytest
+from _brickviews import cams, dc_frames, dense_frames
 
 from sharecast.classify import RGBAVolume, classify
 from sharecast.net import CorruptVolume
 from sharecast.net.errors import Refused
 from sharecast.net.service import Datacenter, Limits
 from sharecast.net.store import ShareStore, VolumeInfo, write_index, write_volume
-from sharecast.render import ViewOptions, orbit
+from sharecast.render import ViewOptions
 from sharecast.schemes import default_params, render_share, share_volume
 from sharecast.volume import shepp_logan_phantom
 from sharecast.volume.bricks import BrickGrid
@@ -46,14 +47,6 @@ def rgba():
 @pytest.fixture(scope="module")
 def shares(rgba):
     return share_volume(rgba, default_params("mpvr"), volume_id="vol")
-
-
-def _cams(rgba):
-    for az, el, proj in ((30.0, 15.0, "perspective"), (250.0, -30.0, "parallel")):
-        yield orbit(
-            rgba.alpha.shape, rgba.spacing, rgba.origin, azimuth=az, elevation=el,
-            width=40, height=36, projection=proj,
-        )  # fmt: skip
 
 
 def _crops(rgba):
@@ -130,21 +123,11 @@ def test_missing_or_altered_brick_is_corrupt_never_zeros(tmp_path, shares, damag
 
 
 def _dense_images(sv, rgba):
-    return [
-        render_share(sv, cam, options=opts).values for cam in _cams(rgba) for opts in _crops(rgba)
-    ]
+    return dense_frames(sv, rgba, list(_crops(rgba)))
 
 
 def _dc_images(dc, rgba):
-    out = []
-    for cam in _cams(rgba):
-        for opts in _crops(rgba):
-            item, lock = dc.cache.frame("vol", opts)
-            try:
-                out.append(render_share(item.sv, cam, prepared=item.prepared, options=opts).values)
-            finally:
-                lock.release()
-    return out
+    return dc_frames(dc, rgba, list(_crops(rgba)))
 
 
 def test_lazy_frames_equal_the_dense_volume_and_lru_evicts_correctly(tmp_path, shares, rgba):
@@ -177,7 +160,7 @@ def test_lazy_frames_equal_the_dense_volume_and_lru_evicts_correctly(tmp_path, s
             small.cache.frame("vol", crops[0])
         assert e.value.status == 507 and "MiB" in e.value.detail and "--cache-mb" in e.value.detail
         got = []
-        for cam in _cams(rgba):
+        for cam in cams(rgba):
             for opts in crops[1:] * 2:
                 item, lock = small.cache.frame("vol", opts)
                 try:
@@ -188,7 +171,7 @@ def test_lazy_frames_equal_the_dense_volume_and_lru_evicts_correctly(tmp_path, s
                 assert len(held) * info.brick_bytes <= small.cache.max_bytes
         want_crops = [
             render_share(sv, cam, options=opts).values
-            for cam in _cams(rgba)
+            for cam in cams(rgba)
             for opts in crops[1:] * 2
         ]
         assert all(np.array_equal(a.values, b) for a, b in zip(got, want_crops, strict=True))

@@ -60,7 +60,7 @@ from ..render.rays import Geometry
 from ..schemes import ShareVolume
 from ..volume.bricks import BrickGrid
 from .errors import CorruptVolume, Refused, StoreError, VolumeNotFound
-from .service import Datacenter, Limits, Loaded, _normalise
+from .service import WARM_CAMERA, WARM_RGBA, Datacenter, Limits, Loaded, warm_shares
 from .store import ShareStore, VolumeInfo
 
 log = logging.getLogger("sharecast.datacenter.dask")
@@ -119,21 +119,14 @@ def warm_brick_kernels() -> None:
     """Compile (or load from numba's cache) the brick pass of every registered scheme, with
     the share dtype each one stores, and the plain renderer's (what the workers and the
     front end of a Dask datacenter run)."""
-    from ..classify import RGBAVolume
     from ..render.bricked import bricked_values
     from ..render.raycast import composite
-    from ..schemes import render_share, schemes, share_volume
-    from ..schemes.files import decode_volume, encode_volume
+    from ..schemes import render_share
 
-    rgb = np.arange(4 * 4 * 4 * 3, dtype=np.uint8).reshape(4, 4, 4, 3)
-    alpha = np.full((4, 4, 4), 0.25, np.float32)
-    geom = Geometry((4, 4, 4))
-    cam = Camera((1.5, -20.0, 1.5), (1.5, 1.5, 1.5), width=4, height=4)
-    composite(bricked_values(rgb, 2), PreparedOpacity.build(alpha, geom), cam)
-    for scheme in schemes():
-        p = scheme.params()
-        sv = share_volume(scheme.warm_up_input(RGBAVolume(rgb, alpha), p), p)[0]
-        sv = _normalise(decode_volume(encode_volume(sv)))  # the dtypes a store holds
+    cam, rgba = WARM_CAMERA, WARM_RGBA
+    prep = PreparedOpacity.build(rgba.alpha, Geometry(rgba.alpha.shape))
+    composite(bricked_values(rgba.rgb, 2), prep, cam)
+    for _, sv in warm_shares():
         render_share(dataclasses.replace(sv, values=bricked_values(sv.values, 2)), cam)
 
 

@@ -19,6 +19,7 @@ import mmap
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -358,16 +359,30 @@ def _normalise(sv: ShareVolume) -> ShareVolume:
     return sv
 
 
+#: the kernel warm-ups' tiny volume (4³, opacity 0.25 everywhere) and camera
+WARM_RGBA = RGBAVolume(
+    np.arange(4 * 4 * 4 * 3, dtype=np.uint8).reshape(4, 4, 4, 3),
+    np.full((4, 4, 4), 0.25, np.float32),
+)
+WARM_CAMERA = Camera((1.5, -20.0, 1.5), (1.5, 1.5, 1.5), width=4, height=4)
+
+
+def warm_shares() -> Iterator[tuple[Any, ShareVolume]]:
+    """(scheme, share volume 1 of :data:`WARM_RGBA`) for every registered scheme, the
+    share in the dtype a store holds (shared, through the wire and back): what the
+    kernel warm-ups render."""
+    for scheme in schemes():
+        p = scheme.params()
+        sv = share_volume(scheme.warm_up_input(WARM_RGBA, p), p)[0]
+        yield scheme, _normalise(decode_volume(encode_volume(sv)))
+
+
 def warm_kernels() -> None:
     """Run every registered scheme's share → wire → render path once on a tiny volume, so
     that its numba kernels are compiled (or loaded from numba's on-disk cache)."""
-    rng = np.arange(4 * 4 * 4 * 3, dtype=np.uint8).reshape(4, 4, 4, 3)
-    rgba = RGBAVolume(rng, np.full((4, 4, 4), 0.25, np.float32))
-    cam = Camera((1.5, -20.0, 1.5), (1.5, 1.5, 1.5), width=4, height=4)
-    for scheme in schemes():
-        p = scheme.params()
-        sv = share_volume(scheme.warm_up_input(rgba, p), p)[0]
-        sv = _normalise(decode_volume(encode_volume(sv)))
+    cam = WARM_CAMERA
+    for scheme, sv in warm_shares():
+        p = sv.params
         encode_image(render_share(sv, cam))
         if scheme.pre_classified:  # and as the lazy loader holds it: bricks, uint8 opacity
             a8 = (np.rint(sv.alpha * 255) / np.float32(255)).astype(np.float32)

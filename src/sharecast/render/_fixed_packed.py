@@ -23,6 +23,7 @@ from numba import njit
 from ..field import addmod, mulmod, mulred_float
 from ._fixed import FixedParams, fixed_weights, merge
 from ._traverse import Voxels, Weights, corner_index
+from .packing import M20, M22, M42, S20, S22, S42
 
 ACC = np.int64
 COMPOSITES = True
@@ -30,13 +31,6 @@ COMPOSITES = True
 CHANNELS = 3
 
 __all__ = ["ACC", "CHANNELS", "COMPOSITES", "FixedParams", "add", "merge"]
-
-_M42 = np.int64((1 << 42) - 1)
-_M22 = np.int64((1 << 22) - 1)
-_M20 = np.int64((1 << 20) - 1)
-_S42 = np.int64(42)
-_S22 = np.int64(22)
-_S20 = np.int64(20)
 
 
 @njit(inline="always", cache=True)
@@ -52,9 +46,9 @@ def corner_sums(vox: Voxels, b: np.uint64, dv: tuple[int, ...]) -> tuple[Any, An
         k = corner_index(vox, b, c)
         w0 = v[k, 0]
         w1 = v[k, 1]
-        s0 += d * (w0 & _M42)
-        s1 += d * (((w0 >> _S42) & _M22) | ((w1 & _M20) << _S22))
-        s2 += d * (w1 >> _S20)
+        s0 += d * (w0 & M42)
+        s1 += d * (((w0 >> S42) & M22) | ((w1 & M20) << S22))
+        s2 += d * (w1 >> S20)
     return s0, s1, s2
 
 
@@ -71,9 +65,9 @@ def corner_sums_mod(vox: Voxels, b: np.uint64, dv: tuple[int, ...], q: int) -> t
             k = corner_index(vox, b, c)
             w0 = v[k, 0]
             w1 = v[k, 1]
-            s0 = addmod(s0, mulmod(w0 & _M42, d, q), q)
-            s1 = addmod(s1, mulmod(((w0 >> _S42) & _M22) | ((w1 & _M20) << _S22), d, q), q)
-            s2 = addmod(s2, mulmod(w1 >> _S20, d, q), q)
+            s0 = addmod(s0, mulmod(w0 & M42, d, q), q)
+            s1 = addmod(s1, mulmod(((w0 >> S42) & M22) | ((w1 & M20) << S22), d, q), q)
+            s2 = addmod(s2, mulmod(w1 >> S20, d, q), q)
     return s0, s1, s2
 
 

@@ -30,9 +30,14 @@ BITS = 42
 #: channels per packed voxel, and int64 words they take
 CHANNELS = 3
 WORDS = 2
-_M42 = np.int64((1 << 42) - 1)
-_M22 = np.int64((1 << 22) - 1)
-_M20 = np.int64((1 << 20) - 1)
+#: the masks and shifts of the layout (module doc), int64 so numba kernels read them as
+#: int64 constants (:mod:`._fixed_packed`)
+M42 = np.int64((1 << 42) - 1)
+M22 = np.int64((1 << 22) - 1)
+M20 = np.int64((1 << 20) - 1)
+S42 = np.int64(42)
+S22 = np.int64(22)
+S20 = np.int64(20)
 
 
 class PackedShares(np.ndarray):
@@ -53,12 +58,12 @@ def pack(values: np.ndarray) -> np.ndarray:
     if v.shape[-1:] != (CHANNELS,):
         raise ValueError(f"packing needs (..., 3) values, got {v.shape}")
     v = v.astype(np.int64, copy=False)
-    if v.size and (int(v.min()) < 0 or int(v.max()) > int(_M42)):
+    if v.size and (int(v.min()) < 0 or int(v.max()) > int(M42)):
         raise ValueError("packed values must lie in [0, 2^42)")
     out = np.empty(v.shape[:-1] + (WORDS,), dtype=np.int64)
     c0, c1, c2 = v[..., 0], v[..., 1], v[..., 2]
-    np.bitwise_or(c0, (c1 & _M22) << np.int64(42), out=out[..., 0])
-    np.bitwise_or(c1 >> np.int64(22), c2 << np.int64(20), out=out[..., 1])
+    np.bitwise_or(c0, (c1 & M22) << S42, out=out[..., 0])
+    np.bitwise_or(c1 >> S22, c2 << S20, out=out[..., 1])
     return out
 
 
@@ -69,7 +74,7 @@ def unpack(words: np.ndarray) -> np.ndarray:
         raise ValueError(f"unpacking needs (..., 2) words, got {w.shape}")
     w0, w1 = w[..., 0], w[..., 1]
     out = np.empty(w.shape[:-1] + (CHANNELS,), dtype=np.int64)
-    np.bitwise_and(w0, _M42, out=out[..., 0])
-    np.bitwise_or((w0 >> np.int64(42)) & _M22, (w1 & _M20) << np.int64(22), out=out[..., 1])
-    np.right_shift(w1, np.int64(20), out=out[..., 2])
+    np.bitwise_and(w0, M42, out=out[..., 0])
+    np.bitwise_or((w0 >> S42) & M22, (w1 & M20) << S22, out=out[..., 1])
+    np.right_shift(w1, S20, out=out[..., 2])
     return out

@@ -138,8 +138,7 @@ class BrickGrid:
         ``opaque`` is any (nz, ny, nx) array whose nonzero entries mark voxels with opacity
         > 0 (the uint8 wire opacity, the float32 opacity, or a bool mask). Brick ``β`` is
         present iff some nonzero voxel lies in β's box grown by one voxel per side (module
-        doc). Cost: one pass over ``opaque`` (a per-brick maximum, then a 3×3×3 maximum
-        over the brick grid done exactly on the boundary planes).
+        doc). Cost: one pass over ``opaque`` (:meth:`mark_box` of the whole volume).
         """
         a = np.asarray(opaque)
         if a.shape != self.shape:
@@ -156,27 +155,8 @@ class BrickGrid:
             raise ValueError(
                 f"slab of shape {a.shape} at z0={z0} does not fit the volume {self.shape}"
             )
-        b = self.size
-        nbz, nby, nbx = self.counts
-        m = a != 0
         occ = _zeros(self.counts)
-        if not m.any():
-            return occ
-        # grow by one voxel along x and y (a 3×3 box in each plane is separable) …
-        g = m.copy()
-        g[:, :, 1:] |= m[:, :, :-1]
-        g[:, :, :-1] |= m[:, :, 1:]
-        h = g.copy()
-        h[:, 1:, :] |= g[:, :-1, :]
-        h[:, :-1, :] |= g[:, 1:, :]
-        # … then which (by, bx) bricks each plane touches (pad to whole bricks) …
-        pad = np.zeros((h.shape[0], nby * b, nbx * b), dtype=np.bool_)
-        pad[:, :ny, :nx] = h
-        per_plane = pad.reshape(h.shape[0], nby, b, nbx, b).any(axis=(2, 4))
-        # … and along z: plane z marks the bricks of z − 1, z and z + 1 (clamped).
-        z = z0 + np.arange(h.shape[0])
-        for zz in (np.maximum(z - 1, 0), z, np.minimum(z + 1, nz - 1)):
-            np.logical_or.at(occ, zz // b, per_plane)
+        self.mark_box(occ, a, (z0, 0, 0))
         return occ
 
     def mark_box(self, occ: np.ndarray, opaque: np.ndarray, origin: tuple[int, int, int]) -> None:
