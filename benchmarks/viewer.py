@@ -20,7 +20,12 @@ spread), the time from release to the verified full-resolution frame, its guaran
 ``--latency MS`` also caps the fast-frame time at MS / 1.5 (off: the frame rate decides).
 ``--dc-threads N`` sets each datacenter's render threads (``NUMBA_NUM_THREADS``; default 0:
 numba's, one per core; five datacenters on two cores oversubscribe them, and 1 avoids that —
-within the noise of a loaded machine in the runs so far).
+within the noise of a loaded machine in the runs so far). ``--dc-spin N`` sets the
+datacenters' ``GOMP_SPINCOUNT``: they wait passively by default
+(:func:`sharecast.net.server.passive_render_threads`); ``--dc-spin 300000`` is libgomp's
+default without a wait policy (idle threads spin about 3 ms after every render), how they
+ran before — the A/B of that change. ``--termination exact`` renders the settled frames at
+the scheme's exact threshold instead of VTK's (``sharecast viewer --termination``).
 
 ``--overhead``: the per-request overhead of the fast-mode path instead — the 64³ phantom on
 5 local datacenters, ``--runs`` fast frames at 32² (tiny renders) through the viewer's
@@ -172,6 +177,16 @@ def _median(values: Any) -> float | None:
     return statistics.median(v) if v else None
 
 
+def dc_env(args: Any) -> dict[str, str] | None:
+    """The datacenters' extra environment: render threads, OpenMP spin count."""
+    env = {}
+    if args.dc_threads:
+        env["NUMBA_NUM_THREADS"] = str(args.dc_threads)
+    if args.dc_spin is not None:
+        env["GOMP_SPINCOUNT"] = str(args.dc_spin)
+    return env or None
+
+
 def run_one(name: str, args: Any) -> dict[str, Any]:
     from sharecast.viewer import Settings, ViewerServer
     from sharecast.viewer.demo import local_volume
@@ -180,8 +195,7 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
     size = 256 if args.quick else 512
     print(f"\n== {desc}: publishing on 5 local datacenters ...", flush=True)
     with tempfile.TemporaryDirectory(prefix="sharecast-bench-viewer-") as tmp:
-        env = {"NUMBA_NUM_THREADS": str(args.dc_threads)} if args.dc_threads else None
-        with local_volume(tmp, volume=vol, up=up, env=env) as demo:
+        with local_volume(tmp, volume=vol, up=up, env=dc_env(args)) as demo:
             settings = Settings(
                 width=size,
                 height=size,
@@ -189,6 +203,7 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
                 target_latency_ms=args.latency,
                 min_size=min(args.min_size, size),
                 up=up,
+                termination=args.termination,
             )
             with ViewerServer(demo.manifest, demo.creds, settings) as viewer:
                 seconds = 3.0 if args.quick else args.seconds
@@ -203,6 +218,8 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
             )
     out["dataset"] = desc
     out["dc_threads"] = args.dc_threads
+    out["dc_spincount"] = args.dc_spin
+    out["termination"] = args.termination
     out["full_size"] = size
     return out
 
@@ -237,12 +254,12 @@ async def _overhead(demo: Any, runs: int, size: int) -> dict[str, Any]:
     }
 
 
-def overhead(runs: int, size: int = 32) -> dict[str, Any]:
+def overhead(runs: int, size: int = 32, env: dict[str, str] | None = None) -> dict[str, Any]:
     from sharecast.viewer.demo import local_volume
     from sharecast.volume import shepp_logan_phantom
 
     with tempfile.TemporaryDirectory(prefix="sharecast-bench-overhead-") as tmp:
-        with local_volume(tmp, volume=shepp_logan_phantom(64)) as demo:
+        with local_volume(tmp, volume=shepp_logan_phantom(64), env=env) as demo:
             out = asyncio.run(_overhead(demo, runs, size))
     print(
         f"fast frame {size}² through 5 local datacenters (TLS), {out['frames']} frames: "
@@ -258,7 +275,9 @@ def report(r: dict[str, Any]) -> None:
     e, n = r["event_to_frame_ms"], r["newest_event_to_frame_ms"]
     print(
         f"{r['dataset']}: {r['events']} drag events, {r['frames_in_drag']} fast frames "
-        f"(render threads per datacenter: {r['dc_threads'] or 'numba default'})"
+        f"(render threads per datacenter: {r['dc_threads'] or 'numba default'}; idle threads "
+        f"{'spin ' + str(r['dc_spincount']) if r['dc_spincount'] is not None else 'passive'}; "
+        f"settled frames' termination: {r['termination']})"
     )
     print(f"  frames/s during the drag        {r['fps']:.1f}")
     print(
@@ -297,6 +316,21 @@ def main(argv: list[str] | None = None) -> int:
         "core; 1: five datacenters share the cores without oversubscribing them)",
     )
     p.add_argument(
+        "--dc-spin",
+        type=int,
+        default=None,
+        metavar="N",
+        help="GOMP_SPINCOUNT for the datacenters: how long idle render threads spin before "
+        "they sleep (default: none, the datacenters wait passively; 300000, libgomp's "
+        "default without a wait policy, about 3 ms, is how they ran before)",
+    )
+    p.add_argument(
+        "--termination",
+        default="vtk",
+        choices=["vtk", "exact"],
+        help="the settled frames' ray termination (viewer --termination; default vtk)",
+    )
+    p.add_argument(
         "--min-size", type=int, default=96, help="smallest interactive size (default 96)"
     )
     p.add_argument(
@@ -304,7 +338,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = p.parse_args(argv)
     if args.overhead:
-        out = overhead(args.runs if args.runs else 60)
+        out = overhead(args.runs if args.runs else 60, env=dc_env(args))
+        out["dc_spincount"] = args.dc_spin
         if args.json:
             dump_json(args.json, {"viewer_overhead": out})
         return 0

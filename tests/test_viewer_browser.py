@@ -20,7 +20,7 @@ import pytest
 from PIL import Image
 
 from sharecast.net import Client
-from sharecast.render import Camera, ViewOptions, over_background
+from sharecast.render import INTERACTIVE_TAU, Camera, ViewOptions, over_background
 from sharecast.viewer import Settings, ViewerServer
 from sharecast.viewer.browser import (
     canvas_pixels,
@@ -74,8 +74,11 @@ def _save(drv, tmp_path, name):
 
 
 def _in_process(demo, header, options=None) -> np.ndarray:
-    """The same camera (and view options) recovered here, composited as the viewer does."""
+    """The same camera and view options (default: the frame's own, from its header)
+    recovered here, composited as the viewer does."""
     cam = Camera.from_dict(header["camera"])
+    if options is None and "options" in header:
+        options = ViewOptions.from_dict(header["options"])
     c = demo.creds
     with Client(demo.manifest, key=c.key, owner_key=c.owner_key, ca=c.ca) as client:
         res = client.view(cam, mode="verify", options=options)
@@ -122,7 +125,7 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             assert st["drawn"]["guarantee"]["level"] == "not verified"
             kind_text = drv.find_element(By.ID, "frame-kind").text
             assert kind_text.startswith("FAST"), kind_text
-            assert "interactive termination threshold" in kind_text, kind_text
+            assert "VTK's termination threshold" in kind_text, kind_text
             _save(drv, tmp_path, "1-drag-fast-frame.png")
             ActionChains(drv).release().perform()
 
@@ -210,15 +213,42 @@ def test_viewer_in_chromium(browser_paths, published, tmp_path):
             header = page_state(drv)["drawn"]
             assert header["active"] == "no jitter"
             assert drv.find_element(By.ID, "active").text == "no jitter"
-            nojit = _in_process(demo, header, ViewOptions(jitter=False))
+            assert header["options"]["tau"] == INTERACTIVE_TAU  # the settled frames' default
+            nojit = _in_process(demo, header)
             assert np.array_equal(canvas_pixels(drv), nojit)
-            assert not np.array_equal(nojit, _in_process(demo, header))
+            jittered = ViewOptions.from_dict({**header["options"], "jitter": True})
+            assert not np.array_equal(nojit, _in_process(demo, header, jittered))
             drv.find_element(By.ID, "jitter").click()
             st = _wait(
                 drv,
                 lambda s: verify_after(header["seq"])(s) and s["drawn"]["options"]["jitter"],
                 30,
                 "a verify frame with jitter again",
+            )
+            header = st["drawn"]
+
+            # "exact termination": the settled frame at the scheme's exact τ (tau null)
+            drv.find_element(By.ID, "exact-tau").click()
+            st = _wait(
+                drv,
+                lambda s: verify_after(header["seq"])(s) and s["drawn"]["options"]["tau"] is None,
+                30,
+                "a verify frame with exact termination",
+            )
+            time.sleep(0.3)
+            header = page_state(drv)["drawn"]
+            assert header["termination"].startswith("exact termination")
+            exact = _in_process(demo, header)
+            assert np.array_equal(canvas_pixels(drv), exact)
+            drv.find_element(By.ID, "exact-tau").click()
+            st = _wait(
+                drv,
+                lambda s: (
+                    verify_after(header["seq"])(s)
+                    and s["drawn"]["options"]["tau"] == INTERACTIVE_TAU
+                ),
+                30,
+                "a verify frame at VTK's threshold again",
             )
             header = st["drawn"]
 

@@ -1,8 +1,9 @@
-"""The viewer's interactive frames (issue 10): fast frames use VTK's interactive termination
-threshold and still recover the plain render at that τ; verify frames use the default τ and
-are asked at once on release; a stale fast frame is cancelled, a fast frame never replaces a
-verify frame of its camera. Through the real client and share renderer (an httpx mock
-transport plays the datacenters) and against a gated scripted client."""
+"""The viewer's interactive frames (issue 10): fast frames use VTK's termination threshold and
+still recover the plain render at that τ; verify frames use it too by default (VTK's CPU ray
+caster applies it to every frame), the scheme's exact τ with ``termination="exact"`` or the
+page's box, and are asked at once on release; a stale fast frame is cancelled, a fast frame
+never replaces a verify frame of its camera. Through the real client and share renderer (an
+httpx mock transport plays the datacenters) and against a gated scripted client."""
 
 from __future__ import annotations
 
@@ -74,8 +75,9 @@ def _published():
     return rgba, p, fc, taus
 
 
-def test_fast_frames_use_the_interactive_tau_and_recover_the_plain_render_at_it():
-    rgba, p, fc, taus = _published()
+def _drag(fc, termination: str, *then: dict) -> list:
+    """First verify frame, an opacity change, one orbit (fast), release (verify), then the
+    events ``then`` (one frame each)."""
 
     async def scenario():
         frames = []
@@ -88,7 +90,14 @@ def test_fast_frames_use_the_interactive_tau_and_recover_the_plain_render_at_it(
 
         s = Session(
             fc,
-            Settings(width=64, height=64, min_size=32, settle_s=30.0, probe_s=30.0),
+            Settings(
+                width=64,
+                height=64,
+                min_size=32,
+                settle_s=30.0,
+                probe_s=30.0,
+                termination=termination,
+            ),
             on_frame,
             on_status,
         )
@@ -101,17 +110,25 @@ def test_fast_frames_use_the_interactive_tau_and_recover_the_plain_render_at_it(
         await _until(lambda: len(frames) == 3)
         s.event({"t": "end", "eid": 3})
         await _until(lambda: len(frames) == 4)
+        for i, msg in enumerate(then):
+            s.event({**msg, "eid": 4 + i})
+            await _until(lambda n=5 + i: len(frames) == n)
         await s.stop()
         return frames
 
-    frames = asyncio.run(scenario())
+    return asyncio.run(scenario())
+
+
+def test_fast_frames_use_the_interactive_tau_and_recover_the_plain_render_at_it():
+    rgba, p, fc, taus = _published()
+    frames = _drag(fc, "exact")
     _, _, fast, verify = frames
     assert [f.kind for f in frames] == ["verify", "verify", "fast", "verify"]
     assert fast.options.tau == INTERACTIVE_TAU and verify.options.tau is None
     # requests in order: 5 per verify frame, k = 3 for the fast one
     assert [t for _, t in taus] == [None] * 10 + [INTERACTIVE_TAU] * 3 + [None] * 5
-    assert "interactive" in fast.header()["termination"]
-    assert verify.header()["termination"] == "default termination threshold"
+    assert fast.header()["termination"].startswith("VTK's termination threshold")
+    assert verify.header()["termination"].startswith("exact termination")
     for f, tau in ((fast, INTERACTIVE_TAU), (verify, p.tau)):
         plain = render(rgba, f.camera, options=ViewOptions(opacity_scale=OPAQUE, tau=tau))
         diff = np.abs(f.result.rgb.astype(int) - plain.rgb.astype(int))
@@ -120,6 +137,37 @@ def test_fast_frames_use_the_interactive_tau_and_recover_the_plain_render_at_it(
     # the threshold changes the image: the fast frame is not the default-τ render
     at_default = render(rgba, fast.camera, options=ViewOptions(opacity_scale=OPAQUE))
     assert not np.array_equal(at_default.rgb, fast.result.rgb)
+
+
+def test_settled_frames_use_vtks_threshold_by_default_and_the_exact_one_on_request():
+    rgba, p, fc, taus = _published()
+    # the page's "exact termination" box sends tau null (and back: VTK's threshold)
+    frames = _drag(
+        fc,
+        "vtk",
+        {"t": "options", "tau": None},
+        {"t": "options", "tau": INTERACTIVE_TAU},
+    )
+    assert [f.kind for f in frames] == ["verify"] * 2 + ["fast"] + ["verify"] * 3
+    assert [f.options.tau for f in frames] == [INTERACTIVE_TAU] * 4 + [None, INTERACTIVE_TAU]
+    assert [t for _, t in taus] == [INTERACTIVE_TAU] * 18 + [None] * 5 + [INTERACTIVE_TAU] * 5
+    verify, exact = frames[3], frames[4]
+    assert verify.header()["termination"].startswith("VTK's termination threshold")
+    assert exact.header()["termination"].startswith("exact termination")
+    assert verify.header()["active"] == "opacity x8"  # VTK's τ is no departure to list
+    for f, tau in ((verify, INTERACTIVE_TAU), (exact, p.tau)):
+        plain = render(rgba, f.camera, options=ViewOptions(opacity_scale=OPAQUE, tau=tau))
+        diff = np.abs(f.result.rgb.astype(int) - plain.rgb.astype(int))
+        assert diff.max() <= 1, (f.kind, diff.max())  # SR-MPVR: Theorem 1's error
+        assert np.array_equal(f.result.alpha, np.floor(plain.alpha * 255 + 0.5) / 255)
+    # the same camera: the thresholds give different images (rays stopped earlier)
+    assert np.array_equal(verify.camera.to_dict()["eye"], exact.camera.to_dict()["eye"])
+    assert not np.array_equal(verify.result.rgb, exact.result.rgb)
+
+
+def test_termination_setting_is_checked():
+    with pytest.raises(ValueError, match="termination"):
+        Settings(termination="fast")
 
 
 def test_fast_options_keep_a_chosen_tau_and_xray_terminates_nothing():

@@ -16,7 +16,7 @@ from starlette.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from sharecast.net import DatacenterReport, ViewResult
-from sharecast.render import ClipPlane, ViewOptions, orbit
+from sharecast.render import INTERACTIVE_TAU, ClipPlane, ViewOptions, orbit
 from sharecast.schemes import Recovery, XRayRecovery
 from sharecast.schemes._xray_view import auto_window
 from sharecast.viewer.access import Access, AccessMiddleware
@@ -405,7 +405,8 @@ def test_view_options_reach_every_request_and_verify_on_settle():
         s = _session(client, frames)
         s.start()
         await _until(lambda: frames)
-        assert client.options[-1] == ViewOptions()  # the defaults to begin with
+        # the defaults to begin with, VTK's termination threshold for every frame
+        assert client.options[-1] == ViewOptions(tau=INTERACTIVE_TAU)
         x0, x1, y0, y1, z0, z1 = s.box  # the box of voxel centres, world units
         assert (x0, x1) == (ORIGIN[0], ORIGIN[0] + SPACING[0] * (SHAPE[2] - 1))
         assert (z0, z1) == (ORIGIN[2], ORIGIN[2] + SPACING[2] * (SHAPE[0] - 1))

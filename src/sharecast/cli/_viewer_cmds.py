@@ -95,6 +95,14 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="verify frames: correct up to T wrong share images per pixel, an explicit "
         "assumption shown with every frame (default: the coalition-safe radius)",
     )
+    v.add_argument(
+        "--termination",
+        default="vtk",
+        choices=["vtk", "exact"],
+        help="settled frames' ray termination: vtk (remaining transparency < 255/32768, "
+        "VTK's CPU ray caster's threshold for every frame; the default) or exact (the "
+        "scheme's exact threshold); the page's 'exact termination' box switches it",
+    )
     v.add_argument("--up", default=None, choices=_AXES, help="volume axis shown upwards")
     v.add_argument("--space", default=None, choices=["LPS", "RAS"], help="patient frame")
     v.add_argument("--background", default="black", help="background colour (black)")
@@ -169,6 +177,7 @@ def _settings(args: argparse.Namespace, *, up: str, space: str) -> Any:
         azimuth=args.azimuth,
         elevation=args.elevation,
         correct=args.correct,
+        termination=args.termination,
     )
 
 

@@ -104,8 +104,29 @@ def _write_port(path: Path, port: int) -> None:
     os.replace(tmp, path)
 
 
+#: the render threads' idle policy a datacenter runs with unless its environment names one
+WAIT_POLICY = "PASSIVE"
+
+
+def passive_render_threads() -> str:
+    """Make the render threads of this process sleep, not spin, while they wait for work:
+    ``OMP_WAIT_POLICY=PASSIVE`` unless the environment already sets it; returns the policy
+    in effect.
+
+    numba's OpenMP threading layer (GNU libgomp) lets idle worker threads spin before they
+    sleep, after every parallel render. A datacenter shares its cores — with its own event
+    loop and TLS, with other datacenters on one host (``sharecast demo``, the viewer's
+    ``--demo``) — and the spinning threads take the cores the others need. Measured with
+    ``benchmarks/viewer.py --overhead`` (5 local datacenters, fast frames of 32²): 35–40 ms
+    per frame spinning, 21–22 ms passive. libgomp reads the variable when it is loaded, at
+    the first parallel render, so this runs before the datacenter is built.
+    """
+    return os.environ.setdefault("OMP_WAIT_POLICY", WAIT_POLICY)
+
+
 def serve(config: ServerConfig) -> int:
     """Run the datacenter until SIGINT / SIGTERM; the exit status."""
+    policy = passive_render_threads()
     import uvicorn
 
     from .app import create_app
@@ -116,6 +137,8 @@ def serve(config: ServerConfig) -> int:
     verifier = Verifier.from_files(
         config.datacenter_id, config.owner_key, config.client_keys, window=config.window_s
     )
+    if policy.upper() != WAIT_POLICY:
+        log.info("render threads wait with OMP_WAIT_POLICY=%s (from the environment)", policy)
     if not config.tls:
         log.warning(
             "serving plain HTTP%s", "" if is_loopback(config.host) else " (--insecure-http)"

@@ -34,6 +34,7 @@ from typing import Any
 from fastapi import FastAPI, WebSocket, WebSocketDisconnect
 from fastapi.responses import HTMLResponse, Response
 
+from ..render import INTERACTIVE_TAU
 from ._netclient import Credentials, FrameClient
 from .access import Access, AccessMiddleware
 from .session import Frame, Session, Settings
@@ -131,6 +132,8 @@ def build_app(
                 "scheme": hub.session.scheme,
                 "presets": list(hub.session.presets),
                 "box": list(hub.session.box),
+                "tau": hub.session.options.tau,  # the settled frames' τ (null: exact)
+                "vtk_tau": INTERACTIVE_TAU,
             }
         html = (
             _asset("index.html")

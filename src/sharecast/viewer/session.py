@@ -7,17 +7,21 @@ worker; the worker renders
 * while the camera moves: a **fast** frame (k datacenters, hedged; those the last verify
   frame named as tampering asked last) at the size
   :class:`~.quality.AdaptiveQuality` picks for the target frame rate, with VTK's
-  interactive termination threshold (``tau`` = :data:`~sharecast.render.INTERACTIVE_TAU`,
+  termination threshold (``tau`` = :data:`~sharecast.render.INTERACTIVE_TAU`,
   remaining transparency < 255/32768; the recovery equals the plain render at that τ).
   Only one fast frame is in flight; the events that arrive meanwhile only move the state,
   so the next frame shows the newest camera and no intermediate one is ever rendered
   (coalesced, not queued);
 * once the camera has settled (``end`` of a drag, or :attr:`settle_s` without events): a
-  full-resolution **verify** frame at the default τ, asked at once — beside a fast frame
-  of the same camera still in flight (shown if it comes first), while one of an older
-  camera is cancelled (stale: its HTTP streams close, so a datacenter withdraws it if its
-  render has not started). A verify frame still in flight when the camera moves again is
-  cancelled and its result, if any, dropped: it is stale. A fast frame never replaces a
+  full-resolution **verify** frame, asked at once. By default it uses the same VTK
+  threshold, which VTK's CPU ray caster (Slicer's "VTK CPU Ray Casting") applies to
+  *every* frame (VTK's GPU ray caster stops at 1/255). ``Settings.termination = "exact"``
+  or the page's "exact termination" box (``tau`` null) asks for the scheme's exact
+  default τ instead. The verify frame is asked beside a fast frame of the same camera
+  still in flight (shown if it comes first), while one of an older camera is cancelled
+  (stale: its HTTP streams close, so a datacenter withdraws it if its render has not
+  started). A verify frame still in flight when the camera moves again is cancelled and
+  its result, if any, dropped: it is stale. A fast frame never replaces a
   verify frame of the same or a newer camera.
 
 Every frame goes to ``on_frame`` with its kind, guarantee, per-datacenter status and the
@@ -110,6 +114,10 @@ class Frame:
         }
 
 
+#: ``Settings.termination`` values
+TERMINATIONS = ("vtk", "exact")
+
+
 def describe_options(opts: ViewOptions) -> str:
     """The status line's view-options part: only what differs from the defaults."""
     parts = []
@@ -140,9 +148,9 @@ def describe_termination(opts: ViewOptions) -> str:
     """The status line's termination part: which early-ray-termination threshold τ the
     frame was rendered with (the same in every renderer, so recovery is exact at it)."""
     if opts.tau is None:
-        return "default termination threshold"
+        return "exact termination (the scheme's default threshold)"
     if opts.tau == INTERACTIVE_TAU:
-        return "interactive termination threshold (τ = 255/32768, as VTK)"
+        return "VTK's termination threshold (remaining transparency < 255/32768)"
     return f"termination threshold τ = {opts.tau:g}"
 
 
@@ -263,6 +271,13 @@ class Settings:
     #: verify frames: correct up to this many wrong share images per pixel, an explicit
     #: assumption (None: the coalition-safe default radius, max(0, r - 2k + 1))
     correct: int | None = None
+    #: the settled frames' ray termination: "vtk" (VTK's threshold, remaining transparency
+    #: < 255/32768, as fast frames) or "exact" (the scheme's default τ); the page can switch
+    termination: str = "vtk"
+
+    def __post_init__(self) -> None:
+        if self.termination not in TERMINATIONS:
+            raise ValueError(f"termination is one of {TERMINATIONS}, got {self.termination!r}")
 
 
 class Session:
@@ -313,7 +328,6 @@ class Session:
         self._workers: list[asyncio.Task[None]] = []
         self._probe_seen: dict[int, str] = {}
         self._fast_ms = self.quality.budget_ms
-        self.options = ViewOptions()
         self.xray = XRayDisplay()
         self._sends: set[asyncio.Future[None]] = set()
         self.scheme = str(getattr(m.params, "scheme", ""))  # the registry name: "xray", …
@@ -323,6 +337,10 @@ class Session:
             self.interactive_tau = get_scheme(self.scheme).pre_classified
         except Exception:  # noqa: BLE001 - an unknown name: a colour scheme
             self.interactive_tau = True
+        # VTK's threshold for every frame unless exact termination was asked (a ray sum
+        # terminates nothing: no τ at all)
+        vtk = s.termination == "vtk" and self.interactive_tau
+        self.options = ViewOptions(tau=INTERACTIVE_TAU) if vtk else ViewOptions()
 
     # -- life cycle ---------------------------------------------------------------------
 

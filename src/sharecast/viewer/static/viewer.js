@@ -205,6 +205,9 @@
     opt({ opacity_scale: s }, live);
   });
   $("jitter").onchange = () => opt({ jitter: $("jitter").checked }, false);
+  // settled frames at VTK's threshold (as fast frames) or the scheme's exact one (tau null)
+  $("exact-tau").checked = cfg.tau === null;
+  $("exact-tau").onchange = () => opt({ tau: $("exact-tau").checked ? null : cfg.vtk_tau }, false);
   const crop = [];
   for (const [i, name] of ["x0", "x1", "y0", "y1", "z0", "z1"].entries()) {
     const lab = document.createElement("label");
