@@ -10,12 +10,14 @@ client in another process (as a browser is), with the page's token and Origin
 1. waits for the first verify frame, drags for 1 s untimed (warm-up) and lets it settle;
 2. drags for ``--seconds`` (10): an ``orbit`` event every 1/60 s (the browser's animation
    frame rate), 0.7° each, as the page sends them while the mouse button is held;
-3. releases (``end``) and waits for the verify frame of the final camera.
+3. releases (``end``) and waits for the verify frame of the final camera; then
+   ``--releases`` − 1 more times (default 5 releases in all) drags 1 s, releases and waits.
 
 Printed per data set: event-to-frame latency (for every event: from sending it to the arrival
 of the first frame that shows it, p50/p95; and for every frame: from the newest event it
 shows), frames per second during the drag, the interactive sizes chosen (the last and the
-spread), the time from release to the verified full-resolution frame, its guarantee.
+spread), the time from release to the verified full-resolution frame (the median of the
+releases, and their range), its guarantee.
 ``--min-size 192`` holds the interactive size at 192² or more (the frame rate it gives);
 ``--latency MS`` also caps the fast-frame time at MS / 1.5 (off: the frame rate decides).
 ``--dc-threads N`` sets each datacenter's render threads (``NUMBA_NUM_THREADS``; default 0:
@@ -71,7 +73,7 @@ def load(name: str, data: Path, quick: bool) -> tuple[Any, str, str]:
     return vol, "UNC CT head 256×256×113", "-z"
 
 
-async def drive(page_url: str, seconds: float) -> dict[str, Any]:
+async def drive(page_url: str, seconds: float, releases: int = 5) -> dict[str, Any]:
     import websockets
 
     url = page_url.replace("http://", "ws://").replace("/?", "/ws?")
@@ -125,8 +127,18 @@ async def drive(page_url: str, seconds: float) -> dict[str, Any]:
         sent[eid] = t_release
         await ws.send(json.dumps({"t": "end", "eid": eid}))
         final = await wait_verify(eid)
+        main_eid, n1 = eid, len(frames)
+        settled = [(final, t_release)]
+        for _ in range(releases - 1):  # more releases, each after a 1 s drag
+            await drag(1.0)
+            eid += 1
+            t_rel = time.perf_counter()
+            await ws.send(json.dumps({"t": "end", "eid": eid}))
+            settled.append((await wait_verify(eid), t_rel))
         task.cancel()
-    run = frames[n0:]
+    release_s = [f["arrived"] - t for f, t in settled]
+    run = frames[n0:n1]
+    eid = main_eid
     fast = [f for f in run if f["kind"] == "fast" and f["arrived"] <= t1 + 0.5]
     in_drag = [f for f in fast if t0 <= f["arrived"] <= t1]
     per_event = []
@@ -161,15 +173,17 @@ async def drive(page_url: str, seconds: float) -> dict[str, Any]:
             for r in f["status"]
             if r["frame"] == f["seq"] and r["render_ms"] is not None
         ),
-        "release_to_verified_s": final["arrived"] - t_release,
+        "release_to_verified_s": statistics.median(release_s),  # median of the releases
+        "release_to_verified_all_s": release_s,
         "verified_size": final["width"],
-        "verified_ms": final["elapsed_ms"],
+        "verified_ms": statistics.median(f["elapsed_ms"] for f, _ in settled),
         "guarantee": final["guarantee"]["level"],
+        "guarantees": sorted({f["guarantee"]["level"] for f, _ in settled}),
     }
 
 
-def _drive_in_child(page_url: str, seconds: float) -> dict[str, Any]:
-    return asyncio.run(drive(page_url, seconds))
+def _drive_in_child(page_url: str, seconds: float, releases: int) -> dict[str, Any]:
+    return asyncio.run(drive(page_url, seconds, releases))
 
 
 def _median(values: Any) -> float | None:
@@ -210,7 +224,7 @@ def run_one(name: str, args: Any) -> dict[str, Any]:
                 # the driver is another process, as a browser is (no shared interpreter lock)
                 ctx = multiprocessing.get_context("spawn")
                 with ctx.Pool(1) as pool:
-                    out = pool.apply(_drive_in_child, (viewer.url, seconds))
+                    out = pool.apply(_drive_in_child, (viewer.url, seconds, args.releases))
             # renders the datacenters withdrew: queued for a request whose client went away
             out["renders_withdrawn"] = sum(
                 p.log_path.read_text(errors="replace").count("withdrawn: the client went away")
@@ -288,9 +302,11 @@ def report(r: dict[str, Any]) -> None:
     )
     print(f"  event-to-frame (every event)    p50 {e['p50']:.0f} ms, p95 {e['p95']:.0f} ms")
     print(f"  newest event in frame → frame   p50 {n['p50']:.0f} ms, p95 {n['p95']:.0f} ms")
+    rel = r["release_to_verified_all_s"]
     print(
         f"  release → verified {r['verified_size']}²      {r['release_to_verified_s']:.2f} s "
-        f"({r['guarantee']}; verify frame {r['verified_ms']:.0f} ms)"
+        f"median of {len(rel)} releases (range {min(rel):.2f}–{max(rel):.2f} s; "
+        f"{'/'.join(r['guarantees'])}; verify frame {r['verified_ms']:.0f} ms median)"
     )
     print(f"  renders withdrawn (client gone)  {r['renders_withdrawn']}")
 
@@ -323,6 +339,12 @@ def main(argv: list[str] | None = None) -> int:
         help="GOMP_SPINCOUNT for the datacenters: how long idle render threads spin before "
         "they sleep (default: none, the datacenters wait passively; 300000, libgomp's "
         "default without a wait policy, about 3 ms, is how they ran before)",
+    )
+    p.add_argument(
+        "--releases",
+        type=int,
+        default=5,
+        help="releases timed: after the drag, and after each further 1 s drag (default 5)",
     )
     p.add_argument(
         "--termination",

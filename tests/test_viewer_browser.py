@@ -321,6 +321,11 @@ def test_python_api_render_orbit_and_viewer(published):
         assert np.array_equal(v.image, over_background(v.rgb, v.alpha, "black"))
         again = _in_process(demo, {"camera": v.camera.to_dict()})
         assert np.array_equal(v.image, again)
+        # with view options: VTK's threshold, as the web viewer's settled frames
+        vtk = ViewOptions(tau=INTERACTIVE_TAU)
+        t = vol.render(v.camera, options=vtk)
+        assert t.guarantee.level == "verified"
+        assert np.array_equal(t.image, _in_process(demo, {"camera": v.camera.to_dict()}, vtk))
         fast = list(vol.orbit(2, size=32, mode="fast"))
         assert [f.guarantee.level for f in fast] == ["not verified"] * 2
         assert not np.array_equal(fast[0].image, fast[1].image)  # two azimuths

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..net import Client, Manifest, ViewResult
-from ..render import Camera, orbit, over_background
+from ..render import Camera, ViewOptions, orbit, over_background
 from ._netclient import Credentials
 from .server import ViewerServer
 from .session import Settings
@@ -84,11 +84,23 @@ class RemoteVolume:
         m = self.manifest
         return orbit(m.shape, m.spacing, m.origin, width=w, height=h, **kw)
 
-    def render(self, camera: Camera | None = None, *, mode: str = "verify", **kw: Any) -> View:
+    def render(
+        self,
+        camera: Camera | None = None,
+        *,
+        mode: str = "verify",
+        options: ViewOptions | None = None,
+        **kw: Any,
+    ) -> View:
         """Recover one view (``camera``, or one made from ``azimuth=``, ``elevation=``,
-        ``zoom=``, ``size=`` ...). ``mode="fast"`` asks k datacenters: not verified."""
+        ``zoom=``, ``size=`` ...). ``mode="fast"`` asks k datacenters: not verified.
+        ``options``: the view-time controls (:class:`~sharecast.render.ViewOptions`: crop,
+        clip, opacity, jitter, τ — ``ViewOptions(tau=INTERACTIVE_TAU)`` is the web viewer's
+        settled frame); default none (the scheme's exact termination)."""
         cam = camera if camera is not None else self.camera(**kw)
-        res = self._client.view(cam, mode=mode)
+        if options is not None and options == ViewOptions():
+            options = None  # the defaults: a request as before (any scheme accepts it)
+        res = self._client.view(cam, mode=mode, options=options)
         self._frames += 1
         self._board.update(res.reports, self._frames)
         return View(
@@ -99,11 +111,17 @@ class RemoteVolume:
         )
 
     def orbit(
-        self, frames: int = 8, *, start: float = 0.0, mode: str = "verify", **kw: Any
+        self,
+        frames: int = 8,
+        *,
+        start: float = 0.0,
+        mode: str = "verify",
+        options: ViewOptions | None = None,
+        **kw: Any,
     ) -> Iterator[View]:
         """``frames`` views at evenly spaced azimuths from ``start`` degrees."""
         for i in range(frames):
-            yield self.render(azimuth=start + 360.0 * i / frames, mode=mode, **kw)
+            yield self.render(azimuth=start + 360.0 * i / frames, mode=mode, options=options, **kw)
 
     def viewer(self, settings: Settings | None = None, **kw: Any) -> ViewerServer:
         """Start the web viewer on this volume (loopback; ``.url``, ``.show()``, ``.stop()``)."""
