@@ -137,19 +137,18 @@ async def drive(page_url: str, seconds: float, releases: int = 5) -> dict[str, A
             settled.append((await wait_verify(eid), t_rel))
         task.cancel()
     release_s = [f["arrived"] - t for f, t in settled]
-    run = frames[n0:n1]
-    eid = main_eid
+    run = frames[n0:n1]  # the main drag and its release
     fast = [f for f in run if f["kind"] == "fast" and f["arrived"] <= t1 + 0.5]
     in_drag = [f for f in fast if t0 <= f["arrived"] <= t1]
     per_event = []
-    for e in range(first_eid, eid):
+    for e in range(first_eid, main_eid):
         shown = next((f for f in run if f["eid"] >= e), None)
         if shown is not None:
             per_event.append((shown["arrived"] - sent[e]) * 1e3)
     per_frame = [(f["arrived"] - sent[f["eid"]]) * 1e3 for f in fast if f["eid"] in sent]
     sizes = [f["width"] for f in in_drag]
     return {
-        "events": eid - first_eid,
+        "events": main_eid - first_eid,
         "frames_in_drag": len(in_drag),
         "fps": len(in_drag) / (t1 - t0),
         "event_to_frame_ms": {

@@ -7,8 +7,24 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 
+from sharecast.classify import RGBAVolume, classify
 from sharecast.render import Camera, ViewOptions, orbit
 from sharecast.schemes import render_share
+from sharecast.volume import shepp_logan_phantom
+
+
+def embedded_phantom(shape: tuple[int, int, int], at: tuple[int, int, int]) -> RGBAVolume:
+    """The 40³ colour-coded phantom placed at voxel ``at`` (z, y, x) of an empty grid of
+    ``shape`` (absent bricks around it), its opacity rounded to k/255 (what the sparse wire
+    format carries), spacing (1, 1.1, 0.9)."""
+    ph = classify(shepp_logan_phantom(40), "colour-coded")
+    rgb = np.zeros((*shape, 3), np.uint8)
+    alpha = np.zeros(shape, np.float32)
+    box = tuple(slice(a, a + 40) for a in at)
+    rgb[box] = ph.rgb
+    a8 = np.rint(ph.alpha.astype(np.float64) * 255).astype(np.uint8)
+    alpha[box] = a8.astype(np.float32) / np.float32(255)
+    return RGBAVolume(rgb, alpha, spacing=(1.0, 1.1, 0.9))
 
 
 def cams(rgba) -> Iterator[Camera]:

@@ -14,15 +14,13 @@ import json
 
 import numpy as np
 import pytest
-from _brickviews import dc_frames, dense_frames
+from _brickviews import dc_frames, dense_frames, embedded_phantom
 
-from sharecast.classify import RGBAVolume, classify
 from sharecast.net import CorruptVolume
 from sharecast.net.service import Datacenter, Limits
 from sharecast.net.store import POOL_BRICK, ShareStore, write_index
 from sharecast.render import ViewOptions
 from sharecast.schemes import default_params, share_volume
-from sharecast.volume import shepp_logan_phantom
 from sharecast.volume.bricks import BrickGrid, occupancy_reference
 
 STORED = 32  # the stored chunks; held bricks are POOL_BRICK = 16
@@ -32,13 +30,7 @@ STORED = 32  # the stored chunks; held bricks are POOL_BRICK = 16
 def rgba():
     """A phantom off-centre in a larger grid: absent 32³ chunks, and present 32³ chunks
     with absent 16³ bricks in them (uint8-exact opacity, as the wire carries)."""
-    ph = classify(shepp_logan_phantom(40), "colour-coded")
-    rgb = np.zeros((80, 72, 96, 3), np.uint8)
-    alpha = np.zeros((80, 72, 96), np.float32)
-    rgb[20:60, 10:50, 36:76] = ph.rgb
-    a8 = np.rint(ph.alpha.astype(np.float64) * 255).astype(np.uint8)
-    alpha[20:60, 10:50, 36:76] = a8.astype(np.float32) / np.float32(255)
-    return RGBAVolume(rgb, alpha, spacing=(1.0, 1.1, 0.9))
+    return embedded_phantom((80, 72, 96), (20, 10, 36))
 
 
 @pytest.fixture(scope="module", params=["mpvr", "msss"])

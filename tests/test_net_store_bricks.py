@@ -16,16 +16,14 @@ import time
 
 import numpy as np
 import pytest
-from _brickviews import cams, dc_frames, dense_frames
+from _brickviews import cams, dc_frames, dense_frames, embedded_phantom
 
-from sharecast.classify import RGBAVolume, classify
 from sharecast.net import CorruptVolume
 from sharecast.net.errors import Refused
 from sharecast.net.service import Datacenter, Limits
 from sharecast.net.store import ShareStore, VolumeInfo, write_index, write_volume
 from sharecast.render import ViewOptions
 from sharecast.schemes import default_params, render_share, share_volume
-from sharecast.volume import shepp_logan_phantom
 from sharecast.volume.bricks import BrickGrid
 
 B = 16  # brick edge of these small volumes
@@ -35,13 +33,7 @@ B = 16  # brick edge of these small volumes
 def rgba():
     """A phantom with a thick empty margin (many absent bricks) and uint8-exact opacity
     (what the sparse wire format carries)."""
-    ph = classify(shepp_logan_phantom(40), "colour-coded")
-    rgb = np.zeros((64, 56, 72, 3), np.uint8)
-    alpha = np.zeros((64, 56, 72), np.float32)
-    rgb[12:52, 8:48, 20:60] = ph.rgb
-    a8 = np.rint(ph.alpha.astype(np.float64) * 255).astype(np.uint8)
-    alpha[12:52, 8:48, 20:60] = a8.astype(np.float32) / np.float32(255)
-    return RGBAVolume(rgb, alpha, spacing=(1.0, 1.1, 0.9))
+    return embedded_phantom((64, 56, 72), (12, 8, 20))
 
 
 @pytest.fixture(scope="module")

@@ -117,9 +117,10 @@ def passive_render_threads() -> str:
     sleep, after every parallel render. A datacenter shares its cores — with its own event
     loop and TLS, with other datacenters on one host (``sharecast demo``, the viewer's
     ``--demo``) — and the spinning threads take the cores the others need. Measured with
-    ``benchmarks/viewer.py --overhead`` (5 local datacenters, fast frames of 32²): 35–40 ms
-    per frame spinning, 21–22 ms passive. libgomp reads the variable when it is loaded, at
-    the first parallel render, so this runs before the datacenter is built.
+    ``benchmarks/viewer.py --overhead`` (5 local datacenters, fast frames of 32²): 28–33 ms
+    per frame spinning (``--dc-spin 300000``), 17 ms passive. libgomp reads the variable
+    when it is loaded, at the first parallel render, so this runs before the datacenter is
+    built.
     """
     return os.environ.setdefault("OMP_WAIT_POLICY", WAIT_POLICY)
 

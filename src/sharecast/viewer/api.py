@@ -98,8 +98,6 @@ class RemoteVolume:
         clip, opacity, jitter, τ — ``ViewOptions(tau=INTERACTIVE_TAU)`` is the web viewer's
         settled frame); default none (the scheme's exact termination)."""
         cam = camera if camera is not None else self.camera(**kw)
-        if options is not None and options == ViewOptions():
-            options = None  # the defaults: a request as before (any scheme accepts it)
         res = self._client.view(cam, mode=mode, options=options)
         self._frames += 1
         self._board.update(res.reports, self._frames)
