@@ -1,0 +1,37 @@
+# sharecast's render engine: a C++17 extension built once at install (scikit-build-core).
+cmake_minimum_required(VERSION 3.18...3.31)
+project(sharecast_engine LANGUAGES CXX)
+
+if(NOT CMAKE_CXX_COMPILER)
+  message(FATAL_ERROR "sharecast: no C++ compiler found: apt-get install g++")
+endif()
+message(STATUS "sharecast engine: C++ compiler ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(nanobind CONFIG REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+
+option(SHARECAST_ASAN "Build the engine with AddressSanitizer (tests/test_engine_asan.py)" OFF)
+
+set(ENGINE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/src/sharecast/engine/csrc)
+nanobind_add_module(_core NB_STATIC
+  ${ENGINE_DIR}/module.cpp
+  ${ENGINE_DIR}/loop_float.cpp
+  ${ENGINE_DIR}/loop_fixed.cpp
+  ${ENGINE_DIR}/loop_sum.cpp
+  ${ENGINE_DIR}/bricked.cpp
+  ${ENGINE_DIR}/grids.cpp)
+target_compile_features(_core PRIVATE cxx_std_17)
+# Bit-identity with the golden images needs IEEE arithmetic in source order: no FMA
+# contraction, no fast-math. Never -march=native: the wheel runs on any x86-64 / aarch64.
+target_compile_options(_core PRIVATE -O3 -ffp-contract=off -fno-math-errno -Wall -Wextra)
+target_link_libraries(_core PRIVATE OpenMP::OpenMP_CXX)
+if(SHARECAST_ASAN)
+  target_compile_options(_core PRIVATE -fsanitize=address -fno-omit-frame-pointer -O1 -g)
+  target_link_options(_core PRIVATE -fsanitize=address)
+endif()
+install(TARGETS _core LIBRARY DESTINATION sharecast/engine)
