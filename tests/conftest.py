@@ -29,16 +29,3 @@ def data_dir() -> Path:
     if not DATA_DIR.is_dir():
         pytest.skip(f"real data folder not available: {DATA_DIR}")
     return DATA_DIR
-
-
-@pytest.fixture(scope="session", autouse=True)
-def _numba_cache_warm() -> None:
-    """Compile every scheme's kernels once in this process before any test starts datacenter
-    processes: they then load the kernels from numba's on-disk cache instead of all compiling
-    them at the same time (5–8 processes on 2 cores after a fresh clone), which can outlast a
-    datacenter's start-up timeout."""
-    from sharecast.net.dask_backend import warm_brick_kernels
-    from sharecast.net.service import warm_kernels
-
-    warm_kernels()
-    warm_brick_kernels()  # the Dask datacenter's workers load the brick pass from the cache

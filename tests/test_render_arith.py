@@ -1,36 +1,20 @@
-"""A new sample arithmetic plugs into the one ray loop without touching it.
+"""The float line integral, a sample arithmetic of the engine's one traversal.
 
-This test module is itself a sample arithmetic (``ACC``, ``COMPOSITES``, ``add``): an
-X-ray-style line integral Σ_i C_{s_i}·step over every sample of the ray, which ignores the
-opacity, never terminates and must not be skipped (``COMPOSITES = False``) — the shape of
-the secret-shared X-ray scheme, in float.
+``render/_raysum.py`` (``engine/csrc/arith.hpp``: ``RaySumArith``): an X-ray-style line
+integral Σ_i C_{s_i}·step over every sample of the ray, which ignores the opacity, never
+terminates and must not be skipped (``COMPOSITES = False``) — the shape of the
+secret-shared X-ray scheme, in float. Known answers from a linear ramp (trilinear
+interpolation is exact on it).
 """
 
 from __future__ import annotations
 
-import sys
-from typing import NamedTuple
-
 import numpy as np
 import pytest
-from numba import njit
 
-from sharecast.render import Geometry, PreparedOpacity, look_at
+from sharecast.render import Geometry, PreparedOpacity, _raysum, look_at
 from sharecast.render._loop import cast_rays
-from sharecast.render._traverse import channel_at
-
-ACC = np.float64
-COMPOSITES = False
-
-
-class LineParams(NamedTuple):
-    step: float
-
-
-@njit(inline="always", cache=True)
-def add(p, acc, vox, b, w, weight):
-    for ch in range(acc.size):
-        acc[ch] += channel_at(vox, ch, b, w) * p.step * weight
+from sharecast.render._raysum import RaySumParams
 
 
 @pytest.mark.parametrize("step", [1.0, 0.5, 0.25])
@@ -45,10 +29,37 @@ def test_line_integral_of_a_ramp(step):
     prep = PreparedOpacity.build(alpha, geom)
     cam = look_at((-5.0, 1.0, 1.0), (0.0, 1.0, 1.0), width=1, height=1, projection="parallel")
     c, a = cast_rays(
-        sys.modules[__name__], LineParams(step), vals, prep.grids, geom, cam,
+        _raysum, RaySumParams(step), vals, prep.grids, geom, cam,
         step=step, tau=0.0, skip=True,
     )  # fmt: skip
     k = np.arange(round((n - 1) / step) + 1)
     assert c.dtype == np.float64 and c.shape == (1, 1, 1)
     assert c[0, 0, 0] == pytest.approx(step * np.sum(k * step), rel=1e-12)
     assert a[0, 0] == 0.0  # T stays 1: no opacity was composited
+
+
+def test_every_arithmetic_module_names_an_engine_instance():
+    """Each sample arithmetic of ``render/`` is one instance of the engine's traversal."""
+    from sharecast import engine
+    from sharecast.render import _fixed, _fixed_packed, _float, _xray
+
+    kinds = [m.KIND for m in (_float, _fixed, _fixed_packed, _raysum, _xray)]
+    assert sorted(kinds) == sorted(engine.ARITHMETICS)
+
+
+def test_an_unknown_arithmetic_is_refused():
+    vals = np.zeros((2, 2, 2, 1))
+    alpha = np.zeros((2, 2, 2), dtype=np.float32)
+    geom = Geometry(alpha.shape)
+    prep = PreparedOpacity.build(alpha, geom)
+    cam = look_at((-5.0, 0.5, 0.5), (0.0, 0.5, 0.5), width=1, height=1, projection="parallel")
+
+    class Bogus:
+        KIND = "bogus"
+        ACC = np.float64
+        COMPOSITES = False
+
+    with pytest.raises(ValueError, match="arith"):
+        cast_rays(
+            Bogus, RaySumParams(1.0), vals, prep.grids, geom, cam, step=1.0, tau=0.0, skip=False
+        )

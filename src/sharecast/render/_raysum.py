@@ -1,4 +1,5 @@
-"""Float ray sum, a sample arithmetic of :mod:`sharecast.render._loop`: the plain X-ray
+"""Float ray sum, a sample arithmetic of the engine's traversal
+(``engine/csrc/arith.hpp``: ``RaySumArith``): the plain X-ray
 (digitally reconstructed radiograph) reference of the ``xray`` scheme.
 
     S = Σ_i Δ·μ_{s_i},   μ_s = Σ_v D_v μ_v   (a Riemann sum of ∫ μ ds along the ray)
@@ -13,11 +14,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from ._traverse import Voxels, Weights, channel_at
-
-#: float64 accumulators S
+#: the engine's name of this arithmetic
+KIND = "raysum"
+#: float64 accumulators S (``acc += Δ·μ_s`` per sample)
 ACC = np.float64
 COMPOSITES = False
 
@@ -26,18 +26,3 @@ class RaySumParams(NamedTuple):
     """The sample spacing Δ (world units)."""
 
     step: float
-
-
-@njit(inline="always", cache=True)
-def add(
-    p: RaySumParams, acc: np.ndarray, vox: Voxels, b: np.uint64, w: Weights, weight: float
-) -> None:
-    """acc += Δ·Σ_v D_v μ_v for every channel (``weight`` is 1)."""
-    for ch in range(acc.size):
-        acc[ch] += p.step * channel_at(vox, ch, b, w)
-
-
-@njit(inline="always", cache=True)
-def merge(p: RaySumParams, total: float, part: float) -> float:
-    """Two stretches of a ray combined: S = S_front + S_back."""
-    return total + part

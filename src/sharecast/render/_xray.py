@@ -1,4 +1,5 @@
-"""Secret-shared X-ray ray sum mod q, a sample arithmetic of :mod:`sharecast.render._loop`:
+"""Secret-shared X-ray ray sum mod q, a sample arithmetic of the engine's traversal
+(``engine/csrc/arith.hpp``: ``XRayArith``):
 the datacenter renderer of the ``xray`` scheme (:mod:`sharecast.schemes.xray`).
 
 No opacity, no skipping, no termination (``COMPOSITES = False``): every sample of the
@@ -14,7 +15,8 @@ reduces the accumulator mod q once per ray (:func:`sharecast.render.shares.rende
 Overflow (proven by the caller before it runs the kernel): Σ_v W_{i,v} ≤ Δ·10^f + 4, so
 the 8-corner sum is below (q − 1)(Δ·10^f + 5) < 2^63; each reduced term is below q and a
 ray adds at most c of them, c·q < 2^63; 2^11 < q < 2^52 for
-:func:`sharecast.field.reduce_float`.
+``reduce_float`` (``engine/csrc/field.hpp``; Python reference
+:func:`sharecast.field.reduce_float`).
 """
 
 from __future__ import annotations
@@ -22,12 +24,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from ..field import reduce_float
-from ._fixed import fixed_weights
-from ._traverse import Voxels, Weights, channel_at
-
+#: the engine's name of this arithmetic
+KIND = "xray"
 #: int64 accumulators (a sum of reduced terms, each < q; reduced mod q after the ray)
 ACC = np.int64
 COMPOSITES = False
@@ -39,20 +38,3 @@ class XRayParams(NamedTuple):
     q: int
     qinv: float
     scale: float
-
-
-@njit(inline="always", cache=True)
-def add(
-    p: XRayParams, acc: np.ndarray, vox: Voxels, b: np.uint64, w: Weights, weight: float
-) -> None:
-    """acc += (Σ_v round(D_v·Δ·10^f)·s_v mod q) for every channel (``weight`` is 1)."""
-    dv = fixed_weights(w, p.scale)
-    for ch in range(acc.size):
-        acc[ch] += reduce_float(channel_at(vox, ch, b, dv), p.q, p.qinv)
-
-
-@njit(inline="always", cache=True)
-def merge(p: XRayParams, total: int, part: int) -> int:
-    """Two stretches of a ray combined: their sums of reduced terms added (reduced mod q
-    after the ray, as one unsegmented sum; the bound c·(q − 1) < 2^63 covers the total)."""
-    return total + part

@@ -63,24 +63,12 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
-from numba import njit, prange
 
+from .. import engine
 from ..volume.bricks import BRICK, BrickGrid, BrickIndex
 from ._lock import KERNEL_LOCK
-from ._loop import SampleArithmetic, _source_hash
-from ._skip import empty_skip
-from ._traverse import (
-    March,
-    OpacityGrids,
-    adjust_opacity,
-    dense_voxels,
-    jitter_offset,
-    locate,
-    opacity_at,
-    ray_at,
-    sample_range,
-    weights,
-)
+from ._loop import SampleArithmetic
+from ._traverse import ALPHA_LUT, March, OpacityGrids
 from .camera import Camera
 from .rays import Geometry, RayCamera
 
@@ -157,82 +145,6 @@ class BrickPlan:
 # -- step 1: the opacity pass ------------------------------------------------------------
 
 
-@njit(parallel=True, cache=True)
-def _plan_kernel(
-    grids: OpacityGrids,
-    cam: RayCamera,
-    march: March,
-    composites: bool,
-    shift: int,
-    counts: np.ndarray,
-    ray0: int,
-    seg_n: np.ndarray,
-    seg_b: np.ndarray,
-    seg_t: np.ndarray,
-    seg_i0: np.ndarray,
-    seg_i1: np.ndarray,
-    out_a: np.ndarray,
-    err: np.ndarray,
-) -> None:
-    """The one loop's traversal without colour, recording segments (module doc)."""
-    nz, ny, nx = grids.nz, grids.ny, grids.nx
-    # the dense layout (checked by the caller): row of voxel (x, y, z) = z·sz + y·sy + x
-    vox = dense_voxels(np.zeros((1, 1), dtype=np.float64), grids.alpha, grids.sy, grids.sz)
-    us = np.uint64(shift)
-    nby, nbx = counts[1], counts[2]
-    cap = seg_b.shape[1]
-    adjust = march.opacity_scale != 1.0 or march.curve_a.size > 0
-    step = march.step
-    inv_step = 1.0 / step
-    for k in prange(seg_n.size):
-        r = ray0 + k
-        ray = ray_at(cam, r)
-        jit = 0.0
-        if march.jitter:
-            row = r // cam.width
-            jit = jitter_offset(r - row * cam.width, row)
-        i0, i1 = sample_range(ray, march, jit)
-        trans = 1.0
-        cur = -1
-        n = 0
-        i = i0
-        while i <= i1:
-            x0, y0, z0, fx, fy, fz = locate(ray, (i + jit) * step, nx, ny, nz)
-            if composites and march.skip:
-                nxt = empty_skip(grids, ray, x0, y0, z0, i, inv_step, jit)
-                if nxt >= 0:
-                    i = nxt
-                    continue
-            contributes = True
-            a_s = 0.0
-            if composites:
-                w = weights(fx, fy, fz)
-                b = z0 * vox.sz + y0 * vox.sy + x0
-                a_s = opacity_at(vox, b, w)
-                if adjust and a_s > 0.0:
-                    a_s = adjust_opacity(march, a_s)
-                contributes = a_s > 0.0
-            if contributes:
-                key = (int(z0 >> us) * nby + int(y0 >> us)) * nbx + int(x0 >> us)
-                if key != cur:
-                    if n == cap:
-                        err[0] = 1
-                        break
-                    seg_b[k, n] = key
-                    seg_t[k, n] = trans
-                    seg_i0[k, n] = i
-                    n += 1
-                    cur = key
-                seg_i1[k, n - 1] = i
-                if composites:
-                    trans = trans * (1.0 - a_s)
-                    if trans < march.tau:
-                        break
-            i += 1
-        seg_n[k] = n
-        out_a[k] = 1.0 - trans
-
-
 def plan_bricks(
     grids: OpacityGrids,
     geometry: Geometry,
@@ -261,7 +173,7 @@ def plan_bricks(
     nseg = np.empty(n, dtype=np.int64)
     alpha = np.empty(n, dtype=np.float64)
     parts: list[tuple[np.ndarray, ...]] = []
-    err = np.zeros(1, dtype=np.int64)
+    err = False
     for r0 in range(0, n, chunk):
         m = min(chunk, n - r0)
         sb = np.empty((m, cap), dtype=np.int64)
@@ -269,13 +181,13 @@ def plan_bricks(
         s0 = np.empty((m, cap), dtype=np.int64)
         s1 = np.empty((m, cap), dtype=np.int64)
         with KERNEL_LOCK:
-            _plan_kernel(
+            err |= not engine.plan(
                 grids, cam, march, bool(composites), grid.shift, counts, r0,
-                nseg[r0 : r0 + m], sb, st, s0, s1, alpha[r0 : r0 + m], err,
+                nseg[r0 : r0 + m], sb, st, s0, s1, alpha[r0 : r0 + m],
             )  # fmt: skip
         keep = np.arange(cap)[None, :] < nseg[r0 : r0 + m, None]
         parts.append((sb[keep], st[keep], s0[keep], s1[keep]))
-    if err[0]:
+    if err:
         raise AssertionError("a ray met more bricks than a monotone path can (a bug)")
     brick, t_entry, i0, i1 = (np.concatenate([p[j] for p in parts]) for j in range(4))
     ptr = np.zeros(n + 1, dtype=np.int64)
@@ -290,88 +202,6 @@ def plan_bricks(
 
 
 # -- step 2: one brick ------------------------------------------------------------------
-
-_BRICK_KERNELS: dict[Any, Any] = {}
-
-
-def brick_kernel(arith: SampleArithmetic) -> Any:
-    """The brick pass's kernel specialised to ``arith`` (compiled on first call, cached on
-    disk like the one loop's; the source hash keys it to ``render/`` and ``field/``).
-
-    ``kernel(values, alpha, origin, shape, brick, shift, cam, march, params, pix, t_entry,
-    i0, i1, out, err)``: ``values`` (lz, ly, lx, C) and ``alpha`` (lz, ly, lx) the brick's
-    box (:func:`brick_box`) starting at voxel ``origin`` (z, y, x) of a volume of ``shape``;
-    ``out`` (m, C) of ``arith.ACC`` gets each segment's partial; ``err[0]`` is set when a
-    sample falls outside the brick (a plan of another grid: refused, never rendered).
-    """
-    if arith in _BRICK_KERNELS:
-        return _BRICK_KERNELS[arith]
-    sources = _source_hash(arith)
-
-    def kernel(
-        values: np.ndarray,
-        alpha: np.ndarray,
-        origin: np.ndarray,
-        shape: np.ndarray,
-        brick: np.ndarray,
-        shift: int,
-        cam: RayCamera,
-        march: March,
-        params: Any,
-        pix: np.ndarray,
-        t_entry: np.ndarray,
-        i0: np.ndarray,
-        i1: np.ndarray,
-        out: np.ndarray,
-        err: np.ndarray,
-    ) -> None:
-        if sources < 0:  # never: it puts the source hash into numba's cache key
-            return
-        nz, ny, nx = shape[0], shape[1], shape[2]
-        lz, ly, lx = values.shape[0], values.shape[1], values.shape[2]
-        nch = values.shape[3]
-        vox = dense_voxels(
-            values.reshape(-1, nch), alpha.reshape(-1), np.uint64(lx), np.uint64(lx * ly)
-        )
-        oz, oy, ox = np.uint64(origin[0]), np.uint64(origin[1]), np.uint64(origin[2])
-        bz, by, bx = np.uint64(brick[0]), np.uint64(brick[1]), np.uint64(brick[2])
-        us = np.uint64(shift)
-        adjust = march.opacity_scale != 1.0 or march.curve_a.size > 0
-        step = march.step
-        for s in prange(pix.size):
-            acc = np.zeros(nch, dtype=arith.ACC)
-            r = pix[s]
-            ray = ray_at(cam, r)
-            jit = 0.0
-            if march.jitter:
-                row = r // cam.width
-                jit = jitter_offset(r - row * cam.width, row)
-            trans = t_entry[s]
-            for i in range(i0[s], i1[s] + 1):
-                x0, y0, z0, fx, fy, fz = locate(ray, (i + jit) * step, nx, ny, nz)
-                if (x0 >> us) != bx or (y0 >> us) != by or (z0 >> us) != bz:
-                    err[0] = 1
-                    break
-                w = weights(fx, fy, fz)
-                b = (z0 - oz) * vox.sz + (y0 - oy) * vox.sy + (x0 - ox)
-                if arith.COMPOSITES:
-                    a_s = opacity_at(vox, b, w)
-                    if adjust and a_s > 0.0:
-                        a_s = adjust_opacity(march, a_s)
-                    if a_s > 0.0:
-                        arith.add(params, acc, vox, b, w, a_s * trans)
-                        trans = trans * (1.0 - a_s)
-                else:
-                    arith.add(params, acc, vox, b, w, 1.0)
-            for ch in range(nch):
-                out[s, ch] = acc[ch]
-        if lz < 1 or ly < 1 or lx < 1:
-            err[0] = 1
-
-    kernel.__qualname__ = "brick_" + getattr(arith, "__name__", "arith").replace(".", "_")
-    compiled = njit(parallel=True, cache=True)(kernel)
-    _BRICK_KERNELS[arith] = compiled
-    return compiled
 
 
 def arithmetic(name: str) -> SampleArithmetic:
@@ -393,8 +223,20 @@ class BrickTask(NamedTuple):
     segments: Segments
 
 
+def _float_opacity(alpha: np.ndarray) -> np.ndarray:
+    """A brick's opacity as float32 A_v: uint8 u through the lut (float32(u)/255, what the
+    one loop reads for the same voxel), anything else converted to float32."""
+    if alpha.dtype == np.uint8:
+        return np.ascontiguousarray(ALPHA_LUT[alpha])
+    return np.ascontiguousarray(alpha, dtype=np.float32)
+
+
 def render_brick(task: BrickTask, values: np.ndarray, alpha: np.ndarray | None) -> np.ndarray:
-    """The partials ``(m, C)`` of one brick's segments (module doc, step 2).
+    """The partials ``(m, C)`` of one brick's segments (module doc, step 2): the one
+    traversal's brick instance (``engine/csrc/loop.hpp``: ``brick_loop``). For every
+    segment, T restarts at ``T_entry`` and the samples ``i_first … i_last`` are walked with
+    their global indices, so positions, weights and every O_i = A_s·T are the single pass's;
+    the engine refuses (``ValueError``) a segment with a sample outside the brick.
 
     ``values`` / ``alpha``: the brick's box (:func:`brick_box`) of the share (or colour)
     values and of the opacity (``None`` for an arithmetic without opacity).
@@ -415,51 +257,20 @@ def render_brick(task: BrickTask, values: np.ndarray, alpha: np.ndarray | None) 
         raise ValueError(f"brick {task.brick} needs opacity of shape {want}, got {alpha.shape}")
     seg = task.segments
     out = np.empty((seg.pix.size, values.shape[3]), dtype=arith.ACC)
-    err = np.zeros(1, dtype=np.int64)
-    kernel = brick_kernel(arith)
     with KERNEL_LOCK:
-        kernel(
-            np.ascontiguousarray(values), np.ascontiguousarray(alpha, dtype=np.float32),
+        inside = engine.brick(
+            arith.KIND, engine.values(values), _float_opacity(alpha),
             np.asarray([s.start for s in box], dtype=np.int64),
             np.asarray(task.shape, dtype=np.int64), np.asarray(task.brick, dtype=np.int64),
             grid.shift, task.cam, task.march, task.params,
-            seg.pix, seg.t_entry, seg.i0, seg.i1, out, err,
+            *(np.ascontiguousarray(a) for a in seg), out,
         )  # fmt: skip
-    if err[0]:
+    if not inside:
         raise ValueError(f"segments given to brick {task.brick} leave the brick (another grid?)")
     return out
 
 
 # -- step 3: compositing ------------------------------------------------------------------
-
-_COMPOSITORS: dict[Any, Any] = {}
-
-
-def compositor(arith: SampleArithmetic) -> Any:
-    """``kernel(params, ptr, parts, out)``: per pixel, merge its segments' partials front to
-    back (``arith.merge``); a pixel without segments gets 0."""
-    if arith in _COMPOSITORS:
-        return _COMPOSITORS[arith]
-    sources = _source_hash(arith)
-
-    def kernel(params: Any, ptr: np.ndarray, parts: np.ndarray, out: np.ndarray) -> None:
-        if sources < 0:
-            return
-        for r in prange(ptr.size - 1):
-            s0, s1 = ptr[r], ptr[r + 1]
-            for ch in range(out.shape[1]):
-                if s1 == s0:
-                    out[r, ch] = 0
-                    continue
-                t = parts[s0, ch]
-                for s in range(s0 + 1, s1):
-                    t = arith.merge(params, t, parts[s, ch])
-                out[r, ch] = t
-
-    kernel.__qualname__ = "merge_" + getattr(arith, "__name__", "arith").replace(".", "_")
-    compiled = njit(parallel=True, cache=True)(kernel)
-    _COMPOSITORS[arith] = compiled
-    return compiled
 
 
 def composite_partials(
@@ -471,7 +282,11 @@ def composite_partials(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The image ``(C (H, W, channels) of arith.ACC, A (H, W))`` from every brick's partials
     (``partials[flat]`` in :meth:`BrickPlan.segments` order); a brick of the plan with no
-    partial is an error (never a hole in the image)."""
+    partial is an error (never a hole in the image).
+
+    Per pixel r, ``C_r = merge(… merge(P_1, P_2) …, P_m)`` over its segments front to back
+    (the arithmetic's ``merge``: ``+`` in float, ``+ mod q`` for SR-MPVR); 0 without
+    segments."""
     parts = np.zeros((plan.nsegments, channels), dtype=arith.ACC)
     for flat in plan.bricks():
         got = partials.get(flat)
@@ -481,7 +296,7 @@ def composite_partials(
         parts[ids] = got
     out = np.empty((plan.width * plan.height, channels), dtype=arith.ACC)
     with KERNEL_LOCK:
-        compositor(arith)(params, plan.ptr, parts, out)
+        engine.composite(arith.KIND, params, plan.ptr, parts, out)
     return out.reshape(plan.height, plan.width, channels), plan.alpha
 
 
@@ -529,8 +344,8 @@ def cast_sort_last(
 
     ``timings``: filled with the seconds of each step (``plan_s``, ``bricks_s``,
     ``composite_s``) and the counts ``bricks`` and ``segments``."""
-    if arith.COMPOSITES and not hasattr(arith, "merge"):
-        raise ValueError(f"{arith!r} has no merge: it cannot be rendered in bricks")
+    if arith.KIND not in ("float", "fixed", "raysum", "xray"):
+        raise ValueError(f"{arith!r} cannot be rendered in bricks (packed pools are not)")
     t0 = time.perf_counter()
     plan = plan_bricks(grids, geometry, camera, march, grid, composites=arith.COMPOSITES)
     tasks = brick_tasks(arith, params, plan, geometry, camera, march)

@@ -30,8 +30,7 @@ BITS = 42
 #: channels per packed voxel, and int64 words they take
 CHANNELS = 3
 WORDS = 2
-#: the masks and shifts of the layout (module doc), int64 so numba kernels read them as
-#: int64 constants (:mod:`._fixed_packed`)
+#: the masks and shifts of the layout (module doc), int64 as the engine reads them
 M42 = np.int64((1 << 42) - 1)
 M22 = np.int64((1 << 22) - 1)
 M20 = np.int64((1 << 20) - 1)

@@ -59,7 +59,7 @@ class PreparedOpacity:
     geometry: Geometry
     cmax: np.ndarray
     cshift: int
-    # a writable array: numba compiles read-only arrays as another type (another kernel)
+    # the brick table (dense layout: one brick, slot 0)
     table: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.int64))
     brick_shift: int = DENSE_SHIFT
     dist: np.ndarray = field(default_factory=lambda: NO_DIST)

@@ -1,6 +1,6 @@
 """Slow pure-numpy reference renderer, used only by tests to check the kernels.
 
-Written independently of the numba traversal (no shared helpers) from the same
+Written independently of the compiled traversal (``engine/csrc``) (no shared helpers) from the same
 specification: samples at ``t_i = (i + j)·step`` inside the ray's interval clipped to
 the volume box, the crop box and the clip half-spaces (j the pixel's jitter offset),
 trilinear weights, the opacity adjustment A' = min(1, s·g(A_s)), front-to-back

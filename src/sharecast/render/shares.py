@@ -19,6 +19,7 @@ import numpy as np
 from ..field import FLOAT_REDUCE_LIMIT, mpvr_fast_path_ok
 from . import _fixed, _fixed_packed, _raysum, _xray
 from ._loop import cast_rays
+from ._skip import block_grid_shape
 from ._traverse import OpacityGrids
 from .camera import Camera
 from .options import DEFAULT_OPTIONS, ViewOptions
@@ -97,15 +98,18 @@ def render_mod_q(
 def _no_opacity(shape: tuple[int, int, int]) -> OpacityGrids:
     """Grids for a loop that reads no opacity (``COMPOSITES = False``): the dense layout
     of an opacity that is never read (``np.zeros`` pages that are never read are never
-    touched)."""
+    touched), block-maximum grids of the right shape that say "may hold opacity"
+    everywhere (so nothing is skipped) and no distance grid. The engine checks every
+    grid against the volume, so even unread grids are well formed."""
     alpha = np.zeros(shape, dtype=np.uint8)
-    tiny = np.zeros((1, 1, 1), dtype=np.float32)
-    g = PreparedOpacity.build(alpha[:2, :2, :2], Geometry((2, 2, 2))).grids
+    g = PreparedOpacity.build(alpha[:2, :2, :2], Geometry((2, 2, 2)), dist_shift=None).grids
     nz, ny, nx = shape
     u = np.uint64
+    fine = np.ones(block_grid_shape(shape, 3), dtype=np.float32)
+    coarse = np.ones(block_grid_shape(shape, 5), dtype=np.float32)
     return g._replace(
         alpha=alpha.reshape(-1), sy=u(nx), sz=u(nx * ny), bvol=u(nx * ny * nz),
-        nz=int(nz), ny=int(ny), nx=int(nx), coarse=tiny, coarse_shift=5, fine=tiny, fine_shift=3,
+        nz=int(nz), ny=int(ny), nx=int(nx), coarse=coarse, coarse_shift=5, fine=fine, fine_shift=3,
     )  # fmt: skip
 
 

@@ -54,6 +54,8 @@ DType dtype_of(const nb::dlpack::dtype& d, const char* name) {
 
 template <class A>
 void need_contig(const A& a, const char* name) {
+  for (size_t k = 0; k < a.ndim(); ++k)
+    if (a.shape(k) == 0) return;  // an empty array has no element to misread (numpy's strides may be 0)
   int64_t expect = 1;
   for (size_t k = a.ndim(); k-- > 0;) {
     if (a.shape(k) != 1 && a.stride(k) != expect) fail(std::string(name) + " must be C-contiguous");
@@ -483,4 +485,12 @@ NB_MODULE(_core, m) {
     sc::g_threads.store(n);
   });
   m.def("threads", []() { return sc::engine_threads(); });
+#if defined(__clang__)
+  m.attr("compiler") = "clang " __clang_version__;
+#elif defined(__GNUC__)
+  m.attr("compiler") = "g++ " __VERSION__;
+#else
+  m.attr("compiler") = "unknown";
+#endif
+  m.attr("openmp") = _OPENMP;
 }
