@@ -22,7 +22,7 @@ from sharecast.classify import TransferFunctionError
 from sharecast.cli import build_parser, main
 from sharecast.volume import MissingMetadataError
 
-HEAVY = ("numba", "zarr", "fastapi", "uvicorn", "httpx", "matplotlib")
+HEAVY = ("sharecast.engine._core", "zarr", "fastapi", "uvicorn", "httpx", "matplotlib")
 
 
 def _one_line_error(capsys, command: str) -> str:

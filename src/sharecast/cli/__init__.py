@@ -20,7 +20,7 @@ t, an explicit assumption with ``--correct T``; never called verified); 3 ``dete
 Start-up stays light: building the parser imports only the command modules (standard
 library and :mod:`sharecast.errors`), and only the chosen command adds its arguments and,
 when it runs, imports its layers; ``sharecast --help`` and ``sharecast info`` load neither
-numba, zarr, FastAPI, uvicorn, httpx nor matplotlib.
+the render engine, zarr, FastAPI, uvicorn, httpx nor matplotlib.
 
 Public API: :func:`main` (the ``sharecast`` entry point), :func:`build_parser`,
 ``COMMANDS`` (every sub-command as a :class:`Command`: name, one-line help and the

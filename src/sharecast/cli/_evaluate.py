@@ -62,7 +62,7 @@ def _configure(p: argparse.ArgumentParser) -> None:
         help="alternating timed runs of share creation (default 3)",
     )
     p.add_argument("--no-vtk", action="store_true", help="skip the VTK comparison")
-    p.add_argument("--threads", type=int, default=None, help="numba threads (default: all)")
+    p.add_argument("--threads", type=int, default=None, help="render engine threads (default: all)")
     p.add_argument(
         "--tiny",
         action="store_true",

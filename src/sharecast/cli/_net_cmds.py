@@ -160,6 +160,13 @@ def _configure_datacenter(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--preload", action="store_true", help="load every stored volume at start")
     p.add_argument(
+        "--threads",
+        type=_positive_int,
+        default=None,
+        help="render threads (default: SHARECAST_THREADS, else every core this process may "
+        "use; never more than those cores)",
+    )
+    p.add_argument(
         "--dask",
         metavar="SCHEDULER_ADDRESS",
         default=None,
@@ -375,6 +382,7 @@ def cmd_datacenter(args: argparse.Namespace) -> int:
         tls_key=args.tls_key,
         insecure_http=args.insecure_http,
         dask=args.dask,
+        threads=args.threads,
     )
     return serve(cfg)
 

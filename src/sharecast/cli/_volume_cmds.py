@@ -1,7 +1,7 @@
 """``sharecast info``, ``render`` and ``preset``: volumes, the plain renderer, presets.
 
 ``info`` needs only :mod:`sharecast.volume` and :mod:`sharecast.classify` (numpy);
-``render`` imports the renderer (numba, Pillow) when it runs.
+``render`` imports the renderer (the engine, Pillow) when it runs.
 """
 
 from __future__ import annotations

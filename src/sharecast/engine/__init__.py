@@ -31,8 +31,7 @@ from . import _core  # noqa: E402
 
 #: The value dtypes the kernels are compiled for; others are converted by :func:`values`.
 VALUE_DTYPES = tuple(
-    np.dtype(t)
-    for t in (np.uint8, np.uint16, np.int16, np.int32, np.int64, np.float32, np.float64)
+    np.dtype(t) for t in (np.uint8, np.uint16, np.int16, np.int32, np.int64, np.float32, np.float64)
 )
 
 #: The names of the sample arithmetics the engine holds.
@@ -65,6 +64,11 @@ def values(a: np.ndarray, *, exact_float: bool = True) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
+def build() -> str:
+    """How the engine was built: the compiler and the OpenMP version (``_OPENMP``)."""
+    return f"{_core.compiler}, OpenMP {_core.openmp}"
+
+
 def _init_threads() -> None:
     env = os.environ.get("SHARECAST_THREADS", "").strip()
     if not env:
@@ -90,6 +94,7 @@ __all__ = [
     "VALUE_DTYPES",
     "block_max",
     "brick",
+    "build",
     "cast",
     "chessboard",
     "composite",

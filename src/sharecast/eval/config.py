@@ -60,7 +60,7 @@ class EvalConfig:
     head_views: tuple[float, ...] = HEAD_VIEWS
     render_timing_datasets: tuple[str, ...] = ("cthead", "bonsai")
     vtk: bool = True  # compare against VTK's CPU ray caster when VTK is installed
-    threads: int | None = None  # numba threads (None: numba's default)
+    threads: int | None = None  # render engine threads (None: the engine's default)
     security_voxels: int = 1 << 18  # leakage sample (visible voxels drawn at random)
     security_permutations: int = 20  # permutation baseline of the MI estimates
     dpi: int = 140  # figure resolution (a 512² picture panel is shown at about 400 pixels)

@@ -55,11 +55,10 @@ class Environment:
 
     cpu: str
     cores: int | None
-    numba_threads: int
-    numba_threading_layer: str
+    engine_threads: int
+    engine_build: str
     python: str
     numpy: str
-    numba: str
     vtk: str | None
     platform: str
     commit: str | None
@@ -68,20 +67,19 @@ class Environment:
 
 
 def environment() -> Environment:
-    """The environment now (imports numba and numpy; VTK's version only if installed)."""
-    import numba
+    """The environment now (imports the engine and numpy; VTK's version only if installed)."""
     import numpy
 
+    from .. import engine
     from .vtk_reference import vtk_version
 
     return Environment(
         cpu=cpu_model(),
         cores=os.cpu_count(),
-        numba_threads=int(numba.get_num_threads()),
-        numba_threading_layer=str(getattr(numba.config, "THREADING_LAYER", "?")),
+        engine_threads=engine.threads(),
+        engine_build=engine.build(),
         python=sys.version.split()[0],
         numpy=numpy.__version__,
-        numba=str(numba.__version__),
         vtk=vtk_version(),
         platform=platform.platform(),
         commit=git_commit(),

@@ -17,9 +17,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numba
 import numpy as np
 
+from .. import engine
 from ..classify import classify
 from ..render import Geometry, orbit
 from ..schemes import SCHEMES, default_params, recover, render_share, share_volume
@@ -123,7 +123,7 @@ def evaluate(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if cfg.threads:
-        numba.set_num_threads(cfg.threads)
+        engine.set_threads(cfg.threads)
     head = head_of(cfg)
     infos: dict[str, DatasetInfo] = {}
     pics: dict[str, PicturesOfDataset] = {}

@@ -332,7 +332,7 @@ def start_datacenters(
             trust).
         tamper: ``{i: mode}`` makes datacenter i a TEST/DEMO ADVERSARY (:mod:`.tamper`).
         extra_args: more ``sharecast datacenter`` options for every process (caps, ...).
-        env: extra environment (e.g. ``NUMBA_NUM_THREADS``).
+        env: extra environment (e.g. ``SHARECAST_THREADS``).
 
     Raises:
         ServiceStartError: a process exited or was not ready in ``timeout`` seconds (all

@@ -116,9 +116,9 @@ def render_brick_task(task: BrickTask, brick: tuple[np.ndarray, np.ndarray | Non
 
 
 def warm_brick_kernels() -> None:
-    """Compile (or load from numba's cache) the brick pass of every registered scheme, with
-    the share dtype each one stores, and the plain renderer's (what the workers and the
-    front end of a Dask datacenter run)."""
+    """Self-test the brick pass of every registered scheme, with the share dtype each one
+    stores, and the plain renderer's (what the workers and the front end of a Dask
+    datacenter run): milliseconds, nothing is compiled at run time."""
     from ..render.bricked import bricked_values
     from ..render.raycast import composite
     from ..schemes import render_share
@@ -185,7 +185,7 @@ class DaskBackend:
         return sorted(info["workers"])
 
     def warm(self) -> None:
-        """Compile the brick kernels on every worker (numba's cache makes it quick later)."""
+        """Self-test the brick pass on every worker (:func:`warm_brick_kernels`)."""
         self.client.run(_warm_on_worker)
 
     def close(self) -> None:

@@ -1,8 +1,9 @@
 """A bounded worker pool for the datacenter's CPU work, off the event loop.
 
-Renders use numba ``parallel=True`` kernels, which must not be entered from two threads at
-once under the default workqueue threading layer (DESIGN §2): the kernel already uses every
-core, so a pool of **one** thread runs them, one at a time, in arrival order. Around it:
+Renders run the compiled engine's OpenMP kernels, each with a team of up to
+``--threads`` threads (``net/server.py``: ``render_threads``): one render already uses every
+core it was given, so a pool of **one** thread runs them, one at a time, in arrival order,
+and the datacenter never runs more render threads than its cores. Around it:
 
 * at most ``max_pending`` jobs are admitted (running + queued); one more is refused at once
   (:class:`~.errors.Refused` 503 with ``Retry-After``);

@@ -50,6 +50,7 @@ class ServerConfig:
     insecure_http: bool = False
     window_s: float = WINDOW_S
     dask: str | None = None  # scheduler address or local:N (net.dask_backend)
+    threads: int | None = None  # render threads (None: SHARECAST_THREADS, else the cores given)
 
     def __post_init__(self) -> None:
         if not 0 <= int(self.port) <= 65535:
@@ -66,6 +67,8 @@ class ServerConfig:
             )
         if not self.window_s > 0:
             raise ConfigError("the signature window must be positive")
+        if self.threads is not None and not 1 <= int(self.threads) <= 4096:
+            raise ConfigError(f"--threads must be 1 .. 4096, got {self.threads}")
 
     @property
     def tls(self) -> bool:
@@ -111,18 +114,44 @@ WAIT_POLICY = "PASSIVE"
 def passive_render_threads() -> str:
     """Make the render threads of this process sleep, not spin, while they wait for work:
     ``OMP_WAIT_POLICY=PASSIVE`` unless the environment already sets it; returns the policy
-    in effect.
+    in effect. (:mod:`sharecast.engine` sets the same default when it is imported; this
+    makes the datacenter's policy explicit and logged.)
 
-    numba's OpenMP threading layer (GNU libgomp) lets idle worker threads spin before they
-    sleep, after every parallel render. A datacenter shares its cores — with its own event
-    loop and TLS, with other datacenters on one host (``sharecast demo``, the viewer's
-    ``--demo``) — and the spinning threads take the cores the others need. Measured with
-    ``benchmarks/viewer.py --overhead`` (5 local datacenters, fast frames of 32²): 28–33 ms
-    per frame spinning (``--dc-spin 300000``), 17 ms passive. libgomp reads the variable
-    when it is loaded, at the first parallel render, so this runs before the datacenter is
+    The engine's OpenMP runtime (GNU libgomp) lets idle worker threads spin before they
+    sleep, after every parallel render, unless told to be passive. A datacenter shares its
+    cores — with its own event loop and TLS, with other datacenters on one host
+    (``sharecast demo``, the viewer's ``--demo``) — and the spinning threads take the
+    cores the others need. Measured with ``benchmarks/viewer.py --overhead`` on main
+    7015050 (numba's libgomp layer; 5 local datacenters, fast frames of 32²): 28–33 ms per
+    frame spinning (``--dc-spin 300000``), 17 ms passive. libgomp reads the variable
+    when it is loaded, when the engine is imported, so this runs before the datacenter is
     built.
     """
     return os.environ.setdefault("OMP_WAIT_POLICY", WAIT_POLICY)
+
+
+def cores_given() -> int:
+    """The cores this process may run on (its CPU affinity mask; ``os.cpu_count()`` where
+    the platform has no affinity)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def render_threads(requested: int | None) -> int:
+    """Bound the engine's threads per render: ``requested`` (``--threads``), else
+    ``SHARECAST_THREADS``, else the cores given; never more than the cores given, so a
+    datacenter does not oversubscribe them (one render runs at a time: ``net/pool.py``).
+    Returns the bound in effect."""
+    from .. import engine
+
+    env = os.environ.get("SHARECAST_THREADS", "").strip()
+    n = requested if requested is not None else (int(env) if env else 0)
+    cores = cores_given()
+    n = cores if n <= 0 else min(int(n), cores)
+    engine.set_threads(n)
+    return n
 
 
 def serve(config: ServerConfig) -> int:
@@ -140,6 +169,8 @@ def serve(config: ServerConfig) -> int:
     )
     if policy.upper() != WAIT_POLICY:
         log.info("render threads wait with OMP_WAIT_POLICY=%s (from the environment)", policy)
+    threads = render_threads(config.threads)
+    log.info("render threads: %d (of %d cores given)", threads, cores_given())
     if not config.tls:
         log.warning(
             "serving plain HTTP%s", "" if is_loopback(config.host) else " (--insecure-http)"

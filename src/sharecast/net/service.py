@@ -378,8 +378,9 @@ def warm_shares() -> Iterator[tuple[Any, ShareVolume]]:
 
 
 def warm_kernels() -> None:
-    """Run every registered scheme's share → wire → render path once on a tiny volume, so
-    that its numba kernels are compiled (or loaded from numba's on-disk cache)."""
+    """Run every registered scheme's share → wire → render path once on a tiny volume: a
+    self-test of the compiled engine (nothing is compiled at run time; it takes
+    milliseconds) before the datacenter says it is ready."""
     cam = WARM_CAMERA
     for scheme, sv in warm_shares():
         p = sv.params
@@ -432,7 +433,7 @@ class Datacenter:
     # -- start-up -----------------------------------------------------------------------
 
     def warm_up(self) -> None:
-        """Load every kernel once (numba's on-disk cache), then be ready."""
+        """Self-test every scheme's render path once (:func:`warm_kernels`), then be ready."""
         warm_kernels()
         self.ready = True
 

@@ -8,9 +8,9 @@ from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
-import numba
 import numpy as np
 
+from ... import engine
 from ...render import render
 from ...schemes import (
     SCHEMES,
@@ -121,7 +121,7 @@ def render_timing(ctx: Context, ds: Dataset) -> RenderTiming:
     for s in SCHEMES:
         sv = ctx.shares[s][0]
         cands[s] = partial(render_share, sv, cam, prepared=prep)
-    threads = int(numba.get_num_threads())
+    threads = engine.threads()
     vt = None
     version = vtk_version() if cfg.vtk else None
     if version is not None:

@@ -106,8 +106,8 @@ def _recovery(rec: RecoveryTiming | None) -> list[str]:
         "",
         f"`sharecast.schemes.recover` of the {w}×{h} image of {rec.label} ({rec.view}) "
         f"from the first k share images without verification (what the paper timed), and "
-        f"from all n with verification; {rec.how}, one process, numpy/numba on this "
-        f"machine. The paper's figures are from a {RECOVER_MACHINE}."
+        f"from all n with verification; {rec.how}, one process, numpy and the compiled "
+        f"engine on this machine. The paper's figures are from a {RECOVER_MACHINE}."
         + prose.noisy_timing_note(
             [t for d in rec.schemes.values() for t in (d.from_k, d.verified_n)]
         ),
@@ -262,7 +262,7 @@ def _render_one(rt: RenderTiming) -> list[str]:
     return [
         f"{rt.label}, {rt.view}; one share volume per scheme rendered by "
         f"`render_share` (SR-MPVR fixed point mod q, SR-MSSS three float channels, "
-        f"SR-RSS one float channel), {rt.how}, {rt.threads} numba threads (VTK "
+        f"SR-RSS one float channel), {rt.how}, {rt.threads} engine threads (VTK "
         f"the same).{prose.vtk_note(rt)}{prose.noisy_timing_note(rt.timings.values())}",
         "",
         table(["renderer", "median", "p10 – p90", "÷ plain", "÷ VTK"], rows, align="lrrrr"),

@@ -34,11 +34,11 @@ def header(r: Results, out: Path) -> str:
         ],
         [
             "threads",
-            f"{env.numba_threads} numba threads ({env.numba_threading_layer} layer)",
+            f"{env.engine_threads} render engine threads (OpenMP)",
         ],
         [
             "software",
-            f"Python {env.python}, numpy {env.numpy}, numba {env.numba}, "
+            f"Python {env.python}, numpy {env.numpy}, engine built by {env.engine_build}, "
             f"VTK {env.vtk or 'not installed'}",
         ],
         ["commit", env.commit or "unknown"],
