@@ -1,6 +1,8 @@
 """Render (and scheme) time of two source trees in one run: before/after a change.
 
-Two worker processes, one per tree (``PYTHONPATH=<tree>/src``, this interpreter), each load
+Two worker processes, one per tree (``PYTHONPATH=<tree>/src``, this interpreter; or each
+tree's own interpreter, ``--before-python`` / ``--after-python``, where a tree is installed
+in its own venv: an editable install's import hook outranks ``PYTHONPATH``), each load
 the same volumes, build the same :class:`PreparedOpacity` and the same (seeded, non-secret
 filler) share volumes, then wait. The parent asks them in turn to render one view and each
 worker times its own call; the order alternates per round (before, after; after, before; …)
@@ -27,6 +29,9 @@ Only APIs present on both sides are used. Example::
 
     .venv/bin/python benchmarks/render_before_after.py --before ../render-before/src --rounds 9
     .venv/bin/python benchmarks/render_before_after.py --cases schemes --rounds 7
+    # the numba engine of 7015050 (its own venv) against the compiled engine, 2 threads:
+    .venv/bin/python benchmarks/render_before_after.py --before-python ../old/.venv/bin/python \
+        --threads 2 --size 512 --rounds 7
 """
 
 from __future__ import annotations
@@ -111,11 +116,13 @@ def worker(data: str, size: int, cases: str = "render", phantom: int = 96) -> No
         print(time.perf_counter() - t0, time.process_time() - c0, flush=True)
 
 
-def start(src: Path, args: argparse.Namespace) -> tuple[subprocess.Popen[str], list[str]]:
+def start(
+    src: Path, python: str, args: argparse.Namespace
+) -> tuple[subprocess.Popen[str], list[str]]:
     env = dict(os.environ, PYTHONPATH=str(src))
-    if args.threads:
-        env["NUMBA_NUM_THREADS"] = str(args.threads)
-    cmd = [sys.executable, str(HERE), "--worker", "--data", args.data, "--size", str(args.size),
+    if args.threads:  # the numba tree reads the first, the compiled engine the second
+        env["NUMBA_NUM_THREADS"] = env["SHARECAST_THREADS"] = str(args.threads)
+    cmd = [python, str(HERE), "--worker", "--data", args.data, "--size", str(args.size),
            "--cases", args.cases, "--phantom", str(args.phantom)]  # fmt: skip
     p = subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert p.stdout is not None
@@ -169,7 +176,11 @@ def main() -> None:
     ap.add_argument("--data", default=str(HERE.parents[1].parent / "shared" / "data"))
     ap.add_argument("--size", type=int, default=512)
     ap.add_argument("--rounds", type=int, default=9)
-    ap.add_argument("--threads", type=int, default=0, help="NUMBA_NUM_THREADS (0: numba's)")
+    ap.add_argument("--before-python", default=sys.executable, help="the before tree's python")
+    ap.add_argument("--after-python", default=sys.executable, help="the after tree's python")
+    ap.add_argument(
+        "--threads", type=int, default=0, help="NUMBA_NUM_THREADS and SHARECAST_THREADS (0: all)"
+    )
     ap.add_argument("--cases", choices=["render", "schemes"], default="render")
     ap.add_argument("--phantom", type=int, default=96, help="phantom size for --cases schemes")
     ap.add_argument("--json", default=None)
@@ -182,8 +193,9 @@ def main() -> None:
     t_start = time.perf_counter()
     sides = {"before": Path(args.before), "after": Path(args.after)}
     procs, cases = {}, []
+    pythons = {"before": args.before_python, "after": args.after_python}
     for side, src in sides.items():
-        procs[side], cases = start(src, args)
+        procs[side], cases = start(src, pythons[side], args)
     times = {m: {c: {"before": [], "after": []} for c in cases} for m in ("wall", "cpu")}
     for r in range(args.rounds):
         order = ("before", "after") if r % 2 == 0 else ("after", "before")
@@ -197,7 +209,7 @@ def main() -> None:
         p.stdin.close()
         p.wait()
     print(
-        f"\n{args.size}² px, {args.rounds} rounds alternating, numba threads "
+        f"\n{args.size}² px, {args.rounds} rounds alternating, render threads "
         f"{args.threads or 'default'}; load average at start {load0}, at end "
         f"{os.getloadavg()}; {time.perf_counter() - t_start:.0f} s in all"
     )
