@@ -263,7 +263,8 @@ def render_brick(task: BrickTask, values: np.ndarray, alpha: np.ndarray | None) 
             np.asarray([s.start for s in box], dtype=np.int64),
             np.asarray(task.shape, dtype=np.int64), np.asarray(task.brick, dtype=np.int64),
             grid.shift, task.cam, task.march, task.params,
-            *(np.ascontiguousarray(a) for a in seg), out,
+            np.ascontiguousarray(seg.pix), np.ascontiguousarray(seg.t_entry),
+            np.ascontiguousarray(seg.i0), np.ascontiguousarray(seg.i1), out,
         )  # fmt: skip
     if not inside:
         raise ValueError(f"segments given to brick {task.brick} leave the brick (another grid?)")

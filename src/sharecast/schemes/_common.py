@@ -216,7 +216,8 @@ def prepared_for(sv: ShareVolume, prepared: PreparedOpacity | None) -> PreparedO
 
 def opacity_u8(alpha: np.ndarray) -> np.ndarray:
     """round(255·A) as uint8 (the wire's opacity)."""
-    return np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
+    out: np.ndarray = np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
+    return out
 
 
 def values_outside_field(images: Sequence[ShareImage], q: int, scheme: str) -> IncompatibleShares:

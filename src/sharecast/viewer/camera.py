@@ -53,13 +53,15 @@ def _unit(v: np.ndarray) -> np.ndarray:
     n = float(np.linalg.norm(v))
     if n < 1e-12:
         raise ValueError("zero vector")
-    return v / n
+    out: np.ndarray = v / n
+    return out
 
 
 def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """Rodrigues' rotation of ``v`` about the unit ``axis`` by ``angle`` radians."""
     c, s = math.cos(angle), math.sin(angle)
-    return v * c + np.cross(axis, v) * s + axis * float(np.dot(axis, v)) * (1.0 - c)
+    out: np.ndarray = v * c + np.cross(axis, v) * s + axis * float(np.dot(axis, v)) * (1.0 - c)
+    return out
 
 
 @dataclass(frozen=True)
