@@ -25,6 +25,10 @@ package-level API both sides have (``default_params``, ``share_volume``, ``rende
 ``<scheme> share`` (share creation, CSPRNG included), ``<scheme> recover_k`` (recovery from
 k share images, ``--size``²) and ``<scheme> recover_n`` (verified recovery from all n).
 
+``--before-core`` / ``--after-core`` load a given build of the compiled engine
+(``_core*.so``, e.g. one configured by hand with other compiler flags) in place of the
+installed one, in a tree that has the engine: an A/B of two builds of the same source.
+
 Only APIs present on both sides are used. Example::
 
     .venv/bin/python benchmarks/render_before_after.py --before ../render-before/src --rounds 9
@@ -77,8 +81,23 @@ def scheme_calls(size: int, phantom: int) -> dict[str, object]:
     return calls
 
 
+def _load_core(path: str) -> None:
+    """Load the engine build at ``path`` as ``sharecast.engine._core`` (before the package)."""
+    import importlib.machinery
+    import importlib.util
+
+    loader = importlib.machinery.ExtensionFileLoader("sharecast.engine._core", path)
+    spec = importlib.util.spec_from_file_location("sharecast.engine._core", path, loader=loader)
+    assert spec is not None
+    mod = importlib.util.module_from_spec(spec)
+    loader.exec_module(mod)
+    sys.modules["sharecast.engine._core"] = mod
+
+
 def worker(data: str, size: int, cases: str = "render", phantom: int = 96) -> None:
     """Set up every case, then answer one case name per stdin line with its seconds."""
+    if os.environ.get("SHARECAST_BENCH_CORE"):
+        _load_core(os.environ["SHARECAST_BENCH_CORE"])
     import numpy as np
 
     import sharecast
@@ -117,9 +136,11 @@ def worker(data: str, size: int, cases: str = "render", phantom: int = 96) -> No
 
 
 def start(
-    src: Path, python: str, args: argparse.Namespace
+    src: Path, python: str, core: str | None, args: argparse.Namespace
 ) -> tuple[subprocess.Popen[str], list[str]]:
     env = dict(os.environ, PYTHONPATH=str(src))
+    if core:
+        env["SHARECAST_BENCH_CORE"] = str(Path(core).resolve())
     if args.threads:  # the numba tree reads the first, the compiled engine the second
         env["NUMBA_NUM_THREADS"] = env["SHARECAST_THREADS"] = str(args.threads)
     cmd = [python, str(HERE), "--worker", "--data", args.data, "--size", str(args.size),
@@ -178,6 +199,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--before-python", default=sys.executable, help="the before tree's python")
     ap.add_argument("--after-python", default=sys.executable, help="the after tree's python")
+    ap.add_argument("--before-core", default=None, help="an engine build (_core*.so) for before")
+    ap.add_argument("--after-core", default=None, help="an engine build (_core*.so) for after")
     ap.add_argument(
         "--threads", type=int, default=0, help="NUMBA_NUM_THREADS and SHARECAST_THREADS (0: all)"
     )
@@ -194,8 +217,9 @@ def main() -> None:
     sides = {"before": Path(args.before), "after": Path(args.after)}
     procs, cases = {}, []
     pythons = {"before": args.before_python, "after": args.after_python}
+    cores = {"before": args.before_core, "after": args.after_core}
     for side, src in sides.items():
-        procs[side], cases = start(src, pythons[side], args)
+        procs[side], cases = start(src, pythons[side], cores[side], args)
     times = {m: {c: {"before": [], "after": []} for c in cases} for m in ("wall", "cpu")}
     for r in range(args.rounds):
         order = ("before", "after") if r % 2 == 0 else ("after", "before")

@@ -2,8 +2,8 @@
 
 Both renderers get **the same pre-classified volume** (RGB = sharecast's shaded colour C_v,
 opacity A_v), the same world step, the same camera and the same image size, and run
-alternately (VTK, sharecast, VTK, …; median of ``--runs`` rounds after a warm-up that also
-compiles the numba kernel). Printed: ms per frame of each, the ratio sharecast / VTK (below
+alternately (VTK, sharecast, VTK, …; median of ``--runs`` rounds after a warm-up round).
+Printed: ms per frame of each, the ratio sharecast / VTK (below
 1: sharecast is faster) and the mean absolute difference of the two images (0..255 scale)
 as a check that they show the same thing. Images go to ``benchmarks/out/``.
 
@@ -26,7 +26,8 @@ VTK side (CPU ray casting; the render window only displays the finished image), 
 
 sharecast side: ``sharecast.render.render(rgba, camera, step=…, prepared=…)``, the
 :class:`~sharecast.render.PreparedOpacity` (opacity and skipping grid) built once, outside
-the timing, as a datacenter does per volume; numba limited to ``--threads`` threads.
+the timing, as a datacenter does per volume; the engine limited to ``--threads`` threads
+(``sharecast.engine.set_threads``).
 
 The RGBA volume comes from ``sharecast.volume.load_volume`` + ``sharecast.classify.classify``
 (bonsai: a data-unit transfer function defined here, CT head: the ``ct-bone`` preset, both
@@ -40,8 +41,15 @@ the same float transmittance in both (``sharecast.render.ViewOptions.tau``), so 
 rendered at VTK's τ recovers to the plain render at that τ (within Theorem 1's 1 level).
 Both sharecast renderers use the default per-pixel jitter (``ViewOptions.jitter``).
 
+SR-MSSS and SR-RSS: one datacenter's share render of a real share volume (``render_share``:
+three int32-valued float channels, one 16-bit channel) at VTK's τ (``msss-tau=vtk``,
+``rss-tau=vtk``). X-ray: the secret-shared ray sum of one share of μ (``xray-share``:
+fixed point mod q, every sample, no termination) against the plain float ray sum of the
+same μ (``raysum-plain``), μ = 0.02·A_v mm⁻¹ from the volume's opacity; its ratio is
+``xray-share`` / ``raysum-plain``.
+
 Beside the wall-time table, every candidate's **CPU time** (``time.process_time``: all
-threads of the process, so VTK's and numba's workers alike) is printed as medians and
+threads of the process, so VTK's and the engine's workers alike) is printed as medians and
 ratios to VTK: on a loaded shared machine the CPU-time ratio is the steadier figure.
 
 ``--profile`` adds sharecast variants to the same alternation (no skipping, VTK's
@@ -251,6 +259,53 @@ class MPVRShareRenderer:
         )
 
 
+class ShareRenderer:
+    """One datacenter's share render (``render_share``) of share 1 of a real share volume."""
+
+    def __init__(self, scheme: str, rgba, camera, step: float, *, tau: float, prepared=None):
+        import dataclasses
+
+        from sharecast.render import ViewOptions
+        from sharecast.schemes import default_params, share_volume
+
+        self.sv = share_volume(rgba, default_params(scheme))[0]
+        self.camera, self.step, self.prepared = camera, step, prepared
+        self.options = dataclasses.replace(ViewOptions(), tau=tau)
+
+    def __call__(self) -> None:
+        from sharecast.schemes import render_share
+
+        render_share(
+            self.sv, self.camera, step=self.step, prepared=self.prepared, options=self.options
+        )
+
+
+class RaySums:
+    """The X-ray pair: the plain float ray sum of μ and one datacenter's share ray sum."""
+
+    def __init__(self, rgba, camera, step: float) -> None:
+        from sharecast.render import Geometry
+        from sharecast.schemes import default_params, share_volume
+        from sharecast.schemes.xray import MuVolume
+
+        mu = np.floor(rgba.alpha.astype(np.float64) * 0.02 * 1e5 + 0.5).astype(np.int64)
+        self.mv = MuVolume(mu, 5, rgba.spacing, rgba.origin)
+        self.mu = (mu / 1e5)[..., None]
+        self.geom = Geometry(mu.shape, rgba.spacing, rgba.origin)
+        self.sv = share_volume(self.mv, default_params("xray"))[0]
+        self.camera, self.step = camera, step
+
+    def plain(self) -> None:
+        from sharecast.render.shares import ray_sum
+
+        ray_sum(self.mu, self.geom, self.camera, step=self.step)
+
+    def share(self) -> None:
+        from sharecast.schemes import render_share
+
+        render_share(self.sv, self.camera, step=self.step)
+
+
 class CpuTimed:
     """A candidate that also records the process CPU time of each call (all threads)."""
 
@@ -303,7 +358,7 @@ def save_side_by_side(path: Path, images: dict[str, np.ndarray]) -> Path:
 
 
 def bench_dataset(ds: Dataset, args) -> dict | None:
-    import numba
+    from sharecast import engine
 
     path = Path(args.data) / ds.file
     if not path.exists():
@@ -313,9 +368,10 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
     size = args.size
     camera = view_camera(ds, rgba, size)
     step = float(args.step) if args.step else float(min(rgba.spacing))
-    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    engine.set_threads(args.threads)
 
     sc = SharecastRenderer(rgba, camera, step)
+    prep0 = sc.prepared
     vt = VtkRenderer(rgba, camera, step, args.threads)
     vtk_setup_image = vt.image()  # rendered single-threaded by _build_space_leaping
     # sharecast at its own exact termination threshold (what the secure schemes need), and
@@ -326,7 +382,13 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         "sc-tau=vtk": SharecastRenderer(rgba, camera, step, tau=VTK_TAU, prepared=sc.prepared),
         "mpvr-share": MPVRShareRenderer(rgba, camera, step, prepared=sc.prepared),
         "mpvr-tau=vtk": MPVRShareRenderer(rgba, camera, step, tau=VTK_TAU, prepared=sc.prepared),
+        "msss-tau=vtk": ShareRenderer("msss", rgba, camera, step, tau=VTK_TAU, prepared=prep0),
+        "rss-tau=vtk": ShareRenderer("rss", rgba, camera, step, tau=VTK_TAU, prepared=prep0),
     }
+    if not args.no_xray:
+        sums = RaySums(rgba, camera, step)
+        cands["raysum-plain"] = sums.plain
+        cands["xray-share"] = sums.share
     if args.profile:
         prep = sc.prepared
         cands["sc-noskip"] = SharecastRenderer(rgba, camera, step, skip=False, prepared=prep)
@@ -335,11 +397,11 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         single = SharecastRenderer(rgba, camera, step, prepared=prep)
 
         def one_thread() -> None:
-            numba.set_num_threads(1)
+            engine.set_threads(1)
             try:
                 single()
             finally:
-                numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+                engine.set_threads(args.threads)
 
         cands["sc-1thread"] = one_thread
 
@@ -396,6 +458,22 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         f"termination T < {sc.tau:g}; {same:.3f} at VTK's T < {VTK_TAU:.2e} "
         f"({'meets' if same <= 1.0 else 'misses'})"
     )
+    targets = {"sc-tau=vtk": 0.5, "mpvr-tau=vtk": 0.6, "msss-tau=vtk": 0.5, "rss-tau=vtk": 0.5}
+    for name, target in targets.items():
+        r = cmp[name].ratio
+        print(
+            f"[{ds.name}] {name}: {cmp[name].median * 1e3:.1f} ms/frame, ratio to VTK {r:.3f} "
+            f"(CPU {cpu[name] / cpu['vtk']:.3f}): {'meets' if r <= target else 'misses'} the "
+            f"issue-21 target <= {target}"
+        )
+    xray = None
+    if "xray-share" in cmp:
+        xray = cmp["xray-share"].median / cmp["raysum-plain"].median
+        print(
+            f"[{ds.name}] X-ray share ray sum {cmp['xray-share'].median * 1e3:.1f} ms, plain "
+            f"float ray sum {cmp['raysum-plain'].median * 1e3:.1f} ms: ratio {xray:.3f} "
+            f"({'meets' if xray <= 1.2 else 'misses'} the target <= 1.2)"
+        )
     print(
         f"[{ds.name}] image check: mean |sharecast - VTK| = {diff['mean_abs_diff']:.2f} "
         f"(max {diff['max_abs_diff']:.0f}, {100 * diff['frac_pixels_over_16']:.2f}% of pixels "
@@ -406,6 +484,9 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         "ratio_sharecast_vtk": ratio,
         "ratio_sharecast_vtk_same_termination": same,
         "ratio_mpvr_share_vtk_same_termination": share,
+        "ratio_msss_share_vtk_same_termination": cmp["msss-tau=vtk"].ratio,
+        "ratio_rss_share_vtk_same_termination": cmp["rss-tau=vtk"].ratio,
+        "ratio_xray_share_plain_raysum": xray,
         "cpu_seconds_median": cpu,
         "cpu_ratio_mpvr_share_vtk_same_termination": share_cpu,
         "cpu_ratio_sharecast_vtk_same_termination": cpu["sc-tau=vtk"] / cpu["vtk"],
@@ -427,6 +508,7 @@ def main(argv: list[str] | None = None) -> int:
         "--step", type=float, default=None, help="world step (default: the smallest spacing)"
     )
     p.add_argument("--threads", type=int, default=2, help="threads for both renderers")
+    p.add_argument("--no-xray", action="store_true", help="leave out the X-ray ray sums")
     p.add_argument(
         "--profile",
         action="store_true",
