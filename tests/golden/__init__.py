@@ -1,0 +1,1 @@
+"""Golden outputs of the render kernels (``cases.py``, ``make_golden.py``, ``golden.npz``)."""
