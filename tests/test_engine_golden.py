@@ -94,7 +94,7 @@ def test_golden_cases_are_not_trivial():
         out = _stored(c.name)
         img = gc.main_output(out)
         lit = np.count_nonzero(img.reshape(img.shape[0] * img.shape[1], -1).any(axis=1))
-        assert lit >= img.shape[0] * img.shape[1] // 10, f"{c.name}: {lit} lit pixels"
+        assert lit >= img.shape[0] * img.shape[1] // 5, f"{c.name}: {lit} lit pixels"
         assert np.unique(img).size > 50, f"{c.name}: too few distinct values"
         if "a" in out:
             assert 0.0 < float(out["a"].max()) <= 1.0, c.name

@@ -53,6 +53,8 @@ DATA_DIR = Path(os.environ.get("SHARECAST_DATA", ROOT.parent / "shared" / "data"
 #: image size of every camera but ``axisp`` (one pixel more each way: odd sizes put a
 #: column and a row of rays exactly on the axis); deliberately not square
 W, H = 32, 24
+#: the orbit views' zoom (1: the bounding sphere fits; the data fill more of the image)
+ZOOM = 1.7
 
 # -- constants (today's scheme defaults, written out; make_golden checks them) ----------
 
@@ -342,8 +344,10 @@ def share_volumes(arrays: Any, meta: dict[str, Any], key: str) -> list[Any]:
 def camera(name: str, g: Any) -> Any:
     """The named camera of geometry ``g``:
 
-    * ``persp`` — perspective orbit view, azimuth 30°, elevation 20° (oblique);
-    * ``par`` — parallel orbit view, azimuth 200°, elevation −35° (oblique);
+    * ``persp`` — perspective orbit view, azimuth 30°, elevation 20° (oblique), zoom
+      :data:`ZOOM`;
+    * ``par`` — parallel orbit view, azimuth 200°, elevation −35° (oblique), zoom
+      :data:`ZOOM`;
     * ``axis`` — parallel, straight down −z (every ray has dx = dy = 0);
     * ``axisp`` — perspective along +y, one pixel more each way (the middle column's rays
       have dx = 0, the middle row's dz = 0);
@@ -357,20 +361,23 @@ def camera(name: str, g: Any) -> Any:
     centre = np.asarray(g.origin, dtype=np.float64) + np.array([nx - 1, ny - 1, nz - 1]) * sp / 2
     radius = float(np.linalg.norm(np.array([nx - 1, ny - 1, nz - 1]) * sp)) / 2.0
     if name == "persp":
-        return orbit(g.shape, g.spacing, g.origin, azimuth=30.0, elevation=20.0, width=W, height=H)
+        return orbit(
+            g.shape, g.spacing, g.origin, azimuth=30.0, elevation=20.0, zoom=ZOOM, width=W,
+            height=H,
+        )  # fmt: skip
     if name == "par":
         return orbit(
-            g.shape, g.spacing, g.origin, azimuth=200.0, elevation=-35.0, width=W, height=H,
-            projection="parallel",
+            g.shape, g.spacing, g.origin, azimuth=200.0, elevation=-35.0, zoom=ZOOM, width=W,
+            height=H, projection="parallel",
         )  # fmt: skip
     if name == "axis":
         eye = centre + np.array([0.0, 0.0, 2.0 * radius + 1.0])
         return Camera(
             tuple(eye), tuple(centre), (0.0, 1.0, 0.0), W, H, "parallel",
-            parallel_scale=0.8 * radius,
+            parallel_scale=0.6 * radius,
         )  # fmt: skip
     if name == "axisp":
-        eye = centre - np.array([0.0, radius / math.sin(math.radians(15.0)), 0.0])
+        eye = centre - np.array([0.0, radius / math.sin(math.radians(15.0)) / ZOOM, 0.0])
         return Camera(tuple(eye), tuple(centre), (0.0, 0.0, 1.0), W + 1, H + 1, fov_y=30.0)
     if name == "close":
         ext = np.array([nx, ny, nz], dtype=np.float64) * sp
@@ -489,7 +496,7 @@ def _cases() -> Iterator[Case]:
         "render-nuc-persp-clip2-crop", "render", "nuc",
         options={
             "clip": [nuc.clip((0.5, 0.5, 0.5), [0.3, 1.0, -0.2]),
-                     nuc.clip((0.4, 0.5, 0.6), [-1.0, 0.0, 0.25])],
+                     nuc.clip((0.8, 0.5, 0.6), [-1.0, 0.0, 0.25])],
             "crop": nuc.box(0.05, 0.9, 0.0, 1.0, 0.1, 0.95),
         },
     )  # fmt: skip
