@@ -535,7 +535,12 @@ def _cases() -> Iterator[Case]:
     yield C("composite-mr-par-pool16-curve-clip", cp, "mr", camera="par", layout="pool16",
             options={"opacity_curve": curve,
                      "clip": [mr.clip((0.5, 0.5, 0.4), [0.0, 0.2, 1.0])]})  # fmt: skip
-    # sort-last bricks (render.bricked): edge 64 = the loop's own segment, so = dense
+    # sort-last bricks (render.bricked): edge 64 = the loop's own segment, so = dense.
+    # Not recorded: sort-last bricks with a uint8 opacity. At 7015050 the brick pass
+    # (render.bricked.render_brick) casts the brick's uint8 opacity to float32 u, not
+    # float32(u)/255 as the opacity pass and the dense loop read it, so that image is
+    # wrong (composite(bricked_values(rgb, 64), PreparedOpacity.build(a8)) != dense);
+    # add such a case once the brick pass reads the LUT.
     yield C("composite-sq-par-sortlast64", cp, "sq", camera="par", layout="sortlast64",
             same_as="composite-sq-par")  # fmt: skip
     yield C("composite-mr-persp-sortlast16", cp, "mr", layout="sortlast16")
