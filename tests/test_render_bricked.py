@@ -95,6 +95,25 @@ def test_plain_bricked_is_bit_identical(size):
     assert np.abs(c_one - c_seg).max() < 1e-9 and c_one.max() > 10
 
 
+def test_sort_last_reads_uint8_opacity_as_k_over_255():
+    """Regression (found while recording the golden images on 7015050): the brick pass
+    converted a uint8 brick opacity u to float32 u instead of u/255, so a sort-last render
+    of an opacity held as uint8 (the store's layout whenever A = k/255 exactly, what a
+    Dask worker passes) was wrong by up to 149 levels. It must equal the dense render."""
+    rgba = _phantom()
+    g = Geometry.of(rgba)
+    a8 = np.rint(rgba.alpha * 255).astype(np.uint8)
+    exact = (a8.astype(np.float32) / np.float32(255)).astype(np.float32)
+    prep8 = PreparedOpacity.build(a8, g)
+    cam = _views(g)[0]
+    with segment_size(8):
+        c0, a0 = composite(rgba.rgb, prep8, cam)
+        c1, a1 = composite(bk.bricked_values(rgba.rgb, 8), prep8, cam)
+        c2, _ = composite(rgba.rgb, PreparedOpacity.build(exact, g), cam)
+    assert np.array_equal(c0, c1) and np.array_equal(a0, a1)
+    assert np.array_equal(c0, c2) and c0.max() > 10
+
+
 def test_brick_order_differs_per_pixel_in_the_close_up():
     """In the close-up perspective view some rays cross the brick columns in +x order and
     others in −x order (the eye lies inside the volume's x range), so no single sort of
