@@ -153,6 +153,24 @@ def load_rgba(ds: Dataset, path: Path):
     return classify(vol, tf), f"sharecast.classify.classify(load_volume({path.name}), {name!r})"
 
 
+def resample(rgba, n: int):
+    """The pre-classified volume on an n³ grid over the same extent (nearest voxel: the
+    colours and opacities stay those of the data set), for scaling with volume size."""
+    from sharecast.classify import RGBAVolume
+
+    nz, ny, nx = rgba.alpha.shape
+    idx = [np.minimum((np.arange(n) * (m / n)).astype(np.int64), m - 1) for m in (nz, ny, nx)]
+    sel = np.ix_(*idx)
+    sp = tuple(float(s * m / n) for s, m in zip(rgba.spacing, (nx, ny, nz), strict=True))
+    return RGBAVolume(
+        np.ascontiguousarray(rgba.rgb[sel]),
+        np.ascontiguousarray(rgba.alpha[sel]),
+        sp,
+        rgba.origin,
+        rgba.source,
+    )
+
+
 def view_camera(ds: Dataset, rgba, size: int):
     """The benchmark view: :func:`sharecast.render.orbit` about the axis ``ds.up_axis``.
 
@@ -365,6 +383,9 @@ def bench_dataset(ds: Dataset, args) -> dict | None:
         print(f"[{ds.name}] SKIPPED: data file not found: {path} (use --data DIR)")
         return None
     rgba, how = load_rgba(ds, path)
+    if args.volume_size:
+        rgba = resample(rgba, args.volume_size)
+        how += f", resampled to {args.volume_size}³ (nearest voxel)"
     size = args.size
     camera = view_camera(ds, rgba, size)
     step = float(args.step) if args.step else float(min(rgba.spacing))
@@ -509,6 +530,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--threads", type=int, default=2, help="threads for both renderers")
     p.add_argument("--no-xray", action="store_true", help="leave out the X-ray ray sums")
+    p.add_argument(
+        "--volume-size", type=int, default=None, help="resample the volume to N³ (scaling)"
+    )
     p.add_argument(
         "--profile",
         action="store_true",
