@@ -172,3 +172,22 @@ def test_worker_killed_during_a_frame(servers, creds, rgba, shares, client):
     assert r2.status_code == 200, r2.text
     assert np.array_equal(decode_image(r2.content)[0].values, want)
     client.wait_for_workers(2, timeout=120)
+
+
+def test_local_workers_share_the_render_threads():
+    """``local:N`` bounds each worker's engine to ⌊threads / N⌋ ≥ 1 render threads, so the
+    N worker processes do not oversubscribe the datacenter's cores."""
+    from sharecast import engine
+
+    def worker_threads() -> int:
+        from sharecast import engine as e
+
+        return e.threads()
+
+    backend = DaskBackend("local:2")
+    try:
+        got = backend.client.run(worker_threads)
+    finally:
+        backend.close()
+    assert len(got) == 2
+    assert set(got.values()) == {max(1, engine.threads() // 2)}

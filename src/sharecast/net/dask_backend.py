@@ -144,8 +144,10 @@ def _version(info: VolumeInfo) -> dict[str, Any]:
 
 class DaskBackend:
     """The connection to the cluster: ``address`` a scheduler address (``tcp://host:8786``)
-    or ``local:N`` (a LocalCluster of N worker processes, one thread each, on this
-    machine; the datacenter owns it and closes it). ``client`` instead: an existing
+    or ``local:N`` (a LocalCluster of N worker processes, one task thread each, on this
+    machine; the datacenter owns it and closes it; each worker's engine gets
+    ⌊threads / N⌋ ≥ 1 render threads of the datacenter's bound, so the N workers do not
+    oversubscribe the cores). ``client`` instead: an existing
     :class:`distributed.Client` (not closed here)."""
 
     def __init__(
@@ -166,11 +168,15 @@ class DaskBackend:
         elif address is None:
             raise ValueError("give a scheduler address, local:N, or a client")
         elif address.startswith("local:"):
+            from .. import engine
+
             n = parse_local(address)
             kw: dict[str, Any] = {"memory_limit": memory_limit} if memory_limit else {}
+            per_worker = str(max(1, engine.threads() // n))
             self._cluster = LocalCluster(  # type: ignore[no-untyped-call]
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, **kw
-            )
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                env={"SHARECAST_THREADS": per_worker}, **kw,
+            )  # fmt: skip
             self.client = Client(self._cluster)  # type: ignore[no-untyped-call]
         else:
             self.client = Client(address, timeout=30)  # type: ignore[no-untyped-call]
