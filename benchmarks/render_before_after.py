@@ -28,6 +28,8 @@ k share images, ``--size``²) and ``<scheme> recover_n`` (verified recovery from
 ``--before-core`` / ``--after-core`` load a given build of the compiled engine
 (``_core*.so``, e.g. one configured by hand with other compiler flags) in place of the
 installed one, in a tree that has the engine: an A/B of two builds of the same source.
+``--before-env`` / ``--after-env KEY=VALUE`` set a variable on one side only, e.g.
+``SHARECAST_ISA=base`` against the default (the best instruction set of the CPU).
 
 Only APIs present on both sides are used. Example::
 
@@ -136,9 +138,12 @@ def worker(data: str, size: int, cases: str = "render", phantom: int = 96) -> No
 
 
 def start(
-    src: Path, python: str, core: str | None, args: argparse.Namespace
+    src: Path, python: str, core: str | None, extra: list[str], args: argparse.Namespace
 ) -> tuple[subprocess.Popen[str], list[str]]:
     env = dict(os.environ, PYTHONPATH=str(src))
+    for item in extra:
+        key, _, value = item.partition("=")
+        env[key] = value
     if core:
         env["SHARECAST_BENCH_CORE"] = str(Path(core).resolve())
     if args.threads:  # the numba tree reads the first, the compiled engine the second
@@ -201,6 +206,8 @@ def main() -> None:
     ap.add_argument("--after-python", default=sys.executable, help="the after tree's python")
     ap.add_argument("--before-core", default=None, help="an engine build (_core*.so) for before")
     ap.add_argument("--after-core", default=None, help="an engine build (_core*.so) for after")
+    ap.add_argument("--before-env", action="append", default=[], help="KEY=VALUE, before only")
+    ap.add_argument("--after-env", action="append", default=[], help="KEY=VALUE, after only")
     ap.add_argument(
         "--threads", type=int, default=0, help="NUMBA_NUM_THREADS and SHARECAST_THREADS (0: all)"
     )
@@ -219,7 +226,8 @@ def main() -> None:
     pythons = {"before": args.before_python, "after": args.after_python}
     cores = {"before": args.before_core, "after": args.after_core}
     for side, src in sides.items():
-        procs[side], cases = start(src, pythons[side], cores[side], args)
+        extra = args.before_env if side == "before" else args.after_env
+        procs[side], cases = start(src, pythons[side], cores[side], extra, args)
     times = {m: {c: {"before": [], "after": []} for c in cases} for m in ("wall", "cpu")}
     for r in range(args.rounds):
         order = ("before", "after") if r % 2 == 0 else ("after", "before")

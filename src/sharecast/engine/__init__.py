@@ -12,6 +12,12 @@ run: dtypes, C-contiguity, the dense layout's strides or the brick table against
 the block grids' shapes, a finite camera. A bad input is a ``ValueError``, never a read
 outside an array.
 
+Instruction sets: the kernels are compiled for a portable baseline and, on x86-64, also for
+AVX2 and AVX-512 (``CMakeLists.txt``; never ``-march=native``); the best set this CPU runs
+is chosen at import (:func:`isa`, :func:`isas`; ``SHARECAST_ISA=base|avx2|avx512`` or
+:func:`set_isa` pick one). Every set gives the same bits (``tests/test_engine_isa.py``:
+the golden images under each).
+
 Threads: OpenMP, at most :func:`threads` (``SHARECAST_THREADS`` or :func:`set_threads`;
 default: OpenMP's, i.e. ``OMP_NUM_THREADS`` or the cores). Idle threads wait passively
 (``OMP_WAIT_POLICY=PASSIVE`` unless the environment sets a policy), so a process that is
@@ -69,6 +75,21 @@ def build() -> str:
     return f"{_core.compiler}, OpenMP {_core.openmp}"
 
 
+def isa() -> str:
+    """The instruction set the kernels run with now (``base``, ``avx2`` or ``avx512``)."""
+    return str(_core.isa())
+
+
+def isas() -> list[str]:
+    """The instruction sets this build holds and this CPU runs, best last."""
+    return [str(s) for s in _core.isas()]
+
+
+def set_isa(name: str) -> None:
+    """Run the kernels with instruction set ``name`` (one of :func:`isas`)."""
+    _core.set_isa(str(name))
+
+
 def _init_threads() -> None:
     env = os.environ.get("SHARECAST_THREADS", "").strip()
     if not env:
@@ -95,6 +116,9 @@ __all__ = [
     "block_max",
     "brick",
     "build",
+    "isa",
+    "isas",
+    "set_isa",
     "cast",
     "chessboard",
     "composite",

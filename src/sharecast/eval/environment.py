@@ -77,7 +77,7 @@ def environment() -> Environment:
         cpu=cpu_model(),
         cores=os.cpu_count(),
         engine_threads=engine.threads(),
-        engine_build=engine.build(),
+        engine_build=f"{engine.build()}, kernels {engine.isa()}",
         python=sys.version.split()[0],
         numpy=numpy.__version__,
         vtk=vtk_version(),

@@ -12,7 +12,9 @@
 #include "field.hpp"
 #include "traverse.hpp"
 
-namespace sc {
+#include "isa.hpp"
+
+SC_ISA_BEGIN
 
 //: Float compositing C = Σ_i O_i·C_{s_i}, C_s = Σ_v D_v C_v (paper eqs. 1, 3, 5): the plain
 //: renderer and the SR-MSSS / SR-RSS share renderers.
@@ -162,4 +164,4 @@ struct XRayArith {
   static inline Acc merge(const Params&, Acc t, Acc p) { return t + p; }
 };
 
-}  // namespace sc
+SC_ISA_END

@@ -6,7 +6,7 @@
 #include "kernels.hpp"
 #include "loop.hpp"
 
-namespace sc {
+SC_ISA_BEGIN
 
 bool plan_pass(const Grids& g, const Cam& c, const March& m, bool composites, int64_t shift,
                const int64_t counts[3], int64_t ray0, int64_t n, int64_t cap, int64_t* seg_n,
@@ -60,4 +60,4 @@ void composite_partials(Arith a, const Params& p, const int64_t* ptr, int64_t np
   }
 }
 
-}  // namespace sc
+SC_ISA_END

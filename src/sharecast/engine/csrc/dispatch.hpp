@@ -5,7 +5,9 @@
 
 #include "engine.hpp"
 
-namespace sc {
+#include "isa.hpp"
+
+SC_ISA_BEGIN
 
 template <class F>
 auto with_value_type(DType t, F&& f) {
@@ -27,4 +29,4 @@ auto with_alpha_type(bool u8, F&& f) {
   return f(float{});
 }
 
-}  // namespace sc
+SC_ISA_END

@@ -14,6 +14,9 @@ namespace sc {
 
 enum class DType : int { u8 = 0, u16, i16, i32, i64, f32, f64 };
 
+//: the bounded thread count of a render (module.cpp: --threads, SHARECAST_THREADS)
+int engine_threads();
+
 //: most accumulator channels a kernel handles (RGB shares: 3, packed: 3, ramp: 1)
 constexpr int MAX_CH = 8;
 
@@ -70,12 +73,5 @@ struct Values {
   int64_t rows = 0, cols = 0;
 };
 
-//: numba's int(x) of a float64 (LLVM fptosi as x86 executes it): out of range or NaN gives
-//: INT64_MIN, so the C++ result is the numba kernels' result in every case, never UB.
-inline int64_t f2i(double v) {
-  if (!(v >= -9223372036854775808.0 && v < 9223372036854775808.0))
-    return std::numeric_limits<int64_t>::min();
-  return static_cast<int64_t>(v);
-}
 
 }  // namespace sc

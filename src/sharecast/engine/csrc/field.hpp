@@ -4,7 +4,9 @@
 #pragma once
 #include <cstdint>
 
-namespace sc {
+#include "isa.hpp"
+
+SC_ISA_BEGIN
 
 inline int64_t addmod(int64_t a, int64_t b, int64_t q) {
   int64_t s = a + b;  // a, b in [0, q), q < 2^62: no overflow
@@ -41,4 +43,4 @@ inline int64_t mulred_float(int64_t x, int64_t c, double c_over_q, int64_t q) {
   return r;
 }
 
-}  // namespace sc
+SC_ISA_END

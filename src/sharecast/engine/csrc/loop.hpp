@@ -14,13 +14,14 @@
 
 #include "arith.hpp"
 
-namespace sc {
+#include "isa.hpp"
+
+SC_ISA_BEGIN
 
 //: rays per work item of the parallel loop, and work items per scheduling chunk
 constexpr int64_t RAYS_PER_ITEM = 64;
 constexpr int ITEM_CHUNK = 4;
 
-int engine_threads();  // module.cpp: the bounded thread count (--threads, SHARECAST_THREADS)
 
 template <class A, class V, class AL>
 void cast_loop(const Values& vals, const Grids& g, const Cam& cam, const March& m,
@@ -249,4 +250,4 @@ void composite_loop(const Params& p, const int64_t* ptr, int64_t npix, const typ
   }
 }
 
-}  // namespace sc
+SC_ISA_END

@@ -5,7 +5,7 @@
 #include "kernels.hpp"
 #include "loop.hpp"
 
-namespace sc {
+SC_ISA_BEGIN
 
 void cast_fixed(bool packed, const Values& v, const Grids& g, const Cam& c, const March& m,
                 const Params& p, int64_t seg_shift, int nch, int64_t* out_c, double* out_a) {
@@ -19,4 +19,4 @@ void cast_fixed(bool packed, const Values& v, const Grids& g, const Cam& c, cons
   });
 }
 
-}  // namespace sc
+SC_ISA_END

@@ -3,7 +3,7 @@
 #include "kernels.hpp"
 #include "loop.hpp"
 
-namespace sc {
+SC_ISA_BEGIN
 
 void cast_float(const Values& v, const Grids& g, const Cam& c, const March& m, const Params& p,
                 int64_t seg_shift, int nch, double* out_c, double* out_a) {
@@ -16,4 +16,4 @@ void cast_float(const Values& v, const Grids& g, const Cam& c, const March& m, c
   });
 }
 
-}  // namespace sc
+SC_ISA_END

@@ -7,7 +7,7 @@
 #include "kernels.hpp"
 #include "loop.hpp"
 
-namespace sc {
+SC_ISA_BEGIN
 
 void cast_raysum(const Values& v, const Grids& g, const Cam& c, const March& m, const Params& p,
                  int nch, double* out_c, double* out_a) {
@@ -23,4 +23,4 @@ void cast_xray(const Values& v, const Grids& g, const Cam& c, const March& m, co
   cast_loop<XRayArith, int64_t, uint8_t>(v, g, c, m, p, 0, nch, out_c, out_a);
 }
 
-}  // namespace sc
+SC_ISA_END

@@ -4,10 +4,13 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
 #include <omp.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cstdlib>
+#include <vector>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -27,6 +30,61 @@ int engine_threads() {
 }
 
 }  // namespace sc
+
+#ifdef SC_HAVE_AVX2
+extern "C" const sc::KernelTable* sc_kernels_avx2();
+#endif
+#ifdef SC_HAVE_AVX512
+extern "C" const sc::KernelTable* sc_kernels_avx512();
+#endif
+
+namespace {
+
+//: The instruction sets this build holds, best last, and whether this CPU runs each.
+struct IsaEntry {
+  const char* name;
+  const sc::KernelTable* (*table)();
+  bool (*supported)();
+};
+
+bool always() { return true; }
+#if defined(__x86_64__) || defined(_M_X64)
+bool cpu_avx2() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("bmi2");
+}
+bool cpu_avx512() {
+  __builtin_cpu_init();
+  return cpu_avx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+         __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl");
+}
+#endif
+
+const IsaEntry ISAS[] = {
+    {"base", &sc_kernels_base, &always},
+#ifdef SC_HAVE_AVX2
+    {"avx2", &sc_kernels_avx2, &cpu_avx2},
+#endif
+#ifdef SC_HAVE_AVX512
+    {"avx512", &sc_kernels_avx512, &cpu_avx512},
+#endif
+};
+
+std::atomic<const sc::KernelTable*> g_table{nullptr};
+
+const sc::KernelTable& kt() { return *g_table.load(std::memory_order_acquire); }
+
+//: select the named set (empty: the best this CPU runs); false if unknown or unsupported
+bool select_isa(const std::string& name) {
+  const sc::KernelTable* pick = nullptr;
+  for (const IsaEntry& e : ISAS)
+    if (e.supported() && (name.empty() || name == e.name)) pick = e.table();
+  if (pick == nullptr) return false;
+  g_table.store(pick, std::memory_order_release);
+  return true;
+}
+
+}  // namespace
 
 namespace {
 
@@ -310,16 +368,16 @@ void cast(const std::string& arith, nb::handle values, nb::handle grids, nb::han
     int64_t* oc = typed_out<int64_t>(out_c, DType::i64, rays * nch, "out_c");
     nb::gil_scoped_release nogil;
     if (a == sc::Arith::xray)
-      sc::cast_xray(vals, g, c, m, p, nch, oc, oa);
+      kt().cast_xray(vals, g, c, m, p, nch, oc, oa);
     else
-      sc::cast_fixed(a == sc::Arith::packed, vals, g, c, m, p, seg_shift, nch, oc, oa);
+      kt().cast_fixed(a == sc::Arith::packed, vals, g, c, m, p, seg_shift, nch, oc, oa);
   } else {
     double* oc = typed_out<double>(out_c, DType::f64, rays * nch, "out_c");
     nb::gil_scoped_release nogil;
     if (a == sc::Arith::raysum)
-      sc::cast_raysum(vals, g, c, m, p, nch, oc, oa);
+      kt().cast_raysum(vals, g, c, m, p, nch, oc, oa);
     else
-      sc::cast_float(vals, g, c, m, p, seg_shift, nch, oc, oa);
+      kt().cast_float(vals, g, c, m, p, seg_shift, nch, oc, oa);
   }
 }
 
@@ -348,7 +406,7 @@ bool plan(nb::handle grids, nb::handle cam, nb::handle march, bool comp, int64_t
   int64_t* s1 = typed_out<int64_t>(seg_i1, DType::i64, n * cap, "seg_i1");
   double* oa = typed_out<double>(out_a, DType::f64, n, "out_a");
   nb::gil_scoped_release nogil;
-  return sc::plan_pass(g, c, m, comp, shift, cn, ray0, n, cap, sn, sb, st, s0, s1, oa);
+  return kt().plan_pass(g, c, m, comp, shift, cn, ray0, n, cap, sn, sb, st, s0, s1, oa);
 }
 
 bool brick(const std::string& arith, In values, In alpha, In origin, In shape, In brk, int64_t shift,
@@ -409,7 +467,7 @@ bool brick(const std::string& arith, In values, In alpha, In origin, In shape, I
   void* op = int_acc(a) ? static_cast<void*>(typed_out<int64_t>(out, DType::i64, n * b.nch, "out"))
                         : static_cast<void*>(typed_out<double>(out, DType::f64, n * b.nch, "out"));
   nb::gil_scoped_release nogil;
-  return sc::brick_pass(a, b, c, m, p, op);
+  return kt().brick_pass(a, b, c, m, p, op);
 }
 
 void composite(const std::string& arith, nb::handle params, In ptr, In parts, Out out) {
@@ -432,7 +490,7 @@ void composite(const std::string& arith, nb::handle params, In ptr, In parts, Ou
   void* dst = int_acc(a) ? static_cast<void*>(typed_out<int64_t>(out, want, npix * nch, "out"))
                          : static_cast<void*>(typed_out<double>(out, want, npix * nch, "out"));
   nb::gil_scoped_release nogil;
-  sc::composite_partials(a, p, pt, npix, src, nch, dst);
+  kt().composite_partials(a, p, pt, npix, src, nch, dst);
 }
 
 void block_max(Out out, In alpha, In lut, int64_t oz, int64_t oy, int64_t ox, int64_t nz, int64_t ny,
@@ -493,4 +551,24 @@ NB_MODULE(_core, m) {
   m.attr("compiler") = "unknown";
 #endif
   m.attr("openmp") = _OPENMP;
+  // the instruction set: SHARECAST_ISA names one (base, avx2, avx512), else the best the CPU runs
+  {
+    const char* env = std::getenv("SHARECAST_ISA");
+    const std::string want = env ? env : "";
+    if (!select_isa(want))
+      throw std::runtime_error("SHARECAST_ISA=" + want +
+                               ": not an instruction set this build holds and this CPU runs "
+                               "(see sharecast.engine.isas())");
+  }
+  m.def("isa", []() { return std::string(kt().isa); });
+  m.def("isas", []() {
+    std::vector<std::string> out;
+    for (const IsaEntry& e : ISAS)
+      if (e.supported()) out.emplace_back(e.name);
+    return out;
+  });
+  m.def("set_isa", [](const std::string& name) {
+    if (name.empty() || !select_isa(name))
+      throw nb::value_error(("no instruction set '" + name + "' on this build and CPU").c_str());
+  });
 }

@@ -9,8 +9,18 @@
 #include <cstdint>
 
 #include "engine.hpp"
+#include "isa.hpp"
 
-namespace sc {
+SC_ISA_BEGIN
+
+//: numba's int(x) of a float64 (LLVM fptosi as x86 executes it): out of range or NaN gives
+//: INT64_MIN, so the C++ result is the numba kernels' result in every case, never UB.
+inline int64_t f2i(double v) {
+  if (!(v >= -9223372036854775808.0 && v < 9223372036854775808.0))
+    return std::numeric_limits<int64_t>::min();
+  return static_cast<int64_t>(v);
+}
+
 
 constexpr double INF = std::numeric_limits<double>::infinity();
 
@@ -351,4 +361,4 @@ inline int64_t empty_skip(const Grids& g, const Ray& ray, const Loc& l, int64_t 
   return -1;
 }
 
-}  // namespace sc
+SC_ISA_END
