@@ -10,11 +10,18 @@
 #include <cstdint>
 
 #include "field.hpp"
+#include "lanes.hpp"
 #include "traverse.hpp"
 
 #include "isa.hpp"
 
 SC_ISA_BEGIN
+
+//: rows of the 8 corners of the cell whose corner 0 is row b (corner_row, c = 0 .. 7)
+template <class V, class AL>
+inline void corner_rows(const Vox<V, AL>& x, uint64_t b, uint64_t rows[8]) {
+  for (int c = 0; c < 8; ++c) rows[c] = corner_row(x, b, c);
+}
 
 //: Float compositing C = Σ_i O_i·C_{s_i}, C_s = Σ_v D_v C_v (paper eqs. 1, 3, 5): the plain
 //: renderer and the SR-MSSS / SR-RSS share renderers.
@@ -25,6 +32,17 @@ struct FloatArith {
   template <class V, class AL>
   static inline void add(const Params&, Acc* acc, int nch, const Vox<V, AL>& x, uint64_t b,
                          const double w[8], double o) {
+#ifdef SC_LANES
+    if (nch >= 2 && nch <= 4 && x.C == nch) {  // channels as lanes (lanes.hpp)
+      uint64_t rows[8];
+      corner_rows(x, b, rows);
+      const __mmask8 m = lane_mask(nch);
+      const __m256d s = corner_sum_pd(x.v, x.C, rows, w, m);
+      const __m256d a = _mm256_maskz_loadu_pd(m, acc);
+      _mm256_mask_storeu_pd(acc, m, _mm256_add_pd(a, _mm256_mul_pd(_mm256_set1_pd(o), s)));
+      return;
+    }
+#endif
     for (int ch = 0; ch < nch; ++ch) acc[ch] += o * channel_at(x, ch, b, w);
   }
   static inline Acc merge(const Params&, Acc t, Acc p) { return t + p; }
@@ -61,6 +79,18 @@ struct FixedArith {
         acc[ch] = addmod(acc[ch], mulmod(channel_mod(x, ch, b, dv, q), o_f, q), q);
     } else {
       const double o_over_q = static_cast<double>(o_f) * p.qinv;
+#ifdef SC_LANES
+      if (nch >= 2 && nch <= 4 && x.C == nch) {  // channels as lanes (lanes.hpp)
+        uint64_t rows[8];
+        corner_rows(x, b, rows);
+        const __mmask8 m = lane_mask(nch);
+        const __m256i s = corner_sum_epi64(reinterpret_cast<const int64_t*>(x.v), x.C, rows, dv, m);
+        const __m256i r = mulred_epi64(s, o_f, o_over_q, q);
+        const __m256i a = _mm256_maskz_loadu_epi64(m, acc);
+        _mm256_mask_storeu_epi64(acc, m, addmod1_epi64(a, r, q));
+        return;
+      }
+#endif
       for (int ch = 0; ch < nch; ++ch) {
         int64_t r = acc[ch] + mulred_float(channel_at_int(x, ch, b, dv), o_f, o_over_q, q);
         if (r >= q) r -= q;
@@ -114,6 +144,30 @@ struct PackedArith {
       acc[1] = addmod(acc[1], mulmod(s1, o_f, q), q);
       acc[2] = addmod(acc[2], mulmod(s2, o_f, q), q);
     } else {
+#ifdef SC_LANES
+      {  // corners as lanes (lanes.hpp): gather both words of the 8 corners
+        uint64_t rows[8];
+        corner_rows(x, b, rows);
+        const __m512i r0 = _mm512_slli_epi64(_mm512_loadu_si512(rows), 1);  // word 0 of row k: 2k
+        const long long* base = reinterpret_cast<const long long*>(x.v);
+        const __m512i w0 = _mm512_i64gather_epi64(r0, base, 8);
+        const __m512i w1 = _mm512_i64gather_epi64(_mm512_add_epi64(r0, _mm512_set1_epi64(1)), base, 8);
+        const __m512i d = _mm512_loadu_si512(dv);
+        const __m512i c0 = _mm512_and_si512(w0, _mm512_set1_epi64(M42));
+        const __m512i c1 = _mm512_or_si512(
+            _mm512_and_si512(_mm512_srai_epi64(w0, 42), _mm512_set1_epi64(M22)),
+            _mm512_slli_epi64(_mm512_and_si512(w1, _mm512_set1_epi64(M20)), 22));
+        const __m512i c2 = _mm512_srai_epi64(w1, 20);
+        const __m256i s = _mm256_set_epi64x(0, _mm512_reduce_add_epi64(_mm512_mullo_epi64(c2, d)),
+                                            _mm512_reduce_add_epi64(_mm512_mullo_epi64(c1, d)),
+                                            _mm512_reduce_add_epi64(_mm512_mullo_epi64(c0, d)));
+        const double o_over_q = static_cast<double>(o_f) * p.qinv;
+        const __mmask8 m = lane_mask(3);
+        const __m256i r = mulred_epi64(s, o_f, o_over_q, q);
+        _mm256_mask_storeu_epi64(acc, m, addmod1_epi64(_mm256_maskz_loadu_epi64(m, acc), r, q));
+        return;
+      }
+#endif
       uint64_t s0 = 0, s1 = 0, s2 = 0;
       for (int c = 0; c < 8; ++c) {
         int64_t c0, c1, c2;
