@@ -35,3 +35,23 @@ if(SHARECAST_ASAN)
   target_link_options(_core PRIVATE -fsanitize=address)
 endif()
 install(TARGETS _core LIBRARY DESTINATION sharecast/engine)
+
+# ---- sharecast.engine._numeric: the numeric kernels outside the renderer (formerly numba):
+# field arrays and sampling, Shamir sharing and decoding, fast recovery, wire bits, eval.
+set(NUMERIC_DIR ${ENGINE_DIR}/numeric)
+nanobind_add_module(_numeric NB_STATIC
+  ${NUMERIC_DIR}/module.cpp
+  ${NUMERIC_DIR}/field.cpp
+  ${NUMERIC_DIR}/shamir.cpp
+  ${NUMERIC_DIR}/bits.cpp
+  ${NUMERIC_DIR}/recover.cpp
+  ${NUMERIC_DIR}/eval.cpp)
+target_compile_features(_numeric PRIVATE cxx_std_17)
+# the same IEEE rules as _core: float sums in source order, no FMA contraction, no fast-math
+target_compile_options(_numeric PRIVATE -O3 -ffp-contract=off -fno-math-errno -Wall -Wextra)
+if(SHARECAST_ASAN)
+  target_compile_options(_numeric PRIVATE -fsanitize=address -fno-omit-frame-pointer -O1 -g)
+  target_link_options(_numeric PRIVATE -fsanitize=address)
+endif()
+install(TARGETS _numeric LIBRARY DESTINATION sharecast/engine)
+# ---- end of _numeric

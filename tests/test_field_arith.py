@@ -1,15 +1,14 @@
 """GF(q) arithmetic against Python's big integers (an independent, exact implementation).
 
 Moduli: tiny primes, 2^31 - 1, the SR-MPVR default 2 560 000 000 013 (where a·b does not fit
-int64, so ``mulmod`` must take the wide path), the Mersenne prime 2^61 - 1 and 2^62 - 57, the
-largest prime below 2^62.
+int64, so the engine's ``mulmod`` needs its 128-bit product), the Mersenne prime 2^61 - 1 and
+2^62 - 57, the largest prime below 2^62.
 """
 
 from __future__ import annotations
 
 import random
 
-import numba
 import numpy as np
 import pytest
 
@@ -17,7 +16,6 @@ from sharecast.field import addmod, mulmod, mulmod_shoup, shoup_precompute
 from sharecast.field._bounds import product_fits_int64
 from sharecast.field._modarith import (
     MAX_MODULUS,
-    _mulmod_wide,
     addmod_array,
     invmod,
     invmod_array,
@@ -74,18 +72,23 @@ def test_mulmod_reduces_operands_outside_the_field() -> None:
 
 
 @pytest.mark.parametrize("bits", [32, 40, 42, 48, 53, 56, 60, 61, 62])
-def test_wide_path_every_bit_length(bits: int) -> None:
-    """The checked wide path directly, for moduli of every size up to 2^62 (any odd q works:
-    the reduction does not need primality)."""
+def test_wide_products_every_bit_length(bits: int) -> None:
+    """Products that do not fit int64, for moduli of every size up to 2^62, in the engine's
+    array kernel (the 128-bit product) and the scalar (any odd q works: the reduction does
+    not need primality)."""
     rnd = random.Random(bits)
     for _ in range(5):
         q = rnd.randrange(2 ** (bits - 1), 2**bits) | 1
         if q >= MAX_MODULUS:
             q = MAX_MODULUS - 1
-        for a, b in [(q - 1, q - 1), (q - 1, 1), (0, q - 1)] + [
+        pairs = [(q - 1, q - 1), (q - 1, 1), (0, q - 1)] + [
             (rnd.randrange(q), rnd.randrange(q)) for _ in range(200)
-        ]:
-            assert _mulmod_wide(a, b, q) == a * b % q
+        ]
+        a = np.array([x for x, _ in pairs], dtype=np.int64)
+        b = np.array([y for _, y in pairs], dtype=np.int64)
+        want = [x * y % q for x, y in pairs]
+        assert mulmod_array(a, b, q).tolist() == want
+        assert [mulmod(x, y, q) for x, y in pairs] == want
 
 
 def test_fast_path_boundary() -> None:
@@ -144,16 +147,23 @@ def test_array_input_validation() -> None:
         invmod_array([1, 0], 7)
 
 
-@numba.njit
-def _dot_mod(a, b, q):
-    acc = 0
-    for i in range(a.size):
-        acc = addmod(acc, mulmod(a[i], b[i], q), q)
-    return acc
+def test_array_kernels_refuse_bad_buffers() -> None:
+    """The engine's boundary: the kernels check dtype, contiguity and sizes themselves."""
+    from sharecast.engine import _numeric
 
-
-def test_callable_from_other_numba_kernels() -> None:
-    q = DEFAULT_Q
-    a = np.array(operands(q, 50, seed=5), dtype=np.int64)
-    b = np.array(operands(q, 50, seed=6), dtype=np.int64)
-    assert _dot_mod(a, b, q) == sum(int(x) * int(y) for x, y in zip(a, b, strict=True)) % q
+    a = np.arange(8, dtype=np.int64)
+    out = np.empty(8, dtype=np.int64)
+    with pytest.raises(ValueError):
+        _numeric.mulmod_flat(a, a[:4], 7, out)  # sizes differ
+    with pytest.raises(ValueError):
+        _numeric.mulmod_flat(a.astype(np.int32), a, 7, out)  # dtype
+    with pytest.raises(ValueError):
+        _numeric.mulmod_flat(a[::2], a[::2], 7, out[:4])  # not contiguous
+    with pytest.raises(ValueError):
+        _numeric.mulmod_flat(a, a, 7, np.empty(8, dtype=np.int64)[::-1])
+    ro = np.empty(8, dtype=np.int64)
+    ro.flags.writeable = False
+    with pytest.raises(ValueError):
+        _numeric.mulmod_flat(a, a, 7, ro)  # read-only output
+    with pytest.raises(ValueError):
+        _numeric.mulmod_flat(a, a, 2**62, out)  # modulus out of range

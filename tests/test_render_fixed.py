@@ -4,13 +4,11 @@ and the client's recovery) against Python integers."""
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from sharecast.field import choose_q, mpvr_fused_ok, mulmod_float, mulred_float, reduce_float
 from sharecast.field._primes import next_prime
 
 
-@njit(cache=True)
 def _reduce_all(xs, q):
     out = np.empty_like(xs)
     qinv = 1.0 / q
@@ -46,7 +44,6 @@ def test_reduce_float_matches_python_mod():
         assert np.array_equal(got, want), q
 
 
-@njit(cache=True)
 def _mulmod_all(a, c, q):
     out = np.empty_like(a)
     for i in range(a.size):
@@ -65,7 +62,6 @@ def test_float_mulmod_matches_python():
         assert np.array_equal(got, want), q
 
 
-@njit(cache=True)
 def _mulred_all(x, c, q):
     out = np.empty_like(x)
     qinv = 1.0 / q

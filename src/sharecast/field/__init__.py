@@ -1,17 +1,20 @@
 """sharecast.field: prime-field arithmetic for Shamir sharing and the fixed-point renderer.
 
-Elements of GF(q) are int64 in [0, q) for a prime q < 2^62; the numba functions below are
-``njit`` and may be called from other kernels (pass int64, not uint64). Public API:
+Elements of GF(q) are int64 in [0, q) for a prime q < 2^62. The scalar functions below are
+plain Python on Python ints, the exact statement of what the compiled kernels
+(``sharecast.engine``, ``csrc/field.hpp`` and ``csrc/numeric/``) compute; the array
+versions run in the engine or in numpy. Nothing is compiled when a process starts. Public
+API:
 
-Scalar arithmetic in GF(q) (numba, ``_modarith``; int64 fast path only where it provably
-fits, a checked wide path otherwise):
+Scalar arithmetic in GF(q) (``_modarith``; exact products, never an overflow):
 
 * :func:`addmod`, :func:`mulmod` — (a + b) mod q, a·b mod q;
 * :func:`shoup_precompute`, :func:`mulmod_shoup` — a·c mod q for a fixed constant c
   (Shoup's precomputed quotient; Lagrange coefficients, share numbers);
 * :func:`check_modulus` — validate 2 ≤ q < 2^62.
 
-Division-free reductions from a float64 quotient (numba, inlined, ``_floatmod``):
+Division-free reductions from a float64 quotient (``_floatmod``; the kernels' int64
+semantics, scalar):
 
 * :func:`reduce_float` — x mod q for 0 ≤ x < 2^63, q < :data:`FLOAT_REDUCE_LIMIT` (2^52);
 * :func:`mulmod_float` — a·c mod q given c/q, q < :data:`FLOAT_MULMOD_LIMIT` (2^50);
@@ -32,7 +35,8 @@ Primes and randomness:
 
 * :func:`is_prime` — deterministic Miller–Rabin (``_primes``);
 * :func:`uniform_below`, :func:`uniform_mod_q`, :func:`uniform_int_range` — exactly uniform
-  integers from ``os.urandom`` by rejection sampling (``_random``); ``_random`` also holds
+  integers from ``os.urandom`` by rejection sampling (``_random``; the word assembly and
+  acceptance test compiled in the engine, the bytes from the CSPRNG); ``_random`` also holds
   the coefficient sources of sharing: ``SystemRandomness`` (ChaCha20 keyed from
   ``os.urandom``, the same rejection sampling) and the test-only ``SeededRandomness``.
 

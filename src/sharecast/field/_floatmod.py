@@ -2,8 +2,11 @@
 
 An int64 division costs 20–40 cycles; a float64 multiplication by a precomputed 1/q (or c/q)
 gives the quotient to within ±1, and the exact remainder then needs at most two integer
-corrections. Both functions are ``njit(inline="always")``, to be called from other numba
-kernels with int64 operands (the SR-MPVR share renderer, the client's SR-MPVR recovery).
+corrections. The compiled kernels inline the same steps (the render engine's
+``csrc/field.hpp``, the client's SR-MPVR recovery in ``csrc/numeric/common.hpp``); the
+functions here are their exact Python statement, scalar, with the machine's int64
+semantics: int(x) of a float64 truncates (NaN or out of int64's range: −2^63, as x86's
+``cvttsd2si``) and integer results wrap modulo 2^64 like the kernels' arithmetic.
 
 * :func:`reduce_float` — x mod q for 0 <= x < 2^63 and 2^11 < q < 2^52
   (:data:`FLOAT_REDUCE_LIMIT`), given qinv = 1/q.
@@ -15,9 +18,6 @@ kernels with int64 operands (the SR-MPVR share renderer, the client's SR-MPVR re
 """
 
 from __future__ import annotations
-
-import numpy as np
-from numba import njit
 
 __all__ = [
     "FLOAT_MULMOD_LIMIT",
@@ -36,8 +36,22 @@ FLOAT_MULMOD_LIMIT = 2**50
 #: :func:`mulred_float` is exact while the true quotient x·c/q is below this (exclusive).
 FLOAT_QUOTIENT_LIMIT = 2**50
 
+_M64 = (1 << 64) - 1
+_I64_MIN = -(1 << 63)
 
-@njit(inline="always", cache=True)
+
+def _f2i(v: float) -> int:
+    """int64(v) as the kernels compute it: truncation; NaN or out of range gives −2^63."""
+    if not -9.223372036854775808e18 <= v < 9.223372036854775808e18:
+        return _I64_MIN
+    return int(v)
+
+
+def _wrap(v: int) -> int:
+    """v reduced modulo 2^64 into int64's range (two's-complement wrapping)."""
+    return ((v - _I64_MIN) & _M64) + _I64_MIN
+
+
 def reduce_float(x: int, q: int, qinv: float) -> int:
     """x mod q for 0 ≤ x < 2^63 and 2^11 < q < 2^52, given qinv = 1/q, without a division.
 
@@ -46,16 +60,16 @@ def reduce_float(x: int, q: int, qinv: float) -> int:
     product h·q ≤ x cannot overflow, and r = x − h·q < 3q needs at most two
     subtractions.
     """
-    h = int(x * qinv) - 1
+    x, q = int(x), int(q)
+    h = _wrap(_f2i(float(x) * qinv) - 1)
     if h < 0:
         h = 0
-    r = x - h * q
+    r = _wrap(x - h * q)
     while r >= q:
         r -= q
-    return int(r)
+    return r
 
 
-@njit(inline="always", cache=True)
 def mulmod_float(a: int, c: int, c_over_q: float, q: int) -> int:
     """a·c mod q for a, c in [0, q), q < 2^50, given c_over_q = c/q (float64).
 
@@ -63,16 +77,16 @@ def mulmod_float(a: int, c: int, c_over_q: float, q: int) -> int:
     2^−51), so a·c − h·q lies in [−q, 2q): computed in wrapping 64-bit arithmetic it is
     exact, and one correction brings it into [0, q).
     """
-    h = np.int64(a * c_over_q)
-    r = np.int64(np.uint64(a) * np.uint64(c) - np.uint64(h) * np.uint64(q))
+    a, c, q = int(a), int(c), int(q)
+    h = _f2i(float(a) * c_over_q)
+    r = _wrap(a * c - h * q)
     if r < 0:
         r += q
     elif r >= q:
         r -= q
-    return int(r)
+    return r
 
 
-@njit(inline="always", cache=True)
 def mulred_float(x: int, c: int, c_over_q: float, q: int) -> int:
     """x·c mod q for 0 ≤ x < 2^63, 0 ≤ c < 2^53 and 2 ≤ q < 2^62 with x·c/q < 2^50
     (:data:`FLOAT_QUOTIENT_LIMIT`, the caller's proof), given c_over_q = fl(c·fl(1/q))
@@ -85,10 +99,11 @@ def mulred_float(x: int, c: int, c_over_q: float, q: int) -> int:
     or ⌊Q⌋ + 1, and x·c − h·q lies in [−q, 2q) ⊂ (−2^63, 2^63). Computed in wrapping
     64-bit arithmetic it is therefore exact, and one correction brings it into [0, q).
     """
-    h = np.int64(x * c_over_q)
-    r = np.int64(np.uint64(x) * np.uint64(c) - np.uint64(h) * np.uint64(q))
+    x, c, q = int(x), int(c), int(q)
+    h = _f2i(float(x) * c_over_q)
+    r = _wrap(x * c - h * q)
     if r < 0:
         r += q
     elif r >= q:
         r -= q
-    return int(r)
+    return r

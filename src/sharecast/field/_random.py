@@ -41,8 +41,9 @@ import threading
 from collections.abc import Callable
 from typing import Any, Protocol
 
-import numba
 import numpy as np
+
+from ..engine.numeric import _numeric, need
 
 __all__ = [
     "uniform_mod_q",
@@ -73,25 +74,20 @@ def sampling_plan(m: int) -> tuple[int, int]:
     return best[1], best[2]
 
 
-@numba.njit(cache=True, nogil=True)
 def _accept(
-    buf: np.ndarray, w: int, limit_m1: np.uint64, m: np.uint64, out: np.ndarray, pos: int
+    buf: np.ndarray,
+    w: int,
+    limit_m1: int | np.uint64,
+    m: int | np.uint64,
+    out: np.ndarray,
+    pos: int,
 ) -> int:
-    """Assemble w-byte little-endian words from buf; store v % m for v <= limit_m1."""
-    nwords = buf.size // w
-    um = np.uint64(m)
-    n = out.size
-    for i in range(nwords):
-        if pos >= n:
-            break
-        v = np.uint64(0)
-        base = i * w
-        for j in range(w - 1, -1, -1):
-            v = (v << np.uint64(8)) | np.uint64(buf[base + j])
-        if v <= limit_m1:
-            out[pos] = np.int64(v % um)
-            pos += 1
-    return pos
+    """Assemble w-byte little-endian words v from buf (uint8, ⌊len/w⌋ whole words) and store
+    v % m into out[pos], out[pos + 1], … for each v <= limit_m1, until out (int64) is full;
+    returns the new pos (compiled: ``csrc/numeric/field.cpp``, GIL released)."""
+    need(buf, np.uint8, 1, "buf")
+    need(out, np.int64, 1, "out", writeable=True)
+    return _numeric.accept(buf, int(w), int(limit_m1), int(m), out, int(pos))
 
 
 def _shape_tuple(shape: int | tuple[int, ...]) -> tuple[int, ...]:

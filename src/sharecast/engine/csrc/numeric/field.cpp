@@ -1,0 +1,169 @@
+// sharecast.field's array kernels (formerly numba ufuncs and njit loops of _modarith.py and
+// _random.py). Elements of GF(q) are int64 in [0, q), 2 <= q < 2^62.
+#include "common.hpp"
+
+namespace scn {
+namespace {
+
+//: a^e mod q, e >= 0, by square-and-multiply with the exact mulmod (0^0 = 1).
+i64 powmod(i64 a, i64 e, i64 q) {
+  i64 result = pymod(1, q);
+  i64 base = pymod(a, q);
+  while (e > 0) {
+    if (e & 1) result = mulmod(result, base, q);
+    base = mulmod(base, base, q);
+    e >>= 1;
+  }
+  return result;
+}
+
+//: a^(-1) mod q by the extended Euclidean algorithm (intermediates bounded by q); false if
+//: gcd(a, q) != 1.
+bool invmod(i64 a, i64 q, i64& out) {
+  i64 r0 = q, r1 = pymod(a, q), t0 = 0, t1 = 1;
+  while (r1 != 0) {
+    const i64 quo = pyfloordiv(r0, r1);
+    const i64 r2 = r0 - quo * r1;
+    r0 = r1;
+    r1 = r2;
+    const i64 t2 = t0 - quo * t1;
+    t0 = t1;
+    t1 = t2;
+  }
+  if (r0 != 1) return false;
+  if (t0 < 0) t0 += q;
+  out = t0;
+  return true;
+}
+
+void need_q(i64 q) {
+  if (q < 2 || q >= (i64(1) << 62)) fail("modulus q must satisfy 2 <= q < 2^62");
+}
+
+}  // namespace
+
+void register_field(nb::module_& m) {
+  // out = a·b mod q elementwise (flat, equal sizes; operands reduced first)
+  m.def("mulmod_flat", [](nb::handle a_, nb::handle b_, i64 q, nb::handle out_) {
+    need_q(q);
+    In a = in_array(a_, DT::i64, 1, "a"), b = in_array(b_, DT::i64, 1, "b");
+    Out out = out_array(out_, DT::i64, 1, "out");
+    const int64_t n = count_of(a);
+    need_size(count_of(b), n, "b");
+    need_size(count_of(out), n, "out");
+    const i64* pa = cdata<i64>(a);
+    const i64* pb = cdata<i64>(b);
+    i64* po = wdata<i64>(out);
+    nb::gil_scoped_release rel;
+    for (int64_t i = 0; i < n; ++i) po[i] = mulmod(pa[i], pb[i], q);
+  });
+
+  // out = (a ± b) mod q elementwise (flat, equal sizes; operands reduced first, so the sum
+  // lies in [0, 2q) and the difference in (−q, q): int64 holds both for q < 2^62)
+  m.def("addmod_flat", [](nb::handle a_, nb::handle b_, i64 q, nb::handle out_, bool sub) {
+    need_q(q);
+    In a = in_array(a_, DT::i64, 1, "a"), b = in_array(b_, DT::i64, 1, "b");
+    Out out = out_array(out_, DT::i64, 1, "out");
+    const int64_t n = count_of(a);
+    need_size(count_of(b), n, "b");
+    need_size(count_of(out), n, "out");
+    const i64* pa = cdata<i64>(a);
+    const i64* pb = cdata<i64>(b);
+    i64* po = wdata<i64>(out);
+    nb::gil_scoped_release rel;
+    if (sub) {
+      for (int64_t i = 0; i < n; ++i) {
+        const i64 d = pymod(pa[i], q) - pymod(pb[i], q);
+        po[i] = d < 0 ? d + q : d;
+      }
+    } else {
+      for (int64_t i = 0; i < n; ++i) {
+        const i64 s = pymod(pa[i], q) + pymod(pb[i], q);
+        po[i] = s >= q ? s - q : s;
+      }
+    }
+  });
+
+  // out = a^e mod q elementwise; returns the first index with e < 0, or -1
+  m.def("powmod_flat", [](nb::handle a_, nb::handle e_, i64 q, nb::handle out_) -> int64_t {
+    need_q(q);
+    In a = in_array(a_, DT::i64, 1, "a"), e = in_array(e_, DT::i64, 1, "e");
+    Out out = out_array(out_, DT::i64, 1, "out");
+    const int64_t n = count_of(a);
+    need_size(count_of(e), n, "e");
+    need_size(count_of(out), n, "out");
+    const i64* pa = cdata<i64>(a);
+    const i64* pe = cdata<i64>(e);
+    i64* po = wdata<i64>(out);
+    nb::gil_scoped_release rel;
+    for (int64_t i = 0; i < n; ++i) {
+      if (pe[i] < 0) return i;
+      po[i] = powmod(pa[i], pe[i], q);
+    }
+    return -1;
+  });
+
+  // out = a^(-1) mod q elementwise; returns the first index without an inverse, or -1
+  m.def("invmod_flat", [](nb::handle a_, i64 q, nb::handle out_) -> int64_t {
+    need_q(q);
+    In a = in_array(a_, DT::i64, 1, "a");
+    Out out = out_array(out_, DT::i64, 1, "out");
+    const int64_t n = count_of(a);
+    need_size(count_of(out), n, "out");
+    const i64* pa = cdata<i64>(a);
+    i64* po = wdata<i64>(out);
+    nb::gil_scoped_release rel;
+    for (int64_t i = 0; i < n; ++i)
+      if (!invmod(pa[i], q, po[i])) return i;
+    return -1;
+  });
+
+  // out = a·c mod q (Shoup, c_pre = floor(c·2^64/q)); elements outside [0, q) are reduced
+  // first and counted (the count is returned)
+  m.def("mulmod_const", [](nb::handle a_, i64 c, u64 c_pre, i64 q, nb::handle out_) -> int64_t {
+    need_q(q);
+    In a = in_array(a_, DT::i64, 1, "a");
+    Out out = out_array(out_, DT::i64, 1, "out");
+    const int64_t n = count_of(a);
+    need_size(count_of(out), n, "out");
+    const i64* pa = cdata<i64>(a);
+    i64* po = wdata<i64>(out);
+    nb::gil_scoped_release rel;
+    int64_t bad = 0;
+    for (int64_t i = 0; i < n; ++i) {
+      i64 v = pa[i];
+      if (v < 0 || v >= q) {
+        ++bad;
+        v = pymod(v, q);
+      }
+      po[i] = mulmod_shoup(v, c, c_pre, q);
+    }
+    return bad;
+  });
+
+  // Rejection sampling (field._random): assemble w-byte little-endian words v from buf and
+  // store v % m for every v <= limit_m1 into out[pos:], until out is full; returns the new pos.
+  m.def("accept", [](nb::handle buf_, int w, u64 limit_m1, u64 um, nb::handle out_,
+                     int64_t pos) -> int64_t {
+    In buf = in_array(buf_, DT::u8, 1, "buf");
+    Out out = out_array(out_, DT::i64, 1, "out");
+    if (w < 1 || w > 8) fail("w must be 1..8 bytes");
+    if (um == 0) fail("m must be positive");
+    const int64_t n = count_of(out);
+    if (pos < 0) fail("pos must be >= 0");
+    const int64_t nwords = count_of(buf) / w;
+    const uint8_t* pb = cdata<uint8_t>(buf);
+    i64* po = wdata<i64>(out);
+    nb::gil_scoped_release rel;
+    for (int64_t i = 0; i < nwords; ++i) {
+      if (pos >= n) break;
+      u64 v = 0;
+      const int64_t base = i * w;
+      for (int j = w - 1; j >= 0; --j) v = (v << 8) | static_cast<u64>(pb[base + j]);
+      if (v <= limit_m1) po[pos++] = static_cast<i64>(v % um);
+    }
+    return pos;
+  });
+}
+
+}  // namespace scn

@@ -1,0 +1,294 @@
+// The client's one-pass recovery from exactly k share images (formerly numba kernels of
+// schemes/_fastrecover.py): SR-MPVR C' = Σ_p λ_p C'_p mod q and colour ⌊C'/10^(d+f)⌋;
+// SR-MSSS / SR-RSS out = clip(⌊Σ_j nums[r, j]·y_j / (den_r·scale) + offset⌋, 0, 255).
+// Float sums are evaluated in the numba kernels' order (no FMA: -ffp-contract=off).
+#include <nanobind/stl/pair.h>
+
+#include <vector>
+
+#include "common.hpp"
+
+namespace scn {
+namespace {
+
+//: numba's math.floor of a float64 as an int64, clipped to a uint8 as the kernels did:
+//: floor, int conversion (NaN/out of range: INT64_MIN), then 0 below 0 and 255 above 255.
+inline uint8_t clip_floor(double x) {
+  const i64 v = f2i(std::floor(x));
+  return static_cast<uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
+}
+
+//: out = min(⌊acc / scale⌋, 255), the exact integer floor from a corrected float quotient.
+inline uint8_t colour(i64 acc, i64 scale, double inv) {
+  i64 c = f2i(static_cast<double>(acc) * inv);
+  if (wmul(c, scale) > acc)
+    c = wsub(c, 1);
+  else if (wmul(wadd(c, 1), scale) <= acc)
+    c = wadd(c, 1);
+  return static_cast<uint8_t>(c > 255 ? 255 : c);
+}
+
+inline i64 add_term(i64 acc, i64 a, i64 lam, double f, i64 q) {
+  acc = wadd(acc, mulmod_float(a, lam, f, q));
+  return acc >= q ? wsub(acc, q) : acc;
+}
+
+inline bool out_of_field(i64 a, i64 q) { return (a < 0) | (a >= q); }
+
+template <int K>
+void mpvr_fused(const i64* const* ys, const i64* lam, i64 q, i64 scale, i64 limit, uint8_t* out,
+                int64_t n, int64_t& over_out, int64_t& bad_out) {
+  double f[K];
+  for (int j = 0; j < K; ++j) f[j] = static_cast<double>(lam[j]) / static_cast<double>(q);
+  const double inv = 1.0 / static_cast<double>(scale);
+  int64_t bad = 0, over = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    bool b = false;
+    for (int j = 0; j < K; ++j) b |= out_of_field(ys[j][i], q);
+    bad += b;
+    i64 acc = mulmod_float(ys[0][i], lam[0], f[0], q);
+    for (int j = 1; j < K; ++j) acc = add_term(acc, ys[j][i], lam[j], f[j], q);
+    over += acc > limit;
+    out[i] = colour(acc, scale, inv);
+  }
+  over_out = over;
+  bad_out = bad;
+}
+
+template <class T>
+void rational_fused(const T* const* ys, const double* nums, const double* den, int64_t rows,
+                    double scale, double offset, uint8_t* out, int64_t n) {
+  const T *y0 = ys[0], *y1 = ys[1], *y2 = ys[2], *y3 = ys[3], *y4 = ys[4];
+  for (int64_t r = 0; r < rows; ++r) {
+    const double* c = nums + r * 5;
+    const double c0 = c[0], c1 = c[1], c2 = c[2], c3 = c[3], c4 = c[4];
+    const double d = den[r] * scale;
+    uint8_t* o = out + r * n;
+    for (int64_t i = 0; i < n; ++i) {
+      const double s = (((c0 * static_cast<double>(y0[i]) + c1 * static_cast<double>(y1[i])) +
+                         c2 * static_cast<double>(y2[i])) +
+                        c3 * static_cast<double>(y3[i])) +
+                       c4 * static_cast<double>(y4[i]);
+      o[i] = clip_floor(s / d + offset);
+    }
+  }
+}
+
+template <class T>
+void axpy(double c, const T* y, double* acc, int64_t n) {
+  for (int64_t i = 0; i < n; ++i) acc[i] += c * static_cast<double>(y[i]);
+}
+
+template <class T>
+int64_t nonfinite(const T* y, int64_t n) {
+  int64_t bad = 0;
+  for (int64_t i = 0; i < n; ++i) bad += !std::isfinite(static_cast<double>(y[i]));
+  return bad;
+}
+
+struct Share {
+  In a;
+  DT dt;
+};
+
+//: The arrays of a tuple: 1-D, C-contiguous, all of n elements, of a dtype in ``ok``.
+std::vector<Share> shares_of(nb::handle ys_, int64_t& n, std::initializer_list<DT> ok) {
+  std::vector<Share> out;
+  n = -1;
+  for (nb::handle h : ys_) {
+    In a;
+    if (!nb::try_cast(h, a, false)) fail("ys must hold numpy arrays");
+    if (a.ndim() != 1) fail("ys must hold 1-D arrays");
+    need_contig(a, "ys");
+    const DT dt = dtype_of(a.dtype());
+    bool good = false;
+    for (DT d : ok) good |= d == dt;
+    if (!good) fail("ys has an unsupported dtype");
+    const int64_t len = count_of(a);
+    if (n >= 0 && len != n) fail("ys must hold arrays of one size");
+    n = len;
+    out.push_back({a, dt});
+  }
+  if (out.empty()) fail("ys must not be empty");
+  return out;
+}
+
+}  // namespace
+
+void register_recover(nb::module_& m) {
+  // SR-MPVR fused pass over K = 3 or 5 int64 share images (lam (K,)); returns (over, bad)
+  m.def("mpvr_fused", [](nb::handle ys_, nb::handle lam_, i64 q, i64 scale, i64 limit,
+                         nb::handle out_) -> std::pair<int64_t, int64_t> {
+    int64_t n;
+    std::vector<Share> ys = shares_of(ys_, n, {DT::i64});
+    const int64_t k = static_cast<int64_t>(ys.size());
+    if (k != 3 && k != 5) fail("the fused kernels take 3 or 5 shares");
+    In lam = in_array(lam_, DT::i64, 1, "lam");
+    Out out = out_array(out_, DT::u8, 1, "out");
+    need_size(count_of(lam), k, "lam");
+    need_size(count_of(out), n, "out");
+    if (q < 1 || scale < 1) fail("q and scale must be positive");
+    const i64* p[5];
+    for (int64_t j = 0; j < k; ++j) p[j] = cdata<i64>(ys[j].a);
+    const i64* pl = cdata<i64>(lam);
+    uint8_t* po = wdata<uint8_t>(out);
+    int64_t over = 0, bad = 0;
+    {
+      nb::gil_scoped_release rel;
+      if (k == 3)
+        mpvr_fused<3>(p, pl, q, scale, limit, po, n, over, bad);
+      else
+        mpvr_fused<5>(p, pl, q, scale, limit, po, n, over, bad);
+    }
+    return {over, bad};
+  });
+
+  // acc = Σ_j λ_j·ys_j mod q, float quotients (q < 2^50) or Shoup products (lam_pre given);
+  // returns the number of share values outside [0, q)
+  m.def("mpvr_lincomb", [](nb::handle ys_, nb::handle lam_, nb::object pre_, i64 q,
+                           nb::handle acc_) -> int64_t {
+    int64_t n;
+    std::vector<Share> ys = shares_of(ys_, n, {DT::i64});
+    const int64_t k = static_cast<int64_t>(ys.size());
+    In lam = in_array(lam_, DT::i64, 1, "lam");
+    need_size(count_of(lam), k, "lam");
+    Out acc = out_array(acc_, DT::i64, 1, "acc");
+    need_size(count_of(acc), n, "acc");
+    if (q < 1) fail("q must be positive");
+    const bool shoup = !pre_.is_none();
+    In pre;
+    if (shoup) {
+      pre = in_array(pre_, DT::u64, 1, "lam_pre");
+      need_size(count_of(pre), k, "lam_pre");
+    }
+    const i64* pl = cdata<i64>(lam);
+    i64* pa = wdata<i64>(acc);
+    nb::gil_scoped_release rel;
+    for (int64_t i = 0; i < n; ++i) pa[i] = 0;
+    int64_t bad = 0;
+    for (int64_t j = 0; j < k; ++j) {
+      const i64* y = cdata<i64>(ys[j].a);
+      const i64 lj = pl[j];
+      if (shoup) {
+        const u64 lp = cdata<u64>(pre)[j];
+        for (int64_t i = 0; i < n; ++i) {
+          i64 v = y[i];
+          if (v < 0 || v >= q) {
+            ++bad;
+            v = 0;
+          }
+          i64 a = wadd(pa[i], mulmod_shoup(v, lj, lp, q));
+          if (a >= q) a = wsub(a, q);
+          pa[i] = a;
+        }
+      } else {
+        const double fj = static_cast<double>(lj) / static_cast<double>(q);
+        for (int64_t i = 0; i < n; ++i) {
+          const i64 v = y[i];
+          bad += (v < 0) | (v >= q);
+          i64 a = wadd(pa[i], mulmod_float(v, lj, fj, q));
+          if (a >= q) a = wsub(a, q);
+          pa[i] = a;
+        }
+      }
+    }
+    return bad;
+  });
+
+  // out = min(⌊acc/scale⌋, 255); returns how many acc exceed limit
+  m.def("mpvr_colours", [](nb::handle acc_, i64 scale, i64 limit, nb::handle out_) -> int64_t {
+    In acc = in_array(acc_, DT::i64, 1, "acc");
+    Out out = out_array(out_, DT::u8, 1, "out");
+    const int64_t n = count_of(acc);
+    need_size(count_of(out), n, "out");
+    if (scale < 1) fail("scale must be positive");
+    const i64* pa = cdata<i64>(acc);
+    uint8_t* po = wdata<uint8_t>(out);
+    nb::gil_scoped_release rel;
+    const double inv = 1.0 / static_cast<double>(scale);
+    int64_t over = 0;
+    for (int64_t i = 0; i < n; ++i) {
+      over += pa[i] > limit;
+      po[i] = colour(pa[i], scale, inv);
+    }
+    return over;
+  });
+
+  // out (r, N) = clip(⌊Σ_j nums[r, j]·ys_j / (den_r·scale) + offset⌋, 0, 255): five shares
+  // of one dtype in one pass per row (fused), or any m shares one pass per share (loop)
+  m.def("rational", [](nb::handle ys_, nb::handle nums_, nb::handle den_, double scale,
+                       double offset, nb::handle out_, bool fused) {
+    int64_t n;
+    std::vector<Share> ys = shares_of(ys_, n, {DT::i64, DT::f64, DT::f32});
+    const int64_t mm = static_cast<int64_t>(ys.size());
+    In nums = in_array(nums_, DT::f64, 2, "nums"), den = in_array(den_, DT::f64, 1, "den");
+    Out out = out_array(out_, DT::u8, 2, "out");
+    const int64_t rows = static_cast<int64_t>(nums.shape(0));
+    need_size(static_cast<int64_t>(nums.shape(1)), mm, "nums");
+    need_size(count_of(den), rows, "den");
+    need_size(static_cast<int64_t>(out.shape(0)), rows, "out");
+    need_size(static_cast<int64_t>(out.shape(1)), n, "out");
+    if (fused) {
+      if (mm != 5) fail("the fused kernel takes 5 shares");
+      for (const Share& s : ys)
+        if (s.dt != ys[0].dt) fail("the fused kernel takes shares of one dtype");
+    }
+    const double* pn = cdata<double>(nums);
+    const double* pd = cdata<double>(den);
+    uint8_t* po = wdata<uint8_t>(out);
+    nb::gil_scoped_release rel;
+    if (fused) {
+      if (ys[0].dt == DT::i64) {
+        const i64* p[5];
+        for (int j = 0; j < 5; ++j) p[j] = cdata<i64>(ys[j].a);
+        rational_fused<i64>(p, pn, pd, rows, scale, offset, po, n);
+      } else if (ys[0].dt == DT::f64) {
+        const double* p[5];
+        for (int j = 0; j < 5; ++j) p[j] = cdata<double>(ys[j].a);
+        rational_fused<double>(p, pn, pd, rows, scale, offset, po, n);
+      } else {
+        const float* p[5];
+        for (int j = 0; j < 5; ++j) p[j] = cdata<float>(ys[j].a);
+        rational_fused<float>(p, pn, pd, rows, scale, offset, po, n);
+      }
+      return;
+    }
+    std::vector<double> acc(static_cast<size_t>(n));
+    for (int64_t r = 0; r < rows; ++r) {
+      for (int64_t i = 0; i < n; ++i) acc[i] = 0.0;
+      for (int64_t j = 0; j < mm; ++j) {
+        const double c = pn[r * mm + j];
+        if (ys[j].dt == DT::i64)
+          axpy(c, cdata<i64>(ys[j].a), acc.data(), n);
+        else if (ys[j].dt == DT::f64)
+          axpy(c, cdata<double>(ys[j].a), acc.data(), n);
+        else
+          axpy(c, cdata<float>(ys[j].a), acc.data(), n);
+      }
+      const double d = pd[r] * scale;
+      uint8_t* o = po + r * n;
+      for (int64_t i = 0; i < n; ++i) o[i] = clip_floor(acc[i] / d + offset);
+    }
+  });
+
+  // Number of non-finite values in a tuple of flat arrays (int64: none)
+  m.def("nonfinite_count", [](nb::handle ys_) -> int64_t {
+    int64_t total = 0;
+    for (nb::handle h : ys_) {
+      In a;
+      if (!nb::try_cast(h, a, false)) fail("ys must hold numpy arrays");
+      need_contig(a, "ys");
+      const DT dt = dtype_of(a.dtype());
+      const int64_t n = count_of(a);
+      if (dt == DT::f64)
+        total += nonfinite(cdata<double>(a), n);
+      else if (dt == DT::f32)
+        total += nonfinite(cdata<float>(a), n);
+      else if (dt != DT::i64)
+        fail("ys has an unsupported dtype");
+    }
+    return total;
+  });
+}
+
+}  // namespace scn
