@@ -8,13 +8,13 @@ and dimension k (minimum distance m - k + 1).  Per secret value:
 * up to m - k wrong shares are always *detected*: the m - (m-k) >= k honest shares fix the
   true polynomial, so the m shares cannot all be consistent.
 
-Decoder (subset voting, one numba pass over all values): for each value, interpolate from a
-k-subset of the shares (Lagrange coefficients cached, Shoup products), predict the other
-m - k shares and count disagreements; the first subset with <= e disagreements is accepted
-and its disagreeing shares are marked wrong.  Values are handled in blocks; the subset that
-explained most of the previous block is tried first, so a share image that is wrong
-everywhere costs extra subsets in the first block only.  No accepted subset: the value is
-``uncorrectable`` (more than e errors, detected).
+Decoder (subset voting, one compiled pass over all values, ``csrc/numeric/shamir.cpp``): for
+each value, interpolate from a k-subset of the shares (Lagrange coefficients cached, Shoup
+products), predict the other m - k shares and count disagreements; the first subset with <=
+e disagreements is accepted and its disagreeing shares are marked wrong. Values are handled
+in blocks; the subset that explained most of the previous block is tried first, so a share
+image that is wrong everywhere costs extra subsets in the first block only. No accepted
+subset: the value is ``uncorrectable`` (more than e errors, detected).
 
 What the result guarantees, with E the true number of wrong shares at a value:
 E <= e: the value is correct and exactly the wrong shares are marked.  e < E <= m - k: the
@@ -30,10 +30,10 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-import numba
 import numpy as np
 
-from ..field import mulmod_shoup, shoup_precompute
+from ..engine.numeric import _numeric, need
+from ..field import shoup_precompute
 from ._lagrange import _check_prime, as_xs, lagrange_coefficients_at
 from ._shamir import _as_int_array, lincomb_kernel
 
@@ -99,10 +99,9 @@ class RobustDecodeResult:
         return self.verified and not self.wrong_mask.any() and not self.uncorrectable.any()
 
 
-_BLOCK = 2048  # values per block: the block's shares (m·B int64) stay in cache
+_BLOCK = 2048  # values per block (the kernel's kDecodeBlock): m·B int64 shares stay in cache
 
 
-@numba.njit(cache=True)
 def _decode_kernel(
     ys: np.ndarray,
     subsets: np.ndarray,
@@ -124,91 +123,24 @@ def _decode_kernel(
     Blocks of values are processed share-row by share-row (inner loops stream contiguous
     memory and vectorise); values not yet explained are compacted and passed to the next
     subset.  The subset that explained most values of the previous block is tried first."""
-    m, n = ys.shape
-    ns, k = subsets.shape
-    no = others.shape[1]
-    bad = 0
-    last = 0
-    blk = np.empty((m, _BLOCK), dtype=np.int64)
-    idx = np.empty(_BLOCK, dtype=np.int64)
-    acc = np.empty(_BLOCK, dtype=np.int64)
-    dis = np.empty(_BLOCK, dtype=np.int64)
-    flags = np.empty((no, _BLOCK), dtype=np.bool_)
-    for b0 in range(0, n, _BLOCK):
-        npend = min(_BLOCK, n - b0)
-        for i in range(m):
-            for p in range(npend):
-                v = ys[i, b0 + p]
-                if v < 0 or v >= q:
-                    bad += 1  # the caller raises: results for such values are meaningless
-                    v = 0
-                blk[i, p] = v
-        for p in range(npend):
-            idx[p] = b0 + p
-        best_s = last
-        best_n = -1
-        for tt in range(ns):
-            if npend == 0:
-                break
-            if tt == 0:
-                s = last
-            elif tt - 1 < last:
-                s = tt - 1
-            else:
-                s = tt
-            for p in range(npend):
-                dis[p] = 0
-            for o in range(no):
-                for p in range(npend):
-                    acc[p] = 0
-                for t in range(k):
-                    row = subsets[s, t]
-                    c = pc[s, o, t]
-                    cp = pp[s, o, t]
-                    for p in range(npend):
-                        v = acc[p] + mulmod_shoup(blk[row, p], c, cp, q)
-                        if v >= q:
-                            v -= q
-                        acc[p] = v
-                tgt = others[s, o]
-                for p in range(npend):
-                    f = acc[p] != blk[tgt, p]
-                    flags[o, p] = f
-                    dis[p] += f
-            w = 0
-            for p in range(npend):
-                j = idx[p]
-                if dis[p] <= e:
-                    val = np.int64(0)
-                    for t in range(k):
-                        val += mulmod_shoup(blk[subsets[s, t], p], zc[s, t], zp[s, t], q)
-                        if val >= q:
-                            val -= q
-                    values[j] = val
-                    for o in range(no):
-                        if flags[o, p]:
-                            wrong[others[s, o], j] = True
-                else:
-                    if w != p:
-                        for i in range(m):
-                            blk[i, w] = blk[i, p]
-                        idx[w] = j
-                    w += 1
-            if npend - w > best_n:
-                best_n = npend - w
-                best_s = s
-            npend = w
-        last = best_s
-        for p in range(npend):  # no subset explains these: more than e wrong shares
-            j = idx[p]
-            uncorr[j] = True
-            val = np.int64(0)
-            for t in range(k):
-                val += mulmod_shoup(blk[subsets[0, t], p], zc[0, t], zp[0, t], q)
-                if val >= q:
-                    val -= q
-            values[j] = val
-    return bad
+    m, n = need(ys, np.int64, 2, "ys").shape
+    ns, k = need(subsets, np.int64, 2, "subsets").shape
+    shapes = {
+        "others": (need(others, np.int64, 2, "others").shape, (ns, m - k)),
+        "pc": (need(pc, np.int64, 3, "pc").shape, (ns, m - k, k)),
+        "pp": (need(pp, np.uint64, 3, "pp").shape, (ns, m - k, k)),
+        "zc": (need(zc, np.int64, 2, "zc").shape, (ns, k)),
+        "zp": (need(zp, np.uint64, 2, "zp").shape, (ns, k)),
+        "values": (need(values, np.int64, 1, "values", writeable=True).shape, (n,)),
+        "wrong": (need(wrong, np.bool_, 2, "wrong", writeable=True).shape, (m, n)),
+        "uncorr": (need(uncorr, np.bool_, 1, "uncorr", writeable=True).shape, (n,)),
+    }
+    for name, (got, want) in shapes.items():
+        if got != want:
+            raise ValueError(f"{name} has shape {got}, expected {want}")
+    return _numeric.robust_decode(
+        ys, subsets, others, pc, pp, zc, zp, int(e), int(q), values, wrong, uncorr
+    )
 
 
 @lru_cache(maxsize=64)

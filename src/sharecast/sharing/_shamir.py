@@ -5,7 +5,8 @@ Split (paper eq. 6, 16, section 6.2.1): one polynomial per secret value,
 share p is F(p) for p = 1..n.  Evaluated by Horner, F(p) = ((a_{k-1}·p + a_{k-2})·p + ...)·p
 + S, one degree at a time: coefficient a_i is drawn for a block of secrets, folded into all n
 accumulators (the output rows) and discarded, so the extra memory is one block of int64
-coefficients (the output itself is n·size int64).  p·acc uses Shoup multiplication.
+coefficients (the output itself is n·size int64).  p·acc uses Shoup multiplication.  The
+loops are compiled (``sharecast.engine._numeric``, ``csrc/numeric/shamir.cpp``).
 
 Reconstruct (section 4.2.2): S = Σ_i λ_i·y_i mod q with λ_i the Lagrange coefficients at 0
 of the given share numbers (cached per x-set), Shoup multiplication by each fixed λ_i.
@@ -16,10 +17,10 @@ from __future__ import annotations
 import operator
 from typing import Any
 
-import numba
 import numpy as np
 
-from ..field import mulmod_shoup, shoup_precompute, uniform_mod_q
+from ..engine.numeric import _numeric, need
+from ..field import shoup_precompute, uniform_mod_q
 from ._lagrange import _check_prime, as_xs, lagrange_coefficients_at_zero
 
 __all__ = ["shamir_split", "shamir_split_with", "shamir_reconstruct", "shamir_evaluate"]
@@ -27,46 +28,49 @@ __all__ = ["shamir_split", "shamir_split_with", "shamir_reconstruct", "shamir_ev
 _BLOCK = 1 << 21  # secrets per block in shamir_split
 
 
-@numba.njit(cache=True)
 def _horner_fold(
     acc: np.ndarray, xs: np.ndarray, xs_pre: np.ndarray, add: np.ndarray, q: Any
 ) -> None:
-    """acc[p, j] <- (acc[p, j]·xs[p] + add[j]) mod q for all p, j (acc, add in [0, q))."""
+    """acc[p, j] <- (acc[p, j]·xs[p] + add[j]) mod q for all p, j (acc, add in [0, q)).
+
+    ``acc`` (n, m) int64 may be a column slice of a larger array (contiguous rows, any row
+    stride); ``xs`` int64 and ``xs_pre`` uint64 (Shoup constants) (n,), ``add`` int64 (m,)."""
+    if not (
+        isinstance(acc, np.ndarray)
+        and acc.dtype == np.int64
+        and acc.ndim == 2
+        and acc.flags.writeable
+        and (acc.shape[1] <= 1 or acc.strides[1] == 8)
+        and (acc.shape[0] <= 1 or acc.shape[1] == 0 or acc.strides[0] >= 8 * acc.shape[1])
+    ):
+        raise ValueError("acc must be a writeable 2-D int64 array with contiguous rows")
     n, m = acc.shape
-    for p in range(n):
-        x = xs[p]
-        xp = xs_pre[p]
-        for j in range(m):
-            v = mulmod_shoup(acc[p, j], x, xp, q) + add[j]
-            if v >= q:
-                v -= q
-            acc[p, j] = v
+    if xs.shape != (n,) or xs_pre.shape != (n,) or add.shape != (m,):
+        raise ValueError("xs, xs_pre must have acc's rows and add its columns")
+    _numeric.horner_fold(
+        acc,
+        need(xs, np.int64, 1, "xs"),
+        need(xs_pre, np.uint64, 1, "xs_pre"),
+        need(add, np.int64, 1, "add"),
+        int(q),
+    )
 
 
-@numba.njit(cache=True)
 def lincomb_kernel(
     ys: np.ndarray, coeffs: np.ndarray, pre: np.ndarray, q: Any, out: np.ndarray
 ) -> int:
     """out[j] = Σ_i coeffs[i]·ys[i, j] mod q.  Returns the number of ys outside [0, q)
     (those are reduced first, but the caller should refuse them: they are not shares).
-    Row-major loop order (one pass per share row) so the inner loop streams memory."""
+    Row-major loop order (one pass per share row) so the inner loop streams memory.
+    ``ys`` (m, n) and ``out`` (n,) int64, ``coeffs`` int64 and ``pre`` uint64 (m,)."""
+    need(ys, np.int64, 2, "ys")
+    need(out, np.int64, 1, "out", writeable=True)
     m, n = ys.shape
-    bad = 0
-    for j in range(n):
-        out[j] = 0
-    for i in range(m):
-        c = coeffs[i]
-        cp = pre[i]
-        for j in range(n):
-            y = ys[i, j]
-            if y < 0 or y >= q:
-                bad += 1
-                y = y % q
-            v = out[j] + mulmod_shoup(y, c, cp, q)
-            if v >= q:
-                v -= q
-            out[j] = v
-    return bad
+    if coeffs.shape != (m,) or pre.shape != (m,) or out.shape != (n,):
+        raise ValueError("coeffs, pre must have ys's rows and out its columns")
+    return _numeric.lincomb(
+        ys, need(coeffs, np.int64, 1, "coeffs"), need(pre, np.uint64, 1, "pre"), int(q), out
+    )
 
 
 def _as_int_array(a: object, name: str) -> np.ndarray:
@@ -117,8 +121,7 @@ def shamir_split(secret: object, k: int, n: int, q: int) -> np.ndarray:
     return out.reshape((n,) + s.shape)
 
 
-@numba.njit(cache=True, nogil=True)
-def _shamir_eval_kernel(  # pragma: no cover - compiled
+def _shamir_eval_kernel(
     secret: np.ndarray,
     coeffs: np.ndarray,
     xs: np.ndarray,
@@ -126,26 +129,23 @@ def _shamir_eval_kernel(  # pragma: no cover - compiled
     q: Any,
     out: np.ndarray,
 ) -> None:
-    """out[p, j] = (S_j + Σ_i coeffs[i-1, j]·x_p^i) mod q by Horner (all in [0, q))."""
-    km1, m = coeffs.shape
-    n = xs.shape[0]
-    for j in range(m):
-        s = secret[j]
-        for p in range(n):
-            x = xs[p]
-            xp = xs_pre[p]
-            if km1 == 0:
-                out[p, j] = s
-                continue
-            v = coeffs[km1 - 1, j]
-            for i in range(km1 - 2, -1, -1):
-                v = mulmod_shoup(v, x, xp, q) + coeffs[i, j]
-                if v >= q:
-                    v -= q
-            v = mulmod_shoup(v, x, xp, q) + s
-            if v >= q:
-                v -= q
-            out[p, j] = v
+    """out[p, j] = (S_j + Σ_i coeffs[i-1, j]·x_p^i) mod q by Horner (all in [0, q)); one
+    pass per secret, GIL released. ``secret`` (m,), ``coeffs`` (k-1, m), ``xs`` (n,) int64,
+    ``xs_pre`` (n,) uint64, ``out`` (n, m) int64."""
+    need(secret, np.int64, 1, "secret")
+    need(coeffs, np.int64, 2, "coeffs")
+    need(out, np.int64, 2, "out", writeable=True)
+    n, m = out.shape
+    if coeffs.shape[1] != m or secret.shape != (m,) or xs.shape != (n,) or xs_pre.shape != (n,):
+        raise ValueError("secret, coeffs, xs and xs_pre do not fit out")
+    _numeric.shamir_eval(
+        secret,
+        coeffs,
+        need(xs, np.int64, 1, "xs"),
+        need(xs_pre, np.uint64, 1, "xs_pre"),
+        int(q),
+        out,
+    )
 
 
 def shamir_split_with(secret: object, coeffs: np.ndarray, n: int, q: int) -> np.ndarray:
@@ -153,7 +153,7 @@ def shamir_split_with(secret: object, coeffs: np.ndarray, n: int, q: int) -> np.
     F(p) = (S + Σ_{i=1}^{k−1} a_i p^i) mod q with ``coeffs[i − 1] = a_i`` (shape
     ``(k − 1, *secret.shape)``, uniform on [0, q) from a CSPRNG for secrecy; the caller
     draws them, e.g. ``sharecast.field.Randomness``).  Equals :func:`shamir_split` given
-    the same coefficients; one pass per secret (numba, GIL released)."""
+    the same coefficients; one pass per secret (compiled, GIL released)."""
     k, n = _check_kn(coeffs.shape[0] + 1, n)
     q = _check_prime(int(q))
     if n >= q:

@@ -53,10 +53,37 @@ inline i64 f2i(double x) {
   return static_cast<i64>(x);
 }
 
+//: v − q if v >= q, else v (signed compare, wrapping subtraction), without a branch: the
+//: kernels' conditional corrections see random data, where a branch mispredicts half the time.
+inline i64 csub(i64 v, i64 q) {
+  return static_cast<i64>(static_cast<u64>(v) - (static_cast<u64>(q) & (0 - static_cast<u64>(v >= q))));
+}
+
+// ---------------------------------------------------------------- run-time instruction sets
+
+//: The hot loops are compiled three times (x86-64-v4: AVX-512; v3: AVX2; the portable
+//: baseline) and the loader picks the best the CPU has (GCC function multiversioning, an
+//: ifunc). Never -march=native: the wheel runs on any x86-64, and elsewhere (aarch64) the
+//: attribute is empty. The instruction set changes speed only: integer results are exact and
+//: the float kernels keep their order of operations (no contraction, no reassociation).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
+#define SCN_MULTIVERSION __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define SCN_MULTIVERSION
+#endif
+
 // ---------------------------------------------------------------- GF(q) (sharecast.field)
 
-//: High 64 bits of the exact 128-bit product (field._modarith.mulhi64).
-inline u64 mulhi64(u64 a, u64 b) { return static_cast<u64>((static_cast<u128>(a) * b) >> 64); }
+//: High 64 bits of the exact 128-bit product of two uint64 (field._modarith.mulhi64),
+//: schoolbook on 32-bit limbs: each limb product is < 2^64 and mid < 3·2^32, nothing wraps
+//: (the form SIMD lanes can evaluate).
+inline u64 mulhi64(u64 a, u64 b) {
+  const u64 m32 = 0xFFFFFFFFu;
+  const u64 a_lo = a & m32, a_hi = a >> 32, b_lo = b & m32, b_hi = b >> 32;
+  const u64 ll = a_lo * b_lo, lh = a_lo * b_hi, hl = a_hi * b_lo, hh = a_hi * b_hi;
+  const u64 mid = (ll >> 32) + (lh & m32) + (hl & m32);
+  return hh + (lh >> 32) + (hl >> 32) + (mid >> 32);
+}
 
 //: a·c mod q given c_pre = floor(c·2^64 / q) (Shoup; field._modarith.mulmod_shoup): the
 //: exact a·c − h·q lies in [0, 2q) for a, c in [0, q), computed modulo 2^64.
@@ -65,7 +92,7 @@ inline i64 mulmod_shoup(i64 a, i64 c, u64 c_pre, i64 q) {
   const u64 uq = static_cast<u64>(q);
   const u64 h = mulhi64(ua, c_pre);
   u64 r = ua * static_cast<u64>(c) - h * uq;
-  if (r >= uq) r -= uq;
+  r -= uq & (0 - static_cast<u64>(r >= uq));
   return static_cast<i64>(r);
 }
 
@@ -75,11 +102,9 @@ inline i64 mulmod_float(i64 a, i64 c, double c_over_q, i64 q) {
   const i64 h = f2i(static_cast<double>(a) * c_over_q);
   i64 r = static_cast<i64>(static_cast<u64>(a) * static_cast<u64>(c) -
                            static_cast<u64>(h) * static_cast<u64>(q));
-  if (r < 0)
-    r = wadd(r, q);
-  else if (r >= q)
-    r = wsub(r, q);
-  return r;
+  // if r < 0: r += q, elif r >= q: r -= q (r + q < q after the first, so one of the two)
+  r = static_cast<i64>(static_cast<u64>(r) + (static_cast<u64>(q) & (0 - static_cast<u64>(r < 0))));
+  return csub(r, q);
 }
 
 //: a·b mod q for any int64 a, b and 2 <= q < 2^62 (field._modarith.mulmod): operands

@@ -36,6 +36,32 @@ bool invmod(i64 a, i64 q, i64& out) {
   return true;
 }
 
+SCN_MULTIVERSION
+void addsub(const i64* pa, const i64* pb, i64 q, i64* po, int64_t n, bool sub) {
+  if (sub) {
+    for (int64_t i = 0; i < n; ++i) {
+      const i64 d = pymod(pa[i], q) - pymod(pb[i], q);
+      po[i] = d < 0 ? d + q : d;
+    }
+  } else {
+    for (int64_t i = 0; i < n; ++i) po[i] = csub(pymod(pa[i], q) + pymod(pb[i], q), q);
+  }
+}
+
+//: Shoup products by one constant for a in [0, q); returns how many a lie outside (the
+//: caller's second pass reduces those).
+SCN_MULTIVERSION
+int64_t mulmod_const(const i64* pa, i64 c, u64 c_pre, i64 q, i64* po, int64_t n) {
+  int64_t bad = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    const i64 v = pa[i];
+    const bool out = (v < 0) | (v >= q);
+    bad += out;
+    po[i] = mulmod_shoup(out ? 0 : v, c, c_pre, q);
+  }
+  return bad;
+}
+
 void need_q(i64 q) {
   if (q < 2 || q >= (i64(1) << 62)) fail("modulus q must satisfy 2 <= q < 2^62");
 }
@@ -71,17 +97,7 @@ void register_field(nb::module_& m) {
     const i64* pb = cdata<i64>(b);
     i64* po = wdata<i64>(out);
     nb::gil_scoped_release rel;
-    if (sub) {
-      for (int64_t i = 0; i < n; ++i) {
-        const i64 d = pymod(pa[i], q) - pymod(pb[i], q);
-        po[i] = d < 0 ? d + q : d;
-      }
-    } else {
-      for (int64_t i = 0; i < n; ++i) {
-        const i64 s = pymod(pa[i], q) + pymod(pb[i], q);
-        po[i] = s >= q ? s - q : s;
-      }
-    }
+    addsub(pa, pb, q, po, n, sub);
   });
 
   // out = a^e mod q elementwise; returns the first index with e < 0, or -1
@@ -129,15 +145,10 @@ void register_field(nb::module_& m) {
     const i64* pa = cdata<i64>(a);
     i64* po = wdata<i64>(out);
     nb::gil_scoped_release rel;
-    int64_t bad = 0;
-    for (int64_t i = 0; i < n; ++i) {
-      i64 v = pa[i];
-      if (v < 0 || v >= q) {
-        ++bad;
-        v = pymod(v, q);
-      }
-      po[i] = mulmod_shoup(v, c, c_pre, q);
-    }
+    const int64_t bad = mulmod_const(pa, c, c_pre, q, po, n);
+    if (bad)  // the caller raises; the values are still the reduced elements' products
+      for (int64_t i = 0; i < n; ++i)
+        if (pa[i] < 0 || pa[i] >= q) po[i] = mulmod_shoup(pymod(pa[i], q), c, c_pre, q);
     return bad;
   });
 

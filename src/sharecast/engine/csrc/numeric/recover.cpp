@@ -29,14 +29,45 @@ inline uint8_t colour(i64 acc, i64 scale, double inv) {
 }
 
 inline i64 add_term(i64 acc, i64 a, i64 lam, double f, i64 q) {
-  acc = wadd(acc, mulmod_float(a, lam, f, q));
-  return acc >= q ? wsub(acc, q) : acc;
+  return csub(wadd(acc, mulmod_float(a, lam, f, q)), q);
 }
 
 inline bool out_of_field(i64 a, i64 q) { return (a < 0) | (a >= q); }
 
+//: acc[i] = (acc[i] + λ·y[i]) mod q over one share (float quotients, q < 2^50, or Shoup
+//: products with y outside [0, q) read as 0); returns the number of y outside [0, q).
+SCN_MULTIVERSION
+int64_t lincomb_share(const i64* y, i64 lj, u64 lp, bool shoup, i64 q, i64* pa, int64_t n) {
+  int64_t bad = 0;
+  if (shoup) {
+    for (int64_t i = 0; i < n; ++i) {
+      const bool out = out_of_field(y[i], q);
+      bad += out;
+      pa[i] = csub(wadd(pa[i], mulmod_shoup(out ? 0 : y[i], lj, lp, q)), q);
+    }
+  } else {
+    const double fj = static_cast<double>(lj) / static_cast<double>(q);
+    for (int64_t i = 0; i < n; ++i) {
+      bad += out_of_field(y[i], q);
+      pa[i] = csub(wadd(pa[i], mulmod_float(y[i], lj, fj, q)), q);
+    }
+  }
+  return bad;
+}
+
+SCN_MULTIVERSION
+int64_t colours(const i64* pa, i64 scale, i64 limit, uint8_t* po, int64_t n) {
+  const double inv = 1.0 / static_cast<double>(scale);
+  int64_t over = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    over += pa[i] > limit;
+    po[i] = colour(pa[i], scale, inv);
+  }
+  return over;
+}
+
 template <int K>
-void mpvr_fused(const i64* const* ys, const i64* lam, i64 q, i64 scale, i64 limit, uint8_t* out,
+SCN_MULTIVERSION void mpvr_fused(const i64* const* ys, const i64* lam, i64 q, i64 scale, i64 limit, uint8_t* out,
                 int64_t n, int64_t& over_out, int64_t& bad_out) {
   double f[K];
   for (int j = 0; j < K; ++j) f[j] = static_cast<double>(lam[j]) / static_cast<double>(q);
@@ -56,7 +87,7 @@ void mpvr_fused(const i64* const* ys, const i64* lam, i64 q, i64 scale, i64 limi
 }
 
 template <class T>
-void rational_fused(const T* const* ys, const double* nums, const double* den, int64_t rows,
+SCN_MULTIVERSION void rational_fused(const T* const* ys, const double* nums, const double* den, int64_t rows,
                     double scale, double offset, uint8_t* out, int64_t n) {
   const T *y0 = ys[0], *y1 = ys[1], *y2 = ys[2], *y3 = ys[3], *y4 = ys[4];
   for (int64_t r = 0; r < rows; ++r) {
@@ -75,7 +106,7 @@ void rational_fused(const T* const* ys, const double* nums, const double* den, i
 }
 
 template <class T>
-void axpy(double c, const T* y, double* acc, int64_t n) {
+SCN_MULTIVERSION void axpy(double c, const T* y, double* acc, int64_t n) {
   for (int64_t i = 0; i < n; ++i) acc[i] += c * static_cast<double>(y[i]);
 }
 
@@ -166,32 +197,9 @@ void register_recover(nb::module_& m) {
     nb::gil_scoped_release rel;
     for (int64_t i = 0; i < n; ++i) pa[i] = 0;
     int64_t bad = 0;
-    for (int64_t j = 0; j < k; ++j) {
-      const i64* y = cdata<i64>(ys[j].a);
-      const i64 lj = pl[j];
-      if (shoup) {
-        const u64 lp = cdata<u64>(pre)[j];
-        for (int64_t i = 0; i < n; ++i) {
-          i64 v = y[i];
-          if (v < 0 || v >= q) {
-            ++bad;
-            v = 0;
-          }
-          i64 a = wadd(pa[i], mulmod_shoup(v, lj, lp, q));
-          if (a >= q) a = wsub(a, q);
-          pa[i] = a;
-        }
-      } else {
-        const double fj = static_cast<double>(lj) / static_cast<double>(q);
-        for (int64_t i = 0; i < n; ++i) {
-          const i64 v = y[i];
-          bad += (v < 0) | (v >= q);
-          i64 a = wadd(pa[i], mulmod_float(v, lj, fj, q));
-          if (a >= q) a = wsub(a, q);
-          pa[i] = a;
-        }
-      }
-    }
+    for (int64_t j = 0; j < k; ++j)
+      bad += lincomb_share(cdata<i64>(ys[j].a), pl[j], shoup ? cdata<u64>(pre)[j] : 0, shoup, q,
+                           pa, n);
     return bad;
   });
 
@@ -205,13 +213,7 @@ void register_recover(nb::module_& m) {
     const i64* pa = cdata<i64>(acc);
     uint8_t* po = wdata<uint8_t>(out);
     nb::gil_scoped_release rel;
-    const double inv = 1.0 / static_cast<double>(scale);
-    int64_t over = 0;
-    for (int64_t i = 0; i < n; ++i) {
-      over += pa[i] > limit;
-      po[i] = colour(pa[i], scale, inv);
-    }
-    return over;
+    return colours(pa, scale, limit, po, n);
   });
 
   // out (r, N) = clip(⌊Σ_j nums[r, j]·ys_j / (den_r·scale) + offset⌋, 0, 255): five shares

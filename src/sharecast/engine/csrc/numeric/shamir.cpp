@@ -12,6 +12,7 @@ namespace {
 constexpr int64_t kDecodeBlock = 2048;  // values per block (sharing._robust._BLOCK)
 
 //: The subset-voting decoder, line for line as sharing/_robust.py documents it.
+SCN_MULTIVERSION
 int64_t decode(const i64* ys, int64_t m, int64_t n, const i64* subsets, int64_t ns, int64_t k,
                const i64* others, int64_t no, const i64* pc, const u64* pp, const i64* zc,
                const u64* zp, i64 e, i64 q, i64* values, uint8_t* wrong, uint8_t* uncorr) {
@@ -51,9 +52,7 @@ int64_t decode(const i64* ys, int64_t m, int64_t n, const i64* subsets, int64_t 
           const u64 cp = pp[(s * no + o) * k + t];
           const i64* br = &blk[row * kDecodeBlock];
           for (int64_t p = 0; p < npend; ++p) {
-            i64 v = acc[p] + mulmod_shoup(br[p], c, cp, q);
-            if (v >= q) v -= q;
-            acc[p] = v;
+            acc[p] = csub(acc[p] + mulmod_shoup(br[p], c, cp, q), q);
           }
         }
         const i64 tgt = others[s * no + o];
@@ -73,7 +72,7 @@ int64_t decode(const i64* ys, int64_t m, int64_t n, const i64* subsets, int64_t 
           for (int64_t t = 0; t < k; ++t) {
             val += mulmod_shoup(blk[subsets[s * k + t] * kDecodeBlock + p], zc[s * k + t],
                                 zp[s * k + t], q);
-            if (val >= q) val -= q;
+            val = csub(val, q);
           }
           values[j] = val;
           for (int64_t o = 0; o < no; ++o)
@@ -99,12 +98,67 @@ int64_t decode(const i64* ys, int64_t m, int64_t n, const i64* subsets, int64_t 
       i64 val = 0;
       for (int64_t t = 0; t < k; ++t) {
         val += mulmod_shoup(blk[subsets[t] * kDecodeBlock + p], zc[t], zp[t], q);
-        if (val >= q) val -= q;
+        val = csub(val, q);
       }
       values[j] = val;
     }
   }
   return bad;
+}
+
+SCN_MULTIVERSION
+void horner_fold(i64* pa, int64_t rs, int64_t n, int64_t mm, const i64* px, const u64* pp,
+                 const i64* pd, i64 q) {
+  for (int64_t p = 0; p < n; ++p) {
+    const i64 x = px[p];
+    const u64 xq = pp[p];
+    i64* row = pa + p * rs;
+    for (int64_t j = 0; j < mm; ++j) row[j] = csub(wadd(mulmod_shoup(row[j], x, xq, q), pd[j]), q);
+  }
+}
+
+//: One share row of the Lagrange combination: out[j] += c·y[j] mod q for y in [0, q); returns
+//: the number of y outside [0, q) (those are left to the caller's second pass).
+SCN_MULTIVERSION
+int64_t lincomb_row(const i64* row, i64 c, u64 cp, i64 q, i64* po, int64_t n) {
+  int64_t bad = 0;
+  for (int64_t j = 0; j < n; ++j) {
+    const i64 y = row[j];
+    const bool out = (y < 0) | (y >= q);
+    bad += out;
+    po[j] = csub(wadd(po[j], mulmod_shoup(out ? 0 : y, c, cp, q)), q);
+  }
+  return bad;
+}
+
+SCN_MULTIVERSION
+void shamir_eval(const i64* ps, const i64* pc, int64_t km1, int64_t mm, const i64* px,
+                 const u64* pp, int64_t n, i64 q, i64* po) {
+  if (km1 == 0) {
+    for (int64_t p = 0; p < n; ++p)
+      for (int64_t j = 0; j < mm; ++j) po[p * mm + j] = ps[j];
+    return;
+  }
+  // each output element is its own Horner chain, so the order of the loops does not change
+  // a result: blocks of secrets (in cache) share by share, the secrets in SIMD lanes
+  constexpr int64_t kB = 512;
+  i64 v[kB];
+  for (int64_t j0 = 0; j0 < mm; j0 += kB) {
+    const int64_t nb_ = std::min(kB, mm - j0);
+    for (int64_t p = 0; p < n; ++p) {
+      const i64 x = px[p];
+      const u64 xq = pp[p];
+      const i64* top = pc + (km1 - 1) * mm + j0;
+      for (int64_t j = 0; j < nb_; ++j) v[j] = top[j];
+      for (int64_t i = km1 - 2; i >= 0; --i) {
+        const i64* ci = pc + i * mm + j0;
+        for (int64_t j = 0; j < nb_; ++j) v[j] = csub(wadd(mulmod_shoup(v[j], x, xq, q), ci[j]), q);
+      }
+      i64* out = po + p * mm + j0;
+      const i64* sj = ps + j0;
+      for (int64_t j = 0; j < nb_; ++j) out[j] = csub(wadd(mulmod_shoup(v[j], x, xq, q), sj[j]), q);
+    }
+  }
 }
 
 }  // namespace
@@ -131,16 +185,7 @@ void register_shamir(nb::module_& m) {
     const u64* pp = cdata<u64>(xp);
     const i64* pd = cdata<i64>(add);
     nb::gil_scoped_release rel;
-    for (int64_t p = 0; p < n; ++p) {
-      const i64 x = px[p];
-      const u64 xq = pp[p];
-      i64* row = pa + p * rs;
-      for (int64_t j = 0; j < mm; ++j) {
-        i64 v = wadd(mulmod_shoup(row[j], x, xq, q), pd[j]);
-        if (v >= q) v = wsub(v, q);
-        row[j] = v;
-      }
-    }
+    horner_fold(pa, rs, n, mm, px, pp, pd, q);
   });
 
   // out[j] = Σ_i coeffs[i]·ys[i, j] mod q; returns the number of ys outside [0, q) (those
@@ -163,18 +208,13 @@ void register_shamir(nb::module_& m) {
     int64_t bad = 0;
     for (int64_t j = 0; j < n; ++j) po[j] = 0;
     for (int64_t i = 0; i < mm; ++i) {
-      const i64 ci = pc[i];
-      const u64 cp = pp[i];
       const i64* row = py + i * n;
-      for (int64_t j = 0; j < n; ++j) {
-        i64 y = row[j];
-        if (y < 0 || y >= q) {
-          ++bad;
-          y = pymod(y, q);
-        }
-        i64 v = wadd(po[j], mulmod_shoup(y, ci, cp, q));
-        if (v >= q) v = wsub(v, q);
-        po[j] = v;
+      const int64_t b = lincomb_row(row, pc[i], pp[i], q, po, n);
+      if (b) {  // rare (the caller raises): add the reduced values the fast pass left out
+        bad += b;
+        for (int64_t j = 0; j < n; ++j)
+          if (row[j] < 0 || row[j] >= q)
+            po[j] = csub(wadd(po[j], mulmod_shoup(pymod(row[j], q), pc[i], pp[i], q)), q);
       }
     }
     return bad;
@@ -199,25 +239,7 @@ void register_shamir(nb::module_& m) {
     const u64* pp = cdata<u64>(xp);
     i64* po = wdata<i64>(out);
     nb::gil_scoped_release rel;
-    for (int64_t j = 0; j < mm; ++j) {
-      const i64 sj = ps[j];
-      for (int64_t p = 0; p < n; ++p) {
-        if (km1 == 0) {
-          po[p * mm + j] = sj;
-          continue;
-        }
-        const i64 x = px[p];
-        const u64 xq = pp[p];
-        i64 v = pc[(km1 - 1) * mm + j];
-        for (int64_t i = km1 - 2; i >= 0; --i) {
-          v = wadd(mulmod_shoup(v, x, xq, q), pc[i * mm + j]);
-          if (v >= q) v = wsub(v, q);
-        }
-        v = wadd(mulmod_shoup(v, x, xq, q), sj);
-        if (v >= q) v = wsub(v, q);
-        po[p * mm + j] = v;
-      }
-    }
+    shamir_eval(ps, pc, km1, mm, px, pp, n, q, po);
   });
 
   // The robust decoder (sharing._robust._decode_kernel): ys (m, N); subsets (S, k); others
