@@ -7,8 +7,8 @@ bytes; the unused high bits of the last byte are zero (the decoder refuses anyth
 so every value sequence has exactly one encoding).  At b = 8, 16, 32, 64 this is the
 little-endian unsigned array of that width.
 
-The kernels work on native 64-bit words (one store per 64 bits packed); numba compiles
-them once and caches the machine code (``cache=True``).
+The kernels work on native 64-bit words (one store per 64 bits packed); they are compiled
+at install (``sharecast.engine._numeric``, ``csrc/numeric/bits.cpp``) and release the GIL.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from __future__ import annotations
 import sys
 from typing import TYPE_CHECKING
 
-import numba as nb
 import numpy as np
 
+from ..engine.numeric import _numeric, need
 from ._errors import BadParameter, Truncated
 
 if TYPE_CHECKING:
@@ -33,71 +33,35 @@ def packed_nbytes(count: int, width: int) -> int:
     return (count * width + 7) // 8
 
 
-@nb.njit(cache=True, nogil=True)
-def _pack_kernel(  # pragma: no cover - compiled
-    vals: np.ndarray, width: int, maxval: np.uint64, out: np.ndarray
-) -> int:
-    """Pack ``vals`` (uint64) into ``out`` (uint64 words, zeroed); return first bad index or -1."""
-    w = np.uint64(width)
-    acc = np.uint64(0)
-    nacc = np.uint64(0)
-    wi = 0
-    for i in range(vals.shape[0]):
-        v = vals[i]
-        if v > maxval:
-            return i
-        acc |= v << nacc
-        nacc += w
-        if nacc >= np.uint64(64):
-            out[wi] = acc
-            wi += 1
-            nacc -= np.uint64(64)
-            if nacc > np.uint64(0):
-                acc = v >> (w - nacc)
-            else:
-                acc = np.uint64(0)
-    if nacc > np.uint64(0):
-        out[wi] = acc
-    return -1
+def _pack_kernel(vals: np.ndarray, width: int, maxval: int | np.uint64, out: np.ndarray) -> int:
+    """Pack ``vals`` (uint64) into ``out`` (uint64 words, at least ⌈N·width/64⌉; every one
+    written); return the first index of a value above ``maxval`` (packing stops there), or -1.
+
+    Value i's bits go to stream bits [i·width, (i+1)·width): an accumulator of ``nacc`` bits
+    takes ``v << nacc``; at 64 bits it is stored and keeps ``v >> (width − nacc)``."""
+    need(vals, np.uint64, 1, "vals")
+    need(out, np.uint64, 1, "out", writeable=True)
+    return _numeric.pack(vals, int(width), int(maxval), out)
 
 
-@nb.njit(cache=True, nogil=True)
-def _unpack_kernel(  # pragma: no cover - compiled
+def _unpack_kernel(
     main: np.ndarray,
     tail: np.ndarray,
     width: int,
     count: int,
-    maxval: np.uint64,
+    maxval: int | np.uint64,
     out: np.ndarray,
 ) -> int:
     """Unpack ``count`` values from the word stream ``main ++ tail`` (uint64).
 
     ``main`` may be a zero-copy view of the caller's buffer, ``tail`` holds the last partial
-    word, zero-padded.  Returns the first index of a value above ``maxval``, or -1.
-    """
-    w = np.uint64(width)
-    nmain = np.uint64(main.shape[0])
-    if width == 64:
-        mask = np.uint64(0xFFFFFFFFFFFFFFFF)
-    else:
-        mask = (np.uint64(1) << w) - np.uint64(1)
-    bad = -1
-    bitpos = np.uint64(0)
-    for i in range(count):
-        wi = bitpos >> np.uint64(6)
-        off = bitpos & np.uint64(63)
-        lo = main[wi] if wi < nmain else tail[wi - nmain]
-        v = lo >> off
-        if off + w > np.uint64(64):
-            wj = wi + np.uint64(1)
-            hi = main[wj] if wj < nmain else tail[wj - nmain]
-            v |= hi << (np.uint64(64) - off)
-        v &= mask
-        if v > maxval and bad < 0:
-            bad = i
-        out[i] = v
-        bitpos += w
-    return bad
+    word, zero-padded.  Returns the first index of a value above ``maxval``, or -1.  Value
+    i is ``(w[b // 64] >> b % 64 | w[b // 64 + 1] << (64 − b % 64)) & (2^width − 1)`` with
+    b = i·width (the second word only when the value crosses a word boundary)."""
+    need(main, np.uint64, 1, "main")
+    need(tail, np.uint64, 1, "tail")
+    need(out, np.uint64, 1, "out", writeable=True)
+    return _numeric.unpack(main, tail, int(width), int(count), int(maxval), out)
 
 
 def _check_width(width: int) -> int:

@@ -141,6 +141,8 @@ inline DT dtype_of(const nb::dlpack::dtype& d) {
 
 template <class A>
 void need_contig(const A& a, const char* name) {
+  for (size_t k = 0; k < a.ndim(); ++k)
+    if (a.shape(k) == 0) return;  // no element to read (strides of empty arrays vary)
   int64_t expect = 1;
   for (size_t k = a.ndim(); k-- > 0;) {
     if (a.shape(k) != 1 && a.stride(k) != expect) fail(std::string(name) + " must be C-contiguous");
