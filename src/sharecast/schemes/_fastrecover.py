@@ -1,4 +1,5 @@
-"""One-pass numba kernels for the client's recovery from exactly k share images.
+"""One-pass kernels for the client's recovery from exactly k share images (compiled at
+install: ``sharecast.engine._numeric``, ``csrc/numeric/recover.cpp``).
 
 Each reads the k share images once, in parallel over pixels, and writes the uint8 colour:
 
@@ -13,6 +14,11 @@ Each reads the k share images once, in parallel over pixels, and writes the uint
 Division of exact integers below 2^53 by an integer below 2^53 rounds to the nearest
 double; its floor equals the exact integer floor because a true quotient m − δ with
 δ > 0 has δ ≥ 1/(D·10^g), far above half an ulp.
+
+The float sums are evaluated in the order written here, element by element converted to
+float64, without FMA contraction (``-ffp-contract=off``): bit for bit what the former numba
+kernels computed. Floors convert as the machine does (NaN or out of int64's range: −2^63,
+so such a pixel clips to 0).
 """
 
 from __future__ import annotations
@@ -23,74 +29,66 @@ from fractions import Fraction
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import DTypeLike
 
-from ..field import FLOAT_MULMOD_LIMIT, mulmod_float, mulmod_shoup
+from ..engine.numeric import _numeric, need
+from ..field import FLOAT_MULMOD_LIMIT
 
 Arrays = tuple[np.ndarray, ...]
 
 
-@njit(cache=True)
+#: the share dtypes the compiled kernels read (others are converted to float64 first: the
+#: kernels convert each value to float64 before they multiply, so that is the same sum)
+_SHARE_DTYPES = (np.dtype(np.int64), np.dtype(np.float64), np.dtype(np.float32))
+
+
+def _shares(ys: Arrays, dtypes: Sequence[np.dtype] = _SHARE_DTYPES) -> Arrays:
+    """The share arrays checked for the kernels: a non-empty tuple of flat C-contiguous
+    arrays of one size, each of a dtype the kernels read (others become float64)."""
+    if not isinstance(ys, tuple | list) or not ys:
+        raise ValueError("ys must be a non-empty tuple of flat arrays")
+    out = []
+    for a in ys:
+        arr = np.ascontiguousarray(a).reshape(-1) if np.ndim(a) == 1 else np.asarray(a)
+        if arr.dtype not in dtypes:
+            if len(dtypes) == 1:
+                raise ValueError(f"share arrays must be {dtypes[0]}, got {arr.dtype}")
+            arr = arr.astype(np.float64)
+        out.append(need(arr, arr.dtype, 1, "share array"))
+    if len({a.size for a in out}) != 1:
+        raise ValueError("share arrays must have one size")
+    return tuple(out)
+
+
 def _lincomb_float(ys: Arrays, lam: np.ndarray, q: Any, acc: np.ndarray) -> Any:
-    """acc = Σ_j λ_j·ys_j mod q (q < 2^50, float quotients), one pass per share so the
-    inner loop vectorises; ``ys`` a tuple of k flat int64 arrays. Returns the number of
-    share values outside [0, q)."""
-    n = acc.size
-    acc[:] = 0
-    bad = 0
-    for j in range(len(ys)):
-        lj = lam[j]
-        fj = lj / q
-        yj = ys[j]
-        for i in range(n):
-            y = yj[i]
-            bad += (y < 0) | (y >= q)
-            a = acc[i] + mulmod_float(y, lj, fj, q)
-            if a >= q:
-                a -= q
-            acc[i] = a
-    return bad
+    """acc = Σ_j λ_j·ys_j mod q (q < 2^50, float quotients ``mulmod_float`` with
+    f_j = λ_j/q), one pass per share so the inner loop vectorises; ``ys`` a tuple of k flat
+    int64 arrays. Returns the number of share values outside [0, q)."""
+    ys = _shares(ys, (np.dtype(np.int64),))
+    need(acc, np.int64, 1, "acc", writeable=True)
+    none = np.empty(0, dtype=np.uint64)  # no Shoup constants: float quotients
+    return _numeric.mpvr_lincomb(ys, need(lam, np.int64, 1, "lam"), none, int(q), acc)
 
 
-@njit(cache=True)
 def _lincomb_shoup(
     ys: Arrays, lam: np.ndarray, lam_pre: np.ndarray, q: Any, acc: np.ndarray
 ) -> Any:
-    """As :func:`_lincomb_float` for any q < 2^62, with Shoup products."""
-    n = acc.size
-    acc[:] = 0
-    bad = 0
-    for j in range(len(ys)):
-        yj = ys[j]
-        for i in range(n):
-            y = yj[i]
-            if y < 0 or y >= q:
-                bad += 1
-                y = np.int64(0)
-            a = acc[i] + mulmod_shoup(y, lam[j], lam_pre[j], q)
-            if a >= q:
-                a -= q
-            acc[i] = a
-    return bad
+    """As :func:`_lincomb_float` for any q < 2^62, with Shoup products (a share value
+    outside [0, q) counts and adds 0)."""
+    ys = _shares(ys, (np.dtype(np.int64),))
+    need(acc, np.int64, 1, "acc", writeable=True)
+    return _numeric.mpvr_lincomb(
+        ys, need(lam, np.int64, 1, "lam"), need(lam_pre, np.uint64, 1, "lam_pre"), int(q), acc
+    )
 
 
-@njit(cache=True)
 def _colours(acc: np.ndarray, scale: Any, limit: Any, out: np.ndarray) -> Any:
-    """out = min(⌊acc/scale⌋, 255) (exact integer floor from a corrected float quotient);
+    """out = min(⌊acc/scale⌋, 255) (exact integer floor from a corrected float quotient:
+    c = int(acc·(1/scale)), less 1 if c·scale > acc, plus 1 if (c + 1)·scale ≤ acc);
     returns how many acc exceed ``limit``."""
-    inv = 1.0 / scale
-    over = 0
-    for i in range(acc.size):
-        a = acc[i]
-        over += a > limit
-        c = np.int64(float(a) * inv)
-        if c * scale > a:
-            c -= 1
-        elif (c + 1) * scale <= a:
-            c += 1
-        out[i] = np.uint8(255 if c > 255 else c)
-    return over
+    need(acc, np.int64, 1, "acc")
+    need(out, np.uint8, 1, "out", writeable=True)
+    return _numeric.mpvr_colours(acc, int(scale), int(limit), out)
 
 
 #: share counts the fused kernels take (fewer are padded with zero coefficients)
@@ -106,91 +104,62 @@ def _pad(ys: Arrays, coeffs: np.ndarray, to: int = FUSED) -> tuple[Arrays, np.nd
     return tuple(ys) + (ys[0],) * extra, c
 
 
-@njit(inline="always", cache=True)
-def _out_of_field(a: Any, q: Any) -> Any:
-    return (a < 0) | (a >= q)
-
-
-@njit(inline="always", cache=True)
-def _add_term(acc: Any, a: Any, lam: Any, f: Any, q: Any) -> Any:
-    """(acc + a·λ) mod q for acc, a in [0, q)."""
-    acc += mulmod_float(a, lam, f, q)
-    return acc - q if acc >= q else acc
-
-
-@njit(inline="always", cache=True)
-def _store_colour(acc: Any, scale: Any, inv: Any, out: np.ndarray, i: Any) -> None:
-    """out[i] = min(⌊acc / scale⌋, 255), the exact integer floor from a float quotient."""
-    c = np.int64(float(acc) * inv)
-    if c * scale > acc:
-        c -= 1
-    elif (c + 1) * scale <= acc:
-        c += 1
-    out[i] = np.uint8(255 if c > 255 else c)
-
-
-@njit(cache=True)
 def _mpvr_fused3(
     ys: Arrays, lam: np.ndarray, q: Any, scale: Any, limit: Any, out: np.ndarray
 ) -> Any:
-    """Three shares (the default k) in one pass, the sum kept in a register."""
-    y0, y1, y2 = ys
-    l0, l1, l2 = lam[0], lam[1], lam[2]
-    f0, f1, f2 = l0 / q, l1 / q, l2 / q
-    inv = 1.0 / scale
-    bad = 0
-    over = 0
-    for i in range(out.size):
-        a0, a1, a2 = y0[i], y1[i], y2[i]
-        bad += _out_of_field(a0, q) | _out_of_field(a1, q) | _out_of_field(a2, q)
-        acc = _add_term(_add_term(mulmod_float(a0, l0, f0, q), a1, l1, f1, q), a2, l2, f2, q)
-        over += acc > limit
-        _store_colour(acc, scale, inv, out, i)
-    return over, bad
+    """Three shares (the default k) in one pass, the sum kept in a register:
+    acc = ((λ_0 y_0 mod q) + λ_1 y_1 mod q) + λ_2 y_2 mod q (float-quotient ``mulmod_float``,
+    f_j = λ_j/q), then the colour as :func:`_colours`. Returns (over, bad): pixels above
+    ``limit`` and pixels with a share value outside [0, q)."""
+    return _fused(ys, lam, q, scale, limit, out, 3)
 
 
-@njit(cache=True)
 def _mpvr_fused(
     ys: Arrays, lam: np.ndarray, q: Any, scale: Any, limit: Any, out: np.ndarray
 ) -> Any:
     """Five shares in one pass, the sum kept in a register (float-quotient mulmod)."""
-    y0, y1, y2, y3, y4 = ys
-    l0, l1, l2, l3, l4 = lam[0], lam[1], lam[2], lam[3], lam[4]
-    f0, f1, f2, f3, f4 = l0 / q, l1 / q, l2 / q, l3 / q, l4 / q
-    inv = 1.0 / scale
-    bad = 0
-    over = 0
-    for i in range(out.size):
-        a0, a1, a2, a3, a4 = y0[i], y1[i], y2[i], y3[i], y4[i]
-        bad += (
-            _out_of_field(a0, q)
-            | _out_of_field(a1, q)
-            | _out_of_field(a2, q)
-            | _out_of_field(a3, q)
-            | _out_of_field(a4, q)
-        )
-        acc = _add_term(_add_term(mulmod_float(a0, l0, f0, q), a1, l1, f1, q), a2, l2, f2, q)
-        acc = _add_term(_add_term(acc, a3, l3, f3, q), a4, l4, f4, q)
-        over += acc > limit
-        _store_colour(acc, scale, inv, out, i)
+    return _fused(ys, lam, q, scale, limit, out, 5)
+
+
+def _fused(
+    ys: Arrays, lam: np.ndarray, q: Any, scale: Any, limit: Any, out: np.ndarray, k: int
+) -> tuple[int, int]:
+    ys = _shares(ys, (np.dtype(np.int64),))
+    if len(ys) != k:
+        raise ValueError(f"the fused kernel takes {k} shares, got {len(ys)}")
+    need(out, np.uint8, 1, "out", writeable=True)
+    over, bad = _numeric.mpvr_fused(
+        ys, need(lam, np.int64, 1, "lam"), int(q), int(scale), int(limit), out
+    )
     return over, bad
 
 
-@njit(cache=True)
 def _rational_fused(
     ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, offset: float, out: np.ndarray
 ) -> None:
     """Five shares in one pass per row:
-    out[r] = clip(⌊Σ_j nums[r, j]·y_j / (den_r·scale) + offset⌋)."""
-    y0, y1, y2, y3, y4 = ys
-    for r in range(nums.shape[0]):
-        c0, c1, c2, c3, c4 = nums[r, 0], nums[r, 1], nums[r, 2], nums[r, 3], nums[r, 4]
-        d = den[r] * scale
-        for i in range(out.shape[1]):
-            v = math.floor(
-                (((c0 * y0[i] + c1 * y1[i]) + c2 * y2[i]) + c3 * y3[i] + c4 * y4[i]) / d + offset
-            )
-            out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
+    out[r] = clip(⌊((((c0·y0 + c1·y1) + c2·y2) + c3·y3) + c4·y4) / (den_r·scale) + offset⌋)."""
+    ys = _shares(ys)
+    if len(ys) != FUSED or len({a.dtype for a in ys}) != 1:
+        raise ValueError("the fused kernel takes five shares of one dtype")
+    _rational(ys, nums, den, scale, offset, out, True)
+
+
+def _rational(
+    ys: Arrays,
+    nums: np.ndarray,
+    den: np.ndarray,
+    scale: float,
+    offset: float,
+    out: np.ndarray,
+    fused: bool,
+) -> None:
+    need(nums, np.float64, 2, "nums")
+    need(den, np.float64, 1, "den")
+    need(out, np.uint8, 2, "out", writeable=True)
+    if nums.shape != (den.size, len(ys)) or out.shape != (den.size, ys[0].size):
+        raise ValueError("nums, den and out do not fit the shares")
+    _numeric.rational(ys, nums, den, float(scale), float(offset), out, fused)
 
 
 def mpvr_kernel(
@@ -226,27 +195,14 @@ def mpvr_kernel(
     return int(over), int(bad)
 
 
-@njit(cache=True)
 def _rational_loop(
     ys: Arrays, nums: np.ndarray, den: np.ndarray, scale: float, offset: float, out: np.ndarray
 ) -> None:
     """ys a tuple of m flat arrays (float64 or int64), nums (r, m) float64 numerators,
     den (r,) -> out (r, N) uint8 = clip(⌊(Σ_j nums[r, j]·ys_j) / (den_r·scale)⌋, 0, 255);
-    one vectorisable pass per share and row."""
-    r_rows, m = nums.shape
-    n = out.shape[1]
-    acc = np.empty(n)
-    for r in range(r_rows):
-        acc[:] = 0.0
-        for j in range(m):
-            c = nums[r, j]
-            yj = ys[j]
-            for i in range(n):
-                acc[i] += c * yj[i]
-        d = den[r] * scale
-        for i in range(n):
-            v = math.floor(acc[i] / d + offset)
-            out[r, i] = np.uint8(0 if v < 0 else (255 if v > 255 else v))
+    one vectorisable pass per share and row (acc_i = 0.0, then acc_i += c_j·y_j[i] for
+    j = 0 … m − 1)."""
+    _rational(_shares(ys), nums, den, scale, offset, out, False)
 
 
 def rational_kernel(
@@ -284,12 +240,6 @@ def flat_views(arrays: Iterable[np.ndarray], dtype: DTypeLike | None = None) -> 
     return tuple(np.ascontiguousarray(a, dtype=dtype).reshape(-1) for a in arrays)
 
 
-@njit(cache=True)
 def finite_count(ys: Arrays) -> Any:
-    """Number of non-finite values in the tuple of flat arrays ys."""
-    bad = 0
-    for j in range(len(ys)):
-        yj = ys[j]
-        for i in range(yj.size):
-            bad += not math.isfinite(yj[i])
-    return bad
+    """Number of non-finite values in the tuple of flat arrays ys (integers: none)."""
+    return _numeric.nonfinite_count(_shares(ys))

@@ -14,9 +14,9 @@ lookahead**: row ``bz`` is shared once slab ``bz + 1`` has arrived (``sparse=Fal
 and always for ``xray``: every brick present).
 
 Overlap (2 cores): the slab source runs in its own thread one slab ahead; bricks are
-shared and encoded by a pool of ``workers`` threads (numba kernels and the packer release
-the GIL, as do ChaCha20, BLAKE2b and the file writes), written in order by the caller's
-thread, with at most ``2·workers`` bricks in flight; the files go to the disk in the
+shared and encoded by a pool of ``workers`` threads (the compiled sharing kernels and the
+packer release the GIL, as do ChaCha20, BLAKE2b and the file writes), written in order by
+the caller's thread, with at most ``2·workers`` bricks in flight; the files go to the disk in the
 background as they grow (:data:`sharecast.wire.SYNC_EVERY`) and their final ``fsync``\ s
 run in parallel.  Memory: about four slabs
 (``4·B·ny·nx`` voxels of 4 bytes: RGB + opacity; ``xray``: 9 bytes) plus the bricks in

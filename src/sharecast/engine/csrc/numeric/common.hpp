@@ -49,8 +49,10 @@ inline i64 pyfloordiv(i64 a, i64 b) {
 //: numba's int(x) / np.int64(x) of a float64 (LLVM fptosi as x86 executes it): NaN or out
 //: of range gives INT64_MIN.
 inline i64 f2i(double x) {
-  if (!(x >= -9223372036854775808.0 && x < 9223372036854775808.0)) return INT64_MIN;
-  return static_cast<i64>(x);
+  // branch-free (the conversion always sees an in-range value), so loops vectorise
+  const bool ok = x >= -9223372036854775808.0 && x < 9223372036854775808.0;
+  const i64 v = static_cast<i64>(ok ? x : 0.0);
+  return ok ? v : INT64_MIN;
 }
 
 //: v − q if v >= q, else v (signed compare, wrapping subtraction), without a branch: the

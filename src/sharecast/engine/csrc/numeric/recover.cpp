@@ -14,8 +14,11 @@ namespace {
 //: numba's math.floor of a float64 as an int64, clipped to a uint8 as the kernels did:
 //: floor, int conversion (NaN/out of range: INT64_MIN), then 0 below 0 and 255 above 255.
 inline uint8_t clip_floor(double x) {
-  const i64 v = f2i(std::floor(x));
-  return static_cast<uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
+  // = f2i(floor(x)) clipped: that int64 is negative, so 0, unless 0 <= x < 2^63 (NaN: 0);
+  // from 256 on it clips to 255, and below 256 floor is the truncation. No floor call, so
+  // the loops vectorise (GCC keeps floor scalar under -ftrapping-math).
+  const double c = (x >= 0.0 && x < 9223372036854775808.0) ? (x >= 256.0 ? 255.0 : x) : 0.0;
+  return static_cast<uint8_t>(static_cast<int32_t>(c));
 }
 
 //: out = min(⌊acc / scale⌋, 255), the exact integer floor from a corrected float quotient.
@@ -56,7 +59,8 @@ int64_t lincomb_share(const i64* y, i64 lj, u64 lp, bool shoup, i64 q, i64* pa, 
 }
 
 SCN_MULTIVERSION
-int64_t colours(const i64* pa, i64 scale, i64 limit, uint8_t* po, int64_t n) {
+int64_t colours(const i64* __restrict pa, i64 scale, i64 limit, uint8_t* __restrict po,
+                int64_t n) {
   const double inv = 1.0 / static_cast<double>(scale);
   int64_t over = 0;
   for (int64_t i = 0; i < n; ++i) {
@@ -66,19 +70,33 @@ int64_t colours(const i64* pa, i64 scale, i64 limit, uint8_t* po, int64_t n) {
   return over;
 }
 
+//: K = 3 or 5 shares in one pass, the sum kept in a register (every pointer and constant
+//: a local: the uint8 stores may alias anything, so nothing is re-read inside the loop).
 template <int K>
-SCN_MULTIVERSION void mpvr_fused(const i64* const* ys, const i64* lam, i64 q, i64 scale, i64 limit, uint8_t* out,
-                int64_t n, int64_t& over_out, int64_t& bad_out) {
-  double f[K];
-  for (int j = 0; j < K; ++j) f[j] = static_cast<double>(lam[j]) / static_cast<double>(q);
+SCN_MULTIVERSION void mpvr_fused(const i64* const* ys, const i64* lam, i64 q, i64 scale,
+                                 i64 limit, uint8_t* __restrict out, int64_t n,
+                                 int64_t& over_out, int64_t& bad_out) {
+  const i64* __restrict y0 = ys[0];
+  const i64* __restrict y1 = ys[1];
+  const i64* __restrict y2 = ys[2];
+  const i64* __restrict y3 = ys[K == 5 ? 3 : 0];
+  const i64* __restrict y4 = ys[K == 5 ? 4 : 0];
+  const i64 l0 = lam[0], l1 = lam[1], l2 = lam[2], l3 = lam[K == 5 ? 3 : 0],
+            l4 = lam[K == 5 ? 4 : 0];
+  const double dq = static_cast<double>(q);
+  const double f0 = l0 / dq, f1 = l1 / dq, f2 = l2 / dq, f3 = l3 / dq, f4 = l4 / dq;
   const double inv = 1.0 / static_cast<double>(scale);
   int64_t bad = 0, over = 0;
   for (int64_t i = 0; i < n; ++i) {
-    bool b = false;
-    for (int j = 0; j < K; ++j) b |= out_of_field(ys[j][i], q);
+    const i64 a0 = y0[i], a1 = y1[i], a2 = y2[i];
+    bool b = out_of_field(a0, q) | out_of_field(a1, q) | out_of_field(a2, q);
+    i64 acc = add_term(add_term(mulmod_float(a0, l0, f0, q), a1, l1, f1, q), a2, l2, f2, q);
+    if constexpr (K == 5) {
+      const i64 a3 = y3[i], a4 = y4[i];
+      b = b | out_of_field(a3, q) | out_of_field(a4, q);
+      acc = add_term(add_term(acc, a3, l3, f3, q), a4, l4, f4, q);
+    }
     bad += b;
-    i64 acc = mulmod_float(ys[0][i], lam[0], f[0], q);
-    for (int j = 1; j < K; ++j) acc = add_term(acc, ys[j][i], lam[j], f[j], q);
     over += acc > limit;
     out[i] = colour(acc, scale, inv);
   }
@@ -87,14 +105,19 @@ SCN_MULTIVERSION void mpvr_fused(const i64* const* ys, const i64* lam, i64 q, i6
 }
 
 template <class T>
-SCN_MULTIVERSION void rational_fused(const T* const* ys, const double* nums, const double* den, int64_t rows,
-                    double scale, double offset, uint8_t* out, int64_t n) {
-  const T *y0 = ys[0], *y1 = ys[1], *y2 = ys[2], *y3 = ys[3], *y4 = ys[4];
+SCN_MULTIVERSION void rational_fused(const T* const* ys, const double* nums, const double* den,
+                                     int64_t rows, double scale, double offset, uint8_t* out,
+                                     int64_t n) {
+  const T* __restrict y0 = ys[0];
+  const T* __restrict y1 = ys[1];
+  const T* __restrict y2 = ys[2];
+  const T* __restrict y3 = ys[3];
+  const T* __restrict y4 = ys[4];
   for (int64_t r = 0; r < rows; ++r) {
     const double* c = nums + r * 5;
     const double c0 = c[0], c1 = c[1], c2 = c[2], c3 = c[3], c4 = c[4];
     const double d = den[r] * scale;
-    uint8_t* o = out + r * n;
+    uint8_t* __restrict o = out + r * n;
     for (int64_t i = 0; i < n; ++i) {
       const double s = (((c0 * static_cast<double>(y0[i]) + c1 * static_cast<double>(y1[i])) +
                          c2 * static_cast<double>(y2[i])) +
@@ -106,15 +129,21 @@ SCN_MULTIVERSION void rational_fused(const T* const* ys, const double* nums, con
 }
 
 template <class T>
-SCN_MULTIVERSION void axpy(double c, const T* y, double* acc, int64_t n) {
+SCN_MULTIVERSION void axpy(double c, const T* __restrict y, double* __restrict acc, int64_t n) {
   for (int64_t i = 0; i < n; ++i) acc[i] += c * static_cast<double>(y[i]);
 }
 
 template <class T>
-int64_t nonfinite(const T* y, int64_t n) {
+SCN_MULTIVERSION int64_t nonfinite(const T* __restrict y, int64_t n) {
   int64_t bad = 0;
   for (int64_t i = 0; i < n; ++i) bad += !std::isfinite(static_cast<double>(y[i]));
   return bad;
+}
+
+SCN_MULTIVERSION
+void clip_rows(const double* __restrict acc, double d, double offset, uint8_t* __restrict o,
+               int64_t n) {
+  for (int64_t i = 0; i < n; ++i) o[i] = clip_floor(acc[i] / d + offset);
 }
 
 struct Share {
@@ -176,7 +205,8 @@ void register_recover(nb::module_& m) {
 
   // acc = Σ_j λ_j·ys_j mod q, float quotients (q < 2^50) or Shoup products (lam_pre given);
   // returns the number of share values outside [0, q)
-  m.def("mpvr_lincomb", [](nb::handle ys_, nb::handle lam_, nb::object pre_, i64 q,
+  // (an empty lam_pre: float quotients)
+  m.def("mpvr_lincomb", [](nb::handle ys_, nb::handle lam_, nb::handle pre_, i64 q,
                            nb::handle acc_) -> int64_t {
     int64_t n;
     std::vector<Share> ys = shares_of(ys_, n, {DT::i64});
@@ -186,12 +216,9 @@ void register_recover(nb::module_& m) {
     Out acc = out_array(acc_, DT::i64, 1, "acc");
     need_size(count_of(acc), n, "acc");
     if (q < 1) fail("q must be positive");
-    const bool shoup = !pre_.is_none();
-    In pre;
-    if (shoup) {
-      pre = in_array(pre_, DT::u64, 1, "lam_pre");
-      need_size(count_of(pre), k, "lam_pre");
-    }
+    In pre = in_array(pre_, DT::u64, 1, "lam_pre");
+    const bool shoup = count_of(pre) != 0;
+    if (shoup) need_size(count_of(pre), k, "lam_pre");
     const i64* pl = cdata<i64>(lam);
     i64* pa = wdata<i64>(acc);
     nb::gil_scoped_release rel;
@@ -267,9 +294,7 @@ void register_recover(nb::module_& m) {
         else
           axpy(c, cdata<float>(ys[j].a), acc.data(), n);
       }
-      const double d = pd[r] * scale;
-      uint8_t* o = po + r * n;
-      for (int64_t i = 0; i < n; ++i) o[i] = clip_floor(acc[i] / d + offset);
+      clip_rows(acc.data(), pd[r] * scale, offset, po + r * n, n);
     }
   });
 
