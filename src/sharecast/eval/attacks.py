@@ -34,19 +34,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
+
+from ..engine.numeric import _numeric, need
 
 __all__ = ["RSSAttack", "rss_candidates", "rss_two_share_attack", "equal_value_components"]
 
 
-@numba.njit(cache=True)
-def _cdiv(a: int, b: int) -> int:
-    return -((-a) // b)
-
-
-@numba.njit(cache=True)
 def _candidates_kernel(
     e_arr: np.ndarray,
     ulo_arr: np.ndarray,
@@ -59,58 +54,23 @@ def _candidates_kernel(
     cmax: np.ndarray,
 ) -> None:
     """Per voxel: number of (R, G, B) ∈ [0,255]³ with R + sG + tB = E and ulo ≤ G + sB ≤ uhi,
-    the candidate nearest the centroid, and each channel's min and max over the candidates."""
-    for v in range(e_arr.size):
-        e = e_arr[v]
-        ulo = ulo_arr[v]
-        uhi = uhi_arr[v]
-        n = 0
-        sr = 0.0
-        sg = 0.0
-        sb = 0.0
-        rmin, gmin, bmin = 256, 256, 256
-        rmax, gmax, bmax = -1, -1, -1
-        for b in range(256):
-            rest = e - t * b
-            if rest < 0:
-                break
-            glo = max(0, _cdiv(rest - 255, s), ulo - s * b)
-            ghi = min(255, rest // s, uhi - s * b)
-            if ghi < glo:
-                continue
-            m = ghi - glo + 1
-            n += m
-            sg += 0.5 * (glo + ghi) * m
-            sr += (rest - s * 0.5 * (glo + ghi)) * m
-            sb += b * m
-            rmin = min(rmin, rest - s * ghi)
-            rmax = max(rmax, rest - s * glo)
-            gmin = min(gmin, glo)
-            gmax = max(gmax, ghi)
-            bmin = min(bmin, b)
-            bmax = max(bmax, b)
-        count[v] = n
-        if n == 0:
-            guess[v, 0] = guess[v, 1] = guess[v, 2] = 0
-            continue
-        cmin[v, 0], cmin[v, 1], cmin[v, 2] = rmin, gmin, bmin
-        cmax[v, 0], cmax[v, 1], cmax[v, 2] = rmax, gmax, bmax
-        rc, gc, bc = sr / n, sg / n, sb / n
-        best = 1e300
-        for b in range(bmin, bmax + 1):
-            rest = e - t * b
-            glo = max(0, _cdiv(rest - 255, s), ulo - s * b)
-            ghi = min(255, rest // s, uhi - s * b)
-            if ghi < glo:
-                continue
-            # (rest − sG − rc)² + (G − gc)² is a convex parabola in G: round its vertex
-            g = int(np.floor((gc + s * (rest - rc)) / (1.0 + s * s) + 0.5))
-            g = min(max(g, glo), ghi)
-            r = rest - s * g
-            d = (r - rc) ** 2 + (g - gc) ** 2 + (b - bc) ** 2
-            if d < best:
-                best = d
-                guess[v, 0], guess[v, 1], guess[v, 2] = r, g, b
+    the candidate nearest the centroid, and each channel's min and max over the candidates.
+
+    For B = 0, 1, … while E − tB ≥ 0: G runs over [max(0, ⌈(E − tB − 255)/s⌉, ulo − sB),
+    min(255, ⌊(E − tB)/s⌋, uhi − sB)], R = E − tB − sG. The nearest candidate to the
+    centroid (r̄, ḡ, b̄) rounds the vertex of the parabola in G per B,
+    G = ⌊(ḡ + s(E − tB − r̄)) / (1 + s²) + 0.5⌋ clamped, first minimum of the squared
+    distance kept. Compiled: ``csrc/numeric/eval.cpp``."""
+    n = need(e_arr, np.int64, 1, "e").size
+    for name, a in (("u_lo", ulo_arr), ("u_hi", uhi_arr)):
+        if need(a, np.int64, 1, name).size != n:
+            raise ValueError(f"{name} must have e's size")
+    if need(count, np.int64, 1, "count", writeable=True).size != n:
+        raise ValueError("count must have e's size")
+    for name, a in (("guess", guess), ("cmin", cmin), ("cmax", cmax)):
+        if need(a, np.int64, 2, name, writeable=True).shape != (n, 3):
+            raise ValueError(f"{name} must have shape ({n}, 3)")
+    _numeric.rss_candidates(e_arr, ulo_arr, uhi_arr, int(s), int(t), count, guess, cmin, cmax)
 
 
 def rss_candidates(
@@ -144,42 +104,18 @@ def rss_candidates(
     )
 
 
-@numba.njit(cache=True)
-def _find(parent: np.ndarray, i: int) -> int:
-    root = i
-    while parent[root] != root:
-        root = parent[root]
-    while parent[i] != root:
-        nxt = parent[i]
-        parent[i] = root
-        i = nxt
-    return root
-
-
-@numba.njit(cache=True)
 def _components_kernel(vals: np.ndarray, parent: np.ndarray) -> None:
-    nz, ny, nx = vals.shape
-    for z in range(nz):
-        for y in range(ny):
-            for x in range(nx):
-                i = (z * ny + y) * nx + x
-                for dz in range(0, 2):
-                    for dy in range(-1, 2):
-                        for dx in range(-1, 2):
-                            if dz == 0 and (dy < 0 or (dy == 0 and dx <= 0)):
-                                continue  # the 13 "forward" neighbours of 26
-                            zz, yy, xx = z + dz, y + dy, x + dx
-                            if yy < 0 or yy >= ny or xx < 0 or xx >= nx or zz >= nz:
-                                continue
-                            if vals[zz, yy, xx] != vals[z, y, x]:
-                                continue
-                            j = (zz * ny + yy) * nx + xx
-                            a = _find(parent, i)
-                            b = _find(parent, j)
-                            if a != b:
-                                parent[max(a, b)] = min(a, b)
-    for i in range(parent.size):
-        parent[i] = _find(parent, i)
+    """Union–find over the 13 "forward" neighbours of 26 of every voxel with an equal value
+    (the root kept is the smaller index, paths compressed); then parent[i] = root of i.
+    ``vals`` 3-D int64 or float64, ``parent`` = arange(vals.size) on entry. Compiled:
+    ``csrc/numeric/eval.cpp``."""
+    if vals.dtype != np.float64:
+        need(vals, np.int64, 3, "vals")
+    need(vals, vals.dtype, 3, "vals")
+    need(parent, np.int64, 1, "parent", writeable=True)
+    if parent.size != vals.size:
+        raise ValueError("parent must have one entry per voxel")
+    _numeric.components(vals, parent)
 
 
 def equal_value_components(values: np.ndarray) -> np.ndarray:
@@ -188,6 +124,12 @@ def equal_value_components(values: np.ndarray) -> np.ndarray:
     v = np.ascontiguousarray(values)
     if v.ndim != 3:
         raise ValueError(f"need a 3-D array, got shape {v.shape}")
+    if v.dtype.kind in "biu":
+        v = v.astype(np.int64)  # the same equalities (every integer dtype fits int64 exactly)
+    elif v.dtype.kind == "f":
+        v = v.astype(np.float64)  # float32 → float64 is exact: the same equalities
+    else:
+        raise TypeError(f"values must be integers or floats, got dtype {v.dtype}")
     parent = np.arange(v.size, dtype=np.int64)
     _components_kernel(v, parent)
     return parent.reshape(v.shape)

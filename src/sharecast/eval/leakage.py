@@ -32,9 +32,10 @@ import math
 import os
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
+
+from ..engine.numeric import _numeric, need
 
 __all__ = [
     "GuessSuccess",
@@ -51,32 +52,14 @@ _LN2 = math.log(2.0)
 _MAX_TABLE = 1 << 26
 
 
-@numba.njit(cache=True)
 def _fisher_yates(out: np.ndarray, words: np.ndarray) -> bool:
-    """Shuffle ``out`` in place; j uniform on [0, i] by Lemire's multiply-and-reject on
-    32-bit words (exactly uniform). Returns False if ``words`` ran out (caller redraws)."""
-    mask = np.uint64(0xFFFFFFFF)
-    pos = 0
-    for i in range(out.size - 1, 0, -1):
-        bound = np.uint64(i + 1)
-        if pos >= words.size:
-            return False
-        m = np.uint64(words[pos]) * bound
-        pos += 1
-        low = m & mask
-        if low < bound:
-            thresh = (np.uint64(1 << 32) - bound) % bound
-            while low < thresh:
-                if pos >= words.size:
-                    return False
-                m = np.uint64(words[pos]) * bound
-                pos += 1
-                low = m & mask
-        j = np.int64(m >> np.uint64(32))
-        tmp = out[i]
-        out[i] = out[j]
-        out[j] = tmp
-    return True
+    """Shuffle ``out`` (int64) in place: for i = n−1 … 1, j uniform on [0, i] by Lemire's
+    multiply-and-reject on 32-bit ``words`` (m = w·(i+1), reject while m mod 2^32 <
+    (2^32 − (i+1)) mod (i+1); j = ⌊m / 2^32⌋), exactly uniform; swap out[i], out[j]. Returns
+    False if ``words`` ran out (caller redraws). Compiled: ``csrc/numeric/eval.cpp``."""
+    need(out, np.int64, 1, "out", writeable=True)
+    need(words, np.uint32, 1, "words")
+    return _numeric.fisher_yates(out, words)
 
 
 def random_permutation(n: int) -> np.ndarray:
