@@ -1,6 +1,6 @@
 """Robust decoding of GF(q) Shamir shares (Reed–Solomon view) and real-valued residual checks.
 
-The numba decoder is checked against a slow pure-Python brute force (every k-subset, Python
+The compiled decoder is checked against a slow pure-Python brute force (every k-subset, Python
 ints) on random error patterns, then on the scenarios of DESIGN §1 (Integrity).
 """
 

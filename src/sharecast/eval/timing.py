@@ -161,7 +161,7 @@ def compare(
 ) -> Comparison:
     """Time the candidates alternately, round after round, and summarise.
 
-    ``warmup`` rounds (untimed: numba compilation, caches, first-call setup) then ``runs``
+    ``warmup`` rounds (untimed: caches, lazy imports, first-call setup) then ``runs``
     timed rounds; in each round every candidate is called once, in the mapping's order
     (A B A B … for two). The first entry is the anchor; each candidate's ``ratio`` is
     ``median(candidate) / median(anchor)``. Only the call itself is timed, with ``clock``
