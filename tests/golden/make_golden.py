@@ -195,8 +195,14 @@ def main(argv: list[str] | None = None) -> int:
     np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
     data = buf.getvalue()
     args.out.write_bytes(data)
-    import numba
+    try:  # the goldens were recorded with the numba engine of 7015050
+        import numba
 
+        engine_version = f"numba {numba.__version__}"
+    except ImportError:
+        from sharecast import engine
+
+        engine_version = f"sharecast.engine ({engine.build()}, kernels {engine.isa()})"
     record = {
         "what": "golden outputs of the render engine (tests/golden/cases.py)",
         "source_commit": SOURCE_COMMIT,
@@ -206,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
         "made_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "numba": numba.__version__,
+        "engine": engine_version,
         "machine": platform.machine(),
         "npz": args.out.name,
         "npz_bytes": len(data),
