@@ -25,16 +25,20 @@ FUZZ = Path(__file__).resolve().parent / "_engine_fuzz.py"
 
 _LOAD = r"""
 import importlib.machinery, importlib.util, runpy, sys
-path = sys.argv[1]
-loader = importlib.machinery.ExtensionFileLoader("sharecast.engine._core", path)
-spec = importlib.util.spec_from_file_location("sharecast.engine._core", path, loader=loader)
-mod = importlib.util.module_from_spec(spec)
-loader.exec_module(mod)
-sys.modules["sharecast.engine._core"] = mod
-import sharecast.engine
-assert sharecast.engine._core is mod, "the sanitized engine was not the one loaded"
+mods = {}
+for name, path in (("_core", sys.argv[1]), ("_numeric", sys.argv[2])):
+    full = "sharecast.engine." + name
+    loader = importlib.machinery.ExtensionFileLoader(full, path)
+    spec = importlib.util.spec_from_file_location(full, path, loader=loader)
+    mods[name] = importlib.util.module_from_spec(spec)
+    loader.exec_module(mods[name])
+    sys.modules[full] = mods[name]
+import sharecast.engine, sharecast.engine.numeric
+assert sharecast.engine._core is mods["_core"], "the sanitized engine was not the one loaded"
+assert sys.modules["sharecast.engine._numeric"] is mods["_numeric"]
 assert "libasan" in open("/proc/self/maps").read(), "the sanitizer runtime is not loaded"
-sys.argv = [sys.argv[2], *sys.argv[3:]]
+print("ISA", sharecast.engine.isa())
+sys.argv = [sys.argv[3], *sys.argv[4:]]
 runpy.run_path(sys.argv[0], run_name="__main__")
 """
 
@@ -54,7 +58,13 @@ def _tool(name: str) -> str | None:
     return str(here) if here.exists() else shutil.which(name)
 
 
-def _build() -> Path:
+def _isas() -> list[str]:
+    from sharecast import engine
+
+    return [i for i in engine.isas() if i in ("base", "avx512")]
+
+
+def _build() -> tuple[Path, Path]:
     import nanobind
 
     cmake = _tool("cmake")
@@ -65,26 +75,36 @@ def _build() -> Path:
         [
             cmake, "-S", str(ROOT), "-B", str(BUILD), *gen,
             "-DSHARECAST_ASAN=ON", "-DCMAKE_BUILD_TYPE=Debug",
+            # the portable kernels (every load instrumented) and the AVX-512 lanes if the CPU
+            # has them (their masked loads are not instrumented; their indices are the same)
+            f"-DSHARECAST_ENGINE_ISAS={';'.join(_isas())}",
             f"-Dnanobind_DIR={nanobind.cmake_dir()}", f"-DPython_EXECUTABLE={sys.executable}",
         ],
         check=True, capture_output=True, timeout=300,
     )  # fmt: skip
     subprocess.run(
-        [cmake, "--build", str(BUILD), "--target", "_core", "-j", "2"],
+        [cmake, "--build", str(BUILD), "--target", "_core", "_numeric", "-j", "2"],
         check=True, capture_output=True, timeout=600,
     )  # fmt: skip
-    found = sorted(BUILD.glob("_core*.so"))
-    assert found, f"no _core extension in {BUILD}"
-    return found[0]
+    found = [sorted(BUILD.glob(f"{m}*.so")) for m in ("_core", "_numeric")]
+    assert all(found), f"no _core / _numeric extension in {BUILD}"
+    return found[0][0], found[1][0]
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(sys.platform != "linux", reason="the ASan runtime is preloaded on Linux")
-def test_fuzzed_cameras_and_geometries_stay_inside_every_array():
+@pytest.fixture(scope="module")
+def asan_build():
+    if sys.platform != "linux":
+        pytest.skip("the ASan runtime is preloaded on Linux")
     asan, cxxrt = _runtime("libasan.so"), _runtime("libstdc++.so")
     if asan is None or cxxrt is None:
         pytest.skip("the compiler has no AddressSanitizer runtime (libasan)")
-    core = _build()
+    return asan, cxxrt, *_build()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("isa", _isas())
+def test_fuzzed_cameras_and_geometries_stay_inside_every_array(asan_build, isa):
+    asan, cxxrt, core, numeric = asan_build
     env = {
         **os.environ,
         # the sanitizer first; libstdc++ with it, so that its __cxa_throw interceptor finds
@@ -92,16 +112,18 @@ def test_fuzzed_cameras_and_geometries_stay_inside_every_array():
         "LD_PRELOAD": f"{asan}:{cxxrt}",
         "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=1:halt_on_error=1",
         "SHARECAST_THREADS": "2",
+        "SHARECAST_ISA": isa,
         "PYTHONWARNINGS": "ignore",
     }
+    n = 100 if isa == "base" else 40
     out = subprocess.run(
-        [sys.executable, "-c", _LOAD, str(core), str(FUZZ), "150", "20261225"],
+        [sys.executable, "-c", _LOAD, str(core), str(numeric), str(FUZZ), str(n), "20261225"],
         env=env, capture_output=True, text=True, timeout=600, check=False,
     )  # fmt: skip
     assert "AddressSanitizer" not in out.stderr, out.stderr[-6000:]
     assert out.returncode == 0, out.stderr[-6000:]
-    assert "FUZZ DONE 150" in out.stdout
+    assert f"ISA {isa}" in out.stdout and f"FUZZ DONE {n}" in out.stdout
     lines = dict(line.rsplit(": ", 1) for line in out.stdout.splitlines() if ": " in line)
     rendered = sum(int(v) for k, v in lines.items() if k.startswith("rendered"))
     damaged = sum(int(v) for k, v in lines.items() if k.startswith("damaged"))
-    assert rendered >= 500 and damaged >= 50, out.stdout  # the fuzz reached the kernels
+    assert rendered >= 3 * n and damaged >= n // 4, out.stdout  # the fuzz reached the kernels

@@ -1,4 +1,4 @@
-"""The numba renderer against known answers and against the slow numpy reference."""
+"""The compiled renderer against known answers and against the slow numpy reference."""
 
 from __future__ import annotations
 

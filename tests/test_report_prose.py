@@ -198,7 +198,17 @@ def results(**kw: object) -> Results:
     base: dict[str, object] = dict(
         config=EvalConfig.tiny(data_dir=Path("/nowhere")),
         environment=Environment(
-            "cpu", 2, 2, "workqueue", "3.11", "2", "0.60", None, "linux", None, None, "now"
+            "cpu",
+            2,
+            2,
+            "g++ 12.2.0, OpenMP 201511, kernels avx512",
+            "3.11",
+            "2",
+            None,
+            "linux",
+            None,
+            None,
+            "now",
         ),
         head="cthead",
         datasets={},

@@ -1,9 +1,10 @@
 """Rendering: cameras, ray casting of plain and share volumes, image output.
 
-Every renderer runs one ray traversal (``_loop``, ``_traverse``): the same sample
-positions, trilinear weights, empty-space skipping and termination, compiled once per
-sample arithmetic (float compositing ``_float``, fixed-point mod q ``_fixed``), so the
-plain render and every share render sample exactly the same points (DESIGN §1).
+Every renderer runs one ray traversal (the compiled engine, :mod:`sharecast.engine`;
+called through ``_loop`` and ``bricked``): the same sample positions, trilinear weights,
+empty-space skipping and termination, one template instance per sample arithmetic (float
+compositing ``_float``, fixed-point mod q ``_fixed``, …), built at install, so the plain
+render and every share render sample exactly the same points (DESIGN §1).
 Public API:
 
 Cameras and geometry:
