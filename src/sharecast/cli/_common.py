@@ -35,6 +35,8 @@ __all__ = [
     "blame_options",
     "camera_from_args",
     "options_from_args",
+    "parse_view_controls",
+    "warn_if_blank",
     "check_background",
     "check_image_path",
     "image_size",
@@ -245,22 +247,38 @@ def add_view_args(p: argparse.ArgumentParser) -> None:
     c = p.add_argument_group(
         "view-time controls",
         "Public, applied identically by the plain and every share renderer: a change needs "
-        "no re-sharing and no upload. Coordinates are the grid frame in world units "
-        "(origin + spacing x index, as `sharecast info` prints the box).",
+        "no re-sharing and no upload. Crop boxes and clip planes are in patient space, mm "
+        "(LPS, or RAS with --space RAS; `sharecast info` prints the patient bounds), "
+        "converted through the volume's voxel-to-patient transform.",
     )
     c.add_argument(
         "--view-crop",
         default=None,
         metavar="X0:X1,Y0:Y1,Z0:Z1",
-        help="render only inside this box (world units; unlike the share-time --crop, "
+        help="render only inside this patient-space box, mm (unlike the share-time --crop, "
         "nothing is withheld: the datacenters hold the whole volume)",
+    )
+    c.add_argument(
+        "--view-crop-ijk",
+        default=None,
+        metavar="I0:I1,J0:J1,K0:K1",
+        help="render only inside this box of voxel indices (the file's own index axes)",
     )
     c.add_argument(
         "--clip",
         action="append",
         default=[],
         metavar="PX,PY,PZ:NX,NY,NZ",
-        help="keep the half-space (p - point).normal >= 0; up to six",
+        help="keep the patient half-space (p - point).normal >= 0 (mm); up to six in all "
+        "(an oblique crop box uses one per face it cuts)",
+    )
+    c.add_argument(
+        "--space",
+        type=str.upper,
+        choices=["LPS", "RAS"],
+        default="LPS",
+        help="patient frame of --view-crop and --clip: LPS (DICOM, ITK; default) or RAS "
+        "(NIfTI, 3D Slicer's coordinates)",
     )
     c.add_argument(
         "--opacity-scale",
@@ -332,25 +350,99 @@ def image_size(args: argparse.Namespace) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def options_from_args(args: argparse.Namespace, *, preset: str = "") -> ViewOptions:
-    """The :class:`~sharecast.render.ViewOptions` the view-time controls describe."""
-    from ..render import INTERACTIVE_TAU, ClipPlane, ViewOptions
-    from ..render.options import parse_crop, parse_curve
+def parse_view_controls(
+    args: argparse.Namespace,
+) -> tuple[Any, Any, tuple[Any, ...]]:
+    """``(crop, crop_ijk, clip)`` parsed from ``--view-crop``, ``--view-crop-ijk`` and
+    ``--clip`` (syntax and empty bounds only: no volume needed, so a command calls it before
+    reading anything). Raises :class:`UsageError`."""
+    from ..render import ClipPlane, ViewOptions
+    from ..render.options import parse_crop
 
+    flags = "view-time controls (--view-crop, --view-crop-ijk, --clip, --space)"
+    crop_text = getattr(args, "view_crop", None)
+    ijk_text = getattr(args, "view_crop_ijk", None)
+    with blame_options(flags):
+        if crop_text and ijk_text:
+            raise UsageError("--view-crop (patient mm) and --view-crop-ijk (voxels): give one")
+        try:
+            crop = parse_crop(crop_text) if crop_text else None
+            ijk = parse_crop(ijk_text) if ijk_text else None
+            for box, flag in ((crop, "--view-crop"), (ijk, "--view-crop-ijk")):
+                if box is not None:
+                    try:
+                        ViewOptions(crop=box)
+                    except ValueError as exc:
+                        raise ValueError(f"{flag}: {exc}") from None
+            clip = tuple(ClipPlane.parse(t) for t in getattr(args, "clip", []))
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+    return crop, ijk, clip
+
+
+def options_from_args(
+    args: argparse.Namespace, *, preset: str = "", frame: Any = None, x_reversed: bool = False
+) -> ViewOptions:
+    """The :class:`~sharecast.render.ViewOptions` the view-time controls describe, in the
+    grid frame of ``frame`` (:class:`~sharecast.render.patient.PatientFrame`: the rendered
+    volume's public geometry and direction): ``--view-crop`` and ``--clip`` are patient
+    space (``--space``), ``--view-crop-ijk`` voxel indices of the file (``x_reversed``: the
+    rendered volume's index x was reversed, ``meta["index_x_reversed"]``). ``frame`` None:
+    no crop or clip may be given."""
+    from ..render import INTERACTIVE_TAU, ViewOptions
+    from ..render.options import parse_curve
+    from ..render.patient import index_crop_options, patient_options
+
+    crop, ijk, clip = parse_view_controls(args)
     flags = "view-time controls (--view-crop, --clip, --opacity-scale, --opacity-curve)"
     with blame_options(flags):
         try:
-            return ViewOptions(
-                crop=parse_crop(args.view_crop) if args.view_crop else None,
-                clip=tuple(ClipPlane.parse(t) for t in args.clip),
+            base = ViewOptions(
                 opacity_scale=args.opacity_scale,
                 opacity_curve=parse_curve(args.opacity_curve) if args.opacity_curve else (),
                 jitter=not args.no_jitter,
                 tau=INTERACTIVE_TAU if args.interactive else None,
                 preset=preset,
             )
+            if crop is None and ijk is None and not clip:
+                return base
+            if frame is None:
+                raise ValueError("this command cannot place a crop box or clip plane")
+            if ijk is not None:
+                base = index_crop_options(frame, ijk, base=base, x_reversed=x_reversed)
+            if crop is None and not clip:
+                return base
+            opts = patient_options(
+                frame, crop=crop, clip=clip, space=getattr(args, "space", "LPS"), base=base
+            )
+            if ijk is not None:  # both: the voxel box and the patient planes
+                opts = opts.with_(crop=_intersect(base.crop, opts.crop))
+            return opts
         except ValueError as exc:
             raise UsageError(str(exc)) from None
+
+
+def _intersect(a: Any, b: Any) -> Any:
+    if a is None or b is None:
+        return a if b is None else b
+    lo = [max(a[i], b[i]) for i in (0, 2, 4)]
+    hi = [min(a[i + 1], b[i + 1]) for i in (0, 2, 4)]
+    if any(h < lo_ for lo_, h in zip(lo, hi, strict=True)):
+        raise ValueError("--view-crop-ijk and --view-crop keep nothing in common")
+    return (lo[0], hi[0], lo[1], hi[1], lo[2], hi[2])
+
+
+def warn_if_blank(opts: ViewOptions, alpha: Any) -> None:
+    """A warning on stderr when a crop or clip was given and the image is blank (nothing
+    opaque inside the kept region): the render is still written."""
+    import numpy as np
+
+    if (opts.crop is not None or opts.clip) and not np.any(np.asarray(alpha) > 0):
+        print(
+            "warning: the image is blank: nothing opaque lies inside the crop box / clip "
+            "planes (check them against the patient bounds `sharecast info` prints)",
+            file=sys.stderr,
+        )
 
 
 def camera_from_args(

@@ -26,6 +26,7 @@ from ._common import (
     check_image_path,
     load_from_args,
     options_from_args,
+    parse_view_controls,
     write_image,
 )
 from ._share_cmds import add_correct_arg, report_guarantee
@@ -536,6 +537,7 @@ def _publish_again(args: argparse.Namespace) -> int:
 
 def check_view_args(args: argparse.Namespace) -> None:
     """Refuse view options that cannot describe a camera (one line, no traceback)."""
+    parse_view_controls(args)  # malformed or empty crop bounds, before any request
     for name in ("azimuth", "elevation"):
         value = getattr(args, name)
         if value is not None and not math.isfinite(value):
@@ -563,9 +565,16 @@ def cmd_view(args: argparse.Namespace) -> int:
         insecure_http=args.insecure_http,
         timeout=args.timeout,
     ) as c:
-        cam = camera_from_args(args, c.manifest.geometry)
+        from ..render.patient import PatientFrame
+
+        direction = getattr(c.manifest, "direction", None)
+        cam = camera_from_args(args, c.manifest.geometry, direction=direction)
         hedge = args.hedge_after if args.mode == "fast" else None
-        opts = options_from_args(args, preset=args.preset)
+        opts = options_from_args(
+            args,
+            preset=args.preset,
+            frame=PatientFrame.of(c.manifest.geometry, direction=direction),
+        )
         res = c.view(
             cam,
             mode=args.mode,

@@ -30,6 +30,7 @@ from ._common import (
     check_image_path,
     load_from_args,
     options_from_args,
+    parse_view_controls,
     progress_bar,
     refuse_image_extension,
     write_image,
@@ -282,6 +283,7 @@ def _public_json(args: argparse.Namespace, params: Any, shape: Any, spacing: Any
         "spacing": list(spacing),
         "origin": list(origin),
         "direction": None if vol.direction is None else [list(r) for r in vol.direction],
+        "index_x_reversed": bool(vol.meta.get("index_x_reversed", False)),
         **extra,
         "note": "public parameters only: no colours, no randomness",
     }
@@ -446,6 +448,16 @@ def _public_direction(share_file: Path) -> list[list[float]] | None:
     return d if isinstance(d, list) else None
 
 
+def _public_x_reversed(share_file: Path) -> bool:
+    """Whether ``share`` reversed the file's index x to make it right-handed (the
+    ``index_x_reversed`` flag of ``params.json``; False when absent)."""
+    meta = share_file.parent.parent / "params.json"
+    try:
+        return bool(json.loads(meta.read_text()).get("index_x_reversed", False))
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
 def cmd_render_share(args: argparse.Namespace) -> int:
     from ..render import Geometry
     from ..schemes import files as share_files
@@ -454,15 +466,23 @@ def cmd_render_share(args: argparse.Namespace) -> int:
     refuse_image_extension(args.output)
     if args.png:
         refuse_share_png(args.png)
+    from ..render.patient import PatientFrame
+
+    parse_view_controls(args)  # malformed or empty bounds: refused before reading anything
     path_in = _share_path(args.share)
     sv = share_files.read_volume(path_in)
+    direction = _public_direction(path_in)
     cam = camera_from_args(
         args,
         Geometry(sv.shape, sv.spacing, sv.origin),
-        direction=_public_direction(path_in),
+        direction=direction,
         alpha=sv.alpha if get_scheme(sv.params.scheme).pre_classified else None,
     )
-    opts = options_from_args(args)
+    opts = options_from_args(
+        args,
+        frame=PatientFrame(sv.shape, sv.spacing, sv.origin, direction),
+        x_reversed=_public_x_reversed(path_in),
+    )
     with Timer() as t:
         im = render_share(sv, cam, step=args.step, with_opacity=not args.no_opacity, options=opts)
     path = share_files.write_image(args.output, im, with_opacity=not args.no_opacity)

@@ -21,7 +21,9 @@ from ._common import (
     check_image_path,
     load_from_args,
     options_from_args,
+    parse_view_controls,
     progress_bar,
+    warn_if_blank,
     write_image,
 )
 from ._withhold import add_withhold_args, withhold_from_args
@@ -213,19 +215,27 @@ def cmd_preset(args: argparse.Namespace) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     from ..render import Geometry, PreparedOpacity, render
+    from ..render.patient import PatientFrame
 
     check_image_path(args)
+    parse_view_controls(args)  # malformed or empty bounds: refused before reading anything
     vol = load_from_args(args)
     if args.mode == "xray":
         return _render_xray(args, vol)
+    # a crop or clip that keeps nothing of the volume is refused before classifying
+    frame = PatientFrame.of(vol)
+    x_rev = bool(vol.meta.get("index_x_reversed", False))
+    options_from_args(args, frame=frame, x_reversed=x_rev)
     rgba = withhold_from_args(args, vol, classify_from_args(args, vol))
     geom = Geometry.of(rgba)
     cam = camera_from_args(args, geom, direction=vol.direction, alpha=rgba.alpha)
-    opts = options_from_args(args)
+    frame = PatientFrame.of(rgba, direction=vol.direction)  # after a share-time --crop
+    opts = options_from_args(args, frame=frame, x_reversed=x_rev)
     prep = PreparedOpacity.build(rgba.alpha, geom)
     render(rgba, cam.with_size(8, 8), prepared=prep)  # compile / load the kernel
     with Timer() as t:
         img = render(rgba, cam, step=args.step, tau=args.tau, prepared=prep, options=opts)
+    warn_if_blank(opts, img.alpha)
     out = write_image(args, img.rgb, img.alpha, camera=cam, direction=vol.direction)
     print(
         f"rendered {cam.width}x{cam.height} in {t.ms:.1f} ms "

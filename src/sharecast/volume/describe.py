@@ -47,7 +47,8 @@ def describe(volume: Volume) -> dict[str, Any]:
 
     Keys: ``source, dims (nx, ny, nz), shape (nz, ny, nx), dtype, n_voxels, nbytes, spacing,
     origin, extent`` (``(n-1) * spacing``, between first and last voxel centres), ``bounds``
-    (``[(x_min, x_max), ...]`` of the voxel centres), ``min, max, mean, std, nonfinite,
+    (``[(x_min, x_max), ...]`` of the voxel centres, grid frame), ``patient_bounds`` (the
+    same in patient space, LPS: :func:`patient_bounds`), ``min, max, mean, std, nonfinite,
     percentiles`` (``{p: value}`` for ``PERCENTILES``), ``histogram`` (``edges``, ``counts``,
     ``spark``) and ``meta`` (selected entries of ``volume.meta``).
     """
@@ -70,6 +71,7 @@ def describe(volume: Volume) -> dict[str, Any]:
         "origin": volume.origin,
         "extent": volume.extent,
         "bounds": [(o, o + e) for o, e in zip(volume.origin, volume.extent, strict=True)],
+        "patient_bounds": patient_bounds(volume),
         "nonfinite": nonfinite,
         "orientation": axis_codes(volume.direction),
         "orientation_text": orientation_text(volume),
@@ -105,6 +107,22 @@ def describe(volume: Volume) -> dict[str, Any]:
     return out
 
 
+def patient_bounds(volume: Volume, space: str = "LPS") -> list[tuple[float, float]]:
+    """``[(x_min, x_max), (y_min, y_max), (z_min, z_max)]``: the patient-space (LPS, or RAS:
+    x and y negated) bounds, mm, of the volume's 8 corner voxel centres through
+    ``P = origin + D·(spacing ⊙ idx)`` (``D = I`` when the orientation is unknown). These
+    are the coordinates ``--view-crop`` and ``--clip`` take."""
+    nx, ny, nz = volume.dims
+    idx = np.array(
+        [[(nx - 1) * (c & 1), (ny - 1) * ((c >> 1) & 1), (nz - 1) * ((c >> 2) & 1), 1.0]
+         for c in range(8)]
+    )  # fmt: skip
+    p = (idx @ volume.affine.T)[:, :3]
+    if space.upper() == "RAS":
+        p = p * np.array([-1.0, -1.0, 1.0])
+    return [(float(p[:, a].min()), float(p[:, a].max())) for a in range(3)]
+
+
 def _log_len(c: int, cmax: int, width: int) -> int:
     if c <= 0 or cmax <= 0:
         return 0
@@ -137,6 +155,15 @@ def format_description(volume: Volume, *, bar_width: int = 30) -> str:
         f"extent      : {_fmt(d['extent'])}  (first to last voxel centre)",
         f"orientation : {d['orientation_text']}",
     ]
+    for space, bounds in (("LPS", d["patient_bounds"]), ("RAS", patient_bounds(volume, "RAS"))):
+        lines.append(
+            f"bounds {space}  : "
+            + "  ".join(
+                f"{a} {lo:.6g}..{hi:.6g}" for a, (lo, hi) in zip("xyz", bounds, strict=True)
+            )
+            + " mm  (voxel centres; --view-crop, --clip"
+            + (" with --space RAS)" if space == "RAS" else ")")
+        )
     if d["direction"] is not None:
         lines.append(
             "direction   : "
