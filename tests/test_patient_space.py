@@ -156,8 +156,9 @@ def test_clip_and_crop_in_patient_space_keep_the_known_markers(tmp_path, case):
         # the patient's left half: x_LPS >= sx, i.e. x_RAS <= -sx
         lps = patient_options(frame, clip=[((sx, 0.0, 0.0), (1.0, 0.0, 0.0))])
         ras = patient_options(frame, clip=[((-sx, 0.0, 0.0), (-1.0, 0.0, 0.0))], space="RAS")
-        assert lps == ras
         _check(render(rgba, cam, options=lps).alpha, own, left, f"{case}/{fmt} clip left")
+        _check(render(rgba, cam, options=ras).alpha, own, left, f"{case}/{fmt} RAS clip")
+        assert lps == ras
         # the right half is the complement
         right = patient_options(frame, clip=[((sx, 0.0, 0.0), (-1.0, 0.0, 0.0))])
         _check(render(rgba, cam, options=right).alpha, own, set(range(1, 9)) - left, "right")
@@ -167,7 +168,9 @@ def test_clip_and_crop_in_patient_space_keep_the_known_markers(tmp_path, case):
         crop = patient_options(frame, crop=box)
         _check(render(rgba, cam, options=crop).alpha, own, left_sup, f"{case}/{fmt} crop")
         ras_box = (-(hi[0] + 5), -sx, -(hi[1] + 5), -(lo[1] - 5), sz, hi[2] + 5)
-        assert patient_options(frame, crop=ras_box, space="RAS") == crop
+        ras_crop = patient_options(frame, crop=ras_box, space="RAS")
+        _check(render(rgba, cam, options=ras_crop).alpha, own, left_sup, f"{fmt} RAS crop")
+        assert ras_crop == crop
 
 
 def test_share_render_recovers_the_patient_space_clip(tmp_path):
