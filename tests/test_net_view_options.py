@@ -183,3 +183,53 @@ def test_several_presets_in_one_publication(cluster, tmp_path):
     man.write_text(json.dumps(forged))
     with pytest.raises(ConfigError, match="signature"):
         Client(man, key=cluster.client_key, owner_key=cluster.owner_public, ca=cluster.ca)
+
+
+def test_patient_space_clip_through_the_signed_manifest(cluster, tmp_path, capsys):
+    """Issue 25 point 1 through real datacenters: the owner publishes an oblique volume; the
+    signed manifest carries its public direction; `sharecast view --clip` in patient space
+    (RAS here) equals the plain render with the same patient clip converted locally, and a
+    datacenter receives grid-frame options only (the request carries no direction)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from oriented_files import rotation
+    from PIL import Image
+
+    from sharecast.cli import main
+    from sharecast.net import Manifest
+    from sharecast.render.patient import PatientFrame, patient_bounds, patient_options
+    from sharecast.volume import Volume
+
+    ph = shepp_logan_phantom(24)
+    d = rotation(15.0, -10.0, 20.0)
+    vol = Volume(np.asarray(ph.data), ph.spacing, (-12.0, 30.0, 4.0), direction=d.tolist())
+    rgba = classify(vol, "ct-bone")
+    publish(vol, cluster.endpoints, key=cluster.owner_key, ca=cluster.ca, scheme="msss", k=2,
+            manifest_path=tmp_path / "m.json", progress=False)  # fmt: skip
+    m = Manifest.load(tmp_path / "m.json")
+    np.testing.assert_allclose(m.direction, d, atol=1e-12)
+    frame = PatientFrame.of(m.geometry, direction=m.direction)
+    lo, hi = patient_bounds(frame)
+    cx = float((lo[0] + hi[0]) / 2)
+    opts = patient_options(frame, clip=[((cx, 0, 0), (1.0, 0, 0))])  # the patient's left
+    assert opts.clip[0].normal != (1.0, 0.0, 0.0)  # converted: the grid frame is oblique
+    png = tmp_path / "v.png"
+    k = cluster.keys
+    argv = ["view", "--manifest", str(tmp_path / "m.json"), "--key", str(k.client_key_file)]
+    argv += ["--owner-key", str(k.owner_pub), "--ca", str(cluster.ca)]
+    argv += ["--size", "32", f"--clip={-cx},0,0:-1,0,0", "--space", "RAS", "--no-jitter"]
+    argv += ["--transparent", "-o", str(png)]
+    assert main(argv) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    got = np.asarray(Image.open(png).convert("RGBA"))
+    from sharecast.cli import build_parser
+    from sharecast.cli._common import camera_from_args
+
+    args = build_parser().parse_args(argv)
+    cam = camera_from_args(args, m.geometry)
+    plain = render(rgba, cam, tau=m.params.tau, options=opts.with_(jitter=False))
+    np.testing.assert_array_equal(got[..., 3], np.floor(plain.alpha * 255 + 0.5).astype(np.uint8))
+    full = render(rgba, cam, tau=m.params.tau, options=ViewOptions(jitter=False))
+    assert (full.alpha > 0).sum() > (plain.alpha > 0).sum() > 0

@@ -567,8 +567,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     ) as c:
         from ..render.patient import PatientFrame
 
-        direction = getattr(c.manifest, "direction", None)
-        cam = camera_from_args(args, c.manifest.geometry, direction=direction)
+        direction = c.manifest.direction  # public geometry, signed; None in old manifests
+        cam = camera_from_args(args, c.manifest.geometry)
         hedge = args.hedge_after if args.mode == "fast" else None
         opts = options_from_args(
             args,

@@ -8,7 +8,8 @@ JSON, written by the owner (``sharecast publish``), read by the client::
         "label": "head CT, 2025-01",          # optional, human; never sent to a datacenter
         "sharing_nonce": "9a3e...(32 hex, random per sharing)",
         "params": {"scheme": "mpvr", "k": 3, "n": 5, "d": 4, "f": 6, "q": 2560000000013, ...},
-        "geometry": {"shape": [nz, ny, nx], "spacing": [dx, dy, dz], "origin": [x, y, z]},
+        "geometry": {"shape": [nz, ny, nx], "spacing": [dx, dy, dz], "origin": [x, y, z],
+                     "direction": [[...], [...], [...]]},   # optional: D, rows (LPS)
         "datacenters": [{"id": "dc1", "url": "https://10.0.0.1:8700", "x": 1,
                          "volume_sha256": "<hex SHA-256 of the share volume uploaded>"}, ...],
         "created": "2025-01-01T12:00:00Z",
@@ -22,12 +23,18 @@ every view (:meth:`Manifest.verify`) and refuses an unsigned or altered manifest
 
 The scheme parameters are public (they travel in every share file); the geometry is what the
 datacenters know anyway (the opacity volume is public). No coefficients, colours or keys.
+``geometry.direction`` (optional, absent in manifests from before it) is the volume's
+voxel-to-patient direction matrix ``D`` (public geometry, DESIGN §4): the client converts
+patient-space crop boxes and clip planes with it (:mod:`sharecast.render.patient`) before a
+request, so a datacenter still receives grid-frame view options only. A manifest without it
+keeps its signature (the key is written only when set).
 """
 
 from __future__ import annotations
 
 import base64
 import json
+import math
 import os
 import re
 import time
@@ -147,6 +154,8 @@ class Manifest:
     #: several presets in one publication (empty: one); the first is this manifest's own
     #: volume (``volume_id``, ``sharing_nonce``, the datacenters' digests)
     presets: tuple[PresetSharing, ...] = ()
+    #: the volume's patient orientation ``D`` (rows; ``Volume.direction``), None: unknown
+    direction: tuple[tuple[float, float, float], ...] | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -186,6 +195,21 @@ class Manifest:
         object.__setattr__(self, "shape", tuple(int(s) for s in self.shape))
         object.__setattr__(self, "spacing", tuple(float(s) for s in self.spacing))
         object.__setattr__(self, "origin", tuple(float(s) for s in self.origin))
+        if self.direction is not None:
+            try:
+                d = [[float(v) for v in row] for row in self.direction]
+                ok = len(d) == 3 and all(len(r) == 3 for r in d)
+                ok = ok and all(math.isfinite(v) for r in d for v in r)
+                det = (
+                    d[0][0] * (d[1][1] * d[2][2] - d[1][2] * d[2][1])
+                    - d[0][1] * (d[1][0] * d[2][2] - d[1][2] * d[2][0])
+                    + d[0][2] * (d[1][0] * d[2][1] - d[1][1] * d[2][0])
+                ) if ok else 0.0  # fmt: skip
+            except (TypeError, ValueError):
+                ok, det = False, 0.0
+            if not ok or abs(det) < 1e-6:
+                raise ManifestError("geometry: direction must be a non-singular 3x3 matrix")
+            object.__setattr__(self, "direction", tuple(tuple(r) for r in d))
 
     def __repr__(self) -> str:
         signed = "signed" if self.signature else "UNSIGNED"
@@ -218,6 +242,11 @@ class Manifest:
                 "shape": list(self.shape),
                 "spacing": list(self.spacing),
                 "origin": list(self.origin),
+                **(
+                    {}
+                    if self.direction is None
+                    else {"direction": [list(r) for r in self.direction]}
+                ),
             },
             "datacenters": [
                 {"id": d.id, "url": d.url, "x": d.x, "volume_sha256": d.volume_sha256}
@@ -336,6 +365,7 @@ class Manifest:
                     )
                     for ps in b.get("presets", ())
                 ),
+                geo.get("direction"),
             )
         except ManifestError:
             raise

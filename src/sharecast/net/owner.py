@@ -356,10 +356,12 @@ def manifest_for(
     key: KeyArg = None,
     *,
     label: str | None = None,
+    direction: Any = None,
 ) -> Manifest:
     """The owner-signed manifest of a volume whose shares ``uploads`` went out.
 
-    ``share``: any share volume of it (or the RGBA volume) for the geometry.
+    ``share``: any share volume of it (or the RGBA volume) for the geometry; ``direction``
+    the volume's patient orientation ``D`` (``Volume.direction``; public geometry).
     """
     if not uploads:
         raise ConfigError("no uploads to describe")
@@ -376,6 +378,7 @@ def manifest_for(
         (float(share.origin[0]), float(share.origin[1]), float(share.origin[2])),
         sharing_nonce=nonces.pop(),
         label=label,
+        direction=direction,
     )
     return m.sign(resolve_private_key(key, OWNER_KEY_ENV, "owner", "--key"))
 
@@ -569,6 +572,9 @@ def publish(
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     ctx = bars.p if bars else _Null()
+    if isinstance(volume, str | Path):
+        volume = load_volume(volume)
+    direction = volume.direction if isinstance(volume, Volume) else None
     with ctx:
         rgba = prepare(
             volume,
@@ -597,7 +603,7 @@ def publish(
             vid, nonce, p, tuple(eps), tuple(spooled), label, replace,
             (int(rgba.shape[0]), int(rgba.shape[1]), int(rgba.shape[2])),
             tuple(float(v) for v in rgba.spacing), tuple(float(v) for v in rgba.origin),
-            None if manifest_path is None else str(manifest_path),
+            None if manifest_path is None else str(manifest_path), False, direction,
         )  # fmt: skip
         state.save(folder)
         return _finish(
@@ -693,6 +699,8 @@ class PublishState:
     manifest_path: str | None
     #: the share files are the caller's (``publish_files``): never removed
     keep_files: bool = False
+    #: the volume's patient orientation ``D`` (rows), None: unknown (public geometry)
+    direction: Any = None
 
     def save(self, folder: Path) -> None:
         d = {
@@ -718,6 +726,7 @@ class PublishState:
             "spacing": list(self.spacing),
             "origin": list(self.origin),
             "manifest": self.manifest_path,
+            "direction": None if self.direction is None else [list(r) for r in self.direction],
         }
         tmp = folder / (STATE + ".tmp")
         tmp.write_text(json.dumps(d, indent=1) + "\n")
@@ -752,6 +761,7 @@ class PublishState:
                 tuple(float(v) for v in d["origin"]),
                 d.get("manifest"),
                 bool(d.get("keep_files", False)),
+                d.get("direction"),
             )
         except FileNotFoundError:
             raise ConfigError(f"{f} holds no unfinished publish ({STATE} is missing)") from None
@@ -808,7 +818,13 @@ def _finish(
     timings["upload_s"] = time.perf_counter() - t2
     share_geom = _Geometry(state.shape, state.spacing, state.origin)
     manifest = manifest_for(
-        share_geom, state.params, state.volume_id, uploads, owner, label=state.label
+        share_geom,
+        state.params,
+        state.volume_id,
+        uploads,
+        owner,
+        label=state.label,
+        direction=state.direction,
     )
     mp = state.manifest_path
     path = manifest.save(mp) if mp is not None else None
@@ -893,6 +909,7 @@ def publish_files(
         tuple(eps), tuple(spooled), label, replace, tuple(int(v) for v in h0.shape),  # type: ignore[arg-type]
         tuple(h0.spacing or (1.0, 1.0, 1.0)), tuple(h0.origin or (0.0, 0.0, 0.0)),
         None if manifest_path is None else str(manifest_path), True,
+        _public_direction(Path(files[0]).resolve()),
     )  # fmt: skip
     state.save(folder)
     bars = _RichProgress() if progress is True else None
@@ -902,6 +919,18 @@ def publish_files(
             state, folder, owner, {}, ca=ca, insecure_http=insecure_http, timeout=timeout,
             transport=transport, bars=upload_progress,
         )  # fmt: skip
+
+
+def _public_direction(share_file: Path) -> Any:
+    """``D`` from the ``params.json`` ``sharecast share`` wrote beside the share folders
+    (or files), None when absent or unreadable (orientation unknown)."""
+    for meta in (share_file.parent / "params.json", share_file.parent.parent / "params.json"):
+        try:
+            d = json.loads(meta.read_text()).get("direction")
+        except (OSError, ValueError, AttributeError):
+            continue
+        return d if isinstance(d, list) else None
+    return None
 
 
 @dataclass(frozen=True)

@@ -136,9 +136,17 @@ class PatientFrame:
 
     def patient_to_grid(self, p: np.ndarray) -> np.ndarray:
         """``g = origin + D⁻¹·(P − origin)``, rows of ``p`` (n, 3) in LPS."""
+        pts = np.asarray(p, dtype=np.float64)
+        if self.identity:  # exactly the patient coordinates (no rounding through origin)
+            return pts.copy()
         org = np.asarray(self.origin)
-        out: np.ndarray = org + (np.asarray(p, dtype=np.float64) - org) @ np.linalg.inv(self.d).T
+        out: np.ndarray = org + (pts - org) @ np.linalg.inv(self.d).T
         return out
+
+    @property
+    def identity(self) -> bool:
+        """Whether the grid frame is the patient frame (``D = I``, or unknown)."""
+        return self.direction is None or bool(np.array_equal(self.d, np.eye(3)))
 
     def grid_plane(self, point: Any, normal: Any) -> ClipPlane:
         """The grid-frame plane of the LPS plane ``(P − point)·normal ≥ 0`` (module

@@ -33,12 +33,15 @@ while the camera is still asks for a new verify frame, so a killed or restarted 
 datacenter shows up at once.
 
 View-time controls (:class:`sharecast.render.ViewOptions`: opacity scale, crop box, clip
-plane, jitter, preset) are session state like the camera: an ``options`` event changes them
-and asks for a new frame (fast while a slider moves, ``live``; verify once it settles); every
-frame is asked with the options current when it was asked. For the xray scheme the picture's
-window/level, transmission and colour map (:meth:`sharecast.schemes.XRayRecovery.picture`)
-are applied here, on the client: an ``xray`` event re-renders the last frame from its
-recovered ray sum and asks the datacenters for nothing.
+plane, jitter, preset) are session state like the camera; the page gives the crop box and
+clip plane in patient space (LPS mm, sliders over :attr:`Session.box`, the patient bounds),
+converted through the manifest's direction (:func:`patient_controls`). An ``options``
+event changes them and asks for a new frame (fast while a slider moves, ``live``; verify
+once it settles); every frame is asked with the options current when it was asked. For
+the xray scheme the picture's window/level, transmission and colour map
+(:meth:`sharecast.schemes.XRayRecovery.picture`) are applied here, on the client: an
+``xray`` event re-renders the last frame from its recovered ray sum and asks the
+datacenters for nothing.
 """
 
 from __future__ import annotations
@@ -56,6 +59,7 @@ from PIL import Image
 
 from ..net import DatacenterReport, NotEnoughShares, ViewResult
 from ..render import INTERACTIVE_TAU, Camera, ClipPlane, ViewOptions, over_background
+from ..render.patient import PatientFrame, patient_bounds, patient_options
 from ..schemes import XRayRecovery, get_scheme
 from ..schemes._xray_view import COLORMAPS, auto_window
 from ._netclient import FrameClient, failed_reports
@@ -209,6 +213,33 @@ def options_from_controls(msg: dict[str, Any], current: ViewOptions) -> ViewOpti
     return ViewOptions.from_dict(d)
 
 
+def patient_controls(
+    msg: dict[str, Any],
+    current: ViewOptions,
+    frame: PatientFrame,
+    controls: dict[str, Any],
+) -> tuple[ViewOptions, dict[str, Any]]:
+    """The page's ``options`` event with ``crop`` and ``clip`` / ``clip_planes`` in patient
+    space (LPS mm, as :func:`options_from_controls` takes them in the grid frame), converted
+    through the volume's direction (:func:`sharecast.render.patient.patient_options`);
+    ``controls`` holds the current patient-space ``crop`` and ``clip`` (the grid-frame
+    options cannot give them back: an oblique crop becomes planes). Returns the new options
+    and controls; ``ValueError`` if invalid or if nothing of the volume would be kept."""
+    ctl = {"crop": controls.get("crop"), "clip": list(controls.get("clip", []))}
+    if "crop" in msg:
+        ctl["crop"] = None if msg["crop"] is None else tuple(msg["crop"])
+    if "clip" in msg or "clip_planes" in msg:
+        probe = options_from_controls(
+            {k: msg[k] for k in ("clip", "clip_planes") if k in msg}, ViewOptions()
+        )
+        ctl["clip"] = list(probe.clip)
+    rest = {k: v for k, v in msg.items() if k not in ("crop", "clip", "clip_planes")}
+    base = options_from_controls(rest, replace(current, crop=None, clip=()))
+    if ctl["crop"] is None and not ctl["clip"]:
+        return base, ctl
+    return patient_options(frame, crop=ctl["crop"], clip=list(ctl["clip"] or ()), base=base), ctl
+
+
 @dataclass(frozen=True)
 class XRayDisplay:
     """How the client shows a recovered X-ray ray sum (None window/level: auto)."""
@@ -332,7 +363,14 @@ class Session:
         self._sends: set[asyncio.Future[None]] = set()
         self.scheme = str(getattr(m.params, "scheme", ""))  # the registry name: "xray", …
         self.presets: tuple[str, ...] = tuple(getattr(m, "preset_names", ()) or ())
-        self.box = grid_box(m.shape, m.spacing, m.origin)
+        #: the public geometry in patient space (the manifest's direction; D = I without)
+        self.frame = PatientFrame.of(m, direction=getattr(m, "direction", None))
+        lo, hi = patient_bounds(self.frame)
+        #: the page's crop and clip sliders: the patient (LPS) bounds of the voxel centres
+        self.box = (
+            float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]), float(lo[2]), float(hi[2])
+        )  # fmt: skip
+        self._controls: dict[str, Any] = {"crop": None, "clip": []}
         try:
             self.interactive_tau = get_scheme(self.scheme).pre_classified
         except Exception:  # noqa: BLE001 - an unknown name: a colour scheme
@@ -398,7 +436,7 @@ class Session:
             elif t == "camera":
                 st = ViewState.from_camera(Camera.from_dict(dict(msg["camera"])))
             elif t == "options":
-                opts = options_from_controls(msg, self.options)
+                opts, controls = patient_controls(msg, self.options, self.frame, self._controls)
                 if opts.preset and opts.preset not in self.presets:
                     raise ValueError(f"no preset {opts.preset!r}; presets: {self.presets}")
                 if self.scheme == "xray" and replace(opts, jitter=True, tau=None) != ViewOptions():
@@ -406,7 +444,7 @@ class Session:
                         "the xray scheme takes no crop box, clip plane, opacity or preset "
                         "(window/level instead)"
                     )
-                self.options = opts
+                self.options, self._controls = opts, controls
                 moving = bool(msg.get("live"))
             else:
                 raise ValueError(f"unknown event {t!r}")
