@@ -406,3 +406,53 @@ def test_render_share_cli_uses_the_published_direction(tmp_path, capsys):
     _, vol = _load(tmp_path, "metaimage", d)
     assert left and vol.direction is not None
     assert Geometry.of(vol).shape == (N[2], N[1], N[0])
+
+
+# -- the manifest and the viewer ------------------------------------------------------
+
+
+def test_the_signed_manifest_carries_the_direction_and_old_ones_still_verify(tmp_path):
+    from sharecast.net import Manifest, PrivateKey
+    from sharecast.net.manifest import DatacenterEntry
+    from sharecast.schemes import default_params
+
+    key = PrivateKey.generate("owner")
+    dcs = tuple(
+        DatacenterEntry(f"http://127.0.0.1:{9000 + i}", i + 1, f"dc{i + 1}") for i in range(5)
+    )
+    d = rotation(15.0, -10.0, 20.0)
+    kw = dict(sharing_nonce="ab" * 16)
+    plain = Manifest("0" * 32, default_params("mpvr"), dcs, (9, 10, 11), **kw)
+    assert "direction" not in plain.body()["geometry"]  # an old manifest's body, unchanged
+    m = Manifest("0" * 32, default_params("mpvr"), dcs, (9, 10, 11), direction=d.tolist(), **kw)
+    back = Manifest.load(m.sign(key).save(tmp_path / "m.json"))
+    assert back.verify(key.public) is back
+    np.testing.assert_allclose(back.direction, d)
+    p2 = Manifest.load(plain.sign(key).save(tmp_path / "p.json"))
+    assert p2.direction is None and p2.verify(key.public) is p2
+    with pytest.raises(Exception, match="direction"):
+        Manifest("0" * 32, default_params("mpvr"), dcs, (9, 10, 11), direction=[[1, 0, 0]] * 3)
+
+
+def test_viewer_controls_are_patient_space_and_survive_other_changes():
+    """The page's crop and clip are patient LPS mm: on an oblique volume they equal
+    patient_options; an opacity change afterwards keeps them (the crop's planes too)."""
+    from sharecast.viewer.session import patient_controls
+
+    d = rotation(15.0, -10.0, 20.0)
+    frame = PatientFrame((29, 31, 33), SPACING, ORIGIN, d)
+    lo, hi = patient_bounds(frame)
+    c = (lo + hi) / 2
+    crop = [float(c[0]), float(hi[0]), float(lo[1]), float(hi[1]), float(lo[2]), float(hi[2])]
+    o1, ctl = patient_controls({"crop": crop}, ViewOptions(), frame, {})
+    assert o1 == patient_options(frame, crop=crop) and len(o1.clip) == 1
+    msg = {"clip": {"axis": "z", "pos": float(c[2]), "flip": True}}
+    o2, ctl = patient_controls(msg, o1, frame, ctl)
+    want = patient_options(frame, crop=crop, clip=[((0, 0, float(c[2])), (0, 0, -1.0))])
+    assert o2 == want and len(o2.clip) == 2
+    o3, ctl = patient_controls({"opacity_scale": 0.5}, o2, frame, ctl)
+    assert o3 == want.with_(opacity_scale=0.5)
+    o4, ctl = patient_controls({"crop": None, "clip": None}, o3, frame, ctl)
+    assert o4 == ViewOptions(opacity_scale=0.5)
+    with pytest.raises(ValueError, match="keep nothing"):
+        patient_controls({"crop": [hi[0] + 1, hi[0] + 2, *crop[2:]]}, o4, frame, ctl)

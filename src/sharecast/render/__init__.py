@@ -28,7 +28,10 @@ View-time controls (public, identical in every renderer, no re-sharing):
 
 * :class:`ViewOptions` — crop box, up to six :class:`ClipPlane` s, opacity scale / curve,
   per-pixel jitter (on by default), τ, preset name; ``to_dict`` / ``digest`` canonical;
-* :data:`DEFAULT_OPTIONS`, :data:`INTERACTIVE_TAU` (VTK's 255/32768).
+* :data:`DEFAULT_OPTIONS`, :data:`INTERACTIVE_TAU` (VTK's 255/32768);
+* :class:`PatientFrame`, :func:`patient_options` — crop boxes and clip planes given in
+  patient space (LPS, or RAS), converted through the volume's direction into the grid-frame
+  :class:`ViewOptions` (:mod:`.patient`).
 
 Images: :func:`save_png`, :func:`over_background`, :func:`straight_rgba`.
 
@@ -46,6 +49,7 @@ datacenter holds SR-MPVR shares packed, three 42-bit values in two int64 words
 from .camera import Camera, look_at, orbit
 from .image import over_background, save_png, straight_rgba
 from .options import DEFAULT_OPTIONS, INTERACTIVE_TAU, ClipPlane, ViewOptions
+from .patient import PatientFrame, patient_options
 from .raycast import (
     DEFAULT_TAU,
     PreparedOpacity,
@@ -71,6 +75,8 @@ __all__ = [
     "max_samples_per_ray",
     "orbit",
     "over_background",
+    "PatientFrame",
+    "patient_options",
     "PreparedOpacity",
     "render",
     "render_float_shares",

@@ -84,6 +84,29 @@ class RemoteVolume:
         m = self.manifest
         return orbit(m.shape, m.spacing, m.origin, width=w, height=h, **kw)
 
+    def patient_options(
+        self,
+        *,
+        crop: Any = None,
+        clip: Any = (),
+        space: str | None = None,
+        base: ViewOptions | None = None,
+    ) -> ViewOptions:
+        """View options with a crop box (``x0, x1, y0, y1, z0, z1``) and clip planes
+        (``(point, normal)``) in patient space, mm (``space`` LPS or RAS; default this
+        volume's ``space``), converted through the manifest's direction on this machine
+        (:func:`sharecast.render.patient.patient_options`): pass them to :meth:`render`."""
+        from ..render.patient import PatientFrame, patient_options
+
+        m = self.manifest
+        return patient_options(
+            PatientFrame.of(m, direction=m.direction),
+            crop=crop,
+            clip=clip,
+            space=space or self.space,
+            base=base,
+        )
+
     def render(
         self,
         camera: Camera | None = None,
