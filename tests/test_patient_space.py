@@ -24,7 +24,7 @@ from oriented_files import WRITERS, rotation
 from PIL import Image
 
 from sharecast.classify import RGBAVolume
-from sharecast.render import ClipPlane, Geometry, ViewOptions, render
+from sharecast.render import ClipPlane, ViewOptions, render
 from sharecast.render.patient import (
     PatientFrame,
     index_crop_options,
@@ -103,7 +103,9 @@ def _rgba(vol, keep=None) -> RGBAVolume:
     return RGBAVolume(rgb, alpha, spacing=vol.spacing, origin=vol.origin)
 
 
-def _camera(vol):
+def _camera(vol, size=SIZE):
+    """The camera `--view anterior --azimuth 25 --elevation 20 --projection parallel
+    --fit volume --size N` gives."""
     return named_view(
         vol.shape,
         vol.spacing,
@@ -112,8 +114,8 @@ def _camera(vol):
         view="anterior",
         azimuth=25.0,
         elevation=20.0,
-        width=SIZE,
-        height=SIZE,
+        width=size,
+        height=size,
         projection="parallel",
     )
 
@@ -403,9 +405,8 @@ def test_render_share_cli_uses_the_published_direction(tmp_path, capsys):
     assert main([*argv, "-o", str(ref)]) == 0
     np.testing.assert_allclose(rec, _cli_alpha(ref), atol=1.5 / 255)
     capsys.readouterr()
-    _, vol = _load(tmp_path, "metaimage", d)
-    assert left and vol.direction is not None
-    assert Geometry.of(vol).shape == (N[2], N[1], N[0])
+    vol = right_handed(load_volume(src))
+    _check(rec, _own_pixels(vol, _camera(vol, 40)), left, "render-share + recover")
 
 
 # -- the manifest and the viewer ------------------------------------------------------

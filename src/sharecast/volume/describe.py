@@ -163,6 +163,7 @@ def format_description(volume: Volume, *, bar_width: int = 30) -> str:
             )
             + " mm  (voxel centres; --view-crop, --clip"
             + (" with --space RAS)" if space == "RAS" else ")")
+            + ("" if volume.orientation_known else "; orientation unknown: index axes as LPS")
         )
     if d["direction"] is not None:
         lines.append(
