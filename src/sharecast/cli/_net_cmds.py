@@ -27,6 +27,7 @@ from ._common import (
     load_from_args,
     options_from_args,
     parse_view_controls,
+    warn_if_blank,
     write_image,
 )
 from ._share_cmds import add_correct_arg, report_guarantee
@@ -593,6 +594,7 @@ def cmd_view(args: argparse.Namespace) -> int:
             from ._xray_args import xray_picture
 
             rgb = xray_picture(args, res.recovery.ray_sum)
+        warn_if_blank(opts, res.alpha)
         out = write_image(args, rgb, res.alpha, camera=cam)
     for r in res.reports:
         extra = f" ({r.detail})" if r.detail else ""
