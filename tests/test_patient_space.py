@@ -457,3 +457,25 @@ def test_viewer_controls_are_patient_space_and_survive_other_changes():
     assert o4 == ViewOptions(opacity_scale=0.5)
     with pytest.raises(ValueError, match="keep nothing"):
         patient_controls({"crop": [hi[0] + 1, hi[0] + 2, *crop[2:]]}, o4, frame, ctl)
+
+
+def test_cli_voxel_box_and_patient_clip_together(tmp_path, capsys):
+    """--view-crop-ijk with --clip: both apply; together keeping nothing is refused."""
+    from oriented_files import write_nrrd
+
+    from sharecast.cli import main
+
+    d = CASES["identity"]
+    path = write_nrrd(tmp_path, _array(), SPACING, ORIGIN, d)
+    png = tmp_path / "o.png"
+    base = ["render", str(path), "--size", "24", "-o", str(png)]
+    nx = N[0]
+    x_mid = ORIGIN[0] + SPACING[0] * (nx - 1) / 2
+    ok = [f"--view-crop-ijk=0:{nx // 2 - 1},0:100,0:100", f"--clip={x_mid - 5},0,0:1,0,0"]
+    assert main([*base, *ok]) == 0
+    bad = [f"--view-crop-ijk=0:{nx // 2 - 1},0:100,0:100", f"--clip={x_mid + 2},0,0:1,0,0"]
+    assert main([*base, *bad]) == 2
+    assert "keeps nothing" in capsys.readouterr().err
+    both = ["--view-crop-ijk=0:3,0:3,0:3", "--view-crop=0:1,0:1,0:1"]
+    assert main([*base, *both]) == 2
+    assert "give one" in capsys.readouterr().err

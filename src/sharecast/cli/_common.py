@@ -391,7 +391,7 @@ def options_from_args(
     no crop or clip may be given."""
     from ..render import INTERACTIVE_TAU, ViewOptions
     from ..render.options import parse_curve
-    from ..render.patient import index_crop_options, patient_options
+    from ..render.patient import index_crop_options, kept_region, patient_options
 
     crop, ijk, clip = parse_view_controls(args)
     flags = "view-time controls (--view-crop, --clip, --opacity-scale, --opacity-curve)"
@@ -417,6 +417,8 @@ def options_from_args(
             )
             if ijk is not None:  # both: the voxel box and the patient planes
                 opts = opts.with_(crop=_intersect(base.crop, opts.crop))
+                if kept_region(frame, opts) is None:
+                    raise ValueError("--view-crop-ijk with --view-crop/--clip keeps nothing")
             return opts
         except ValueError as exc:
             raise UsageError(str(exc)) from None
