@@ -26,6 +26,8 @@ from ._common import (
     check_image_path,
     load_from_args,
     options_from_args,
+    parse_view_controls,
+    warn_if_blank,
     write_image,
 )
 from ._share_cmds import add_correct_arg, report_guarantee
@@ -536,6 +538,7 @@ def _publish_again(args: argparse.Namespace) -> int:
 
 def check_view_args(args: argparse.Namespace) -> None:
     """Refuse view options that cannot describe a camera (one line, no traceback)."""
+    parse_view_controls(args)  # malformed or empty crop bounds, before any request
     for name in ("azimuth", "elevation"):
         value = getattr(args, name)
         if value is not None and not math.isfinite(value):
@@ -563,9 +566,16 @@ def cmd_view(args: argparse.Namespace) -> int:
         insecure_http=args.insecure_http,
         timeout=args.timeout,
     ) as c:
+        from ..render.patient import PatientFrame
+
+        direction = c.manifest.direction  # public geometry, signed; None in old manifests
         cam = camera_from_args(args, c.manifest.geometry)
         hedge = args.hedge_after if args.mode == "fast" else None
-        opts = options_from_args(args, preset=args.preset)
+        opts = options_from_args(
+            args,
+            preset=args.preset,
+            frame=PatientFrame.of(c.manifest.geometry, direction=direction),
+        )
         res = c.view(
             cam,
             mode=args.mode,
@@ -584,6 +594,7 @@ def cmd_view(args: argparse.Namespace) -> int:
             from ._xray_args import xray_picture
 
             rgb = xray_picture(args, res.recovery.ray_sum)
+        warn_if_blank(opts, res.alpha)
         out = write_image(args, rgb, res.alpha, camera=cam)
     for r in res.reports:
         extra = f" ({r.detail})" if r.detail else ""
