@@ -31,6 +31,7 @@ from sharecast.schemes import (
     view_digest,
 )
 from sharecast.schemes._guarantee import max_correction, resolve_correction
+from sharecast.schemes.msss import share_image_bound
 from sharecast.sharing import (
     integer_split,
     real_consistency_check,
@@ -80,9 +81,14 @@ def _forge(ims, scheme):
         c = 20 * 10 ** (p.d + p.f)
         out[1] = dataclasses.replace(ims[1], values=(ims[1].values - c) % p.q)
         out[3] = dataclasses.replace(ims[3], values=(ims[3].values + 3 * c) % p.q)
-    else:
-        out[1] = dataclasses.replace(ims[1], values=ims[1].values - 20.0)
-        out[3] = dataclasses.replace(ims[3], values=ims[3].values + 60.0)
+    else:  # where both shifted values stay in [0, S_x]: a negative value is no share (issue 22)
+        ok = (ims[1].values >= 20.0) & (ims[3].values + 60.0 <= share_image_bound(p, 4))
+        out[1] = dataclasses.replace(
+            ims[1], values=np.where(ok, ims[1].values - 20.0, ims[1].values)
+        )
+        out[3] = dataclasses.replace(
+            ims[3], values=np.where(ok, ims[3].values + 60.0, ims[3].values)
+        )
     return out
 
 

@@ -216,16 +216,36 @@ def prepared_for(sv: ShareVolume, prepared: PreparedOpacity | None) -> PreparedO
 
 def opacity_u8(alpha: np.ndarray) -> np.ndarray:
     """round(255·A) as uint8 (the wire's opacity)."""
-    return np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
+    out: np.ndarray = np.clip(np.floor(alpha * 255.0 + 0.5), 0, 255).astype(np.uint8)
+    return out
 
 
-def values_outside_field(images: Sequence[ShareImage], q: int, scheme: str) -> IncompatibleShares:
-    """The error for share images holding values outside [0, q): they cannot be shares of
-    this GF(q) sharing (a user error, e.g. another scheme's files, not tampering)."""
-    bad = [im.x for im in images if int(im.values.min()) < 0 or int(im.values.max()) >= q]
-    return IncompatibleShares(
-        f"share image(s) {bad} hold values outside [0, q): not {scheme} shares"
-    )
+def outside_range(y: np.ndarray, hi: Sequence[float] | Sequence[int]) -> np.ndarray:
+    """bool (m, ...): ``not (0 <= y[j] <= hi[j])`` for share rows y (m, ...), one bound per
+    row (per share number x: the largest value an honest share image at x can hold).
+
+    Written as the negation of the range test so that NaN and ±inf are outside: a value no
+    honest datacenter sends is marked wrong, never compared (a NaN would pass ``y > hi``)."""
+    h = np.asarray(hi).reshape((len(hi),) + (1,) * (y.ndim - 1))
+    out: np.ndarray = ~((y >= 0) & (y <= h))
+    return out
+
+
+def range_findings(
+    xs: Sequence[int], invalid: np.ndarray, what: str
+) -> tuple[dict[int, int], list[str]]:
+    """Per-share counts of the values ``invalid`` (m, ...) marks, and the remark that names
+    them (``what``: the range, in words).  A value outside the range honest share images
+    take proves that its datacenter sent something other than its share image, so naming
+    it never blames an honest datacenter."""
+    counts = invalid.reshape(len(xs), -1).sum(axis=1)
+    found = {int(x): int(c) for x, c in zip(xs, counts, strict=True) if c}
+    if not found:
+        return {}, []
+    return found, [
+        f"share(s) {sorted(found)} sent {int(counts.sum())} value(s) outside {what}, "
+        "which no honest share image holds"
+    ]
 
 
 def bound_share_image(
@@ -281,6 +301,7 @@ def finish_recovery(
     corrected_values: int = 0,
     notes: Sequence[str] = (),
     remarks: Sequence[str] = (),
+    caveat: str = "",
 ) -> Recovery:
     """The :class:`Recovery` every scheme returns, from what its decoder found.
 
@@ -288,7 +309,8 @@ def finish_recovery(
     (values corrected around, with radius ``t``); ``unresolved``: inconsistent values that
     could not be corrected; ``corrected_values``: values where some share was corrected;
     ``notes``: the scheme's own remarks (in ``message``); ``remarks``: why values are
-    unresolved (in the guarantee's text).
+    unresolved (in the guarantee's text); ``caveat``: how far an accepted image may be off
+    (:meth:`Guarantee.checked`).
     """
     wrong = merge_wrong(wrong, op_wrong)
     named = tuple(x for x, c in wrong.items() if c)
@@ -308,6 +330,7 @@ def finish_recovery(
             corrected_values=max(corrected_values, max(wrong.values(), default=0)),
             unresolved=unresolved,
             remarks=tuple(remarks),
+            caveat=caveat,
         )
     elif unresolved:  # nothing cross-checked, but a value no honest share gives (range)
         why = "; ".join(remarks) or "inconsistent opacity"

@@ -293,3 +293,18 @@ def finite_count(ys: Arrays) -> Any:
         for i in range(yj.size):
             bad += not math.isfinite(yj[i])
     return bad
+
+
+@njit(cache=True)
+def outside_count(ys: Arrays, his: np.ndarray) -> Any:
+    """Number of values of the flat arrays ys with not (0 <= ys[j][i] <= his[j]): values
+    outside the range honest share images take, NaN and ±inf included (a NaN fails both
+    comparisons, so it is counted, never passed)."""
+    bad = 0
+    for j in range(len(ys)):
+        yj = ys[j]
+        h = his[j]
+        for i in range(yj.size):
+            v = yj[i]
+            bad += not (v >= 0 and v <= h)
+    return bad

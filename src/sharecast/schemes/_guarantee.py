@@ -172,12 +172,17 @@ class Guarantee:
         corrected_values: int,
         unresolved: int,
         remarks: tuple[str, ...] = (),
+        caveat: str = "",
     ) -> Guarantee:
-        """The guarantee of a checked recovery (r > k) decoded with radius ``t``."""
+        """The guarantee of a checked recovery (r > k) decoded with radius ``t``.
+
+        ``caveat``: how far an accepted (verified or corrected) image may still be from the
+        honest one (SR-MSSS: colours within the share tolerance of a level boundary),
+        appended to the text; empty when the accepted image is exact."""
         detects = max(0, r - k - t)
         coal = _coalition(r, k, t, detects, assumed)
         if unresolved:
-            who = f"; share(s) {list(named)} found wrong elsewhere" if named else ""
+            who = f"; share(s) {list(named)} found wrong" if named else ""
             why = "; ".join(remarks)
             text = (
                 f"TAMPERING DETECTED: {_n(unresolved, 'value')} inconsistent across the {r} "
@@ -191,9 +196,10 @@ class Guarantee:
                 f"corrected {_n(len(named), 'share')} {list(named)} at "
                 f"{_n(corrected_values, 'value')} under the assumption that at most "
                 f"{_n(t, 'datacenter')} {'is' if t == 1 else 'are'} faulty; {coal}"
+                + (f"; {caveat}" if caveat else "")
             )
             return cls(Level.CORRECTED, r, k, t, detects, text, assumed, named)
-        text = f"verified: all {r} share images agree; {coal}"
+        text = f"verified: all {r} share images agree; {coal}" + (f"; {caveat}" if caveat else "")
         return cls(Level.VERIFIED, r, k, t, detects, text, assumed, ())
 
     @classmethod

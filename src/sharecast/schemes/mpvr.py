@@ -52,9 +52,10 @@ from ._common import (
     finish_recovery,
     opacity_consensus,
     opacity_u8,
+    outside_range,
     prepared_for,
+    range_findings,
     split_blocks,
-    values_outside_field,
 )
 from ._fastrecover import flat_views, mpvr_kernel
 from ._params import ParameterError, SchemeParams
@@ -344,11 +345,14 @@ def recover(
     shape = imgs[0].values.shape
     wrong: dict[int, int] = {}
     unresolved = 0
+    range_notes: list[str] = []
     if verify and len(imgs) > p.k:
         y = np.stack([im.values for im in imgs])  # (m, H, W, 3)
-        if int(y.min()) < 0 or int(y.max()) >= p.q:
-            raise values_outside_field(imgs, p.q, "SR-MPVR")
-        res = shamir_robust_decode(y, xs, p.k, p.q, correct=t)
+        invalid = outside_range(y, [p.q - 1] * len(imgs))
+        _, range_notes = range_findings(xs, invalid, f"[0, q − 1 = {p.q - 1}]")
+        res = shamir_robust_decode(
+            y, xs, p.k, p.q, correct=t, invalid=invalid if range_notes else None
+        )
         value = res.values
         corrected_values = int(res.corrected.sum())
         wrong = dict(zip(xs, (int(c) for c in res.wrong_counts), strict=True))
@@ -366,12 +370,24 @@ def recover(
         n_over, bad = mpvr_kernel(
             flat_views([im.values for im in use], np.int64), lam, pre, p.q, scale, limit, out
         )
-        if bad:
-            raise values_outside_field(use, p.q, "SR-MPVR")
+        if bad:  # values outside [0, q): that datacenter is inconsistent, not a crash
+            y = np.stack([im.values for im in use])
+            invalid = outside_range(y, [p.q - 1] * len(use))
+            wrong, range_notes = range_findings(used, invalid, f"[0, q − 1 = {p.q - 1}]")
+            unresolved = int(invalid.any(axis=0).sum())
+            n_over, _ = mpvr_kernel(
+                flat_views(list(np.where(invalid, 0, y)), np.int64),
+                lam,
+                pre,
+                p.q,
+                scale,
+                limit,
+                out,
+            )
         rgb = out.reshape(shape)
         checked = False
     notes = [f"{n_over} value(s) above (255 + ε_max)·10^(d+f): not a real colour"] if n_over else []
-    remarks = [f"{n_over} not a real colour"] if n_over else []
+    remarks = range_notes + ([f"{n_over} not a real colour"] if n_over else [])
     if op_unres:
         remarks.append(f"{op_unres} opacity pixel(s) disagree")
     return finish_recovery(

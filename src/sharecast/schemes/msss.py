@@ -51,10 +51,12 @@ from ._common import (
     finish_recovery,
     opacity_consensus,
     opacity_u8,
+    outside_range,
     prepared_for,
+    range_findings,
     split_blocks,
 )
-from ._fastrecover import finite_count, flat_views, rational_kernel, rational_rows
+from ._fastrecover import flat_views, outside_count, rational_kernel, rational_rows
 from ._params import ParameterError, SchemeParams
 from ._registry import register
 from ._scheme import Scheme
@@ -200,6 +202,21 @@ class MSSS(Scheme[MSSSParams]):
         return vals
 
 
+def share_image_bound(params: MSSSParams, x: int) -> float:
+    """The largest value an honest SR-MSSS share image at share number x can hold:
+    S_x + δ(S_x), with S_x = 255 + a_max·Σ_{i=1}^{k−1} x^i and δ :func:`share_precision`.
+
+    A share image value is C_x = Σ_i O_i Σ_v D_v C_{v,x}: the share volume's values
+    C_{v,x} = C_v + Σ_i a_{v,i} x^i lie in [0, S_x] (colours in [0, 255], a_i ≥ 0), the
+    trilinear weights D_v are ≥ 0 and sum to 1, and the compositing weights O_i ≥ 0 sum to
+    1 − T ≤ 1, so 0 ≤ C_x ≤ S_x up to the float error δ.  Anything else (negative, larger,
+    NaN, ±inf — e.g. the finite 1.7·10^308 that overflowed the residual check, issue 22)
+    is not a share image value: its datacenter is inconsistent there."""
+    p = params
+    s = float(integer_share_bound(p.k, int(x), (p.coef_min, p.coef_max)))
+    return s + float(share_precision(np.array([s]), p.precision)[0])
+
+
 def share_precision(values: np.ndarray, precision: int) -> np.ndarray:
     """Bound δ on a share image value's absolute error.
 
@@ -226,25 +243,44 @@ def recover(
     shape = imgs[0].values.shape
     wrong: dict[int, int] = {}
     unresolved = 0
+    range_notes: list[str] = []
+    caveat = ""
     if verify and len(imgs) > p.k:
         y = np.stack([im.values.astype(np.float64) for im in imgs])  # (m, H, W, 3)
-        if finite_count(tuple(y.reshape(len(imgs), -1))):
-            raise _not_finite(imgs)
+        invalid = outside_range(y, [share_image_bound(p, x) for x in xs])
+        found, range_notes = range_findings(xs, invalid, RANGE_WORDS)
+        if found:
+            y = np.where(invalid, 0.0, y)
         res = real_consistency_check(
-            y, xs, p.k, precision=share_precision(y, p.precision), correct=t
+            y,
+            xs,
+            p.k,
+            precision=share_precision(y, p.precision),
+            correct=t,
+            invalid=invalid if found else None,
+            bound_rows=(0,),
         )
-        rgb = np.clip(np.floor(res.coefficients[0] + FLOOR_EPSILON), 0, 255).astype(np.uint8)
+        c0 = res.coefficients[0]
+        rgb = np.clip(np.floor(c0 + FLOOR_EPSILON), 0, 255).astype(np.uint8)
         corrected_values = int(res.corrected.sum())
-        counts = res.suspect_counts
+        mask = invalid if res.wrong_mask is None else res.wrong_mask | invalid
+        counts = mask.reshape(len(xs), -1).sum(axis=1)
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
+        assert res.shift_bound is not None
+        caveat = tolerance_caveat(c0, res.shift_bound[0], ~res.ambiguous)
         used, checked = xs, True
     else:
         use = imgs[: p.k]
         used = tuple(im.x for im in use)
         ys = flat_views([im.values for im in use])
-        if finite_count(ys):
-            raise _not_finite(use)
+        his = np.array([share_image_bound(p, x) for x in used])
+        if outside_count(ys, his):  # that datacenter is inconsistent, not a crash
+            y = np.stack([im.values for im in use])
+            invalid = outside_range(y, list(his))
+            wrong, range_notes = range_findings(used, invalid, RANGE_WORDS)
+            unresolved = int(invalid.any(axis=0).sum())
+            ys = flat_views(list(np.where(invalid, 0, y)))
         nums, dens = rational_rows([exact_lagrange_coefficients(used, 0)])
         out = np.empty((1, ys[0].size), dtype=np.uint8)
         rational_kernel(ys, nums, dens, 1.0, out, offset=FLOOR_EPSILON)
@@ -263,13 +299,36 @@ def recover(
         t=t,
         assumed=assumed,
         corrected_values=corrected_values,
-        remarks=[f"{op_unres} opacity pixel(s) disagree"] if op_unres else [],
+        remarks=range_notes + ([f"{op_unres} opacity pixel(s) disagree"] if op_unres else []),
+        caveat=caveat,
     )
 
 
-def _not_finite(imgs: Sequence[ShareImage]) -> ValueError:
-    bad = [im.x for im in imgs if not np.isfinite(im.values).all()]
-    return ValueError(f"share image(s) {bad} contain NaN or infinity")
+#: the range of an SR-MSSS share image value, in words (:func:`share_image_bound`)
+RANGE_WORDS = "[0, the largest honest share-image value 255 + a_max·Σ_{i<k} x^i]"
+
+
+def tolerance_caveat(c0: np.ndarray, bound: np.ndarray, accepted: np.ndarray) -> str:
+    """What the residual tolerance leaves open in an accepted SR-MSSS image, in words.
+
+    ``bound`` is B ≥ |C − C_honest| (:func:`sharecast.sharing.real_consistency_check`'s
+    ``shift_bound`` of a_0): at a value where ⌊C + ε⌋ clipped to 0..255 differs from
+    ⌊C + ε ± B⌋ clipped alike, shares moved within their tolerance could have moved the
+    colour by up to L = ⌊C + ε + B⌋ − ⌊C + ε − B⌋ levels; elsewhere the colour is the one
+    the honest shares give.  Returns "" when no accepted value is in doubt."""
+    b = np.where(accepted, bound, 0.0)
+    lo = np.clip(np.floor(c0 + FLOOR_EPSILON - b), 0, 255)
+    hi = np.clip(np.floor(c0 + FLOOR_EPSILON + b), 0, 255)
+    doubt = accepted & ~(hi == lo)  # NaN (never expected) counts as doubt
+    n = int(doubt.sum())
+    if not n:
+        return ""
+    levels = int(np.nan_to_num(hi - lo, nan=255.0)[doubt].max())
+    return (
+        f"{n} colour value(s) lie within the share tolerance (±{float(b[doubt].max()):.2g}) "
+        f"of a level boundary: each may be up to {levels} level(s) from the honest "
+        "shares' colour, every other value is exactly theirs"
+    )
 
 
 SCHEME = register(MSSS())

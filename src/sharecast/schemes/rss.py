@@ -17,6 +17,7 @@ Client:      solve the Vandermonde system from any k = t + 3 shares for the coef
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -42,7 +43,9 @@ from ._common import (
     finish_recovery,
     opacity_consensus,
     opacity_u8,
+    outside_range,
     prepared_for,
+    range_findings,
     split_blocks,
 )
 from ._fastrecover import flat_views, rational_kernel, rational_rows
@@ -243,6 +246,19 @@ class RSS(Scheme[RSSParams]):
         return vals
 
 
+def share_image_bound(params: RSSParams, x: int) -> int:
+    """The largest value an honest SR-RSS share image at share number x can hold:
+    ⌊F_x·10^g·(1 + 10^−9) + ½⌋ with F_x = a_max·Σ_{j<t} x^j + 255·(x^t + x^(t+1) + x^(t+2)).
+
+    C_x = Σ_i O_i Σ_v D_v F'_v(x) with F'_v(x) in [0, F_x] (a_j ≥ 0, colours in [0, 255]),
+    D_v ≥ 0 summing to 1 and Σ_i O_i ≤ 1, so 0 ≤ C_x ≤ F_x up to the float compositing
+    error (10^−9 relative, as in the residual precision); the datacenter sends
+    round(C_x·10^g).  The wire bounds every image by the largest x = n only."""
+    p = params
+    f = ramp_share_bound(p.t, 3, int(x), p.coef_max) * 10**p.g
+    return int(np.floor(f * (1 + 1e-9) + 0.5))
+
+
 def recover(
     images: Sequence[ShareImage], *, verify: bool = True, correct: int | None = None
 ) -> Recovery:
@@ -258,22 +274,39 @@ def recover(
     scale = 10.0**p.g
     wrong: dict[int, int] = {}
     unresolved = 0
+    range_notes: list[str] = []
     if verify and len(imgs) > p.k:
         y = np.stack([im.values[..., 0].astype(np.float64) for im in imgs])
+        invalid = outside_range(y, [share_image_bound(p, x) for x in xs])
+        found, range_notes = range_findings(xs, invalid, RANGE_WORDS)
+        if found:
+            y = np.where(invalid, 0.0, y)
         # each value carries the rounding to g decimals (≤ 0.5) plus float compositing error
         prec = 0.5 + np.abs(y) * 1e-9
-        res = real_consistency_check(y, xs, p.k, precision=prec, correct=t)
+        res = real_consistency_check(
+            y, xs, p.k, precision=prec, correct=t, invalid=invalid if found else None
+        )
         corrected_values = int(res.corrected.sum())
         rgb = np.clip(np.floor(np.moveaxis(res.coefficients[p.t :], 0, -1) / scale), 0, 255).astype(
             np.uint8
         )
-        counts = res.suspect_counts
+        mask = invalid if res.wrong_mask is None else res.wrong_mask | invalid
+        counts = mask.reshape(len(xs), -1).sum(axis=1)
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
         used, checked = xs, True
     else:
         use = imgs[: p.k]
         used = tuple(im.x for im in use)
+        y = np.stack([im.values[..., 0] for im in use])
+        invalid = outside_range(y, [share_image_bound(p, x) for x in used])
+        wrong, range_notes = range_findings(used, invalid, RANGE_WORDS)
+        if wrong:  # that datacenter is inconsistent, not a crash
+            unresolved = int(invalid.any(axis=0).sum())
+            use = [
+                dataclasses.replace(im, values=np.where(iv, 0, im.values[..., 0])[..., None])
+                for im, iv in zip(use, invalid, strict=True)
+            ]
         ys = flat_views([im.values for im in use])  # int64: exact below 2^53
         nums, dens = rational_rows(exact_vandermonde_inverse(used)[p.t :])
         out = np.empty((3, ys[0].size), dtype=np.uint8)
@@ -302,8 +335,12 @@ def recover(
         assumed=assumed,
         corrected_values=corrected_values,
         notes=notes,
-        remarks=[f"{op_unres} opacity pixel(s) disagree"] if op_unres else [],
+        remarks=range_notes + ([f"{op_unres} opacity pixel(s) disagree"] if op_unres else []),
     )
+
+
+#: the range of an SR-RSS share image value, in words (:func:`share_image_bound`)
+RANGE_WORDS = "[0, the largest honest share-image value round(F_x·10^g)]"
 
 
 SCHEME = register(RSS())

@@ -85,7 +85,8 @@ from ._common import (
     correction_for,
     finish_recovery,
     new_sharing_nonce,
-    values_outside_field,
+    outside_range,
+    range_findings,
 )
 from ._params import ParameterError, SchemeParams
 from ._registry import register
@@ -383,12 +384,13 @@ def recover(
     t, assumed = correction_for(len(use), p.k, correct, verify)
     xs = tuple(im.x for im in use)
     y = np.stack([im.values[..., 0] for im in use])  # (m, H, W)
-    if int(y.min()) < 0 or int(y.max()) >= p.q:
-        raise values_outside_field(use, p.q, "X-ray")
-    res = shamir_robust_decode(y, xs, p.k, p.q, correct=t)
+    # a value outside [0, q) is no share of GF(q): its datacenter is inconsistent there
+    invalid = outside_range(y, [p.q - 1] * len(use))
+    found, remarks = range_findings(xs, invalid, f"[0, q − 1 = {p.q - 1}]")
+    res = shamir_robust_decode(y, xs, p.k, p.q, correct=t, invalid=invalid if found else None)
     checked = len(use) > p.k
-    wrong = dict(zip(xs, (int(c) for c in res.wrong_counts), strict=True)) if checked else {}
-    unresolved = int(res.uncorrectable.sum()) if checked else 0
+    wrong = dict(zip(xs, (int(c) for c in res.wrong_counts), strict=True)) if checked else found
+    unresolved = int(res.uncorrectable.sum()) if (checked or found) else 0
     fixed = res.values.astype(np.int64)
     ray = fixed.astype(np.float64) / float(p.scale)
     shape = fixed.shape
@@ -406,6 +408,7 @@ def recover(
         t=t,
         assumed=assumed,
         corrected_values=int(res.corrected.sum()) if checked else 0,
+        remarks=remarks,
     )
     kw = {f.name: getattr(base, f.name) for f in fields(base)}
     return XRayRecovery(**kw, ray_sum_fixed=fixed, ray_sum=ray)

@@ -21,6 +21,11 @@ E <= e: the value is correct and exactly the wrong shares are marked.  e < E <= 
 value is never reported consistent; it is either ``uncorrectable`` or (if the wrong shares
 were chosen to fit another polynomial, which random errors almost never do) ``corrected`` to a
 wrong value.  Corrections are only as trustworthy as the assumption E <= e.
+
+Values known to be wrong (``invalid``: e.g. outside [0, q), which no share of GF(q) holds)
+are decoded as the value 0 — any value is just another wrong value, so the statements above
+hold unchanged — and then always counted as wrong shares: marked in ``wrong_mask``, and the
+value is ``uncorrectable`` when they and the decoder's own finds exceed the radius.
 """
 
 from __future__ import annotations
@@ -46,7 +51,8 @@ class RobustDecodeResult:
 
     values: int64 (...) decoded secrets (where ``uncorrectable``: the plain reconstruction from
         the first k shares, not to be trusted).
-    wrong_mask: bool (m, ...) share i was found wrong at that value (and corrected around).
+    wrong_mask: bool (m, ...) share i was found wrong at that value (and corrected around),
+        or is marked ``invalid`` there (m > k; with m = k nothing is marked).
     uncorrectable: bool (...) more than ``max_correctable`` wrong shares detected.
     xs: share numbers of the m rows, k: threshold.
     verified: True iff there was redundancy to check (m > k); ``reason`` says why not.
@@ -85,8 +91,10 @@ class RobustDecodeResult:
 
     @property
     def corrected(self) -> np.ndarray:
-        """bool (...): values where at least one share was wrong and was corrected."""
-        return np.asarray(self.wrong_mask.any(axis=0))
+        """bool (...): values where at least one share was wrong and was corrected (not
+        uncorrectable: an invalid share is marked wrong there too, but nothing was
+        corrected)."""
+        return np.asarray(self.wrong_mask.any(axis=0) & ~self.uncorrectable)
 
     @property
     def suspect_shares(self) -> tuple[int, ...]:
@@ -239,7 +247,13 @@ def _tables(
 
 
 def shamir_robust_decode(
-    shares: object, xs: object, k: int, q: int, *, correct: int | None = None
+    shares: object,
+    xs: object,
+    k: int,
+    q: int,
+    *,
+    correct: int | None = None,
+    invalid: np.ndarray | None = None,
 ) -> RobustDecodeResult:
     """Reconstruct GF(q) Shamir secrets from m >= k shares (m, ...) at share numbers xs,
     correcting up to t wrong shares per value and naming them.
@@ -250,7 +264,9 @@ def shamir_robust_decode(
     Against c colluding shares an accepted value is right whenever c + t ≤ m − k (the
     coalition policy of :mod:`sharecast.schemes._guarantee`).
     m = k: nothing can be checked; the plain reconstruction is returned with verified False.
-    Share values outside [0, q) raise ValueError (a malformed share, not a tampered value).
+    ``invalid``: bool, broadcastable to the shares' shape: values known to be wrong (module
+    docstring), counted as wrong shares (m = k: ``uncorrectable``).  Share values outside
+    [0, q) that ``invalid`` does not mark raise ValueError (a malformed share).
     """
     q = _check_prime(int(q))
     x = as_xs(xs)
@@ -266,6 +282,13 @@ def shamir_robust_decode(
         raise ValueError(f"shares must have shape ({m}, ...) for xs = {x}, got {y.shape}")
     shape = y.shape[1:]
     y2 = y.reshape(m, -1)
+    inv = None
+    if invalid is not None:
+        inv = np.broadcast_to(np.asarray(invalid, dtype=bool), y.shape).reshape(m, -1)
+        if inv.any():
+            y2 = np.where(inv, np.int64(0), y2)  # decoded as a wrong value (module docstring)
+        else:
+            inv = None
     values = np.empty(y2.shape[1], dtype=np.int64)
     wrong = np.zeros(y2.shape, dtype=bool)
     uncorr = np.zeros(y2.shape[1], dtype=bool)
@@ -291,6 +314,13 @@ def shamir_robust_decode(
         verified = True
     if bad:
         raise ValueError(f"{bad} share value(s) outside [0, q): not shares of GF({q})")
+    if inv is not None:
+        wrong |= inv
+        if m == k:
+            uncorr |= inv.any(axis=0)
+            wrong[:] = False  # nothing was corrected around: the value is detected
+        else:
+            uncorr |= wrong.sum(axis=0) > e
     return RobustDecodeResult(
         values=values.reshape(shape),
         wrong_mask=wrong.reshape((m,) + shape),
