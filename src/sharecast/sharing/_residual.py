@@ -317,17 +317,18 @@ def real_consistency_check(
                 idx = np.flatnonzero((count == 1) & (choice == n_w))
                 if idx.size == 0:
                     continue
-                keep = [j for j in range(m) if j not in w]
-                sub, others = keep[:r], [j for j in range(m) if j not in keep[:r]]
+                fit = [j for j in range(m) if j not in w][:r]
+                w_rest = np.array([j for j in range(m) if j not in fit], dtype=np.int64)
+                bad_rows = np.array(w, dtype=np.int64)
                 where = cols[idx]
-                res, _, slack = _residuals(yb[:, idx], pb[:, idx], x, sub, others)
-                cf, _ = _coefficients(yb[sub][:, idx], tuple(x[j] for j in sub))
-                wrong[list(w), where[:, None]] = True
+                res, _, slack = _residuals(yb[:, idx], pb[:, idx], x, fit, [int(j) for j in w_rest])
+                cf, _ = _coefficients(yb[fit][:, idx], tuple(x[j] for j in fit))
+                wrong[np.ix_(bad_rows, where)] = True
                 coeffs[:, where] = cf
                 eps[:, where] = prec[:, where]
-                eps[np.ix_(others, where)] += res + slack
+                eps[np.ix_(w_rest, where)] += res + slack
                 agree[:, where] = True
-                agree[np.ix_(list(w), where)] = False
+                agree[np.ix_(bad_rows, where)] = False
                 accepted[where] = True
         one = wrong.sum(axis=0) == 1
         suspect[one] = wrong[:, one].argmax(axis=0)
