@@ -302,3 +302,20 @@ def test_msss_tolerance_shift_is_stated_in_the_guarantee():
     m = re.search(r"(\d+) colour value\(s\) lie within .* up to (\d+) level", r.guarantee.text)
     assert m is not None, r.guarantee.text
     assert int(m.group(1)) >= int((diff > 0).sum()) and int(m.group(2)) >= diff.max()
+
+
+def test_bound_cap_covers_the_exact_bound():
+    """SR-MSSS recovery computes the exact bound only where the one-pass cap leaves a
+    floor open, so the cap must never be below the exact bound."""
+    rng = np.random.default_rng(7)
+    sh = integer_split(rng.integers(0, 256, (8, 8)), 3, 6).astype(np.float64)
+    sh += rng.uniform(-1e-4, 1e-4, sh.shape)
+    sh[2, 1, 1] += 5.0  # one corrected value
+    res = real_consistency_check(sh, range(1, 7), 3, precision=1e-4, bound_rows=(0,))
+    exact = res.coefficient_bound(0)
+    assert res.corrected[1, 1] and np.isfinite(exact).all()
+    assert (res.coefficient_bound_cap(0) >= exact).all()
+    np.testing.assert_array_equal(exact, res.shift_bound[0])
+    where = np.zeros((8, 8), dtype=bool)
+    where[1, 1] = where[3, 4] = True
+    np.testing.assert_array_equal(res.coefficient_bound(0, where), exact[where])

@@ -38,6 +38,7 @@ from ..render.raycast import FLOOR_EPSILON
 from ..render.shares import render_float_shares
 from ..sharing import (
     DEFAULT_COEFF_RANGE,
+    ResidualCheckResult,
     exact_lagrange_coefficients,
     integer_share_bound,
     real_consistency_check,
@@ -258,7 +259,6 @@ def recover(
             precision=share_precision(y, p.precision),
             correct=t,
             invalid=invalid if found else None,
-            bound_rows=(0,),
         )
         c0 = res.coefficients[0]
         rgb = np.clip(np.floor(c0 + FLOOR_EPSILON), 0, 255).astype(np.uint8)
@@ -267,8 +267,7 @@ def recover(
         counts = mask.reshape(len(xs), -1).sum(axis=1)
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
-        assert res.shift_bound is not None
-        caveat = tolerance_caveat(c0, res.shift_bound[0], ~res.ambiguous)
+        caveat = tolerance_caveat(c0, _colour_bound(res, c0), ~res.ambiguous)
         used, checked = xs, True
     else:
         use = imgs[: p.k]
@@ -306,6 +305,19 @@ def recover(
 
 #: the range of an SR-MSSS share image value, in words (:func:`share_image_bound`)
 RANGE_WORDS = "[0, the largest honest share-image value 255 + a_max·Σ_{i<k} x^i]"
+
+
+def _colour_bound(res: ResidualCheckResult, c0: np.ndarray) -> np.ndarray:
+    """B ≥ |C − C_honest| where it can move the floor, 0 where it cannot: the one-pass cap
+    first, the exact bound only at the values whose floor the cap leaves open."""
+    cap = res.coefficient_bound_cap(0)
+    lo = np.floor(c0 + FLOOR_EPSILON - cap)
+    hi = np.floor(c0 + FLOOR_EPSILON + cap)
+    maybe = ~(np.clip(lo, 0, 255) == np.clip(hi, 0, 255)) & ~res.ambiguous
+    out = np.zeros(c0.shape)
+    if maybe.any():
+        out[maybe] = res.coefficient_bound(0, maybe)
+    return out
 
 
 def tolerance_caveat(c0: np.ndarray, bound: np.ndarray, accepted: np.ndarray) -> str:

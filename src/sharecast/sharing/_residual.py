@@ -99,7 +99,11 @@ class ResidualCheckResult:
     radius: the correction radius t used.
     shift_bound: float64 (len(bound_rows), ...) how far each requested coefficient of an
         accepted value can be from the honest one (module docstring; inf where ambiguous),
-        or None when no rows were requested.
+        or None when no rows were requested (:meth:`coefficient_bound` computes it for
+        chosen values only).
+    eps, agreeing: (m, P) the ε_j of the accepted fit and which shares agree with it (the
+        inputs of the bound; None when nothing was checked).
+    accepted: bool (P,) consistent or corrected.
     """
 
     coefficients: np.ndarray
@@ -113,6 +117,37 @@ class ResidualCheckResult:
     wrong_mask: np.ndarray | None = None
     radius: int = 0
     shift_bound: np.ndarray | None = None
+    eps: np.ndarray | None = None
+    agreeing: np.ndarray | None = None
+    accepted: np.ndarray | None = None
+
+    def coefficient_bound(self, row: int, where: np.ndarray | None = None) -> np.ndarray:
+        """``shift_bound`` of coefficient ``row`` (module docstring), at the values
+        ``where`` (bool (...)) only: float64 (count,), or (...) for every value when
+        ``where`` is None; inf where not accepted or nothing was checked."""
+        sel = slice(None) if where is None else np.flatnonzero(np.asarray(where).reshape(-1))
+        if self.eps is None or self.agreeing is None or self.accepted is None:
+            n = self.inconsistent.size if where is None else int(np.asarray(where).sum())
+            full = np.full(n, np.inf)
+            return full.reshape(self.inconsistent.shape) if where is None else full
+        out: np.ndarray = _shift_bound(
+            self.eps[:, sel], self.agreeing[:, sel], self.xs, self.r, (row,)
+        )[0]
+        out[~self.accepted[sel]] = np.inf
+        return out.reshape(self.inconsistent.shape) if where is None else out
+
+    def coefficient_bound_cap(self, row: int) -> np.ndarray:
+        """float64 (...): an upper bound of :meth:`coefficient_bound` that costs one pass,
+        max_H Σ_j |V_H^{−1}[row][j]| · max_{agreeing j} ε_j (inf where not accepted)."""
+        if self.eps is None or self.agreeing is None or self.accepted is None:
+            return np.full(self.inconsistent.shape, np.inf)
+        c = max(
+            sum(abs(float(v)) for v in exact_vandermonde_inverse(h)[row])
+            for h in itertools.combinations(self.xs, self.r)
+        )
+        e = np.where(self.agreeing, self.eps, 0.0).max(axis=0)
+        out = np.where(self.accepted & np.isfinite(e), c * e * (1 + 1e-9), np.inf)
+        return np.asarray(out).reshape(self.inconsistent.shape)
 
     @property
     def can_name(self) -> bool:
@@ -172,11 +207,12 @@ def _residuals(
 def _ratio(res: np.ndarray, tol: np.ndarray) -> np.ndarray:
     """|residual| / tol, 0 where the residual is exactly 0, inf where either is not finite
     (so that ``ratio <= 1`` is the only test of agreement and fails on NaN)."""
-    ok = np.isfinite(res) & np.isfinite(tol)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        q = np.where(res == 0, 0.0, res / tol)
-    out: np.ndarray = np.where(ok & ~np.isnan(q), q, np.inf)
-    return out
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        q: np.ndarray = res / tol
+    q[res == 0] = 0.0
+    q[~np.isfinite(tol)] = np.inf  # an overflowing tolerance proves nothing
+    q[~(q <= np.inf)] = np.inf  # NaN (inf residual over inf tolerance, ...): disagree
+    return q
 
 
 def _agree(res: np.ndarray, tol: np.ndarray) -> np.ndarray:
@@ -275,7 +311,8 @@ def real_consistency_check(
         )
     first, rest = list(range(r)), list(range(r, m))
     res0, tol0, slack0 = _residuals(y, prec, x, first, rest)
-    ratio = _ratio(res0, tol0).max(axis=0)
+    ratio0 = _ratio(res0, tol0)
+    ratio = ratio0.max(axis=0)
     bad = ~(ratio <= 1.0) | inv.any(axis=0) | ~fin
     ratio = np.where(bad & (ratio <= 1.0), np.inf, ratio)
     wrong = np.zeros(y.shape, dtype=bool)
@@ -283,7 +320,7 @@ def real_consistency_check(
     eps = prec.copy()
     eps[rest] += res0 + slack0
     agree = ~inv
-    agree[rest] &= _agree(res0, tol0)
+    agree[rest] &= ratio0 <= 1.0
     accepted = ~bad
     if t >= 1 and bad.any():
         pending = np.flatnonzero(bad)
@@ -337,6 +374,8 @@ def real_consistency_check(
         bound = _shift_bound(eps, agree, x, r, rows)
         bound[:, ~accepted] = np.inf
         bound = bound.reshape((len(rows),) + shape)
+    with np.errstate(invalid="ignore"):
+        eps = np.where(agree, eps, np.inf)  # a disagreeing share's ε is never used
     reason = f"{m} shares, r = {r}: detects inconsistency" + (
         f"; corrects and names up to {t} wrong share(s)"
         if t >= 1
@@ -358,4 +397,7 @@ def real_consistency_check(
         wrong.reshape((m,) + shape),
         t,
         bound,
+        eps,
+        agree,
+        accepted,
     )
