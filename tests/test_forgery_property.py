@@ -175,8 +175,8 @@ def _forge(i: int, coalition: list[int], strategy: str, data) -> list:
             if scheme == "msss":
                 f = data.draw(st.floats(-60.0, 60.0, allow_nan=False))
                 v = np.where(where, v + f * share_precision(v, p.precision), v)
-            else:
-                v = np.where(where, v + data.draw(st.integers(-8, 8)), v)
+            else:  # SR-RSS: whole 10^−g units, within the 0.5-per-share rounding tolerance
+                v = np.where(where, np.clip(v + data.draw(st.integers(-8, 8)), 0, None), v)
         out[x - 1] = dataclasses.replace(im, values=v, opacity=op)
     return out
 

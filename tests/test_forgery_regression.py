@@ -319,3 +319,21 @@ def test_bound_cap_covers_the_exact_bound():
     where = np.zeros((8, 8), dtype=bool)
     where[1, 1] = where[3, 4] = True
     np.testing.assert_array_equal(res.coefficient_bound(0, where), exact[where])
+
+
+def test_rss_tolerance_shift_is_stated_in_the_guarantee(rgba):
+    """SR-RSS agrees within 0.5 per share (the rounding to g decimals): one datacenter at
+    (3, 4, 5) moving its share by 3·10^−g everywhere stays within the tolerance and moves R
+    by up to ≈ 4.3·3·10^−g (the x-coefficient of the inverse Vandermonde matrix), which
+    flips floors.  The image still reads "verified" (one datacenter is within what it
+    covers), and its guarantee counts the values in doubt."""
+    ims = _images(rgba, "rss", 4, 5)
+    honest = recover(ims)
+    forged = list(ims)
+    forged[0] = dataclasses.replace(ims[0], values=ims[0].values + 3)
+    r = recover(forged)
+    diff = np.abs(r.rgb.astype(int) - honest.rgb.astype(int))
+    assert r.guarantee.level is Level.VERIFIED and r.guarantee.detects >= 1 and diff.any()
+    m = re.search(r"(\d+) colour value\(s\) lie within .* up to (\d+) level", r.guarantee.text)
+    assert m is not None, r.guarantee.text
+    assert int(m.group(1)) >= int((diff > 0).sum()) and int(m.group(2)) >= diff.max()

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..classify import RGBAVolume
 from ..render import DEFAULT_OPTIONS, Camera, Geometry, PreparedOpacity, ViewOptions
+from ..sharing import ResidualCheckResult
 from ._guarantee import Guarantee, Level, resolve_correction
 from ._params import SchemeParams
 from ._types import IncompatibleShares, InsufficientShares, Recovery, ShareImage, ShareVolume
@@ -368,3 +369,46 @@ def merge_wrong(*dicts: dict[int, int]) -> dict[int, int]:
             if c:
                 out[x] = out.get(x, 0) + int(c)
     return dict(sorted(out.items()))
+
+
+def tolerance_caveat(
+    res: ResidualCheckResult, rows: Sequence[int], scale: float, offset: float = 0.0
+) -> str:
+    """What the residual tolerance leaves open in an accepted real-valued image, in words
+    (SR-MSSS: row 0, scale 1, offset ε = 2^−10; SR-RSS: rows t..t+2, scale 10^g).
+
+    Colour channel = ⌊a_row / scale + offset⌋ clipped to 0..255.  B_row ≥ |a_row − a_row of
+    the honest shares| is the residual check's shift bound
+    (:meth:`~sharecast.sharing.ResidualCheckResult.coefficient_bound`, derived in
+    :mod:`sharecast.sharing._residual`): where ⌊a/scale + offset ± B/scale⌋ (clipped) differ,
+    shares moved within their tolerance could have moved that channel by up to
+    L = ⌊a/s + o + B/s⌋ − ⌊a/s + o − B/s⌋ levels; everywhere else the channel is the one the
+    honest shares give.  The exact bound is computed only where the one-pass cap
+    (:meth:`~sharecast.sharing.ResidualCheckResult.coefficient_bound_cap`) leaves a floor
+    open.  Returns "" when no accepted value is in doubt."""
+    accepted = ~res.ambiguous
+    n, levels, top = 0, 0, 0.0
+    for row in rows:
+        c = res.coefficients[row] / scale + offset
+        cap = res.coefficient_bound_cap(row) / scale
+        maybe = accepted & ~(
+            np.clip(np.floor(c - cap), 0, 255) == np.clip(np.floor(c + cap), 0, 255)
+        )
+        if not maybe.any():
+            continue
+        b = res.coefficient_bound(row, maybe) / scale
+        cm = c[maybe]
+        lo = np.clip(np.floor(cm - b), 0, 255)
+        hi = np.clip(np.floor(cm + b), 0, 255)
+        doubt = ~(hi == lo)  # NaN (never expected) counts as doubt
+        if doubt.any():
+            n += int(doubt.sum())
+            levels = max(levels, int(np.nan_to_num(hi - lo, nan=255.0)[doubt].max()))
+            top = max(top, float(np.nan_to_num(b[doubt], nan=np.inf).max()))
+    if not n:
+        return ""
+    return (
+        f"{n} colour value(s) lie within the share tolerance (±{top:.2g} level) of a level "
+        f"boundary: each may be up to {levels} level(s) from the honest shares' colour, "
+        "every other value is exactly theirs"
+    )

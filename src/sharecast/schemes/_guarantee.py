@@ -39,7 +39,12 @@ never ``verified``, and says which coalitions it no longer covers (c > r − k �
 
 Real-valued shares (SR-MSSS, SR-RSS) use the same counting with "agree" meaning "within
 the residual tolerance" (:mod:`sharecast.sharing._residual`): a change smaller than the
-stated share precision is not a detectable disagreement.  Opacity is a repetition code over
+stated share precision is not a detectable disagreement, so a verified or corrected image
+of these schemes is the honest one only up to a bound B per value, and its text counts the
+colour values within B of a level boundary (``caveat``; :func:`._common.tolerance_caveat`).
+For every scheme a share value outside the range its parameters allow (or not finite) is a
+wrong share wherever it appears (issue 22), and every comparison reads NaN or ±inf as
+"disagree".  Opacity is a repetition code over
 the share images that carry it (distance r); correcting minorities of at most t of them is
 safe for the same t, since t ≤ r − 2k + 1 < r − c.
 """

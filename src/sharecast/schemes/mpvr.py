@@ -4,7 +4,9 @@ Owner:       C_{v,p} = (C_v + Σ_{i=1}^{k−1} a_{v,i} p^i) mod q, a_{v,i} unifo
              from the CSPRNG, x_p = p (§6.2.1).
 Datacenter:  C'_p = Σ_i (Σ_v C_{v,p} D_v^(d) mod q) O_i^(f) mod q (eqs. 17, 18).
 Client:      C' = Σ_p λ_p C'_p mod q over any k shares, colour = ⌊C' / 10^(d+f)⌋ (§6.2.4).
-             A C' above (255 + ε_max)·10^(d+f) cannot be a real colour: tampering.
+             A C' above (255 + ε_max)·10^(d+f) cannot be a real colour: tampering; a share
+             image value outside [0, q) is no share of GF(q): a wrong share there (named,
+             detected or corrected around, issue 22), never an error of the recovery.
              With m > k shares the Reed–Solomon structure detects m − k wrong shares per
              value, or corrects t and names them (beyond the paper); by default t is the
              coalition-safe max(0, m − 2k + 1) (:mod:`._guarantee`), more only with an

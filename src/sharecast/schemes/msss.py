@@ -21,6 +21,24 @@ mismatches in every k-subset and the all-n recovery of every data set in
 ``../shared/data`` (``benchmarks/msss_exactness.py``). Not a proof for every volume: float
 compositing in a different summation order cannot give one (only exact integer arithmetic
 in both renderers could).
+
+What a "verified" SR-MSSS image guarantees (issue 22).  Every share image value must lie
+in [0, S_x + δ] (:func:`share_image_bound`); anything else — negative, too large, NaN,
+±inf, the finite 1.7·10^308 whose prediction overflowed the old check — is a wrong share
+there, never compared.  Inside the range, agreement is within the share precision δ
+(:func:`share_precision`), not equality: a coalition can move its shares by less than their
+tolerance unseen, amplified by the Lagrange coefficients.  At (3, 5) datacenters 1 and 2
+lower C by up to 15T_4 + 6T_5 (T_o the residual tolerance of share o), measured ≤ 1.9·10^−3
+on the CT head (ct-bone and ct-skin, three views, 128²), which moved 0.025 % of the colour
+values by one level while "verified" (``benchmarks/msss_tolerance.py``; the review's 4.7 %
+was on exact-integer colours).  So the guarantee says how far it may be off: the residual
+check bounds |C − C_honest| ≤ B per value from what it received
+(:meth:`~sharecast.sharing.ResidualCheckResult.coefficient_bound`, proved in
+:mod:`sharecast.sharing._residual`), and a verified or corrected image's text counts the
+colour values whose floor B leaves open and by how many levels they may be off
+(:func:`._common.tolerance_caveat`: "N colour value(s) lie within the share tolerance …");
+every other value is exactly the honest shares' colour.  Measured on the CT head: every
+moved value counted; honest recoveries carry the note on 0.015 % of their values.
 """
 
 from __future__ import annotations
@@ -38,7 +56,6 @@ from ..render.raycast import FLOOR_EPSILON
 from ..render.shares import render_float_shares
 from ..sharing import (
     DEFAULT_COEFF_RANGE,
-    ResidualCheckResult,
     exact_lagrange_coefficients,
     integer_share_bound,
     real_consistency_check,
@@ -56,6 +73,7 @@ from ._common import (
     prepared_for,
     range_findings,
     split_blocks,
+    tolerance_caveat,
 )
 from ._fastrecover import flat_views, outside_count, rational_kernel, rational_rows
 from ._params import ParameterError, SchemeParams
@@ -267,7 +285,7 @@ def recover(
         counts = mask.reshape(len(xs), -1).sum(axis=1)
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
-        caveat = tolerance_caveat(c0, _colour_bound(res, c0), ~res.ambiguous)
+        caveat = tolerance_caveat(res, (0,), 1.0, FLOOR_EPSILON)
         used, checked = xs, True
     else:
         use = imgs[: p.k]
@@ -305,42 +323,6 @@ def recover(
 
 #: the range of an SR-MSSS share image value, in words (:func:`share_image_bound`)
 RANGE_WORDS = "[0, the largest honest share-image value 255 + a_max·Σ_{i<k} x^i]"
-
-
-def _colour_bound(res: ResidualCheckResult, c0: np.ndarray) -> np.ndarray:
-    """B ≥ |C − C_honest| where it can move the floor, 0 where it cannot: the one-pass cap
-    first, the exact bound only at the values whose floor the cap leaves open."""
-    cap = res.coefficient_bound_cap(0)
-    lo = np.floor(c0 + FLOOR_EPSILON - cap)
-    hi = np.floor(c0 + FLOOR_EPSILON + cap)
-    maybe = ~(np.clip(lo, 0, 255) == np.clip(hi, 0, 255)) & ~res.ambiguous
-    out = np.zeros(c0.shape)
-    if maybe.any():
-        out[maybe] = res.coefficient_bound(0, maybe)
-    return out
-
-
-def tolerance_caveat(c0: np.ndarray, bound: np.ndarray, accepted: np.ndarray) -> str:
-    """What the residual tolerance leaves open in an accepted SR-MSSS image, in words.
-
-    ``bound`` is B ≥ |C − C_honest| (:func:`sharecast.sharing.real_consistency_check`'s
-    ``shift_bound`` of a_0): at a value where ⌊C + ε⌋ clipped to 0..255 differs from
-    ⌊C + ε ± B⌋ clipped alike, shares moved within their tolerance could have moved the
-    colour by up to L = ⌊C + ε + B⌋ − ⌊C + ε − B⌋ levels; elsewhere the colour is the one
-    the honest shares give.  Returns "" when no accepted value is in doubt."""
-    b = np.where(accepted, bound, 0.0)
-    lo = np.clip(np.floor(c0 + FLOOR_EPSILON - b), 0, 255)
-    hi = np.clip(np.floor(c0 + FLOOR_EPSILON + b), 0, 255)
-    doubt = accepted & ~(hi == lo)  # NaN (never expected) counts as doubt
-    n = int(doubt.sum())
-    if not n:
-        return ""
-    levels = int(np.nan_to_num(hi - lo, nan=255.0)[doubt].max())
-    return (
-        f"{n} colour value(s) lie within the share tolerance (±{float(b[doubt].max()):.2g}) "
-        f"of a level boundary: each may be up to {levels} level(s) from the honest "
-        "shares' colour, every other value is exactly theirs"
-    )
 
 
 SCHEME = register(MSSS())

@@ -13,6 +13,16 @@ Client:      solve the Vandermonde system from any k = t + 3 shares for the coef
              default.  (3, 4, 5): m − k = 1 — one wrong share is detected, never named,
              and two colluders (any coalition of r − k + 1 = 2 < k − 1 = 3) can forge a
              consistent image: the result says so.
+             Share image values must lie in [0, round(F_x·10^g)] per share number x
+             (:func:`share_image_bound`): outside, a wrong share.  Within it, shares agree
+             to 0.5 (the rounding to g decimals): one datacenter can move its share by a few
+             10^−g unseen, which moves R, G, B by up to B per value (measured on the
+             test volume of ``tests/test_forgery_regression.py``, 18², (3, 4, 5): a move of
+             3·10^−g at x = 1 stays "verified" and flips 25 of 972 colour values); the
+             guarantee counts the values within B of a level boundary
+             (:func:`._common.tolerance_caveat`) — on honest (3, 4, 5) images about 11 % of
+             the values, B ≤ 0.45 level, so a verified SR-RSS colour is exact only outside
+             them.
 """
 
 from __future__ import annotations
@@ -47,6 +57,7 @@ from ._common import (
     prepared_for,
     range_findings,
     split_blocks,
+    tolerance_caveat,
 )
 from ._fastrecover import flat_views, rational_kernel, rational_rows
 from ._params import ParameterError, SchemeParams
@@ -275,6 +286,7 @@ def recover(
     wrong: dict[int, int] = {}
     unresolved = 0
     range_notes: list[str] = []
+    caveat = ""
     if verify and len(imgs) > p.k:
         y = np.stack([im.values[..., 0].astype(np.float64) for im in imgs])
         invalid = outside_range(y, [share_image_bound(p, x) for x in xs])
@@ -294,6 +306,7 @@ def recover(
         counts = mask.reshape(len(xs), -1).sum(axis=1)
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
+        caveat = tolerance_caveat(res, (p.t, p.t + 1, p.t + 2), scale)
         used, checked = xs, True
     else:
         use = imgs[: p.k]
@@ -336,6 +349,7 @@ def recover(
         corrected_values=corrected_values,
         notes=notes,
         remarks=range_notes + ([f"{op_unres} opacity pixel(s) disagree"] if op_unres else []),
+        caveat=caveat,
     )
 
 

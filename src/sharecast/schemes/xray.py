@@ -14,7 +14,8 @@ Datacenter:  S'_p = Σ_i Σ_v W_{i,v} s_{v,p} mod q, W_{i,v} = round(D_{i,v}·Δ
              sampled too, unlike the paper schemes' skipping of empty blocks).
 Client:      S' = Σ_p λ_p S'_p mod q over any k shares (with m > k, Reed–Solomon decoding
              corrects ⌊(m−k)/2⌋ wrong shares per pixel and names them, as SR-MPVR), the ray
-             sum Ŝ = S'/10^(d+f) ≈ ∫ μ ds (dimensionless for μ in mm⁻¹ and spacing in mm),
+             sum Ŝ = S'/10^(d+f) ≈ ∫ μ ds (dimensionless for μ in mm⁻¹ and spacing in mm;
+             a share value outside [0, q) is a wrong share there, as in SR-MPVR),
              then at view time, on the client only: transmission exp(−Ŝ), window/level,
              colour map (:class:`XRayRecovery`).
 
