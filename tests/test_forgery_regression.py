@@ -342,3 +342,52 @@ def test_rss_tolerance_shift_is_stated_in_the_guarantee(rgba):
     m = re.search(r"(\d+) colour value\(s\) lie within .* up to (\d+) level", r.guarantee.text)
     assert m is not None, r.guarantee.text
     assert int(m.group(1)) >= int((diff > 0).sum()) and int(m.group(2)) >= diff.max()
+
+
+def test_client_view_refuses_the_forged_image():
+    """The client path ``sharecast view`` takes (:meth:`AsyncClient.view`, verify mode):
+    five mock datacenters answer with real SR-MSSS share images over the wire format, and
+    datacenter 3 sends finite 1.7·10^308 everywhere.  7015050 answered "verified" with the
+    forged image; now the view is detected and datacenter 3 is named as tampering."""
+    import asyncio
+    import json
+
+    import httpx
+    from test_net_client_interactive import NONCE, Datacenters, _cam, _manifest
+
+    from sharecast.classify import classify
+    from sharecast.net import AsyncClient, PrivateKey
+    from sharecast.volume import shepp_logan_phantom
+
+    rgba = classify(shepp_logan_phantom(24), "colour-coded")
+    svs = share_volume(rgba, default_params("msss"), volume_id="forgery")
+    svs = [dataclasses.replace(sv, sharing_nonce=NONCE) for sv in svs]
+
+    class Forging(Datacenters):
+        async def handler(self, request: httpx.Request) -> httpx.Response:
+            r = await super().handler(request)
+            entry, _ = self.by_port[request.url.port]
+            if entry.x != 3:
+                return r
+            im, _ = wireio.decode_image(r.content)
+            nonce = bytes.fromhex(json.loads(request.content)["nonce"])
+            data = wireio.encode_image(_huge(im), with_opacity=im.opacity is not None, nonce=nonce)
+            own = {k: v for k, v in r.headers.items() if k.startswith("x-sharecast-")}
+            return httpx.Response(200, content=data, headers=own)
+
+    async def go():
+        owner, key = PrivateKey.generate("owner"), PrivateKey.generate("client")
+        m = _manifest(svs, owner)
+        dcs = Forging(svs, m)
+        c = AsyncClient(
+            m, key=key, owner_key=owner.public, transport=httpx.MockTransport(dcs.handler)
+        )
+        try:
+            v = await c.view(_cam(rgba), mode="verify")
+        finally:
+            await c.aclose()
+        return v
+
+    v = asyncio.run(go())
+    assert v.answered == (1, 2, 3, 4, 5)
+    assert not v.verified and v.guarantee.level == "detected" and v.tampering == (3,)
