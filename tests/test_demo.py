@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 from sharecast.cli import main
 
 
@@ -28,8 +30,12 @@ def test_demo_small(tmp_path, capsys):
         if ln.startswith(("SR-MPVR 3-of", "SR-MSSS 3-of", "SR-RSS 4-of"))
     }
     # one tamperer (datacenter 4): with n = 5 the coalition-safe default detects it
-    for label in ("SR-MPVR 3-of-5", "SR-MSSS 3-of-5", "SR-RSS 4-of-5"):
+    for label in ("SR-MPVR 3-of-5", "SR-MSSS 3-of-5"):
         assert rows[label].startswith("detected  named -; TAMPERING DETECTED"), label
+    # SR-RSS (3, 4, 5) cannot attribute by residuals, but its random values exceed what share
+    # 4 can hold (the wire bounds by share 5's range): that proves datacenter 4 (issue 22)
+    # (about 28 % of its random values do; all within the range: p ≈ 0.72^23, named -)
+    assert re.match(r"detected  named (-|\[4\]); TAMPERING DETECTED", rows["SR-RSS 4-of-5"])
     # correcting it at n = 5 is a printed assumption; at n = 6 it is corrected by default
     assert rows["SR-MPVR 3-of-5 --correct 1"].startswith("corrected named [4]")
     assert "beyond the coalition-safe radius 0" in rows["SR-MPVR 3-of-5 --correct 1"]
@@ -41,8 +47,13 @@ def test_demo_small(tmp_path, capsys):
         for ln in collude.splitlines()
         if ln.startswith(("SR-MPVR 3-of", "SR-MSSS 3-of"))
     }
-    for label in ("SR-MPVR 3-of-5", "SR-MSSS 3-of-5", "SR-MPVR 3-of-6"):
+    for label in ("SR-MPVR 3-of-5", "SR-MPVR 3-of-6"):
         assert rows[label].startswith("detected  named -; TAMPERING DETECTED"), label
+    # SR-MSSS: the demo coalition's shift makes small shares negative, which proves the
+    # colluder that sent them (issue 22): only 2 or 4 may be named
+    assert re.match(
+        r"detected  named (-|\[[24](, [24])?\]); TAMPERING DETECTED", rows["SR-MSSS 3-of-5"]
+    )
     # the old radius, as an assumption, is fooled and blames the honest datacenter 5
     assert rows["SR-MPVR 3-of-5 --correct 1"].startswith("corrected named [5]")
     assert (out / "mpvr_recovered_with_tampering_dc4.png").stat().st_size > 0

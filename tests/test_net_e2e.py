@@ -328,12 +328,21 @@ def test_coordinated_forgery_is_detected_through_the_network(cluster, rgba, sche
     with _client(cluster, m) as c:
         v = c.view(cam, mode="verify")
         assert v.guarantee.level == "detected" and not v.verified and not v.corrected
-        assert v.tampering == () and v.guarantee.detects == 2
+        # SR-MSSS: where the shift makes a share negative, its colluder is proven and named
+        assert set(v.tampering) <= {2, 4} and v.guarantee.detects == 2
+        assert scheme == "msss" or v.tampering == ()
         fooled = c.view(cam, mode="verify", correct=1)
-        assert fooled.guarantee.assumed and fooled.tampering == (5,)  # the honest one
-        assert "could have made a wrong image look corrected" in fooled.summary()
+        assert fooled.guarantee.assumed and not fooled.verified
+        if scheme == "mpvr":
+            assert fooled.tampering == (5,)  # the honest one
+            assert "could have made a wrong image look corrected" in fooled.summary()
+        else:  # the shift leaves [0, S_x] where shares are small: detected even so
+            assert fooled.guarantee.level == "detected" and set(fooled.tampering) <= {2, 4, 5}
         four = [im for im in v.images if im.x != 5]  # without share 5 the forgery is whole
     sub = recover(four)
+    if scheme == "msss":  # the shift left [0, S_x] where shares are small: caught even so
+        assert sub.guarantee.level == "detected" and set(sub.named) <= {2, 4}
+        return
     assert sub.verified and int(np.abs(sub.rgb.astype(int) - honest_ref.rgb.astype(int)).max())
     assert sub.guarantee.detects == 1 and "could go undetected" in sub.summary()
 
@@ -357,7 +366,8 @@ def test_n6_corrects_one_and_detects_two_colluders(cluster, rgba, scheme):
     np.testing.assert_array_equal(v.rgb, ref.rgb)
     with _client(cluster, m2) as c:
         v = c.view(cam, mode="verify")
-    assert v.guarantee.level == "detected" and not v.corrected and v.tampering == ()
+    assert v.guarantee.level == "detected" and not v.corrected
+    assert set(v.tampering) <= {2, 4}  # a colluder, where its shift left the range (SR-MSSS)
 
 
 def _signed(cluster, i, method, path, body=b"", key=None, dc=None):
