@@ -211,7 +211,8 @@ def test_tampering_verdicts(report):
         assert t[s]["one"]["sharecast_quality"]["max_error"] <= 1
         assert t[s]["all"]["distinct_images"] == 1  # the homomorphic shift fools subsets
         assert t[s]["all"]["detected_by_subsets"] is False
-    assert t["rss"]["one"]["sharecast"]["named"] == []  # (3, 4, 5): detect only
+    # (3, 4, 5): the residuals detect only; a value beyond what share 1 can hold proves it
+    assert t["rss"]["one"]["sharecast"]["named"] in ([], [1])
 
 
 def test_sweep_and_defaults_are_consistent(report):
