@@ -298,7 +298,8 @@ def test_tampering_datacenter(cluster, rgba, scheme):
     honest_ref = recover([render_share(sv, cam) for sv in shares])
     with _client(cluster, m) as c:
         v = c.view(cam, mode="verify")  # the coalition-safe default: (3, 5) only detects
-        assert v.tampered and v.guarantee.level == "detected" and v.tampering == ()
+        assert v.tampered and v.guarantee.level == "detected"
+        assert set(v.tampering) <= {2}  # only where its values left the range (issue 22)
         assert not v.verified and not v.corrected
         assert "tamper" in v.summary().lower() or "TAMPERING" in v.summary()
         v = c.view(cam, mode="verify", correct=1)  # the explicit assumption: one is faulty
@@ -310,7 +311,7 @@ def test_tampering_datacenter(cluster, rgba, scheme):
         elif scheme == "msss":  # m = 5 >= k + 2: the wrong share is named and left out
             assert v.tampering == (2,) and v.recovery.corrected
         else:  # (3, 4, 5): detected, not attributable (nothing to correct with)
-            assert not v.verified and v.tampering == () and v.guarantee.level == "detected"
+            assert not v.verified and set(v.tampering) <= {2} and v.guarantee.level == "detected"
 
 
 @pytest.mark.parametrize("scheme", ["mpvr", "msss"])
