@@ -13,6 +13,7 @@ import numpy as np
 
 from ..classify import RGBAVolume
 from ..render import DEFAULT_OPTIONS, Camera, Geometry, PreparedOpacity, ViewOptions
+from ..sharing import ResidualCheckResult
 from ._guarantee import Guarantee, Level, resolve_correction
 from ._params import SchemeParams
 from ._types import IncompatibleShares, InsufficientShares, Recovery, ShareImage, ShareVolume
@@ -220,13 +221,32 @@ def opacity_u8(alpha: np.ndarray) -> np.ndarray:
     return out
 
 
-def values_outside_field(images: Sequence[ShareImage], q: int, scheme: str) -> IncompatibleShares:
-    """The error for share images holding values outside [0, q): they cannot be shares of
-    this GF(q) sharing (a user error, e.g. another scheme's files, not tampering)."""
-    bad = [im.x for im in images if int(im.values.min()) < 0 or int(im.values.max()) >= q]
-    return IncompatibleShares(
-        f"share image(s) {bad} hold values outside [0, q): not {scheme} shares"
-    )
+def outside_range(y: np.ndarray, hi: Sequence[float] | Sequence[int]) -> np.ndarray:
+    """bool (m, ...): ``not (0 <= y[j] <= hi[j])`` for share rows y (m, ...), one bound per
+    row (per share number x: the largest value an honest share image at x can hold).
+
+    Written as the negation of the range test so that NaN and ±inf are outside: a value no
+    honest datacenter sends is marked wrong, never compared (a NaN would pass ``y > hi``)."""
+    h = np.asarray(hi).reshape((len(hi),) + (1,) * (y.ndim - 1))
+    out: np.ndarray = ~((y >= 0) & (y <= h))
+    return out
+
+
+def range_findings(
+    xs: Sequence[int], invalid: np.ndarray, what: str
+) -> tuple[dict[int, int], list[str]]:
+    """Per-share counts of the values ``invalid`` (m, ...) marks, and the remark that names
+    them (``what``: the range, in words).  A value outside the range honest share images
+    take proves that its datacenter sent something other than its share image, so naming
+    it never blames an honest datacenter."""
+    counts = invalid.reshape(len(xs), -1).sum(axis=1)
+    found = {int(x): int(c) for x, c in zip(xs, counts, strict=True) if c}
+    if not found:
+        return {}, []
+    return found, [
+        f"share(s) {sorted(found)} sent {int(counts.sum())} value(s) outside {what}, "
+        "which no honest share image holds"
+    ]
 
 
 def bound_share_image(
@@ -282,6 +302,7 @@ def finish_recovery(
     corrected_values: int = 0,
     notes: Sequence[str] = (),
     remarks: Sequence[str] = (),
+    caveat: str = "",
 ) -> Recovery:
     """The :class:`Recovery` every scheme returns, from what its decoder found.
 
@@ -289,7 +310,8 @@ def finish_recovery(
     (values corrected around, with radius ``t``); ``unresolved``: inconsistent values that
     could not be corrected; ``corrected_values``: values where some share was corrected;
     ``notes``: the scheme's own remarks (in ``message``); ``remarks``: why values are
-    unresolved (in the guarantee's text).
+    unresolved (in the guarantee's text); ``caveat``: how far an accepted image may be off
+    (:meth:`Guarantee.checked`).
     """
     wrong = merge_wrong(wrong, op_wrong)
     named = tuple(x for x, c in wrong.items() if c)
@@ -309,6 +331,7 @@ def finish_recovery(
             corrected_values=max(corrected_values, max(wrong.values(), default=0)),
             unresolved=unresolved,
             remarks=tuple(remarks),
+            caveat=caveat,
         )
     elif unresolved:  # nothing cross-checked, but a value no honest share gives (range)
         why = "; ".join(remarks) or "inconsistent opacity"
@@ -346,3 +369,46 @@ def merge_wrong(*dicts: dict[int, int]) -> dict[int, int]:
             if c:
                 out[x] = out.get(x, 0) + int(c)
     return dict(sorted(out.items()))
+
+
+def tolerance_caveat(
+    res: ResidualCheckResult, rows: Sequence[int], scale: float, offset: float = 0.0
+) -> str:
+    """What the residual tolerance leaves open in an accepted real-valued image, in words
+    (SR-MSSS: row 0, scale 1, offset ε = 2^−10; SR-RSS: rows t..t+2, scale 10^g).
+
+    Colour channel = ⌊a_row / scale + offset⌋ clipped to 0..255.  B_row ≥ |a_row − a_row of
+    the honest shares| is the residual check's shift bound
+    (:meth:`~sharecast.sharing.ResidualCheckResult.coefficient_bound`, derived in
+    :mod:`sharecast.sharing._residual`): where ⌊a/scale + offset ± B/scale⌋ (clipped) differ,
+    shares moved within their tolerance could have moved that channel by up to
+    L = ⌊a/s + o + B/s⌋ − ⌊a/s + o − B/s⌋ levels; everywhere else the channel is the one the
+    honest shares give.  The exact bound is computed only where the one-pass cap
+    (:meth:`~sharecast.sharing.ResidualCheckResult.coefficient_bound_cap`) leaves a floor
+    open.  Returns "" when no accepted value is in doubt."""
+    accepted = ~res.ambiguous
+    n, levels, top = 0, 0, 0.0
+    for row in rows:
+        c = res.coefficients[row] / scale + offset
+        cap = res.coefficient_bound_cap(row) / scale
+        maybe = accepted & ~(
+            np.clip(np.floor(c - cap), 0, 255) == np.clip(np.floor(c + cap), 0, 255)
+        )
+        if not maybe.any():
+            continue
+        b = res.coefficient_bound(row, maybe) / scale
+        cm = c[maybe]
+        lo = np.clip(np.floor(cm - b), 0, 255)
+        hi = np.clip(np.floor(cm + b), 0, 255)
+        doubt = ~(hi == lo)  # NaN (never expected) counts as doubt
+        if doubt.any():
+            n += int(doubt.sum())
+            levels = max(levels, int(np.nan_to_num(hi - lo, nan=255.0)[doubt].max()))
+            top = max(top, float(np.nan_to_num(b[doubt], nan=np.inf).max()))
+    if not n:
+        return ""
+    return (
+        f"{n} colour value(s) lie within the share tolerance (±{top:.2g} level) of a level "
+        f"boundary: each may be up to {levels} level(s) from the honest shares' colour, "
+        "every other value is exactly theirs"
+    )

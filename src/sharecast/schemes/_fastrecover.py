@@ -243,3 +243,19 @@ def flat_views(arrays: Iterable[np.ndarray], dtype: DTypeLike | None = None) -> 
 def finite_count(ys: Arrays) -> Any:
     """Number of non-finite values in the tuple of flat arrays ys (integers: none)."""
     return _numeric.nonfinite_count(_shares(ys))
+
+
+def outside_count(ys: Arrays, his: np.ndarray) -> int:
+    """Number of values of the flat arrays ys with not (0 <= ys[j][i] <= his[j]): values
+    outside the range honest share images take, NaN and ±inf included (a NaN fails both
+    comparisons, so it is counted, never passed). numpy: one pass of two comparisons per
+    array, as fast as a compiled loop at image sizes."""
+    arrs = _shares(ys)
+    hi = np.asarray(his)
+    if hi.shape != (len(arrs),):
+        raise ValueError(f"one bound per share array: {len(arrs)} arrays, bounds {hi.shape}")
+    bad = 0
+    for y, h in zip(arrs, hi.tolist(), strict=True):
+        ok = (y >= 0) & (y <= h)  # NaN: both False
+        bad += int(y.size - np.count_nonzero(ok))
+    return bad

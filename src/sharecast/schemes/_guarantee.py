@@ -39,7 +39,12 @@ never ``verified``, and says which coalitions it no longer covers (c > r − k �
 
 Real-valued shares (SR-MSSS, SR-RSS) use the same counting with "agree" meaning "within
 the residual tolerance" (:mod:`sharecast.sharing._residual`): a change smaller than the
-stated share precision is not a detectable disagreement.  Opacity is a repetition code over
+stated share precision is not a detectable disagreement, so a verified or corrected image
+of these schemes is the honest one only up to a bound B per value, and its text counts the
+colour values within B of a level boundary (``caveat``; :func:`._common.tolerance_caveat`).
+For every scheme a share value outside the range its parameters allow (or not finite) is a
+wrong share wherever it appears (issue 22), and every comparison reads NaN or ±inf as
+"disagree".  Opacity is a repetition code over
 the share images that carry it (distance r); correcting minorities of at most t of them is
 safe for the same t, since t ≤ r − 2k + 1 < r − c.
 """
@@ -172,12 +177,17 @@ class Guarantee:
         corrected_values: int,
         unresolved: int,
         remarks: tuple[str, ...] = (),
+        caveat: str = "",
     ) -> Guarantee:
-        """The guarantee of a checked recovery (r > k) decoded with radius ``t``."""
+        """The guarantee of a checked recovery (r > k) decoded with radius ``t``.
+
+        ``caveat``: how far an accepted (verified or corrected) image may still be from the
+        honest one (SR-MSSS: colours within the share tolerance of a level boundary),
+        appended to the text; empty when the accepted image is exact."""
         detects = max(0, r - k - t)
         coal = _coalition(r, k, t, detects, assumed)
         if unresolved:
-            who = f"; share(s) {list(named)} found wrong elsewhere" if named else ""
+            who = f"; share(s) {list(named)} found wrong" if named else ""
             why = "; ".join(remarks)
             text = (
                 f"TAMPERING DETECTED: {_n(unresolved, 'value')} inconsistent across the {r} "
@@ -191,9 +201,10 @@ class Guarantee:
                 f"corrected {_n(len(named), 'share')} {list(named)} at "
                 f"{_n(corrected_values, 'value')} under the assumption that at most "
                 f"{_n(t, 'datacenter')} {'is' if t == 1 else 'are'} faulty; {coal}"
+                + (f"; {caveat}" if caveat else "")
             )
             return cls(Level.CORRECTED, r, k, t, detects, text, assumed, named)
-        text = f"verified: all {r} share images agree; {coal}"
+        text = f"verified: all {r} share images agree; {coal}" + (f"; {caveat}" if caveat else "")
         return cls(Level.VERIFIED, r, k, t, detects, text, assumed, ())
 
     @classmethod

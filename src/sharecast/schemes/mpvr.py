@@ -4,7 +4,9 @@ Owner:       C_{v,p} = (C_v + Σ_{i=1}^{k−1} a_{v,i} p^i) mod q, a_{v,i} unifo
              from the CSPRNG, x_p = p (§6.2.1).
 Datacenter:  C'_p = Σ_i (Σ_v C_{v,p} D_v^(d) mod q) O_i^(f) mod q (eqs. 17, 18).
 Client:      C' = Σ_p λ_p C'_p mod q over any k shares, colour = ⌊C' / 10^(d+f)⌋ (§6.2.4).
-             A C' above (255 + ε_max)·10^(d+f) cannot be a real colour: tampering.
+             A C' above (255 + ε_max)·10^(d+f) cannot be a real colour: tampering; a share
+             image value outside [0, q) is no share of GF(q): a wrong share there (named,
+             detected or corrected around, issue 22), never an error of the recovery.
              With m > k shares the Reed–Solomon structure detects m − k wrong shares per
              value, or corrects t and names them (beyond the paper); by default t is the
              coalition-safe max(0, m − 2k + 1) (:mod:`._guarantee`), more only with an
@@ -52,9 +54,10 @@ from ._common import (
     finish_recovery,
     opacity_consensus,
     opacity_u8,
+    outside_range,
     prepared_for,
+    range_findings,
     split_blocks,
-    values_outside_field,
 )
 from ._fastrecover import flat_views, mpvr_kernel
 from ._params import ParameterError, SchemeParams
@@ -344,11 +347,14 @@ def recover(
     shape = imgs[0].values.shape
     wrong: dict[int, int] = {}
     unresolved = 0
+    range_notes: list[str] = []
     if verify and len(imgs) > p.k:
         y = np.stack([im.values for im in imgs])  # (m, H, W, 3)
-        if int(y.min()) < 0 or int(y.max()) >= p.q:
-            raise values_outside_field(imgs, p.q, "SR-MPVR")
-        res = shamir_robust_decode(y, xs, p.k, p.q, correct=t)
+        invalid = outside_range(y, [p.q - 1] * len(imgs))
+        _, range_notes = range_findings(xs, invalid, f"[0, q − 1 = {p.q - 1}]")
+        res = shamir_robust_decode(
+            y, xs, p.k, p.q, correct=t, invalid=invalid if range_notes else None
+        )
         value = res.values
         corrected_values = int(res.corrected.sum())
         wrong = dict(zip(xs, (int(c) for c in res.wrong_counts), strict=True))
@@ -366,12 +372,24 @@ def recover(
         n_over, bad = mpvr_kernel(
             flat_views([im.values for im in use], np.int64), lam, pre, p.q, scale, limit, out
         )
-        if bad:
-            raise values_outside_field(use, p.q, "SR-MPVR")
+        if bad:  # values outside [0, q): that datacenter is inconsistent, not a crash
+            y = np.stack([im.values for im in use])
+            invalid = outside_range(y, [p.q - 1] * len(use))
+            wrong, range_notes = range_findings(used, invalid, f"[0, q − 1 = {p.q - 1}]")
+            unresolved = int(invalid.any(axis=0).sum())
+            n_over, _ = mpvr_kernel(
+                flat_views(list(np.where(invalid, 0, y)), np.int64),
+                lam,
+                pre,
+                p.q,
+                scale,
+                limit,
+                out,
+            )
         rgb = out.reshape(shape)
         checked = False
     notes = [f"{n_over} value(s) above (255 + ε_max)·10^(d+f): not a real colour"] if n_over else []
-    remarks = [f"{n_over} not a real colour"] if n_over else []
+    remarks = range_notes + ([f"{n_over} not a real colour"] if n_over else [])
     if op_unres:
         remarks.append(f"{op_unres} opacity pixel(s) disagree")
     return finish_recovery(

@@ -21,6 +21,24 @@ mismatches in every k-subset and the all-n recovery of every data set in
 ``../shared/data`` (``benchmarks/msss_exactness.py``). Not a proof for every volume: float
 compositing in a different summation order cannot give one (only exact integer arithmetic
 in both renderers could).
+
+What a "verified" SR-MSSS image guarantees (issue 22).  Every share image value must lie
+in [0, S_x + δ] (:func:`share_image_bound`); anything else — negative, too large, NaN,
+±inf, the finite 1.7·10^308 whose prediction overflowed the old check — is a wrong share
+there, never compared.  Inside the range, agreement is within the share precision δ
+(:func:`share_precision`), not equality: a coalition can move its shares by less than their
+tolerance unseen, amplified by the Lagrange coefficients.  At (3, 5) datacenters 1 and 2
+lower C by up to 15T_4 + 6T_5 (T_o the residual tolerance of share o), measured ≤ 1.9·10^−3
+on the CT head (ct-bone and ct-skin, three views, 128²), which moved 0.025 % of the colour
+values by one level while "verified" (``benchmarks/msss_tolerance.py``; the review's 4.7 %
+was on exact-integer colours).  So the guarantee says how far it may be off: the residual
+check bounds |C − C_honest| ≤ B per value from what it received
+(:meth:`~sharecast.sharing.ResidualCheckResult.coefficient_bound`, proved in
+:mod:`sharecast.sharing._residual`), and a verified or corrected image's text counts the
+colour values whose floor B leaves open and by how many levels they may be off
+(:func:`._common.tolerance_caveat`: "N colour value(s) lie within the share tolerance …");
+every other value is exactly the honest shares' colour.  Measured on the CT head: every
+moved value counted; honest recoveries carry the note on 0.015 % of their values.
 """
 
 from __future__ import annotations
@@ -51,10 +69,13 @@ from ._common import (
     finish_recovery,
     opacity_consensus,
     opacity_u8,
+    outside_range,
     prepared_for,
+    range_findings,
     split_blocks,
+    tolerance_caveat,
 )
-from ._fastrecover import finite_count, flat_views, rational_kernel, rational_rows
+from ._fastrecover import flat_views, outside_count, rational_kernel, rational_rows
 from ._params import ParameterError, SchemeParams
 from ._registry import register
 from ._scheme import Scheme
@@ -200,6 +221,21 @@ class MSSS(Scheme[MSSSParams]):
         return vals
 
 
+def share_image_bound(params: MSSSParams, x: int) -> float:
+    """The largest value an honest SR-MSSS share image at share number x can hold:
+    S_x + δ(S_x), with S_x = 255 + a_max·Σ_{i=1}^{k−1} x^i and δ :func:`share_precision`.
+
+    A share image value is C_x = Σ_i O_i Σ_v D_v C_{v,x}: the share volume's values
+    C_{v,x} = C_v + Σ_i a_{v,i} x^i lie in [0, S_x] (colours in [0, 255], a_i ≥ 0), the
+    trilinear weights D_v are ≥ 0 and sum to 1, and the compositing weights O_i ≥ 0 sum to
+    1 − T ≤ 1, so 0 ≤ C_x ≤ S_x up to the float error δ.  Anything else (negative, larger,
+    NaN, ±inf — e.g. the finite 1.7·10^308 that overflowed the residual check, issue 22)
+    is not a share image value: its datacenter is inconsistent there."""
+    p = params
+    s = float(integer_share_bound(p.k, int(x), (p.coef_min, p.coef_max)))
+    return s + float(share_precision(np.array([s]), p.precision)[0])
+
+
 def share_precision(values: np.ndarray, precision: int) -> np.ndarray:
     """Bound δ on a share image value's absolute error.
 
@@ -226,25 +262,42 @@ def recover(
     shape = imgs[0].values.shape
     wrong: dict[int, int] = {}
     unresolved = 0
+    range_notes: list[str] = []
+    caveat = ""
     if verify and len(imgs) > p.k:
         y = np.stack([im.values.astype(np.float64) for im in imgs])  # (m, H, W, 3)
-        if finite_count(tuple(y.reshape(len(imgs), -1))):
-            raise _not_finite(imgs)
+        invalid = outside_range(y, [share_image_bound(p, x) for x in xs])
+        found, range_notes = range_findings(xs, invalid, RANGE_WORDS)
+        if found:
+            y = np.where(invalid, 0.0, y)
         res = real_consistency_check(
-            y, xs, p.k, precision=share_precision(y, p.precision), correct=t
+            y,
+            xs,
+            p.k,
+            precision=share_precision(y, p.precision),
+            correct=t,
+            invalid=invalid if found else None,
         )
-        rgb = np.clip(np.floor(res.coefficients[0] + FLOOR_EPSILON), 0, 255).astype(np.uint8)
+        c0 = res.coefficients[0]
+        rgb = np.clip(np.floor(c0 + FLOOR_EPSILON), 0, 255).astype(np.uint8)
         corrected_values = int(res.corrected.sum())
-        counts = res.suspect_counts
+        mask = invalid if res.wrong_mask is None else res.wrong_mask | invalid
+        counts = mask.reshape(len(xs), -1).sum(axis=1)
         wrong = {x: int(c) for x, c in zip(xs, counts, strict=True) if c}
         unresolved = int(res.ambiguous.sum())
+        caveat = tolerance_caveat(res, (0,), 1.0, FLOOR_EPSILON)
         used, checked = xs, True
     else:
         use = imgs[: p.k]
         used = tuple(im.x for im in use)
         ys = flat_views([im.values for im in use])
-        if finite_count(ys):
-            raise _not_finite(use)
+        his = np.array([share_image_bound(p, x) for x in used])
+        if outside_count(ys, his):  # that datacenter is inconsistent, not a crash
+            y = np.stack([im.values for im in use])
+            invalid = outside_range(y, list(his))
+            wrong, range_notes = range_findings(used, invalid, RANGE_WORDS)
+            unresolved = int(invalid.any(axis=0).sum())
+            ys = flat_views(list(np.where(invalid, 0, y)))
         nums, dens = rational_rows([exact_lagrange_coefficients(used, 0)])
         out = np.empty((1, ys[0].size), dtype=np.uint8)
         rational_kernel(ys, nums, dens, 1.0, out, offset=FLOOR_EPSILON)
@@ -263,13 +316,13 @@ def recover(
         t=t,
         assumed=assumed,
         corrected_values=corrected_values,
-        remarks=[f"{op_unres} opacity pixel(s) disagree"] if op_unres else [],
+        remarks=range_notes + ([f"{op_unres} opacity pixel(s) disagree"] if op_unres else []),
+        caveat=caveat,
     )
 
 
-def _not_finite(imgs: Sequence[ShareImage]) -> ValueError:
-    bad = [im.x for im in imgs if not np.isfinite(im.values).all()]
-    return ValueError(f"share image(s) {bad} contain NaN or infinity")
+#: the range of an SR-MSSS share image value, in words (:func:`share_image_bound`)
+RANGE_WORDS = "[0, the largest honest share-image value 255 + a_max·Σ_{i<k} x^i]"
 
 
 SCHEME = register(MSSS())
