@@ -107,7 +107,9 @@ def _verifier(tmp_path, now, **kw):
     owner, client = PrivateKey.generate("o"), PrivateKey.generate("c")
     (tmp_path / "o.pub").write_text(owner.public.line() + "\n")
     (tmp_path / "c.pub").write_text(client.public.line() + "\n")
-    v = Verifier.from_files("dc1", tmp_path / "o.pub", tmp_path / "c.pub", **kw)
+    v = Verifier.from_files(
+        "dc1", tmp_path / "o.pub", tmp_path / "c.pub", clock=lambda: now[0], **kw
+    )
     v.clock = lambda: now[0]
     return v, owner, client
 

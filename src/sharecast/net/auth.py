@@ -29,7 +29,12 @@ Sharecast-Ed25519``: a missing or malformed header; a request addressed to anoth
 datacenter id; a timestamp more than ``window`` (60) seconds from its clock; a key it does not
 know; a bad signature; a nonce it has already accepted within the window (the nonce cache
 holds each accepted nonce until its timestamp leaves the window, at most ``max_nonces``
-entries: a full cache answers 503). A valid signature by a key of the **other** role is 403.
+entries: a full cache answers 503); a timestamp earlier than the datacenter process's start
+(the nonce cache lives in memory only, so this is what stops a request captured before a
+restart from being accepted again after it; clients sign every request, retries included,
+afresh). A client whose clock runs ahead by d seconds signs timestamps that a restart taking
+less than d seconds does not refuse: keep the clocks in sync (NTP). A valid signature by a
+key of the **other** role is 403.
 The body's digest is checked against ``Content-Digest`` once the body is read (400 if it
 differs). Key files: :mod:`.keys`; the key files are re-read when they change (their
 ``stat`` is checked on every request), so removing a client's line revokes it at once.
@@ -41,6 +46,7 @@ import base64
 import hashlib
 import heapq
 import logging
+import math
 import os
 import re
 import threading
@@ -285,6 +291,7 @@ class Verifier:
         window: float = WINDOW_S,
         max_nonces: int = MAX_NONCES,
         clock: Callable[[], float] = time.time,
+        not_before: float | None = None,
     ) -> None:
         self.datacenter = check_datacenter_id(datacenter)
         self.owner_keys = owner_keys
@@ -298,6 +305,12 @@ class Verifier:
         self.window = float(window)
         self.clock = clock
         self.nonces = NonceCache(self.window, max_nonces)
+        #: requests signed (``ts``, whole seconds) before this are refused: the nonce cache
+        #: holds only what this process accepted, so nothing signed before it started may
+        #: pass. Default: the second this verifier was made in; the datacenter server sets
+        #: the next whole second and listens only from then on (:func:`.server.serve`), so
+        #: every request it can receive was signed at or after it.
+        self.not_before = math.floor(clock()) if not_before is None else int(not_before)
 
     @classmethod
     def from_files(
@@ -308,6 +321,8 @@ class Verifier:
         *,
         window: float = WINDOW_S,
         max_nonces: int = MAX_NONCES,
+        clock: Callable[[], float] = time.time,
+        not_before: float | None = None,
     ) -> Verifier:
         return cls(
             datacenter,
@@ -315,6 +330,8 @@ class Verifier:
             KeyFile(client_keys, "client"),
             window=window,
             max_nonces=max_nonces,
+            clock=clock,
+            not_before=not_before,
         )
 
     def verify(self, method: str, path: str, headers: Mapping[str, str], role: Role) -> Principal:
@@ -330,6 +347,11 @@ class Verifier:
             raise _unauthorized(
                 f"request timestamp is {now - ts:+.0f} s from this datacenter's clock "
                 f"(more than {self.window:g} s): check the clocks, or a replayed request"
+            )
+        if ts < self.not_before:
+            raise _unauthorized(
+                f"request signed before this datacenter started ({self.not_before - ts} s "
+                "before; a request from before a restart may be a replay): sign again"
             )
         digest = parse_content_digest(headers.get("content-digest"))
         if digest is None:

@@ -14,9 +14,11 @@ is refused unless ``insecure_http`` (then a warning is logged). No ``server`` ba
 from __future__ import annotations
 
 import logging
+import math
 import os
 import socket
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -167,6 +169,9 @@ def serve(config: ServerConfig) -> int:
     verifier = Verifier.from_files(
         config.datacenter_id, config.owner_key, config.client_keys, window=config.window_s
     )
+    # refuse whatever was signed before this process (its nonce cache is empty): from the
+    # next whole second on (timestamps are whole seconds), and listen only from then on
+    verifier.not_before = math.ceil(time.time())
     if policy.upper() != WAIT_POLICY:
         log.info("render threads wait with OMP_WAIT_POLICY=%s (from the environment)", policy)
     threads = render_threads(config.threads)
@@ -192,6 +197,7 @@ def serve(config: ServerConfig) -> int:
     if dc.store.skipped:
         for vid, why in dc.store.skipped.items():
             log.error("not serving %s: %s", vid, why)
+    time.sleep(max(0.0, verifier.not_before - time.time()))
     try:
         sock = bind_socket(config.host, config.port)
     except OSError:
