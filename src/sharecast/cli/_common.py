@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -60,6 +61,27 @@ Handler = Callable[[argparse.Namespace], int]
 
 class UsageError(SharecastError, ValueError):
     """Command-line options that cannot work (the message names the option)."""
+
+
+_RANDOM_ID_RE = re.compile(r"[0-9a-f]{32}")
+
+
+def random_volume_id(given: str | None) -> str:
+    """The volume id for ``--volume-id``: random (128 bits) unless one is given, and a given
+    one must have the random form (32 lower-case hex digits, as an earlier publish printed,
+    for ``--replace``). An owner-chosen name is refused: every datacenter would store and
+    log it, and a name is how patient data leaks (``DOE_JOHN_MRN0012345``)."""
+    import secrets
+
+    if given is None:
+        return secrets.token_hex(16)
+    if not _RANDOM_ID_RE.fullmatch(given):
+        raise UsageError(
+            "--volume-id takes only a random id (32 lower-case hex digits, as a publish "
+            "printed or its manifest holds); leave it out for a new random one and put a "
+            "human name in --label (kept in the signed manifest only)"
+        )
+    return given
 
 
 @dataclass(frozen=True)

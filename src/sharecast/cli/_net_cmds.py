@@ -11,8 +11,8 @@ store); plain ``http://`` is only for loopback unless ``--insecure-http``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import math
-import re
 import time
 from pathlib import Path
 
@@ -27,6 +27,7 @@ from ._common import (
     load_from_args,
     options_from_args,
     parse_view_controls,
+    random_volume_id,
     warn_if_blank,
     write_image,
 )
@@ -256,7 +257,11 @@ def _configure_publish(p: argparse.ArgumentParser) -> None:
         "datacenter, then its folder",
     )
     p.add_argument(
-        "--volume-id", default=None, help="id on the datacenters (default: random, 128 bits)"
+        "--volume-id",
+        default=None,
+        help="id on the datacenters: random (128 bits) unless given, and only a random id "
+        "(32 hex digits, from an earlier publish's manifest, for --replace) is accepted; "
+        "a name goes in --label",
     )
     p.add_argument(
         "--label",
@@ -402,9 +407,11 @@ def _int_params(items: list[str]) -> dict[str, int]:
     return out
 
 
-def _preset_slug(name: str) -> str:
-    """A preset name (or .json file) as a volume-id suffix."""
-    return re.sub(r"[^A-Za-z0-9_-]+", "-", Path(name).stem if name.endswith(".json") else name)
+def _preset_volume_id(vid: str, i: int) -> str:
+    """The volume id of the i-th preset (i >= 1) of a publish under ``vid``: derived from the
+    random id and the position only (no preset or file name reaches a datacenter), so a
+    ``--replace`` with the same presets in the same order replaces the same volumes."""
+    return hashlib.sha256(f"sharecast-preset-volume/{vid}/{i}".encode()).hexdigest()[:32]
 
 
 def cmd_publish(args: argparse.Namespace) -> int:
@@ -412,17 +419,17 @@ def cmd_publish(args: argparse.Namespace) -> int:
     ``presets`` list names each sharing's volume id, nonce and upload digests)."""
     import copy
 
-    from ..net.owner import merge_presets, new_volume_id, publish
+    from ..net.owner import merge_presets, publish
     from ._volume_cmds import classify_from_args
 
     if args.resume is not None or args.rollback is not None:
         return _publish_again(args)
+    vid = random_volume_id(args.volume_id)  # before anything is read or sent
     if not args.datacenter:
         raise UsageError("give --datacenter ID=URL once per share (or --resume/--rollback DIR)")
     if args.shares is not None:
         return _publish_files(args)
     vol = load_from_args(args)
-    vid = args.volume_id or new_volume_id()
     from ..schemes import get_scheme
 
     scheme = get_scheme(args.scheme)
@@ -450,7 +457,7 @@ def cmd_publish(args: argparse.Namespace) -> int:
             k=args.k,
             n=args.n,
             params=_int_params(args.param),
-            volume_id=vid if i == 0 else f"{vid}.{_preset_slug(str(name))}",
+            volume_id=vid if i == 0 else _preset_volume_id(vid, i),
             label=args.label,
             manifest_path=path if len(presets) == 1 else None,
             replace=args.replace,

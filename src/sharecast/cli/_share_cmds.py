@@ -32,6 +32,7 @@ from ._common import (
     options_from_args,
     parse_view_controls,
     progress_bar,
+    random_volume_id,
     refuse_image_extension,
     write_image,
 )
@@ -51,7 +52,12 @@ def _configure_share(p: argparse.ArgumentParser) -> None:
     add_withhold_args(p)
     add_attenuation_args(p)
     add_scheme_args(p)
-    p.add_argument("--volume-id", default="volume", help="id of the volume (default 'volume')")
+    p.add_argument(
+        "--volume-id",
+        default=None,
+        help="id of the volume: random (128 bits) unless given, and only a random id "
+        "(32 hex digits) is accepted; a name goes in --label of publish",
+    )
     p.add_argument("-o", "--output", required=True, help="folder for the share folders")
     g = p.add_argument_group(
         "streaming",
@@ -226,6 +232,7 @@ class ShareError(SharecastError):
 def cmd_share(args: argparse.Namespace) -> int:
     """Share into a temporary folder beside ``--output`` and move the result into place
     at the end; on any failure (out of memory, disk full, Ctrl-C) remove it and say so."""
+    args.volume_id = random_volume_id(args.volume_id)  # before anything is written
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))

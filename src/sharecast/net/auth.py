@@ -36,8 +36,9 @@ afresh). A client whose clock runs ahead by d seconds signs timestamps that a re
 less than d seconds does not refuse: keep the clocks in sync (NTP). A valid signature by a
 key of the **other** role is 403.
 The body's digest is checked against ``Content-Digest`` once the body is read (400 if it
-differs). Key files: :mod:`.keys`; the key files are re-read when they change (their
-``stat`` is checked on every request), so removing a client's line revokes it at once.
+differs). Key files: :mod:`.keys`; the key files are re-read when their content changes
+(its SHA-256 is checked on every request, not the mtime), so removing a client's line
+revokes it at once.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ from typing import Literal
 import httpx
 
 from .errors import ConfigError, Refused
-from .keys import PrivateKey, PublicKey, load_public_keys
+from .keys import PrivateKey, PublicKey, load_public_keys, shown_path
 
 log = logging.getLogger("sharecast.datacenter")
 
@@ -201,32 +202,32 @@ def parse_authorization(header: str | None) -> dict[str, str]:
 
 
 class KeyFile:
-    """Public keys from a file, re-read whenever the file changes (``stat`` per call).
+    """Public keys from a file, re-read whenever its **content** changes (SHA-256 per call).
 
-    A file that cannot be read or parsed any more yields **no** keys (fail closed) and one
-    error log line, until it is fixed.
+    The file is read and hashed on every call (it is a few lines), so any edit counts, one
+    that keeps the size and the mtime included: removing a client's line revokes it at the
+    next request. A file that cannot be read or parsed any more yields **no** keys (fail
+    closed) and one error log line, until it is fixed.
     """
 
     def __init__(self, path: str | os.PathLike[str], role: Role) -> None:
         self.path = Path(path)
         self.role = role
         self._lock = threading.Lock()
-        self._sig: tuple[int, int, int] | None = None
+        self._sig: bytes | None = None
         self._keys: dict[str, PublicKey] = {}
         keys = load_public_keys(self.path)  # raise at start: a datacenter must have its keys
         if not keys:
-            raise ConfigError(f"{self.path} holds no {role} public key")
-        self._reload()
+            raise ConfigError(f"{shown_path(self.path)} holds no {role} public key")
+        self._reload(self._digest())
 
-    def _stat(self) -> tuple[int, int, int] | None:
+    def _digest(self) -> bytes | None:
         try:
-            st = self.path.stat()
+            return hashlib.sha256(self.path.read_bytes()).digest()
         except OSError:
             return None
-        return (st.st_mtime_ns, st.st_size, st.st_ino)
 
-    def _reload(self) -> None:
-        sig = self._stat()
+    def _reload(self, sig: bytes | None) -> None:
         try:
             keys = {k.id: k for k in load_public_keys(self.path)}
         except ConfigError as exc:
@@ -235,13 +236,16 @@ class KeyFile:
                     "%s keys: %s; refusing every %s request until fixed", self.role, exc, self.role
                 )
             keys = {}
+        if sig is None:
+            keys = {}
         self._keys, self._sig = keys, sig
-        log.info("%s keys: %d from %s", self.role, len(keys), self.path)
+        log.info("%s keys: %d from %s", self.role, len(keys), shown_path(self.path))
 
     def keys(self) -> Mapping[str, PublicKey]:
         with self._lock:
-            if self._stat() != self._sig:
-                self._reload()
+            sig = self._digest()
+            if sig != self._sig:
+                self._reload(sig)
             return self._keys
 
 

@@ -71,8 +71,9 @@ class PublicKey:
     def parse(cls, line: str, *, where: str = "public key") -> PublicKey:
         parts = line.split()
         if len(parts) not in (2, 3) or parts[0] != PUBLIC_PREFIX:
-            raise ConfigError(
-                f"{where}: expected '{PUBLIC_PREFIX} <base64> [NAME]', got {line[:60]!r}"
+            got = "PEM text (a private key?)" if "-----" in line else "another line"
+            raise ConfigError(  # the line itself is never shown: it may be a private key's
+                f"{where}: expected '{PUBLIC_PREFIX} <base64> [NAME]', got {got}"
             )
         try:
             raw = base64.b64decode(parts[1], validate=True)
@@ -116,6 +117,24 @@ class PrivateKey:
         return f"PrivateKey(id={self.id}, name={self.name!r}, <private>)"
 
 
+def shown_path(path: str | os.PathLike[str]) -> str:
+    """``path`` as an error message may show it: never the content of a key.
+
+    A key option or variable (``--key``, ``SHARECAST_CLIENT_KEY``, ...) must name a **file**;
+    a value that holds key text instead (PEM armour, a public key line, several lines, or
+    anything too long or unprintable to be a path) is described, never echoed.
+    """
+    text = os.fspath(path)
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", "replace")
+    if "-----" in text or PUBLIC_PREFIX in text or len(text) > 255 or not text.isprintable():
+        return (
+            "(a value that is not a file path; it looks like key text, which is not shown: "
+            "put the key in a file and give the file's path)"
+        )
+    return text
+
+
 def check_key_name(name: str) -> str:
     if not _NAME_RE.fullmatch(name):
         raise ConfigError(f"key name must be 1..64 of [A-Za-z0-9._-], got {name!r}")
@@ -141,23 +160,23 @@ def write_key_pair(key: PrivateKey, directory: str | os.PathLike[str], name: str
 
 def load_private_key(path: str | os.PathLike[str]) -> PrivateKey:
     """An Ed25519 private key from a PKCS#8 PEM file that only its owner may read."""
-    p = Path(path)
+    p, shown = Path(path), shown_path(path)
     try:
         st = p.stat()
         data = p.read_bytes()
     except OSError as exc:
-        raise ConfigError(f"cannot read private key {p}: {exc.strerror or exc}") from None
+        raise ConfigError(f"cannot read private key {shown}: {exc.strerror or 'error'}") from None
     if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
         raise ConfigError(
-            f"private key {p} is readable or writable by others (mode "
-            f"{stat.S_IMODE(st.st_mode):04o}); run: chmod 600 {p}"
+            f"private key {shown} is readable or writable by others (mode "
+            f"{stat.S_IMODE(st.st_mode):04o}); run: chmod 600 {shown}"
         )
     try:
         key = serialization.load_pem_private_key(data, password=None)
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(f"{p} is not an unencrypted PEM private key ({exc})") from None
+    except (ValueError, TypeError):  # the library's message may quote the file: not shown
+        raise ConfigError(f"{shown} is not an unencrypted PEM private key") from None
     if not isinstance(key, Ed25519PrivateKey):
-        raise ConfigError(f"{p} is not an Ed25519 key")
+        raise ConfigError(f"{shown} is not an Ed25519 key")
     return PrivateKey(key, p.stem)
 
 
@@ -174,17 +193,18 @@ def parse_public_keys(text: str, *, where: str) -> list[PublicKey]:
 
 def load_public_keys(path: str | os.PathLike[str]) -> list[PublicKey]:
     """The public keys of a ``.pub`` or ``--client-keys`` file."""
+    shown = shown_path(path)
     try:
         text = Path(path).read_text()
     except (OSError, UnicodeDecodeError) as exc:
         why = exc.strerror if isinstance(exc, OSError) else "not text"
-        raise ConfigError(f"cannot read public keys {path}: {why or exc}") from None
-    return parse_public_keys(text, where=str(path))
+        raise ConfigError(f"cannot read public keys {shown}: {why or 'error'}") from None
+    return parse_public_keys(text, where=shown)
 
 
 def load_public_key(path: str | os.PathLike[str]) -> PublicKey:
     """The one public key of a ``.pub`` file."""
     keys = load_public_keys(path)
     if len(keys) != 1:
-        raise ConfigError(f"{path} must hold exactly one public key, found {len(keys)}")
+        raise ConfigError(f"{shown_path(path)} must hold exactly one public key, found {len(keys)}")
     return keys[0]

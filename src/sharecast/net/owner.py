@@ -26,6 +26,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import re
 import secrets
 import shutil
 import time
@@ -897,6 +898,12 @@ def publish_files(
     if p0.n != len(eps):
         raise ConfigError(f"n = {p0.n} shares but {len(eps)} datacenters")
     vid = check_volume_id(h0.volume_id)
+    if not re.fullmatch(r"[0-9a-f]{32}", vid):  # the id itself is not shown: it may be a name
+        raise ConfigError(
+            "the share files carry an owner-chosen volume id, not a random one (32 hex "
+            "digits), and every datacenter would store and log it: share again with "
+            "`sharecast share` (random ids) and put a human name in --label"
+        )
     folder = Path(spool) if spool is not None else default_spool(vid, manifest_path)
     if (folder / STATE).exists():
         raise ConfigError(

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from .auth import WINDOW_S, Verifier, check_datacenter_id
 from .errors import ConfigError
+from .keys import shown_path
 from .service import Datacenter, Limits
 from .tamper import check_mode
 from .transport import is_loopback
@@ -166,6 +167,9 @@ def serve(config: ServerConfig) -> int:
     logging.basicConfig(
         level=config.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s"
     )
+    for flag, f in (("--tls-cert", config.tls_cert), ("--tls-key", config.tls_key)):
+        if f is not None and not Path(f).is_file():  # never echo what may be key text
+            raise ConfigError(f"{flag}: no file {shown_path(f)}")
     verifier = Verifier.from_files(
         config.datacenter_id, config.owner_key, config.client_keys, window=config.window_s
     )
