@@ -101,3 +101,29 @@ def test_key_file_same_size_same_mtime_edit_is_reloaded(tmp_path):
     os.utime(f, ns=(st.st_atime_ns, st.st_mtime_ns))  # and the same mtime
     assert f.stat().st_size == st.st_size and f.stat().st_mtime_ns == st.st_mtime_ns
     assert set(kf.keys()) == {b.id}
+
+
+def test_publish_shares_with_an_owner_chosen_id_is_refused(tmp_path, capsys, monkeypatch):
+    from sharecast.classify import classify
+    from sharecast.schemes import default_params, share_volume
+    from sharecast.schemes.files import encode_volume
+    from sharecast.volume import shepp_logan_phantom
+
+    monkeypatch.setenv(OWNER_KEY_ENV, str(_owner_key_file(tmp_path)))
+    rgba = classify(shepp_logan_phantom(16), "colour-coded")
+    svs = share_volume(rgba, default_params("mpvr", k=2, n=3), volume_id=PHI)
+    for sv in svs:
+        (tmp_path / "s" / f"share_{sv.x}").mkdir(parents=True)
+        (tmp_path / "s" / f"share_{sv.x}" / "share.bin").write_bytes(encode_volume(sv))
+    args = ["publish", "--shares", str(tmp_path / "s"), "--quiet"]
+    for i in (1, 2, 3):
+        args += ["--datacenter", f"dc{i}=http://127.0.0.1:9"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "owner-chosen volume id" in err and PHI not in err, err
+
+
+def _owner_key_file(tmp_path):
+    from sharecast.net import write_key_pair
+
+    return write_key_pair(PrivateKey.generate("owner"), tmp_path / "keys", "owner")
