@@ -44,8 +44,10 @@ def test_key_loaders_never_echo_key_text(tmp_path):
     secret = _secret_lines(pem)
     f = tmp_path / "owner.key"  # a private key where public keys belong
     f.write_text(pem)
+    bare = "".join(secret)  # the base64 without its armour lines
     calls = [
         lambda: load_private_key(pem),
+        lambda: load_private_key(bare),
         lambda: load_public_keys(pem),
         lambda: resolve_public_key(pem),
         lambda: load_public_keys(f),

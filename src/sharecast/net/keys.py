@@ -32,6 +32,8 @@ from .errors import ConfigError
 
 PUBLIC_PREFIX = "sharecast-ed25519"
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+#: key material without PEM armour (base64 of a DER key or raw bytes), not a file name
+_B64_RE = re.compile(r"[A-Za-z0-9+/]{40,}={0,2}")
 
 
 def key_id(raw_public: bytes) -> str:
@@ -121,13 +123,20 @@ def shown_path(path: str | os.PathLike[str]) -> str:
     """``path`` as an error message may show it: never the content of a key.
 
     A key option or variable (``--key``, ``SHARECAST_CLIENT_KEY``, ...) must name a **file**;
-    a value that holds key text instead (PEM armour, a public key line, several lines, or
-    anything too long or unprintable to be a path) is described, never echoed.
+    a value that holds key text instead (PEM armour, a public key line, several lines, bare
+    base64 that names no file, or anything too long or unprintable to be a path) is
+    described, never echoed.
     """
     text = os.fspath(path)
     if isinstance(text, bytes):
         text = text.decode("utf-8", "replace")
-    if "-----" in text or PUBLIC_PREFIX in text or len(text) > 255 or not text.isprintable():
+    if (
+        "-----" in text
+        or PUBLIC_PREFIX in text
+        or len(text) > 1024
+        or not text.isprintable()
+        or (_B64_RE.fullmatch(text) is not None and not os.path.exists(text))
+    ):
         return (
             "(a value that is not a file path; it looks like key text, which is not shown: "
             "put the key in a file and give the file's path)"
