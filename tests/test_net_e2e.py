@@ -750,3 +750,37 @@ def test_share_image_from_datacenter_is_the_wire_format(cluster, honest, rgba):
     im, h = decode_image(data)
     assert h.nonce == bytes.fromhex("00ff" * 4) and im.view_id == "same"
     np.testing.assert_array_equal(im.values, render_share(shares[0], _cam(rgba)).values)
+
+
+def test_cli_publish_replace_with_the_random_id_of_its_manifest(
+    cluster, honest, tmp_path, monkeypatch, capsys
+):
+    """Issue 22 point 5: ids are random only, and --replace still works with one (the id an
+    earlier publish's manifest holds); the label stays in the manifest."""
+    k = cluster.keys
+    monkeypatch.setenv("SHARECAST_OWNER_KEY", str(k.owner_key_file))
+    man = tmp_path / "r.manifest.json"
+    args = [
+        "publish",
+        "--phantom-size",
+        "16",
+        "--scheme",
+        "mpvr",
+        "--quiet",
+        "--ca",
+        str(cluster.ca),
+    ]
+    args += ["--label", "DOE_JOHN_MRN0012345", "--manifest", str(man)]
+    for e in honest:
+        args += ["--datacenter", e]
+    assert main(args) == 0
+    first = json.loads(man.read_text())["manifest"]
+    vid = first["volume_id"]
+    assert main([*args, "--replace", "--volume-id", vid]) == 0
+    again = json.loads(man.read_text())["manifest"]
+    assert again["volume_id"] == vid and again["sharing_nonce"] != first["sharing_nonce"]
+    assert "DOE_JOHN" in man.read_text()  # the label: in the owner's signed manifest only
+    capsys.readouterr()
+    assert main(["volumes", "--datacenter", honest[0], "--ca", str(cluster.ca)]) == 0
+    listing = capsys.readouterr().out
+    assert vid in listing and "DOE" not in listing
