@@ -29,10 +29,16 @@ Sharecast-Ed25519``: a missing or malformed header; a request addressed to anoth
 datacenter id; a timestamp more than ``window`` (60) seconds from its clock; a key it does not
 know; a bad signature; a nonce it has already accepted within the window (the nonce cache
 holds each accepted nonce until its timestamp leaves the window, at most ``max_nonces``
-entries: a full cache answers 503). A valid signature by a key of the **other** role is 403.
+entries: a full cache answers 503); a timestamp earlier than the datacenter process's start
+(the nonce cache lives in memory only, so this is what stops a request captured before a
+restart from being accepted again after it; clients sign every request, retries included,
+afresh). A client whose clock runs ahead by d seconds signs timestamps that a restart taking
+less than d seconds does not refuse: keep the clocks in sync (NTP). A valid signature by a
+key of the **other** role is 403.
 The body's digest is checked against ``Content-Digest`` once the body is read (400 if it
-differs). Key files: :mod:`.keys`; the key files are re-read when they change (their
-``stat`` is checked on every request), so removing a client's line revokes it at once.
+differs). Key files: :mod:`.keys`; the key files are re-read when their content changes
+(its SHA-256 is checked on every request, not the mtime), so removing a client's line
+revokes it at once.
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ import base64
 import hashlib
 import heapq
 import logging
+import math
 import os
 import re
 import threading
@@ -53,7 +60,7 @@ from typing import Literal
 import httpx
 
 from .errors import ConfigError, Refused
-from .keys import PrivateKey, PublicKey, load_public_keys
+from .keys import PrivateKey, PublicKey, load_public_keys, shown_path
 
 log = logging.getLogger("sharecast.datacenter")
 
@@ -195,32 +202,32 @@ def parse_authorization(header: str | None) -> dict[str, str]:
 
 
 class KeyFile:
-    """Public keys from a file, re-read whenever the file changes (``stat`` per call).
+    """Public keys from a file, re-read whenever its **content** changes (SHA-256 per call).
 
-    A file that cannot be read or parsed any more yields **no** keys (fail closed) and one
-    error log line, until it is fixed.
+    The file is read and hashed on every call (it is a few lines), so any edit counts, one
+    that keeps the size and the mtime included: removing a client's line revokes it at the
+    next request. A file that cannot be read or parsed any more yields **no** keys (fail
+    closed) and one error log line, until it is fixed.
     """
 
     def __init__(self, path: str | os.PathLike[str], role: Role) -> None:
         self.path = Path(path)
         self.role = role
         self._lock = threading.Lock()
-        self._sig: tuple[int, int, int] | None = None
+        self._sig: bytes | None = None
         self._keys: dict[str, PublicKey] = {}
         keys = load_public_keys(self.path)  # raise at start: a datacenter must have its keys
         if not keys:
-            raise ConfigError(f"{self.path} holds no {role} public key")
-        self._reload()
+            raise ConfigError(f"{shown_path(self.path)} holds no {role} public key")
+        self._reload(self._digest())
 
-    def _stat(self) -> tuple[int, int, int] | None:
+    def _digest(self) -> bytes | None:
         try:
-            st = self.path.stat()
+            return hashlib.sha256(self.path.read_bytes()).digest()
         except OSError:
             return None
-        return (st.st_mtime_ns, st.st_size, st.st_ino)
 
-    def _reload(self) -> None:
-        sig = self._stat()
+    def _reload(self, sig: bytes | None) -> None:
         try:
             keys = {k.id: k for k in load_public_keys(self.path)}
         except ConfigError as exc:
@@ -229,13 +236,16 @@ class KeyFile:
                     "%s keys: %s; refusing every %s request until fixed", self.role, exc, self.role
                 )
             keys = {}
+        if sig is None:
+            keys = {}
         self._keys, self._sig = keys, sig
-        log.info("%s keys: %d from %s", self.role, len(keys), self.path)
+        log.info("%s keys: %d from %s", self.role, len(keys), shown_path(self.path))
 
     def keys(self) -> Mapping[str, PublicKey]:
         with self._lock:
-            if self._stat() != self._sig:
-                self._reload()
+            sig = self._digest()
+            if sig != self._sig:
+                self._reload(sig)
             return self._keys
 
 
@@ -285,6 +295,7 @@ class Verifier:
         window: float = WINDOW_S,
         max_nonces: int = MAX_NONCES,
         clock: Callable[[], float] = time.time,
+        not_before: float | None = None,
     ) -> None:
         self.datacenter = check_datacenter_id(datacenter)
         self.owner_keys = owner_keys
@@ -298,6 +309,12 @@ class Verifier:
         self.window = float(window)
         self.clock = clock
         self.nonces = NonceCache(self.window, max_nonces)
+        #: requests signed (``ts``, whole seconds) before this are refused: the nonce cache
+        #: holds only what this process accepted, so nothing signed before it started may
+        #: pass. Default: the second this verifier was made in; the datacenter server sets
+        #: the next whole second and listens only from then on (:func:`.server.serve`), so
+        #: every request it can receive was signed at or after it.
+        self.not_before = math.floor(clock()) if not_before is None else int(not_before)
 
     @classmethod
     def from_files(
@@ -308,6 +325,8 @@ class Verifier:
         *,
         window: float = WINDOW_S,
         max_nonces: int = MAX_NONCES,
+        clock: Callable[[], float] = time.time,
+        not_before: float | None = None,
     ) -> Verifier:
         return cls(
             datacenter,
@@ -315,6 +334,8 @@ class Verifier:
             KeyFile(client_keys, "client"),
             window=window,
             max_nonces=max_nonces,
+            clock=clock,
+            not_before=not_before,
         )
 
     def verify(self, method: str, path: str, headers: Mapping[str, str], role: Role) -> Principal:
@@ -330,6 +351,11 @@ class Verifier:
             raise _unauthorized(
                 f"request timestamp is {now - ts:+.0f} s from this datacenter's clock "
                 f"(more than {self.window:g} s): check the clocks, or a replayed request"
+            )
+        if ts < self.not_before:
+            raise _unauthorized(
+                f"request signed before this datacenter started ({self.not_before - ts} s "
+                "before; a request from before a restart may be a replay): sign again"
             )
         digest = parse_content_digest(headers.get("content-digest"))
         if digest is None:

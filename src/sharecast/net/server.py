@@ -14,14 +14,17 @@ is refused unless ``insecure_http`` (then a warning is logged). No ``server`` ba
 from __future__ import annotations
 
 import logging
+import math
 import os
 import socket
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .auth import WINDOW_S, Verifier, check_datacenter_id
 from .errors import ConfigError
+from .keys import shown_path
 from .service import Datacenter, Limits
 from .tamper import check_mode
 from .transport import is_loopback
@@ -164,9 +167,15 @@ def serve(config: ServerConfig) -> int:
     logging.basicConfig(
         level=config.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s"
     )
+    for flag, f in (("--tls-cert", config.tls_cert), ("--tls-key", config.tls_key)):
+        if f is not None and not Path(f).is_file():  # never echo what may be key text
+            raise ConfigError(f"{flag}: no file {shown_path(f)}")
     verifier = Verifier.from_files(
         config.datacenter_id, config.owner_key, config.client_keys, window=config.window_s
     )
+    # refuse whatever was signed before this process (its nonce cache is empty): from the
+    # next whole second on (timestamps are whole seconds), and listen only from then on
+    verifier.not_before = math.ceil(time.time())
     if policy.upper() != WAIT_POLICY:
         log.info("render threads wait with OMP_WAIT_POLICY=%s (from the environment)", policy)
     threads = render_threads(config.threads)
@@ -192,6 +201,7 @@ def serve(config: ServerConfig) -> int:
     if dc.store.skipped:
         for vid, why in dc.store.skipped.items():
             log.error("not serving %s: %s", vid, why)
+    time.sleep(max(0.0, verifier.not_before - time.time()))
     try:
         sock = bind_socket(config.host, config.port)
     except OSError:
