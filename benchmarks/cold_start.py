@@ -20,7 +20,6 @@ first brick ≤ 5 s after it joins. Run: ``.venv/bin/python benchmarks/cold_star
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import sys
@@ -84,11 +83,13 @@ def _mkdir(p: Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=5, help="fresh datacenter processes to time")
+    from _harness import common_parser
+
+    ap = common_parser(__doc__.splitlines()[0])
     ap.add_argument("--no-dask", action="store_true", help="leave out the Dask worker")
-    ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    if args.runs is None:  # fresh datacenter processes to time
+        args.runs = 2 if args.quick else 5
     res: dict[str, object] = {}
     with tempfile.TemporaryDirectory(prefix="sharecast-cold-") as tmp:
         root = Path(tmp)
