@@ -344,9 +344,12 @@ def test_cli_recover_exit_codes_by_guarantee(tmp_path, capsys):
     im = files.read_image(imgs[1])
     files.write_image(imgs[1], dataclasses.replace(im, values=(im.values + 12345) % im.params.q))
     png.unlink()
-    assert main(["recover", *imgs, "-o", str(png)]) == 4  # corrected (safe radius 1)
+    # corrected (safe radius 1): below the default --require verified (issue 22 point 7)
+    assert main(["recover", *imgs, "-o", str(png)]) == 5
     cap = capsys.readouterr()
-    assert "corrected 1 share [2]" in cap.out and "NOT verified" in cap.err and png.exists()
+    assert "corrected 1 share [2]" in cap.out and "NOT verified" in cap.err and not png.exists()
+    assert main(["recover", *imgs, "--require", "corrected", "-o", str(png)]) == 0
+    assert png.exists()
     png.unlink()
     assert main(["recover", *imgs, "--correct", "0", "-o", str(png)]) == 3  # detected
     assert "TAMPERING DETECTED" in capsys.readouterr().out and not png.exists()

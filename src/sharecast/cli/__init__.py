@@ -10,12 +10,17 @@ argparse's usage errors exit 2 as well. Any other exception is a bug in sharecas
 propagates with its traceback. ``--debug`` shows the traceback of the one-line errors too.
 
 ``recover`` and ``view`` print the recovery's guarantee (:class:`sharecast.schemes.Guarantee`)
-and exit by its level: 0 ``verified`` (more than k share images, all agree; the coalition it
-rules out is printed); 0 ``unchecked`` too (only k share images, fast mode or
-``--no-verify``: printed "NOT verified"); 4 ``corrected`` (wrong shares corrected under the
-printed assumption that at most t datacenters are faulty — coalition-safe for the default
-t, an explicit assumption with ``--correct T``; never called verified); 3 ``detected``;
-2 failed (too few or incompatible share images).
+and exit by it against ``--require verified|corrected|unchecked`` (ordered verified >
+corrected > unchecked; default ``verified`` when more than k share images are asked for —
+``view`` in verify mode, ``recover`` from more than k files — and ``unchecked`` in fast mode,
+from exactly k or with ``--no-verify``): 0 at or above the required level (``verified``:
+more than k share images, all agree, the coalition it rules out printed; ``corrected``:
+wrong shares corrected under the printed assumption that at most t datacenters are faulty,
+never called verified; ``unchecked``: printed "NOT verified"); 5 below it, with one stderr
+line naming the level obtained and the level required, and no image written unless
+``--write-anyway`` (which writes it and still exits 5); 3 ``detected`` (tampering detected
+stays 3 whatever ``--require``, and no image is written); 2 failed (too few or incompatible
+share images).
 
 Start-up stays light: building the parser imports only the command modules (standard
 library and :mod:`sharecast.errors`), and only the chosen command adds its arguments and,

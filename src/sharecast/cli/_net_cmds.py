@@ -31,7 +31,13 @@ from ._common import (
     warn_if_blank,
     write_image,
 )
-from ._share_cmds import add_correct_arg, report_guarantee
+from ._share_cmds import (
+    add_correct_arg,
+    add_require_args,
+    report_guarantee,
+    required_level,
+    should_write,
+)
 from ._volume_cmds import add_classify_args
 from ._withhold import add_withhold_args, withhold_from_args
 
@@ -314,6 +320,10 @@ def _configure_view(p: argparse.ArgumentParser) -> None:
     )
     add_image_args(p, default="view.png")
     add_correct_arg(p)
+    add_require_args(
+        p,
+        default_help="verified in verify mode with more than k datacenters, unchecked in fast mode",
+    )
     _key_arg(p, "client")
     _transport_args(p)
     add_view_args(p)
@@ -576,6 +586,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         from ..render.patient import PatientFrame
 
         direction = c.manifest.direction  # public geometry, signed; None in old manifests
+        n_asked = len(c.manifest.datacenters)  # verify mode asks every one
         cam = camera_from_args(args, c.manifest.geometry)
         hedge = args.hedge_after if args.mode == "fast" else None
         opts = options_from_args(
@@ -593,9 +604,10 @@ def cmd_view(args: argparse.Namespace) -> int:
         )
     from ..schemes import XRayRecovery
 
-    detected = res.guarantee.level == "detected"
+    required = required_level(args, checked=args.mode == "verify" and n_asked > res.guarantee.k)
+    write = should_write(res, args, required)
     out = None
-    if not detected:
+    if write:
         rgb = res.rgb
         if isinstance(res.recovery, XRayRecovery):  # the xray scheme: window/level at view time
             from ._xray_args import xray_picture
@@ -611,7 +623,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     print(res.summary())
     if out is not None:
         print(f"wrote {out}")
-    return report_guarantee(res)
+    return report_guarantee(res, required=required, wrote=write)
 
 
 def cmd_volumes(args: argparse.Namespace) -> int:

@@ -138,10 +138,56 @@ def add_correct_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
-def report_guarantee(res: Any, *, wrote: Any = None) -> int:
+#: the guarantee levels ``--require`` orders, weakest first: verified > corrected > unchecked
+REQUIRE_LEVELS = ("unchecked", "corrected", "verified")
+#: exit status of a result below ``--require`` (tampering detected stays 3)
+BELOW_REQUIRED_EXIT = 5
+
+
+def add_require_args(p: argparse.ArgumentParser, *, default_help: str) -> None:
+    """``--require LEVEL`` and ``--write-anyway``: exit 5 and no image below the level."""
+    p.add_argument(
+        "--require",
+        choices=REQUIRE_LEVELS[::-1],
+        default=None,
+        help="the least guarantee accepted (verified > corrected > unchecked); below it: "
+        f"exit 5 and no image written unless --write-anyway (default: {default_help}); "
+        "tampering detected exits 3",
+    )
+    p.add_argument(
+        "--write-anyway",
+        action="store_true",
+        help="write the image even below --require (the exit status is still 5)",
+    )
+
+
+def required_level(args: argparse.Namespace, *, checked: bool) -> str:
+    """The ``--require`` level, or its default: verified when more than k share images were
+    asked for and checked, unchecked otherwise (fast mode, ``--no-verify``, exactly k)."""
+    req = getattr(args, "require", None)
+    return str(req) if req else ("verified" if checked else "unchecked")
+
+
+def meets(level: str, required: str) -> bool:
+    """Whether a guarantee ``level`` is at least ``required`` (detected and failed: never)."""
+    lv = str(level)
+    return lv in REQUIRE_LEVELS and REQUIRE_LEVELS.index(lv) >= REQUIRE_LEVELS.index(required)
+
+
+def should_write(res: Any, args: argparse.Namespace, required: str) -> bool:
+    """Whether the recovered image is written: never when tampering was detected; below
+    ``required`` only with ``--write-anyway``."""
+    level = res.guarantee.level
+    if level == "detected":
+        return False
+    return meets(level, required) or bool(getattr(args, "write_anyway", False))
+
+
+def report_guarantee(res: Any, *, required: str = "unchecked", wrote: bool = True) -> int:
     """Print a recovery's guarantee (and warnings) and return the exit status it implies:
-    0 verified or unchecked (printed NOT verified), 4 corrected under an assumption,
-    3 tampering detected (no image was written)."""
+    3 tampering detected (no image was written); 5 below ``required`` (one stderr line naming
+    both levels; ``wrote``: the image was written anyway); 0 otherwise (corrected under an
+    assumption and unchecked are said so on stderr)."""
     g = res.guarantee
     if g.level == "detected":
         print(
@@ -153,12 +199,19 @@ def report_guarantee(res: Any, *, wrote: Any = None) -> int:
     if g.level == "corrected":
         print(
             f"warning: the image was corrected under the assumption that at most {g.t} "
-            "datacenter(s) are faulty; it is NOT verified (exit status 4)",
+            "datacenter(s) are faulty; it is NOT verified",
             file=sys.stderr,
         )
-        return 4
     if g.level == "unchecked":
         print("note: the image is NOT verified (nothing could be cross-checked)", file=sys.stderr)
+    if not meets(g.level, required):
+        done = "written anyway (--write-anyway)" if wrote else "not written (--write-anyway)"
+        print(
+            f"error: the result is {g.level}, below the required {required} (--require); "
+            f"image {done}; exit status {BELOW_REQUIRED_EXIT}",
+            file=sys.stderr,
+        )
+        return BELOW_REQUIRED_EXIT
     return 0
 
 
@@ -166,6 +219,9 @@ def _configure_recover(p: argparse.ArgumentParser) -> None:
     p.add_argument("images", nargs="+", help="share image files")
     p.add_argument("--no-verify", action="store_true", help="use k shares, check nothing")
     add_correct_arg(p)
+    add_require_args(
+        p, default_help="verified from more than k share images, unchecked from k or --no-verify"
+    )
     add_image_args(p, default=None, marker=False)
     add_xray_view_args(p)
     p.set_defaults(func=cmd_recover)
@@ -514,7 +570,10 @@ def cmd_recover(args: argparse.Namespace) -> int:
     images = [share_files.read_image(p) for p in args.images]
     with Timer() as t:  # IncompatibleShares (other volume, sharing or view): exit 2, no PNG
         res = recover(images, verify=not args.no_verify, correct=args.correct)
-    if res.guarantee.level == "detected":
+    k = res.guarantee.k
+    required = required_level(args, checked=not args.no_verify and len(images) > k)
+    write = should_write(res, args, required)
+    if not write:
         print(f"recovered in {t.ms:.1f} ms (not written)")
     else:
         rgb = res.rgb
@@ -525,4 +584,4 @@ def cmd_recover(args: argparse.Namespace) -> int:
     print(res.summary())
     for x, c in res.wrong.items():
         print(f"  share {x}: {c} wrong value(s)")
-    return report_guarantee(res)
+    return report_guarantee(res, required=required, wrote=write)
