@@ -24,12 +24,19 @@ import shutil
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 LOG = ROOT / "build" / "install.log"
-#: what the editable build needs in the venv for ``--engine-only`` (no build isolation)
-BUILD_TOOLS = ("scikit-build-core>=0.10", "nanobind>=2.4", "ninja>=1.11", "cmake>=3.18")
+#: what the build needs in the venv (it runs without build isolation, so ``make engine``
+#: can rebuild in place): pyproject's build requirements, and CMake and ninja from PyPI
+#: where the system has none recent enough
+BUILD_TOOLS = (
+    *tomllib.loads((ROOT / "pyproject.toml").read_text())["build-system"]["requires"],
+    "ninja>=1.11",
+    "cmake>=3.18",
+)
 
 #: lines of the verbose pip / scikit-build-core / CMake / ninja output worth showing
 _PROGRESS = re.compile(

@@ -90,18 +90,19 @@ def set_isa(name: str) -> None:
     _core.set_isa(str(name))
 
 
-def _init_threads() -> None:
+def env_threads() -> int | None:
+    """The thread count ``SHARECAST_THREADS`` names (``None`` when unset or empty)."""
     env = os.environ.get("SHARECAST_THREADS", "").strip()
     if not env:
-        return
+        return None
     try:
-        n = int(env)
+        return int(env)
     except ValueError:
         raise ValueError(f"SHARECAST_THREADS must be a whole number, got {env!r}") from None
-    set_threads(n)
 
 
-_init_threads()
+if (_env_threads := env_threads()) is not None:
+    set_threads(_env_threads)
 
 cast = _core.cast
 plan = _core.plan
@@ -122,6 +123,7 @@ __all__ = [
     "cast",
     "chessboard",
     "composite",
+    "env_threads",
     "plan",
     "set_threads",
     "threads",

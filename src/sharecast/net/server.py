@@ -149,8 +149,7 @@ def render_threads(requested: int | None) -> int:
     Returns the bound in effect."""
     from .. import engine
 
-    env = os.environ.get("SHARECAST_THREADS", "").strip()
-    n = requested if requested is not None else (int(env) if env else 0)
+    n = requested if requested is not None else (engine.env_threads() or 0)
     cores = cores_given()
     n = cores if n <= 0 else min(int(n), cores)
     engine.set_threads(n)
