@@ -66,55 +66,59 @@ void need_q(i64 q) {
   if (q < 2 || q >= (i64(1) << 62)) fail("modulus q must satisfy 2 <= q < 2^62");
 }
 
+//: The checked operands of an elementwise kernel: flat int64 a (and b, named bname, when
+//: given) and an int64 out, all of a's size. The arrays stay referenced by the struct.
+struct Flat {
+  In a, b;
+  Out out;
+  int64_t n = 0;
+  const i64* pa = nullptr;
+  const i64* pb = nullptr;
+  i64* po = nullptr;
+};
+
+Flat flat_i64(nb::handle a_, nb::handle b_, const char* bname, nb::handle out_) {
+  Flat f;
+  f.a = in_array(a_, DT::i64, 1, "a");
+  if (b_.is_valid()) f.b = in_array(b_, DT::i64, 1, bname);
+  f.out = out_array(out_, DT::i64, 1, "out");
+  f.n = count_of(f.a);
+  if (b_.is_valid()) need_size(count_of(f.b), f.n, bname);
+  need_size(count_of(f.out), f.n, "out");
+  f.pa = cdata<i64>(f.a);
+  if (b_.is_valid()) f.pb = cdata<i64>(f.b);
+  f.po = wdata<i64>(f.out);
+  return f;
+}
+
 }  // namespace
 
 void register_field(nb::module_& m) {
   // out = a·b mod q elementwise (flat, equal sizes; operands reduced first)
   m.def("mulmod_flat", [](nb::handle a_, nb::handle b_, i64 q, nb::handle out_) {
     need_q(q);
-    In a = in_array(a_, DT::i64, 1, "a"), b = in_array(b_, DT::i64, 1, "b");
-    Out out = out_array(out_, DT::i64, 1, "out");
-    const int64_t n = count_of(a);
-    need_size(count_of(b), n, "b");
-    need_size(count_of(out), n, "out");
-    const i64* pa = cdata<i64>(a);
-    const i64* pb = cdata<i64>(b);
-    i64* po = wdata<i64>(out);
+    const Flat f = flat_i64(a_, b_, "b", out_);
     nb::gil_scoped_release rel;
-    for (int64_t i = 0; i < n; ++i) po[i] = mulmod(pa[i], pb[i], q);
+    for (int64_t i = 0; i < f.n; ++i) f.po[i] = mulmod(f.pa[i], f.pb[i], q);
   });
 
   // out = (a ± b) mod q elementwise (flat, equal sizes; operands reduced first, so the sum
   // lies in [0, 2q) and the difference in (−q, q): int64 holds both for q < 2^62)
   m.def("addmod_flat", [](nb::handle a_, nb::handle b_, i64 q, nb::handle out_, bool sub) {
     need_q(q);
-    In a = in_array(a_, DT::i64, 1, "a"), b = in_array(b_, DT::i64, 1, "b");
-    Out out = out_array(out_, DT::i64, 1, "out");
-    const int64_t n = count_of(a);
-    need_size(count_of(b), n, "b");
-    need_size(count_of(out), n, "out");
-    const i64* pa = cdata<i64>(a);
-    const i64* pb = cdata<i64>(b);
-    i64* po = wdata<i64>(out);
+    const Flat f = flat_i64(a_, b_, "b", out_);
     nb::gil_scoped_release rel;
-    addsub(pa, pb, q, po, n, sub);
+    addsub(f.pa, f.pb, q, f.po, f.n, sub);
   });
 
   // out = a^e mod q elementwise; returns the first index with e < 0, or -1
   m.def("powmod_flat", [](nb::handle a_, nb::handle e_, i64 q, nb::handle out_) -> int64_t {
     need_q(q);
-    In a = in_array(a_, DT::i64, 1, "a"), e = in_array(e_, DT::i64, 1, "e");
-    Out out = out_array(out_, DT::i64, 1, "out");
-    const int64_t n = count_of(a);
-    need_size(count_of(e), n, "e");
-    need_size(count_of(out), n, "out");
-    const i64* pa = cdata<i64>(a);
-    const i64* pe = cdata<i64>(e);
-    i64* po = wdata<i64>(out);
+    const Flat f = flat_i64(a_, e_, "e", out_);
     nb::gil_scoped_release rel;
-    for (int64_t i = 0; i < n; ++i) {
-      if (pe[i] < 0) return i;
-      po[i] = powmod(pa[i], pe[i], q);
+    for (int64_t i = 0; i < f.n; ++i) {
+      if (f.pb[i] < 0) return i;
+      f.po[i] = powmod(f.pa[i], f.pb[i], q);
     }
     return -1;
   });
@@ -122,15 +126,10 @@ void register_field(nb::module_& m) {
   // out = a^(-1) mod q elementwise; returns the first index without an inverse, or -1
   m.def("invmod_flat", [](nb::handle a_, i64 q, nb::handle out_) -> int64_t {
     need_q(q);
-    In a = in_array(a_, DT::i64, 1, "a");
-    Out out = out_array(out_, DT::i64, 1, "out");
-    const int64_t n = count_of(a);
-    need_size(count_of(out), n, "out");
-    const i64* pa = cdata<i64>(a);
-    i64* po = wdata<i64>(out);
+    const Flat f = flat_i64(a_, nb::handle(), "", out_);
     nb::gil_scoped_release rel;
-    for (int64_t i = 0; i < n; ++i)
-      if (!invmod(pa[i], q, po[i])) return i;
+    for (int64_t i = 0; i < f.n; ++i)
+      if (!invmod(f.pa[i], q, f.po[i])) return i;
     return -1;
   });
 
@@ -138,12 +137,10 @@ void register_field(nb::module_& m) {
   // first and counted (the count is returned)
   m.def("mulmod_const", [](nb::handle a_, i64 c, u64 c_pre, i64 q, nb::handle out_) -> int64_t {
     need_q(q);
-    In a = in_array(a_, DT::i64, 1, "a");
-    Out out = out_array(out_, DT::i64, 1, "out");
-    const int64_t n = count_of(a);
-    need_size(count_of(out), n, "out");
-    const i64* pa = cdata<i64>(a);
-    i64* po = wdata<i64>(out);
+    const Flat f = flat_i64(a_, nb::handle(), "", out_);
+    const i64* pa = f.pa;
+    i64* po = f.po;
+    const int64_t n = f.n;
     nb::gil_scoped_release rel;
     const int64_t bad = mulmod_const(pa, c, c_pre, q, po, n);
     if (bad)  // the caller raises; the values are still the reduced elements' products
